@@ -1,0 +1,342 @@
+//! The study definition, `study.toml` (SPEC §2, docs/study-toml.md): conditions and their
+//! resistance bands, the clinical instruments, the marker set, the angle convention, QC
+//! thresholds and the release policy. [`Study::from_toml`] parses and checks it; every
+//! error names the key path.
+
+mod axes;
+mod validate;
+
+use crate::{IngestError, Location};
+use schema::{Bone, ConditionId, Dof, Rater, Side};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+pub use axes::{AxisFrame, SignedAxis};
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    pub study: StudyInfo,
+    pub anchors: BTreeMap<String, String>,
+    pub conditions: Vec<Condition>,
+    pub instruments: Vec<Instrument>,
+    pub markers: MarkerSet,
+    pub kinematics: Kinematics,
+    pub qc: QcThresholds,
+    pub release: ReleasePolicy,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyInfo {
+    pub name: String,
+    pub dataset_id: String,
+    pub description: String,
+    /// The arm whose fROM the study measures.
+    #[serde(with = "side_name")]
+    pub arm: Side,
+}
+
+/// A mobility condition: the resistance bands a participant wears and what they restrict.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Condition {
+    pub id: ConditionId,
+    pub label: String,
+    pub bands: Vec<Band>,
+    pub restricts: Vec<Restriction>,
+    /// Clinical presentations the condition is meant to resemble (examples, not diagnoses).
+    pub clinical_patterns: Vec<String>,
+}
+
+/// One resistance band, stretched from an anchor on the arm to one on the body.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Band {
+    pub from: String,
+    pub to: String,
+    pub strength: BandStrength,
+    pub placement: Placement,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BandStrength {
+    Easy,
+    Hard,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Placement {
+    Front,
+    Behind,
+    Lateral,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Restriction {
+    pub motion: Motion,
+    pub effect: Effect,
+}
+
+/// An anatomical motion a band configuration acts on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Motion {
+    ShoulderFlexion,
+    ShoulderAbduction,
+    ShoulderInternalRotation,
+    ShoulderExternalRotation,
+    ElbowFlexion,
+    ForearmSupination,
+}
+
+/// How a condition acts on a motion, in the paper's words.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Effect {
+    /// "limits": the range is reduced.
+    Limits,
+    /// "severely limits": most of the range is lost.
+    SeverelyLimits,
+    /// "limits full …": only the end of the range is lost.
+    LimitsEndRange,
+    /// "induces": the arm is pulled toward the motion at rest.
+    Induces,
+}
+
+/// A clinical instrument: subtests of items, each item scored on an ordinal scale.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Instrument {
+    pub id: String,
+    pub name: String,
+    /// The scale of every item that does not declare its own.
+    pub scale: Vec<u8>,
+    /// Total maximum; when given it must equal the sum of the subtests' maxima.
+    pub max: Option<u32>,
+    pub subtests: Vec<Subtest>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Subtest {
+    pub id: String,
+    pub label: Option<String>,
+    /// Must equal the sum of the items' maxima.
+    pub max: u32,
+    pub shortcut: Option<Shortcut>,
+    pub items: Vec<Item>,
+}
+
+/// Lyle's ARAT shortcut (SPEC §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Shortcut {
+    /// Item 1 = max → subtest full marks; item 1 < max and item 2 = 0 → subtest 0.
+    Lyle,
+    /// Both rules decided on item 1 alone (ARAT gross movement).
+    LyleSingleItem,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Item {
+    pub id: String,
+    pub label: String,
+    /// Overrides the instrument's scale (e.g. FMA-UE reflex items score 0 or 2).
+    pub scale: Option<Vec<u8>>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MarkerSet {
+    pub set: String,
+    pub labels: Vec<String>,
+    /// Which bone each marker rides on.
+    pub segments: BTreeMap<Bone, Vec<String>>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Kinematics {
+    pub convention: Convention,
+    pub alignment: Alignment,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Convention {
+    /// ISB shoulder Y-X-Y and elbow flexion (Wu et al. 2005).
+    Isb,
+    /// ZYX Euler angles of the prior learning-rom work.
+    Keyvanian,
+}
+
+/// How ISB segment frames are read off Motive bones.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Alignment {
+    pub thorax: SegmentAlignment,
+    pub humerus: SegmentAlignment,
+    pub forearm: LongAxisAlignment,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SegmentAlignment {
+    pub bone: Bone,
+    /// ISB X, Y, Z in the bone's local axes.
+    pub axes: AxisFrame,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LongAxisAlignment {
+    pub bone: Bone,
+    /// The local axis pointing distally along the segment.
+    pub long_axis: SignedAxis,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QcThresholds {
+    pub min_marker_coverage: f64,
+    pub max_gap_warning_s: f64,
+    pub max_gap_error_s: f64,
+    pub slippage_mm: f64,
+    pub swap_velocity_mm_s: f64,
+    pub quaternion_norm_tolerance: f64,
+    pub frame_rate_tolerance: f64,
+    pub upper_arm_length_mm: [f64; 2],
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReleasePolicy {
+    /// Kappa below this is a warning.
+    pub min_kappa: f64,
+    /// Kappa below this refuses the release.
+    pub min_kappa_error: f64,
+    /// Whose scores make up each user's score vector σ.
+    pub sigma_rater: Rater,
+    pub required_markers: Vec<String>,
+    pub plausible_ranges: PlausibleRanges,
+}
+
+/// Plausible joint ranges in degrees, `[min, max]` per DOF.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlausibleRanges {
+    pub plane_of_elevation: [f64; 2],
+    pub elevation: [f64; 2],
+    pub axial_rotation: [f64; 2],
+    pub elbow_flexion: [f64; 2],
+}
+
+impl Study {
+    /// Reads and checks a study.toml file.
+    pub fn load(path: &Path) -> Result<Study, IngestError> {
+        let text = std::fs::read_to_string(path).map_err(|e| IngestError::io(path, e))?;
+        Study::from_toml(&text, path)
+    }
+
+    /// Parses and checks study.toml text; `file` names it in errors.
+    pub fn from_toml(text: &str, file: &Path) -> Result<Study, IngestError> {
+        let study = parse(text, file)?;
+        validate::check(&study).map_err(|(path, rule)| {
+            IngestError::invalid(file, Location::Key { path, line: None }, rule)
+        })?;
+        Ok(study)
+    }
+
+    pub fn condition(&self, id: &ConditionId) -> Option<&Condition> {
+        self.conditions.iter().find(|c| &c.id == id)
+    }
+
+    /// Every item of every instrument, with the instrument it belongs to, in file order.
+    pub fn items(&self) -> impl Iterator<Item = (&Instrument, &Subtest, &Item)> {
+        self.instruments.iter().flat_map(|inst| {
+            inst.subtests
+                .iter()
+                .flat_map(move |sub| sub.items.iter().map(move |item| (inst, sub, item)))
+        })
+    }
+
+    /// The bone a marker rides on.
+    pub fn segment_of(&self, marker: &str) -> Option<Bone> {
+        self.markers
+            .segments
+            .iter()
+            .find(|(_, labels)| labels.iter().any(|l| l == marker))
+            .map(|(bone, _)| *bone)
+    }
+}
+
+impl Condition {
+    /// The effect this condition has on a motion, if any.
+    pub fn effect_on(&self, motion: Motion) -> Option<Effect> {
+        self.restricts
+            .iter()
+            .find(|r| r.motion == motion)
+            .map(|r| r.effect)
+    }
+}
+
+impl Item {
+    /// The item's scale: its own, or its instrument's.
+    pub fn scale<'a>(&'a self, instrument: &'a Instrument) -> &'a [u8] {
+        self.scale.as_deref().unwrap_or(&instrument.scale)
+    }
+
+    pub fn max(&self, instrument: &Instrument) -> u8 {
+        self.scale(instrument).iter().copied().max().unwrap_or(0)
+    }
+}
+
+impl PlausibleRanges {
+    pub fn range(&self, dof: Dof) -> [f64; 2] {
+        match dof {
+            Dof::PlaneOfElevation => self.plane_of_elevation,
+            Dof::Elevation => self.elevation,
+            Dof::AxialRotation => self.axial_rotation,
+            Dof::ElbowFlexion => self.elbow_flexion,
+        }
+    }
+}
+
+fn parse(text: &str, file: &Path) -> Result<Study, IngestError> {
+    let de = toml::Deserializer::parse(text).map_err(|e| toml_error(text, file, e, None))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        toml_error(text, file, e.into_inner(), Some(path))
+    })
+}
+
+fn toml_error(text: &str, file: &Path, e: toml::de::Error, path: Option<String>) -> IngestError {
+    let line = e.span().map(|s| text[..s.start].lines().count().max(1));
+    let location = match (path, line) {
+        (Some(path), _) if path != "." => Location::Key { path, line },
+        (_, Some(line)) => Location::Line(line),
+        _ => Location::File,
+    };
+    IngestError::invalid(file, location, e.message().to_string())
+}
+
+mod side_name {
+    use schema::Side;
+    use serde::{Deserialize, Deserializer};
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Side, D::Error> {
+        match String::deserialize(d)?.as_str() {
+            "left" => Ok(Side::Left),
+            "right" => Ok(Side::Right),
+            other => Err(serde::de::Error::custom(format!(
+                "unknown arm `{other}`, expected `left` or `right`"
+            ))),
+        }
+    }
+}

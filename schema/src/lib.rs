@@ -1,0 +1,11 @@
+//! The datagrace data model that every stage shares: identifiers, the skeleton's bones,
+//! the four joint degrees of freedom, raters, and the column names of the raw study files.
+
+mod bones;
+mod dof;
+mod ids;
+pub mod raw;
+
+pub use bones::{Bone, Side};
+pub use dof::Dof;
+pub use ids::{ConditionId, ParticipantId, Rater, UserId};

@@ -1,1 +1,8 @@
+//! datagrace datasets: the synthetic DataGRACE-shaped study and, in later stages, fROM
+//! completion, splits and releases.
 
+mod error;
+pub mod recipes;
+pub mod synth;
+
+pub use error::DatasetsError;

@@ -4,6 +4,8 @@
 pub mod cohort;
 mod error;
 pub mod kinematics;
+mod raw_study;
 pub mod study;
 
 pub use error::{IngestError, Location};
+pub use raw_study::RawStudy;

@@ -255,14 +255,6 @@ mod tests {
     use super::*;
     use ingest::kinematics::elbow_flexion;
 
-    fn study() -> Study {
-        Study::from_toml(
-            crate::recipes::DATAGRACE_STUDY_TOML,
-            std::path::Path::new("study.toml"),
-        )
-        .unwrap()
-    }
-
     fn arm(pe: f64, e: f64, ar: f64, flex: f64) -> ArmPose {
         ArmPose {
             plane_of_elevation: pe,
@@ -275,7 +267,7 @@ mod tests {
 
     #[test]
     fn the_pose_encodes_the_requested_isb_angles() {
-        let study = study();
+        let study = crate::recipes::datagrace().unwrap();
         let mut rng = Rng::new(5);
         let body = Body::new(&study, 172.0, &mut rng).unwrap();
         let stance = Stance::new(172.0, &mut rng);
@@ -311,7 +303,7 @@ mod tests {
 
     #[test]
     fn the_t_pose_is_identity_with_the_right_elbow_on_the_upper_arm_minus_x_axis() {
-        let study = study();
+        let study = crate::recipes::datagrace().unwrap();
         let mut rng = Rng::new(6);
         let body = Body::new(&study, 178.0, &mut rng).unwrap();
         let pose = body.pose(
@@ -335,7 +327,7 @@ mod tests {
 
     #[test]
     fn every_conventional_upper_marker_has_a_place() {
-        let study = study();
+        let study = crate::recipes::datagrace().unwrap();
         let body = Body::new(&study, 165.0, &mut Rng::new(1)).unwrap();
         assert_eq!(body.markers.len(), 27);
         let lelb = body.markers.iter().find(|m| m.label == "LELB").unwrap();

@@ -88,26 +88,17 @@ impl JointLimits {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ingest::study::Study;
-
-    fn study() -> Study {
-        Study::from_toml(
-            crate::recipes::DATAGRACE_STUDY_TOML,
-            std::path::Path::new("study.toml"),
-        )
-        .unwrap()
-    }
 
     #[test]
     fn the_unrestricted_condition_keeps_the_baseline() {
-        let study = study();
+        let study = crate::recipes::datagrace().unwrap();
         let base = JointLimits::unimpaired(&mut Rng::new(1));
         assert_eq!(base.under(&study.conditions[0], 1.0), base);
     }
 
     #[test]
     fn conditions_restrict_what_the_paper_says_they_restrict() {
-        let study = study();
+        let study = crate::recipes::datagrace().unwrap();
         let base = JointLimits::unimpaired(&mut Rng::new(1));
         let c2 = base.under(&study.conditions[1], 1.0);
         let c3 = base.under(&study.conditions[2], 1.0);

@@ -73,7 +73,7 @@ const SESSION_STREAM: u64 = 1 << 30;
 /// failed run leaves nothing at `out`.
 pub fn synthesize(options: &SynthOptions, out: &Path) -> Result<SynthSummary, DatasetsError> {
     check_options(options, out)?;
-    let study = Study::from_toml(DATAGRACE_STUDY_TOML, Path::new(STUDY_FILE))?;
+    let study = crate::recipes::datagrace()?;
     let staging = staging_dir(out)?;
     let summary = write_study(&study, options, staging.path())?;
     publish(staging, out)?;

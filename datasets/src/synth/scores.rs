@@ -149,14 +149,6 @@ pub fn shortcut_blanks(study: &Study, scores: &[u8]) -> Vec<bool> {
 mod tests {
     use super::*;
 
-    fn study() -> Study {
-        Study::from_toml(
-            crate::recipes::DATAGRACE_STUDY_TOML,
-            std::path::Path::new("study.toml"),
-        )
-        .unwrap()
-    }
-
     fn ids(study: &Study) -> Vec<String> {
         study.items().map(|(_, _, i)| i.id.clone()).collect()
     }
@@ -173,7 +165,7 @@ mod tests {
 
     #[test]
     fn an_unrestricted_arm_scores_at_the_ceiling() {
-        let study = study();
+        let study = crate::recipes::datagrace().unwrap();
         let limits = JointLimits::unimpaired(&mut Rng::new(4));
         let [live, _] = rate_session(&study, &limits, &mut Rng::new(5));
         let maxima: Vec<u8> = study
@@ -185,7 +177,7 @@ mod tests {
 
     #[test]
     fn severely_limited_flexion_costs_the_overhead_items() {
-        let study = study();
+        let study = crate::recipes::datagrace().unwrap();
         let base = JointLimits::unimpaired(&mut Rng::new(4));
         let limits = base.under(&study.conditions[2], 1.2);
         let [live, _] = rate_session(&study, &limits, &mut Rng::new(5));
@@ -198,7 +190,7 @@ mod tests {
 
     #[test]
     fn lyle_shortcut_fills_and_zeroes_subtests() {
-        let study = study();
+        let study = crate::recipes::datagrace().unwrap();
         let mut sheet: Vec<u8> = study
             .items()
             .map(|(inst, _, item)| item.max(inst))

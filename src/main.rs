@@ -1,9 +1,10 @@
 //! The `datagrace` command line: parses arguments, calls the library crates, prints their
 //! results, and maps failures to exit codes (0 ok, 1 the data failed a check, 2 usage).
 
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
 use datasets::synth::{self, SynthOptions, SynthSummary};
-use std::path::PathBuf;
+use ingest::study::{Convention, Study};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -34,9 +35,53 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// Check a whole raw study: tables, takes, marker QC, usable angles. Exit 1 on any error.
+    Validate {
+        raw: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Describe one take or solved-angle table: format, rate, frames, units, assets, coverage.
+    Inspect {
+        take: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Joint angles per frame of one take, with flags, to CSV.
+    Angles {
+        take: PathBuf,
+        #[arg(long, value_enum, default_value_t = ConventionArg::Isb)]
+        convention: ConventionArg,
+        /// Output file (.csv).
+        #[arg(long)]
+        out: PathBuf,
+        /// Study definition for the bone alignment and plausible ranges (default: DataGRACE's).
+        #[arg(long)]
+        study: Option<PathBuf>,
+    },
     /// Run the pipeline on the embedded default study in a temporary directory.
     Demo,
 }
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ConventionArg {
+    Isb,
+    Keyvanian,
+}
+
+type Outcome = Result<(), Box<dyn std::error::Error>>;
+
+/// A check that ran and found problems: its report is printed, the exit code is 1.
+#[derive(Debug)]
+struct Failed(String);
+
+impl std::fmt::Display for Failed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Failed {}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -54,19 +99,30 @@ fn main() -> ExitCode {
                 rate,
                 seed,
             };
-            synth::synthesize(&options, &out)
-                .map(|s| print_synth(&s))
-                .map_err(Into::into)
+            synth_cmd(&options, &out)
         }
+        Command::Validate { raw, json } => validate_cmd(&raw, json),
+        Command::Inspect { take, json } => inspect_cmd(&take, json),
+        Command::Angles {
+            take,
+            convention,
+            out,
+            study,
+        } => angles_cmd(&take, convention, &out, study.as_deref()),
         Command::Demo => demo(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            eprintln!("error: {message}");
+        Err(e) => {
+            eprintln!("error: {e}");
             ExitCode::from(1)
         }
     }
+}
+
+fn synth_cmd(options: &SynthOptions, out: &Path) -> Outcome {
+    print_synth(&synth::synthesize(options, out)?);
+    Ok(())
 }
 
 fn print_synth(s: &SynthSummary) {
@@ -83,15 +139,86 @@ fn print_synth(s: &SynthSummary) {
     );
 }
 
-/// The main job on the embedded default: synth, then read the study back through ingest.
-fn demo() -> Result<(), Box<dyn std::error::Error>> {
+fn validate_cmd(raw: &Path, json: bool) -> Outcome {
+    let report = ingest::validate::validate_study(raw)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("{report}");
+    }
+    if report.passed() {
+        Ok(())
+    } else {
+        Err(Failed(format!(
+            "{}: validation failed with {} errors",
+            raw.display(),
+            report.errors
+        ))
+        .into())
+    }
+}
+
+fn inspect_cmd(take: &Path, json: bool) -> Outcome {
+    let summary = ingest::inspect::summarize(&ingest::take::read_recording(take)?);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print!("{summary}");
+    }
+    Ok(())
+}
+
+fn angles_cmd(take: &Path, convention: ConventionArg, out: &Path, study: Option<&Path>) -> Outcome {
+    if out.extension().and_then(|e| e.to_str()) != Some("csv") {
+        return Err(Failed(format!("{}: --out must name a .csv file", out.display())).into());
+    }
+    let study = match study {
+        Some(path) => Study::load(path)?,
+        None => datasets::recipes::datagrace()?,
+    };
+    let convention = match convention {
+        ConventionArg::Isb => Convention::Isb,
+        ConventionArg::Keyvanian => Convention::Keyvanian,
+    };
+    let series =
+        ingest::angles::recording_angles(&ingest::take::read_recording(take)?, &study, convention)?;
+    ingest::angles::write_angles_csv(&series, out)?;
+    println!(
+        "wrote {}: {} frames, {} usable ({} missing, {} implausible, {} at gimbal lock)",
+        out.display(),
+        series.frames.len(),
+        series.usable_frames(),
+        series.count(|f| f.missing),
+        series.count(|f| f.implausible),
+        series.count(|f| f.gimbal_lock)
+    );
+    Ok(())
+}
+
+/// The main job on the embedded default: synth → validate.
+fn demo() -> Outcome {
     let tmp = tempfile::tempdir()?;
     let raw = tmp.path().join("datagrace-raw");
-    let summary = synth::synthesize(&SynthOptions::default(), &raw)?;
-    print_synth(&summary);
-    let study = ingest::RawStudy::open(&raw)?;
-    println!("read back through ingest:");
-    println!("{study}");
+    print_synth(&synth::synthesize(&SynthOptions::default(), &raw)?);
+    let report = ingest::validate::validate_study(&raw)?;
+    let frames: usize = report.takes.iter().map(|t| t.frames).sum();
+    let usable: usize = report
+        .takes
+        .iter()
+        .filter_map(|t| t.angles)
+        .map(|a| a.usable)
+        .sum();
+    println!(
+        "validated: {} takes, {frames} frames, {usable} with usable angles; {} errors, {} warnings",
+        report.takes.len(),
+        report.errors,
+        report.warnings
+    );
     println!("(the temporary study is removed on exit; `datagrace synth DIR` keeps one)");
-    Ok(())
+    if report.passed() {
+        Ok(())
+    } else {
+        println!("{report}");
+        Err(Failed("the default study failed validation".into()).into())
+    }
 }

@@ -7,9 +7,9 @@ pub enum Location {
     /// The file as a whole (a missing file, an empty file).
     File,
     /// A key path in a TOML document, e.g. `conditions[1].bands[0].from`, and its line.
-    Key { path: String, line: Option<usize> },
+    Key { path: String, line: Option<u64> },
     /// A 1-based line of a text file.
-    Line(usize),
+    Line(u64),
     /// A 1-based row of a table, counting the header as row 1.
     Row(u64),
     /// A cell: 1-based row and the column's header name.

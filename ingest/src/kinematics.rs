@@ -122,3 +122,40 @@ mod tests {
         assert!((elbow_flexion(s, e, Vector3::new(250.0, -300.0, 0.0)) - 90.0).abs() < 1e-12);
     }
 }
+
+/// Intrinsic Z-Y-X Euler angles of `R = Rz(z)·Ry(y)·Rx(x)`, degrees `[z, y, x]` (the
+/// `keyvanian` convention). The flag is true at gimbal lock (y = ±90°), where x is set to 0.
+pub fn zyx_euler(r: &Matrix3<f64>) -> ([f64; 3], bool) {
+    let y = (-r[(2, 0)]).clamp(-1.0, 1.0).asin();
+    let locked = y.cos() < GIMBAL_LOCK_SIN;
+    let (z, x) = if locked {
+        ((-r[(0, 1)]).atan2(r[(1, 1)]), 0.0)
+    } else {
+        (r[(1, 0)].atan2(r[(0, 0)]), r[(2, 1)].atan2(r[(2, 2)]))
+    };
+    ([z.to_degrees(), y.to_degrees(), x.to_degrees()], locked)
+}
+
+#[cfg(test)]
+mod euler_tests {
+    use super::*;
+
+    #[test]
+    fn zyx_inverts_its_composition() {
+        for (z, y, x) in [
+            (10.0, 20.0, 30.0),
+            (-120.0, -60.0, 170.0),
+            (0.0, 89.0, -45.0),
+        ] {
+            let r = Rotation3::from_axis_angle(&Vector3::z_axis(), f64::to_radians(z))
+                * Rotation3::from_axis_angle(&Vector3::y_axis(), f64::to_radians(y))
+                * Rotation3::from_axis_angle(&Vector3::x_axis(), f64::to_radians(x));
+            let ([a, b, c], locked) = zyx_euler(r.matrix());
+            assert!(!locked);
+            assert!(
+                (a - z).abs() < 1e-9 && (b - y).abs() < 1e-9 && (c - x).abs() < 1e-9,
+                "{a} {b} {c}"
+            );
+        }
+    }
+}

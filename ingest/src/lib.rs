@@ -1,11 +1,17 @@
 //! datagrace ingest: read and check the raw material of a study — its definition
 //! (study.toml), its participants and sessions, and (in later stages) takes and score sheets.
 
+pub mod angles;
 pub mod cohort;
 mod error;
+pub mod inspect;
 pub mod kinematics;
+pub mod output;
+pub mod qc;
 mod raw_study;
 pub mod study;
+pub mod take;
+pub mod validate;
 
 pub use error::{IngestError, Location};
 pub use raw_study::RawStudy;

@@ -27,9 +27,6 @@ impl RawStudy {
         let participants = read_participants(&dir.join(PARTICIPANTS_FILE))?;
         let sessions_path = dir.join(SESSIONS_FILE);
         let sessions = read_sessions(&sessions_path)?;
-        for (i, s) in sessions.iter().enumerate() {
-            check_session(dir, &sessions_path, i as u64 + 2, s, &study, &participants)?;
-        }
         let scores_dir = dir.join(SCORES_DIR);
         let mut score_sheets: Vec<PathBuf> = std::fs::read_dir(&scores_dir)
             .map_err(|e| IngestError::io(&scores_dir, e))?
@@ -44,6 +41,58 @@ impl RawStudy {
             sessions,
             score_sheets,
         })
+    }
+
+    /// Every way participants.csv and sessions.csv disagree with each other, with
+    /// study.toml, or with the takes on disk.
+    pub fn consistency(&self) -> Vec<IngestError> {
+        let participants_path = self.dir.join(PARTICIPANTS_FILE);
+        let sessions_path = self.dir.join(SESSIONS_FILE);
+        let mut problems = Vec::new();
+        for (i, p) in self.participants.iter().enumerate() {
+            if self.participants[..i]
+                .iter()
+                .any(|q| q.participant_id == p.participant_id)
+            {
+                problems.push(IngestError::invalid(
+                    &participants_path,
+                    Location::Cell {
+                        row: i as u64 + 2,
+                        column: "participant_id".into(),
+                    },
+                    format!("participant `{}` is listed twice", p.participant_id),
+                ));
+            }
+        }
+        for (i, s) in self.sessions.iter().enumerate() {
+            let row = i as u64 + 2;
+            if let Err(e) = check_session(
+                &self.dir,
+                &sessions_path,
+                row,
+                s,
+                &self.study,
+                &self.participants,
+            ) {
+                problems.push(e);
+            }
+            let same = |t: &Session| {
+                t.participant_id == s.participant_id && t.condition_id == s.condition_id
+            };
+            if let Some(first) = self.sessions[..i].iter().position(same) {
+                problems.push(IngestError::invalid(
+                    &sessions_path,
+                    Location::Row(row),
+                    format!(
+                        "participant `{}` has condition `{}` twice (first at row {})",
+                        s.participant_id,
+                        s.condition_id,
+                        first + 2
+                    ),
+                ));
+            }
+        }
+        problems
     }
 
     pub fn usable_sessions(&self) -> impl Iterator<Item = &Session> {

@@ -42,6 +42,10 @@ pub struct DefectPlan {
     dropped: Vec<u32>,
 }
 
+/// Longest occlusion the generator makes: long enough to warn, short enough that the
+/// skeleton solve bridges it (DataGRACE's study.toml refuses required-marker gaps over 2 s).
+const MAX_GAP_S: f64 = 1.5;
+
 /// Measurement noise of a labelled marker, mm (per axis, Gaussian).
 pub const MARKER_NOISE_MM: f64 = 0.5;
 
@@ -56,7 +60,7 @@ fn gap_length(rng: &mut Rng, rate: f64) -> u32 {
     } else if r < 0.95 {
         rng.uniform(13.0, 60.0)
     } else {
-        rng.uniform(61.0, 2.5 * rate)
+        rng.uniform(61.0, MAX_GAP_S * rate)
     };
     frames as u32
 }

@@ -77,7 +77,7 @@ impl Trajectory {
         b.times.iter_mut().for_each(|t| *t *= scale);
         while b.end() < seconds {
             let pose = reach_target(&limits, rng);
-            b.move_to(rng.uniform(0.7, 1.6), pose);
+            b.move_to(rng.uniform(1.0, 2.0), pose);
         }
         Trajectory {
             times: b.times,

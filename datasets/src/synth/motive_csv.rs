@@ -4,6 +4,7 @@
 //! where a marker is occluded.
 
 use super::body::{MarkerPlacement, Pose};
+use ingest::take::push_fixed6;
 use nalgebra::{UnitQuaternion, Vector3};
 use schema::Bone;
 use std::io::{self, Write};
@@ -203,74 +204,9 @@ fn push_point(line: &mut Vec<u8>, p: Option<&Vector3<f64>>) {
     }
 }
 
-/// Appends `v` with exactly six decimals (`-12.345600`), rounding half away from zero on
-/// the value scaled by 10⁶. Much faster than `format!("{:.6}")` on the millions of cells
-/// of a take; values here are far below the 9·10¹² where i64 scaling would overflow.
-pub fn push_fixed6(line: &mut Vec<u8>, v: f64) {
-    let scaled = (v * 1e6).round() as i64;
-    if scaled < 0 {
-        line.push(b'-');
-    }
-    let magnitude = scaled.unsigned_abs();
-    let mut digits = itoa_u64(magnitude / 1_000_000);
-    line.append(&mut digits);
-    line.push(b'.');
-    let frac = magnitude % 1_000_000;
-    let mut div = 100_000;
-    while div > 0 {
-        line.push(b'0' + (frac / div % 10) as u8);
-        div /= 10;
-    }
-}
-
-fn itoa_u64(mut n: u64) -> Vec<u8> {
-    let mut buf = [0u8; 20];
-    let mut i = buf.len();
-    loop {
-        i -= 1;
-        buf[i] = b'0' + (n % 10) as u8;
-        n /= 10;
-        if n == 0 {
-            break;
-        }
-    }
-    buf[i..].to_vec()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn fixed(v: f64) -> String {
-        let mut b = Vec::new();
-        push_fixed6(&mut b, v);
-        String::from_utf8(b).unwrap()
-    }
-
-    #[test]
-    fn six_decimals_as_motive_writes_them() {
-        assert_eq!(fixed(0.0), "0.000000");
-        assert_eq!(fixed(-368.189453), "-368.189453");
-        assert_eq!(fixed(1292.4616704), "1292.461670");
-        assert_eq!(fixed(-0.0000004), "0.000000");
-        assert_eq!(fixed(0.9999999), "1.000000");
-        assert_eq!(fixed(120.0), "120.000000");
-    }
-
-    #[test]
-    fn fixed_formatting_agrees_with_std_away_from_ties() {
-        let mut x = 0.123456789_f64;
-        for _ in 0..10_000 {
-            x = (x * 7919.0 + 0.3).fract() * 4000.0 - 2000.0;
-            let std = format!("{x:.6}");
-            let std = if std == "-0.000000" {
-                "0.000000".into()
-            } else {
-                std
-            };
-            assert_eq!(fixed(x), std, "{x}");
-        }
-    }
 
     #[test]
     fn quaternions_are_written_with_a_non_negative_scalar() {

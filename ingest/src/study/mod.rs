@@ -317,7 +317,9 @@ fn parse(text: &str, file: &Path) -> Result<Study, IngestError> {
 }
 
 fn toml_error(text: &str, file: &Path, e: toml::de::Error, path: Option<String>) -> IngestError {
-    let line = e.span().map(|s| text[..s.start].lines().count().max(1));
+    let line = e
+        .span()
+        .map(|s| text[..s.start].lines().count().max(1) as u64);
     let location = match (path, line) {
         (Some(path), _) if path != "." => Location::Key { path, line },
         (_, Some(line)) => Location::Line(line),

@@ -1,0 +1,308 @@
+//! Joint angles per frame from a take's skeleton bones (SPEC §3, docs/kinematics.md), or
+//! from a solved-angle table, with the per-frame flags that decide which frames the fROM
+//! fit may use.
+
+use crate::kinematics::{elbow_flexion, zyx_euler, ShoulderAngles};
+use crate::study::{Convention, Study};
+use crate::take::{
+    is_present, AngleTable, Recording, RigidTrack, Take, ISB_COLUMNS, KEYVANIAN_COLUMNS,
+};
+use crate::{IngestError, Location};
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use schema::Bone;
+
+/// Why a frame is not used for fitting.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FrameFlags {
+    /// A bone (or angle) the DOFs need is missing in this frame.
+    pub missing: bool,
+    /// Shoulder at gimbal lock (ISB elevation 0 or 180; keyvanian abduction ±90).
+    pub gimbal_lock: bool,
+    /// An angle lies outside the study's plausible range.
+    pub implausible: bool,
+}
+
+impl FrameFlags {
+    /// Frames the fROM fit uses: all DOFs present and plausible. Gimbal-lock frames are
+    /// kept: their angles are well defined by the folding rule.
+    pub fn usable(&self) -> bool {
+        !self.missing && !self.implausible
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct AngleSeries {
+    pub convention: Convention,
+    pub frames: Vec<i64>,
+    pub times: Vec<f64>,
+    /// Degrees, in the convention's DOF order (see [`dof_columns`]).
+    pub values: Vec<[f64; 4]>,
+    pub flags: Vec<FrameFlags>,
+}
+
+/// Column names of the four DOFs of a convention, in release order.
+pub fn dof_columns(convention: Convention) -> [&'static str; 4] {
+    match convention {
+        Convention::Isb => ISB_COLUMNS,
+        Convention::Keyvanian => KEYVANIAN_COLUMNS,
+    }
+}
+
+impl AngleSeries {
+    pub fn usable_frames(&self) -> usize {
+        self.flags.iter().filter(|f| f.usable()).count()
+    }
+
+    pub fn count(&self, pick: fn(&FrameFlags) -> bool) -> usize {
+        self.flags.iter().filter(|f| pick(f)).count()
+    }
+}
+
+/// Angles of any recording in the requested convention.
+pub fn recording_angles(
+    rec: &Recording,
+    study: &Study,
+    convention: Convention,
+) -> Result<AngleSeries, IngestError> {
+    match rec {
+        Recording::Take(take) => take_angles(take, study, convention),
+        Recording::Angles(table) => table_angles(table, study, convention),
+    }
+}
+
+/// The bones the angles need, from the study's alignment: thorax, humerus, forearm and the
+/// forearm's child (whose origin is the wrist).
+struct ArmBones<'a> {
+    thorax: &'a RigidTrack,
+    humerus: &'a RigidTrack,
+    forearm: &'a RigidTrack,
+    hand: &'a RigidTrack,
+}
+
+fn arm_bones<'a>(take: &'a Take, study: &Study) -> Result<ArmBones<'a>, IngestError> {
+    let a = &study.kinematics.alignment;
+    let hand = Bone::ALL
+        .into_iter()
+        .find(|b| b.parent() == Some(a.forearm.bone))
+        .unwrap_or(a.forearm.bone);
+    let needed = [a.thorax.bone, a.humerus.bone, a.forearm.bone, hand];
+    let skeletons = take.skeletons();
+    if skeletons.is_empty() {
+        let count = |k| take.markers.iter().filter(|m| m.kind == k).count();
+        return Err(IngestError::invalid(
+            &take.path,
+            Location::File,
+            format!(
+                "no skeleton bones in this take ({} rigid bodies, {} labelled and {} unlabeled markers); \
+                 joint angles need a Motive skeleton export with bones",
+                take.rigid_bodies.len(),
+                count(crate::take::MarkerKind::Labeled),
+                count(crate::take::MarkerKind::Unlabeled)
+            ),
+        ));
+    }
+    let complete: Vec<&str> = skeletons
+        .iter()
+        .copied()
+        .filter(|asset| {
+            needed
+                .iter()
+                .all(|b| take.bone(asset, b.motive_name()).is_some())
+        })
+        .collect();
+    let asset = match complete.as_slice() {
+        [one] => *one,
+        [] => {
+            let names: Vec<&str> = needed.iter().map(|b| b.motive_name()).collect();
+            return Err(IngestError::invalid(
+                &take.path,
+                Location::File,
+                format!(
+                    "no skeleton ({}) has all of the bones {}",
+                    skeletons.join(", "),
+                    names.join(", ")
+                ),
+            ));
+        }
+        many => {
+            return Err(IngestError::invalid(
+                &take.path,
+                Location::File,
+                format!(
+                    "several skeletons have the arm bones ({}); export one skeleton per take",
+                    many.join(", ")
+                ),
+            ))
+        }
+    };
+    let bone = |b: Bone| take.bone(asset, b.motive_name()).expect("checked above");
+    Ok(ArmBones {
+        thorax: bone(needed[0]),
+        humerus: bone(needed[1]),
+        forearm: bone(needed[2]),
+        hand: bone(needed[3]),
+    })
+}
+
+fn rotation(q: &[f64; 4]) -> Option<Matrix3<f64>> {
+    let q = Quaternion::new(q[3], q[0], q[1], q[2]);
+    (is_present(&[q.w]) && q.norm() > 1e-9).then(|| {
+        *UnitQuaternion::from_quaternion(q)
+            .to_rotation_matrix()
+            .matrix()
+    })
+}
+
+pub fn take_angles(
+    take: &Take,
+    study: &Study,
+    convention: Convention,
+) -> Result<AngleSeries, IngestError> {
+    let bones = arm_bones(take, study)?;
+    let a = &study.kinematics.alignment;
+    let (thorax_axes, humerus_axes) = (a.thorax.axes.matrix(), a.humerus.axes.matrix());
+    let n = take.frame_count();
+    let mut values = Vec::with_capacity(n);
+    let mut flags = Vec::with_capacity(n);
+    for i in 0..n {
+        let rotations = (
+            rotation(&bones.thorax.rotation[i]),
+            rotation(&bones.humerus.rotation[i]),
+            rotation(&bones.forearm.rotation[i]),
+        );
+        let points = [&bones.humerus, &bones.forearm, &bones.hand].map(|b| b.position[i]);
+        let (Some(chest), Some(uarm), Some(farm)) = rotations else {
+            values.push([f64::NAN; 4]);
+            flags.push(FrameFlags {
+                missing: true,
+                ..FrameFlags::default()
+            });
+            continue;
+        };
+        if !points.iter().all(is_present) {
+            values.push([f64::NAN; 4]);
+            flags.push(FrameFlags {
+                missing: true,
+                ..FrameFlags::default()
+            });
+            continue;
+        }
+        let [s, e, w] = points.map(Vector3::from);
+        let (v, locked) = match convention {
+            Convention::Isb => {
+                let r = (chest * thorax_axes).transpose() * (uarm * humerus_axes);
+                let (sh, locked) = ShoulderAngles::from_rotation(&r);
+                (
+                    [
+                        sh.plane_of_elevation,
+                        sh.elevation,
+                        sh.axial_rotation,
+                        elbow_flexion(s, e, w),
+                    ],
+                    locked,
+                )
+            }
+            Convention::Keyvanian => {
+                let (shoulder, locked) = zyx_euler(&(chest.transpose() * uarm));
+                let (elbow, _) = zyx_euler(&(uarm.transpose() * farm));
+                ([shoulder[0], shoulder[1], shoulder[2], elbow[1]], locked)
+            }
+        };
+        values.push(v);
+        flags.push(FrameFlags {
+            missing: false,
+            gimbal_lock: locked,
+            implausible: implausible(study, convention, &v),
+        });
+    }
+    Ok(AngleSeries {
+        convention,
+        frames: take.frames.clone(),
+        times: take.times.clone(),
+        values,
+        flags,
+    })
+}
+
+/// Plausible ranges are given for the ISB DOFs; keyvanian angles are only checked for
+/// presence.
+fn implausible(study: &Study, convention: Convention, v: &[f64; 4]) -> bool {
+    convention == Convention::Isb
+        && schema::Dof::ALL.iter().zip(v).any(|(dof, x)| {
+            let [lo, hi] = study.release.plausible_ranges.range(*dof);
+            !(lo..=hi).contains(x)
+        })
+}
+
+pub fn table_angles(
+    table: &AngleTable,
+    study: &Study,
+    convention: Convention,
+) -> Result<AngleSeries, IngestError> {
+    if table.convention != convention {
+        return Err(IngestError::invalid(
+            &table.path,
+            Location::Row(1),
+            format!(
+                "the table holds {:?} angles ({}); they cannot be converted to {:?} without the bones",
+                table.convention,
+                dof_columns(table.convention).join(", "),
+                convention
+            ),
+        ));
+    }
+    let rate_free_times = || table.frames.iter().map(|&f| f as f64).collect();
+    let flags = table
+        .values
+        .iter()
+        .map(|v| {
+            let missing = v.iter().any(|x| x.is_nan());
+            FrameFlags {
+                missing,
+                gimbal_lock: false,
+                implausible: !missing && implausible(study, convention, v),
+            }
+        })
+        .collect();
+    Ok(AngleSeries {
+        convention,
+        frames: table.frames.clone(),
+        times: table.times.clone().unwrap_or_else(rate_free_times),
+        values: table.values.clone(),
+        flags,
+    })
+}
+
+/// Writes the series as CSV: `frame, time_s`, the four DOFs in degrees (empty when
+/// missing), then the flags `missing, gimbal_lock, implausible, usable`.
+pub fn write_angles_csv(series: &AngleSeries, path: &std::path::Path) -> Result<(), IngestError> {
+    use crate::take::push_fixed6;
+    crate::output::write_atomically(path, |w| {
+        use std::io::Write;
+        let dofs = dof_columns(series.convention).join(",");
+        writeln!(
+            w,
+            "frame,time_s,{dofs},missing,gimbal_lock,implausible,usable"
+        )?;
+        let mut line = Vec::with_capacity(160);
+        for i in 0..series.frames.len() {
+            line.clear();
+            line.extend_from_slice(series.frames[i].to_string().as_bytes());
+            line.push(b',');
+            push_fixed6(&mut line, series.times[i]);
+            for v in series.values[i] {
+                line.push(b',');
+                if !v.is_nan() {
+                    push_fixed6(&mut line, v);
+                }
+            }
+            let f = series.flags[i];
+            for flag in [f.missing, f.gimbal_lock, f.implausible, f.usable()] {
+                line.extend_from_slice(if flag { b",true" } else { b",false" });
+            }
+            line.push(b'\n');
+            w.write_all(&line)?;
+        }
+        Ok(())
+    })
+}

@@ -1,0 +1,155 @@
+//! What a take holds, as `datagrace inspect` reports it (docs/cli.md has the JSON form).
+
+use crate::take::{MarkerKind, Recording, Take};
+use serde::Serialize;
+use std::fmt;
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TakeSummary {
+    pub path: String,
+    pub format: String,
+    pub rate_hz: Option<f64>,
+    /// Rows counted in the file.
+    pub frames: usize,
+    /// What the file claims, where it says.
+    pub declared_frames: Option<u64>,
+    pub duration_s: Option<f64>,
+    pub declared_unit: Option<String>,
+    pub skeletons: Vec<AssetSummary>,
+    pub rigid_bodies: Vec<String>,
+    pub unlabeled_markers: usize,
+    pub bone_markers: usize,
+    pub rigid_body_markers: usize,
+    pub quality_columns: usize,
+    /// Labelled markers with the fraction of frames each is present in.
+    pub markers: Vec<MarkerSummary>,
+    /// For solved-angle tables: the convention and its DOF columns.
+    pub angle_columns: Vec<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AssetSummary {
+    pub name: String,
+    pub bones: Vec<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MarkerSummary {
+    pub label: String,
+    pub coverage: f64,
+}
+
+pub fn summarize(rec: &Recording) -> TakeSummary {
+    match rec {
+        Recording::Take(take) => summarize_take(take),
+        Recording::Angles(table) => TakeSummary {
+            path: table.path.display().to_string(),
+            format: format!("solved-angle table ({:?})", table.convention).to_lowercase(),
+            rate_hz: None,
+            frames: table.values.len(),
+            declared_frames: None,
+            duration_s: None,
+            declared_unit: Some("degrees".into()),
+            skeletons: vec![],
+            rigid_bodies: vec![],
+            unlabeled_markers: 0,
+            bone_markers: 0,
+            rigid_body_markers: 0,
+            quality_columns: 0,
+            markers: vec![],
+            angle_columns: crate::angles::dof_columns(table.convention)
+                .map(String::from)
+                .to_vec(),
+        },
+    }
+}
+
+fn summarize_take(take: &Take) -> TakeSummary {
+    let count = |k: MarkerKind| take.markers.iter().filter(|m| m.kind == k).count();
+    TakeSummary {
+        path: take.path.display().to_string(),
+        format: take.format.describe(),
+        rate_hz: Some(take.rate_hz),
+        frames: take.frame_count(),
+        declared_frames: take.declared_frames,
+        duration_s: Some(take.duration_s()),
+        declared_unit: Some(take.declared_unit.name().to_string()),
+        skeletons: take
+            .skeletons()
+            .into_iter()
+            .map(|asset| AssetSummary {
+                name: asset.to_string(),
+                bones: take
+                    .bones
+                    .iter()
+                    .filter(|b| b.asset == asset)
+                    .map(|b| b.name.clone())
+                    .collect(),
+            })
+            .collect(),
+        rigid_bodies: take.rigid_bodies.iter().map(|r| r.name.clone()).collect(),
+        unlabeled_markers: count(MarkerKind::Unlabeled),
+        bone_markers: count(MarkerKind::BoneMarker),
+        rigid_body_markers: count(MarkerKind::RigidBodyMarker),
+        quality_columns: take.quality_columns,
+        markers: take
+            .markers
+            .iter()
+            .filter(|m| m.kind == MarkerKind::Labeled)
+            .map(|m| MarkerSummary {
+                label: m.label.clone(),
+                coverage: m.coverage(),
+            })
+            .collect(),
+        angle_columns: vec![],
+    }
+}
+
+impl fmt::Display for TakeSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "{}", self.path)?;
+        writeln!(f, "  format        {}", self.format)?;
+        if let Some(rate) = self.rate_hz {
+            writeln!(f, "  rate          {rate} Hz")?;
+        }
+        let declared = match self.declared_frames {
+            Some(d) if d as usize != self.frames => format!(" (the file declares {d})"),
+            _ => String::new(),
+        };
+        writeln!(f, "  frames        {}{declared}", self.frames)?;
+        if let Some(d) = self.duration_s {
+            writeln!(f, "  duration      {d:.3} s")?;
+        }
+        if let Some(u) = &self.declared_unit {
+            writeln!(f, "  units         {u}")?;
+        }
+        for s in &self.skeletons {
+            writeln!(
+                f,
+                "  skeleton      {} ({} bones: {})",
+                s.name,
+                s.bones.len(),
+                s.bones.join(" ")
+            )?;
+        }
+        if !self.rigid_bodies.is_empty() {
+            writeln!(f, "  rigid bodies  {}", self.rigid_bodies.join(", "))?;
+        }
+        writeln!(
+            f,
+            "  markers       {} labelled, {} unlabeled, {} bone markers, {} rigid-body markers, {} quality columns",
+            self.markers.len(),
+            self.unlabeled_markers,
+            self.bone_markers,
+            self.rigid_body_markers,
+            self.quality_columns
+        )?;
+        if !self.angle_columns.is_empty() {
+            writeln!(f, "  angles        {}", self.angle_columns.join(", "))?;
+        }
+        for m in &self.markers {
+            writeln!(f, "    {:<24} {:6.1}% present", m.label, 100.0 * m.coverage)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,574 @@
+//! Marker and take quality control with the thresholds of study.toml (`[qc]`,
+//! `release.required_markers`). Every finding says its severity, the check, the marker and
+//! frame range it concerns, the measured value and the threshold it broke.
+
+use crate::study::Study;
+use crate::take::{is_present, MarkerKind, MarkerTrack, Take};
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Severity {
+    Error,
+    Warning,
+}
+
+impl Severity {
+    pub fn name(self) -> &'static str {
+        match self {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Finding {
+    pub severity: Severity,
+    /// Machine-readable check name (`gap`, `coverage`, `swap`, …; docs/qc.md).
+    pub check: &'static str,
+    pub marker: Option<String>,
+    pub first_frame: Option<i64>,
+    pub last_frame: Option<i64>,
+    pub value: f64,
+    pub threshold: f64,
+    pub unit: &'static str,
+    pub message: String,
+}
+
+/// Per labelled marker: how much of the take it covers and where it is missing.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MarkerCoverage {
+    pub label: String,
+    pub coverage: f64,
+    /// Runs of missing frames, as (first, last) frame numbers.
+    #[serde(skip_serializing)]
+    pub gaps: Vec<(i64, i64)>,
+    pub gap_count: usize,
+    pub longest_gap_frames: usize,
+    pub longest_gap_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TakeQc {
+    pub markers: Vec<MarkerCoverage>,
+    pub findings: Vec<Finding>,
+}
+
+impl TakeQc {
+    pub fn errors(&self) -> usize {
+        self.findings
+            .iter()
+            .filter(|f| f.severity == Severity::Error)
+            .count()
+    }
+
+    pub fn warnings(&self) -> usize {
+        self.findings.len() - self.errors()
+    }
+}
+
+/// A finding under construction.
+fn finding(
+    severity: Severity,
+    check: &'static str,
+    value: f64,
+    threshold: f64,
+    unit: &'static str,
+    message: String,
+) -> Finding {
+    Finding {
+        severity,
+        check,
+        marker: None,
+        first_frame: None,
+        last_frame: None,
+        value,
+        threshold,
+        unit,
+        message,
+    }
+}
+
+impl Finding {
+    fn on(mut self, marker: &str) -> Finding {
+        self.marker = Some(marker.to_string());
+        self
+    }
+
+    fn frames(mut self, first: i64, last: i64) -> Finding {
+        self.first_frame = Some(first);
+        self.last_frame = Some(last);
+        self
+    }
+}
+
+pub fn check_take(take: &Take, study: &Study) -> TakeQc {
+    let mut findings = Vec::new();
+    check_frames(take, study, &mut findings);
+    let markers = check_markers(take, study, &mut findings);
+    check_segments(take, study, &mut findings);
+    check_velocity(take, study, &mut findings);
+    check_units(take, study, &mut findings);
+    check_quaternions(take, study, &mut findings);
+    findings.sort_by_key(|f| (f.severity, f.first_frame));
+    TakeQc { markers, findings }
+}
+
+fn check_frames(take: &Take, study: &Study, out: &mut Vec<Finding>) {
+    let frames = &take.frames;
+    if let Some(declared) = take.declared_frames {
+        if declared != frames.len() as u64 {
+            out.push(finding(
+                Severity::Warning,
+                "frame_count",
+                frames.len() as f64,
+                declared as f64,
+                "frames",
+                format!(
+                    "the file declares {declared} exported frames but has {} rows; rows are used",
+                    frames.len()
+                ),
+            ));
+        }
+    }
+    let mut steps = Vec::new();
+    for (i, w) in frames.windows(2).enumerate() {
+        let (a, b) = (w[0], w[1]);
+        let time_step = take.times[i + 1] - take.times[i];
+        if b == a {
+            out.push(
+                finding(
+                    Severity::Error,
+                    "duplicate_frame",
+                    b as f64,
+                    0.0,
+                    "frame",
+                    format!("frame {b} appears twice"),
+                )
+                .frames(b, b),
+            );
+        } else if b < a {
+            out.push(
+                finding(
+                    Severity::Error,
+                    "frame_order",
+                    b as f64,
+                    a as f64,
+                    "frame",
+                    format!("frame {b} follows frame {a}"),
+                )
+                .frames(a, b),
+            );
+        } else if b > a + 1 {
+            let missing = b - a - 1;
+            out.push(
+                finding(
+                    Severity::Warning,
+                    "dropped_frames",
+                    missing as f64,
+                    0.0,
+                    "frames",
+                    format!("{missing} frame(s) missing between {a} and {b}"),
+                )
+                .frames(a + 1, b - 1),
+            );
+        }
+        if time_step <= 0.0 {
+            out.push(
+                finding(
+                    Severity::Error,
+                    "time_order",
+                    time_step,
+                    0.0,
+                    "s",
+                    format!("time does not increase at frame {b}"),
+                )
+                .frames(b, b),
+            );
+        } else if b > a {
+            steps.push(time_step / (b - a) as f64);
+        }
+    }
+    if let Some(step) = median(&mut steps) {
+        let measured = 1.0 / step;
+        let relative = (measured - take.rate_hz).abs() / take.rate_hz;
+        if relative > study.qc.frame_rate_tolerance {
+            out.push(finding(
+                Severity::Warning,
+                "rate_mismatch",
+                measured,
+                take.rate_hz,
+                "Hz",
+                format!(
+                    "frame times give {measured:.3} Hz; the file declares {} Hz",
+                    take.rate_hz
+                ),
+            ));
+        }
+    }
+}
+
+fn median(values: &mut [f64]) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    values.sort_by(f64::total_cmp);
+    Some(values[values.len() / 2])
+}
+
+fn gaps_of(take: &Take, m: &MarkerTrack) -> Vec<(usize, usize)> {
+    let mut gaps = Vec::new();
+    let mut start = None;
+    for (i, p) in m.position.iter().enumerate() {
+        match (is_present(p), start) {
+            (false, None) => start = Some(i),
+            (true, Some(s)) => {
+                gaps.push((s, i - 1));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = start {
+        gaps.push((s, take.frames.len() - 1));
+    }
+    gaps
+}
+
+fn check_markers(take: &Take, study: &Study, out: &mut Vec<Finding>) -> Vec<MarkerCoverage> {
+    let qc = &study.qc;
+    let required = &study.release.required_markers;
+    for label in required {
+        if take.labeled_marker(label).is_none() {
+            out.push(
+                finding(
+                    Severity::Error,
+                    "required_marker",
+                    0.0,
+                    1.0,
+                    "markers",
+                    format!("required marker `{label}` is not in the take"),
+                )
+                .on(label),
+            );
+        }
+    }
+    let seconds = |frames: usize| frames as f64 / take.rate_hz;
+    take.markers
+        .iter()
+        .filter(|m| m.kind == MarkerKind::Labeled)
+        .map(|m| {
+            let is_required = required.contains(&m.label);
+            let coverage = m.coverage();
+            if coverage < qc.min_marker_coverage {
+                let severity = if is_required { Severity::Error } else { Severity::Warning };
+                out.push(
+                    finding(
+                        severity,
+                        "coverage",
+                        coverage,
+                        qc.min_marker_coverage,
+                        "fraction",
+                        format!("marker `{}` is present in {:.1}% of frames", m.label, 100.0 * coverage),
+                    )
+                    .on(&m.label),
+                );
+            }
+            let gaps = gaps_of(take, m);
+            let longest = gaps.iter().copied().max_by_key(|(a, b)| b - a);
+            let longest_frames = longest.map_or(0, |(a, b)| b - a + 1);
+            if let Some((a, b)) = longest {
+                let length = seconds(longest_frames);
+                let severity = if is_required && length > qc.max_gap_error_s {
+                    Some((Severity::Error, qc.max_gap_error_s))
+                } else if length > qc.max_gap_warning_s {
+                    Some((Severity::Warning, qc.max_gap_warning_s))
+                } else {
+                    None
+                };
+                if let Some((severity, threshold)) = severity {
+                    out.push(
+                        finding(
+                            severity,
+                            "gap",
+                            length,
+                            threshold,
+                            "s",
+                            format!("marker `{}` is missing for {length:.2} s ({longest_frames} frames)", m.label),
+                        )
+                        .on(&m.label)
+                        .frames(take.frames[a], take.frames[b]),
+                    );
+                }
+            }
+            MarkerCoverage {
+                label: m.label.clone(),
+                coverage,
+                gaps: gaps.iter().map(|&(a, b)| (take.frames[a], take.frames[b])).collect(),
+                gap_count: gaps.len(),
+                longest_gap_frames: longest_frames,
+                longest_gap_s: seconds(longest_frames),
+            }
+        })
+        .collect()
+}
+
+fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Pairs of labelled markers that ride on one bone.
+fn segment_pairs<'a>(take: &'a Take, study: &Study) -> Vec<(&'a MarkerTrack, &'a MarkerTrack)> {
+    let mut pairs = Vec::new();
+    for labels in study.markers.segments.values() {
+        let on: Vec<&MarkerTrack> = labels
+            .iter()
+            .filter_map(|l| take.labeled_marker(l))
+            .collect();
+        for (i, a) in on.iter().enumerate() {
+            for b in &on[i + 1..] {
+                pairs.push((*a, *b));
+            }
+        }
+    }
+    pairs
+}
+
+/// Runs of consecutive indices where `flag` holds, as (first, last).
+fn runs(flags: impl Iterator<Item = bool>) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut start = None;
+    let mut last = 0;
+    for (i, f) in flags.enumerate() {
+        last = i;
+        match (f, start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                out.push((s, i - 1));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = start {
+        out.push((s, last));
+    }
+    out
+}
+
+/// Intra-segment distances (slippage) and label exchanges (swaps) for each pair of markers
+/// on one bone.
+fn check_segments(take: &Take, study: &Study, out: &mut Vec<Finding>) {
+    let limit = study.qc.slippage_mm;
+    for (a, b) in segment_pairs(take, study) {
+        let pair = format!("{}|{}", a.label, b.label);
+        let d: Vec<f64> = a
+            .position
+            .iter()
+            .zip(&b.position)
+            .map(|(p, q)| {
+                if is_present(p) && is_present(q) {
+                    distance(p, q)
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect();
+        let mut present: Vec<f64> = d.iter().copied().filter(|x| !x.is_nan()).collect();
+        let Some(reference) = median(&mut present) else {
+            continue;
+        };
+        for (s, e) in runs(d.iter().map(|x| (x - reference).abs() > limit)) {
+            let worst = d[s..=e]
+                .iter()
+                .map(|x| (x - reference).abs())
+                .fold(0.0, f64::max);
+            out.push(
+                finding(
+                    Severity::Warning,
+                    "slippage",
+                    worst,
+                    limit,
+                    "mm",
+                    format!(
+                        "distance {pair} departs {worst:.1} mm from its median {reference:.1} mm"
+                    ),
+                )
+                .on(&pair)
+                .frames(take.frames[s], take.frames[e]),
+            );
+        }
+        for (s, e) in exchanges(a, b) {
+            let (first, last) = (take.frames[s], take.frames[e]);
+            out.push(
+                finding(
+                    Severity::Warning,
+                    "swap",
+                    (e - s + 1) as f64,
+                    0.0,
+                    "frames",
+                    format!("markers {pair} exchange labels from frame {first} to {last}"),
+                )
+                .on(&pair)
+                .frames(first, last),
+            );
+        }
+    }
+}
+
+/// Frame-index ranges during which two markers carry each other's labels: each exchange
+/// is a frame where crossing the labels explains the motion far better than keeping them.
+fn exchanges(a: &MarkerTrack, b: &MarkerTrack) -> Vec<(usize, usize)> {
+    let mut events = Vec::new();
+    for i in 1..a.position.len() {
+        let (a0, a1, b0, b1) = (
+            &a.position[i - 1],
+            &a.position[i],
+            &b.position[i - 1],
+            &b.position[i],
+        );
+        if ![a0, a1, b0, b1].iter().all(|p| is_present(p)) {
+            continue;
+        }
+        let straight = distance(a0, a1) + distance(b0, b1);
+        let crossed = distance(a0, b1) + distance(b0, a1);
+        if straight > 20.0 && crossed < 0.25 * straight {
+            events.push(i);
+        }
+    }
+    let end = a.position.len() - 1;
+    events
+        .chunks(2)
+        .map(|c| (c[0], c.get(1).map_or(end, |&e| e - 1)))
+        .collect()
+}
+
+fn check_velocity(take: &Take, study: &Study, out: &mut Vec<Finding>) {
+    let limit = study.qc.swap_velocity_mm_s;
+    for m in take
+        .markers
+        .iter()
+        .filter(|m| m.kind == MarkerKind::Labeled)
+    {
+        let mut spikes = Vec::new();
+        for i in 1..m.position.len() {
+            let (p, q) = (&m.position[i - 1], &m.position[i]);
+            let dt = take.times[i] - take.times[i - 1];
+            if is_present(p) && is_present(q) && dt > 0.0 {
+                let speed = distance(p, q) / dt;
+                if speed > limit {
+                    spikes.push((i, speed));
+                }
+            }
+        }
+        if let Some(&(first, _)) = spikes.first() {
+            let last = spikes.last().unwrap().0;
+            let fastest = spikes.iter().map(|s| s.1).fold(0.0, f64::max);
+            out.push(
+                finding(
+                    Severity::Warning,
+                    "velocity_spike",
+                    fastest,
+                    limit,
+                    "mm/s",
+                    format!("marker `{}` jumps faster than {limit} mm/s in {} frame(s), up to {fastest:.0} mm/s", m.label, spikes.len()),
+                )
+                .on(&m.label)
+                .frames(take.frames[first], take.frames[last]),
+            );
+        }
+    }
+}
+
+/// Upper-arm length from the humerus and forearm bone origins, or from the shoulder and
+/// elbow markers: it tells whether the declared length unit is believable.
+fn check_units(take: &Take, study: &Study, out: &mut Vec<Finding>) {
+    let a = &study.kinematics.alignment;
+    let side = if a.humerus.bone.side() == Some(schema::Side::Left) {
+        'L'
+    } else {
+        'R'
+    };
+    let bone_pair = take.skeletons().into_iter().find_map(|asset| {
+        Some((
+            take.bone(asset, a.humerus.bone.motive_name())?,
+            take.bone(asset, a.forearm.bone.motive_name())?,
+        ))
+    });
+    let (mut lengths, source): (Vec<f64>, &str) = if let Some((upper, fore)) = bone_pair {
+        (
+            upper
+                .position
+                .iter()
+                .zip(&fore.position)
+                .map(|(p, q)| distance(p, q))
+                .collect(),
+            "bones",
+        )
+    } else {
+        let (sho, elb) = (
+            take.labeled_marker(&format!("{side}SHO")),
+            take.labeled_marker(&format!("{side}ELB")),
+        );
+        let (Some(sho), Some(elb)) = (sho, elb) else {
+            return;
+        };
+        (
+            sho.position
+                .iter()
+                .zip(&elb.position)
+                .map(|(p, q)| distance(p, q))
+                .collect(),
+            "markers",
+        )
+    };
+    lengths.retain(|x| !x.is_nan());
+    let Some(length) = median(&mut lengths) else {
+        return;
+    };
+    let [lo, hi] = study.qc.upper_arm_length_mm;
+    if !(lo..=hi).contains(&length) {
+        let declared = take.declared_unit.name();
+        let shown = length / take.declared_unit.to_mm();
+        out.push(finding(
+            Severity::Error,
+            "unit_sanity",
+            length,
+            if length < lo { lo } else { hi },
+            "mm",
+            format!(
+                "the upper arm ({source}) measures {shown:.4} {declared}, i.e. {length:.1} mm, outside [{lo}, {hi}] mm: \
+                 are the Length Units right?"
+            ),
+        ));
+    }
+}
+
+fn check_quaternions(take: &Take, study: &Study, out: &mut Vec<Finding>) {
+    let tolerance = study.qc.quaternion_norm_tolerance;
+    for track in take.bones.iter().chain(&take.rigid_bodies) {
+        let worst = track
+            .rotation
+            .iter()
+            .enumerate()
+            .filter(|(_, q)| is_present(q))
+            .map(|(i, q)| (i, (q.iter().map(|x| x * x).sum::<f64>().sqrt() - 1.0).abs()))
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((i, deviation)) = worst.filter(|w| w.1 > tolerance) {
+            let name = format!("{}:{}", track.asset, track.name);
+            out.push(
+                finding(
+                    Severity::Warning,
+                    "quaternion_norm",
+                    deviation,
+                    tolerance,
+                    "",
+                    format!("`{name}` has a quaternion whose norm is off 1 by {deviation:.2e}"),
+                )
+                .on(&name)
+                .frames(take.frames[i], take.frames[i]),
+            );
+        }
+    }
+}

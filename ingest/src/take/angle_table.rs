@@ -1,0 +1,147 @@
+//! Solved joint-angle tables (CSV): one column per DOF in degrees, named `<dof>_deg`, with
+//! optional `frame` and `time_s` columns; other columns (flags) are ignored. The DOF names
+//! say the convention: ISB (`plane_of_elevation_deg, elevation_deg, axial_rotation_deg,
+//! elbow_flexion_deg`) or keyvanian (`shoulder_rotation_deg, shoulder_abduction_deg,
+//! shoulder_flexion_deg, elbow_flexion_deg`), as in the learning-rom solved angles.
+
+use super::number::parse_cell;
+use crate::study::Convention;
+use crate::{IngestError, Location};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct AngleTable {
+    pub path: PathBuf,
+    pub convention: Convention,
+    /// Frame numbers, or row indices from 0 when the table has none.
+    pub frames: Vec<i64>,
+    pub times: Option<Vec<f64>>,
+    /// Degrees, in the convention's DOF order; NaN where a cell is empty.
+    pub values: Vec<[f64; 4]>,
+}
+
+pub const ISB_COLUMNS: [&str; 4] = [
+    "plane_of_elevation_deg",
+    "elevation_deg",
+    "axial_rotation_deg",
+    "elbow_flexion_deg",
+];
+pub const KEYVANIAN_COLUMNS: [&str; 4] = [
+    "shoulder_rotation_deg",
+    "shoulder_abduction_deg",
+    "shoulder_flexion_deg",
+    "elbow_flexion_deg",
+];
+
+pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .map_err(|e| IngestError::io(path, std::io::Error::other(e)))?;
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| IngestError::invalid(path, Location::Row(1), e.to_string()))?
+        .iter()
+        .map(str::to_owned)
+        .collect();
+    let find = |names: &[&str; 4]| -> Option<[usize; 4]> {
+        let idx: Vec<usize> = names
+            .iter()
+            .filter_map(|n| header.iter().position(|h| h == n))
+            .collect();
+        idx.try_into().ok()
+    };
+    let (convention, dof_cols) = find(&ISB_COLUMNS)
+        .map(|c| (Convention::Isb, c))
+        .or_else(|| find(&KEYVANIAN_COLUMNS).map(|c| (Convention::Keyvanian, c)))
+        .ok_or_else(|| {
+            IngestError::invalid(
+                path,
+                Location::Row(1),
+                format!(
+                    "not a solved-angle table: expected the columns {} or {}",
+                    ISB_COLUMNS.join(", "),
+                    KEYVANIAN_COLUMNS.join(", ")
+                ),
+            )
+        })?;
+    for (k, name) in header.iter().enumerate() {
+        if header[..k].contains(name) {
+            return Err(IngestError::invalid(
+                path,
+                Location::Cell {
+                    row: 1,
+                    column: name.clone(),
+                },
+                "column appears twice",
+            ));
+        }
+    }
+    let frame_col = header.iter().position(|h| h == "frame");
+    let time_col = header.iter().position(|h| h == "time_s");
+    let mut table = AngleTable {
+        path: path.to_path_buf(),
+        convention,
+        frames: Vec::new(),
+        times: time_col.map(|_| Vec::new()),
+        values: Vec::new(),
+    };
+    let mut record = csv::StringRecord::new();
+    loop {
+        match reader.read_record(&mut record) {
+            Ok(false) => break,
+            Ok(true) => {}
+            Err(e) => {
+                let row = e.position().map_or(0, |p| p.line());
+                return Err(IngestError::invalid(
+                    path,
+                    Location::Row(row),
+                    e.to_string(),
+                ));
+            }
+        }
+        let row = record.position().map_or(0, |p| p.line());
+        let cell = |j: usize| -> Result<Option<f64>, IngestError> {
+            parse_cell(record.get(j).unwrap_or("")).map_err(|rule| {
+                IngestError::invalid(
+                    path,
+                    Location::Cell {
+                        row,
+                        column: header[j].clone(),
+                    },
+                    rule,
+                )
+            })
+        };
+        let mut v = [f64::NAN; 4];
+        for (k, &j) in dof_cols.iter().enumerate() {
+            v[k] = cell(j)?.unwrap_or(f64::NAN);
+        }
+        let frame = match frame_col {
+            Some(j) => record.get(j).unwrap_or("").parse::<i64>().map_err(|_| {
+                IngestError::invalid(
+                    path,
+                    Location::Cell {
+                        row,
+                        column: "frame".into(),
+                    },
+                    "not a frame number (an integer)",
+                )
+            })?,
+            None => table.frames.len() as i64,
+        };
+        if let (Some(times), Some(j)) = (table.times.as_mut(), time_col) {
+            times.push(cell(j)?.unwrap_or(f64::NAN));
+        }
+        table.frames.push(frame);
+        table.values.push(v);
+    }
+    if table.values.is_empty() {
+        return Err(IngestError::invalid(
+            path,
+            Location::File,
+            "the table has a header but no rows",
+        ));
+    }
+    Ok(table)
+}

@@ -1,0 +1,207 @@
+//! TRC files (the OpenSim marker format Motive exports): tab-separated, a three-line
+//! preamble (`PathFileType`, setting names, setting values), a marker-name row, an axis
+//! row (`X1 Y1 Z1 …`), then one row per frame. Empty cells are occluded markers.
+
+use super::number::parse_cell;
+use super::{LengthUnit, MarkerKind, MarkerTrack, Take, TakeFormat};
+use crate::{IngestError, Location};
+use std::io::BufRead;
+use std::path::Path;
+
+pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
+    let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
+    let mut lines = std::io::BufReader::with_capacity(1 << 20, file)
+        .lines()
+        .enumerate();
+    let mut next = |what: &str| -> Result<(u64, String), IngestError> {
+        match lines.next() {
+            Some((i, Ok(line))) => Ok((i as u64 + 1, line.trim_end_matches('\r').to_string())),
+            Some((i, Err(e))) => Err(IngestError::invalid(
+                path,
+                Location::Line(i as u64 + 1),
+                format!("unreadable: {e}"),
+            )),
+            None => Err(IngestError::invalid(
+                path,
+                Location::File,
+                format!("the file ends before its {what}"),
+            )),
+        }
+    };
+    let (_, first) = next("PathFileType line")?;
+    if !first.starts_with("PathFileType") {
+        return Err(IngestError::invalid(
+            path,
+            Location::Line(1),
+            "not a TRC file: the first line must start `PathFileType`",
+        ));
+    }
+    let (_, keys) = next("settings names")?;
+    let (values_line, values) = next("settings values")?;
+    let settings: Vec<(&str, &str)> = keys
+        .split('\t')
+        .map(str::trim)
+        .zip(values.split('\t').map(str::trim))
+        .collect();
+    let setting = |key: &str| settings.iter().find(|(k, _)| *k == key).map(|(_, v)| *v);
+    let bad_setting = |key: &str, rule: String| {
+        IngestError::invalid(
+            path,
+            Location::Cell {
+                row: values_line,
+                column: key.into(),
+            },
+            rule,
+        )
+    };
+    let rate_hz: f64 = setting("DataRate")
+        .and_then(|r| r.parse().ok())
+        .filter(|r: &f64| r.is_finite() && *r > 0.0)
+        .ok_or_else(|| bad_setting("DataRate", "DataRate must be a positive number".into()))?;
+    let unit_text = setting("Units").unwrap_or("");
+    let unit = LengthUnit::parse(unit_text).ok_or_else(|| {
+        bad_setting(
+            "Units",
+            format!("Units `{unit_text}` is not one of mm, cm, m"),
+        )
+    })?;
+    let declared_frames = setting("NumFrames").and_then(|n| n.parse().ok());
+
+    let (names_line, names) = next("marker-name row")?;
+    let names: Vec<&str> = names.split('\t').map(str::trim).collect();
+    if names.len() < 2 || names[0] != "Frame#" {
+        return Err(IngestError::invalid(
+            path,
+            Location::Line(names_line),
+            "the marker-name row must start `Frame#\\tTime`",
+        ));
+    }
+    let labels: Vec<String> = names[2..]
+        .iter()
+        .filter(|n| !n.is_empty())
+        .map(|n| n.to_string())
+        .collect();
+    for (k, label) in labels.iter().enumerate() {
+        if labels[..k].contains(label) {
+            return Err(IngestError::invalid(
+                path,
+                Location::Line(names_line),
+                format!("marker `{label}` appears twice"),
+            ));
+        }
+    }
+    let (axes_line, axes) = next("axis row")?;
+    let expected: Vec<String> = (1..=labels.len())
+        .flat_map(|i| ["X", "Y", "Z"].map(|a| format!("{a}{i}")))
+        .collect();
+    let axes: Vec<&str> = axes
+        .split('\t')
+        .map(str::trim)
+        .filter(|a| !a.is_empty())
+        .collect();
+    if axes != expected {
+        return Err(IngestError::invalid(
+            path,
+            Location::Line(axes_line),
+            format!(
+                "the axis row must read X1 Y1 Z1 … Z{} for {} markers",
+                labels.len(),
+                labels.len()
+            ),
+        ));
+    }
+    let mut take = Take {
+        path: path.to_path_buf(),
+        format: TakeFormat::Trc,
+        rate_hz,
+        declared_frames,
+        declared_unit: unit,
+        start_time: None,
+        frames: Vec::new(),
+        times: Vec::new(),
+        bones: Vec::new(),
+        rigid_bodies: Vec::new(),
+        markers: labels
+            .into_iter()
+            .map(|label| MarkerTrack {
+                asset: None,
+                label,
+                kind: MarkerKind::Labeled,
+                position: Vec::new(),
+            })
+            .collect(),
+        quality_columns: 0,
+    };
+    let scale = unit.to_mm();
+    let width = 2 + 3 * take.markers.len();
+    let marker_labels: Vec<String> = take.markers.iter().map(|m| m.label.clone()).collect();
+    loop {
+        let (line_no, line) = match next("data") {
+            Ok(l) => l,
+            Err(_) if !take.frames.is_empty() => break,
+            Err(e) => return Err(e),
+        };
+        if line.trim().is_empty() {
+            continue;
+        }
+        let cells: Vec<&str> = line.split('\t').map(str::trim).collect();
+        if cells.len() < width {
+            return Err(IngestError::invalid(
+                path,
+                Location::Line(line_no),
+                format!(
+                    "the row has {} cells, {width} expected (truncated row?)",
+                    cells.len()
+                ),
+            ));
+        }
+        let cell_err = |j: usize, rule: String| {
+            let column = match j {
+                0 => "Frame#".to_string(),
+                1 => "Time".to_string(),
+                _ => format!(
+                    "{} {}",
+                    marker_labels[(j - 2) / 3],
+                    ["X", "Y", "Z"][(j - 2) % 3]
+                ),
+            };
+            IngestError::invalid(
+                path,
+                Location::Cell {
+                    row: line_no,
+                    column,
+                },
+                rule,
+            )
+        };
+        let frame = cells[0]
+            .parse::<i64>()
+            .map_err(|_| cell_err(0, format!("`{}` is not a frame number", cells[0])))?;
+        let time = parse_cell(cells[1])
+            .map_err(|r| cell_err(1, r))?
+            .ok_or_else(|| cell_err(1, "the time is empty".into()))?;
+        take.frames.push(frame);
+        take.times.push(time);
+        for (m, marker) in take.markers.iter_mut().enumerate() {
+            let mut p = [f64::NAN; 3];
+            let mut present = 0;
+            for (k, v) in p.iter_mut().enumerate() {
+                let j = 2 + 3 * m + k;
+                if let Some(x) = parse_cell(cells[j]).map_err(|r| cell_err(j, r))? {
+                    *v = x * scale;
+                    present += 1;
+                }
+            }
+            if present != 0 && present != 3 {
+                return Err(cell_err(
+                    2 + 3 * m,
+                    format!("{present} of 3 coordinates filled; all or none must be"),
+                ));
+            }
+            marker
+                .position
+                .push(if present == 3 { p } else { [f64::NAN; 3] });
+        }
+    }
+    Ok(take)
+}

@@ -1,0 +1,192 @@
+//! `datagrace validate`: a whole raw study checked at once — the consistency of its
+//! tables and, for every usable session, that the take reads, its marker QC, and how many
+//! of its frames give usable angles. Problems are collected, not stopped at.
+
+use crate::angles::take_angles;
+use crate::qc::{check_take, Finding, Severity};
+use crate::take::{read_recording, Recording};
+use crate::{IngestError, RawStudy};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::fmt;
+use std::path::Path;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ValidationReport {
+    pub study: String,
+    pub participants: usize,
+    pub sessions: usize,
+    pub usable_sessions: usize,
+    /// Problems between study.toml, participants.csv, sessions.csv and the files on disk.
+    pub consistency_errors: Vec<String>,
+    pub takes: Vec<TakeReport>,
+    pub errors: usize,
+    pub warnings: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct TakeReport {
+    pub take_file: String,
+    pub participant_id: String,
+    pub condition_id: String,
+    /// Why the take could not be read or its angles computed.
+    pub read_error: Option<String>,
+    pub frames: usize,
+    pub labeled_markers: usize,
+    pub gaps: usize,
+    pub findings: Vec<Finding>,
+    pub errors: usize,
+    pub warnings: usize,
+    pub angles: Option<AngleCounts>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct AngleCounts {
+    pub usable: usize,
+    pub missing: usize,
+    pub gimbal_lock: usize,
+    pub implausible: usize,
+}
+
+impl ValidationReport {
+    pub fn passed(&self) -> bool {
+        self.errors == 0
+    }
+}
+
+pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
+    let raw = RawStudy::open(dir)?;
+    let consistency_errors: Vec<String> =
+        raw.consistency().iter().map(ToString::to_string).collect();
+    let sessions: Vec<_> = raw
+        .usable_sessions()
+        .filter(|s| !s.take_file.is_empty())
+        .collect();
+    let takes: Vec<TakeReport> = sessions
+        .par_iter()
+        .map(|s| {
+            let mut report = check_one(&raw, &dir.join(&s.take_file));
+            report.take_file = s.take_file.clone();
+            report.participant_id = s.participant_id.0.clone();
+            report.condition_id = s.condition_id.0.clone();
+            report
+        })
+        .collect();
+    let take_errors: usize = takes
+        .iter()
+        .map(|t| t.errors + usize::from(t.read_error.is_some()))
+        .sum();
+    Ok(ValidationReport {
+        study: raw.study.study.name.clone(),
+        participants: raw.participants.len(),
+        sessions: raw.sessions.len(),
+        usable_sessions: raw.usable_sessions().count(),
+        errors: consistency_errors.len() + take_errors,
+        warnings: takes.iter().map(|t| t.warnings).sum(),
+        consistency_errors,
+        takes,
+    })
+}
+
+fn check_one(raw: &RawStudy, path: &Path) -> TakeReport {
+    let mut report = TakeReport {
+        take_file: String::new(),
+        participant_id: String::new(),
+        condition_id: String::new(),
+        read_error: None,
+        frames: 0,
+        labeled_markers: 0,
+        gaps: 0,
+        findings: vec![],
+        errors: 0,
+        warnings: 0,
+        angles: None,
+    };
+    let take = match read_recording(path) {
+        Ok(Recording::Take(take)) => take,
+        Ok(Recording::Angles(table)) => {
+            report.frames = table.values.len();
+            return report;
+        }
+        Err(e) => {
+            report.read_error = Some(e.to_string());
+            return report;
+        }
+    };
+    let qc = check_take(&take, &raw.study);
+    report.frames = take.frame_count();
+    report.labeled_markers = qc.markers.len();
+    report.gaps = qc.markers.iter().map(|m| m.gap_count).sum();
+    report.errors = qc.errors();
+    report.warnings = qc.warnings();
+    report.findings = qc.findings;
+    match take_angles(&take, &raw.study, raw.study.kinematics.convention) {
+        Ok(series) => {
+            report.angles = Some(AngleCounts {
+                usable: series.usable_frames(),
+                missing: series.count(|f| f.missing),
+                gimbal_lock: series.count(|f| f.gimbal_lock),
+                implausible: series.count(|f| f.implausible),
+            })
+        }
+        Err(e) => report.read_error = Some(e.to_string()),
+    }
+    report
+}
+
+impl fmt::Display for ValidationReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "{}: {} participants, {} sessions ({} usable)",
+            self.study, self.participants, self.sessions, self.usable_sessions
+        )?;
+        for e in &self.consistency_errors {
+            writeln!(f, "error: {e}")?;
+        }
+        writeln!(
+            f,
+            "{:<22} {:>7} {:>7} {:>5} {:>6} {:>8} {:>8}  worst finding",
+            "take", "frames", "markers", "gaps", "errors", "warnings", "usable%"
+        )?;
+        for t in &self.takes {
+            let usable = t
+                .angles
+                .map(|a| format!("{:.1}", 100.0 * a.usable as f64 / t.frames.max(1) as f64))
+                .unwrap_or_else(|| "-".into());
+            let worst = t
+                .read_error
+                .clone()
+                .or_else(|| {
+                    t.findings
+                        .first()
+                        .map(|x| format!("{} {}: {}", x.severity.name(), x.check, x.message))
+                })
+                .unwrap_or_default();
+            let name = Path::new(&t.take_file)
+                .file_name()
+                .map_or(t.take_file.clone(), |n| n.to_string_lossy().into_owned());
+            writeln!(
+                f,
+                "{name:<22} {:>7} {:>7} {:>5} {:>6} {:>8} {usable:>8}  {worst}",
+                t.frames,
+                t.labeled_markers,
+                t.gaps,
+                t.errors + usize::from(t.read_error.is_some()),
+                t.warnings
+            )?;
+        }
+        for t in self.takes.iter().filter(|t| t.errors > 0) {
+            for x in t.findings.iter().filter(|x| x.severity == Severity::Error) {
+                writeln!(f, "error: {}: {}", t.take_file, x.message)?;
+            }
+        }
+        write!(
+            f,
+            "{}: {} errors, {} warnings",
+            if self.passed() { "passed" } else { "failed" },
+            self.errors,
+            self.warnings
+        )
+    }
+}

@@ -1,0 +1,244 @@
+//! Conformance over the real-world corpus (../shared/corpus, recorded by others with real
+//! OptiTrack systems): every file reads, and what it holds is what its README says.
+
+use ingest::angles::take_angles;
+use ingest::inspect::summarize;
+use ingest::study::{Convention, Study};
+use ingest::take::{read_recording, LengthUnit, MarkerKind, Recording, Take, TakeFormat};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use std::path::{Path, PathBuf};
+
+fn corpus() -> PathBuf {
+    let dir = std::env::var_os("DATAGRACE_CORPUS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/corpus"));
+    assert!(
+        dir.is_dir(),
+        "corpus folder {} is missing; set DATAGRACE_CORPUS",
+        dir.display()
+    );
+    dir
+}
+
+fn take(name: &str) -> Take {
+    match read_recording(&corpus().join(name)).unwrap() {
+        Recording::Take(t) => t,
+        other => panic!("{name} read as {other:?}"),
+    }
+}
+
+fn study() -> Study {
+    Study::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../datasets/recipes/datagrace/study.toml"
+    )))
+    .unwrap()
+}
+
+#[test]
+fn every_corpus_file_inspects() {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(corpus())
+        .unwrap()
+        .chain(std::fs::read_dir(corpus().join("solved-angles")).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("csv" | "trc")))
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 8, "{files:?}");
+    for path in files {
+        let rec = read_recording(&path).unwrap_or_else(|e| panic!("{e}"));
+        let summary = summarize(&rec);
+        assert!(
+            summary.frames > 200,
+            "{}: {} frames",
+            path.display(),
+            summary.frames
+        );
+    }
+}
+
+#[test]
+fn motive_124_skeleton_reads_with_its_bones_and_markers() {
+    let t = take("motive124_skeleton_full.csv");
+    assert_eq!(
+        t.format,
+        TakeFormat::MotiveCsv {
+            version: "1.24".into()
+        }
+    );
+    assert_eq!(
+        (t.frame_count(), t.rate_hz, t.declared_unit),
+        (633, 120.0, LengthUnit::Millimeters)
+    );
+    assert_eq!(t.skeletons(), ["Skeleton 001"]);
+    assert_eq!(t.bones.len(), 51);
+    let count = |k| t.markers.iter().filter(|m| m.kind == k).count();
+    assert_eq!(
+        (count(MarkerKind::BoneMarker), count(MarkerKind::Labeled)),
+        (41, 41)
+    );
+    assert_eq!(t.frames[632], 632);
+    assert!((t.times[1] - 1.0 / 120.0).abs() < 1e-6);
+}
+
+#[test]
+fn in_the_real_take_the_right_elbow_lies_on_the_upper_arm_minus_x_axis() {
+    let t = take("motive124_skeleton_full.csv");
+    let (uarm, farm) = (
+        t.bone("Skeleton 001", "RUArm").unwrap(),
+        t.bone("Skeleton 001", "RFArm").unwrap(),
+    );
+    for i in 0..t.frame_count() {
+        let [x, y, z, w] = uarm.rotation[i];
+        let q = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
+        let local =
+            q.inverse() * (Vector3::from(farm.position[i]) - Vector3::from(uarm.position[i]));
+        assert!(
+            (local - Vector3::new(-356.0, 0.0, 0.0)).norm() < 0.5,
+            "frame {i}: {local}"
+        );
+    }
+}
+
+#[test]
+fn the_real_skeleton_gives_right_arm_angles_in_physiological_ranges() {
+    let series = take_angles(
+        &take("motive124_skeleton_full.csv"),
+        &study(),
+        Convention::Isb,
+    )
+    .unwrap();
+    assert_eq!(series.usable_frames(), 633);
+    let range = |k: usize| {
+        let v: Vec<f64> = series.values.iter().map(|v| v[k]).collect();
+        (
+            v.iter().copied().fold(f64::MAX, f64::min),
+            v.iter().copied().fold(f64::MIN, f64::max),
+        )
+    };
+    // The subject raises the arm and bends the elbow: a real, moderate range of motion.
+    let (e_lo, e_hi) = range(1);
+    assert!(
+        e_lo > 10.0 && e_hi < 150.0 && e_hi - e_lo > 50.0,
+        "elevation {e_lo}..{e_hi}"
+    );
+    let (f_lo, f_hi) = range(3);
+    assert!(
+        f_lo >= 0.0 && f_hi < 150.0 && f_hi - f_lo > 50.0,
+        "elbow {f_lo}..{f_hi}"
+    );
+    let (ar_lo, ar_hi) = range(2);
+    assert!(
+        ar_lo > -90.0 && ar_hi < 90.0,
+        "axial rotation {ar_lo}..{ar_hi}"
+    );
+}
+
+#[test]
+fn takes_without_a_skeleton_refuse_angles_clearly() {
+    for name in ["motive121_rigidbody.csv", "motive123_unlabeled_360hz.csv"] {
+        let err = take_angles(&take(name), &study(), Convention::Isb)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains(name) && err.contains("no skeleton bones"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn motive_121_rigid_body_take_reads_its_old_layout_in_millimetres() {
+    let t = take("motive121_rigidbody.csv");
+    assert_eq!(
+        t.format,
+        TakeFormat::MotiveCsv {
+            version: "1.21".into()
+        }
+    );
+    assert_eq!(
+        (t.frame_count(), t.declared_unit),
+        (250, LengthUnit::Meters)
+    );
+    assert_eq!(t.rigid_bodies.len(), 1);
+    assert_eq!(
+        t.quality_columns, 4,
+        "Error Per Marker and three Marker Quality columns"
+    );
+    // 0.060002 m in the file's first data row.
+    assert!((t.rigid_bodies[0].position[0][0] - 60.002).abs() < 1e-9);
+    let count = |k| t.markers.iter().filter(|m| m.kind == k).count();
+    assert_eq!(
+        (
+            count(MarkerKind::Unlabeled),
+            count(MarkerKind::RigidBodyMarker),
+            count(MarkerKind::Labeled)
+        ),
+        (6, 3, 3)
+    );
+}
+
+#[test]
+fn motive_123_unlabeled_take_reads_at_360_hz_with_its_blank_cells() {
+    let t = take("motive123_unlabeled_360hz.csv");
+    assert_eq!((t.frame_count(), t.rate_hz), (1353, 360.0));
+    assert_eq!(t.markers.len(), 18);
+    assert!(t.markers.iter().all(|m| m.kind == MarkerKind::Unlabeled));
+    assert!(
+        t.markers.iter().any(|m| m.coverage() < 1.0),
+        "some unlabeled markers come and go"
+    );
+    assert_eq!(t.start_time.as_deref(), Some("2023-11-28 10.27.58.765 DU."));
+}
+
+#[test]
+fn trc_gives_9_markers_by_830_frames_at_240_hz() {
+    let t = take("trc_rightarm_240hz_1.trc");
+    assert_eq!(t.format, TakeFormat::Trc);
+    assert_eq!(
+        (t.markers.len(), t.frame_count(), t.rate_hz),
+        (9, 830, 240.0)
+    );
+    let labels: Vec<&str> = t.markers.iter().map(|m| m.label.as_str()).collect();
+    assert_eq!(
+        labels,
+        ["C7", "CLAV", "RELB", "RFIN", "RFRM", "RSHO", "RUPA", "RWRA", "RWRB"]
+    );
+    assert!((t.markers[0].position[0][1] - 1542.2).abs() < 1e-9);
+}
+
+#[test]
+fn solved_angle_tables_read_as_keyvanian_angles() {
+    for name in [
+        "ROM_Subject0_healthyR_Active.csv",
+        "ROM_Subject1_impairedR_Active.csv",
+    ] {
+        let Recording::Angles(table) =
+            read_recording(&corpus().join("solved-angles").join(name)).unwrap()
+        else {
+            panic!("{name} is an angle table");
+        };
+        assert_eq!(table.convention, Convention::Keyvanian);
+        assert!(table.values.len() >= 17_841);
+        assert!(table.values.iter().all(|v| v.iter().all(|x| x.is_finite())));
+    }
+}
+
+#[test]
+fn qc_of_the_real_trc_finds_the_conventional_upper_markers_it_has() {
+    let t = take("trc_rightarm_240hz_1.trc");
+    let qc = ingest::qc::check_take(&t, &study());
+    // The TRC holds 9 of the 11 required markers: T10 and STRN are missing.
+    let missing: Vec<_> = qc
+        .findings
+        .iter()
+        .filter(|f| f.check == "required_marker")
+        .map(|f| f.marker.clone().unwrap())
+        .collect();
+    assert_eq!(missing, ["T10", "STRN"]);
+    assert!(
+        qc.findings.iter().all(|f| f.check != "unit_sanity"),
+        "{:?}",
+        qc.findings
+    );
+}

@@ -3,10 +3,10 @@
 //! takes really encode. The same seed gives the same bytes.
 
 use datasets::synth::{synthesize, SynthOptions, SynthSummary};
-use ingest::kinematics::{elbow_flexion, ShoulderAngles};
-use ingest::study::Study;
+use ingest::angles::take_angles;
+use ingest::study::{Convention, Study};
+use ingest::take::read_motive_csv;
 use ingest::RawStudy;
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -65,6 +65,7 @@ fn defaults_give_the_datagrace_cohort() {
     assert_eq!(summary.excluded, 1);
     assert_eq!(summary.takes, 43);
     let raw = RawStudy::open(&summary.out).unwrap();
+    assert!(raw.consistency().is_empty());
     assert_eq!(raw.usable_sessions().count(), 43);
     for s in raw.usable_sessions() {
         assert!(summary.out.join(&s.take_file).is_file());
@@ -269,70 +270,41 @@ fn take_header_rows_have_the_structure_of_a_real_motive_124_export() {
     }
 }
 
-struct BoneColumns {
-    rotation: [usize; 4],
-    position: [usize; 3],
-}
-
-fn bone_columns(rows: &[csv::StringRecord], bone: &str) -> BoneColumns {
-    let find = |component: &str, axis: &str| {
-        (0..rows[1].len())
-            .find(|&j| {
-                &rows[1][j] == "Bone"
-                    && rows[2][j].ends_with(&format!(":{bone}"))
-                    && &rows[4][j] == component
-                    && &rows[5][j] == axis
-            })
-            .unwrap()
-    };
-    BoneColumns {
-        rotation: ["X", "Y", "Z", "W"].map(|a| find("Rotation", a)),
-        position: ["X", "Y", "Z"].map(|a| find("Position", a)),
-    }
-}
-
 #[test]
-fn takes_encode_the_ground_truth_angles() {
+fn takes_read_back_through_ingest_give_the_ground_truth_angles() {
     let (_tmp, summary) = short_study(3);
     let study = Study::load(&summary.out.join("study.toml")).unwrap();
-    let alignment = &study.kinematics.alignment;
-    let (thorax_axes, humerus_axes) = (
-        alignment.thorax.axes.matrix(),
-        alignment.humerus.axes.matrix(),
-    );
     let mut worst = [0.0f64; 4];
-    for take in ["P01_C1.csv", "P02_C3.csv", "P05_C4.csv"] {
-        let rows = csv_rows(&summary.out.join("takes").join(take));
-        let truth = csv_rows(&summary.out.join("truth").join(take));
-        let cols = ["Chest", "RUArm", "RFArm", "RHand"].map(|b| bone_columns(&rows, b));
+    let raw = RawStudy::open(&summary.out).unwrap();
+    for session in raw.usable_sessions().step_by(10) {
+        let take = &session.take_file;
+        let recording = read_motive_csv(&summary.out.join(take)).unwrap();
+        let series = take_angles(&recording, &study, Convention::Isb).unwrap();
+        let truth = csv_rows(
+            &summary
+                .out
+                .join("truth")
+                .join(Path::new(take).file_name().unwrap()),
+        );
         assert_eq!(
-            rows.len() - 6,
+            series.frames.len(),
             truth.len() - 1,
             "{take}: one truth row per frame"
         );
-        for (row, want) in rows[6..].iter().zip(&truth[1..]) {
-            assert_eq!(&row[0], &want[0], "frame numbers agree");
-            let num = |j: usize| row[j].parse::<f64>().unwrap();
-            let rotation = |c: &BoneColumns| -> Matrix3<f64> {
-                let [x, y, z, w] = c.rotation.map(num);
-                *UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z))
-                    .to_rotation_matrix()
-                    .matrix()
-            };
-            let position = |c: &BoneColumns| Vector3::from(c.position.map(num));
-            let thorax = rotation(&cols[0]) * thorax_axes;
-            let humerus = rotation(&cols[1]) * humerus_axes;
-            let (shoulder, _) = ShoulderAngles::from_rotation(&(thorax.transpose() * humerus));
-            let elbow = elbow_flexion(position(&cols[1]), position(&cols[2]), position(&cols[3]));
-            let got = [
-                shoulder.plane_of_elevation,
-                shoulder.elevation,
-                shoulder.axial_rotation,
-                elbow,
-            ];
+        for (i, want) in truth[1..].iter().enumerate() {
+            assert_eq!(
+                series.frames[i].to_string(),
+                &want[0],
+                "frame numbers agree"
+            );
+            assert!(
+                series.flags[i].usable(),
+                "{take} frame {i}: {:?}",
+                series.flags[i]
+            );
             for k in 0..4 {
                 let expected: f64 = want[k + 2].parse().unwrap();
-                worst[k] = worst[k].max((got[k] - expected).abs());
+                worst[k] = worst[k].max((series.values[i][k] - expected).abs());
             }
         }
     }

@@ -107,7 +107,15 @@ pub fn check_take(take: &Take, study: &Study) -> TakeQc {
     let mut findings = Vec::new();
     check_frames(take, study, &mut findings);
     let markers = check_markers(take, study, &mut findings);
-    check_segments(take, study, &mut findings);
+    if take
+        .markers
+        .iter()
+        .any(|m| m.kind == MarkerKind::BoneMarker)
+    {
+        check_against_solver(take, study, &mut findings);
+    } else {
+        check_segments(take, study, &mut findings);
+    }
     check_velocity(take, study, &mut findings);
     check_units(take, study, &mut findings);
     check_quaternions(take, study, &mut findings);
@@ -357,8 +365,106 @@ fn runs(flags: impl Iterator<Item = bool>) -> Vec<(usize, usize)> {
     out
 }
 
-/// Intra-segment distances (slippage) and label exchanges (swaps) for each pair of markers
-/// on one bone.
+fn bone_marker<'a>(take: &'a Take, label: &str) -> Option<&'a MarkerTrack> {
+    take.markers
+        .iter()
+        .find(|m| m.kind == MarkerKind::BoneMarker && m.label == label)
+}
+
+/// With the skeleton solver's expected marker positions (Bone Marker columns): a marker
+/// that drifts from where its bone puts it has slipped; two markers of one bone that each
+/// sit where the other is expected have swapped labels.
+fn check_against_solver(take: &Take, study: &Study, out: &mut Vec<Finding>) {
+    let limit = study.qc.slippage_mm;
+    for m in take
+        .markers
+        .iter()
+        .filter(|m| m.kind == MarkerKind::Labeled)
+    {
+        let Some(expected) = bone_marker(take, &m.label) else {
+            continue;
+        };
+        let residual: Vec<f64> = m
+            .position
+            .iter()
+            .zip(&expected.position)
+            .map(|(p, q)| {
+                if is_present(p) && is_present(q) {
+                    distance(p, q)
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect();
+        let mut present: Vec<f64> = residual.iter().copied().filter(|x| !x.is_nan()).collect();
+        let Some(reference) = median(&mut present) else {
+            continue;
+        };
+        for (s, e) in runs(residual.iter().map(|x| x - reference > limit)) {
+            let worst = residual[s..=e]
+                .iter()
+                .fold(0.0, |a: f64, x| a.max(x - reference));
+            out.push(
+                finding(
+                    Severity::Warning,
+                    "slippage",
+                    worst,
+                    limit,
+                    "mm",
+                    format!("marker `{}` sits {worst:.1} mm further from its solved position than usual", m.label),
+                )
+                .on(&m.label)
+                .frames(take.frames[s], take.frames[e]),
+            );
+        }
+    }
+    for (a, b) in segment_pairs(take, study) {
+        let (Some(ea), Some(eb)) = (bone_marker(take, &a.label), bone_marker(take, &b.label))
+        else {
+            continue;
+        };
+        let swapped = (0..take.frame_count()).map(|i| {
+            let [pa, pb, qa, qb] = [
+                &a.position[i],
+                &b.position[i],
+                &ea.position[i],
+                &eb.position[i],
+            ];
+            [pa, pb, qa, qb].iter().all(|p| is_present(p))
+                && distance(pa, qb) + distance(pb, qa) < 0.5 * (distance(pa, qa) + distance(pb, qb))
+        });
+        for (s, e) in runs(swapped) {
+            push_swap(take, a, b, s, e, out);
+        }
+    }
+}
+
+fn push_swap(
+    take: &Take,
+    a: &MarkerTrack,
+    b: &MarkerTrack,
+    s: usize,
+    e: usize,
+    out: &mut Vec<Finding>,
+) {
+    let pair = format!("{}|{}", a.label, b.label);
+    let (first, last) = (take.frames[s], take.frames[e]);
+    out.push(
+        finding(
+            Severity::Warning,
+            "swap",
+            (e - s + 1) as f64,
+            0.0,
+            "frames",
+            format!("markers {pair} exchange labels from frame {first} to {last}"),
+        )
+        .on(&pair)
+        .frames(first, last),
+    );
+}
+
+/// Without solver output: intra-segment distances (slippage) and label exchanges (swaps)
+/// for each pair of markers on one bone.
 fn check_segments(take: &Take, study: &Study, out: &mut Vec<Finding>) {
     let limit = study.qc.slippage_mm;
     for (a, b) in segment_pairs(take, study) {
@@ -400,19 +506,7 @@ fn check_segments(take: &Take, study: &Study, out: &mut Vec<Finding>) {
             );
         }
         for (s, e) in exchanges(a, b) {
-            let (first, last) = (take.frames[s], take.frames[e]);
-            out.push(
-                finding(
-                    Severity::Warning,
-                    "swap",
-                    (e - s + 1) as f64,
-                    0.0,
-                    "frames",
-                    format!("markers {pair} exchange labels from frame {first} to {last}"),
-                )
-                .on(&pair)
-                .frames(first, last),
-            );
+            push_swap(take, a, b, s, e, out);
         }
     }
 }

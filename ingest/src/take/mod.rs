@@ -3,6 +3,7 @@
 //! occluded marker, an empty cell) is NaN in every component.
 
 mod angle_table;
+mod lines;
 mod motive;
 mod number;
 mod trc;
@@ -187,6 +188,13 @@ pub fn is_present<const N: usize>(v: &[f64; N]) -> bool {
 /// header names `*_deg` columns).
 pub fn read_recording(path: &Path) -> Result<Recording, IngestError> {
     let head = read_head(path)?;
+    if head.iter().all(u8::is_ascii_whitespace) {
+        return Err(IngestError::invalid(
+            path,
+            crate::Location::File,
+            "the file is empty",
+        ));
+    }
     if head.starts_with(b"Format Version") {
         read_motive_csv(path).map(Recording::Take)
     } else if head.starts_with(b"PathFileType") {

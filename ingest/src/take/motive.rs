@@ -9,6 +9,7 @@
 //! space, unknown length units, a malformed header, and any cell that is not a finite
 //! number where one is expected.
 
+use super::lines::{DelimitedLines, LineError};
 use super::number::parse_cell;
 use super::{LengthUnit, MarkerKind, MarkerTrack, RigidTrack, Take, TakeFormat};
 use crate::{IngestError, Location};
@@ -51,44 +52,39 @@ enum Target {
 
 pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
     let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .buffer_capacity(1 << 20)
-        .from_reader(std::io::BufReader::with_capacity(1 << 20, file));
-    let mut record = csv::StringRecord::new();
-    let read = |reader: &mut csv::Reader<_>, record: &mut csv::StringRecord| {
-        reader.read_record(record).map_err(|e| csv_error(path, e))
-    };
+    let mut lines = DelimitedLines::new(std::io::BufReader::with_capacity(1 << 20, file), b',');
+    let advance = |lines: &mut DelimitedLines<_>| lines.advance().map_err(|e| line_error(path, e));
 
-    if !read(&mut reader, &mut record)? {
+    if !advance(&mut lines)? {
         return Err(IngestError::invalid(
             path,
             Location::File,
             "the file is empty",
         ));
     }
-    let settings = Settings::parse(path, &record)?;
+    let settings = Settings::parse(path, &lines.fields())?;
     let mut header_rows: Vec<(u64, Vec<String>)> = Vec::new();
     loop {
-        if !read(&mut reader, &mut record)? {
+        if !advance(&mut lines)? {
             return Err(IngestError::invalid(
                 path,
                 Location::File,
                 "the header never reaches the `Frame,Time` axis row: no frame data (truncated, or header only)",
             ));
         }
-        let line = record.position().map_or(0, |p| p.line());
-        let cells: Vec<String> = record.iter().map(|c| c.trim().to_string()).collect();
-        if cells.first().map(String::as_str) == Some("Frame") {
-            header_rows.push((line, cells));
+        if lines.is_blank() && header_rows.is_empty() {
+            continue; // row 2
+        }
+        let cells = lines.fields();
+        let is_axis_row = cells.first().map(String::as_str) == Some("Frame");
+        header_rows.push((lines.line(), cells));
+        if is_axis_row {
             break;
         }
-        header_rows.push((line, cells));
         if header_rows.len() > 6 {
             return Err(IngestError::invalid(
                 path,
-                Location::Row(line),
+                Location::Row(lines.line()),
                 "no `Frame,Time` axis row within the first 8 rows",
             ));
         }
@@ -113,37 +109,35 @@ pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
     let channels = header.channels(path, &mut take)?;
     let width = header.axes.len();
     let scale = settings.unit.to_mm();
-    let column_name = |j: usize| header.describe(j);
 
-    while read(&mut reader, &mut record)? {
-        let line = record.position().map_or(0, |p| p.line());
-        if record.iter().all(|c| c.trim().is_empty()) {
+    while advance(&mut lines)? {
+        if lines.is_blank() {
             continue;
         }
-        check_width(path, line, &record, width)?;
-        let cell = |j: usize| record.get(j).unwrap_or("").trim();
-        let frame = cell(0).parse::<i64>().map_err(|_| {
+        let line = lines.line();
+        check_width(path, &lines, width)?;
+        let cell_error = |j: usize, rule: String| {
             IngestError::invalid(
                 path,
                 Location::Cell {
                     row: line,
-                    column: column_name(0),
+                    column: header.describe(j),
                 },
-                format!("`{}` is not a frame number (an integer)", clip(cell(0))),
+                rule,
+            )
+        };
+        let frame = lines.get(0).parse::<i64>().map_err(|_| {
+            cell_error(
+                0,
+                format!(
+                    "`{}` is not a frame number (an integer)",
+                    clip(lines.get(0))
+                ),
             )
         })?;
-        let time = parse_cell(cell(1))
+        let time = parse_cell(lines.get(1))
             .and_then(|t| t.ok_or_else(|| "the time is empty".to_string()))
-            .map_err(|rule| {
-                IngestError::invalid(
-                    path,
-                    Location::Cell {
-                        row: line,
-                        column: column_name(1),
-                    },
-                    rule,
-                )
-            })?;
+            .map_err(|rule| cell_error(1, rule))?;
         take.frames.push(frame);
         take.times.push(time);
         for ch in &channels {
@@ -156,31 +150,14 @@ pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
             let mut present = 0;
             for (k, v) in values.iter_mut().enumerate().take(n) {
                 let j = ch.first + k;
-                match parse_cell(cell(j)) {
-                    Ok(Some(x)) => {
-                        *v = x;
-                        present += 1;
-                    }
-                    Ok(None) => {}
-                    Err(rule) => {
-                        return Err(IngestError::invalid(
-                            path,
-                            Location::Cell {
-                                row: line,
-                                column: column_name(j),
-                            },
-                            rule,
-                        ))
-                    }
+                if let Some(x) = parse_cell(lines.get(j)).map_err(|rule| cell_error(j, rule))? {
+                    *v = x;
+                    present += 1;
                 }
             }
             if present != 0 && present != n {
-                return Err(IngestError::invalid(
-                    path,
-                    Location::Cell {
-                        row: line,
-                        column: column_name(ch.first),
-                    },
+                return Err(cell_error(
+                    ch.first,
                     format!(
                         "{present} of the {n} cells of this value are filled; all or none must be"
                     ),
@@ -190,13 +167,10 @@ pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
                 values = [f64::NAN; 4];
             }
             let point = [values[0] * scale, values[1] * scale, values[2] * scale];
-            let quaternion = values;
             match (&ch.kind, &ch.target) {
-                (ChannelKind::Rotation, Target::Bone(i)) => {
-                    take.bones[*i].rotation.push(quaternion)
-                }
+                (ChannelKind::Rotation, Target::Bone(i)) => take.bones[*i].rotation.push(values),
                 (ChannelKind::Rotation, Target::RigidBody(i)) => {
-                    take.rigid_bodies[*i].rotation.push(quaternion)
+                    take.rigid_bodies[*i].rotation.push(values)
                 }
                 (ChannelKind::Position, Target::Bone(i)) => take.bones[*i].position.push(point),
                 (ChannelKind::Position, Target::RigidBody(i)) => {
@@ -228,30 +202,30 @@ fn fill_missing_channels(take: &mut Take) {
     }
 }
 
-fn check_width(
+fn check_width<R: std::io::BufRead>(
     path: &Path,
-    line: u64,
-    record: &csv::StringRecord,
+    lines: &DelimitedLines<R>,
     width: usize,
 ) -> Result<(), IngestError> {
-    if record.len() < width {
+    let line = lines.line();
+    if lines.len() < width {
         return Err(IngestError::invalid(
             path,
             Location::Row(line),
             format!(
                 "the row has {} cells but the header has {width} (truncated row?)",
-                record.len()
+                lines.len()
             ),
         ));
     }
-    if let Some(j) = (width..record.len()).find(|&j| !record[j].trim().is_empty()) {
+    if let Some(j) = (width..lines.len()).find(|&j| !lines.get(j).is_empty()) {
         return Err(IngestError::invalid(
             path,
             Location::Row(line),
             format!(
                 "cell {} holds `{}` beyond the {width} columns of the header",
                 j + 1,
-                clip(&record[j])
+                clip(lines.get(j))
             ),
         ));
     }
@@ -266,18 +240,12 @@ fn clip(s: &str) -> String {
     }
 }
 
-fn csv_error(path: &Path, e: csv::Error) -> IngestError {
-    let location = e
-        .position()
-        .map_or(Location::File, |p| Location::Row(p.line()));
-    match e.into_kind() {
-        csv::ErrorKind::Io(io) => IngestError::io(path, io),
-        csv::ErrorKind::Utf8 { err, .. } => IngestError::invalid(
-            path,
-            location,
-            format!("not UTF-8 text (field {})", err.field() + 1),
-        ),
-        other => IngestError::invalid(path, location, format!("{other:?}")),
+pub(crate) fn line_error(path: &Path, e: LineError) -> IngestError {
+    match e {
+        LineError::Io(io) => IngestError::io(path, io),
+        LineError::NotUtf8 { line } => {
+            IngestError::invalid(path, Location::Row(line), "not UTF-8 text")
+        }
     }
 }
 
@@ -291,11 +259,8 @@ struct Settings {
 }
 
 impl Settings {
-    fn parse(path: &Path, record: &csv::StringRecord) -> Result<Settings, IngestError> {
-        let cells: Vec<&str> = record
-            .iter()
-            .map(|c| c.trim().trim_start_matches('\u{feff}'))
-            .collect();
+    fn parse(path: &Path, cells: &[String]) -> Result<Settings, IngestError> {
+        let cells: Vec<&str> = cells.iter().map(String::as_str).collect();
         let at = |key: &str| -> Option<(usize, &str)> {
             cells
                 .iter()

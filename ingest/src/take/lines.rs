@@ -1,0 +1,159 @@
+//! A line-at-a-time delimited-text reader for take files. Unlike a general CSV reader it
+//! counts physical lines exactly (CRLF or LF, blank lines included), so every error names
+//! the line a user sees in an editor. Double-quoted fields (Motive quotes its ids) are
+//! unquoted, `""` standing for one quote.
+
+use std::io::BufRead;
+
+pub(crate) struct DelimitedLines<R> {
+    reader: R,
+    delimiter: u8,
+    raw: Vec<u8>,
+    text: String,
+    fields: Vec<(usize, usize)>,
+    line: u64,
+}
+
+#[derive(Debug)]
+pub(crate) enum LineError {
+    Io(std::io::Error),
+    NotUtf8 { line: u64 },
+}
+
+impl<R: BufRead> DelimitedLines<R> {
+    pub fn new(reader: R, delimiter: u8) -> Self {
+        DelimitedLines {
+            reader,
+            delimiter,
+            raw: Vec::with_capacity(1 << 14),
+            text: String::with_capacity(1 << 14),
+            fields: Vec::with_capacity(512),
+            line: 0,
+        }
+    }
+
+    /// Reads the next line; `false` at the end of the file.
+    pub fn advance(&mut self) -> Result<bool, LineError> {
+        self.raw.clear();
+        if self
+            .reader
+            .read_until(b'\n', &mut self.raw)
+            .map_err(LineError::Io)?
+            == 0
+        {
+            return Ok(false);
+        }
+        self.line += 1;
+        while matches!(self.raw.last(), Some(b'\n' | b'\r')) {
+            self.raw.pop();
+        }
+        if self.line == 1 && self.raw.starts_with(&[0xEF, 0xBB, 0xBF]) {
+            self.raw.drain(..3);
+        }
+        self.split().ok_or(LineError::NotUtf8 { line: self.line })?;
+        Ok(true)
+    }
+
+    fn split(&mut self) -> Option<()> {
+        let raw = std::str::from_utf8(&self.raw).ok()?;
+        self.text.clear();
+        self.fields.clear();
+        let d = self.delimiter as char;
+        let mut rest = raw;
+        loop {
+            let start = self.text.len();
+            if let Some(quoted) = rest.strip_prefix('"') {
+                let mut chars = quoted.char_indices().peekable();
+                let mut end = quoted.len();
+                while let Some((i, c)) = chars.next() {
+                    if c == '"' {
+                        if chars.peek().map(|&(_, n)| n) == Some('"') {
+                            self.text.push('"');
+                            chars.next();
+                        } else {
+                            end = i + 1;
+                            break;
+                        }
+                    } else {
+                        self.text.push(c);
+                    }
+                }
+                rest = &quoted[end.min(quoted.len())..];
+                // Anything between the closing quote and the delimiter is kept as text.
+                let next = rest.find(d).unwrap_or(rest.len());
+                self.text.push_str(&rest[..next]);
+                rest = &rest[next..];
+            } else {
+                let next = rest.find(d).unwrap_or(rest.len());
+                self.text.push_str(&rest[..next]);
+                rest = &rest[next..];
+            }
+            self.fields.push((start, self.text.len()));
+            match rest.strip_prefix(d) {
+                Some(r) => rest = r,
+                None => break,
+            }
+        }
+        Some(())
+    }
+
+    /// 1-based physical line number of the current line.
+    pub fn line(&self) -> u64 {
+        self.line
+    }
+
+    pub fn len(&self) -> usize {
+        self.fields.len()
+    }
+
+    /// Field `i` of the current line, trimmed; empty past the end of the line.
+    pub fn get(&self, i: usize) -> &str {
+        self.fields
+            .get(i)
+            .map_or("", |&(a, b)| self.text[a..b].trim())
+    }
+
+    pub fn is_blank(&self) -> bool {
+        (0..self.len()).all(|i| self.get(i).is_empty())
+    }
+
+    pub fn fields(&self) -> Vec<String> {
+        (0..self.len()).map(|i| self.get(i).to_string()).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lines(text: &str, d: u8) -> Vec<(u64, Vec<String>)> {
+        let mut r = DelimitedLines::new(text.as_bytes(), d);
+        let mut out = Vec::new();
+        while r.advance().unwrap() {
+            out.push((r.line(), r.fields()));
+        }
+        out
+    }
+
+    #[test]
+    fn lines_are_counted_with_blank_ones_and_either_line_end() {
+        let l = lines("a,b\r\n\r\n,\"E1\",\"x\"\"y\"\nlast", b',');
+        assert_eq!(l[0], (1, vec!["a".to_string(), "b".into()]));
+        assert_eq!(l[1], (2, vec![String::new()]));
+        assert_eq!(l[2], (3, vec![String::new(), "E1".into(), "x\"y".into()]));
+        assert_eq!(l[3], (4, vec!["last".to_string()]));
+    }
+
+    #[test]
+    fn tabs_split_trc_lines_and_trailing_cells_stay_empty() {
+        let l = lines("1\t2\t\t\n", b'\t');
+        assert_eq!(l[0].1, ["1", "2", "", ""]);
+    }
+
+    #[test]
+    fn invalid_utf8_is_reported_with_its_line() {
+        let mut r = DelimitedLines::new(&b"ok\n\xff\n"[..], b',');
+        assert!(r.advance().unwrap());
+        assert!(matches!(r.advance(), Err(LineError::NotUtf8 { line: 2 })));
+    }
+}

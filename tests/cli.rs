@@ -98,3 +98,118 @@ fn usage_errors_exit_with_2() {
     );
     assert_eq!(datagrace(&["frobnicate"]).status.code(), Some(2));
 }
+
+fn corpus(name: &str) -> String {
+    let dir = std::env::var("DATAGRACE_CORPUS")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/corpus").to_string());
+    format!("{dir}/{name}")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+#[test]
+fn inspect_reports_a_real_take_as_text_and_json() {
+    let o = datagrace(&["inspect", &corpus("trc_rightarm_240hz_1.trc")]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("rate          240 Hz") && stdout(&o).contains("frames        830"),
+        "{}",
+        stdout(&o)
+    );
+    let o = datagrace(&["inspect", &corpus("motive124_skeleton_full.csv"), "--json"]);
+    let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(json["frames"], 633);
+    assert_eq!(json["skeletons"][0]["name"], "Skeleton 001");
+    assert_eq!(json["declared_unit"], "Millimeters");
+}
+
+#[test]
+fn angles_writes_a_csv_for_a_skeleton_take() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("angles.csv");
+    let o = datagrace(&[
+        "angles",
+        &corpus("motive124_skeleton_full.csv"),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "frame,time_s,plane_of_elevation_deg,elevation_deg,axial_rotation_deg,elbow_flexion_deg,missing,gimbal_lock,implausible,usable"
+    );
+    assert_eq!(lines.count(), 633);
+    // The written table reads back as a solved-angle table.
+    let o = datagrace(&["inspect", out.to_str().unwrap()]);
+    assert!(
+        stdout(&o).contains("solved-angle table (isb)"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn angles_of_a_take_without_a_skeleton_fail_and_write_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    for take in ["motive121_rigidbody.csv", "motive123_unlabeled_360hz.csv"] {
+        let out = tmp.path().join("angles.csv");
+        let o = datagrace(&["angles", &corpus(take), "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1));
+        assert!(stderr(&o).contains("no skeleton bones"), "{}", stderr(&o));
+        assert!(!out.exists());
+    }
+    assert_eq!(
+        std::fs::read_dir(tmp.path()).unwrap().count(),
+        0,
+        "no temporary file left"
+    );
+}
+
+#[test]
+fn validate_passes_a_synthetic_study_and_fails_a_damaged_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = tmp.path().join("raw");
+    let raw_s = raw.to_str().unwrap();
+    let o = datagrace(&["synth", raw_s, "--participants", "2", "--seconds", "3"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = datagrace(&["validate", raw_s]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    assert!(stdout(&o).contains("passed: 0 errors"), "{}", stdout(&o));
+    let o = datagrace(&["validate", raw_s, "--json"]);
+    let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(json["takes"].as_array().unwrap().len(), 7);
+    assert_eq!(json["errors"], 0);
+
+    // Damage: a take goes missing and another gets text in a number.
+    let sessions = std::fs::read_to_string(raw.join("sessions.csv")).unwrap();
+    let takes: Vec<&str> = sessions
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(3).unwrap())
+        .filter(|t| !t.is_empty())
+        .collect();
+    std::fs::remove_file(raw.join(takes[0])).unwrap();
+    let second = raw.join(takes[1]);
+    let text = std::fs::read_to_string(&second)
+        .unwrap()
+        .replacen("\r\n3,", "\r\n3,oops", 1);
+    std::fs::write(&second, text).unwrap();
+    let o = datagrace(&["validate", raw_s]);
+    assert_eq!(o.status.code(), Some(1));
+    let out = stdout(&o);
+    assert!(
+        out.contains(&format!(
+            "column `take_file`: take `{}` does not exist",
+            takes[0]
+        )),
+        "{out}"
+    );
+    assert!(
+        out.contains("row 11, column `#2 Time`: `oops0.025000` is not a number"),
+        "{out}"
+    );
+}

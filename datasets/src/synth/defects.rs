@@ -53,16 +53,17 @@ fn is_distal(bone: Bone) -> bool {
     matches!(bone, Bone::LFArm | Bone::RFArm | Bone::LHand | Bone::RHand)
 }
 
-fn gap_length(rng: &mut Rng, rate: f64) -> u32 {
+/// Gap length in frames; no gap is longer than 5 % of the take.
+fn gap_length(rng: &mut Rng, rate: f64, frames: u32) -> u32 {
     let r = rng.unit();
-    let frames = if r < 0.7 {
+    let length = if r < 0.7 {
         rng.uniform(1.0, 12.0)
     } else if r < 0.95 {
         rng.uniform(13.0, 60.0)
     } else {
         rng.uniform(61.0, MAX_GAP_S * rate)
     };
-    frames as u32
+    (length as u32).clamp(1, (frames / 20).max(1))
 }
 
 impl DefectPlan {
@@ -75,7 +76,10 @@ impl DefectPlan {
                 let mut gaps: Vec<(u32, u32)> = (0..rng.poisson(mean))
                     .map(|_| {
                         let first = rng.below(frames as usize) as u32;
-                        (first, (first + gap_length(rng, rate) - 1).min(frames - 1))
+                        (
+                            first,
+                            (first + gap_length(rng, rate, frames) - 1).min(frames - 1),
+                        )
                     })
                     .collect();
                 gaps.sort();

@@ -1,5 +1,6 @@
 //! The right arm's motion in a take: a guided phase (an OT has the participant sweep
-//! toward each joint's limits) followed by a free phase of reaching. Both are
+//! toward each joint's limits, at a natural pace, repeated until the phase is up) followed
+//! by a free phase of reaching. Both are
 //! minimum-jerk moves between waypoints, kept inside the session's joint limits.
 
 use super::limits::{JointLimits, MIN_ELEVATION};
@@ -72,9 +73,20 @@ impl Trajectory {
         while b.end() < guided {
             guided_cycle(&mut b, &limits, rest, rng);
         }
-        // Compress or stretch the guided cycles to exactly fill the guided phase.
-        let scale = guided / b.end();
-        b.times.iter_mut().for_each(|t| *t *= scale);
+        // The OT stops the demonstration when the guided phase is up, mid-sweep if need be.
+        let cut = b.times.partition_point(|&t| t <= guided);
+        let pose_at_cut = Trajectory {
+            times: b.times.clone(),
+            poses: b.poses.clone(),
+            limits,
+        }
+        .raw(guided);
+        b.times.truncate(cut);
+        b.poses.truncate(cut);
+        if b.end() < guided {
+            b.times.push(guided);
+            b.poses.push(pose_at_cut);
+        }
         while b.end() < seconds {
             let pose = reach_target(&limits, rng);
             b.move_to(rng.uniform(1.0, 2.0), pose);
@@ -86,10 +98,10 @@ impl Trajectory {
         }
     }
 
-    /// The arm pose at time `t` seconds.
-    pub fn at(&self, t: f64) -> ArmPose {
+    /// The interpolated waypoint coordinates at time `t`, before the limits are applied.
+    fn raw(&self, t: f64) -> [f64; 5] {
         let i = self.times.partition_point(|&x| x <= t);
-        let pose = if i == 0 {
+        if i == 0 {
             self.poses[0]
         } else if i == self.times.len() {
             *self.poses.last().unwrap()
@@ -98,9 +110,13 @@ impl Trajectory {
             let s = min_jerk((t - t0) / (t1 - t0));
             let (a, b) = (self.poses[i - 1], self.poses[i]);
             std::array::from_fn(|k| a[k] + (b[k] - a[k]) * s)
-        };
+        }
+    }
+
+    /// The arm pose at time `t` seconds.
+    pub fn at(&self, t: f64) -> ArmPose {
         let l = &self.limits;
-        let mut pose = ArmPose::from_array(pose);
+        let mut pose = ArmPose::from_array(self.raw(t));
         pose.plane_of_elevation = pose.plane_of_elevation.clamp(l.plane_min, l.plane_max);
         let ceiling = l.elevation_max(pose.plane_of_elevation);
         pose.elevation = pose.elevation.clamp(MIN_ELEVATION, ceiling);
@@ -159,13 +175,14 @@ fn guided_cycle(b: &mut Builder, l: &JointLimits, rest: [f64; 5], rng: &mut Rng)
             [30.0, 15.0, ar, 90.0, near(rng, l.supination_max)],
         ),
     ];
+    // About 3.5 s a sweep: one cycle of all eight fits in the 30 s guided phase.
     for (approach, extreme) in sweeps {
-        let sweep = rng.uniform(1.0, 1.6);
-        b.move_to(rng.uniform(0.8, 1.2), approach);
+        let sweep = rng.uniform(0.9, 1.3);
+        b.move_to(rng.uniform(0.6, 0.9), approach);
         b.move_to(sweep, extreme);
         b.move_to(0.2, extreme);
         b.move_to(sweep, approach);
-        b.move_to(rng.uniform(0.8, 1.2), rest);
+        b.move_to(rng.uniform(0.6, 0.9), rest);
     }
 }
 

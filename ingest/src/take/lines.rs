@@ -11,6 +11,8 @@ pub(crate) struct DelimitedLines<R> {
     raw: Vec<u8>,
     text: String,
     fields: Vec<(usize, usize)>,
+    /// Whether the current line had quotes, so its fields live in `text`, not `raw`.
+    quoted: bool,
     line: u64,
 }
 
@@ -28,6 +30,7 @@ impl<R: BufRead> DelimitedLines<R> {
             raw: Vec::with_capacity(1 << 14),
             text: String::with_capacity(1 << 14),
             fields: Vec::with_capacity(512),
+            quoted: false,
             line: 0,
         }
     }
@@ -56,45 +59,30 @@ impl<R: BufRead> DelimitedLines<R> {
 
     fn split(&mut self) -> Option<()> {
         let raw = std::str::from_utf8(&self.raw).ok()?;
-        self.text.clear();
         self.fields.clear();
-        let d = self.delimiter as char;
-        let mut rest = raw;
-        loop {
+        self.quoted = memchr::memchr(b'"', raw.as_bytes()).is_some();
+        if !self.quoted {
+            // Fast path (every data row): fields are ranges of the raw line.
+            let mut start = 0;
+            for end in memchr::memchr_iter(self.delimiter, raw.as_bytes()) {
+                self.fields.push((start, end));
+                start = end + 1;
+            }
+            self.fields.push((start, raw.len()));
+            return Some(());
+        }
+        self.text.clear();
+        for cell in split_quoted(raw, self.delimiter) {
             let start = self.text.len();
-            if let Some(quoted) = rest.strip_prefix('"') {
-                let mut chars = quoted.char_indices().peekable();
-                let mut end = quoted.len();
-                while let Some((i, c)) = chars.next() {
-                    if c == '"' {
-                        if chars.peek().map(|&(_, n)| n) == Some('"') {
-                            self.text.push('"');
-                            chars.next();
-                        } else {
-                            end = i + 1;
-                            break;
-                        }
-                    } else {
-                        self.text.push(c);
-                    }
-                }
-                rest = &quoted[end.min(quoted.len())..];
-                // Anything between the closing quote and the delimiter is kept as text.
-                let next = rest.find(d).unwrap_or(rest.len());
-                self.text.push_str(&rest[..next]);
-                rest = &rest[next..];
-            } else {
-                let next = rest.find(d).unwrap_or(rest.len());
-                self.text.push_str(&rest[..next]);
-                rest = &rest[next..];
-            }
+            self.text.push_str(&cell);
             self.fields.push((start, self.text.len()));
-            match rest.strip_prefix(d) {
-                Some(r) => rest = r,
-                None => break,
-            }
         }
         Some(())
+    }
+
+    /// The underlying reader, positioned just after the current line.
+    pub fn into_inner(self) -> R {
+        self.reader
     }
 
     /// 1-based physical line number of the current line.
@@ -108,9 +96,24 @@ impl<R: BufRead> DelimitedLines<R> {
 
     /// Field `i` of the current line, trimmed; empty past the end of the line.
     pub fn get(&self, i: usize) -> &str {
-        self.fields
-            .get(i)
-            .map_or("", |&(a, b)| self.text[a..b].trim())
+        let Some(&(a, b)) = self.fields.get(i) else {
+            return "";
+        };
+        let field = if self.quoted {
+            &self.text[a..b]
+        } else {
+            // The line was checked to be UTF-8 and delimiters are ASCII, so every range
+            // falls on character boundaries.
+            std::str::from_utf8(&self.raw[a..b]).unwrap_or("")
+        };
+        let bytes = field.as_bytes();
+        let padded = bytes.first().is_some_and(u8::is_ascii_whitespace)
+            || bytes.last().is_some_and(u8::is_ascii_whitespace);
+        if padded {
+            field.trim()
+        } else {
+            field
+        }
     }
 
     pub fn is_blank(&self) -> bool {
@@ -119,6 +122,43 @@ impl<R: BufRead> DelimitedLines<R> {
 
     pub fn fields(&self) -> Vec<String> {
         (0..self.len()).map(|i| self.get(i).to_string()).collect()
+    }
+}
+
+/// Splits a line that holds double quotes: quoted fields are unquoted (`""` is one
+/// quote); text between a closing quote and the delimiter is kept.
+pub(crate) fn split_quoted(line: &str, delimiter: u8) -> Vec<String> {
+    let d = delimiter as char;
+    let mut cells = Vec::new();
+    let mut rest = line;
+    loop {
+        let mut cell = String::new();
+        if let Some(quoted) = rest.strip_prefix('"') {
+            let mut chars = quoted.char_indices().peekable();
+            let mut end = quoted.len();
+            while let Some((i, c)) = chars.next() {
+                if c == '"' {
+                    if chars.peek().map(|&(_, n)| n) == Some('"') {
+                        cell.push('"');
+                        chars.next();
+                    } else {
+                        end = i + 1;
+                        break;
+                    }
+                } else {
+                    cell.push(c);
+                }
+            }
+            rest = &quoted[end.min(quoted.len())..];
+        }
+        let next = rest.find(d).unwrap_or(rest.len());
+        cell.push_str(&rest[..next]);
+        rest = &rest[next..];
+        cells.push(cell);
+        match rest.strip_prefix(d) {
+            Some(r) => rest = r,
+            None => return cells,
+        }
     }
 }
 

@@ -10,9 +10,11 @@
 //! number where one is expected.
 
 use super::lines::{DelimitedLines, LineError};
-use super::number::parse_cell;
+use super::number::parse_cell_bytes;
 use super::{LengthUnit, MarkerKind, MarkerTrack, RigidTrack, Take, TakeFormat};
 use crate::{IngestError, Location};
+use rayon::prelude::*;
+use std::io::Read;
 use std::path::Path;
 
 const SUPPORTED: [&str; 5] = ["1.21", "1.22", "1.23", "1.24", "1.25"];
@@ -34,6 +36,17 @@ enum ChannelKind {
     Rotation,
     Position,
     Quality,
+}
+
+impl ChannelKind {
+    /// Cells per value: a quaternion, a point, a number.
+    fn width(&self) -> usize {
+        match self {
+            ChannelKind::Rotation => 4,
+            ChannelKind::Position => 3,
+            ChannelKind::Quality => 1,
+        }
+    }
 }
 
 struct Channel {
@@ -110,77 +123,16 @@ pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
     let width = header.axes.len();
     let scale = settings.unit.to_mm();
 
-    while advance(&mut lines)? {
-        if lines.is_blank() {
-            continue;
-        }
-        let line = lines.line();
-        check_width(path, &lines, width)?;
-        let cell_error = |j: usize, rule: String| {
-            IngestError::invalid(
-                path,
-                Location::Cell {
-                    row: line,
-                    column: header.describe(j),
-                },
-                rule,
-            )
-        };
-        let frame = lines.get(0).parse::<i64>().map_err(|_| {
-            cell_error(
-                0,
-                format!(
-                    "`{}` is not a frame number (an integer)",
-                    clip(lines.get(0))
-                ),
-            )
-        })?;
-        let time = parse_cell(lines.get(1))
-            .and_then(|t| t.ok_or_else(|| "the time is empty".to_string()))
-            .map_err(|rule| cell_error(1, rule))?;
-        take.frames.push(frame);
-        take.times.push(time);
-        for ch in &channels {
-            let n = match ch.kind {
-                ChannelKind::Rotation => 4,
-                ChannelKind::Position => 3,
-                ChannelKind::Quality => 1,
-            };
-            let mut values = [f64::NAN; 4];
-            let mut present = 0;
-            for (k, v) in values.iter_mut().enumerate().take(n) {
-                let j = ch.first + k;
-                if let Some(x) = parse_cell(lines.get(j)).map_err(|rule| cell_error(j, rule))? {
-                    *v = x;
-                    present += 1;
-                }
-            }
-            if present != 0 && present != n {
-                return Err(cell_error(
-                    ch.first,
-                    format!(
-                        "{present} of the {n} cells of this value are filled; all or none must be"
-                    ),
-                ));
-            }
-            if present == 0 {
-                values = [f64::NAN; 4];
-            }
-            let point = [values[0] * scale, values[1] * scale, values[2] * scale];
-            match (&ch.kind, &ch.target) {
-                (ChannelKind::Rotation, Target::Bone(i)) => take.bones[*i].rotation.push(values),
-                (ChannelKind::Rotation, Target::RigidBody(i)) => {
-                    take.rigid_bodies[*i].rotation.push(values)
-                }
-                (ChannelKind::Position, Target::Bone(i)) => take.bones[*i].position.push(point),
-                (ChannelKind::Position, Target::RigidBody(i)) => {
-                    take.rigid_bodies[*i].position.push(point)
-                }
-                (ChannelKind::Position, Target::Marker(i)) => take.markers[*i].position.push(point),
-                _ => {}
-            }
-        }
-    }
+    let layout = RowLayout::new(&channels, width, scale);
+    let first_line = lines.line() + 1;
+    read_rows(
+        path,
+        lines.into_inner(),
+        first_line,
+        &layout,
+        &header,
+        |rows| layout.append(rows, &channels, &mut take),
+    )?;
     if take.frames.is_empty() {
         return Err(IngestError::invalid(
             path,
@@ -202,33 +154,282 @@ fn fill_missing_channels(take: &mut Take) {
     }
 }
 
-fn check_width<R: std::io::BufRead>(
+/// Frame rows are read in blocks of whole lines and parsed in parallel; blocks are
+/// appended in file order, so the take is the same whatever the thread count, and the
+/// first error in the file is the one reported.
+const BLOCK_BYTES: usize = 4 << 20;
+
+fn read_rows<R: Read>(
     path: &Path,
-    lines: &DelimitedLines<R>,
-    width: usize,
+    mut reader: R,
+    mut next_line: u64,
+    layout: &RowLayout,
+    header: &Header,
+    mut append: impl FnMut(Rows),
 ) -> Result<(), IngestError> {
-    let line = lines.line();
-    if lines.len() < width {
-        return Err(IngestError::invalid(
-            path,
-            Location::Row(line),
-            format!(
-                "the row has {} cells but the header has {width} (truncated row?)",
-                lines.len()
-            ),
-        ));
+    let batch = 2 * rayon::current_num_threads().max(1);
+    let mut carry = Vec::new();
+    let mut eof = false;
+    // Blocks grow from 64 KiB so that small takes stay cheap.
+    let mut block_bytes = 64 << 10;
+    while !eof {
+        let mut blocks = Vec::with_capacity(batch);
+        while blocks.len() < batch && !eof {
+            let mut block = std::mem::take(&mut carry);
+            block.reserve(block_bytes);
+            let n = (&mut reader)
+                .take(block_bytes as u64)
+                .read_to_end(&mut block)
+                .map_err(|e| IngestError::io(path, e))?;
+            block_bytes = (2 * block_bytes).min(BLOCK_BYTES);
+            eof = n == 0;
+            if !eof {
+                match memchr::memrchr(b'\n', &block) {
+                    Some(i) => carry = block.split_off(i + 1),
+                    None => {
+                        carry = block; // a line longer than a block: read on
+                        continue;
+                    }
+                }
+            }
+            if block.is_empty() {
+                continue;
+            }
+            let lines = memchr::memchr_iter(b'\n', &block).count() as u64
+                + u64::from(!block.ends_with(b"\n"));
+            blocks.push((next_line, block));
+            next_line += lines;
+        }
+        let parsed: Vec<Result<Rows, IngestError>> = blocks
+            .par_iter()
+            .map(|(first, block)| parse_rows(path, block, *first, layout, header))
+            .collect();
+        for rows in parsed {
+            append(rows?);
+        }
     }
-    if let Some(j) = (width..lines.len()).find(|&j| !lines.get(j).is_empty()) {
-        return Err(IngestError::invalid(
-            path,
-            Location::Row(line),
-            format!(
-                "cell {} holds `{}` beyond the {width} columns of the header",
-                j + 1,
-                clip(lines.get(j))
-            ),
-        ));
+    Ok(())
+}
+
+/// Which cells of a frame row hold values, in channel order.
+struct RowLayout {
+    width: usize,
+    /// (first column, number of values) per channel.
+    spans: Vec<(usize, usize)>,
+    scale: f64,
+}
+
+/// Parsed frame rows of one block: frame numbers, times, and each channel's values
+/// (NaN where missing; positions already in mm).
+struct Rows {
+    frames: Vec<i64>,
+    times: Vec<f64>,
+    channels: Vec<Values>,
+}
+
+enum Values {
+    Quaternions(Vec<[f64; 4]>),
+    Points(Vec<[f64; 3]>),
+    Unused,
+}
+
+impl RowLayout {
+    fn new(channels: &[Channel], width: usize, scale: f64) -> RowLayout {
+        let spans: Vec<(usize, usize)> =
+            channels.iter().map(|c| (c.first, c.kind.width())).collect();
+        RowLayout {
+            width,
+            spans,
+            scale,
+        }
     }
+
+    fn append(&self, rows: Rows, channels: &[Channel], take: &mut Take) {
+        take.frames.extend_from_slice(&rows.frames);
+        take.times.extend_from_slice(&rows.times);
+        for (ch, values) in channels.iter().zip(rows.channels) {
+            match (values, &ch.target) {
+                (Values::Quaternions(q), Target::Bone(i)) => take.bones[*i].rotation.extend(q),
+                (Values::Quaternions(q), Target::RigidBody(i)) => {
+                    take.rigid_bodies[*i].rotation.extend(q)
+                }
+                (Values::Points(p), Target::Bone(i)) => take.bones[*i].position.extend(p),
+                (Values::Points(p), Target::RigidBody(i)) => {
+                    take.rigid_bodies[*i].position.extend(p)
+                }
+                (Values::Points(p), Target::Marker(i)) => take.markers[*i].position.extend(p),
+                _ => {}
+            }
+        }
+    }
+}
+
+fn trim_ascii(b: &[u8]) -> &[u8] {
+    match (b.first(), b.last()) {
+        (Some(f), Some(l)) if f.is_ascii_whitespace() || l.is_ascii_whitespace() => b.trim_ascii(),
+        _ => b,
+    }
+}
+
+/// The cells of one frame row: byte ranges of the line, or unquoted copies when the line
+/// holds quotes (Motive never quotes frame rows, but a hand-edited file may).
+enum Cells<'a> {
+    Plain { line: &'a [u8], cuts: &'a [usize] },
+    Quoted(&'a [String]),
+}
+
+impl Cells<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Cells::Plain { cuts, .. } => cuts.len() + 1,
+            Cells::Quoted(cells) => cells.len(),
+        }
+    }
+
+    fn get(&self, j: usize) -> &[u8] {
+        match self {
+            Cells::Quoted(cells) => cells.get(j).map_or(&[][..], |c| trim_ascii(c.as_bytes())),
+            Cells::Plain { line, cuts } => {
+                if j > cuts.len() {
+                    return &[];
+                }
+                let start = if j == 0 { 0 } else { cuts[j - 1] + 1 };
+                let end = if j < cuts.len() { cuts[j] } else { line.len() };
+                trim_ascii(&line[start..end])
+            }
+        }
+    }
+
+    fn text(&self, j: usize) -> String {
+        clip(&String::from_utf8_lossy(self.get(j)))
+    }
+}
+
+fn parse_rows(
+    path: &Path,
+    block: &[u8],
+    first_line: u64,
+    layout: &RowLayout,
+    header: &Header,
+) -> Result<Rows, IngestError> {
+    let estimate = memchr::memchr_iter(b'\n', block).count() + 1;
+    let mut rows = Rows {
+        frames: Vec::with_capacity(estimate),
+        times: Vec::with_capacity(estimate),
+        channels: layout
+            .spans
+            .iter()
+            .map(|&(_, n)| match n {
+                4 => Values::Quaternions(Vec::with_capacity(estimate)),
+                3 => Values::Points(Vec::with_capacity(estimate)),
+                _ => Values::Unused,
+            })
+            .collect(),
+    };
+    let mut cuts: Vec<usize> = Vec::with_capacity(layout.width + 1);
+    let mut quoted: Vec<String>;
+    let mut start = 0;
+    let ends =
+        memchr::memchr_iter(b'\n', block).chain((!block.ends_with(b"\n")).then_some(block.len()));
+    for (k, end) in ends.enumerate() {
+        let line_no = first_line + k as u64;
+        let raw_line = &block[start..end];
+        start = end + 1;
+        let line = raw_line.strip_suffix(b"\r").unwrap_or(raw_line);
+        let starts_with_data = line.first().is_some_and(u8::is_ascii_digit);
+        if !starts_with_data && line.iter().all(|&b| b == b',' || b.is_ascii_whitespace()) {
+            continue;
+        }
+        let cells = if memchr::memchr(b'"', line).is_some() {
+            quoted = super::lines::split_quoted(&String::from_utf8_lossy(line), b',');
+            Cells::Quoted(&quoted)
+        } else {
+            cuts.clear();
+            cuts.extend(memchr::memchr_iter(b',', line));
+            Cells::Plain { line, cuts: &cuts }
+        };
+        parse_row(path, &cells, line_no, layout, header, &mut rows)?;
+    }
+    Ok(rows)
+}
+
+fn parse_row(
+    path: &Path,
+    cells: &Cells,
+    line_no: u64,
+    layout: &RowLayout,
+    header: &Header,
+    rows: &mut Rows,
+) -> Result<(), IngestError> {
+    let row_error = |rule: String| IngestError::invalid(path, Location::Row(line_no), rule);
+    let cell_error = |j: usize, rule: String| {
+        IngestError::invalid(
+            path,
+            Location::Cell {
+                row: line_no,
+                column: header.describe(j),
+            },
+            rule,
+        )
+    };
+    let count = cells.len();
+    if count < layout.width {
+        return Err(row_error(format!(
+            "the row has {count} cells but the header has {} (truncated row?)",
+            layout.width
+        )));
+    }
+    if let Some(j) = (layout.width..count).find(|&j| !cells.get(j).is_empty()) {
+        return Err(row_error(format!(
+            "cell {} holds `{}` beyond the {} columns of the header",
+            j + 1,
+            cells.text(j),
+            layout.width
+        )));
+    }
+    let frame = std::str::from_utf8(cells.get(0))
+        .ok()
+        .and_then(|f| f.parse::<i64>().ok())
+        .ok_or_else(|| {
+            cell_error(
+                0,
+                format!("`{}` is not a frame number (an integer)", cells.text(0)),
+            )
+        })?;
+    let time = parse_cell_bytes(cells.get(1))
+        .and_then(|t| t.ok_or_else(|| "the time is empty".to_string()))
+        .map_err(|rule| cell_error(1, rule))?;
+    // Parse the whole row before storing any of it, so a failed row leaves no trace.
+    let mut parsed = [f64::NAN; 4];
+    let mut row = Vec::with_capacity(layout.spans.len());
+    for &(first, n) in &layout.spans {
+        let mut present = 0;
+        for (k, j) in (first..first + n).enumerate() {
+            let v = parse_cell_bytes(cells.get(j)).map_err(|rule| cell_error(j, rule))?;
+            present += usize::from(v.is_some());
+            parsed[k] = v.unwrap_or(f64::NAN);
+        }
+        if present != 0 && present != n {
+            return Err(cell_error(
+                first,
+                format!("{present} of the {n} cells of this value are filled; all or none must be"),
+            ));
+        }
+        row.push(if present == 0 { [f64::NAN; 4] } else { parsed });
+    }
+    for (values, v) in rows.channels.iter_mut().zip(row) {
+        match values {
+            Values::Quaternions(q) => q.push(v),
+            Values::Points(p) => p.push([
+                v[0] * layout.scale,
+                v[1] * layout.scale,
+                v[2] * layout.scale,
+            ]),
+            Values::Unused => {}
+        }
+    }
+    rows.frames.push(frame);
+    rows.times.push(time);
     Ok(())
 }
 

@@ -148,7 +148,7 @@ mod tests {
 
     #[test]
     fn the_fast_path_agrees_with_std_parse() {
-        let mut x = 0.318_f64;
+        let mut x = 0.2718_f64;
         for _ in 0..20_000 {
             x = (x * 7919.0 + 0.17).fract();
             for text in [

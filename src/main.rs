@@ -2,7 +2,7 @@
 //! results, and maps failures to exit codes (0 ok, 1 the data failed a check, 2 usage).
 
 use clap::{Parser, Subcommand, ValueEnum};
-use datasets::synth::{self, SynthOptions, SynthSummary};
+use datasets::synth::{self, SynthOptions, SynthSummary, TakeFileFormat};
 use ingest::study::{Convention, Study};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -34,6 +34,9 @@ enum Command {
         rate: f64,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// File format of the takes.
+        #[arg(long, value_enum, default_value_t = TakeFormatArg::MotiveCsv)]
+        take_format: TakeFormatArg,
     },
     /// Check a whole raw study: tables, takes, marker QC, usable angles. Exit 1 on any error.
     Validate {
@@ -61,6 +64,13 @@ enum Command {
     },
     /// Run the pipeline on the embedded default study in a temporary directory.
     Demo,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum TakeFormatArg {
+    MotiveCsv,
+    Mcap,
+    Trc,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -92,12 +102,19 @@ fn main() -> ExitCode {
             seconds,
             rate,
             seed,
+            take_format,
         } => {
+            let take_format = match take_format {
+                TakeFormatArg::MotiveCsv => TakeFileFormat::MotiveCsv,
+                TakeFormatArg::Mcap => TakeFileFormat::Mcap,
+                TakeFormatArg::Trc => TakeFileFormat::Trc,
+            };
             let options = SynthOptions {
                 participants: participants.into(),
                 seconds,
                 rate,
                 seed,
+                take_format,
             };
             synth_cmd(&options, &out)
         }
@@ -132,7 +149,7 @@ fn print_synth(s: &SynthSummary) {
         s.participants, s.sessions, s.excluded, s.takes
     );
     println!(
-        "  frames {}, take CSV {:.1} MB, score sheets: {}",
+        "  frames {}, takes {:.1} MB, score sheets: {}",
         s.frames,
         s.take_bytes as f64 / 1e6,
         s.score_files.join(", ")

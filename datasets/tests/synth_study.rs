@@ -2,10 +2,10 @@
 //! session laid out like a real export, both raters' sheets, and ground truth that the
 //! takes really encode. The same seed gives the same bytes.
 
-use datasets::synth::{synthesize, SynthOptions, SynthSummary};
+use datasets::synth::{synthesize, SynthOptions, SynthSummary, TakeFileFormat};
 use ingest::angles::take_angles;
 use ingest::study::{Convention, Study};
-use ingest::take::read_motive_csv;
+use ingest::take::{read_motive_csv, read_recording, Recording};
 use ingest::RawStudy;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -348,4 +348,62 @@ fn both_raters_score_every_item_of_every_usable_session_and_mostly_agree() {
     assert!((0.95..1.0).contains(&agree), "agreement {agree}");
     let below_max = live.values().filter(|&&s| s < 2).count();
     assert!(below_max > 0, "restricted conditions cost points");
+}
+
+#[test]
+fn mcap_and_trc_takes_carry_the_same_motion_as_motive_csv() {
+    let tmp = tempfile::tempdir().unwrap();
+    let write = |name: &str, take_format| {
+        let options = SynthOptions {
+            participants: 1,
+            seconds: 3.0,
+            take_format,
+            ..SynthOptions::default()
+        };
+        synthesize(&options, &tmp.path().join(name)).unwrap().out
+    };
+    let csv = write("csv", TakeFileFormat::MotiveCsv);
+    let mcap = write("mcap", TakeFileFormat::Mcap);
+    let trc = write("trc", TakeFileFormat::Trc);
+    let study = Study::load(&csv.join("study.toml")).unwrap();
+    let raw = RawStudy::open(&mcap).unwrap();
+    let session = raw.usable_sessions().next().unwrap();
+    assert!(session.take_file.ends_with(".mcap"));
+    let stem = Path::new(&session.take_file)
+        .file_stem()
+        .unwrap()
+        .to_str()
+        .unwrap()
+        .to_string();
+    let take =
+        |dir: &Path, ext: &str| match read_recording(&dir.join(format!("takes/{stem}.{ext}")))
+            .unwrap()
+        {
+            Recording::Take(t) => t,
+            other => panic!("{other:?}"),
+        };
+    let (from_csv, from_mcap, from_trc) =
+        (take(&csv, "csv"), take(&mcap, "mcap"), take(&trc, "trc"));
+    let a = take_angles(&from_csv, &study, Convention::Isb).unwrap();
+    let b = take_angles(&from_mcap, &study, Convention::Isb).unwrap();
+    assert_eq!(a.frames, b.frames);
+    for (x, y) in a.values.iter().zip(&b.values) {
+        assert!(
+            x.iter().zip(y).all(|(p, q)| (p - q).abs() < 0.01),
+            "{x:?} {y:?}"
+        );
+    }
+    assert_eq!(from_trc.frames, from_csv.frames);
+    for label in ["RELB", "RWRA", "C7"] {
+        let (p, q) = (
+            from_csv.labeled_marker(label).unwrap(),
+            from_trc.labeled_marker(label).unwrap(),
+        );
+        for (u, v) in p.position.iter().zip(&q.position) {
+            assert!(u
+                .iter()
+                .zip(v)
+                .all(|(s, t)| (s - t).abs() < 1e-6 || (s.is_nan() && t.is_nan())));
+        }
+    }
 }

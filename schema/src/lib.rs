@@ -4,6 +4,7 @@
 mod bones;
 mod dof;
 mod ids;
+pub mod mcap;
 pub mod raw;
 
 pub use bones::{Bone, Side};

@@ -75,6 +75,7 @@ pub fn sessions(
     rng: &mut Rng,
     participants: &[SynthParticipant],
     conditions: &[ConditionId],
+    take_extension: &str,
 ) -> Vec<PlannedSession> {
     let total = participants.len() * conditions.len();
     let excluded = rng.below(total);
@@ -93,7 +94,7 @@ pub fn sessions(
                 format!(
                     "{}/{}",
                     schema::raw::TAKES_DIR,
-                    take_file_name(id, &condition_id)
+                    take_file_name(id, &condition_id, take_extension)
                 )
             };
             planned.push(PlannedSession {
@@ -123,8 +124,12 @@ pub fn sessions(
     planned
 }
 
-pub fn take_file_name(participant: &ParticipantId, condition: &ConditionId) -> String {
-    format!("{participant}_{condition}.csv")
+pub fn take_file_name(
+    participant: &ParticipantId,
+    condition: &ConditionId,
+    extension: &str,
+) -> String {
+    format!("{participant}_{condition}.{extension}")
 }
 
 /// Participants come in on successive weekdays from Monday 4 March 2024.
@@ -186,7 +191,7 @@ mod tests {
     fn eleven_participants_give_44_sessions_with_one_excluded() {
         let mut rng = Rng::new(0);
         let people = participants(&mut rng, 11);
-        let planned = sessions(&mut rng, &people, &conditions());
+        let planned = sessions(&mut rng, &people, &conditions(), "csv");
         assert_eq!(planned.len(), 44);
         let excluded: Vec<_> = planned
             .iter()

@@ -17,6 +17,7 @@ mod rng;
 mod scores;
 mod sheets;
 mod take;
+mod take_formats;
 
 use crate::recipes::DATAGRACE_STUDY_TOML;
 use crate::DatasetsError;
@@ -29,6 +30,7 @@ use std::path::{Path, PathBuf};
 
 pub use cohort::EXCLUSION_REASON;
 pub use motion::FREE_PHASE_S;
+pub use take_formats::TakeFileFormat;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct SynthOptions {
@@ -36,6 +38,7 @@ pub struct SynthOptions {
     pub seconds: f64,
     pub rate: f64,
     pub seed: u64,
+    pub take_format: TakeFileFormat,
 }
 
 impl Default for SynthOptions {
@@ -45,6 +48,7 @@ impl Default for SynthOptions {
             seconds: 60.0,
             rate: 120.0,
             seed: 0,
+            take_format: TakeFileFormat::MotiveCsv,
         }
     }
 }
@@ -152,7 +156,12 @@ fn write_study(study: &Study, o: &SynthOptions, dir: &Path) -> Result<SynthSumma
     let mut cohort_rng = root.fork(COHORT_STREAM);
     let people = cohort::participants(&mut cohort_rng, o.participants);
     let condition_ids: Vec<_> = study.conditions.iter().map(|c| c.id.clone()).collect();
-    let planned = cohort::sessions(&mut cohort_rng, &people, &condition_ids);
+    let planned = cohort::sessions(
+        &mut cohort_rng,
+        &people,
+        &condition_ids,
+        o.take_format.extension(),
+    );
     write_csv(&dir.join(PARTICIPANTS_FILE), people.iter().map(|p| &p.row))?;
     write_csv(&dir.join(SESSIONS_FILE), planned.iter().map(|s| &s.row))?;
 

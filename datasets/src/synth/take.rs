@@ -7,8 +7,9 @@ use super::cohort::{take_file_name, PlannedSession, SynthParticipant};
 use super::defects::{Defect, DefectPlan, MARKER_NOISE_MM};
 use super::limits::JointLimits;
 use super::motion::Trajectory;
-use super::motive_csv::{MotiveWriter, TakeSettings};
+use super::motive_csv::TakeSettings;
 use super::rng::Rng;
+use super::take_formats::{open_sink, FrameRecord, TakeFileFormat};
 use super::{scores, SynthOptions};
 use crate::DatasetsError;
 use ingest::study::Study;
@@ -103,8 +104,10 @@ pub fn record(
     let truth_path = dir.join(TRUTH_DIR).join(take_file_name(
         &session.participant_id,
         &session.condition_id,
+        "csv",
     ));
     let frames = stream_take(
+        o.take_format,
         &take_path,
         &truth_path,
         &settings,
@@ -131,6 +134,7 @@ pub fn record(
 
 #[allow(clippy::too_many_arguments)]
 fn stream_take(
+    format: TakeFileFormat,
     take_path: &Path,
     truth_path: &Path,
     settings: &TakeSettings,
@@ -146,7 +150,8 @@ fn stream_take(
             .map_err(|e| DatasetsError::io(p, e))
     };
     let body = &subject.body;
-    let mut take = MotiveWriter::new(create(take_path)?, settings, &body.markers)
+    let file = std::fs::File::create(take_path).map_err(|e| DatasetsError::io(take_path, e))?;
+    let mut take = open_sink(format, file, settings, &body.markers)
         .map_err(|e| DatasetsError::io(take_path, e))?;
     let mut truth = create(truth_path)?;
     let header: Vec<String> = Dof::ALL.iter().map(|d| d.column()).collect();
@@ -173,7 +178,14 @@ fn stream_take(
                 body.marker_position(&pose, &body.markers[source], plan.slip(source, frame)) + noise
             });
         }
-        take.frame(frame, t, &pose, &expected, &measured)
+        let record = FrameRecord {
+            frame,
+            time_s: t,
+            pose: &pose,
+            expected: &expected,
+            measured: &measured,
+        };
+        take.frame(&record)
             .map_err(|e| DatasetsError::io(take_path, e))?;
 
         line.clear();

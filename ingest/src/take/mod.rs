@@ -4,6 +4,7 @@
 
 mod angle_table;
 mod lines;
+mod mcap;
 mod motive;
 mod number;
 mod trc;
@@ -12,6 +13,7 @@ use crate::IngestError;
 use std::path::{Path, PathBuf};
 
 pub use angle_table::{read_angle_table, AngleTable, ISB_COLUMNS, KEYVANIAN_COLUMNS};
+pub use mcap::read_mcap;
 pub use motive::read_motive_csv;
 pub use number::push_fixed6;
 pub use trc::read_trc;
@@ -199,6 +201,8 @@ pub fn read_recording(path: &Path) -> Result<Recording, IngestError> {
         read_motive_csv(path).map(Recording::Take)
     } else if head.starts_with(b"PathFileType") {
         read_trc(path).map(Recording::Take)
+    } else if head.starts_with(b"\x89MCAP") {
+        read_mcap(path).map(Recording::Take)
     } else if path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
@@ -209,7 +213,7 @@ pub fn read_recording(path: &Path) -> Result<Recording, IngestError> {
             path,
             crate::Location::File,
             "not a take this version reads: expected a Motive CSV export (first cell `Format Version`), \
-             a TRC file (`PathFileType`), or a solved-angle CSV table",
+             a TRC file (`PathFileType`), an MCAP file, or a solved-angle CSV table",
         ))
     }
 }

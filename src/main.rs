@@ -62,6 +62,17 @@ enum Command {
         #[arg(long)]
         study: Option<PathBuf>,
     },
+    /// Inter-rater agreement (Cohen's kappa) of a raw study's score sheets, or of sheet files.
+    Kappa {
+        /// A raw study directory, or score sheet files (CSV, XLSX).
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        #[arg(long)]
+        json: bool,
+        /// Study definition for sheet files (default: DataGRACE's).
+        #[arg(long)]
+        study: Option<PathBuf>,
+    },
     /// Run the pipeline on the embedded default study in a temporary directory.
     Demo,
 }
@@ -126,6 +137,11 @@ fn main() -> ExitCode {
             out,
             study,
         } => angles_cmd(&take, convention, &out, study.as_deref()),
+        Command::Kappa {
+            inputs,
+            json,
+            study,
+        } => kappa_cmd(&inputs, json, study.as_deref()),
         Command::Demo => demo(),
     };
     match result {
@@ -185,14 +201,32 @@ fn inspect_cmd(take: &Path, json: bool) -> Outcome {
     Ok(())
 }
 
+fn kappa_cmd(inputs: &[PathBuf], json: bool, study: Option<&Path>) -> Outcome {
+    let (_, report) = ingest::scores::report::kappa_for(inputs, || load_study(study))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("{report}");
+    }
+    if report.passed() {
+        Ok(())
+    } else {
+        Err(Failed(format!("score sheets failed with {} errors", report.errors)).into())
+    }
+}
+
+fn load_study(path: Option<&Path>) -> Result<Study, ingest::IngestError> {
+    match path {
+        Some(path) => Study::load(path),
+        None => datasets::recipes::datagrace(),
+    }
+}
+
 fn angles_cmd(take: &Path, convention: ConventionArg, out: &Path, study: Option<&Path>) -> Outcome {
     if out.extension().and_then(|e| e.to_str()) != Some("csv") {
         return Err(Failed(format!("{}: --out must name a .csv file", out.display())).into());
     }
-    let study = match study {
-        Some(path) => Study::load(path)?,
-        None => datasets::recipes::datagrace()?,
-    };
+    let study = load_study(study)?;
     let convention = match convention {
         ConventionArg::Isb => Convention::Isb,
         ConventionArg::Keyvanian => Convention::Keyvanian,
@@ -212,7 +246,7 @@ fn angles_cmd(take: &Path, convention: ConventionArg, out: &Path, study: Option<
     Ok(())
 }
 
-/// The main job on the embedded default: synth → validate.
+/// The main job on the embedded default: synth → validate → kappa.
 fn demo() -> Outcome {
     let tmp = tempfile::tempdir()?;
     let raw = tmp.path().join("datagrace-raw");
@@ -231,11 +265,36 @@ fn demo() -> Outcome {
         report.errors,
         report.warnings
     );
+    if !report.passed() {
+        println!("{report}");
+        return Err(Failed("the default study failed validation".into()).into());
+    }
+    let (_, kappa) = ingest::scores::report::kappa_for(&[raw], datasets::recipes::datagrace)?;
+    let instruments: Vec<String> = kappa
+        .agreement
+        .iter()
+        .filter_map(|a| match &a.scope {
+            ingest::scores::kappa::Scope::Instrument(id) => Some(format!(
+                "{id} {}",
+                a.kappa
+                    .kappa
+                    .map_or("undefined".into(), |k| format!("{k:.3}"))
+            )),
+            _ => None,
+        })
+        .collect();
+    println!(
+        "scores: {} users, kappa {} ({} errors, {} warnings)",
+        kappa.users,
+        instruments.join(", "),
+        kappa.errors,
+        kappa.warnings
+    );
     println!("(the temporary study is removed on exit; `datagrace synth DIR` keeps one)");
-    if report.passed() {
+    if kappa.passed() {
         Ok(())
     } else {
-        println!("{report}");
-        Err(Failed("the default study failed validation".into()).into())
+        println!("{kappa}");
+        Err(Failed("the default study's score sheets failed".into()).into())
     }
 }

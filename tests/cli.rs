@@ -213,3 +213,65 @@ fn validate_passes_a_synthetic_study_and_fails_a_damaged_one() {
         "{out}"
     );
 }
+
+#[test]
+fn kappa_reports_agreement_per_instrument_and_participant() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = tmp.path().join("raw");
+    let raw_s = raw.to_str().unwrap();
+    assert_eq!(
+        datagrace(&["synth", raw_s, "--participants", "4", "--seconds", "2"])
+            .status
+            .code(),
+        Some(0)
+    );
+    let o = datagrace(&["kappa", raw_s]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    let text = stdout(&o);
+    for row in [
+        "instrument   arat",
+        "instrument   fma_ue",
+        "participant  P01",
+        "participant  P04",
+    ] {
+        assert!(text.contains(row), "{row}: {text}");
+    }
+    let o = datagrace(&["kappa", raw_s, "--json"]);
+    let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let scopes: Vec<&str> = json["agreement"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["scope"].as_str().unwrap())
+        .collect();
+    assert_eq!(scopes.iter().filter(|s| **s == "instrument").count(), 2);
+    assert_eq!(scopes.iter().filter(|s| **s == "participant").count(), 4);
+    assert_eq!(scopes.iter().filter(|s| **s == "item").count(), 46);
+    let overall = &json["agreement"][0];
+    assert_eq!(overall["scope"], "overall");
+    assert!(overall["kappa"].as_f64().unwrap() > 0.8);
+
+    // A score off the scale in the video sheet: exit 1, and the place is named.
+    let sheet = raw.join("scores/video.csv");
+    let text = std::fs::read_to_string(&sheet).unwrap();
+    let line = text.lines().position(|l| l.contains(",arat_01,")).unwrap();
+    let broken: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == line {
+                format!("{},7", l.rsplit_once(',').unwrap().0)
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    std::fs::write(&sheet, broken.join("\n") + "\n").unwrap();
+    let o = datagrace(&["kappa", raw_s]);
+    assert_eq!(o.status.code(), Some(1));
+    let expected = format!(
+        "video.csv: row {}, column `score`: `7` is not on the scale [0, 1, 2, 3] of item `arat_01`",
+        line + 1
+    );
+    assert!(stdout(&o).contains(&expected), "{}", stdout(&o));
+}

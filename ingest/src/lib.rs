@@ -9,6 +9,7 @@ pub mod kinematics;
 pub mod output;
 pub mod qc;
 mod raw_study;
+pub mod scores;
 pub mod study;
 pub mod take;
 pub mod validate;

@@ -1,0 +1,517 @@
+//! Checking score sheets against study.toml and sessions.csv, and expanding Lyle's ARAT
+//! shortcut. Every finding names the file, row and column.
+
+use super::pii::scan_free_text;
+use super::sheet::{Sheet, SheetForm};
+use super::{CellRef, ItemScore, SheetFinding};
+use crate::qc::Severity;
+use crate::study::{Shortcut, Study};
+use schema::raw::{
+    Session, SessionStatus, SCORE_LONG_COLUMNS, SCORE_WIDE_KEY_COLUMNS, SCORE_WIDE_NOTES_COLUMN,
+};
+use schema::{ConditionId, ParticipantId, Rater};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Checked scores: every item of every (session, rater) sheet, in study item order.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScoreSet {
+    pub scores: Vec<ItemScore>,
+    pub findings: Vec<SheetFinding>,
+}
+
+impl ScoreSet {
+    pub fn errors(&self) -> usize {
+        self.findings
+            .iter()
+            .filter(|f| f.severity == Severity::Error)
+            .count()
+    }
+
+    pub fn warnings(&self) -> usize {
+        self.findings.len() - self.errors()
+    }
+
+    /// The score a rater gave an item of a session.
+    pub fn score(
+        &self,
+        participant: &ParticipantId,
+        condition: &ConditionId,
+        rater: Rater,
+        item: &str,
+    ) -> Option<u8> {
+        self.scores
+            .iter()
+            .find(|s| {
+                &s.participant == participant
+                    && &s.condition == condition
+                    && s.rater == rater
+                    && s.item == item
+            })
+            .map(|s| s.score)
+    }
+}
+
+/// An item of the study, where it sits.
+struct ItemInfo {
+    order: usize,
+    scale: Vec<u8>,
+}
+
+/// The sessions the sheets are checked against, with the file they came from.
+pub struct SessionList<'a> {
+    pub file: &'a Path,
+    pub sessions: &'a [Session],
+}
+
+type Key = (ParticipantId, ConditionId, Rater);
+
+struct Recorded {
+    score: Option<u8>,
+    cell: CellRef,
+}
+
+pub fn check_sheets(sheets: &[Sheet], study: &Study, sessions: Option<SessionList>) -> ScoreSet {
+    let items: BTreeMap<String, ItemInfo> = study
+        .items()
+        .enumerate()
+        .map(|(order, (inst, _, item))| {
+            (
+                item.id.clone(),
+                ItemInfo {
+                    order,
+                    scale: item.scale(inst).to_vec(),
+                },
+            )
+        })
+        .collect();
+    let mut findings = Vec::new();
+    let mut recorded: BTreeMap<Key, BTreeMap<String, Recorded>> = BTreeMap::new();
+    for sheet in sheets {
+        read_rows(
+            sheet,
+            study,
+            &items,
+            sessions.as_ref(),
+            &mut recorded,
+            &mut findings,
+        );
+    }
+    let mut scores = Vec::new();
+    for (key, sheet) in &recorded {
+        complete(study, key, sheet, &mut scores, &mut findings);
+    }
+    if let Some(list) = &sessions {
+        check_raters(list, &recorded, &mut findings);
+    }
+    scores.sort_by_key(|s: &ItemScore| {
+        (
+            s.participant.clone(),
+            s.condition.clone(),
+            s.rater,
+            items[&s.item].order,
+        )
+    });
+    ScoreSet { scores, findings }
+}
+
+fn error(findings: &mut Vec<SheetFinding>, check: &'static str, cell: &CellRef, message: String) {
+    findings.push(SheetFinding::at(Severity::Error, check, cell, message));
+}
+
+/// Column roles of a sheet, after the allow-list check.
+enum Column {
+    Participant,
+    Condition,
+    Rater,
+    ItemId,
+    Score,
+    Notes,
+    Item(String),
+}
+
+fn columns(
+    sheet: &Sheet,
+    items: &BTreeMap<String, ItemInfo>,
+    findings: &mut Vec<SheetFinding>,
+) -> Vec<Option<Column>> {
+    let at = |name: &str| CellRef {
+        file: sheet.file.clone(),
+        row: 1,
+        column: name.to_string(),
+    };
+    let mut seen: Vec<&str> = Vec::new();
+    let mut out = Vec::new();
+    for name in &sheet.header {
+        if seen.contains(&name.as_str()) {
+            error(
+                findings,
+                "duplicate_column",
+                &at(name),
+                "column appears twice".into(),
+            );
+            out.push(None);
+            continue;
+        }
+        seen.push(name);
+        let role = match name.as_str() {
+            "participant_id" => Some(Column::Participant),
+            "condition_id" => Some(Column::Condition),
+            "rater" => Some(Column::Rater),
+            "item_id" if sheet.form == SheetForm::Long => Some(Column::ItemId),
+            "score" if sheet.form == SheetForm::Long => Some(Column::Score),
+            n if n == SCORE_WIDE_NOTES_COLUMN => Some(Column::Notes),
+            n if sheet.form == SheetForm::Wide && items.contains_key(n) => {
+                Some(Column::Item(n.to_string()))
+            }
+            _ => None,
+        };
+        if role.is_none() {
+            let allowed = match sheet.form {
+                SheetForm::Long => format!(
+                    "{}, {SCORE_WIDE_NOTES_COLUMN}",
+                    SCORE_LONG_COLUMNS.join(", ")
+                ),
+                SheetForm::Wide => format!(
+                    "{}, the item ids of study.toml, {SCORE_WIDE_NOTES_COLUMN}",
+                    SCORE_WIDE_KEY_COLUMNS.join(", ")
+                ),
+            };
+            error(
+                findings,
+                "column_not_allowed",
+                &at(name),
+                format!("column `{name}` is not on the allow-list ({allowed}); remove it — it may carry personal data"),
+            );
+        }
+        out.push(role);
+    }
+    out
+}
+
+fn read_rows(
+    sheet: &Sheet,
+    study: &Study,
+    items: &BTreeMap<String, ItemInfo>,
+    sessions: Option<&SessionList>,
+    recorded: &mut BTreeMap<Key, BTreeMap<String, Recorded>>,
+    findings: &mut Vec<SheetFinding>,
+) {
+    let roles = columns(sheet, items, findings);
+    let position =
+        |want: fn(&Column) -> bool| roles.iter().position(|r| r.as_ref().is_some_and(want));
+    let key_columns = [
+        position(|c| matches!(c, Column::Participant)),
+        position(|c| matches!(c, Column::Condition)),
+        position(|c| matches!(c, Column::Rater)),
+    ];
+    if key_columns.iter().any(Option::is_none) {
+        return; // reported by the allow-list or form check
+    }
+    for (row, cells) in &sheet.rows {
+        let cell = |j: usize| CellRef {
+            file: sheet.file.clone(),
+            row: *row,
+            column: sheet.header[j].clone(),
+        };
+        if cells.iter().skip(sheet.header.len()).any(|c| !c.is_empty()) {
+            let at = CellRef {
+                file: sheet.file.clone(),
+                row: *row,
+                column: String::new(),
+            };
+            let message = format!(
+                "the row has {} cells but the header has {}",
+                cells.len(),
+                sheet.header.len()
+            );
+            error(findings, "row_too_wide", &at, message);
+            continue;
+        }
+        let text = |j: usize| cells.get(j).map(String::as_str).unwrap_or("");
+        let Some(key) = row_key(study, &key_columns, &text, &cell, sessions, findings) else {
+            continue;
+        };
+        for (j, role) in roles.iter().enumerate() {
+            match role {
+                Some(Column::Notes) => {
+                    for hit in scan_free_text(text(j)) {
+                        findings.push(SheetFinding::at(
+                            Severity::Warning,
+                            "personal_data",
+                            &cell(j),
+                            format!("the note looks like it holds {hit}; notes never enter a release, but remove it from the sheet"),
+                        ));
+                    }
+                }
+                Some(Column::Item(item)) => {
+                    record(items, &key, item, text(j), cell(j), recorded, findings)
+                }
+                Some(Column::ItemId) => {
+                    let item = text(j);
+                    let score_at = position(|c| matches!(c, Column::Score)).unwrap_or(j);
+                    if !items.contains_key(item) {
+                        error(
+                            findings,
+                            "unknown_item",
+                            &cell(j),
+                            format!("item `{item}` is not an item of study.toml"),
+                        );
+                    } else {
+                        record(
+                            items,
+                            &key,
+                            item,
+                            text(score_at),
+                            cell(score_at),
+                            recorded,
+                            findings,
+                        );
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+}
+
+fn row_key<'a>(
+    study: &Study,
+    [p, c, r]: &[Option<usize>; 3],
+    text: &dyn Fn(usize) -> &'a str,
+    cell: &dyn Fn(usize) -> CellRef,
+    sessions: Option<&SessionList>,
+    findings: &mut Vec<SheetFinding>,
+) -> Option<Key> {
+    let (p, c, r) = (p.unwrap(), c.unwrap(), r.unwrap());
+    let participant = ParticipantId(text(p).to_string());
+    let condition = ConditionId(text(c).to_string());
+    if participant.0.is_empty() {
+        error(
+            findings,
+            "missing_key",
+            &cell(p),
+            "the participant id is empty".into(),
+        );
+        return None;
+    }
+    if study.condition(&condition).is_none() {
+        error(
+            findings,
+            "unknown_condition",
+            &cell(c),
+            format!("condition `{condition}` is not in study.toml"),
+        );
+        return None;
+    }
+    let rater = match text(r) {
+        "live" => Rater::Live,
+        "video" => Rater::Video,
+        other => {
+            error(
+                findings,
+                "unknown_rater",
+                &cell(r),
+                format!("rater `{other}` is neither `live` nor `video`"),
+            );
+            return None;
+        }
+    };
+    if let Some(list) = sessions {
+        match list
+            .sessions
+            .iter()
+            .find(|s| s.participant_id == participant && s.condition_id == condition)
+        {
+            None => {
+                error(
+                    findings,
+                    "unknown_session",
+                    &cell(p),
+                    format!(
+                        "session {participant}-{condition} is not in {}",
+                        list.file.display()
+                    ),
+                );
+                return None;
+            }
+            Some(s) if s.status == SessionStatus::Excluded => {
+                findings.push(SheetFinding::at(
+                    Severity::Warning,
+                    "excluded_session",
+                    &cell(p),
+                    format!(
+                        "session {participant}-{condition} is excluded; its scores are ignored"
+                    ),
+                ));
+                return None;
+            }
+            Some(_) => {}
+        }
+    }
+    Some((participant, condition, rater))
+}
+
+fn record(
+    items: &BTreeMap<String, ItemInfo>,
+    key: &Key,
+    item: &str,
+    text: &str,
+    cell: CellRef,
+    recorded: &mut BTreeMap<Key, BTreeMap<String, Recorded>>,
+    findings: &mut Vec<SheetFinding>,
+) {
+    let scale = &items[item].scale;
+    let score = if text.is_empty() {
+        None
+    } else {
+        match text.parse::<u8>() {
+            Ok(s) if scale.contains(&s) => Some(s),
+            _ => {
+                error(
+                    findings,
+                    "score_out_of_scale",
+                    &cell,
+                    format!("`{text}` is not on the scale {scale:?} of item `{item}`"),
+                );
+                return;
+            }
+        }
+    };
+    let sheet = recorded.entry(key.clone()).or_default();
+    if let Some(first) = sheet.get(item) {
+        error(
+            findings,
+            "duplicate_score",
+            &cell,
+            format!(
+                "item `{item}` of {}-{} ({}) is scored again; first at {} row {}",
+                key.0,
+                key.1,
+                key.2,
+                first.cell.file.display(),
+                first.cell.row
+            ),
+        );
+        return;
+    }
+    sheet.insert(item.to_string(), Recorded { score, cell });
+}
+
+/// Fills the items Lyle's shortcut decides, warns where recorded scores contradict it,
+/// and reports items that stay unscored.
+fn complete(
+    study: &Study,
+    key: &Key,
+    sheet: &BTreeMap<String, Recorded>,
+    scores: &mut Vec<ItemScore>,
+    findings: &mut Vec<SheetFinding>,
+) {
+    let anchor = sheet
+        .values()
+        .next()
+        .map(|r| r.cell.clone())
+        .unwrap_or_default();
+    for instrument in &study.instruments {
+        for sub in &instrument.subtests {
+            let got = |k: usize| sheet.get(&sub.items[k].id).and_then(|r| r.score);
+            let top = sub.items[0].max(instrument);
+            let decided = match (sub.shortcut, got(0)) {
+                (Some(_), Some(first)) if first == top => Some(Fill::Max),
+                (Some(Shortcut::Lyle), Some(_)) if sub.items.len() > 1 && got(1) == Some(0) => {
+                    Some(Fill::Zero)
+                }
+                (Some(Shortcut::LyleSingleItem), Some(0)) => Some(Fill::Zero),
+                _ => None,
+            };
+            for (k, item) in sub.items.iter().enumerate() {
+                let max = item.max(instrument);
+                let implied = decided.map(|d| if d == Fill::Max { max } else { 0 });
+                let from_shortcut = got(k).is_none() && implied.is_some();
+                let Some(score) = got(k).or(implied) else {
+                    let cell = sheet
+                        .get(&item.id)
+                        .map_or(anchor.clone(), |r| r.cell.clone());
+                    let cell = CellRef {
+                        column: item.id.clone(),
+                        ..cell
+                    };
+                    error(
+                        findings,
+                        "missing_item",
+                        &cell,
+                        format!(
+                            "item `{}` has no score for {}-{} ({})",
+                            item.id, key.0, key.1, key.2
+                        ),
+                    );
+                    continue;
+                };
+                if let (Some(implied), Some(given), Some(r)) =
+                    (implied, got(k), sheet.get(&item.id))
+                {
+                    if implied != given && k > 0 {
+                        findings.push(SheetFinding::at(
+                            Severity::Warning,
+                            "shortcut_inconsistent",
+                            &r.cell,
+                            format!(
+                                "Lyle's shortcut on `{}` implies {implied} for `{}`, but {given} is recorded; the recorded score is kept",
+                                sub.items[0].id, item.id
+                            ),
+                        ));
+                    }
+                }
+                let source = sheet
+                    .get(&item.id)
+                    .map_or(anchor.clone(), |r| r.cell.clone());
+                scores.push(ItemScore {
+                    participant: key.0.clone(),
+                    condition: key.1.clone(),
+                    rater: key.2,
+                    item: item.id.clone(),
+                    score,
+                    from_shortcut,
+                    source,
+                });
+            }
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Fill {
+    Max,
+    Zero,
+}
+
+fn check_raters(
+    list: &SessionList,
+    recorded: &BTreeMap<Key, BTreeMap<String, Recorded>>,
+    findings: &mut Vec<SheetFinding>,
+) {
+    for (i, s) in list.sessions.iter().enumerate() {
+        if s.status != SessionStatus::Ok {
+            continue;
+        }
+        for rater in Rater::ALL {
+            if !recorded.contains_key(&(s.participant_id.clone(), s.condition_id.clone(), rater)) {
+                let cell = CellRef {
+                    file: list.file.to_path_buf(),
+                    row: i as u64 + 2,
+                    column: "participant_id".into(),
+                };
+                error(
+                    findings,
+                    "missing_rater",
+                    &cell,
+                    format!(
+                        "session {}-{} has no scores from the {rater} rater",
+                        s.participant_id, s.condition_id
+                    ),
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,84 @@
+//! Item-level OT score sheets (docs/scores.md): reading long- and wide-form sheets from
+//! CSV and XLSX, checking them against the instruments of study.toml and the sessions,
+//! Lyle's ARAT shortcut, inter-rater agreement (Cohen's kappa), each user's score vector
+//! σ, and the guard that keeps personal data out.
+
+mod check;
+pub mod kappa;
+mod pii;
+pub mod report;
+mod sheet;
+mod sigma;
+
+pub use check::{check_sheets, ScoreSet, SessionList};
+pub use pii::scan_free_text;
+pub use sheet::{read_sheet, Sheet, SheetForm};
+pub use sigma::{score_vectors, ScoreVector};
+
+use crate::qc::Severity;
+use schema::{ConditionId, ParticipantId, Rater};
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// One item score, with the cell it came from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ItemScore {
+    pub participant: ParticipantId,
+    pub condition: ConditionId,
+    pub rater: Rater,
+    pub item: String,
+    pub score: u8,
+    /// Filled in from Lyle's shortcut rather than recorded.
+    pub from_shortcut: bool,
+    #[serde(skip)]
+    pub source: CellRef,
+}
+
+/// Where a value sits: file, 1-based row (header = 1), column name.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct CellRef {
+    pub file: PathBuf,
+    pub row: u64,
+    pub column: String,
+}
+
+/// A problem in a score sheet.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SheetFinding {
+    pub severity: Severity,
+    pub check: &'static str,
+    pub file: String,
+    pub row: Option<u64>,
+    pub column: Option<String>,
+    pub message: String,
+}
+
+impl SheetFinding {
+    fn at(
+        severity: Severity,
+        check: &'static str,
+        cell: &CellRef,
+        message: String,
+    ) -> SheetFinding {
+        SheetFinding {
+            severity,
+            check,
+            file: cell.file.display().to_string(),
+            row: (cell.row > 0).then_some(cell.row),
+            column: (!cell.column.is_empty()).then(|| cell.column.clone()),
+            message,
+        }
+    }
+}
+
+impl std::fmt::Display for SheetFinding {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.severity.name(), self.file)?;
+        match (&self.row, &self.column) {
+            (Some(r), Some(c)) => write!(f, ": row {r}, column `{c}`")?,
+            (Some(r), None) => write!(f, ": row {r}")?,
+            _ => {}
+        }
+        write!(f, ": {}", self.message)
+    }
+}

@@ -1,9 +1,11 @@
 //! `datagrace validate`: a whole raw study checked at once — the consistency of its
-//! tables and, for every usable session, that the take reads, its marker QC, and how many
+//! tables, its score sheets, and, for every usable session, that the take reads, its marker QC, and how many
 //! of its frames give usable angles. Problems are collected, not stopped at.
 
 use crate::angles::take_angles;
 use crate::qc::{check_take, Finding, Severity};
+use crate::scores::report::study_scores;
+use crate::scores::SheetFinding;
 use crate::take::{read_recording, Recording};
 use crate::{IngestError, RawStudy};
 use rayon::prelude::*;
@@ -19,6 +21,8 @@ pub struct ValidationReport {
     pub usable_sessions: usize,
     /// Problems between study.toml, participants.csv, sessions.csv and the files on disk.
     pub consistency_errors: Vec<String>,
+    /// Problems in the score sheets (docs/scores.md).
+    pub score_findings: Vec<SheetFinding>,
     pub takes: Vec<TakeReport>,
     pub errors: usize,
     pub warnings: usize,
@@ -58,6 +62,7 @@ pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
     let raw = RawStudy::open(dir)?;
     let consistency_errors: Vec<String> =
         raw.consistency().iter().map(ToString::to_string).collect();
+    let scores = study_scores(&raw)?;
     let sessions: Vec<_> = raw
         .usable_sessions()
         .filter(|s| !s.take_file.is_empty())
@@ -81,9 +86,10 @@ pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
         participants: raw.participants.len(),
         sessions: raw.sessions.len(),
         usable_sessions: raw.usable_sessions().count(),
-        errors: consistency_errors.len() + take_errors,
-        warnings: takes.iter().map(|t| t.warnings).sum(),
+        errors: consistency_errors.len() + take_errors + scores.errors(),
+        warnings: takes.iter().map(|t| t.warnings).sum::<usize>() + scores.warnings(),
         consistency_errors,
+        score_findings: scores.findings,
         takes,
     })
 }
@@ -143,6 +149,9 @@ impl fmt::Display for ValidationReport {
         )?;
         for e in &self.consistency_errors {
             writeln!(f, "error: {e}")?;
+        }
+        for finding in &self.score_findings {
+            writeln!(f, "{finding}")?;
         }
         writeln!(
             f,

@@ -2,6 +2,7 @@
 //! completion, splits and releases.
 
 mod error;
+pub mod from;
 pub mod recipes;
 pub mod synth;
 

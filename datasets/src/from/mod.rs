@@ -1,0 +1,4 @@
+//! fROM completion: each user's functional range of motion as the decision region of a
+//! one-class SVM fitted to their usable frames (docs/from.md).
+
+pub mod svm;

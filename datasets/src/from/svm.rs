@@ -1,0 +1,420 @@
+//! A one-class ν-SVM solver following libsvm (Chang & Lin; the solver behind
+//! scikit-learn's `OneClassSVM`): SMO with second-order working-set selection (Fan, Chen
+//! & Lin 2005), shrinking, and an LRU cache of kernel columns bounded in bytes, so memory
+//! is O(n) rather than the n×n kernel matrix.
+//!
+//! Problem: min ½ αᵀQα subject to 0 ≤ αᵢ ≤ 1, Σαᵢ = νn, with Qᵢⱼ = exp(−γ‖xᵢ−xⱼ‖²).
+//! Decision: f(x) = Σ αᵢ k(xᵢ, x) − ρ. As in libsvm: the first ⌊νn⌋ alphas start at 1 and
+//! the next at the remainder; kernel values are cached as f32; the loop stops when the
+//! maximal violating pair's gap is below `tol`; ρ is the mean gradient over free alphas.
+
+use std::sync::Arc;
+
+/// Four joint angles, degrees.
+pub type Point = [f64; 4];
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SvmParams {
+    pub gamma: f64,
+    pub nu: f64,
+    /// Stopping tolerance on the KKT gap (libsvm's `eps`).
+    pub tol: f64,
+    /// Kernel column cache bound, MiB (scikit-learn's `cache_size` defaults to 200).
+    pub cache_mb: f64,
+    pub shrinking: bool,
+}
+
+impl Default for SvmParams {
+    fn default() -> Self {
+        SvmParams { gamma: 0.0003, nu: 0.01, tol: 1e-3, cache_mb: 200.0, shrinking: true }
+    }
+}
+
+/// A fitted one-class SVM.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OneClassSvm {
+    pub gamma: f64,
+    pub nu: f64,
+    pub rho: f64,
+    pub support: Vec<Point>,
+    /// αᵢ of each support vector (scikit-learn's `dual_coef_`).
+    pub coef: Vec<f64>,
+    /// Indices of the support vectors in the training data.
+    pub support_index: Vec<usize>,
+    pub n_train: usize,
+    pub iterations: usize,
+    /// Largest number of bytes the kernel cache held.
+    pub cache_peak_bytes: usize,
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SvmError {
+    #[error("no training points")]
+    Empty,
+    #[error("nu {0} must be in (0, 1]")]
+    BadNu(f64),
+    #[error("gamma {0} must be a positive number")]
+    BadGamma(f64),
+    #[error("tolerance {0} must be a positive number")]
+    BadTol(f64),
+    #[error("training point {0} is not finite")]
+    NotFinite(usize),
+}
+
+const TAU: f64 = 1e-12;
+
+pub fn rbf(gamma: f64, a: &Point, b: &Point) -> f64 {
+    let d: f64 = (0..4).map(|k| (a[k] - b[k]) * (a[k] - b[k])).sum();
+    (-gamma * d).exp()
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Bound {
+    Lower,
+    Upper,
+    Free,
+}
+
+/// LRU cache of full kernel columns.
+struct ColumnCache<'a> {
+    x: &'a [Point],
+    gamma: f64,
+    columns: Vec<Option<(Arc<[f32]>, u64)>>,
+    capacity: usize,
+    held: usize,
+    clock: u64,
+    peak_bytes: usize,
+}
+
+impl<'a> ColumnCache<'a> {
+    fn new(x: &'a [Point], gamma: f64, cache_mb: f64) -> Self {
+        let column_bytes = 4 * x.len();
+        // At least two columns: each SMO step needs the pair.
+        let capacity = ((cache_mb * 1048576.0) as usize / column_bytes.max(1)).max(2);
+        ColumnCache { x, gamma, columns: vec![None; x.len()], capacity, held: 0, clock: 0, peak_bytes: 0 }
+    }
+
+    fn get(&mut self, i: usize) -> Arc<[f32]> {
+        self.clock += 1;
+        if let Some((col, used)) = &mut self.columns[i] {
+            *used = self.clock;
+            return col.clone();
+        }
+        if self.held >= self.capacity {
+            let victim = (0..self.columns.len())
+                .filter(|&k| self.columns[k].is_some())
+                .min_by_key(|&k| self.columns[k].as_ref().map(|c| c.1))
+                .unwrap();
+            self.columns[victim] = None;
+            self.held -= 1;
+        }
+        let xi = self.x[i];
+        let col: Arc<[f32]> = compute_column(self.x, &xi, self.gamma).into();
+        self.columns[i] = Some((col.clone(), self.clock));
+        self.held += 1;
+        self.peak_bytes = self.peak_bytes.max(self.held * 4 * self.x.len());
+        col
+    }
+}
+
+fn compute_column(x: &[Point], xi: &Point, gamma: f64) -> Vec<f32> {
+    use rayon::prelude::*;
+    if x.len() >= 4096 {
+        x.par_iter().with_min_len(2048).map(|xj| rbf(gamma, xi, xj) as f32).collect()
+    } else {
+        x.iter().map(|xj| rbf(gamma, xi, xj) as f32).collect()
+    }
+}
+
+struct Solver<'a> {
+    alpha: Vec<f64>,
+    grad: Vec<f64>,
+    /// Gradient contribution of the alphas at their upper bound (for unshrinking).
+    grad_bar: Vec<f64>,
+    bound: Vec<Bound>,
+    active: Vec<usize>,
+    unshrink: bool,
+    tol: f64,
+    cache: ColumnCache<'a>,
+}
+
+pub fn fit(x: &[Point], p: &SvmParams) -> Result<OneClassSvm, SvmError> {
+    let l = x.len();
+    if l == 0 {
+        return Err(SvmError::Empty);
+    }
+    if !(p.nu > 0.0 && p.nu <= 1.0) {
+        return Err(SvmError::BadNu(p.nu));
+    }
+    if !(p.gamma.is_finite() && p.gamma > 0.0) {
+        return Err(SvmError::BadGamma(p.gamma));
+    }
+    if !(p.tol.is_finite() && p.tol > 0.0) {
+        return Err(SvmError::BadTol(p.tol));
+    }
+    if let Some(i) = x.iter().position(|v| v.iter().any(|c| !c.is_finite())) {
+        return Err(SvmError::NotFinite(i));
+    }
+    let total = p.nu * l as f64;
+    let n = total as usize;
+    let mut alpha = vec![0.0; l];
+    alpha[..n.min(l)].iter_mut().for_each(|a| *a = 1.0);
+    if n < l {
+        alpha[n] = total - n as f64;
+    }
+    let mut s = Solver {
+        bound: alpha.iter().map(|&a| bound_of(a)).collect(),
+        alpha,
+        grad: vec![0.0; l],
+        grad_bar: vec![0.0; l],
+        active: (0..l).collect(),
+        unshrink: false,
+        tol: p.tol,
+        cache: ColumnCache::new(x, p.gamma, p.cache_mb),
+    };
+    s.init_gradient();
+    let iterations = s.optimize(p.shrinking);
+    let rho = s.rho();
+    let support_index: Vec<usize> = (0..l).filter(|&i| s.alpha[i] > 0.0).collect();
+    Ok(OneClassSvm {
+        gamma: p.gamma,
+        nu: p.nu,
+        rho,
+        support: support_index.iter().map(|&i| x[i]).collect(),
+        coef: support_index.iter().map(|&i| s.alpha[i]).collect(),
+        support_index,
+        n_train: l,
+        iterations,
+        cache_peak_bytes: s.cache.peak_bytes,
+    })
+}
+
+fn bound_of(a: f64) -> Bound {
+    if a >= 1.0 {
+        Bound::Upper
+    } else if a <= 0.0 {
+        Bound::Lower
+    } else {
+        Bound::Free
+    }
+}
+
+impl Solver<'_> {
+    fn init_gradient(&mut self) {
+        let l = self.alpha.len();
+        for i in 0..l {
+            if self.bound[i] != Bound::Lower {
+                let q = self.cache.get(i);
+                let a = self.alpha[i];
+                for j in 0..l {
+                    self.grad[j] += a * f64::from(q[j]);
+                }
+                if self.bound[i] == Bound::Upper {
+                    for j in 0..l {
+                        self.grad_bar[j] += f64::from(q[j]);
+                    }
+                }
+            }
+        }
+    }
+
+    fn optimize(&mut self, shrinking: bool) -> usize {
+        let l = self.alpha.len();
+        let max_iter = 10_000_000usize.max(100 * l);
+        let mut counter = l.min(1000) + 1;
+        let mut iter = 0;
+        while iter < max_iter {
+            counter -= 1;
+            if counter == 0 {
+                counter = l.min(1000);
+                if shrinking {
+                    self.shrink();
+                }
+            }
+            let pair = match self.select_working_set() {
+                Some(pair) => pair,
+                None => {
+                    // Optimal on the active set: check the whole problem.
+                    self.reconstruct_gradient();
+                    self.active = (0..l).collect();
+                    match self.select_working_set() {
+                        Some(pair) => {
+                            counter = 1;
+                            pair
+                        }
+                        None => break,
+                    }
+                }
+            };
+            iter += 1;
+            self.step(pair);
+        }
+        if self.active.len() < l {
+            self.reconstruct_gradient();
+            self.active = (0..l).collect();
+        }
+        iter
+    }
+
+    /// Maximal violating pair with second-order selection of j. `None` at optimality.
+    fn select_working_set(&mut self) -> Option<(usize, usize)> {
+        let mut gmax = f64::NEG_INFINITY;
+        let mut i = usize::MAX;
+        for &t in &self.active {
+            if self.bound[t] != Bound::Upper && -self.grad[t] >= gmax {
+                gmax = -self.grad[t];
+                i = t;
+            }
+        }
+        if i == usize::MAX {
+            return None;
+        }
+        let qi = self.cache.get(i);
+        let mut gmax2 = f64::NEG_INFINITY;
+        let mut j = usize::MAX;
+        let mut best = f64::INFINITY;
+        for &t in &self.active {
+            if self.bound[t] == Bound::Lower {
+                continue;
+            }
+            let grad_diff = gmax + self.grad[t];
+            if self.grad[t] >= gmax2 {
+                gmax2 = self.grad[t];
+            }
+            if grad_diff > 0.0 {
+                let quad = 2.0 - 2.0 * f64::from(qi[t]);
+                let obj = -(grad_diff * grad_diff) / if quad > 0.0 { quad } else { TAU };
+                if obj <= best {
+                    best = obj;
+                    j = t;
+                }
+            }
+        }
+        (gmax + gmax2 >= self.tol && j != usize::MAX).then_some((i, j))
+    }
+
+    fn step(&mut self, (i, j): (usize, usize)) {
+        let qi = self.cache.get(i);
+        let qj = self.cache.get(j);
+        let (old_i, old_j) = (self.alpha[i], self.alpha[j]);
+        let mut quad = 2.0 - 2.0 * f64::from(qi[j]);
+        if quad <= 0.0 {
+            quad = TAU;
+        }
+        let delta = (self.grad[i] - self.grad[j]) / quad;
+        let sum = old_i + old_j;
+        let (mut ai, mut aj) = (old_i - delta, old_j + delta);
+        if sum > 1.0 {
+            if ai > 1.0 {
+                ai = 1.0;
+                aj = sum - 1.0;
+            }
+        } else if aj < 0.0 {
+            aj = 0.0;
+            ai = sum;
+        }
+        if sum > 1.0 {
+            if aj > 1.0 {
+                aj = 1.0;
+                ai = sum - 1.0;
+            }
+        } else if ai < 0.0 {
+            ai = 0.0;
+            aj = sum;
+        }
+        self.alpha[i] = ai;
+        self.alpha[j] = aj;
+        let (di, dj) = (ai - old_i, aj - old_j);
+        for &k in &self.active {
+            self.grad[k] += f64::from(qi[k]) * di + f64::from(qj[k]) * dj;
+        }
+        for (t, q) in [(i, &qi), (j, &qj)] {
+            let was_upper = self.bound[t] == Bound::Upper;
+            self.bound[t] = bound_of(self.alpha[t]);
+            let is_upper = self.bound[t] == Bound::Upper;
+            if was_upper != is_upper {
+                let sign = if is_upper { 1.0 } else { -1.0 };
+                for (g, &qk) in self.grad_bar.iter_mut().zip(q.iter()) {
+                    *g += sign * f64::from(qk);
+                }
+            }
+        }
+    }
+
+    fn be_shrunk(&self, t: usize, gmax1: f64, gmax2: f64) -> bool {
+        match self.bound[t] {
+            Bound::Upper => -self.grad[t] > gmax1,
+            Bound::Lower => self.grad[t] > gmax2,
+            Bound::Free => false,
+        }
+    }
+
+    fn shrink(&mut self) {
+        let (mut gmax1, mut gmax2) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for &t in &self.active {
+            if self.bound[t] != Bound::Upper {
+                gmax1 = gmax1.max(-self.grad[t]);
+            }
+            if self.bound[t] != Bound::Lower {
+                gmax2 = gmax2.max(self.grad[t]);
+            }
+        }
+        if !self.unshrink && gmax1 + gmax2 <= self.tol * 10.0 {
+            self.unshrink = true;
+            self.reconstruct_gradient();
+            self.active = (0..self.alpha.len()).collect();
+        }
+        let keep: Vec<usize> = self.active.iter().copied().filter(|&t| !self.be_shrunk(t, gmax1, gmax2)).collect();
+        self.active = keep;
+    }
+
+    /// Gradient of the shrunk-away alphas from the free ones and `grad_bar`.
+    fn reconstruct_gradient(&mut self) {
+        let l = self.alpha.len();
+        if self.active.len() == l {
+            return;
+        }
+        let mut is_active = vec![false; l];
+        self.active.iter().for_each(|&t| is_active[t] = true);
+        let inactive: Vec<usize> = (0..l).filter(|&t| !is_active[t]).collect();
+        for &t in &inactive {
+            self.grad[t] = self.grad_bar[t];
+        }
+        for i in 0..l {
+            if self.bound[i] == Bound::Free {
+                let q = self.cache.get(i);
+                let a = self.alpha[i];
+                for &t in &inactive {
+                    self.grad[t] += a * f64::from(q[t]);
+                }
+            }
+        }
+    }
+
+    fn rho(&self) -> f64 {
+        let (mut ub, mut lb) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut sum_free, mut n_free) = (0.0, 0usize);
+        for (t, &g) in self.grad.iter().enumerate() {
+            match self.bound[t] {
+                Bound::Upper => lb = lb.max(g),
+                Bound::Lower => ub = ub.min(g),
+                Bound::Free => {
+                    n_free += 1;
+                    sum_free += g;
+                }
+            }
+        }
+        if n_free > 0 {
+            sum_free / n_free as f64
+        } else {
+            (ub + lb) / 2.0
+        }
+    }
+}
+
+impl OneClassSvm {
+    /// f(x) = Σ αᵢ k(svᵢ, x) − ρ; inside the fROM iff f > 0.
+    pub fn decision(&self, x: &Point) -> f64 {
+        self.support.iter().zip(&self.coef).map(|(s, a)| a * rbf(self.gamma, s, x)).sum::<f64>() - self.rho
+    }
+}

@@ -2,6 +2,10 @@
 //! results, and maps failures to exit codes (0 ok, 1 the data failed a check, 2 usage).
 
 use clap::{Parser, Subcommand, ValueEnum};
+use datasets::from::grid::Mesh;
+use datasets::from::grid_parquet::write_grid;
+use datasets::from::model::FromModel;
+use datasets::from::svm::SvmParams;
 use datasets::synth::{self, SynthOptions, SynthSummary, TakeFileFormat};
 use ingest::study::{Convention, Study};
 use std::path::{Path, PathBuf};
@@ -73,8 +77,64 @@ enum Command {
         #[arg(long)]
         study: Option<PathBuf>,
     },
+    /// fROM completion: fit a one-class SVM to a recording, evaluate it on a grid.
+    #[command(subcommand)]
+    From(FromCommand),
     /// Run the pipeline on the embedded default study in a temporary directory.
     Demo,
+}
+
+#[derive(Subcommand)]
+enum FromCommand {
+    /// Fit one recording's fROM (a take or a solved-angle table) and write MODEL.json.
+    Fit {
+        angles: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 0.0003)]
+        gamma: f64,
+        #[arg(long, default_value_t = 0.01)]
+        nu: f64,
+        /// SMO stopping tolerance (libsvm's eps).
+        #[arg(long, default_value_t = 1e-3)]
+        tol: f64,
+        /// Study definition for takes (default: DataGRACE's).
+        #[arg(long)]
+        study: Option<PathBuf>,
+    },
+    /// Evaluate MODEL.json on a mesh between --min and --max and write it as Parquet.
+    Grid {
+        model: PathBuf,
+        /// Lower corner: four comma-separated angles, degrees.
+        #[arg(long, value_parser = parse_corner, allow_hyphen_values = true)]
+        min: [f64; 4],
+        #[arg(long, value_parser = parse_corner, allow_hyphen_values = true)]
+        max: [f64; 4],
+        #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u16).range(1..=200))]
+        steps: u16,
+        /// Output file (.parquet).
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn parse_corner(text: &str) -> Result<[f64; 4], String> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|v| {
+            v.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("`{v}` is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    let corner: [f64; 4] = values
+        .try_into()
+        .map_err(|v: Vec<f64>| format!("four angles expected, got {}", v.len()))?;
+    if corner.iter().all(|v| v.is_finite()) {
+        Ok(corner)
+    } else {
+        Err("angles must be finite".into())
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -142,6 +202,39 @@ fn main() -> ExitCode {
             json,
             study,
         } => kappa_cmd(&inputs, json, study.as_deref()),
+        Command::From(FromCommand::Fit {
+            angles,
+            out,
+            gamma,
+            nu,
+            tol,
+            study,
+        }) => from_fit_cmd(
+            &angles,
+            &out,
+            SvmParams {
+                gamma,
+                nu,
+                tol,
+                ..SvmParams::default()
+            },
+            study.as_deref(),
+        ),
+        Command::From(FromCommand::Grid {
+            model,
+            min,
+            max,
+            steps,
+            out,
+        }) => from_grid_cmd(
+            &model,
+            Mesh {
+                min,
+                max,
+                steps: steps.into(),
+            },
+            &out,
+        ),
         Command::Demo => demo(),
     };
     match result {
@@ -213,6 +306,45 @@ fn kappa_cmd(inputs: &[PathBuf], json: bool, study: Option<&Path>) -> Outcome {
     } else {
         Err(Failed(format!("score sheets failed with {} errors", report.errors)).into())
     }
+}
+
+fn from_fit_cmd(angles: &Path, out: &Path, params: SvmParams, study: Option<&Path>) -> Outcome {
+    let study = load_study(study)?;
+    let model = FromModel::fit_recording(angles, &study, &params)?;
+    model.save(out)?;
+    println!(
+        "wrote {}: {} training frames ({} excluded), {} support vectors, rho {:.6}, {} iterations",
+        out.display(),
+        model.n_train,
+        model.n_excluded,
+        model.support_vectors.len(),
+        model.rho,
+        model.iterations
+    );
+    Ok(())
+}
+
+fn from_grid_cmd(model: &Path, mesh: Mesh, out: &Path) -> Outcome {
+    if out.extension().and_then(|e| e.to_str()) != Some("parquet") {
+        return Err(Failed(format!(
+            "{}: --out must name a .parquet file",
+            out.display()
+        ))
+        .into());
+    }
+    if (0..4).any(|d| mesh.min[d] > mesh.max[d]) {
+        return Err(Failed("--min must not exceed --max in any DOF".into()).into());
+    }
+    let model = FromModel::load(model)?;
+    let decision = model.grid(&mesh);
+    write_grid(out, &mesh, &model.dofs, &decision)?;
+    let inside = decision.iter().filter(|&&v| v > 0.0).count();
+    println!(
+        "wrote {}: {} mesh points, {inside} inside the fROM",
+        out.display(),
+        decision.len()
+    );
+    Ok(())
 }
 
 fn load_study(path: Option<&Path>) -> Result<Study, ingest::IngestError> {

@@ -1,4 +1,7 @@
 //! fROM completion: each user's functional range of motion as the decision region of a
 //! one-class SVM fitted to their usable frames (docs/from.md).
 
+pub mod grid;
+pub mod grid_parquet;
+pub mod model;
 pub mod svm;

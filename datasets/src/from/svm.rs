@@ -26,7 +26,13 @@ pub struct SvmParams {
 
 impl Default for SvmParams {
     fn default() -> Self {
-        SvmParams { gamma: 0.0003, nu: 0.01, tol: 1e-3, cache_mb: 200.0, shrinking: true }
+        SvmParams {
+            gamma: 0.0003,
+            nu: 0.01,
+            tol: 1e-3,
+            cache_mb: 200.0,
+            shrinking: true,
+        }
     }
 }
 
@@ -91,7 +97,15 @@ impl<'a> ColumnCache<'a> {
         let column_bytes = 4 * x.len();
         // At least two columns: each SMO step needs the pair.
         let capacity = ((cache_mb * 1048576.0) as usize / column_bytes.max(1)).max(2);
-        ColumnCache { x, gamma, columns: vec![None; x.len()], capacity, held: 0, clock: 0, peak_bytes: 0 }
+        ColumnCache {
+            x,
+            gamma,
+            columns: vec![None; x.len()],
+            capacity,
+            held: 0,
+            clock: 0,
+            peak_bytes: 0,
+        }
     }
 
     fn get(&mut self, i: usize) -> Arc<[f32]> {
@@ -120,7 +134,10 @@ impl<'a> ColumnCache<'a> {
 fn compute_column(x: &[Point], xi: &Point, gamma: f64) -> Vec<f32> {
     use rayon::prelude::*;
     if x.len() >= 4096 {
-        x.par_iter().with_min_len(2048).map(|xj| rbf(gamma, xi, xj) as f32).collect()
+        x.par_iter()
+            .with_min_len(2048)
+            .map(|xj| rbf(gamma, xi, xj) as f32)
+            .collect()
     } else {
         x.iter().map(|xj| rbf(gamma, xi, xj) as f32).collect()
     }
@@ -364,7 +381,12 @@ impl Solver<'_> {
             self.reconstruct_gradient();
             self.active = (0..self.alpha.len()).collect();
         }
-        let keep: Vec<usize> = self.active.iter().copied().filter(|&t| !self.be_shrunk(t, gmax1, gmax2)).collect();
+        let keep: Vec<usize> = self
+            .active
+            .iter()
+            .copied()
+            .filter(|&t| !self.be_shrunk(t, gmax1, gmax2))
+            .collect();
         self.active = keep;
     }
 
@@ -415,6 +437,11 @@ impl Solver<'_> {
 impl OneClassSvm {
     /// f(x) = Σ αᵢ k(svᵢ, x) − ρ; inside the fROM iff f > 0.
     pub fn decision(&self, x: &Point) -> f64 {
-        self.support.iter().zip(&self.coef).map(|(s, a)| a * rbf(self.gamma, s, x)).sum::<f64>() - self.rho
+        self.support
+            .iter()
+            .zip(&self.coef)
+            .map(|(s, a)| a * rbf(self.gamma, s, x))
+            .sum::<f64>()
+            - self.rho
     }
 }

@@ -1,0 +1,147 @@
+//! The joint grid: a mesh of `steps` points per DOF between per-DOF bounds, and every
+//! model's decision value at every mesh point. The RBF kernel is separable on a mesh —
+//! exp(−γ Σ_d (x_d − s_d)²) = Π_d exp(−γ (x_d − s_d)²) — so the decision over the whole
+//! mesh is one matrix product of per-DOF tables, not steps⁴ × n_SV kernel evaluations.
+
+use super::svm::{OneClassSvm, Point};
+use nalgebra::DMatrix;
+
+/// A regular mesh over four DOFs. Point ids run with the last DOF fastest:
+/// id = ((i₀·s + i₁)·s + i₂)·s + i₃.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mesh {
+    pub min: Point,
+    pub max: Point,
+    pub steps: usize,
+}
+
+impl Mesh {
+    /// The `steps` values of DOF `d`, from min to max inclusive.
+    pub fn axis(&self, d: usize) -> Vec<f64> {
+        let (lo, hi, s) = (self.min[d], self.max[d], self.steps);
+        if s == 1 {
+            return vec![lo];
+        }
+        (0..s)
+            .map(|k| lo + (hi - lo) * k as f64 / (s - 1) as f64)
+            .collect()
+    }
+
+    pub fn len(&self) -> usize {
+        self.steps.pow(4)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.steps == 0
+    }
+
+    pub fn point(&self, id: usize) -> Point {
+        let s = self.steps;
+        let idx = [id / (s * s * s), id / (s * s) % s, id / s % s, id % s];
+        std::array::from_fn(|d| {
+            let (lo, hi) = (self.min[d], self.max[d]);
+            if s == 1 {
+                lo
+            } else {
+                lo + (hi - lo) * idx[d] as f64 / (s - 1) as f64
+            }
+        })
+    }
+}
+
+/// Per-DOF kernel factors exp(−γ (axis_d[k] − sv_d)²) as an n_SV × steps matrix.
+fn factors(model: &OneClassSvm, axis: &[f64], d: usize) -> DMatrix<f64> {
+    DMatrix::from_fn(model.support.len(), axis.len(), |s, k| {
+        let diff = axis[k] - model.support[s][d];
+        (-model.gamma * diff * diff).exp()
+    })
+}
+
+/// Decision values at every mesh point, in point-id order.
+pub fn decision_on_mesh(model: &OneClassSvm, mesh: &Mesh) -> Vec<f64> {
+    let s = mesh.steps;
+    let e: Vec<DMatrix<f64>> = (0..4).map(|d| factors(model, &mesh.axis(d), d)).collect();
+    let n = model.support.len();
+    // P[(sv, a·s+b)] = α·E₀[sv,a]·E₁[sv,b]; R[(sv, c·s+d)] = E₂[sv,c]·E₃[sv,d].
+    let p = DMatrix::from_fn(n, s * s, |sv, ab| {
+        model.coef[sv] * e[0][(sv, ab / s)] * e[1][(sv, ab % s)]
+    });
+    let r = DMatrix::from_fn(n, s * s, |sv, cd| e[2][(sv, cd / s)] * e[3][(sv, cd % s)]);
+    let f = p.transpose() * r;
+    let mut out = Vec::with_capacity(mesh.len());
+    for ab in 0..s * s {
+        for cd in 0..s * s {
+            out.push(f[(ab, cd)] - model.rho);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::from::svm::{fit, SvmParams};
+
+    fn cloud(n: usize, seed: u64) -> Vec<Point> {
+        let mut state = seed;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n)
+            .map(|_| {
+                [
+                    next() * 120.0 - 20.0,
+                    next() * 150.0,
+                    next() * 120.0 - 60.0,
+                    next() * 140.0,
+                ]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn separable_evaluation_equals_naive_evaluation() {
+        for (seed, steps) in [(1, 3), (2, 4), (3, 5), (4, 1)] {
+            let x = cloud(80, seed);
+            let model = fit(
+                &x,
+                &SvmParams {
+                    nu: 0.2,
+                    ..SvmParams::default()
+                },
+            )
+            .unwrap();
+            let mesh = Mesh {
+                min: [-30.0, 0.0, -70.0, 0.0],
+                max: [110.0, 160.0, 70.0, 150.0],
+                steps,
+            };
+            let fast = decision_on_mesh(&model, &mesh);
+            assert_eq!(fast.len(), mesh.len());
+            for (id, f) in fast.iter().enumerate() {
+                let naive = model.decision(&mesh.point(id));
+                assert!(
+                    (f - naive).abs() < 1e-9,
+                    "steps {steps} id {id}: {f} vs {naive}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn mesh_ids_run_with_the_last_dof_fastest() {
+        let mesh = Mesh {
+            min: [0.0; 4],
+            max: [3.0, 30.0, 300.0, 3000.0],
+            steps: 4,
+        };
+        assert_eq!(mesh.point(0), [0.0; 4]);
+        assert_eq!(mesh.point(1), [0.0, 0.0, 0.0, 1000.0]);
+        assert_eq!(mesh.point(4), [0.0, 0.0, 100.0, 0.0]);
+        assert_eq!(mesh.point(255), [3.0, 30.0, 300.0, 3000.0]);
+        assert_eq!(mesh.axis(1), [0.0, 10.0, 20.0, 30.0]);
+    }
+}

@@ -378,7 +378,7 @@ fn angles_cmd(take: &Path, convention: ConventionArg, out: &Path, study: Option<
     Ok(())
 }
 
-/// The main job on the embedded default: synth → validate → kappa.
+/// The main job on the embedded default: synth → validate → kappa → fROM and Θ_union.
 fn demo() -> Outcome {
     let tmp = tempfile::tempdir()?;
     let raw = tmp.path().join("datagrace-raw");
@@ -401,7 +401,8 @@ fn demo() -> Outcome {
         println!("{report}");
         return Err(Failed("the default study failed validation".into()).into());
     }
-    let (_, kappa) = ingest::scores::report::kappa_for(&[raw], datasets::recipes::datagrace)?;
+    let (_, kappa) =
+        ingest::scores::report::kappa_for(&[raw.clone()], datasets::recipes::datagrace)?;
     let instruments: Vec<String> = kappa
         .agreement
         .iter()
@@ -422,11 +423,24 @@ fn demo() -> Outcome {
         kappa.errors,
         kappa.warnings
     );
-    println!("(the temporary study is removed on exit; `datagrace synth DIR` keeps one)");
-    if kappa.passed() {
-        Ok(())
-    } else {
+    if !kappa.passed() {
         println!("{kappa}");
-        Err(Failed("the default study's score sheets failed".into()).into())
+        return Err(Failed("the default study's score sheets failed".into()).into());
     }
+    let raw_study = ingest::RawStudy::open(&raw)?;
+    let users = datasets::from::study::fit_study(&raw_study, &SvmParams::default())?;
+    let frames: usize = users.iter().map(|u| u.frames.len()).sum();
+    let mesh = datasets::from::labels::theta_bound(users.iter().map(|u| u.frames.as_slice()), 40)
+        .ok_or_else(|| Failed("no usable frames".into()))?;
+    let models: Vec<_> = users.iter().map(|u| u.model.clone()).collect();
+    let labelling = datasets::from::labels::label_users(&models, &mesh);
+    println!(
+        "fROM: {} users fitted on {frames} frames ({} support vectors); Θ_union {} of {} mesh points",
+        users.len(),
+        models.iter().map(|m| m.support.len()).sum::<usize>(),
+        labelling.union.len(),
+        mesh.len()
+    );
+    println!("(the temporary study is removed on exit; `datagrace synth DIR` keeps one)");
+    Ok(())
 }

@@ -275,3 +275,117 @@ fn kappa_reports_agreement_per_instrument_and_participant() {
     );
     assert!(stdout(&o).contains(&expected), "{}", stdout(&o));
 }
+
+#[test]
+fn from_fit_and_grid_write_a_model_and_a_parquet_grid() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = tmp.path().join("model.json");
+    let angles = corpus("solved-angles/ROM_Subject1_impairedR_Active.csv");
+    let o = datagrace(&["from", "fit", &angles, "--out", model.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    assert_eq!(json["n_train"], 17841);
+    assert_eq!(json["convention"], "keyvanian");
+    assert_eq!(
+        json["dual_coef"].as_array().unwrap().len(),
+        json["support_vectors"].as_array().unwrap().len()
+    );
+    let sum: f64 = json["dual_coef"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .sum();
+    assert!((sum - 0.01 * 17841.0).abs() < 1e-6, "Σα = νn: {sum}");
+
+    let grid = tmp.path().join("grid.parquet");
+    let m = model.to_str().unwrap();
+    let o = datagrace(&[
+        "from",
+        "grid",
+        m,
+        "--min",
+        "-40,20,-66,-40",
+        "--max",
+        "106,123,152,125",
+        "--steps",
+        "8",
+        "--out",
+        grid.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).contains("4096 mesh points"), "{}", stdout(&o));
+    let bytes = std::fs::read(&grid).unwrap();
+    assert_eq!(&bytes[..4], b"PAR1");
+
+    // Bad requests: wrong corner, crossed corners, wrong extension, a broken model.
+    assert_eq!(
+        datagrace(&[
+            "from",
+            "grid",
+            m,
+            "--min",
+            "1,2,3",
+            "--max",
+            "4,5,6,7",
+            "--out",
+            "x.parquet"
+        ])
+        .status
+        .code(),
+        Some(2)
+    );
+    let crossed = datagrace(&[
+        "from",
+        "grid",
+        m,
+        "--min",
+        "9,9,9,9",
+        "--max",
+        "1,1,1,1",
+        "--out",
+        "x.parquet",
+    ]);
+    assert_eq!(crossed.status.code(), Some(1));
+    let csv = datagrace(&[
+        "from", "grid", m, "--min", "0,0,0,0", "--max", "1,1,1,1", "--out", "x.csv",
+    ]);
+    assert_eq!(csv.status.code(), Some(1));
+    std::fs::write(&model, "{\"format\": \"something else\"}").unwrap();
+    let out = tmp.path().join("broken.parquet");
+    let o = datagrace(&[
+        "from",
+        "grid",
+        m,
+        "--min",
+        "0,0,0,0",
+        "--max",
+        "1,1,1,1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("not a datagrace fROM model"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn from_fit_of_a_take_without_a_skeleton_fails_cleanly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = tmp.path().join("model.json");
+    let o = datagrace(&[
+        "from",
+        "fit",
+        &corpus("motive121_rigidbody.csv"),
+        "--out",
+        model.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("no skeleton bones"), "{}", stderr(&o));
+    assert!(!model.exists());
+}

@@ -3,5 +3,7 @@
 
 pub mod grid;
 pub mod grid_parquet;
+pub mod labels;
 pub mod model;
+pub mod study;
 pub mod svm;

@@ -1,0 +1,124 @@
+//! Θ_bound, Θ_union and the labels (SPEC §3): the mesh spans every user's kept frames;
+//! Θ_union is the set of mesh points inside at least one user's fROM; every user gets a
+//! label at every Θ_union point. Users are evaluated in parallel; the result does not
+//! depend on the thread count.
+
+use super::grid::{decision_on_mesh, Mesh};
+use super::svm::{OneClassSvm, Point};
+use rayon::prelude::*;
+
+/// Per-DOF min/max over all users' frames, meshed with `steps` points per DOF.
+pub fn theta_bound<'a>(
+    frames: impl IntoIterator<Item = &'a [Point]>,
+    steps: usize,
+) -> Option<Mesh> {
+    let mut min = [f64::INFINITY; 4];
+    let mut max = [f64::NEG_INFINITY; 4];
+    for f in frames.into_iter().flatten() {
+        for d in 0..4 {
+            min[d] = min[d].min(f[d]);
+            max[d] = max[d].max(f[d]);
+        }
+    }
+    min[0].is_finite().then_some(Mesh { min, max, steps })
+}
+
+/// Which mesh points lie inside each user's fROM, and where any does.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Labelling {
+    pub mesh: Mesh,
+    /// Mesh point ids inside at least one user's fROM, ascending.
+    pub union: Vec<u32>,
+    /// Per user (input order), the label at each Θ_union point.
+    pub labels: Vec<Vec<bool>>,
+}
+
+fn inside_bits(model: &OneClassSvm, mesh: &Mesh) -> Vec<u64> {
+    let decision = decision_on_mesh(model, mesh);
+    let mut bits = vec![0u64; decision.len().div_ceil(64)];
+    for (i, f) in decision.iter().enumerate() {
+        if *f > 0.0 {
+            bits[i / 64] |= 1 << (i % 64);
+        }
+    }
+    bits
+}
+
+pub fn label_users(models: &[OneClassSvm], mesh: &Mesh) -> Labelling {
+    let inside: Vec<Vec<u64>> = models.par_iter().map(|m| inside_bits(m, mesh)).collect();
+    let words = mesh.len().div_ceil(64);
+    let any: Vec<u64> = (0..words)
+        .map(|w| inside.iter().fold(0, |acc, bits| acc | bits[w]))
+        .collect();
+    let union: Vec<u32> = (0..mesh.len())
+        .filter(|&i| any[i / 64] >> (i % 64) & 1 == 1)
+        .map(|i| i as u32)
+        .collect();
+    let labels = inside
+        .par_iter()
+        .map(|bits| {
+            union
+                .iter()
+                .map(|&i| bits[i as usize / 64] >> (i % 64) & 1 == 1)
+                .collect()
+        })
+        .collect();
+    Labelling {
+        mesh: mesh.clone(),
+        union,
+        labels,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::from::svm::{fit, SvmParams};
+
+    fn user(shift: f64, n: usize) -> Vec<Point> {
+        (0..n)
+            .map(|k| {
+                let t = k as f64 / n as f64 * std::f64::consts::TAU;
+                [
+                    shift + 30.0 * t.cos(),
+                    70.0 + 40.0 * t.sin(),
+                    10.0 * (3.0 * t).sin(),
+                    60.0 + 30.0 * (2.0 * t).cos(),
+                ]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_union_is_every_point_inside_some_user_and_labels_follow_each_model() {
+        let users = [user(0.0, 120), user(60.0, 90), user(20.0, 150)];
+        let params = SvmParams {
+            nu: 0.1,
+            ..SvmParams::default()
+        };
+        let models: Vec<OneClassSvm> = users.iter().map(|u| fit(u, &params).unwrap()).collect();
+        let mesh = theta_bound(users.iter().map(Vec::as_slice), 6).unwrap();
+        assert_eq!(mesh.min[0], -30.0);
+        assert_eq!(mesh.max[0], 90.0);
+        let l = label_users(&models, &mesh);
+        for id in 0..mesh.len() {
+            let inside: Vec<bool> = models
+                .iter()
+                .map(|m| m.decision(&mesh.point(id)) > 0.0)
+                .collect();
+            let k = l.union.binary_search(&(id as u32));
+            assert_eq!(k.is_ok(), inside.iter().any(|&b| b), "point {id}");
+            if let Ok(k) = k {
+                for (u, &want) in inside.iter().enumerate() {
+                    assert_eq!(l.labels[u][k], want);
+                }
+            }
+        }
+        assert!(!l.union.is_empty() && l.union.len() < mesh.len());
+        let one_thread = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        assert_eq!(one_thread.install(|| label_users(&models, &mesh)), l);
+    }
+}

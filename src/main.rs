@@ -401,8 +401,10 @@ fn demo() -> Outcome {
         println!("{report}");
         return Err(Failed("the default study failed validation".into()).into());
     }
-    let (_, kappa) =
-        ingest::scores::report::kappa_for(&[raw.clone()], datasets::recipes::datagrace)?;
+    let (_, kappa) = ingest::scores::report::kappa_for(
+        std::slice::from_ref(&raw),
+        datasets::recipes::datagrace,
+    )?;
     let instruments: Vec<String> = kappa
         .agreement
         .iter()

@@ -54,12 +54,12 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Joint angles per frame of one take, with flags, to CSV.
+    /// Joint angles per frame of one take, with flags, to CSV or Parquet.
     Angles {
         take: PathBuf,
         #[arg(long, value_enum, default_value_t = ConventionArg::Isb)]
         convention: ConventionArg,
-        /// Output file (.csv).
+        /// Output file (.csv or .parquet).
         #[arg(long)]
         out: PathBuf,
         /// Study definition for the bone alignment and plausible ranges (default: DataGRACE's).
@@ -355,8 +355,13 @@ fn load_study(path: Option<&Path>) -> Result<Study, ingest::IngestError> {
 }
 
 fn angles_cmd(take: &Path, convention: ConventionArg, out: &Path, study: Option<&Path>) -> Outcome {
-    if out.extension().and_then(|e| e.to_str()) != Some("csv") {
-        return Err(Failed(format!("{}: --out must name a .csv file", out.display())).into());
+    let extension = out.extension().and_then(|e| e.to_str());
+    if !matches!(extension, Some("csv" | "parquet")) {
+        return Err(Failed(format!(
+            "{}: --out must name a .csv or .parquet file",
+            out.display()
+        ))
+        .into());
     }
     let study = load_study(study)?;
     let convention = match convention {
@@ -365,7 +370,11 @@ fn angles_cmd(take: &Path, convention: ConventionArg, out: &Path, study: Option<
     };
     let series =
         ingest::angles::recording_angles(&ingest::take::read_recording(take)?, &study, convention)?;
-    ingest::angles::write_angles_csv(&series, out)?;
+    if extension == Some("parquet") {
+        datasets::angles_parquet::write_angles_parquet(&series, out)?;
+    } else {
+        ingest::angles::write_angles_csv(&series, out)?;
+    }
     println!(
         "wrote {}: {} frames, {} usable ({} missing, {} implausible, {} at gimbal lock)",
         out.display(),

@@ -389,3 +389,29 @@ fn from_fit_of_a_take_without_a_skeleton_fails_cleanly() {
     assert!(stderr(&o).contains("no skeleton bones"), "{}", stderr(&o));
     assert!(!model.exists());
 }
+
+#[test]
+fn angles_write_parquet_with_the_same_rows_and_byte_identical_reruns() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a.parquet"), tmp.path().join("b.parquet"));
+    for out in [&a, &b] {
+        let o = datagrace(&[
+            "angles",
+            &corpus("motive124_skeleton_full.csv"),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
+    let bytes = std::fs::read(&a).unwrap();
+    assert_eq!(&bytes[..4], b"PAR1");
+    assert_eq!(bytes, std::fs::read(&b).unwrap(), "same input, same bytes");
+    let o = datagrace(&[
+        "angles",
+        &corpus("motive124_skeleton_full.csv"),
+        "--out",
+        "angles.json",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("must name a .csv or .parquet file"));
+}

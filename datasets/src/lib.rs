@@ -1,8 +1,10 @@
 //! datagrace datasets: the synthetic DataGRACE-shaped study and, in later stages, fROM
 //! completion, splits and releases.
 
+pub mod angles_parquet;
 mod error;
 pub mod from;
+pub mod parquet_out;
 pub mod recipes;
 pub mod synth;
 

@@ -1,0 +1,52 @@
+//! Writing Parquet the way every datagrace table is written: each field with `unit` and
+//! `description` metadata, zstd, bounded row groups, a pinned `created_by` (so the same
+//! rows give the same bytes), and an atomic rename into place.
+
+use crate::DatasetsError;
+use arrow_array::RecordBatch;
+use arrow_schema::{DataType, Field, Schema};
+use parquet::arrow::ArrowWriter;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::properties::WriterProperties;
+use std::collections::HashMap;
+use std::path::Path;
+use std::sync::Arc;
+
+pub const ROWS_PER_GROUP: usize = 1 << 18;
+
+pub fn field(name: &str, ty: DataType, nullable: bool, unit: &str, description: &str) -> Field {
+    Field::new(name, ty, nullable).with_metadata(HashMap::from([
+        ("unit".to_string(), unit.to_string()),
+        ("description".to_string(), description.to_string()),
+    ]))
+}
+
+fn properties() -> WriterProperties {
+    WriterProperties::builder()
+        .set_compression(Compression::ZSTD(
+            ZstdLevel::try_new(3).expect("3 is a valid zstd level"),
+        ))
+        .set_created_by(format!("datagrace {}", env!("CARGO_PKG_VERSION")))
+        .set_max_row_group_row_count(Some(ROWS_PER_GROUP))
+        .build()
+}
+
+/// Writes the batches `next_batch` yields (until `None`) to `path`, or leaves no file.
+pub fn write_parquet(
+    path: &Path,
+    schema: Arc<Schema>,
+    mut next_batch: impl FnMut() -> Option<Result<RecordBatch, arrow_schema::ArrowError>>,
+) -> Result<(), DatasetsError> {
+    ingest::output::write_atomically(path, |w| {
+        let mut writer = ArrowWriter::try_new(w, schema.clone(), Some(properties()))
+            .map_err(std::io::Error::other)?;
+        while let Some(batch) = next_batch() {
+            writer
+                .write(&batch.map_err(std::io::Error::other)?)
+                .map_err(std::io::Error::other)?;
+        }
+        writer.close().map_err(std::io::Error::other)?;
+        Ok(())
+    })?;
+    Ok(())
+}

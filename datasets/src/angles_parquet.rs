@@ -56,7 +56,7 @@ pub fn write_angles_parquet(series: &AngleSeries, path: &Path) -> Result<(), Dat
     let schema = Arc::new(angles_schema(series));
     let n = series.frames.len();
     let mut starts = (0..n).step_by(ROWS_PER_GROUP);
-    write_parquet(path, schema.clone(), || {
+    write_parquet(path, schema.clone(), &["frame", "time_s"], || {
         let start = starts.next()?;
         let rows = start..(start + ROWS_PER_GROUP).min(n);
         let mut columns: Vec<ArrayRef> = vec![

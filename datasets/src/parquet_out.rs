@@ -8,6 +8,7 @@ use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::properties::WriterProperties;
+use parquet::schema::types::ColumnPath;
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
@@ -21,25 +22,31 @@ pub fn field(name: &str, ty: DataType, nullable: bool, unit: &str, description: 
     ]))
 }
 
-fn properties() -> WriterProperties {
-    WriterProperties::builder()
-        .set_compression(Compression::ZSTD(
-            ZstdLevel::try_new(3).expect("3 is a valid zstd level"),
-        ))
+/// `unique_columns` hold (nearly) distinct values, where dictionary encoding only costs
+/// time; it stays on for the others.
+fn properties(unique_columns: &[&str]) -> WriterProperties {
+    let level = ZstdLevel::try_new(3).expect("3 is a valid zstd level");
+    let mut builder = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(level))
         .set_created_by(format!("datagrace {}", env!("CARGO_PKG_VERSION")))
-        .set_max_row_group_row_count(Some(ROWS_PER_GROUP))
-        .build()
+        .set_max_row_group_row_count(Some(ROWS_PER_GROUP));
+    for column in unique_columns {
+        builder = builder.set_column_dictionary_enabled(ColumnPath::from(*column), false);
+    }
+    builder.build()
 }
 
 /// Writes the batches `next_batch` yields (until `None`) to `path`, or leaves no file.
 pub fn write_parquet(
     path: &Path,
     schema: Arc<Schema>,
+    unique_columns: &[&str],
     mut next_batch: impl FnMut() -> Option<Result<RecordBatch, arrow_schema::ArrowError>>,
 ) -> Result<(), DatasetsError> {
+    let props = properties(unique_columns);
     ingest::output::write_atomically(path, |w| {
-        let mut writer = ArrowWriter::try_new(w, schema.clone(), Some(properties()))
-            .map_err(std::io::Error::other)?;
+        let mut writer =
+            ArrowWriter::try_new(w, schema.clone(), Some(props)).map_err(std::io::Error::other)?;
         while let Some(batch) = next_batch() {
             writer
                 .write(&batch.map_err(std::io::Error::other)?)

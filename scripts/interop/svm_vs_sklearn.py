@@ -1,7 +1,10 @@
 #!/usr/bin/env python3
 """datagrace's one-class SVM against scikit-learn's OneClassSVM, side by side.
 
-For each solved-angle table: fit both (RBF, gamma 0.0003, nu 0.01, the given tol) on the
+Inputs: solved-angle tables (keyvanian or ISB column names), or angle tables written by
+`datagrace angles` (only rows with usable == true are fitted, as datagrace does), or
+`--synth`, which writes a full-scale synthetic take (--seconds 180) and its angles first.
+For each table: fit both (RBF, gamma 0.0003, nu 0.01, the given tol) on the
 same frames, compare support-vector count and rho, and the sign of the decision on a
 steps^4 grid over the file's bounding box (points with |f| < 1e-3 excluded); with
 --tight also refit both at tol 1e-7 and compare decision values. Prints fit time, grid
@@ -15,7 +18,6 @@ usage: svm_vs_sklearn.py DATAGRACE_BIN FILE.csv [...] [--steps 20] [--tight]
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -26,7 +28,29 @@ import pandas as pd
 import pyarrow.parquet as pq
 from sklearn.svm import OneClassSVM
 
-COLS = ["shoulder_rotation_deg", "shoulder_abduction_deg", "shoulder_flexion_deg", "elbow_flexion_deg"]
+KEYVANIAN = ["shoulder_rotation_deg", "shoulder_abduction_deg", "shoulder_flexion_deg", "elbow_flexion_deg"]
+ISB = ["plane_of_elevation_deg", "elevation_deg", "axial_rotation_deg", "elbow_flexion_deg"]
+
+
+def training_frames(path):
+    table = pd.read_csv(path)
+    if "usable" in table:
+        table = table[table.usable.astype(str).str.lower() == "true"]
+    cols = KEYVANIAN if KEYVANIAN[0] in table else ISB
+    return table[cols].to_numpy()
+
+
+def sklearn_worker(path, tol, lo, hi, steps):
+    """Runs in a child process so that its peak memory is its own."""
+    x = training_frames(path)
+    t0 = time.perf_counter()
+    ref = OneClassSVM(kernel="rbf", gamma=0.0003, nu=0.01, tol=tol).fit(x)
+    fit_s = time.perf_counter() - t0
+    grid = mesh(lo, hi, steps)
+    t0 = time.perf_counter()
+    dec = ref.decision_function(grid)
+    grid_s = time.perf_counter() - t0
+    return ref, dec, fit_s, grid_s
 
 
 def run(cmd):
@@ -44,20 +68,17 @@ def mesh(lo, hi, steps):
 
 
 def compare(binary, path, steps, tol, tmp):
-    x = pd.read_csv(path)[COLS].to_numpy()
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    t0 = time.perf_counter()
-    ref = OneClassSVM(kernel="rbf", gamma=0.0003, nu=0.01, tol=tol).fit(x)
-    sk_fit = time.perf_counter() - t0
+    x = training_frames(path)
     model = os.path.join(tmp, "model.json")
     dg_fit, dg_mem = run([binary, "from", "fit", path, "--out", model, "--tol", str(tol)])
     ours = json.load(open(model))
     lo, hi = ours["bounds"]["min"], ours["bounds"]["max"]
-    grid = mesh(lo, hi, steps)
-    t0 = time.perf_counter()
-    sk_dec = ref.decision_function(grid)
-    sk_grid = time.perf_counter() - t0
-    sk_mem = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 - rss0, 0)
+    # scikit-learn in a child process, measured like datagrace: wall time and peak RSS.
+    result = os.path.join(tmp, "sklearn.npz")
+    _, sk_mem = run([sys.executable, __file__, "--worker", path, str(tol), json.dumps([lo, hi, steps]), result])
+    saved = np.load(result)
+    sk_fit, sk_grid, sk_dec = float(saved["fit_s"]), float(saved["grid_s"]), saved["decision"]
+    n_sk_sv, sk_rho = int(saved["n_sv"]), float(saved["rho"])
     out = os.path.join(tmp, "grid.parquet")
     corner = lambda c: ",".join(repr(v) for v in c)
     dg_grid, _ = run([binary, "from", "grid", model, "--min=" + corner(lo), "--max=" + corner(hi),
@@ -65,17 +86,36 @@ def compare(binary, path, steps, tol, tmp):
     dg_dec = pq.read_table(out, columns=["decision"]).column("decision").to_numpy()
     sure = (np.abs(sk_dec) >= 1e-3) & (np.abs(dg_dec) >= 1e-3)
     agree = np.mean(np.sign(sk_dec[sure]) == np.sign(dg_dec[sure]))
-    n_sv, sk_sv = len(ours["dual_coef"]), len(ref.support_)
-    rho_rel = abs(ours["rho"] - ref.offset_[0]) / abs(ref.offset_[0])
+    n_sv, sk_sv = len(ours["dual_coef"]), n_sk_sv
+    rho_rel = abs(ours["rho"] - sk_rho) / abs(sk_rho)
     return dict(file=os.path.basename(path), frames=len(x), sv=(n_sv, sk_sv), rho_rel=rho_rel, agree=agree,
                 max_dec=np.abs(sk_dec - dg_dec).max(), fit=(dg_fit, sk_fit), grid=(dg_grid, sk_grid),
                 mem=(dg_mem, sk_mem))
 
 
+def worker(argv):
+    path, tol, box, result = argv
+    lo, hi, steps = json.loads(box)
+    ref, dec, fit_s, grid_s = sklearn_worker(path, float(tol), lo, hi, steps)
+    np.savez(result, decision=dec, fit_s=fit_s, grid_s=grid_s, n_sv=len(ref.support_), rho=ref.offset_[0])
+
+
+def synth_angles(binary, tmp):
+    raw = os.path.join(tmp, "synth")
+    subprocess.run([binary, "synth", raw, "--participants", "1", "--seconds", "180"], check=True, capture_output=True)
+    take = os.path.join(raw, "takes", sorted(os.listdir(os.path.join(raw, "takes")))[0])
+    angles = os.path.join(tmp, "synth_" + os.path.basename(take))
+    subprocess.run([binary, "angles", take, "--out", angles], check=True, capture_output=True)
+    return angles
+
+
 def main():
+    if len(sys.argv) > 1 and sys.argv[1] == "--worker":
+        return worker(sys.argv[2:])
     ap = argparse.ArgumentParser()
     ap.add_argument("binary")
-    ap.add_argument("files", nargs="+")
+    ap.add_argument("files", nargs="*")
+    ap.add_argument("--synth", action="store_true", help="also a full-scale synthetic take (180 s)")
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--tight", action="store_true")
     args = ap.parse_args()
@@ -83,7 +123,8 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         print(f"{'file':<36} {'frames':>6} {'SV dg/sk':>11} {'rho rel':>8} {'sign agr':>9} {'fit dg/sk s':>13} "
               f"{'grid dg/sk s':>14} {'grid x':>7} {'peak MB dg/sk':>14}")
-        for path in args.files:
+        files = list(args.files) + ([synth_angles(args.binary, tmp)] if args.synth else [])
+        for path in files:
             r = compare(args.binary, path, args.steps, 1e-3, tmp)
             sv_ok = abs(r["sv"][0] - r["sv"][1]) <= 0.01 * r["sv"][1]
             good = sv_ok and r["rho_rel"] < 1e-3 and r["agree"] >= 0.9999

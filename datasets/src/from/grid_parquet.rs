@@ -50,7 +50,7 @@ pub fn write_grid(
 ) -> Result<(), DatasetsError> {
     let schema = Arc::new(grid_schema(dofs));
     let mut starts = (0..mesh.len()).step_by(ROWS_PER_GROUP);
-    write_parquet(path, schema.clone(), || {
+    write_parquet(path, schema.clone(), &["grid_id", "decision"], || {
         let start = starts.next()?;
         let end = (start + ROWS_PER_GROUP).min(mesh.len());
         let points: Vec<[f64; 4]> = (start..end).map(|i| mesh.point(i)).collect();

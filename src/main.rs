@@ -265,13 +265,22 @@ fn print_synth(s: &SynthSummary) {
     );
 }
 
+/// Prints a report as text, or as pretty JSON with `--json`.
+fn print_report<R: serde::Serialize + std::fmt::Display>(
+    report: &R,
+    json: bool,
+) -> Result<(), serde_json::Error> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(report)?);
+    } else {
+        println!("{}", report.to_string().trim_end());
+    }
+    Ok(())
+}
+
 fn validate_cmd(raw: &Path, json: bool) -> Outcome {
     let report = ingest::validate::validate_study(raw)?;
-    if json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-    } else {
-        println!("{report}");
-    }
+    print_report(&report, json)?;
     if report.passed() {
         Ok(())
     } else {
@@ -286,21 +295,12 @@ fn validate_cmd(raw: &Path, json: bool) -> Outcome {
 
 fn inspect_cmd(take: &Path, json: bool) -> Outcome {
     let summary = ingest::inspect::summarize(&ingest::take::read_recording(take)?);
-    if json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        print!("{summary}");
-    }
-    Ok(())
+    Ok(print_report(&summary, json)?)
 }
 
 fn kappa_cmd(inputs: &[PathBuf], json: bool, study: Option<&Path>) -> Outcome {
     let (_, report) = ingest::scores::report::kappa_for(inputs, || load_study(study))?;
-    if json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-    } else {
-        println!("{report}");
-    }
+    print_report(&report, json)?;
     if report.passed() {
         Ok(())
     } else {

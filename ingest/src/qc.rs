@@ -322,6 +322,26 @@ fn check_markers(take: &Take, study: &Study, out: &mut Vec<Finding>) -> Vec<Mark
         .collect()
 }
 
+/// Frame-by-frame distance between two tracks; NaN where either is missing.
+fn distances(a: &[[f64; 3]], b: &[[f64; 3]]) -> Vec<f64> {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| {
+            if is_present(p) && is_present(q) {
+                distance(p, q)
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
+/// Median of the values that are not NaN.
+fn median_present(values: &[f64]) -> Option<f64> {
+    let mut present: Vec<f64> = values.iter().copied().filter(|x| !x.is_nan()).collect();
+    median(&mut present)
+}
+
 fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
@@ -384,20 +404,8 @@ fn check_against_solver(take: &Take, study: &Study, out: &mut Vec<Finding>) {
         let Some(expected) = bone_marker(take, &m.label) else {
             continue;
         };
-        let residual: Vec<f64> = m
-            .position
-            .iter()
-            .zip(&expected.position)
-            .map(|(p, q)| {
-                if is_present(p) && is_present(q) {
-                    distance(p, q)
-                } else {
-                    f64::NAN
-                }
-            })
-            .collect();
-        let mut present: Vec<f64> = residual.iter().copied().filter(|x| !x.is_nan()).collect();
-        let Some(reference) = median(&mut present) else {
+        let residual = distances(&m.position, &expected.position);
+        let Some(reference) = median_present(&residual) else {
             continue;
         };
         for (s, e) in runs(residual.iter().map(|x| x - reference > limit)) {
@@ -469,20 +477,8 @@ fn check_segments(take: &Take, study: &Study, out: &mut Vec<Finding>) {
     let limit = study.qc.slippage_mm;
     for (a, b) in segment_pairs(take, study) {
         let pair = format!("{}|{}", a.label, b.label);
-        let d: Vec<f64> = a
-            .position
-            .iter()
-            .zip(&b.position)
-            .map(|(p, q)| {
-                if is_present(p) && is_present(q) {
-                    distance(p, q)
-                } else {
-                    f64::NAN
-                }
-            })
-            .collect();
-        let mut present: Vec<f64> = d.iter().copied().filter(|x| !x.is_nan()).collect();
-        let Some(reference) = median(&mut present) else {
+        let d = distances(&a.position, &b.position);
+        let Some(reference) = median_present(&d) else {
             continue;
         };
         for (s, e) in runs(d.iter().map(|x| (x - reference).abs() > limit)) {

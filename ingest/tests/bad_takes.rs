@@ -261,3 +261,17 @@ fn millimetres_declared_as_meters_fail_unit_sanity() {
         unit.message
     );
 }
+
+#[test]
+fn a_motive_125_parent_row_is_read_and_kept_per_bone() {
+    let text = GOOD
+        .replace("Format Version,1.24", "Format Version,1.25")
+        .replace(
+            ",,Rotation,Rotation",
+            ",Parent,S:RShoulder,S:RShoulder,S:RShoulder,S:RShoulder,S:RShoulder,S:RShoulder,S:RShoulder,,,\r\n,,Rotation,Rotation",
+        );
+    let (_dir, path) = write("take125.csv", text.as_bytes());
+    let Recording::Take(take) = read_recording(&path).unwrap() else { panic!() };
+    assert_eq!(take.bones[0].parent.as_deref(), Some("S:RShoulder"));
+    assert_eq!(take.frame_count(), 3);
+}

@@ -271,7 +271,9 @@ fn a_motive_125_parent_row_is_read_and_kept_per_bone() {
             ",Parent,S:RShoulder,S:RShoulder,S:RShoulder,S:RShoulder,S:RShoulder,S:RShoulder,S:RShoulder,,,\r\n,,Rotation,Rotation",
         );
     let (_dir, path) = write("take125.csv", text.as_bytes());
-    let Recording::Take(take) = read_recording(&path).unwrap() else { panic!() };
+    let Recording::Take(take) = read_recording(&path).unwrap() else {
+        panic!()
+    };
     assert_eq!(take.bones[0].parent.as_deref(), Some("S:RShoulder"));
     assert_eq!(take.frame_count(), 3);
 }

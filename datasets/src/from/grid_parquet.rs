@@ -49,20 +49,21 @@ pub fn write_grid(
     decision: &[f64],
 ) -> Result<(), DatasetsError> {
     let schema = Arc::new(grid_schema(dofs));
+    let s = mesh.steps;
+    let axes: Vec<Vec<f64>> = (0..4).map(|d| mesh.axis(d)).collect();
+    let strides = [s * s * s, s * s, s, 1];
     let mut starts = (0..mesh.len()).step_by(ROWS_PER_GROUP);
     write_parquet(path, schema.clone(), &["grid_id", "decision"], || {
         let start = starts.next()?;
-        let end = (start + ROWS_PER_GROUP).min(mesh.len());
-        let points: Vec<[f64; 4]> = (start..end).map(|i| mesh.point(i)).collect();
+        let ids = start..(start + ROWS_PER_GROUP).min(mesh.len());
         let mut columns: Vec<ArrayRef> = vec![Arc::new(UInt32Array::from_iter_values(
-            (start..end).map(|i| i as u32),
+            ids.clone().map(|i| i as u32),
         ))];
         for d in 0..4 {
-            columns.push(Arc::new(Float64Array::from_iter_values(
-                points.iter().map(|p| p[d]),
-            )));
+            let theta = ids.clone().map(|i| axes[d][i / strides[d] % s]);
+            columns.push(Arc::new(Float64Array::from_iter_values(theta)));
         }
-        let values = &decision[start..end];
+        let values = &decision[ids];
         columns.push(Arc::new(Float64Array::from(values.to_vec())));
         columns.push(Arc::new(BooleanArray::from_iter(
             values.iter().map(|&v| Some(v > 0.0)),

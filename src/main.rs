@@ -77,6 +77,22 @@ enum Command {
         #[arg(long)]
         study: Option<PathBuf>,
     },
+    /// Build a versioned release of a raw study: Parquet tables, manifest.json, SHA256SUMS.
+    Release {
+        raw: PathBuf,
+        /// Semantic version X.Y.Z of the release.
+        #[arg(long)]
+        version: String,
+        /// Directory that holds releases; the release is OUT/datagrace-X.Y.Z.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Check a release against its manifest: hashes, sizes, rows, schemas, no extra files.
+    Verify {
+        release: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
     /// fROM completion: fit a one-class SVM to a recording, evaluate it on a grid.
     #[command(subcommand)]
     From(FromCommand),
@@ -235,6 +251,8 @@ fn main() -> ExitCode {
             },
             &out,
         ),
+        Command::Release { raw, version, out } => release_cmd(&raw, &version, &out),
+        Command::Verify { release, json } => verify_cmd(&release, json),
         Command::Demo => demo(),
     };
     match result {
@@ -305,6 +323,35 @@ fn kappa_cmd(inputs: &[PathBuf], json: bool, study: Option<&Path>) -> Outcome {
         Ok(())
     } else {
         Err(Failed(format!("score sheets failed with {} errors", report.errors)).into())
+    }
+}
+
+fn release_cmd(raw: &Path, version: &str, out: &Path) -> Outcome {
+    let s = datasets::release::build_release(raw, version, out)?;
+    println!(
+        "wrote {}: {} files; {} users, {} frames; Θ_union {} of {} mesh points",
+        s.dir.display(),
+        s.files,
+        s.users,
+        s.frames,
+        s.union_points,
+        s.mesh_points
+    );
+    Ok(())
+}
+
+fn verify_cmd(release: &Path, json: bool) -> Outcome {
+    let report = datasets::release::verify::verify_release(release)?;
+    print_report(&report, json)?;
+    if report.passed() {
+        Ok(())
+    } else {
+        Err(Failed(format!(
+            "{}: {} problems",
+            release.display(),
+            report.problems.len()
+        ))
+        .into())
     }
 }
 
@@ -387,7 +434,7 @@ fn angles_cmd(take: &Path, convention: ConventionArg, out: &Path, study: Option<
     Ok(())
 }
 
-/// The main job on the embedded default: synth → validate → kappa → fROM and Θ_union.
+/// The main job on the embedded default: synth → validate → kappa → release → verify.
 fn demo() -> Outcome {
     let tmp = tempfile::tempdir()?;
     let raw = tmp.path().join("datagrace-raw");
@@ -438,20 +485,24 @@ fn demo() -> Outcome {
         println!("{kappa}");
         return Err(Failed("the default study's score sheets failed".into()).into());
     }
-    let raw_study = ingest::RawStudy::open(&raw)?;
-    let users = datasets::from::study::fit_study(&raw_study, &SvmParams::default())?;
-    let frames: usize = users.iter().map(|u| u.frames.len()).sum();
-    let mesh = datasets::from::labels::theta_bound(users.iter().map(|u| u.frames.as_slice()), 40)
-        .ok_or_else(|| Failed("no usable frames".into()))?;
-    let models: Vec<_> = users.iter().map(|u| u.model.clone()).collect();
-    let labelling = datasets::from::labels::label_users(&models, &mesh);
+    let release = datasets::release::build_release(&raw, "0.1.0", &tmp.path().join("releases"))?;
     println!(
-        "fROM: {} users fitted on {frames} frames ({} support vectors); Θ_union {} of {} mesh points",
-        users.len(),
-        models.iter().map(|m| m.support.len()).sum::<usize>(),
-        labelling.union.len(),
-        mesh.len()
+        "release: {} — {} users, {} frames, Θ_union {} of {} mesh points, {} files",
+        release.dir.display(),
+        release.users,
+        release.frames,
+        release.union_points,
+        release.mesh_points,
+        release.files
     );
-    println!("(the temporary study is removed on exit; `datagrace synth DIR` keeps one)");
+    let verified = datasets::release::verify::verify_release(&release.dir)?;
+    println!(
+        "{}",
+        verified.to_string().lines().last().unwrap_or_default()
+    );
+    if !verified.passed() {
+        return Err(Failed(verified.to_string()).into());
+    }
+    println!("(the temporary study and release are removed on exit; `datagrace synth` and `release` keep theirs)");
     Ok(())
 }

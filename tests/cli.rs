@@ -415,3 +415,43 @@ fn angles_write_parquet_with_the_same_rows_and_byte_identical_reruns() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("must name a .csv or .parquet file"));
 }
+
+#[test]
+fn release_then_verify_and_a_tampered_release_fails() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = tmp.path().join("raw");
+    let raw_s = raw.to_str().unwrap();
+    assert_eq!(
+        datagrace(&["synth", raw_s, "--participants", "2", "--seconds", "3"])
+            .status
+            .code(),
+        Some(0)
+    );
+    let out = tmp.path().join("releases");
+    let o = datagrace(&[
+        "release",
+        raw_s,
+        "--version",
+        "1.2.3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let release = out.join("datagrace-1.2.3");
+    let o = datagrace(&["verify", release.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    let again = datagrace(&[
+        "release",
+        raw_s,
+        "--version",
+        "1.2.3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(again.status.code(), Some(1));
+    std::fs::write(release.join("stray.csv"), "x").unwrap();
+    let o = datagrace(&["verify", release.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(json["problems"][0], "stray.csv: not listed in the manifest");
+}

@@ -6,6 +6,7 @@ mod error;
 pub mod from;
 pub mod parquet_out;
 pub mod recipes;
+pub mod release;
 pub mod synth;
 
 pub use error::DatasetsError;

@@ -6,6 +6,7 @@ mod dof;
 mod ids;
 pub mod mcap;
 pub mod raw;
+pub mod tables;
 
 pub use bones::{Bone, Side};
 pub use dof::Dof;

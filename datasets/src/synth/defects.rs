@@ -53,7 +53,7 @@ fn is_distal(bone: Bone) -> bool {
     matches!(bone, Bone::LFArm | Bone::RFArm | Bone::LHand | Bone::RHand)
 }
 
-/// Gap length in frames; no gap is longer than 5 % of the take.
+/// Gap length in frames; no gap is longer than 2.5 % of the take.
 fn gap_length(rng: &mut Rng, rate: f64, frames: u32) -> u32 {
     let r = rng.unit();
     let length = if r < 0.7 {
@@ -63,7 +63,7 @@ fn gap_length(rng: &mut Rng, rate: f64, frames: u32) -> u32 {
     } else {
         rng.uniform(61.0, MAX_GAP_S * rate)
     };
-    (length as u32).clamp(1, (frames / 20).max(1))
+    (length as u32).clamp(1, (frames / 40).max(1))
 }
 
 impl DefectPlan {

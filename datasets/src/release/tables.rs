@@ -1,0 +1,329 @@
+//! The release tables as Arrow record batches, against the schemas of `schema::tables`.
+
+use super::RecordedTake;
+use crate::from::grid::Mesh;
+use crate::from::labels::Labelling;
+use crate::from::svm::OneClassSvm;
+use arrow_array::{
+    ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt32Array,
+    UInt64Array, UInt8Array,
+};
+use arrow_schema::{ArrowError, Schema};
+use ingest::scores::kappa::{Scope, ScopeAgreement};
+use ingest::scores::{ScoreSet, ScoreVector};
+use ingest::study::Study;
+use ingest::RawStudy;
+use std::sync::Arc;
+
+pub type Batch = Result<RecordBatch, ArrowError>;
+
+fn strings<S: AsRef<str>>(values: impl IntoIterator<Item = S>) -> ArrayRef {
+    Arc::new(StringArray::from_iter_values(values))
+}
+
+fn f64s(values: impl IntoIterator<Item = f64>) -> ArrayRef {
+    Arc::new(Float64Array::from_iter_values(values))
+}
+
+fn bools(values: impl IntoIterator<Item = bool>) -> ArrayRef {
+    Arc::new(BooleanArray::from_iter(values.into_iter().map(Some)))
+}
+
+fn batch(schema: &Arc<Schema>, columns: Vec<ArrayRef>) -> Batch {
+    RecordBatch::try_new(schema.clone(), columns)
+}
+
+pub fn participants(schema: &Arc<Schema>, raw: &RawStudy) -> Batch {
+    let p = &raw.participants;
+    let text = |v: String| v.trim_matches('"').to_string();
+    let name = |v: &dyn std::fmt::Debug| text(format!("{v:?}").to_lowercase());
+    batch(
+        schema,
+        vec![
+            strings(p.iter().map(|x| x.participant_id.0.clone())),
+            strings(p.iter().map(|x| name(&x.sex))),
+            strings(p.iter().map(|x| x.age_band.clone())),
+            f64s(p.iter().map(|x| x.height_cm)),
+            strings(p.iter().map(|x| name(&x.handedness))),
+        ],
+    )
+}
+
+pub fn conditions(schema: &Arc<Schema>, study: &Study) -> Batch {
+    let c = &study.conditions;
+    let snake = |v: &dyn std::fmt::Debug| {
+        let s = format!("{v:?}");
+        let mut out = String::new();
+        for (i, ch) in s.chars().enumerate() {
+            if ch.is_uppercase() && i > 0 {
+                out.push('_');
+            }
+            out.push(ch.to_ascii_lowercase());
+        }
+        out
+    };
+    batch(
+        schema,
+        vec![
+            strings(c.iter().map(|x| x.id.0.clone())),
+            strings(c.iter().map(|x| x.label.clone())),
+            strings(c.iter().map(|x| {
+                let bands: Vec<String> = x
+                    .bands
+                    .iter()
+                    .map(|b| {
+                        format!(
+                            "{}→{} {} {}",
+                            b.from,
+                            b.to,
+                            snake(&b.strength),
+                            snake(&b.placement)
+                        )
+                    })
+                    .collect();
+                bands.join("; ")
+            })),
+            strings(c.iter().map(|x| {
+                let r: Vec<String> = x
+                    .restricts
+                    .iter()
+                    .map(|r| format!("{}:{}", snake(&r.motion), snake(&r.effect)))
+                    .collect();
+                r.join("; ")
+            })),
+            strings(c.iter().map(|x| x.clinical_patterns.join("; "))),
+        ],
+    )
+}
+
+pub fn sessions(schema: &Arc<Schema>, raw: &RawStudy) -> Batch {
+    let s = &raw.sessions;
+    batch(
+        schema,
+        vec![
+            strings(
+                s.iter()
+                    .map(|x| format!("{}-{}", x.participant_id, x.condition_id)),
+            ),
+            strings(s.iter().map(|x| x.participant_id.0.clone())),
+            strings(s.iter().map(|x| x.condition_id.0.clone())),
+            Arc::new(UInt32Array::from_iter_values(s.iter().map(|x| x.order))),
+            strings(s.iter().map(|x| format!("{:?}", x.status).to_lowercase())),
+            strings(s.iter().map(|x| x.reason.clone())),
+        ],
+    )
+}
+
+fn user_columns(takes: &[&RecordedTake], repeat: impl Fn(&RecordedTake) -> usize) -> Vec<ArrayRef> {
+    let expand = |f: &dyn Fn(&RecordedTake) -> String| -> ArrayRef {
+        strings(
+            takes
+                .iter()
+                .flat_map(|t| std::iter::repeat_n(f(t), repeat(t))),
+        )
+    };
+    vec![
+        expand(&|t| t.user.to_string()),
+        expand(&|t| t.user.participant.0.clone()),
+        expand(&|t| t.user.condition.0.clone()),
+    ]
+}
+
+pub fn takes(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
+    let all: Vec<&RecordedTake> = takes.iter().collect();
+    let mut columns = user_columns(&all, |_| 1);
+    columns.extend([
+        strings(takes.iter().map(|t| t.take_file.clone())),
+        strings(takes.iter().map(|t| t.sha256.clone())),
+        strings(takes.iter().map(|t| t.format.clone())),
+        f64s(takes.iter().map(|t| t.rate_hz)),
+        Arc::new(UInt64Array::from_iter_values(
+            takes.iter().map(|t| t.series.frames.len() as u64),
+        )) as ArrayRef,
+        Arc::new(UInt64Array::from_iter_values(
+            takes.iter().map(|t| t.series.usable_frames() as u64),
+        )),
+    ]);
+    batch(schema, columns)
+}
+
+pub fn marker_qc(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
+    let all: Vec<&RecordedTake> = takes.iter().collect();
+    let findings: Vec<_> = takes.iter().flat_map(|t| &t.qc.findings).collect();
+    let mut columns = user_columns(&all, |t| t.qc.findings.len());
+    columns.extend([
+        strings(findings.iter().map(|f| f.severity.name())),
+        strings(findings.iter().map(|f| f.check)),
+        Arc::new(StringArray::from_iter(
+            findings.iter().map(|f| f.marker.clone()),
+        )) as ArrayRef,
+        Arc::new(Int64Array::from_iter(
+            findings.iter().map(|f| f.first_frame),
+        )),
+        Arc::new(Int64Array::from_iter(findings.iter().map(|f| f.last_frame))),
+        f64s(findings.iter().map(|f| f.value)),
+        f64s(findings.iter().map(|f| f.threshold)),
+        strings(findings.iter().map(|f| f.unit)),
+        strings(findings.iter().map(|f| f.message.clone())),
+    ]);
+    batch(schema, columns)
+}
+
+/// One batch per take.
+pub fn frames(schema: &Arc<Schema>, take: &RecordedTake) -> Batch {
+    let s = &take.series;
+    let mut columns = user_columns(&[take], |_| s.frames.len());
+    columns.push(Arc::new(Int64Array::from(s.frames.clone())));
+    columns.push(Arc::new(Float64Array::from(s.times.clone())));
+    for d in 0..4 {
+        columns.push(Arc::new(Float64Array::from_iter(
+            s.values.iter().map(|v| (!v[d].is_nan()).then_some(v[d])),
+        )));
+    }
+    columns.extend([
+        bools(s.flags.iter().map(|f| f.missing)),
+        bools(s.flags.iter().map(|f| f.gimbal_lock)),
+        bools(s.flags.iter().map(|f| f.implausible)),
+        bools(s.flags.iter().map(|f| f.usable())),
+    ]);
+    batch(schema, columns)
+}
+
+pub fn scores(schema: &Arc<Schema>, study: &Study, set: &ScoreSet) -> Batch {
+    let instrument_of = |item: &str| {
+        study
+            .items()
+            .find(|(_, _, i)| i.id == item)
+            .map_or(String::new(), |(inst, _, _)| inst.id.clone())
+    };
+    let s = &set.scores;
+    batch(
+        schema,
+        vec![
+            strings(
+                s.iter()
+                    .map(|x| format!("{}-{}", x.participant, x.condition)),
+            ),
+            strings(s.iter().map(|x| x.participant.0.clone())),
+            strings(s.iter().map(|x| x.condition.0.clone())),
+            strings(s.iter().map(|x| x.rater.as_str())),
+            strings(s.iter().map(|x| instrument_of(&x.item))),
+            strings(s.iter().map(|x| x.item.clone())),
+            Arc::new(UInt8Array::from_iter_values(s.iter().map(|x| x.score))),
+            bools(s.iter().map(|x| x.from_shortcut)),
+        ],
+    )
+}
+
+pub fn score_vectors(schema: &Arc<Schema>, vectors: &[ScoreVector]) -> Batch {
+    let rows: Vec<(&ScoreVector, usize)> = vectors
+        .iter()
+        .flat_map(|v| (0..v.items.len()).map(move |k| (v, k)))
+        .collect();
+    batch(
+        schema,
+        vec![
+            strings(
+                rows.iter()
+                    .map(|(v, _)| format!("{}-{}", v.participant, v.condition)),
+            ),
+            strings(rows.iter().map(|(v, _)| v.participant.0.clone())),
+            strings(rows.iter().map(|(v, _)| v.condition.0.clone())),
+            strings(rows.iter().map(|(v, k)| v.items[*k].clone())),
+            Arc::new(UInt32Array::from_iter_values(
+                rows.iter().map(|(_, k)| *k as u32),
+            )),
+            Arc::new(UInt8Array::from_iter_values(
+                rows.iter().map(|(v, k)| v.scores[*k]),
+            )),
+            f64s(rows.iter().map(|(v, k)| v.sigma[*k])),
+        ],
+    )
+}
+
+pub fn agreement(schema: &Arc<Schema>, rows: &[ScopeAgreement]) -> Batch {
+    let scope = |s: &Scope| match s {
+        Scope::Overall => ("overall", String::new()),
+        Scope::Instrument(i) => ("instrument", i.clone()),
+        Scope::Participant(p) => ("participant", p.clone()),
+        Scope::Item(i) => ("item", i.clone()),
+    };
+    batch(
+        schema,
+        vec![
+            strings(rows.iter().map(|r| scope(&r.scope).0)),
+            strings(rows.iter().map(|r| scope(&r.scope).1)),
+            Arc::new(UInt64Array::from_iter_values(
+                rows.iter().map(|r| r.kappa.n as u64),
+            )),
+            f64s(rows.iter().map(|r| r.kappa.observed)),
+            f64s(rows.iter().map(|r| r.kappa.expected)),
+            Arc::new(Float64Array::from_iter(rows.iter().map(|r| r.kappa.kappa))),
+            Arc::new(Float64Array::from_iter(
+                rows.iter().map(|r| r.kappa.kappa_linear),
+            )),
+            Arc::new(Float64Array::from_iter(
+                rows.iter().map(|r| r.kappa.kappa_quadratic),
+            )),
+            Arc::new(StringArray::from_iter(rows.iter().map(|r| r.band))),
+        ],
+    )
+}
+
+pub fn from_models(schema: &Arc<Schema>, takes: &[RecordedTake], models: &[OneClassSvm]) -> Batch {
+    let all: Vec<&RecordedTake> = takes.iter().collect();
+    let sizes: Vec<usize> = models.iter().map(|m| m.support.len()).collect();
+    let mut columns = user_columns(&all, |t| {
+        sizes[takes.iter().position(|x| std::ptr::eq(x, t)).unwrap()]
+    });
+    let rows: Vec<(&OneClassSvm, usize)> = models
+        .iter()
+        .flat_map(|m| (0..m.support.len()).map(move |k| (m, k)))
+        .collect();
+    columns.push(Arc::new(UInt32Array::from_iter_values(
+        rows.iter().map(|(_, k)| *k as u32),
+    )));
+    for d in 0..4 {
+        columns.push(f64s(rows.iter().map(|(m, k)| m.support[*k][d])));
+    }
+    columns.extend([
+        f64s(rows.iter().map(|(m, k)| m.coef[*k])),
+        f64s(rows.iter().map(|(m, _)| m.rho)),
+        f64s(rows.iter().map(|(m, _)| m.gamma)),
+        f64s(rows.iter().map(|(m, _)| m.nu)),
+    ]);
+    batch(schema, columns)
+}
+
+pub fn grid(
+    schema: &Arc<Schema>,
+    mesh: &Mesh,
+    labelling: &Labelling,
+    ids: std::ops::Range<usize>,
+) -> Batch {
+    let s = mesh.steps;
+    let axes: Vec<Vec<f64>> = (0..4).map(|d| mesh.axis(d)).collect();
+    let strides = [s * s * s, s * s, s, 1];
+    let mut columns: Vec<ArrayRef> = vec![Arc::new(UInt32Array::from_iter_values(
+        ids.clone().map(|i| i as u32),
+    ))];
+    for d in 0..4 {
+        columns.push(f64s(ids.clone().map(|i| axes[d][i / strides[d] % s])));
+    }
+    columns.push(bools(
+        ids.map(|i| labelling.union.binary_search(&(i as u32)).is_ok()),
+    ));
+    batch(schema, columns)
+}
+
+/// One batch per user: the label at every Θ_union point.
+pub fn labels(schema: &Arc<Schema>, user: &str, labelling: &Labelling, u: usize) -> Batch {
+    batch(
+        schema,
+        vec![
+            strings(std::iter::repeat_n(user, labelling.union.len())),
+            Arc::new(UInt32Array::from(labelling.union.clone())),
+            bools(labelling.labels[u].iter().copied()),
+        ],
+    )
+}

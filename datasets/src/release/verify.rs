@@ -1,0 +1,193 @@
+//! `datagrace verify`: a release is exactly what its manifest says — every listed file
+//! present with its SHA-256 and size, no file that is not listed, tables with the listed
+//! row counts and schema fingerprints, SHA256SUMS consistent with the manifest, and no
+//! manifest path that escapes the release.
+
+use super::digest::{file_sha256, schema_fingerprint, text_sha256};
+use super::manifest::{safe_path, Manifest, MANIFEST, SHA256SUMS};
+use crate::DatasetsError;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use serde::Serialize;
+use std::path::Path;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct VerifyReport {
+    pub release: String,
+    pub version: Option<String>,
+    pub files_checked: usize,
+    pub bytes_checked: u64,
+    pub problems: Vec<String>,
+}
+
+impl VerifyReport {
+    pub fn passed(&self) -> bool {
+        self.problems.is_empty()
+    }
+}
+
+impl std::fmt::Display for VerifyReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "{} (version {})",
+            self.release,
+            self.version.as_deref().unwrap_or("?")
+        )?;
+        for p in &self.problems {
+            writeln!(f, "error: {p}")?;
+        }
+        write!(
+            f,
+            "{}: {} files, {} bytes checked, {} problems",
+            if self.passed() { "verified" } else { "failed" },
+            self.files_checked,
+            self.bytes_checked,
+            self.problems.len()
+        )
+    }
+}
+
+pub fn verify_release(dir: &Path) -> Result<VerifyReport, DatasetsError> {
+    let manifest_path = dir.join(MANIFEST);
+    let text = std::fs::read_to_string(&manifest_path)
+        .map_err(|e| DatasetsError::io(&manifest_path, e))?;
+    let mut report = VerifyReport {
+        release: dir.display().to_string(),
+        version: None,
+        files_checked: 0,
+        bytes_checked: 0,
+        problems: vec![],
+    };
+    let manifest: Manifest = match serde_json::from_str(&text) {
+        Ok(m) => m,
+        Err(e) => {
+            report.problems.push(format!(
+                "{MANIFEST}: line {}: not a datagrace manifest: {e}",
+                e.line()
+            ));
+            return Ok(report);
+        }
+    };
+    report.version = Some(manifest.version.clone());
+    let mut listed = vec![MANIFEST.to_string(), SHA256SUMS.to_string()];
+    for entry in &manifest.files {
+        if !safe_path(&entry.path) {
+            report.problems.push(format!(
+                "{MANIFEST}: path `{}` escapes the release directory",
+                entry.path
+            ));
+            continue;
+        }
+        listed.push(entry.path.clone());
+        let path = dir.join(&entry.path);
+        let Ok((sha256, bytes)) = file_sha256(&path) else {
+            report.problems.push(format!(
+                "{}: listed in the manifest but missing",
+                entry.path
+            ));
+            continue;
+        };
+        report.files_checked += 1;
+        report.bytes_checked += bytes;
+        if bytes != entry.bytes {
+            report.problems.push(format!(
+                "{}: {bytes} bytes, the manifest says {}",
+                entry.path, entry.bytes
+            ));
+        }
+        if sha256 != entry.sha256 {
+            report.problems.push(format!(
+                "{}: SHA-256 {sha256} differs from the manifest's {}",
+                entry.path, entry.sha256
+            ));
+            continue;
+        }
+        if entry.rows.is_some() || entry.schema_fingerprint.is_some() {
+            check_table(
+                &path,
+                &entry.path,
+                entry.rows,
+                entry.schema_fingerprint.as_deref(),
+                &mut report.problems,
+            );
+        }
+    }
+    check_sums(dir, &manifest, &text, &mut report.problems);
+    for extra in unlisted(dir, &listed) {
+        report
+            .problems
+            .push(format!("{extra}: not listed in the manifest"));
+    }
+    Ok(report)
+}
+
+fn check_table(
+    path: &Path,
+    name: &str,
+    rows: Option<u64>,
+    fingerprint: Option<&str>,
+    problems: &mut Vec<String>,
+) {
+    let reader = std::fs::File::open(path)
+        .map_err(|e| e.to_string())
+        .and_then(|f| ParquetRecordBatchReaderBuilder::try_new(f).map_err(|e| e.to_string()));
+    let reader = match reader {
+        Ok(r) => r,
+        Err(e) => {
+            problems.push(format!("{name}: not a readable Parquet table: {e}"));
+            return;
+        }
+    };
+    let found_rows = reader.metadata().file_metadata().num_rows() as u64;
+    if rows.is_some_and(|r| r != found_rows) {
+        problems.push(format!(
+            "{name}: {found_rows} rows, the manifest says {}",
+            rows.unwrap_or(0)
+        ));
+    }
+    let found = schema_fingerprint(reader.schema());
+    if fingerprint.is_some_and(|f| f != found) {
+        problems.push(format!(
+            "{name}: its schema differs from the one the manifest fingerprints"
+        ));
+    }
+}
+
+fn check_sums(dir: &Path, manifest: &Manifest, manifest_text: &str, problems: &mut Vec<String>) {
+    let expected = manifest.sha256sums(&text_sha256(manifest_text));
+    match std::fs::read_to_string(dir.join(SHA256SUMS)) {
+        Ok(found) if found == expected => {}
+        Ok(_) => problems.push(format!(
+            "{SHA256SUMS}: does not match the manifest and the files it lists"
+        )),
+        Err(_) => problems.push(format!("{SHA256SUMS}: missing")),
+    }
+}
+
+/// Files under `dir` (relative, `/`-separated) that are not in `listed`.
+fn unlisted(dir: &Path, listed: &[String]) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                let rel = path
+                    .strip_prefix(dir)
+                    .unwrap_or(&path)
+                    .to_string_lossy()
+                    .replace('\\', "/");
+                if !listed.contains(&rel) {
+                    out.push(rel);
+                }
+            }
+        }
+    }
+    out.sort();
+    out
+}

@@ -1,0 +1,299 @@
+//! The release tables (SPEC §5): every column's name, type, nullability, unit and
+//! description, defined once. Writers build their batches against these schemas; verify
+//! fingerprints them.
+
+use arrow_schema::{DataType, Field, Schema};
+use std::collections::HashMap;
+
+fn col(name: &str, ty: DataType, unit: &str, description: &str) -> Field {
+    Field::new(name, ty, false).with_metadata(HashMap::from([
+        ("unit".to_string(), unit.to_string()),
+        ("description".to_string(), description.to_string()),
+    ]))
+}
+
+fn nullable(field: Field) -> Field {
+    field.with_nullable(true)
+}
+
+fn text(name: &str, description: &str) -> Field {
+    col(name, DataType::Utf8, "", description)
+}
+
+fn user_columns() -> Vec<Field> {
+    vec![
+        text("user_id", "participant and condition, `P01-C2`"),
+        text("participant_id", "pseudonymous participant id"),
+        text("condition_id", "mobility condition of study.toml"),
+    ]
+}
+
+fn deg(name: &str, description: &str) -> Field {
+    col(name, DataType::Float64, "deg", description)
+}
+
+/// Names of the release tables, in manifest order.
+pub const TABLES: [&str; 12] = [
+    "participants",
+    "conditions",
+    "sessions",
+    "takes",
+    "marker_qc",
+    "frames",
+    "scores",
+    "score_vectors",
+    "agreement",
+    "from_models",
+    "grid",
+    "labels",
+];
+
+pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
+    let fields = match name {
+        "participants" => vec![
+            text("participant_id", "pseudonymous participant id"),
+            text("sex", "female, male or other"),
+            text("age_band", "five-year age band"),
+            col("height_cm", DataType::Float64, "cm", "standing height"),
+            text("handedness", "right, left or ambidextrous"),
+        ],
+        "conditions" => vec![
+            text("condition_id", "condition id"),
+            text("label", "short description"),
+            text(
+                "bands",
+                "resistance bands as `from→to strength placement`, `;`-separated",
+            ),
+            text(
+                "restricts",
+                "restricted motions as `motion:effect`, `;`-separated",
+            ),
+            text(
+                "clinical_patterns",
+                "clinical presentations the condition resembles, `;`-separated",
+            ),
+        ],
+        "sessions" => {
+            let mut f = user_columns();
+            f.extend([
+                col(
+                    "order",
+                    DataType::UInt32,
+                    "",
+                    "position in the participant's randomised condition order",
+                ),
+                text("status", "ok or excluded"),
+                text("reason", "why the session was excluded; empty when ok"),
+            ]);
+            f
+        }
+        "takes" => {
+            let mut f = user_columns();
+            f.extend([
+                text("take_file", "take path in the raw study"),
+                text("sha256", "SHA-256 of the take file"),
+                text("format", "file format and version"),
+                col("rate_hz", DataType::Float64, "Hz", "declared frame rate"),
+                col("frames", DataType::UInt64, "", "rows in the take"),
+                col(
+                    "usable_frames",
+                    DataType::UInt64,
+                    "",
+                    "frames used for fROM fitting",
+                ),
+            ]);
+            f
+        }
+        "marker_qc" => {
+            let mut f = user_columns();
+            f.extend([
+                text("severity", "error or warning"),
+                text("check", "QC check (docs/qc.md)"),
+                nullable(text("marker", "marker label, pair `A|B`, or `asset:bone`")),
+                nullable(col(
+                    "first_frame",
+                    DataType::Int64,
+                    "",
+                    "first frame concerned",
+                )),
+                nullable(col(
+                    "last_frame",
+                    DataType::Int64,
+                    "",
+                    "last frame concerned",
+                )),
+                col(
+                    "value",
+                    DataType::Float64,
+                    "",
+                    "measured value, in the check's unit",
+                ),
+                col(
+                    "threshold",
+                    DataType::Float64,
+                    "",
+                    "threshold the value broke",
+                ),
+                text("unit", "unit of value and threshold"),
+                text("message", "the finding in words"),
+            ]);
+            f
+        }
+        "frames" => {
+            let mut f = user_columns();
+            f.extend([
+                col("frame", DataType::Int64, "", "frame number in the take"),
+                col(
+                    "time_s",
+                    DataType::Float64,
+                    "s",
+                    "time from the start of the take",
+                ),
+            ]);
+            f.extend(
+                dofs.iter()
+                    .map(|d| nullable(deg(d, "joint angle; null where a bone is missing"))),
+            );
+            f.extend([
+                col(
+                    "missing",
+                    DataType::Boolean,
+                    "",
+                    "a bone the angles need is missing",
+                ),
+                col(
+                    "gimbal_lock",
+                    DataType::Boolean,
+                    "",
+                    "shoulder at gimbal lock",
+                ),
+                col(
+                    "implausible",
+                    DataType::Boolean,
+                    "",
+                    "an angle lies outside the plausible range",
+                ),
+                col("usable", DataType::Boolean, "", "used for fROM fitting"),
+            ]);
+            f
+        }
+        "scores" => {
+            let mut f = user_columns();
+            f.extend([
+                text(
+                    "rater",
+                    "live (the OT who ran the session) or video (a second, blind OT)",
+                ),
+                text("instrument", "instrument id"),
+                text("item_id", "item id of study.toml"),
+                col("score", DataType::UInt8, "points", "item score"),
+                col(
+                    "from_shortcut",
+                    DataType::Boolean,
+                    "",
+                    "filled in by Lyle's ARAT shortcut",
+                ),
+            ]);
+            f
+        }
+        "score_vectors" => {
+            let mut f = user_columns();
+            f.extend([
+                text("item_id", "item id, in study order"),
+                col(
+                    "position",
+                    DataType::UInt32,
+                    "",
+                    "position of the item in σ",
+                ),
+                col(
+                    "score",
+                    DataType::UInt8,
+                    "points",
+                    "the policy rater's score",
+                ),
+                col(
+                    "sigma",
+                    DataType::Float64,
+                    "",
+                    "score divided by the item's maximum, in [0, 1]",
+                ),
+            ]);
+            f
+        }
+        "agreement" => vec![
+            text("scope", "overall, instrument, participant or item"),
+            text(
+                "id",
+                "instrument, participant or item id; empty for overall",
+            ),
+            col("n", DataType::UInt64, "", "paired ratings"),
+            col("observed", DataType::Float64, "", "observed agreement p_o"),
+            col("expected", DataType::Float64, "", "chance agreement p_e"),
+            nullable(col(
+                "kappa",
+                DataType::Float64,
+                "",
+                "Cohen's kappa; null when undefined",
+            )),
+            nullable(col(
+                "kappa_linear",
+                DataType::Float64,
+                "",
+                "linearly weighted kappa",
+            )),
+            nullable(col(
+                "kappa_quadratic",
+                DataType::Float64,
+                "",
+                "quadratically weighted kappa",
+            )),
+            nullable(text("band", "Landis & Koch band of the unweighted kappa")),
+        ],
+        "from_models" => {
+            let mut f = user_columns();
+            f.push(col(
+                "support_index",
+                DataType::UInt32,
+                "",
+                "support vector number within the user's model",
+            ));
+            f.extend(dofs.iter().map(|d| deg(d, "support vector coordinate")));
+            f.extend([
+                col("alpha", DataType::Float64, "", "dual coefficient αᵢ"),
+                col("rho", DataType::Float64, "", "offset ρ of the user's model"),
+                col("gamma", DataType::Float64, "1/deg²", "RBF kernel width γ"),
+                col("nu", DataType::Float64, "", "ν"),
+            ]);
+            f
+        }
+        "grid" => {
+            let mut f = vec![col(
+                "grid_id",
+                DataType::UInt32,
+                "",
+                "Θ_bound mesh point id; the last DOF varies fastest",
+            )];
+            f.extend(dofs.iter().map(|d| deg(d, "joint angle at the mesh point")));
+            f.push(col(
+                "in_union",
+                DataType::Boolean,
+                "",
+                "inside at least one user's fROM (Θ_union)",
+            ));
+            f
+        }
+        "labels" => vec![
+            text("user_id", "participant and condition"),
+            col("grid_id", DataType::UInt32, "", "Θ_union mesh point id"),
+            col(
+                "label",
+                DataType::Boolean,
+                "",
+                "the point lies in the user's fROM",
+            ),
+        ],
+        _ => return None,
+    };
+    Some(Schema::new(fields))
+}

@@ -10,6 +10,26 @@ fn datagrace(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
+/// A synthetic study in `tmp/raw`, written through the CLI.
+fn synth_study(tmp: &tempfile::TempDir, participants: &str, seconds: &str) -> std::path::PathBuf {
+    let raw = tmp.path().join("raw");
+    let o = datagrace(&[
+        "synth",
+        raw.to_str().unwrap(),
+        "--participants",
+        participants,
+        "--seconds",
+        seconds,
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    raw
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -172,10 +192,8 @@ fn angles_of_a_take_without_a_skeleton_fail_and_write_nothing() {
 #[test]
 fn validate_passes_a_synthetic_study_and_fails_a_damaged_one() {
     let tmp = tempfile::tempdir().unwrap();
-    let raw = tmp.path().join("raw");
+    let raw = synth_study(&tmp, "2", "3");
     let raw_s = raw.to_str().unwrap();
-    let o = datagrace(&["synth", raw_s, "--participants", "2", "--seconds", "3"]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let o = datagrace(&["validate", raw_s]);
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
     assert!(stdout(&o).contains("passed: 0 errors"), "{}", stdout(&o));
@@ -217,14 +235,8 @@ fn validate_passes_a_synthetic_study_and_fails_a_damaged_one() {
 #[test]
 fn kappa_reports_agreement_per_instrument_and_participant() {
     let tmp = tempfile::tempdir().unwrap();
-    let raw = tmp.path().join("raw");
+    let raw = synth_study(&tmp, "4", "2");
     let raw_s = raw.to_str().unwrap();
-    assert_eq!(
-        datagrace(&["synth", raw_s, "--participants", "4", "--seconds", "2"])
-            .status
-            .code(),
-        Some(0)
-    );
     let o = datagrace(&["kappa", raw_s]);
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
     let text = stdout(&o);
@@ -419,14 +431,8 @@ fn angles_write_parquet_with_the_same_rows_and_byte_identical_reruns() {
 #[test]
 fn release_then_verify_and_a_tampered_release_fails() {
     let tmp = tempfile::tempdir().unwrap();
-    let raw = tmp.path().join("raw");
+    let raw = synth_study(&tmp, "2", "3");
     let raw_s = raw.to_str().unwrap();
-    assert_eq!(
-        datagrace(&["synth", raw_s, "--participants", "2", "--seconds", "3"])
-            .status
-            .code(),
-        Some(0)
-    );
     let out = tmp.path().join("releases");
     let o = datagrace(&[
         "release",

@@ -225,23 +225,9 @@ fn median(values: &mut [f64]) -> Option<f64> {
     Some(values[values.len() / 2])
 }
 
-fn gaps_of(take: &Take, m: &MarkerTrack) -> Vec<(usize, usize)> {
-    let mut gaps = Vec::new();
-    let mut start = None;
-    for (i, p) in m.position.iter().enumerate() {
-        match (is_present(p), start) {
-            (false, None) => start = Some(i),
-            (true, Some(s)) => {
-                gaps.push((s, i - 1));
-                start = None;
-            }
-            _ => {}
-        }
-    }
-    if let Some(s) = start {
-        gaps.push((s, take.frames.len() - 1));
-    }
-    gaps
+/// Runs of missing frames of a marker, as (first, last) row indices.
+fn gaps_of(m: &MarkerTrack) -> Vec<(usize, usize)> {
+    runs(m.position.iter().map(|p| !is_present(p)))
 }
 
 fn check_markers(take: &Take, study: &Study, out: &mut Vec<Finding>) -> Vec<MarkerCoverage> {
@@ -283,7 +269,7 @@ fn check_markers(take: &Take, study: &Study, out: &mut Vec<Finding>) -> Vec<Mark
                     .on(&m.label),
                 );
             }
-            let gaps = gaps_of(take, m);
+            let gaps = gaps_of(m);
             let longest = gaps.iter().copied().max_by_key(|(a, b)| b - a);
             let longest_frames = longest.map_or(0, |(a, b)| b - a + 1);
             if let Some((a, b)) = longest {

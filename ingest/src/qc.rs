@@ -57,15 +57,17 @@ pub struct TakeQc {
 
 impl TakeQc {
     pub fn errors(&self) -> usize {
-        self.findings
-            .iter()
-            .filter(|f| f.severity == Severity::Error)
-            .count()
+        errors_among(self.findings.iter().map(|f| f.severity))
     }
 
     pub fn warnings(&self) -> usize {
         self.findings.len() - self.errors()
     }
+}
+
+/// How many of these severities are errors.
+pub fn errors_among(severities: impl Iterator<Item = Severity>) -> usize {
+    severities.filter(|&s| s == Severity::Error).count()
 }
 
 /// A finding under construction.

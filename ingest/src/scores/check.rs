@@ -23,10 +23,7 @@ pub struct ScoreSet {
 
 impl ScoreSet {
     pub fn errors(&self) -> usize {
-        self.findings
-            .iter()
-            .filter(|f| f.severity == Severity::Error)
-            .count()
+        crate::qc::errors_among(self.findings.iter().map(|f| f.severity))
     }
 
     pub fn warnings(&self) -> usize {

@@ -6,10 +6,13 @@ use datasets::from::grid::Mesh;
 use datasets::from::grid_parquet::write_grid;
 use datasets::from::model::FromModel;
 use datasets::from::svm::SvmParams;
+use datasets::release::{self, ReleaseOptions};
 use datasets::synth::{self, SynthOptions, SynthSummary, TakeFileFormat};
 use ingest::study::{Convention, Study};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+mod progress;
 
 #[derive(Parser)]
 #[command(
@@ -77,7 +80,8 @@ enum Command {
         #[arg(long)]
         study: Option<PathBuf>,
     },
-    /// Build a versioned release of a raw study: Parquet tables, manifest.json, SHA256SUMS.
+    /// Build a versioned release of a raw study: Parquet tables, splits, datasheet,
+    /// croissant.json, CHANGELOG.md, manifest.json, SHA256SUMS.
     Release {
         raw: PathBuf,
         /// Semantic version X.Y.Z of the release.
@@ -86,6 +90,17 @@ enum Command {
         /// Directory that holds releases; the release is OUT/datagrace-X.Y.Z.
         #[arg(long)]
         out: PathBuf,
+        /// The release this one follows: the version bump is checked against the
+        /// difference and the CHANGELOG continues.
+        #[arg(long)]
+        previous: Option<PathBuf>,
+    },
+    /// What changed between two releases, and the version bump it requires.
+    Diff {
+        old: PathBuf,
+        new: PathBuf,
+        #[arg(long)]
+        json: bool,
     },
     /// Check a release against its manifest: hashes, sizes, rows, schemas, no extra files.
     Verify {
@@ -96,8 +111,12 @@ enum Command {
     /// fROM completion: fit a one-class SVM to a recording, evaluate it on a grid.
     #[command(subcommand)]
     From(FromCommand),
-    /// Run the pipeline on the embedded default study in a temporary directory.
-    Demo,
+    /// Run the pipeline on the embedded default study: synth → validate → kappa → release
+    /// → verify, into OUT (replaced on each run).
+    Demo {
+        #[arg(long, default_value = "datagrace-demo")]
+        out: PathBuf,
+    },
 }
 
 #[derive(Subcommand)]
@@ -251,9 +270,15 @@ fn main() -> ExitCode {
             },
             &out,
         ),
-        Command::Release { raw, version, out } => release_cmd(&raw, &version, &out),
+        Command::Release {
+            raw,
+            version,
+            out,
+            previous,
+        } => release_cmd(&raw, &version, &out, previous.as_deref()),
+        Command::Diff { old, new, json } => diff_cmd(&old, &new, json),
         Command::Verify { release, json } => verify_cmd(&release, json),
-        Command::Demo => demo(),
+        Command::Demo { out } => demo(&out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -326,17 +351,52 @@ fn kappa_cmd(inputs: &[PathBuf], json: bool, study: Option<&Path>) -> Outcome {
     }
 }
 
-fn release_cmd(raw: &Path, version: &str, out: &Path) -> Outcome {
-    let s = datasets::release::build_release(raw, version, out)?;
+fn release_cmd(raw: &Path, version: &str, out: &Path, previous: Option<&Path>) -> Outcome {
+    let options = ReleaseOptions {
+        version,
+        out,
+        previous,
+        source_date_epoch: release::source_date_epoch()?,
+    };
+    let s = release::build_release(raw, &options, &progress::Bars::new())?;
+    print_release(&s);
+    Ok(())
+}
+
+fn print_release(s: &release::ReleaseSummary) {
     println!(
-        "wrote {}: {} files; {} users, {} frames; Θ_union {} of {} mesh points",
+        "wrote {}: {} files; {} users, {} frames; Θ_union {} of {} mesh points; kappa {}{}",
         s.dir.display(),
         s.files,
         s.users,
         s.frames,
         s.union_points,
-        s.mesh_points
+        s.mesh_points,
+        s.kappa.map_or("undefined".into(), |k| format!("{k:.3}")),
+        s.bump.map_or(String::new(), |b| format!(
+            "; {} bump",
+            format!("{b:?}").to_lowercase()
+        ))
     );
+}
+
+fn diff_cmd(old: &Path, new: &Path, json: bool) -> Outcome {
+    let (old, new) = (
+        release::read::Release::open(old)?.facts()?,
+        release::read::Release::open(new)?.facts()?,
+    );
+    let change = release::diff::diff(&old, &new);
+    if json {
+        let bump = release::required_bump(&change);
+        let value = serde_json::json!({ "diff": change, "required_bump": bump });
+        println!("{}", serde_json::to_string_pretty(&value)?);
+    } else {
+        println!("{}", change.to_string().trim_end());
+        match release::required_bump(&change) {
+            Some(b) => println!("required bump: {}", format!("{b:?}").to_lowercase()),
+            None => println!("required bump: none"),
+        }
+    }
     Ok(())
 }
 
@@ -434,10 +494,33 @@ fn angles_cmd(take: &Path, convention: ConventionArg, out: &Path, study: Option<
     Ok(())
 }
 
+/// Marks a directory as the demo's own, so a later demo may replace it.
+const DEMO_MARKER: &str = ".datagrace-demo";
+
+/// Clears `out` if an earlier demo made it; refuses any other non-empty directory.
+fn demo_dir(out: &Path) -> Outcome {
+    let marker = out.join(DEMO_MARKER);
+    if marker.exists() {
+        std::fs::remove_dir_all(out)?;
+    } else if out.read_dir().is_ok_and(|mut d| d.next().is_some()) {
+        return Err(Failed(format!(
+            "{}: not empty and not made by `datagrace demo`; choose another --out",
+            out.display()
+        ))
+        .into());
+    }
+    std::fs::create_dir_all(out)?;
+    std::fs::write(
+        &marker,
+        "made by `datagrace demo`; replaced by the next demo\n",
+    )?;
+    Ok(())
+}
+
 /// The main job on the embedded default: synth → validate → kappa → release → verify.
-fn demo() -> Outcome {
-    let tmp = tempfile::tempdir()?;
-    let raw = tmp.path().join("datagrace-raw");
+fn demo(out: &Path) -> Outcome {
+    demo_dir(out)?;
+    let raw = out.join("raw");
     print_synth(&synth::synthesize(&SynthOptions::default(), &raw)?);
     let report = ingest::validate::validate_study(&raw)?;
     let frames: usize = report.takes.iter().map(|t| t.frames).sum();
@@ -485,16 +568,14 @@ fn demo() -> Outcome {
         println!("{kappa}");
         return Err(Failed("the default study's score sheets failed".into()).into());
     }
-    let release = datasets::release::build_release(&raw, "0.1.0", &tmp.path().join("releases"))?;
-    println!(
-        "release: {} — {} users, {} frames, Θ_union {} of {} mesh points, {} files",
-        release.dir.display(),
-        release.users,
-        release.frames,
-        release.union_points,
-        release.mesh_points,
-        release.files
-    );
+    let options = ReleaseOptions {
+        version: "1.0.0",
+        out: &out.join("releases"),
+        previous: None,
+        source_date_epoch: release::source_date_epoch()?,
+    };
+    let release = release::build_release(&raw, &options, &progress::Bars::new())?;
+    print_release(&release);
     let verified = datasets::release::verify::verify_release(&release.dir)?;
     println!(
         "{}",
@@ -503,6 +584,10 @@ fn demo() -> Outcome {
     if !verified.passed() {
         return Err(Failed(verified.to_string()).into());
     }
-    println!("(the temporary study and release are removed on exit; `datagrace synth` and `release` keep theirs)");
+    println!(
+        "the raw study is in {}, the release in {}",
+        raw.display(),
+        release.dir.display()
+    );
     Ok(())
 }

@@ -431,7 +431,7 @@ fn angles_write_parquet_with_the_same_rows_and_byte_identical_reruns() {
 #[test]
 fn release_then_verify_and_a_tampered_release_fails() {
     let tmp = tempfile::tempdir().unwrap();
-    let raw = synth_study(&tmp, "2", "3");
+    let raw = synth_study(&tmp, "3", "3");
     let raw_s = raw.to_str().unwrap();
     let out = tmp.path().join("releases");
     let o = datagrace(&[

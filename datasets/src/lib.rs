@@ -1,5 +1,5 @@
-//! datagrace datasets: the synthetic DataGRACE-shaped study and, in later stages, fROM
-//! completion, splits and releases.
+//! datagrace datasets: the synthetic DataGRACE-shaped study, fROM completion, splits and
+//! releases.
 
 pub mod angles_parquet;
 mod error;
@@ -7,6 +7,8 @@ pub mod from;
 pub mod parquet_out;
 pub mod recipes;
 pub mod release;
+mod rng;
+pub mod splits;
 pub mod synth;
 
 pub use error::DatasetsError;

@@ -33,7 +33,7 @@ fn deg(name: &str, description: &str) -> Field {
 }
 
 /// Names of the release tables, in manifest order.
-pub const TABLES: [&str; 12] = [
+pub const TABLES: [&str; 13] = [
     "participants",
     "conditions",
     "sessions",
@@ -46,7 +46,28 @@ pub const TABLES: [&str; 12] = [
     "from_models",
     "grid",
     "labels",
+    "splits",
 ];
+
+/// What a table holds, in a sentence.
+pub fn describe(name: &str) -> Option<&'static str> {
+    Some(match name {
+        "participants" => "Pseudonymous participants with allow-listed demographics.",
+        "conditions" => "Mobility conditions: resistance-band configuration and what it restricts.",
+        "sessions" => "Every participant-condition session, its order and whether it was excluded.",
+        "takes" => "The motion capture take of each user, with its source SHA-256.",
+        "marker_qc" => "Marker quality-control findings of every take.",
+        "frames" => "Joint angles of every frame with their flags.",
+        "scores" => "Item-level OT scores of both raters.",
+        "score_vectors" => "Each user's score vector σ.",
+        "agreement" => "Live-video inter-rater agreement (Cohen's kappa) at every scope.",
+        "from_models" => "Each user's one-class SVM: support vectors, coefficients, ρ, γ, ν.",
+        "grid" => "The Θ_bound mesh: grid_id → joint angles, with Θ_union membership.",
+        "labels" => "fROM membership of every user at every Θ_union point.",
+        "splits" => "Train/test assignment of users for every split scheme, seed and fold.",
+        _ => return None,
+    })
+}
 
 pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
     let fields = match name {
@@ -293,6 +314,30 @@ pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
                 "the point lies in the user's fROM",
             ),
         ],
+        "splits" => {
+            let mut f = vec![
+                text(
+                    "scheme",
+                    "leave-one-user-out, held-out-participant, held-out-condition, \
+                     within-condition or benchmark (docs/splits.md)",
+                ),
+                nullable(col(
+                    "seed",
+                    DataType::UInt32,
+                    "",
+                    "seed of the random draw; null for schemes without one",
+                )),
+                col(
+                    "fold",
+                    DataType::UInt32,
+                    "",
+                    "fold number within the scheme and seed",
+                ),
+            ];
+            f.extend(user_columns());
+            f.push(text("role", "train or test"));
+            f
+        }
         _ => return None,
     };
     Some(Schema::new(fields))

@@ -1,47 +1,55 @@
 //! `datagrace release`: a versioned release directory (SPEC §5) built from a raw study —
-//! checks, angles, scores and kappa, fROM per user, the Θ_bound grid, Θ_union labels —
-//! written as Parquet tables with units, plus manifest.json and SHA256SUMS. The release is
-//! built in a hidden sibling directory and renamed into place at the end; an existing
-//! version is never overwritten. Same inputs ⇒ the same bytes.
-//!
-//! Not yet here (issue 6): splits and their leakage proof, datasheet, Croissant metadata,
-//! CHANGELOG and `--previous`.
+//! checks, angles, scores and kappa, fROM per user, the Θ_bound grid, Θ_union labels and
+//! splits with their leakage proof — written as Parquet tables with units, a datasheet,
+//! croissant.json, CHANGELOG.md, manifest.json and SHA256SUMS. The release is built in a
+//! hidden sibling directory and renamed into place at the end; an existing version is
+//! never overwritten. Same inputs ⇒ the same bytes.
 
+mod changelog;
+mod content;
+mod croissant;
+mod datasheet;
+mod date;
+pub mod diff;
 mod digest;
 pub mod manifest;
+pub mod progress;
+mod proofs;
+pub mod read;
 mod tables;
 pub mod verify;
 
-use crate::from::labels::{label_users, theta_bound};
-use crate::from::svm::{fit, OneClassSvm, SvmParams};
 use crate::parquet_out::{write_parquet, ROWS_PER_GROUP};
 use crate::DatasetsError;
+pub use changelog::{required_bump, Bump};
+pub use content::{Content, RecordedTake};
 use digest::{file_sha256, schema_fingerprint, text_sha256};
-use ingest::angles::{dof_columns, take_angles, AngleSeries};
-use ingest::qc::{check_take, TakeQc};
-use ingest::scores::kappa::agreement_table;
-use ingest::scores::report::study_scores;
-use ingest::scores::score_vectors;
-use ingest::take::{read_recording, Recording};
+use ingest::angles::dof_columns;
 use ingest::RawStudy;
 use manifest::{FileEntry, Manifest, FORMAT_VERSION, MANIFEST, SHA256SUMS};
-use rayon::prelude::*;
-use schema::UserId;
+use progress::Progress;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// Mesh points per DOF of Θ_bound.
 pub const GRID_STEPS: usize = 40;
 
-/// A usable session's take as the release uses it.
-pub struct RecordedTake {
-    pub user: UserId,
-    pub take_file: String,
-    pub sha256: String,
-    pub format: String,
-    pub rate_hz: f64,
-    pub qc: TakeQc,
-    pub series: AngleSeries,
+/// The documents written beside the tables, in manifest order.
+pub const DATASHEET: &str = "datasheet.md";
+pub const CROISSANT: &str = "croissant.json";
+pub const CHANGELOG: &str = "CHANGELOG.md";
+
+pub struct ReleaseOptions<'a> {
+    /// Semantic version `X.Y.Z`.
+    pub version: &'a str,
+    /// The directory that holds releases.
+    pub out: &'a Path,
+    /// The release this one follows; its CHANGELOG continues and the version bump is
+    /// checked against the difference.
+    pub previous: Option<&'a Path>,
+    /// Seconds since the epoch for dates in the documents (SOURCE_DATE_EPOCH); no date
+    /// is written without it.
+    pub source_date_epoch: Option<i64>,
 }
 
 #[derive(Debug, Clone)]
@@ -52,6 +60,10 @@ pub struct ReleaseSummary {
     pub union_points: usize,
     pub mesh_points: usize,
     pub files: usize,
+    /// Unweighted kappa over all items, when defined.
+    pub kappa: Option<f64>,
+    /// The bump relative to `--previous`.
+    pub bump: Option<Bump>,
 }
 
 fn refuse(path: &Path, message: impl Into<String>) -> DatasetsError {
@@ -61,128 +73,85 @@ fn refuse(path: &Path, message: impl Into<String>) -> DatasetsError {
     }
 }
 
-/// Semantic version `X.Y.Z`.
-fn check_version(version: &str, out: &Path) -> Result<(), DatasetsError> {
-    let parts: Vec<&str> = version.split('.').collect();
-    let numeric = parts.len() == 3
-        && parts
-            .iter()
-            .all(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_digit()));
-    if numeric {
-        Ok(())
-    } else {
-        Err(refuse(
-            out,
-            format!("--version `{version}` is not a semantic version X.Y.Z"),
-        ))
+/// SOURCE_DATE_EPOCH from the environment: absent is `None`, malformed is an error.
+pub fn source_date_epoch() -> Result<Option<i64>, DatasetsError> {
+    match std::env::var("SOURCE_DATE_EPOCH") {
+        Err(_) => Ok(None),
+        Ok(v) => v.trim().parse::<i64>().map(Some).map_err(|_| {
+            refuse(
+                Path::new("SOURCE_DATE_EPOCH"),
+                format!("`{v}` is not a number of seconds since 1970-01-01"),
+            )
+        }),
     }
 }
 
 pub fn build_release(
     raw_dir: &Path,
-    version: &str,
-    out: &Path,
+    options: &ReleaseOptions,
+    progress: &dyn Progress,
 ) -> Result<ReleaseSummary, DatasetsError> {
-    check_version(version, out)?;
+    let version = changelog::Version::parse(options.version).ok_or_else(|| {
+        refuse(
+            options.out,
+            format!(
+                "--version `{}` is not a semantic version X.Y.Z",
+                options.version
+            ),
+        )
+    })?;
     let name = format!("datagrace-{version}");
-    let target = out.join(&name);
+    let target = options.out.join(&name);
     if target.exists() {
         return Err(refuse(
             &target,
             "this version exists; a published version is never overwritten — bump --version",
         ));
     }
+    let previous = options
+        .previous
+        .map(read::Release::open_verified)
+        .transpose()?;
     let raw = RawStudy::open(raw_dir)?;
-    let problems = raw.consistency();
-    if let Some(first) = problems.first() {
-        return Err(refuse(
-            raw_dir,
-            format!(
-                "{} problem(s) in the study tables, first: {first}",
-                problems.len()
-            ),
-        ));
-    }
-    let takes = record_takes(&raw)?;
-    let set = study_scores(&raw)?;
-    if let Some(first) = set
-        .findings
-        .iter()
-        .find(|f| f.severity == ingest::qc::Severity::Error)
-    {
-        return Err(refuse(
-            raw_dir,
-            format!("{} score-sheet error(s), first: {first}", set.errors()),
-        ));
-    }
-    let agreement = agreement_table(&raw.study, &set);
-    if let Some(bad) = agreement
-        .iter()
-        .find(|a| a.gate == Some(ingest::qc::Severity::Error))
-    {
-        return Err(refuse(
-            raw_dir,
-            format!(
-                "kappa below the release policy's minimum: {:?} {:?}",
-                bad.scope, bad.kappa.kappa
-            ),
-        ));
-    }
-    let vectors = score_vectors(&raw.study, &set);
-    let params = SvmParams::default();
-    let models: Vec<OneClassSvm> = takes
-        .par_iter()
-        .map(|t| {
-            fit(&usable(&t.series), &params)
-                .map_err(|e| refuse(Path::new(&t.take_file), e.to_string()))
-        })
-        .collect::<Result<_, _>>()?;
-    let frames: Vec<Vec<[f64; 4]>> = takes.iter().map(|t| usable(&t.series)).collect();
-    let mesh = theta_bound(frames.iter().map(Vec::as_slice), GRID_STEPS)
-        .ok_or_else(|| refuse(raw_dir, "no usable frames"))?;
-    let labelling = label_users(&models, &mesh);
+    let content = content::compute(raw, progress)?;
 
-    std::fs::create_dir_all(out).map_err(|e| DatasetsError::io(out, e))?;
+    std::fs::create_dir_all(options.out).map_err(|e| DatasetsError::io(options.out, e))?;
     let staging = tempfile::Builder::new()
         .prefix(&format!(".{name}.partial-"))
-        .tempdir_in(out)
-        .map_err(|e| DatasetsError::io(out, e))?;
+        .tempdir_in(options.out)
+        .map_err(|e| DatasetsError::io(options.out, e))?;
     let dir = staging.path();
-    let convention = raw.study.kinematics.convention;
-    let dofs = dof_columns(convention);
-    let mut files = Vec::new();
-    for table in schema::tables::TABLES {
-        let schema =
-            Arc::new(schema::tables::table(table, &dofs).expect("every listed table has a schema"));
-        let path = dir.join(format!("{table}.parquet"));
-        let mut rows = 0u64;
-        let mut batches = table_batches(
-            table, &schema, &raw, &takes, &set, &agreement, &vectors, &models, &mesh, &labelling,
-        );
-        write_parquet(&path, schema.clone(), unique_columns(table), || {
-            let batch = batches.next()?;
-            if let Ok(b) = &batch {
-                rows += b.num_rows() as u64;
-            }
-            Some(batch)
-        })?;
-        let (sha256, bytes) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
-        files.push(FileEntry {
-            path: format!("{table}.parquet"),
-            sha256,
-            bytes,
-            rows: Some(rows),
-            schema_fingerprint: Some(schema_fingerprint(&schema)),
-        });
-    }
-    let manifest = Manifest {
-        dataset_id: raw.study.study.dataset_id.clone(),
+    let mut files = write_tables(dir, &content, progress)?;
+    let mut manifest = Manifest {
+        dataset_id: content.raw.study.study.dataset_id.clone(),
         version: version.to_string(),
         format_version: FORMAT_VERSION,
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
-        source_digest: source_digest(&raw, &takes)?,
-        files,
+        source_digest: content.source_digest.clone(),
+        files: vec![],
     };
+    let date = options.source_date_epoch.map(date::iso_date);
+    let (entry, bump) = match &previous {
+        Some(prev) => {
+            let staged = read::Facts::staged(&manifest, &files, content.users());
+            let change = diff::diff(&prev.facts()?, &staged);
+            let bump = changelog::check_bump(&prev.manifest.version, &version, &change)
+                .map_err(|message| refuse(&target, message))?;
+            (
+                changelog::entry(&version, date.as_deref(), Some(&change)),
+                Some(bump),
+            )
+        }
+        None => (changelog::entry(&version, date.as_deref(), None), None),
+    };
+    let version_text = version.to_string();
+    let sheet = datasheet::render(&content, &version_text, date.as_deref());
+    files.push(write_document(dir, DATASHEET, &sheet)?);
+    let croissant = croissant::render(&content, &version_text, date.as_deref(), &files);
+    files.push(write_document(dir, CROISSANT, &croissant)?);
+    let log = changelog::render(&entry, previous.as_ref().map(|p| p.changelog.as_str()));
+    files.push(write_document(dir, CHANGELOG, &log)?);
+    manifest.files = files;
     let manifest_text = serde_json::to_string_pretty(&manifest)
         .map_err(|e| DatasetsError::io(dir, std::io::Error::other(e)))?
         + "\n";
@@ -201,11 +170,13 @@ pub fn build_release(
     std::fs::rename(&built, &target).map_err(|e| DatasetsError::io(&target, e))?;
     Ok(ReleaseSummary {
         dir: target,
-        users: takes.len(),
-        frames: takes.iter().map(|t| t.series.frames.len()).sum(),
-        union_points: labelling.union.len(),
-        mesh_points: mesh.len(),
+        users: content.takes.len(),
+        frames: content.frames(),
+        union_points: content.labelling.union.len(),
+        mesh_points: content.mesh.len(),
         files: manifest.files.len() + 2,
+        kappa: content.overall_kappa(),
+        bump,
     })
 }
 
@@ -213,14 +184,51 @@ fn write(path: &Path, text: &str) -> Result<(), DatasetsError> {
     std::fs::write(path, text).map_err(|e| DatasetsError::io(path, e))
 }
 
-fn usable(series: &AngleSeries) -> Vec<[f64; 4]> {
-    series
-        .values
-        .iter()
-        .zip(&series.flags)
-        .filter(|(_, f)| f.usable())
-        .map(|(v, _)| *v)
-        .collect()
+fn write_document(dir: &Path, file: &str, text: &str) -> Result<FileEntry, DatasetsError> {
+    let path = dir.join(file);
+    write(&path, text)?;
+    Ok(FileEntry {
+        path: file.to_string(),
+        sha256: text_sha256(text),
+        bytes: text.len() as u64,
+        rows: None,
+        schema_fingerprint: None,
+    })
+}
+
+fn write_tables(
+    dir: &Path,
+    content: &Content,
+    progress: &dyn Progress,
+) -> Result<Vec<FileEntry>, DatasetsError> {
+    let dofs = dof_columns(content.raw.study.kinematics.convention);
+    let mut files = Vec::new();
+    progress.start("writing tables", schema::tables::TABLES.len() as u64);
+    for table in schema::tables::TABLES {
+        let schema =
+            Arc::new(schema::tables::table(table, &dofs).expect("every listed table has a schema"));
+        let path = dir.join(format!("{table}.parquet"));
+        let mut rows = 0u64;
+        let mut batches = table_batches(table, &schema, content);
+        write_parquet(&path, schema.clone(), unique_columns(table), || {
+            let batch = batches.next()?;
+            if let Ok(b) = &batch {
+                rows += b.num_rows() as u64;
+            }
+            Some(batch)
+        })?;
+        let (sha256, bytes) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
+        files.push(FileEntry {
+            path: format!("{table}.parquet"),
+            sha256,
+            bytes,
+            rows: Some(rows),
+            schema_fingerprint: Some(schema_fingerprint(&schema)),
+        });
+        progress.advance(1);
+    }
+    progress.finish();
+    Ok(files)
 }
 
 fn unique_columns(table: &str) -> &'static [&'static str] {
@@ -231,99 +239,14 @@ fn unique_columns(table: &str) -> &'static [&'static str] {
     }
 }
 
-/// Reads, checks and computes the angles of every usable take; any error refuses.
-fn record_takes(raw: &RawStudy) -> Result<Vec<RecordedTake>, DatasetsError> {
-    let sessions: Vec<_> = raw.usable_sessions().collect();
-    sessions
-        .par_iter()
-        .map(|s| {
-            let path = raw.dir.join(&s.take_file);
-            let Recording::Take(take) = read_recording(&path)? else {
-                return Err(refuse(
-                    &path,
-                    "a release needs motion capture takes, not solved-angle tables",
-                ));
-            };
-            let qc = check_take(&take, &raw.study);
-            if let Some(e) = qc
-                .findings
-                .iter()
-                .find(|f| f.severity == ingest::qc::Severity::Error)
-            {
-                return Err(refuse(&path, format!("QC error: {}", e.message)));
-            }
-            let series = take_angles(&take, &raw.study, raw.study.kinematics.convention)?;
-            let (sha256, _) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
-            Ok(RecordedTake {
-                user: UserId {
-                    participant: s.participant_id.clone(),
-                    condition: s.condition_id.clone(),
-                },
-                take_file: s.take_file.clone(),
-                sha256,
-                format: take.format.describe(),
-                rate_hz: take.rate_hz,
-                qc,
-                series,
-            })
-        })
-        .collect()
-}
-
-/// SHA-256 over the sorted (path, SHA-256) of the raw files the release reads.
-fn source_digest(raw: &RawStudy, takes: &[RecordedTake]) -> Result<String, DatasetsError> {
-    let mut entries: Vec<(String, String)> = Vec::new();
-    for name in [
-        schema::raw::STUDY_FILE,
-        schema::raw::PARTICIPANTS_FILE,
-        schema::raw::SESSIONS_FILE,
-    ] {
-        let path = raw.dir.join(name);
-        entries.push((
-            name.to_string(),
-            file_sha256(&path)
-                .map_err(|e| DatasetsError::io(&path, e))?
-                .0,
-        ));
-    }
-    for sheet in &raw.score_sheets {
-        let rel = sheet
-            .strip_prefix(&raw.dir)
-            .unwrap_or(sheet)
-            .to_string_lossy()
-            .replace('\\', "/");
-        entries.push((
-            rel,
-            file_sha256(sheet)
-                .map_err(|e| DatasetsError::io(sheet, e))?
-                .0,
-        ));
-    }
-    entries.extend(
-        takes
-            .iter()
-            .map(|t| (t.take_file.clone(), t.sha256.clone())),
-    );
-    entries.sort();
-    let text: String = entries.iter().map(|(p, h)| format!("{h}  {p}\n")).collect();
-    Ok(text_sha256(&text))
-}
-
 type Batches<'a> = Box<dyn Iterator<Item = tables::Batch> + 'a>;
 
-#[allow(clippy::too_many_arguments)]
 fn table_batches<'a>(
     table: &str,
     schema: &'a Arc<arrow_schema::Schema>,
-    raw: &'a RawStudy,
-    takes: &'a [RecordedTake],
-    set: &'a ingest::scores::ScoreSet,
-    agreement: &'a [ingest::scores::kappa::ScopeAgreement],
-    vectors: &'a [ingest::scores::ScoreVector],
-    models: &'a [OneClassSvm],
-    mesh: &'a crate::from::grid::Mesh,
-    labelling: &'a crate::from::labels::Labelling,
+    c: &'a Content,
 ) -> Batches<'a> {
+    let (raw, takes, mesh, labelling) = (&c.raw, &c.takes, &c.mesh, &c.labelling);
     let one = |b: tables::Batch| -> Batches<'a> { Box::new(std::iter::once(b)) };
     match table {
         "participants" => one(tables::participants(schema, raw)),
@@ -332,10 +255,10 @@ fn table_batches<'a>(
         "takes" => one(tables::takes(schema, takes)),
         "marker_qc" => one(tables::marker_qc(schema, takes)),
         "frames" => Box::new(takes.iter().map(move |t| tables::frames(schema, t))),
-        "scores" => one(tables::scores(schema, &raw.study, set)),
-        "score_vectors" => one(tables::score_vectors(schema, vectors)),
-        "agreement" => one(tables::agreement(schema, agreement)),
-        "from_models" => one(tables::from_models(schema, takes, models)),
+        "scores" => one(tables::scores(schema, &raw.study, &c.scores)),
+        "score_vectors" => one(tables::score_vectors(schema, &c.vectors)),
+        "agreement" => one(tables::agreement(schema, &c.agreement)),
+        "from_models" => one(tables::from_models(schema, takes, &c.models)),
         "grid" => Box::new((0..mesh.len()).step_by(ROWS_PER_GROUP).map(move |s| {
             tables::grid(
                 schema,
@@ -350,6 +273,7 @@ fn table_batches<'a>(
                 .enumerate()
                 .map(move |(u, t)| tables::labels(schema, &t.user.to_string(), labelling, u)),
         ),
+        "splits" => one(tables::splits(schema, &c.splits)),
         other => {
             unreachable!("table `{other}` is listed in schema::tables::TABLES without a builder")
         }

@@ -4,6 +4,7 @@ use super::RecordedTake;
 use crate::from::grid::Mesh;
 use crate::from::labels::Labelling;
 use crate::from::svm::OneClassSvm;
+use crate::splits::Assignment;
 use arrow_array::{
     ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt32Array,
     UInt64Array, UInt8Array,
@@ -33,10 +34,14 @@ fn batch(schema: &Arc<Schema>, columns: Vec<ArrayRef>) -> Batch {
     RecordBatch::try_new(schema.clone(), columns)
 }
 
+/// A unit enum's name as the release writes it: `Female` → `female`.
+pub fn lower_name(v: &dyn std::fmt::Debug) -> String {
+    format!("{v:?}").to_lowercase()
+}
+
 pub fn participants(schema: &Arc<Schema>, raw: &RawStudy) -> Batch {
     let p = &raw.participants;
-    let text = |v: String| v.trim_matches('"').to_string();
-    let name = |v: &dyn std::fmt::Debug| text(format!("{v:?}").to_lowercase());
+    let name = lower_name;
     batch(
         schema,
         vec![
@@ -324,6 +329,21 @@ pub fn labels(schema: &Arc<Schema>, user: &str, labelling: &Labelling, u: usize)
             strings(std::iter::repeat_n(user, labelling.union.len())),
             Arc::new(UInt32Array::from(labelling.union.clone())),
             bools(labelling.labels[u].iter().copied()),
+        ],
+    )
+}
+
+pub fn splits(schema: &Arc<Schema>, rows: &[Assignment]) -> Batch {
+    batch(
+        schema,
+        vec![
+            strings(rows.iter().map(|a| a.scheme.name())),
+            Arc::new(UInt32Array::from_iter(rows.iter().map(|a| a.seed))),
+            Arc::new(UInt32Array::from_iter_values(rows.iter().map(|a| a.fold))),
+            strings(rows.iter().map(|a| a.user.to_string())),
+            strings(rows.iter().map(|a| a.user.participant.0.clone())),
+            strings(rows.iter().map(|a| a.user.condition.0.clone())),
+            strings(rows.iter().map(|a| a.role.name())),
         ],
     )
 }

@@ -1,10 +1,12 @@
 //! `datagrace verify`: a release is exactly what its manifest says — every listed file
 //! present with its SHA-256 and size, no file that is not listed, tables with the listed
 //! row counts and schema fingerprints, SHA256SUMS consistent with the manifest, and no
-//! manifest path that escapes the release.
+//! manifest path that escapes the release; then the splits are proven free of leakage
+//! and croissant.json is checked against the manifest.
 
 use super::digest::{file_sha256, schema_fingerprint, text_sha256};
 use super::manifest::{safe_path, Manifest, MANIFEST, SHA256SUMS};
+use super::{proofs, CHANGELOG, CROISSANT, DATASHEET};
 use crate::DatasetsError;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde::Serialize;
@@ -113,6 +115,29 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, DatasetsError> {
         }
     }
     check_sums(dir, &manifest, &text, &mut report.problems);
+    let required = schema::tables::TABLES
+        .iter()
+        .map(|t| format!("{t}.parquet"))
+        .chain([DATASHEET, CROISSANT, CHANGELOG].map(String::from));
+    for file in required {
+        if !manifest.files.iter().any(|f| f.path == file) {
+            report.problems.push(format!(
+                "{MANIFEST}: does not list `{file}`, which every release has"
+            ));
+        }
+    }
+    // Content proofs only run on files whose bytes are the manifest's.
+    let intact = |file: &str, problems: &[String]| {
+        listed.iter().any(|l| l == file) && !problems.iter().any(|p| p.starts_with(file))
+    };
+    if intact("takes.parquet", &report.problems) && intact("splits.parquet", &report.problems) {
+        report.problems.extend(proofs::split_problems(dir));
+    }
+    if intact(CROISSANT, &report.problems) {
+        report
+            .problems
+            .extend(proofs::croissant_problems(dir, &manifest, CROISSANT));
+    }
     for extra in unlisted(dir, &listed) {
         report
             .problems

@@ -4,7 +4,7 @@
 //! height; markers ride on their bones at per-participant offsets.
 
 use super::motion::ArmPose;
-use super::rng::Rng;
+use crate::rng::Rng;
 use ingest::kinematics::ShoulderAngles;
 use ingest::study::Study;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};

@@ -1,7 +1,7 @@
 //! Synthetic participants and their sessions: pseudonymous ids, demographics, a
 //! randomised condition order per participant, one excluded session, capture times.
 
-use super::rng::Rng;
+use crate::rng::Rng;
 use schema::raw::{Handedness, Participant, Session, SessionStatus, Sex};
 use schema::{ConditionId, ParticipantId};
 

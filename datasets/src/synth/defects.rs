@@ -4,7 +4,7 @@
 //! dropped frames (rows missing from the export).
 
 use super::body::MarkerPlacement;
-use super::rng::Rng;
+use crate::rng::Rng;
 use nalgebra::Vector3;
 use schema::Bone;
 

@@ -2,7 +2,7 @@
 //! participant, narrowed by the condition's restrictions (study.toml) in proportion to
 //! how strongly the bands act on that participant.
 
-use super::rng::Rng;
+use crate::rng::Rng;
 use ingest::study::{Condition, Effect, Motion};
 
 /// Reachable joint ranges in degrees (ISB shoulder angles, elbow flexion, forearm

@@ -13,7 +13,6 @@ mod defects;
 mod limits;
 mod motion;
 mod motive_csv;
-mod rng;
 mod scores;
 mod sheets;
 mod take;
@@ -152,7 +151,7 @@ fn write_study(study: &Study, o: &SynthOptions, dir: &Path) -> Result<SynthSumma
     }
     write_file(&dir.join(STUDY_FILE), DATAGRACE_STUDY_TOML.as_bytes())?;
 
-    let root = rng::Rng::new(o.seed);
+    let root = crate::rng::Rng::new(o.seed);
     let mut cohort_rng = root.fork(COHORT_STREAM);
     let people = cohort::participants(&mut cohort_rng, o.participants);
     let condition_ids: Vec<_> = study.conditions.iter().map(|c| c.id.clone()).collect();

@@ -4,7 +4,7 @@
 //! a few, as two trained OTs do (κ ≈ 0.9). Lyle's ARAT shortcut holds on every sheet.
 
 use super::limits::JointLimits;
-use super::rng::Rng;
+use crate::rng::Rng;
 use ingest::study::{Shortcut, Study};
 
 /// Chance that the video rater scores an item one step away from the live rater.

@@ -36,6 +36,15 @@ pub struct StudyInfo {
     /// The arm whose fROM the study measures.
     #[serde(with = "side_name")]
     pub arm: Side,
+    /// Licence of the released data (an SPDX id or URL), for the datasheet and Croissant.
+    #[serde(default)]
+    pub license: Option<String>,
+    /// Where the dataset is published.
+    #[serde(default)]
+    pub url: Option<String>,
+    /// How to cite the dataset.
+    #[serde(default)]
+    pub cite_as: Option<String>,
 }
 
 /// A mobility condition: the resistance bands a participant wears and what they restrict.
@@ -225,6 +234,13 @@ pub struct ReleasePolicy {
     pub sigma_rater: Rater,
     pub required_markers: Vec<String>,
     pub plausible_ranges: PlausibleRanges,
+    /// Whole participants the `benchmark` split holds out per seed (SPEC §4).
+    #[serde(default = "default_benchmark_holdout")]
+    pub benchmark_holdout_participants: usize,
+}
+
+fn default_benchmark_holdout() -> usize {
+    2
 }
 
 /// Plausible joint ranges in degrees, `[min, max]` per DOF.

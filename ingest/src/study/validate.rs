@@ -293,6 +293,12 @@ fn check_release(study: &Study) -> Result<(), Failure> {
             "the refusal threshold must not exceed the warning threshold release.min_kappa",
         );
     }
+    if policy.benchmark_holdout_participants == 0 {
+        return fail(
+            "release.benchmark_holdout_participants",
+            "the benchmark split must hold out at least one participant",
+        );
+    }
     for (k, marker) in policy.required_markers.iter().enumerate() {
         if !study.markers.labels.contains(marker) {
             return fail(

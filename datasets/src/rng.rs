@@ -1,6 +1,6 @@
-//! A small, fixed pseudo-random generator (xoshiro256++ seeded by SplitMix64). The
-//! synthetic study must be byte-identical for a seed forever, so its randomness does not
-//! depend on a crate whose sampling algorithms may change between versions.
+//! A small, fixed pseudo-random generator (xoshiro256++ seeded by SplitMix64). Synthetic
+//! studies and seeded splits must be byte-identical for a seed forever, so their randomness
+//! does not depend on a crate whose sampling algorithms may change between versions.
 
 #[derive(Debug, Clone)]
 pub struct Rng {

@@ -1,0 +1,262 @@
+//! Semantic versions of releases and CHANGELOG.md. The bump a change requires:
+//! **major** — a table removed or its schema changed, users removed, or a new release
+//! format (readers of the old release break); **minor** — tables or users added (data
+//! added); **patch** — the same tables and users with corrected values or sources. The
+//! version given must be exactly the next one of the required kind.
+
+use super::diff::ReleaseDiff;
+use serde::Serialize;
+use std::fmt;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Version {
+    pub major: u64,
+    pub minor: u64,
+    pub patch: u64,
+}
+
+impl Version {
+    /// `X.Y.Z`, each part decimal digits without a leading zero.
+    pub fn parse(text: &str) -> Option<Version> {
+        let parts: Vec<&str> = text.split('.').collect();
+        let number = |p: &str| {
+            let digits = !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit());
+            let canonical = p == "0" || !p.starts_with('0');
+            (digits && canonical).then(|| p.parse().ok()).flatten()
+        };
+        match parts[..] {
+            [a, b, c] => Some(Version {
+                major: number(a)?,
+                minor: number(b)?,
+                patch: number(c)?,
+            }),
+            _ => None,
+        }
+    }
+
+    pub fn next(self, bump: Bump) -> Version {
+        match bump {
+            Bump::Major => Version {
+                major: self.major + 1,
+                minor: 0,
+                patch: 0,
+            },
+            Bump::Minor => Version {
+                minor: self.minor + 1,
+                patch: 0,
+                ..self
+            },
+            Bump::Patch => Version {
+                patch: self.patch + 1,
+                ..self
+            },
+        }
+    }
+}
+
+impl fmt::Display for Version {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}.{}.{}", self.major, self.minor, self.patch)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Bump {
+    Patch,
+    Minor,
+    Major,
+}
+
+impl Bump {
+    fn describe(self) -> &'static str {
+        match self {
+            Bump::Major => "major: tables, schemas or users removed or changed incompatibly",
+            Bump::Minor => "minor: data added",
+            Bump::Patch => "patch: corrections",
+        }
+    }
+}
+
+/// The bump `diff` requires; `None` when nothing changed.
+pub fn required_bump(diff: &ReleaseDiff) -> Option<Bump> {
+    if diff.format_changed
+        || !diff.tables_removed.is_empty()
+        || !diff.schema_changed.is_empty()
+        || !diff.users_removed.is_empty()
+    {
+        Some(Bump::Major)
+    } else if !diff.tables_added.is_empty() || !diff.users_added.is_empty() {
+        Some(Bump::Minor)
+    } else if diff.is_empty() {
+        None
+    } else {
+        Some(Bump::Patch)
+    }
+}
+
+/// The bump from `previous` to `version`, or why it is the wrong one.
+pub fn check_bump(previous: &str, version: &Version, diff: &ReleaseDiff) -> Result<Bump, String> {
+    let prev = Version::parse(previous)
+        .ok_or_else(|| format!("the previous release's version `{previous}` is not X.Y.Z"))?;
+    let Some(bump) = required_bump(diff) else {
+        return Err(format!(
+            "nothing changed since {prev}: same tables, users and sources; no release needed"
+        ));
+    };
+    let expected = prev.next(bump);
+    if *version != expected {
+        return Err(format!(
+            "--version {version} is the wrong bump: the change since {prev} is {} ({}), so \
+             the version must be {expected}",
+            match bump {
+                Bump::Major => "major",
+                Bump::Minor => "minor",
+                Bump::Patch => "patch",
+            },
+            summary(diff)
+        ));
+    }
+    Ok(bump)
+}
+
+fn summary(diff: &ReleaseDiff) -> String {
+    let mut parts = Vec::new();
+    let mut note = |what: &str, items: &[String]| {
+        if !items.is_empty() {
+            parts.push(format!("{what} {}", items.join(", ")));
+        }
+    };
+    note("tables removed:", &diff.tables_removed);
+    note("new schema:", &diff.schema_changed);
+    note("users removed:", &diff.users_removed);
+    note("tables added:", &diff.tables_added);
+    note("users added:", &diff.users_added);
+    let changed: Vec<String> = diff.data_changed.iter().map(|c| c.table.clone()).collect();
+    note("changed:", &changed);
+    if parts.is_empty() {
+        "raw sources changed".to_string()
+    } else {
+        parts.join("; ")
+    }
+}
+
+/// The CHANGELOG entry of `version`, from its diff to the previous release.
+pub fn entry(version: &Version, date: Option<&str>, diff: Option<&ReleaseDiff>) -> String {
+    let heading = match date {
+        Some(d) => format!("## {version} — {d}\n\n"),
+        None => format!("## {version}\n\n"),
+    };
+    let body = match diff {
+        None => "First release.\n".to_string(),
+        Some(d) => {
+            let bump = required_bump(d).map_or("no change", Bump::describe);
+            format!(
+                "Since {} ({bump}):\n{}\n",
+                d.old_version,
+                lines_after_title(d)
+            )
+        }
+    };
+    heading + &body
+}
+
+fn lines_after_title(diff: &ReleaseDiff) -> String {
+    let text = diff.to_string();
+    let mut lines: Vec<&str> = text.lines().skip(1).collect();
+    lines.retain(|l| !l.is_empty());
+    lines.join("\n")
+}
+
+const TITLE: &str = "# Changelog\n\n";
+
+/// CHANGELOG.md: the new entry above the previous release's entries.
+pub fn render(entry: &str, previous: Option<&str>) -> String {
+    let earlier = previous
+        .map(|p| p.strip_prefix(TITLE).unwrap_or(p).to_string())
+        .unwrap_or_default();
+    if earlier.is_empty() {
+        format!("{TITLE}{entry}")
+    } else {
+        format!("{TITLE}{entry}\n{earlier}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn no_change() -> ReleaseDiff {
+        ReleaseDiff {
+            old_version: "1.2.3".into(),
+            new_version: "?".into(),
+            format_changed: false,
+            source_changed: false,
+            tables_added: vec![],
+            tables_removed: vec![],
+            schema_changed: vec![],
+            data_changed: vec![],
+            users_added: vec![],
+            users_removed: vec![],
+        }
+    }
+
+    fn v(text: &str) -> Version {
+        Version::parse(text).unwrap()
+    }
+
+    #[test]
+    fn versions_are_three_canonical_numbers() {
+        assert_eq!(v("1.20.3").to_string(), "1.20.3");
+        for bad in ["1.2", "1.2.3.4", "01.2.3", "1.x.3", "", "1..3", "-1.2.3"] {
+            assert_eq!(Version::parse(bad), None, "{bad}");
+        }
+    }
+
+    #[test]
+    fn a_schema_change_needs_a_major_bump() {
+        let mut d = no_change();
+        d.schema_changed.push("frames".into());
+        d.users_added.push("P12-C1".into());
+        assert_eq!(required_bump(&d), Some(Bump::Major));
+        assert_eq!(check_bump("1.2.3", &v("2.0.0"), &d), Ok(Bump::Major));
+        let wrong = check_bump("1.2.3", &v("1.3.0"), &d).unwrap_err();
+        assert!(wrong.contains("must be 2.0.0"), "{wrong}");
+    }
+
+    #[test]
+    fn added_users_need_a_minor_bump_and_corrections_a_patch() {
+        let mut d = no_change();
+        d.users_added.push("P12-C1".into());
+        assert_eq!(check_bump("1.2.3", &v("1.3.0"), &d), Ok(Bump::Minor));
+        assert!(check_bump("1.2.3", &v("2.0.0"), &d).is_err());
+        let mut d = no_change();
+        d.source_changed = true;
+        assert_eq!(check_bump("1.2.3", &v("1.2.4"), &d), Ok(Bump::Patch));
+        assert!(check_bump("1.2.3", &v("1.3.0"), &d).is_err());
+    }
+
+    #[test]
+    fn no_change_is_no_release() {
+        let e = check_bump("1.2.3", &v("1.2.4"), &no_change()).unwrap_err();
+        assert!(e.starts_with("nothing changed since 1.2.3"), "{e}");
+    }
+
+    #[test]
+    fn the_changelog_keeps_earlier_entries_below_the_new_one() {
+        let first = render(&entry(&v("1.0.0"), Some("2026-12-13"), None), None);
+        assert_eq!(
+            first,
+            "# Changelog\n\n## 1.0.0 — 2026-12-13\n\nFirst release.\n"
+        );
+        let mut d = no_change();
+        d.old_version = "1.0.0".into();
+        d.users_added.push("P12-C1".into());
+        let second = render(&entry(&v("1.1.0"), None, Some(&d)), Some(&first));
+        assert_eq!(
+            second,
+            "# Changelog\n\n## 1.1.0\n\nSince 1.0.0 (minor: data added):\n- users added: \
+             P12-C1\n\n## 1.0.0 — 2026-12-13\n\nFirst release.\n"
+        );
+    }
+}

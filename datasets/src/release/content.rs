@@ -1,0 +1,282 @@
+//! Everything a release holds, computed from a raw study before anything is written:
+//! checked takes and their angles, scores and agreement, one fROM model per user, the
+//! Θ_bound mesh with Θ_union labels, and the splits with their leakage proof. Any check
+//! that fails refuses the release here, so a refused release writes nothing.
+
+use super::digest::{file_sha256, text_sha256};
+use super::progress::Progress;
+use super::{refuse, GRID_STEPS};
+use crate::from::grid::Mesh;
+use crate::from::labels::{label_users, theta_bound, Labelling};
+use crate::from::svm::{fit, OneClassSvm, SvmParams};
+use crate::splits::{build_splits, leakage_problems, Assignment};
+use crate::DatasetsError;
+use ingest::angles::{take_angles, AngleSeries};
+use ingest::qc::{check_take, Severity, TakeQc};
+use ingest::scores::kappa::{agreement_table, Scope, ScopeAgreement};
+use ingest::scores::report::study_scores;
+use ingest::scores::{score_vectors, ScoreSet, ScoreVector};
+use ingest::take::{read_recording, Recording};
+use ingest::RawStudy;
+use rayon::prelude::*;
+use schema::UserId;
+use std::path::Path;
+
+/// A usable session's take as the release uses it.
+pub struct RecordedTake {
+    pub user: UserId,
+    pub take_file: String,
+    pub sha256: String,
+    pub format: String,
+    pub rate_hz: f64,
+    pub qc: TakeQc,
+    pub series: AngleSeries,
+}
+
+impl RecordedTake {
+    /// The frames fROM fitting uses.
+    pub fn usable(&self) -> Vec<[f64; 4]> {
+        let s = &self.series;
+        s.values
+            .iter()
+            .zip(&s.flags)
+            .filter(|(_, f)| f.usable())
+            .map(|(v, _)| *v)
+            .collect()
+    }
+}
+
+pub struct Content {
+    pub raw: RawStudy,
+    /// One per user, in session order.
+    pub takes: Vec<RecordedTake>,
+    pub scores: ScoreSet,
+    pub agreement: Vec<ScopeAgreement>,
+    pub vectors: Vec<ScoreVector>,
+    /// One per take.
+    pub models: Vec<OneClassSvm>,
+    pub mesh: Mesh,
+    pub labelling: Labelling,
+    pub splits: Vec<Assignment>,
+    /// SHA-256 over the raw files read ([`source_digest`]).
+    pub source_digest: String,
+}
+
+impl Content {
+    pub fn users(&self) -> Vec<UserId> {
+        self.takes.iter().map(|t| t.user.clone()).collect()
+    }
+
+    pub fn frames(&self) -> usize {
+        self.takes.iter().map(|t| t.series.frames.len()).sum()
+    }
+
+    pub fn usable_frames(&self) -> usize {
+        self.takes.iter().map(|t| t.series.usable_frames()).sum()
+    }
+
+    /// Agreement rows of the overall and per-instrument scopes, in table order.
+    pub fn headline_agreement(&self) -> impl Iterator<Item = &ScopeAgreement> {
+        self.agreement
+            .iter()
+            .filter(|a| matches!(a.scope, Scope::Overall | Scope::Instrument(_)))
+    }
+
+    /// Unweighted live–video kappa over all items, when defined.
+    pub fn overall_kappa(&self) -> Option<f64> {
+        self.agreement
+            .iter()
+            .find(|a| a.scope == Scope::Overall)
+            .and_then(|a| a.kappa.kappa)
+    }
+}
+
+pub fn compute(raw: RawStudy, progress: &dyn Progress) -> Result<Content, DatasetsError> {
+    let problems = raw.consistency();
+    if let Some(first) = problems.first() {
+        return Err(refuse(
+            &raw.dir,
+            format!(
+                "{} problem(s) in the study tables, first: {first}",
+                problems.len()
+            ),
+        ));
+    }
+    let takes = record_takes(&raw, progress)?;
+    let scores = study_scores(&raw)?;
+    if let Some(first) = scores
+        .findings
+        .iter()
+        .find(|f| f.severity == Severity::Error)
+    {
+        return Err(refuse(
+            &raw.dir,
+            format!("{} score-sheet error(s), first: {first}", scores.errors()),
+        ));
+    }
+    let agreement = agreement_table(&raw.study, &scores);
+    if let Some(bad) = agreement.iter().find(|a| a.gate == Some(Severity::Error)) {
+        return Err(refuse(
+            &raw.dir,
+            format!(
+                "kappa below the release policy's minimum: {:?} {:?}",
+                bad.scope, bad.kappa.kappa
+            ),
+        ));
+    }
+    let vectors = score_vectors(&raw.study, &scores);
+    let models = fit_models(&takes, progress)?;
+    let frames: Vec<Vec<[f64; 4]>> = takes.iter().map(RecordedTake::usable).collect();
+    let mesh = theta_bound(frames.iter().map(Vec::as_slice), GRID_STEPS)
+        .ok_or_else(|| refuse(&raw.dir, "no usable frames"))?;
+    progress.start("labelling Θ_bound", 1);
+    let labelling = label_users(&models, &mesh);
+    progress.finish();
+    let splits = release_splits(&raw, &takes)?;
+    let source_digest = source_digest(&raw, &takes)?;
+    Ok(Content {
+        raw,
+        takes,
+        scores,
+        agreement,
+        vectors,
+        models,
+        mesh,
+        labelling,
+        splits,
+        source_digest,
+    })
+}
+
+fn fit_models(
+    takes: &[RecordedTake],
+    progress: &dyn Progress,
+) -> Result<Vec<OneClassSvm>, DatasetsError> {
+    let params = SvmParams::default();
+    progress.start("fitting fROM models", takes.len() as u64);
+    let models = takes
+        .par_iter()
+        .map(|t| {
+            let model = fit(&t.usable(), &params)
+                .map_err(|e| refuse(Path::new(&t.take_file), e.to_string()));
+            progress.advance(1);
+            model
+        })
+        .collect();
+    progress.finish();
+    models
+}
+
+fn release_splits(
+    raw: &RawStudy,
+    takes: &[RecordedTake],
+) -> Result<Vec<Assignment>, DatasetsError> {
+    let users: Vec<UserId> = takes.iter().map(|t| t.user.clone()).collect();
+    let holdout = raw.study.release.benchmark_holdout_participants;
+    let participants: std::collections::BTreeSet<_> =
+        users.iter().map(|u| &u.participant).collect();
+    if holdout >= participants.len() {
+        return Err(refuse(
+            &raw.dir,
+            format!(
+                "release.benchmark_holdout_participants = {holdout} leaves no training \
+                 participant: the study has {} participants with usable takes",
+                participants.len()
+            ),
+        ));
+    }
+    let splits = build_splits(&users, holdout);
+    let problems = leakage_problems(&users, &splits);
+    if let Some(first) = problems.first() {
+        return Err(refuse(&raw.dir, format!("split leakage: {first}")));
+    }
+    Ok(splits)
+}
+
+/// Reads, checks and computes the angles of every usable take; any error refuses.
+fn record_takes(
+    raw: &RawStudy,
+    progress: &dyn Progress,
+) -> Result<Vec<RecordedTake>, DatasetsError> {
+    let sessions: Vec<_> = raw.usable_sessions().collect();
+    progress.start("reading takes", sessions.len() as u64);
+    let takes = sessions
+        .par_iter()
+        .map(|s| {
+            let take = record_take(
+                raw,
+                &s.take_file,
+                UserId {
+                    participant: s.participant_id.clone(),
+                    condition: s.condition_id.clone(),
+                },
+            );
+            progress.advance(1);
+            take
+        })
+        .collect();
+    progress.finish();
+    takes
+}
+
+fn record_take(
+    raw: &RawStudy,
+    take_file: &str,
+    user: UserId,
+) -> Result<RecordedTake, DatasetsError> {
+    let path = raw.dir.join(take_file);
+    let Recording::Take(take) = read_recording(&path)? else {
+        return Err(refuse(
+            &path,
+            "a release needs motion capture takes, not solved-angle tables",
+        ));
+    };
+    let qc = check_take(&take, &raw.study);
+    if let Some(e) = qc.findings.iter().find(|f| f.severity == Severity::Error) {
+        return Err(refuse(&path, format!("QC error: {}", e.message)));
+    }
+    let series = take_angles(&take, &raw.study, raw.study.kinematics.convention)?;
+    let (sha256, _) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
+    Ok(RecordedTake {
+        user,
+        take_file: take_file.to_string(),
+        sha256,
+        format: take.format.describe(),
+        rate_hz: take.rate_hz,
+        qc,
+        series,
+    })
+}
+
+/// SHA-256 over the sorted (path, SHA-256) of the raw files the release reads.
+fn source_digest(raw: &RawStudy, takes: &[RecordedTake]) -> Result<String, DatasetsError> {
+    let hash = |path: &Path| {
+        file_sha256(path)
+            .map(|(h, _)| h)
+            .map_err(|e| DatasetsError::io(path, e))
+    };
+    let mut entries: Vec<(String, String)> = Vec::new();
+    for name in [
+        schema::raw::STUDY_FILE,
+        schema::raw::PARTICIPANTS_FILE,
+        schema::raw::SESSIONS_FILE,
+    ] {
+        entries.push((name.to_string(), hash(&raw.dir.join(name))?));
+    }
+    for sheet in &raw.score_sheets {
+        let rel = sheet
+            .strip_prefix(&raw.dir)
+            .unwrap_or(sheet)
+            .to_string_lossy()
+            .replace('\\', "/");
+        entries.push((rel, hash(sheet)?));
+    }
+    entries.extend(
+        takes
+            .iter()
+            .map(|t| (t.take_file.clone(), t.sha256.clone())),
+    );
+    entries.sort();
+    let text: String = entries.iter().map(|(p, h)| format!("{h}  {p}\n")).collect();
+    Ok(text_sha256(&text))
+}

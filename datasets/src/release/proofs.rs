@@ -1,0 +1,118 @@
+//! The checks `verify` runs on a release's content, beyond its bytes: the splits are free
+//! of leakage against the release's own users, and croissant.json describes exactly the
+//! files of the manifest with the same SHA-256.
+
+use super::manifest::Manifest;
+use super::read::{read_table, string_column, u32_column};
+use crate::splits::{leakage_problems, Assignment, Role, Scheme};
+use schema::{ConditionId, ParticipantId, UserId};
+use std::path::Path;
+
+/// Users as listed in a table's participant and condition columns, checked against its
+/// `user_id` column.
+fn users_of(dir: &Path, table: &str) -> Result<Vec<UserId>, String> {
+    let batches = read_table(&dir.join(table)).map_err(|e| e.to_string())?;
+    let column = |name| string_column(&batches, name).map_err(|e| format!("{table}: {e}"));
+    let (ids, participants, conditions) = (
+        column("user_id")?,
+        column("participant_id")?,
+        column("condition_id")?,
+    );
+    let mut users = Vec::with_capacity(ids.len());
+    for (row, ((id, p), c)) in ids.iter().zip(participants).zip(conditions).enumerate() {
+        let user = UserId {
+            participant: ParticipantId(p),
+            condition: ConditionId(c),
+        };
+        if user.to_string() != *id {
+            return Err(format!(
+                "{table}: row {row}: user_id `{id}` does not match participant and condition \
+                 `{user}`"
+            ));
+        }
+        users.push(user);
+    }
+    Ok(users)
+}
+
+/// Leakage problems of `splits.parquet` against the users of `takes.parquet`.
+pub fn split_problems(dir: &Path) -> Vec<String> {
+    let run = || -> Result<Vec<String>, String> {
+        let users = users_of(dir, "takes.parquet")?;
+        let split_users = users_of(dir, "splits.parquet")?;
+        let batches = read_table(&dir.join("splits.parquet")).map_err(|e| e.to_string())?;
+        let text = |name| string_column(&batches, name).map_err(|e| format!("splits.parquet: {e}"));
+        let number = |name| u32_column(&batches, name).map_err(|e| format!("splits.parquet: {e}"));
+        let (schemes, roles, seeds, folds) = (
+            text("scheme")?,
+            text("role")?,
+            number("seed")?,
+            number("fold")?,
+        );
+        let mut rows = Vec::with_capacity(schemes.len());
+        let mut problems = Vec::new();
+        for (k, user) in split_users.into_iter().enumerate() {
+            let (Some(scheme), Some(role), Some(fold)) =
+                (Scheme::parse(&schemes[k]), Role::parse(&roles[k]), folds[k])
+            else {
+                problems.push(format!(
+                    "splits.parquet: row {k}: unknown scheme `{}` or role `{}`, or no fold",
+                    schemes[k], roles[k]
+                ));
+                continue;
+            };
+            rows.push(Assignment {
+                scheme,
+                seed: seeds[k],
+                fold,
+                user,
+                role,
+            });
+        }
+        problems.extend(
+            leakage_problems(&users, &rows)
+                .into_iter()
+                .map(|p| format!("splits.parquet: {p}")),
+        );
+        Ok(problems)
+    };
+    run().unwrap_or_else(|e| vec![e])
+}
+
+/// How croissant.json disagrees with the manifest.
+pub fn croissant_problems(dir: &Path, manifest: &Manifest, croissant: &str) -> Vec<String> {
+    let text = match std::fs::read_to_string(dir.join(croissant)) {
+        Ok(t) => t,
+        Err(e) => return vec![format!("{croissant}: {e}")],
+    };
+    let doc: serde_json::Value = match serde_json::from_str(&text) {
+        Ok(v) => v,
+        Err(e) => return vec![format!("{croissant}: line {}: not JSON: {e}", e.line())],
+    };
+    let mut problems = Vec::new();
+    let objects = doc["distribution"].as_array().cloned().unwrap_or_default();
+    for o in &objects {
+        let url = o["contentUrl"].as_str().unwrap_or("");
+        match manifest.files.iter().find(|f| f.path == url) {
+            None => problems.push(format!(
+                "{croissant}: distribution `{url}` is not a file of the manifest"
+            )),
+            Some(f) if o["sha256"].as_str() != Some(f.sha256.as_str()) => problems.push(format!(
+                "{croissant}: sha256 of `{url}` differs from the manifest's"
+            )),
+            Some(_) => {}
+        }
+    }
+    for f in manifest.files.iter().filter(|f| f.rows.is_some()) {
+        if !objects
+            .iter()
+            .any(|o| o["contentUrl"].as_str() == Some(f.path.as_str()))
+        {
+            problems.push(format!(
+                "{croissant}: table `{}` has no FileObject in the distribution",
+                f.path
+            ));
+        }
+    }
+    problems
+}

@@ -1,0 +1,149 @@
+//! A release as its readers see it: the manifest, the CHANGELOG, and its tables read back
+//! as Arrow batches.
+
+use super::manifest::{FileEntry, Manifest, MANIFEST};
+use super::verify::verify_release;
+use super::{refuse, CHANGELOG};
+use crate::DatasetsError;
+use arrow_array::{Array, RecordBatch, StringArray, UInt32Array};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+pub struct Release {
+    pub dir: PathBuf,
+    pub manifest: Manifest,
+    /// CHANGELOG.md, empty when the release has none.
+    pub changelog: String,
+}
+
+impl Release {
+    pub fn open(dir: &Path) -> Result<Release, DatasetsError> {
+        let path = dir.join(MANIFEST);
+        let text = std::fs::read_to_string(&path).map_err(|e| DatasetsError::io(&path, e))?;
+        let manifest: Manifest = serde_json::from_str(&text).map_err(|e| {
+            refuse(
+                &path,
+                format!("line {}: not a datagrace manifest: {e}", e.line()),
+            )
+        })?;
+        let changelog = std::fs::read_to_string(dir.join(CHANGELOG)).unwrap_or_default();
+        Ok(Release {
+            dir: dir.to_path_buf(),
+            manifest,
+            changelog,
+        })
+    }
+
+    /// Opens a release that must pass `verify` first (one a new release builds on).
+    pub fn open_verified(dir: &Path) -> Result<Release, DatasetsError> {
+        let report = verify_release(dir)?;
+        if let Some(first) = report.problems.first() {
+            return Err(refuse(
+                dir,
+                format!(
+                    "the release fails verify ({} problems, first: {first})",
+                    report.problems.len()
+                ),
+            ));
+        }
+        Release::open(dir)
+    }
+
+    /// Every batch of a table listed in the manifest.
+    pub fn table(&self, name: &str) -> Result<Vec<RecordBatch>, DatasetsError> {
+        let file = format!("{name}.parquet");
+        if !self.manifest.files.iter().any(|f| f.path == file) {
+            return Err(refuse(
+                &self.dir,
+                format!("the release has no table `{name}`"),
+            ));
+        }
+        read_table(&self.dir.join(file))
+    }
+
+    pub fn facts(&self) -> Result<Facts, DatasetsError> {
+        let users = string_column(&self.table("takes")?, "user_id")
+            .map_err(|m| refuse(&self.dir.join("takes.parquet"), m))?;
+        Ok(Facts {
+            version: self.manifest.version.clone(),
+            format_version: self.manifest.format_version,
+            source_digest: self.manifest.source_digest.clone(),
+            tables: tables_of(&self.manifest.files),
+            users: users.into_iter().collect(),
+        })
+    }
+}
+
+pub fn read_table(path: &Path) -> Result<Vec<RecordBatch>, DatasetsError> {
+    let file = std::fs::File::open(path).map_err(|e| DatasetsError::io(path, e))?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+        .and_then(|b| b.build())
+        .map_err(|e| refuse(path, format!("not a readable Parquet table: {e}")))?;
+    reader
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| refuse(path, format!("not a readable Parquet table: {e}")))
+}
+
+/// A non-null text column across batches.
+pub fn string_column(batches: &[RecordBatch], name: &str) -> Result<Vec<String>, String> {
+    let mut out = Vec::new();
+    for b in batches {
+        let column = b
+            .column_by_name(name)
+            .ok_or_else(|| format!("no column `{name}`"))?;
+        let strings = column
+            .as_any()
+            .downcast_ref::<StringArray>()
+            .ok_or_else(|| format!("column `{name}` is not text"))?;
+        if strings.null_count() > 0 {
+            return Err(format!("column `{name}` has nulls"));
+        }
+        out.extend(strings.iter().flatten().map(str::to_string));
+    }
+    Ok(out)
+}
+
+/// A UInt32 column across batches; nulls are `None`.
+pub fn u32_column(batches: &[RecordBatch], name: &str) -> Result<Vec<Option<u32>>, String> {
+    let mut out = Vec::new();
+    for b in batches {
+        let column = b
+            .column_by_name(name)
+            .ok_or_else(|| format!("no column `{name}`"))?;
+        let values = column
+            .as_any()
+            .downcast_ref::<UInt32Array>()
+            .ok_or_else(|| format!("column `{name}` is not UInt32"))?;
+        out.extend(values.iter());
+    }
+    Ok(out)
+}
+
+/// What a version bump is judged on: the tables and the users they hold.
+#[derive(Debug, Clone)]
+pub struct Facts {
+    pub version: String,
+    pub format_version: u32,
+    pub source_digest: String,
+    /// Table entries of the manifest.
+    pub tables: Vec<FileEntry>,
+    pub users: BTreeSet<String>,
+}
+
+impl Facts {
+    /// The facts of a release still being built.
+    pub fn staged(manifest: &Manifest, tables: &[FileEntry], users: Vec<schema::UserId>) -> Facts {
+        Facts {
+            version: manifest.version.clone(),
+            format_version: manifest.format_version,
+            source_digest: manifest.source_digest.clone(),
+            tables: tables_of(tables),
+            users: users.iter().map(ToString::to_string).collect(),
+        }
+    }
+}
+
+fn tables_of(files: &[FileEntry]) -> Vec<FileEntry> {
+    files.iter().filter(|f| f.rows.is_some()).cloned().collect()
+}

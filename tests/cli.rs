@@ -1,38 +1,9 @@
 //! The `datagrace` binary: exit codes and messages as a user sees them.
 
+mod common;
+
+use common::{datagrace, stderr, stdout, synth_study};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn datagrace(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_datagrace"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-/// A synthetic study in `tmp/raw`, written through the CLI.
-fn synth_study(tmp: &tempfile::TempDir, participants: &str, seconds: &str) -> std::path::PathBuf {
-    let raw = tmp.path().join("raw");
-    let o = datagrace(&[
-        "synth",
-        raw.to_str().unwrap(),
-        "--participants",
-        participants,
-        "--seconds",
-        seconds,
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    raw
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 #[test]
 fn synth_writes_a_raw_study_and_reports_it() {
@@ -123,10 +94,6 @@ fn corpus(name: &str) -> String {
     let dir = std::env::var("DATAGRACE_CORPUS")
         .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/corpus").to_string());
     format!("{dir}/{name}")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
 #[test]

@@ -1,0 +1,169 @@
+//! Releases through the command line: the golden SHA-256 list of a fixed small release,
+//! a build killed with SIGKILL at any point, and `--previous` with `diff`.
+
+mod common;
+
+use common::{datagrace, stderr, stdout};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+/// 2026-12-13T00:00:00Z, the date every test release carries.
+const EPOCH: &str = "1797120000";
+
+fn release_command(raw: &Path, version: &str, out: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_datagrace"));
+    c.args(["release", raw.to_str().unwrap(), "--version", version, "--out"])
+        .arg(out)
+        .env("SOURCE_DATE_EPOCH", EPOCH);
+    c
+}
+
+/// The fixed small study of the golden list: 3 participants, 3 s takes, seed 0.
+fn fixed_study(tmp: &Path) -> PathBuf {
+    let raw = tmp.join("raw");
+    let o = datagrace(&[
+        "synth",
+        raw.to_str().unwrap(),
+        "--participants",
+        "3",
+        "--seconds",
+        "3",
+        "--seed",
+        "0",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    raw
+}
+
+fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap()))
+        .collect();
+    files.sort();
+    files
+}
+
+/// Every file's SHA-256 must equal the committed list, whatever the thread count. An intended change updates the
+/// list in the same commit: `DATAGRACE_BLESS=1 cargo test --test release_cli golden`.
+#[test]
+fn the_fixed_small_release_matches_the_golden_sums() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = fixed_study(tmp.path());
+    let out = tmp.path().join("releases");
+    // The bytes may not depend on how many threads build them.
+    for (version, threads) in [("1.0.0", "2"), ("1.0.1", "1"), ("1.0.2", "3")] {
+        let o = release_command(&raw, version, &out)
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
+    let sums = std::fs::read_to_string(out.join("datagrace-1.0.0/SHA256SUMS")).unwrap();
+    for other in ["1.0.1", "1.0.2"] {
+        let tables = |text: &str| -> Vec<String> {
+            text.lines().filter(|l| l.ends_with(".parquet")).map(String::from).collect()
+        };
+        let path = out.join(format!("datagrace-{other}/SHA256SUMS"));
+        let other_sums = std::fs::read_to_string(path).unwrap();
+        assert_eq!(tables(&other_sums), tables(&sums), "tables differ with the thread count");
+    }
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/release-1.0.0.sha256");
+    if std::env::var_os("DATAGRACE_BLESS").is_some() {
+        std::fs::write(&golden, &sums).unwrap();
+    }
+    let expected = std::fs::read_to_string(&golden).unwrap_or_default();
+    let differing: Vec<&str> = sums
+        .lines()
+        .filter(|l| !expected.lines().any(|e| e == *l))
+        .map(|l| &l[66..])
+        .collect();
+    assert!(
+        differing.is_empty() && sums.lines().count() == expected.lines().count(),
+        "files whose SHA-256 differs from tests/golden/release-1.0.0.sha256: {differing:?}"
+    );
+}
+
+#[test]
+fn a_build_killed_at_any_point_leaves_no_release_and_earlier_ones_intact() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = fixed_study(tmp.path());
+    let out = tmp.path().join("releases");
+    let o = release_command(&raw, "1.0.0", &out).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let earlier = out.join("datagrace-1.0.0");
+    let before = snapshot(&earlier);
+    let target = out.join("datagrace-1.1.0");
+    let mut killed = 0;
+    for delay_ms in [0, 5, 20, 60, 150, 300, 600, 1000, 1500, 2000, 2500, 3000, 4000] {
+        let mut child = release_command(&raw, "1.1.0", &out)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        let finished = child.try_wait().unwrap().is_some_and(|s| s.success());
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        if finished {
+            let o = datagrace(&["verify", target.to_str().unwrap()]);
+            assert_eq!(o.status.code(), Some(0), "a finished build verifies");
+            std::fs::remove_dir_all(&target).unwrap();
+        } else {
+            killed += 1;
+            assert!(
+                !target.exists(),
+                "killed after {delay_ms} ms, the build left {}",
+                target.display()
+            );
+        }
+        assert_eq!(snapshot(&earlier), before, "the earlier release changed");
+    }
+    assert!(killed >= 5, "only {killed} builds were killed before finishing");
+    let o = datagrace(&["verify", earlier.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+}
+
+#[test]
+fn previous_refuses_a_wrong_bump_and_diff_names_the_change() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = fixed_study(tmp.path());
+    let out = tmp.path().join("releases");
+    let o = release_command(&raw, "1.0.0", &out).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let first = out.join("datagrace-1.0.0");
+    let study = raw.join("study.toml");
+    let text = std::fs::read_to_string(&study).unwrap();
+    std::fs::write(&study, text + "# corrected\n").unwrap();
+
+    let o = release_command(&raw, "2.0.0", &out)
+        .arg("--previous")
+        .arg(&first)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("the version must be 1.0.1"), "{}", stderr(&o));
+    assert!(!out.join("datagrace-2.0.0").exists());
+
+    let o = release_command(&raw, "1.0.1", &out)
+        .arg("--previous")
+        .arg(&first)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).contains("; patch bump"), "{}", stdout(&o));
+
+    let second = out.join("datagrace-1.0.1");
+    let o = datagrace(&["diff", first.to_str().unwrap(), second.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(
+        stdout(&o),
+        "1.0.0 → 1.0.1\n- raw study files changed (source digest)\nrequired bump: patch\n"
+    );
+    let o = datagrace(&["diff", first.to_str().unwrap(), second.to_str().unwrap(), "--json"]);
+    let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(json["required_bump"], "patch");
+    assert_eq!(json["diff"]["source_changed"], true);
+}

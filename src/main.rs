@@ -2,11 +2,14 @@
 //! results, and maps failures to exit codes (0 ok, 1 the data failed a check, 2 usage).
 
 use clap::{Parser, Subcommand, ValueEnum};
+use datasets::eval::{evaluate, EvalRequest};
+use datasets::export::{export, ExportRequest, Format, View};
 use datasets::from::grid::Mesh;
 use datasets::from::grid_parquet::write_grid;
 use datasets::from::model::FromModel;
 use datasets::from::svm::SvmParams;
 use datasets::release::{self, ReleaseOptions};
+use datasets::splits::{Role, Scheme};
 use datasets::synth::{self, SynthOptions, SynthSummary, TakeFileFormat};
 use ingest::study::{Convention, Study};
 use std::path::{Path, PathBuf};
@@ -95,6 +98,51 @@ enum Command {
         #[arg(long)]
         previous: Option<PathBuf>,
     },
+    /// One fold of a release as a file: the classification set [σ_u; θ] → label, or the
+    /// fold's frames or scores.
+    Export {
+        release: PathBuf,
+        #[arg(long)]
+        scheme: SchemeArg,
+        #[arg(long)]
+        fold: u32,
+        /// Seed of a seeded scheme (benchmark: 0–4).
+        #[arg(long)]
+        seed: Option<u32>,
+        /// Only the train or the test users of the fold (default: both, with a role column).
+        #[arg(long)]
+        role: Option<RoleArg>,
+        #[arg(long, default_value = "classification")]
+        view: ViewArg,
+        #[arg(long)]
+        format: FormatArg,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Score predicted labels per fold of a scheme: nMCC per fold and user, mean ± sd.
+    Eval {
+        release: PathBuf,
+        #[arg(long)]
+        scheme: SchemeArg,
+        /// Only this seed of a seeded scheme.
+        #[arg(long)]
+        seed: Option<u32>,
+        /// CSV or Parquet with user_id, grid_id and label (0/1) or probability; optional
+        /// seed and fold columns.
+        #[arg(long)]
+        predictions: PathBuf,
+        /// Probabilities at or above it count as inside the fROM.
+        #[arg(long, default_value_t = 0.5)]
+        threshold: f64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// What a release holds: version, tables, users by condition, QC and kappa headlines.
+    Info {
+        release: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
     /// What changed between two releases, and the version bump it requires.
     Diff {
         old: PathBuf,
@@ -177,6 +225,49 @@ enum TakeFormatArg {
     MotiveCsv,
     Mcap,
     Trc,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SchemeArg {
+    LeaveOneUserOut,
+    HeldOutParticipant,
+    HeldOutCondition,
+    WithinCondition,
+    Benchmark,
+}
+
+impl From<SchemeArg> for Scheme {
+    fn from(s: SchemeArg) -> Scheme {
+        match s {
+            SchemeArg::LeaveOneUserOut => Scheme::LeaveOneUserOut,
+            SchemeArg::HeldOutParticipant => Scheme::HeldOutParticipant,
+            SchemeArg::HeldOutCondition => Scheme::HeldOutCondition,
+            SchemeArg::WithinCondition => Scheme::WithinCondition,
+            SchemeArg::Benchmark => Scheme::Benchmark,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum RoleArg {
+    Train,
+    Test,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ViewArg {
+    Classification,
+    Frames,
+    Scores,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormatArg {
+    Parquet,
+    Csv,
+    Arrow,
+    Jsonl,
+    Mcap,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -277,6 +368,56 @@ fn main() -> ExitCode {
             previous,
         } => release_cmd(&raw, &version, &out, previous.as_deref()),
         Command::Diff { old, new, json } => diff_cmd(&old, &new, json),
+        Command::Export {
+            release,
+            scheme,
+            fold,
+            seed,
+            role,
+            view,
+            format,
+            out,
+        } => export_cmd(&ExportRequest {
+            release: &release,
+            scheme: scheme.into(),
+            fold,
+            seed,
+            role: role.map(|r| match r {
+                RoleArg::Train => Role::Train,
+                RoleArg::Test => Role::Test,
+            }),
+            view: match view {
+                ViewArg::Classification => View::Classification,
+                ViewArg::Frames => View::Frames,
+                ViewArg::Scores => View::Scores,
+            },
+            format: match format {
+                FormatArg::Parquet => Format::Parquet,
+                FormatArg::Csv => Format::Csv,
+                FormatArg::Arrow => Format::Arrow,
+                FormatArg::Jsonl => Format::Jsonl,
+                FormatArg::Mcap => Format::Mcap,
+            },
+            out: &out,
+        }),
+        Command::Eval {
+            release,
+            scheme,
+            seed,
+            predictions,
+            threshold,
+            json,
+        } => eval_cmd(
+            &EvalRequest {
+                release: &release,
+                scheme: scheme.into(),
+                seed,
+                predictions: &predictions,
+                threshold,
+            },
+            json,
+        ),
+        Command::Info { release, json } => info_cmd(&release, json),
         Command::Verify { release, json } => verify_cmd(&release, json),
         Command::Demo { out } => demo(&out),
     };
@@ -380,22 +521,49 @@ fn print_release(s: &release::ReleaseSummary) {
     );
 }
 
+fn export_cmd(request: &ExportRequest) -> Outcome {
+    let s = export(request)?;
+    let (train, test) = s.users.iter().fold((0, 0), |(a, b), (_, r)| match r {
+        Role::Train => (a + 1, b),
+        Role::Test => (a, b + 1),
+    });
+    println!(
+        "wrote {}: {} rows; {train} train and {test} test users",
+        s.out.display(),
+        s.rows
+    );
+    Ok(())
+}
+
+fn info_cmd(release: &Path, json: bool) -> Outcome {
+    print_report(&release::info::release_info(release)?, json)?;
+    Ok(())
+}
+
+fn eval_cmd(request: &EvalRequest, json: bool) -> Outcome {
+    print_report(&evaluate(request)?, json)?;
+    Ok(())
+}
+
 fn diff_cmd(old: &Path, new: &Path, json: bool) -> Outcome {
     let (old, new) = (
-        release::read::Release::open(old)?.facts()?,
-        release::read::Release::open(new)?.facts()?,
+        release::read::Release::open(old)?,
+        release::read::Release::open(new)?,
     );
-    let change = release::diff::diff(&old, &new);
+    let change = release::diff::diff(&old.facts()?, &new.facts()?);
+    let content = release::compare::compare(&old, &new)?;
+    let bump = release::required_bump(&change);
     if json {
-        let bump = release::required_bump(&change);
-        let value = serde_json::json!({ "diff": change, "required_bump": bump });
+        let value =
+            serde_json::json!({ "diff": change, "content": content, "required_bump": bump });
         println!("{}", serde_json::to_string_pretty(&value)?);
     } else {
         println!("{}", change.to_string().trim_end());
-        match release::required_bump(&change) {
-            Some(b) => println!("required bump: {}", format!("{b:?}").to_lowercase()),
-            None => println!("required bump: none"),
-        }
+        let bump = bump.map_or("none".to_string(), |b| format!("{b:?}").to_lowercase());
+        println!(
+            "required bump: {bump}\n\n{}",
+            content.to_string().trim_end()
+        );
     }
     Ok(())
 }

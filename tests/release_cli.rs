@@ -13,9 +13,15 @@ const EPOCH: &str = "1797120000";
 
 fn release_command(raw: &Path, version: &str, out: &Path) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_datagrace"));
-    c.args(["release", raw.to_str().unwrap(), "--version", version, "--out"])
-        .arg(out)
-        .env("SOURCE_DATE_EPOCH", EPOCH);
+    c.args([
+        "release",
+        raw.to_str().unwrap(),
+        "--version",
+        version,
+        "--out",
+    ])
+    .arg(out)
+    .env("SOURCE_DATE_EPOCH", EPOCH);
     c
 }
 
@@ -40,7 +46,12 @@ fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut files: Vec<_> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
-        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap()))
+        .map(|p| {
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read(&p).unwrap(),
+            )
+        })
         .collect();
     files.sort();
     files
@@ -64,11 +75,18 @@ fn the_fixed_small_release_matches_the_golden_sums() {
     let sums = std::fs::read_to_string(out.join("datagrace-1.0.0/SHA256SUMS")).unwrap();
     for other in ["1.0.1", "1.0.2"] {
         let tables = |text: &str| -> Vec<String> {
-            text.lines().filter(|l| l.ends_with(".parquet")).map(String::from).collect()
+            text.lines()
+                .filter(|l| l.ends_with(".parquet"))
+                .map(String::from)
+                .collect()
         };
         let path = out.join(format!("datagrace-{other}/SHA256SUMS"));
         let other_sums = std::fs::read_to_string(path).unwrap();
-        assert_eq!(tables(&other_sums), tables(&sums), "tables differ with the thread count");
+        assert_eq!(
+            tables(&other_sums),
+            tables(&sums),
+            "tables differ with the thread count"
+        );
     }
     let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/release-1.0.0.sha256");
     if std::env::var_os("DATAGRACE_BLESS").is_some() {
@@ -97,7 +115,9 @@ fn a_build_killed_at_any_point_leaves_no_release_and_earlier_ones_intact() {
     let before = snapshot(&earlier);
     let target = out.join("datagrace-1.1.0");
     let mut killed = 0;
-    for delay_ms in [0, 5, 20, 60, 150, 300, 600, 1000, 1500, 2000, 2500, 3000, 4000] {
+    for delay_ms in [
+        0, 5, 20, 60, 150, 300, 600, 1000, 1500, 2000, 2500, 3000, 4000,
+    ] {
         let mut child = release_command(&raw, "1.1.0", &out)
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
@@ -121,7 +141,10 @@ fn a_build_killed_at_any_point_leaves_no_release_and_earlier_ones_intact() {
         }
         assert_eq!(snapshot(&earlier), before, "the earlier release changed");
     }
-    assert!(killed >= 5, "only {killed} builds were killed before finishing");
+    assert!(
+        killed >= 5,
+        "only {killed} builds were killed before finishing"
+    );
     let o = datagrace(&["verify", earlier.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
 }
@@ -144,7 +167,11 @@ fn previous_refuses_a_wrong_bump_and_diff_names_the_change() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("the version must be 1.0.1"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("the version must be 1.0.1"),
+        "{}",
+        stderr(&o)
+    );
     assert!(!out.join("datagrace-2.0.0").exists());
 
     let o = release_command(&raw, "1.0.1", &out)
@@ -158,12 +185,23 @@ fn previous_refuses_a_wrong_bump_and_diff_names_the_change() {
     let second = out.join("datagrace-1.0.1");
     let o = datagrace(&["diff", first.to_str().unwrap(), second.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    assert_eq!(
-        stdout(&o),
-        "1.0.0 → 1.0.1\n- raw study files changed (source digest)\nrequired bump: patch\n"
+    let text = stdout(&o);
+    assert!(
+        text.starts_with(
+            "1.0.0 → 1.0.1\n- raw study files changed (source digest)\nrequired bump: patch\n"
+        ),
+        "{text}"
     );
-    let o = datagrace(&["diff", first.to_str().unwrap(), second.to_str().unwrap(), "--json"]);
+    assert!(text.contains("| labels |") || text.contains("label flips: none"), "{text}");
+    assert!(text.contains("| frames | 0 | 0 | 0 |"), "{text}");
+    let o = datagrace(&[
+        "diff",
+        first.to_str().unwrap(),
+        second.to_str().unwrap(),
+        "--json",
+    ]);
     let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(json["required_bump"], "patch");
     assert_eq!(json["diff"]["source_changed"], true);
+    assert_eq!(json["content"]["grid_comparable"], true);
 }

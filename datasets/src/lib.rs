@@ -3,7 +3,11 @@
 
 pub mod angles_parquet;
 mod error;
+pub mod eval;
+pub mod export;
+mod export_mcap;
 pub mod from;
+mod mcap_out;
 pub mod parquet_out;
 pub mod recipes;
 pub mod release;

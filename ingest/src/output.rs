@@ -24,6 +24,21 @@ pub fn write_atomically(
         write(&mut w).map_err(io)?;
         w.flush().map_err(io)?;
     }
+    make_readable(tmp.path()).map_err(io)?;
     tmp.persist(path).map_err(|e| io(e.error))?;
+    Ok(())
+}
+
+/// Temporary files and directories are created private (0600, 0700); an output is as
+/// readable as any file (0644) or directory (0755) the user makes.
+pub fn make_readable(path: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = if path.is_dir() { 0o755 } else { 0o644 };
+        std::fs::set_permissions(path, std::fs::Permissions::from_mode(mode))?;
+    }
+    #[cfg(not(unix))]
+    let _ = path;
     Ok(())
 }

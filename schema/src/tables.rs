@@ -49,6 +49,25 @@ pub const TABLES: [&str; 13] = [
     "splits",
 ];
 
+/// The columns that identify a row of a table: what `diff` matches rows on.
+pub fn key(name: &str) -> Option<&'static [&'static str]> {
+    Some(match name {
+        "participants" => &["participant_id"],
+        "conditions" => &["condition_id"],
+        "sessions" | "takes" => &["user_id"],
+        "marker_qc" => &["user_id", "check", "marker", "first_frame"],
+        "frames" => &["user_id", "frame"],
+        "scores" => &["user_id", "rater", "item_id"],
+        "score_vectors" => &["user_id", "item_id"],
+        "agreement" => &["scope", "id"],
+        "from_models" => &["user_id", "support_index"],
+        "grid" => &["grid_id"],
+        "labels" => &["user_id", "grid_id"],
+        "splits" => &["scheme", "seed", "fold", "user_id"],
+        _ => return None,
+    })
+}
+
 /// What a table holds, in a sentence.
 pub fn describe(name: &str) -> Option<&'static str> {
     Some(match name {

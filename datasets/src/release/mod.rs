@@ -6,12 +6,14 @@
 //! never overwritten. Same inputs ⇒ the same bytes.
 
 mod changelog;
+pub mod compare;
 mod content;
 mod croissant;
 mod datasheet;
 mod date;
 pub mod diff;
-mod digest;
+pub mod digest;
+pub mod info;
 pub mod manifest;
 pub mod progress;
 mod proofs;

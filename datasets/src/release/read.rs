@@ -1,6 +1,7 @@
 //! A release as its readers see it: the manifest, the CHANGELOG, and its tables read back
 //! as Arrow batches.
 
+use super::digest::file_sha256;
 use super::manifest::{FileEntry, Manifest, MANIFEST};
 use super::verify::verify_release;
 use super::{refuse, CHANGELOG};
@@ -60,6 +61,39 @@ impl Release {
             ));
         }
         read_table(&self.dir.join(file))
+    }
+
+    /// The path of a table whose bytes are the manifest's; refuses a damaged one.
+    pub fn checked_path(&self, table: &str) -> Result<PathBuf, DatasetsError> {
+        let file = format!("{table}.parquet");
+        let path = self.dir.join(&file);
+        let entry = self
+            .manifest
+            .files
+            .iter()
+            .find(|f| f.path == file)
+            .ok_or_else(|| refuse(&self.dir, format!("the manifest lists no `{file}`")))?;
+        let (sha256, _) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
+        if sha256 != entry.sha256 {
+            return Err(refuse(
+                &path,
+                format!(
+                    "SHA-256 {sha256} differs from the manifest's {}: the release is \
+                     damaged; run `datagrace verify` and fetch it again",
+                    entry.sha256
+                ),
+            ));
+        }
+        Ok(path)
+    }
+
+    /// A lazy Polars scan of a table checked with [`Release::checked_path`].
+    pub fn checked_scan(&self, table: &str) -> Result<polars::prelude::LazyFrame, DatasetsError> {
+        use polars::prelude::{LazyFrame, PlRefPath};
+        let path = self.checked_path(table)?;
+        let text = path.to_string_lossy().into_owned();
+        LazyFrame::scan_parquet(PlRefPath::new(&text), Default::default())
+            .map_err(|e| refuse(&path, format!("not a readable Parquet table: {e}")))
     }
 
     pub fn facts(&self) -> Result<Facts, DatasetsError> {

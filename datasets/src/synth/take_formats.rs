@@ -4,6 +4,7 @@
 
 use super::body::{MarkerPlacement, Pose};
 use super::motive_csv::{MotiveWriter, TakeSettings};
+use crate::mcap_out::{mcap_error, nanoseconds, time_json};
 use ingest::take::push_fixed6;
 use nalgebra::Vector3;
 use schema::mcap::{
@@ -131,10 +132,6 @@ struct McapTakeWriter<W: Write + Seek> {
     marker_names: Vec<String>,
 }
 
-fn mcap_error(e: mcap::McapError) -> io::Error {
-    io::Error::other(e.to_string())
-}
-
 impl<W: Write + Seek> McapTakeWriter<W> {
     fn new(out: W, s: &TakeSettings, markers: &[MarkerPlacement]) -> io::Result<Self> {
         let mut writer = mcap::WriteOptions::new()
@@ -195,11 +192,6 @@ impl<W: Write + Seek> McapTakeWriter<W> {
     }
 }
 
-fn time_json(t: f64) -> serde_json::Value {
-    let ns = (t * 1e9).round() as u64;
-    serde_json::json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
-}
-
 fn metres(p: &Vector3<f64>) -> serde_json::Value {
     serde_json::json!({"x": p.x / 1000.0, "y": p.y / 1000.0, "z": p.z / 1000.0})
 }
@@ -232,7 +224,7 @@ impl<W: Write + Seek + Send> TakeSink for McapTakeWriter<W> {
                 serde_json::json!({"label": name, "kind": "bone_marker", "position": metres(e)}),
             );
         }
-        let ns = (f.time_s * 1e9).round() as u64;
+        let ns = nanoseconds(f.time_s);
         for (channel_id, body) in [
             (
                 self.bones_channel,

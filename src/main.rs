@@ -137,6 +137,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// PNG and SVG figures of one user: fROM slices with the frames, the take's QC
+    /// findings, and the release's kappa.
+    Plot {
+        release: PathBuf,
+        #[arg(long)]
+        user: String,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// What a release holds: version, tables, users by condition, QC and kappa headlines.
     Info {
         release: PathBuf,
@@ -418,6 +427,7 @@ fn main() -> ExitCode {
             json,
         ),
         Command::Info { release, json } => info_cmd(&release, json),
+        Command::Plot { release, user, out } => plot_cmd(&release, &user, &out),
         Command::Verify { release, json } => verify_cmd(&release, json),
         Command::Demo { out } => demo(&out),
     };
@@ -532,6 +542,13 @@ fn export_cmd(request: &ExportRequest) -> Outcome {
         s.out.display(),
         s.rows
     );
+    Ok(())
+}
+
+fn plot_cmd(release: &Path, user: &str, out: &Path) -> Outcome {
+    for file in datasets::plot::plot_user(release, user, out)? {
+        println!("wrote {}", file.display());
+    }
     Ok(())
 }
 

@@ -192,7 +192,10 @@ fn previous_refuses_a_wrong_bump_and_diff_names_the_change() {
         ),
         "{text}"
     );
-    assert!(text.contains("| labels |") || text.contains("label flips: none"), "{text}");
+    assert!(
+        text.contains("| labels |") || text.contains("label flips: none"),
+        "{text}"
+    );
     assert!(text.contains("| frames | 0 | 0 | 0 |"), "{text}");
     let o = datagrace(&[
         "diff",

@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""A release in the tools researchers already use.
+
+  * `sha256sum -c SHA256SUMS` passes;
+  * pyarrow reads every table with the manifest's row count, every field carrying a
+    `unit` and a non-empty `description` in its metadata;
+  * duckdb counts users per condition, frames per take and labels per user, which must
+    equal `datagrace info --json` and the takes table;
+  * mlcroissant loads croissant.json without errors and reads the first record of every
+    RecordSet;
+  * python `mcap` reads a `datagrace export --format mcap` of one fold: one angles message
+    per frame of each user.
+Exits 1 on the first disagreement.
+
+usage: release_readers.py DATAGRACE_BIN RELEASE_DIR
+"""
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import duckdb
+import pyarrow.parquet as pq
+
+
+def check(ok, what):
+    print(f"{'ok' if ok else 'FAILED'}: {what}")
+    if not ok:
+        sys.exit(1)
+
+
+def main():
+    binary, release = sys.argv[1], Path(sys.argv[2])
+    sums = subprocess.run(["sha256sum", "--quiet", "-c", "SHA256SUMS"], cwd=release)
+    check(sums.returncode == 0, "sha256sum -c SHA256SUMS")
+
+    manifest = json.loads((release / "manifest.json").read_text())
+    tables = [f for f in manifest["files"] if f["path"].endswith(".parquet")]
+    for f in tables:
+        table = pq.read_table(release / f["path"])
+        meta = [field.metadata or {} for field in table.schema]
+        documented = all(b"unit" in m and m.get(b"description") for m in meta)
+        check(table.num_rows == f["rows"] and documented,
+              f"pyarrow reads {f['path']}: {table.num_rows} rows, {len(meta)} fields with unit and description")
+
+    info = json.loads(subprocess.run([binary, "info", release, "--json"], capture_output=True,
+                                     text=True, check=True).stdout)
+    db = duckdb.connect()
+    t = lambda name: f"read_parquet('{release / (name + '.parquet')}')"
+    per_condition = dict(db.sql(f"select condition_id, count(*) from {t('takes')} group by 1").fetchall())
+    check(per_condition == info["users_by_condition"], f"duckdb users per condition {per_condition}")
+    frames = db.sql(f"""select count(*) from (select user_id, count(*) n from {t('frames')} group by 1) f
+                        join {t('takes')} k using (user_id) where f.n <> k.frames""").fetchall()[0][0]
+    check(frames == 0, "duckdb frames per take equal takes.frames")
+    labels = db.sql(f"select count(distinct n), min(n), count(*) from "
+                    f"(select user_id, count(*) n from {t('labels')} group by 1)").fetchall()[0]
+    check(labels == (1, info["union_points"], info["users"]),
+          f"duckdb labels per user: every one of {labels[2]} users has Θ_union = {labels[1]} labels")
+
+    import mlcroissant as mlc
+    dataset = mlc.Dataset(jsonld=str(release / "croissant.json"))
+    for record_set in dataset.metadata.record_sets:
+        first = next(iter(dataset.records(record_set=record_set.uuid)), None)
+        check(first is not None, f"mlcroissant reads a first record of {record_set.uuid}")
+
+    from mcap.reader import make_reader
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "fold"
+        subprocess.run([binary, "export", release, "--scheme", "held-out-condition", "--fold", "0",
+                        "--role", "test", "--format", "mcap", "--out", out], check=True, capture_output=True)
+        takes = {r[0]: r[1] for r in db.sql(f"select user_id, frames from {t('takes')}").fetchall()}
+        for path in sorted(out.glob("*.mcap")):
+            with open(path, "rb") as f:
+                counts = {}
+                for _, channel, _ in make_reader(f).iter_messages():
+                    counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            check(counts.get("/datagrace/joint_angles") == takes[path.stem],
+                  f"mcap reads {path.name}: {counts}")
+
+
+if __name__ == "__main__":
+    main()

@@ -25,4 +25,17 @@ impl DatasetsError {
             source,
         }
     }
+
+    /// The input at `path` fails a check.
+    pub fn refused(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
+        DatasetsError::Refused {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+
+    /// Maps a failed Polars query over the release (or file) at `path`.
+    pub fn query(path: &std::path::Path) -> impl Fn(polars::error::PolarsError) -> Self + '_ {
+        move |e| DatasetsError::refused(path, format!("query failed: {e}"))
+    }
 }

@@ -95,17 +95,6 @@ pub struct EvalReport {
     pub sd: f64,
 }
 
-fn refuse(path: &Path, message: impl Into<String>) -> DatasetsError {
-    DatasetsError::Refused {
-        path: path.to_path_buf(),
-        message: message.into(),
-    }
-}
-
-fn polars_error(path: &Path) -> impl Fn(PolarsError) -> DatasetsError + '_ {
-    move |e| refuse(path, format!("{e}"))
-}
-
 pub fn mean_sd(values: &[f64]) -> (f64, f64) {
     let n = values.len() as f64;
     if values.is_empty() {
@@ -165,7 +154,7 @@ pub fn evaluate(req: &EvalRequest) -> Result<EvalReport, DatasetsError> {
         ])
         .sort(["seed", "fold", "user_id"], SortMultipleOptions::default())
         .collect()
-        .map_err(polars_error(req.predictions))?;
+        .map_err(DatasetsError::query(req.predictions))?;
     report(req, table)
 }
 
@@ -182,15 +171,23 @@ fn read_predictions(req: &EvalRequest) -> Result<Predictions, DatasetsError> {
         Some("csv") => LazyCsvReader::new(PlRefPath::new(&text))
             .with_has_header(true)
             .finish(),
-        _ => return Err(refuse(path, "predictions must be a .csv or .parquet file")),
+        _ => {
+            return Err(DatasetsError::refused(
+                path,
+                "predictions must be a .csv or .parquet file",
+            ))
+        }
     }
-    .map_err(polars_error(path))?;
+    .map_err(DatasetsError::query(path))?;
     let mut lf = scan;
-    let schema = lf.collect_schema().map_err(polars_error(path))?;
+    let schema = lf.collect_schema().map_err(DatasetsError::query(path))?;
     let has = |c: &str| schema.get(c).is_some();
     for required in ["user_id", "grid_id"] {
         if !has(required) {
-            return Err(refuse(path, format!("no `{required}` column")));
+            return Err(DatasetsError::refused(
+                path,
+                format!("no `{required}` column"),
+            ));
         }
     }
     let predicted = if has("label") {
@@ -200,7 +197,7 @@ fn read_predictions(req: &EvalRequest) -> Result<Predictions, DatasetsError> {
             .cast(DataType::Float64)
             .gt_eq(lit(req.threshold))
     } else {
-        return Err(refuse(
+        return Err(DatasetsError::refused(
             path,
             "needs a `label` (0/1) or a `probability` column",
         ));
@@ -227,7 +224,7 @@ fn read_predictions(req: &EvalRequest) -> Result<Predictions, DatasetsError> {
 
 fn report(req: &EvalRequest, table: DataFrame) -> Result<EvalReport, DatasetsError> {
     let path = req.predictions;
-    let err = polars_error(path);
+    let err = DatasetsError::query(path);
     let u64s = |name: &str| -> Result<Vec<u64>, DatasetsError> {
         let c = table.column(name).map_err(&err)?;
         let c = c.u64().map_err(&err)?;
@@ -261,13 +258,13 @@ fn report(req: &EvalRequest, table: DataFrame) -> Result<EvalReport, DatasetsErr
         u64s("fn")?,
     );
     if users.is_empty() {
-        return Err(refuse(
+        return Err(DatasetsError::refused(
             req.release,
             format!("{} has no test users to evaluate", req.scheme.name()),
         ));
     }
     if let Some(k) = missing.iter().position(|&m| m > 0) {
-        return Err(refuse(
+        return Err(DatasetsError::refused(
             path,
             format!(
                 "no prediction for {} Θ_union points of test user {} (fold {}); every \

@@ -55,17 +55,6 @@ pub struct ExportSummary {
     pub users: Vec<(String, Role)>,
 }
 
-fn refuse(path: &Path, message: impl Into<String>) -> DatasetsError {
-    DatasetsError::Refused {
-        path: path.to_path_buf(),
-        message: message.into(),
-    }
-}
-
-fn polars_error(path: &Path) -> impl Fn(PolarsError) -> DatasetsError + '_ {
-    move |e| refuse(path, format!("query failed: {e}"))
-}
-
 pub fn export(req: &ExportRequest) -> Result<ExportSummary, DatasetsError> {
     let release = Release::open(req.release)?;
     if req.format == Format::Mcap {
@@ -102,7 +91,7 @@ fn scan(release: &Release, table: &str) -> Result<LazyFrame, DatasetsError> {
     let path = release.dir.join(format!("{table}.parquet"));
     let text = path.to_string_lossy().into_owned();
     LazyFrame::scan_parquet(PlRefPath::new(&text), ScanArgsParquet::default())
-        .map_err(polars_error(&path))
+        .map_err(DatasetsError::query(&path))
 }
 
 /// The users of the requested fold and side, with their roles, in splits order.
@@ -113,14 +102,14 @@ fn fold_users(
     let path = release.dir.join("splits.parquet");
     let seed = match (req.scheme, req.seed) {
         (Scheme::Benchmark, None) => {
-            return Err(refuse(
+            return Err(DatasetsError::refused(
                 req.release,
                 "the benchmark scheme needs --seed (0–4)",
             ))
         }
         (Scheme::Benchmark, Some(s)) => col("seed").eq(lit(s)),
         (_, Some(_)) => {
-            return Err(refuse(
+            return Err(DatasetsError::refused(
                 req.release,
                 format!("{} draws no random numbers; drop --seed", req.scheme.name()),
             ))
@@ -132,7 +121,7 @@ fn fold_users(
         .filter(filter.clone())
         .select([col("fold").n_unique().alias("folds")])
         .collect()
-        .map_err(polars_error(&path))?;
+        .map_err(DatasetsError::query(&path))?;
     filter = filter.and(col("fold").eq(lit(req.fold)));
     if let Some(role) = req.role {
         filter = filter.and(col("role").eq(lit(role.name())));
@@ -141,10 +130,10 @@ fn fold_users(
         .filter(filter)
         .select([col("user_id"), col("role")])
         .collect()
-        .map_err(polars_error(&path))?;
+        .map_err(DatasetsError::query(&path))?;
     let text = |name: &str| -> Result<Vec<String>, DatasetsError> {
         let column = df.column(name).and_then(|c| c.str().cloned());
-        let column = column.map_err(polars_error(&path))?;
+        let column = column.map_err(DatasetsError::query(&path))?;
         Ok(column.iter().flatten().map(str::to_string).collect())
     };
     let users: Vec<(String, Role)> = text("user_id")?
@@ -158,7 +147,7 @@ fn fold_users(
             .ok()
             .and_then(|c| c.get(0).ok())
             .map_or("0".to_string(), |v| v.to_string());
-        return Err(refuse(
+        return Err(DatasetsError::refused(
             req.release,
             format!(
                 "{} has no fold {} (it has {folds} folds, numbered from 0)",
@@ -189,11 +178,11 @@ fn count_rows(
         .filter(user_filter(users))
         .select([len().alias("rows")])
         .collect()
-        .map_err(polars_error(&path))?;
+        .map_err(DatasetsError::query(&path))?;
     let rows = df
         .column("rows")
         .and_then(|c| c.get(0))
-        .map_err(polars_error(&path))?;
+        .map_err(DatasetsError::query(&path))?;
     Ok(rows.extract::<u64>().unwrap_or(0))
 }
 
@@ -209,7 +198,7 @@ fn with_roles(table: LazyFrame, users: &[(String, Role)]) -> Result<LazyFrame, D
     let ids: Vec<&str> = users.iter().map(|(u, _)| u.as_str()).collect();
     let roles: Vec<&str> = users.iter().map(|(_, r)| r.name()).collect();
     let roles = df!("user_id" => ids, "role" => roles)
-        .map_err(|e| refuse(Path::new("splits.parquet"), e.to_string()))?
+        .map_err(|e| DatasetsError::refused(Path::new("splits.parquet"), e.to_string()))?
         .lazy();
     Ok(table.filter(user_filter(users)).join(
         roles,
@@ -231,12 +220,12 @@ fn classification(release: &Release, users: &[(String, Role)]) -> Result<LazyFra
             col("sigma"),
         ])
         .collect()
-        .map_err(polars_error(&path))?;
-    let (sigma, sigma_columns) = sigma_wide(&vectors).map_err(polars_error(&path))?;
+        .map_err(DatasetsError::query(&path))?;
+    let (sigma, sigma_columns) = sigma_wide(&vectors).map_err(DatasetsError::query(&path))?;
     let mut grid = scan(release, "grid")?.drop(cols(["in_union"]));
     let theta: Vec<String> = grid
         .collect_schema()
-        .map_err(polars_error(&path))?
+        .map_err(DatasetsError::query(&path))?
         .iter_names()
         .filter(|n| n.as_str() != "grid_id")
         .map(|n| n.to_string())
@@ -334,9 +323,9 @@ fn sink_atomically(query: LazyFrame, format: Format, out: &Path) -> Result<(), D
             file_format,
             UnifiedSinkArgs::default(),
         )
-        .map_err(polars_error(out))?;
+        .map_err(DatasetsError::query(out))?;
     sink.collect_with_engine(Engine::Streaming)
-        .map_err(polars_error(out))?;
+        .map_err(DatasetsError::query(out))?;
     ingest::output::make_readable(&tmp).map_err(|e| DatasetsError::io(out, e))?;
     tmp.persist(out)
         .map_err(|e| DatasetsError::io(out, e.error))?;
@@ -350,7 +339,7 @@ fn export_mcap(release: &Release, req: &ExportRequest) -> Result<ExportSummary, 
         release.checked_path(table)?;
     }
     if req.out.exists() {
-        return Err(refuse(
+        return Err(DatasetsError::refused(
             req.out,
             "exists; an MCAP export writes a new directory of per-user files",
         ));
@@ -359,7 +348,7 @@ fn export_mcap(release: &Release, req: &ExportRequest) -> Result<ExportSummary, 
     let mut frames = scan(release, "frames")?;
     let dofs: Vec<String> = frames
         .collect_schema()
-        .map_err(polars_error(req.out))?
+        .map_err(DatasetsError::query(req.out))?
         .iter_names()
         .map(|n| n.to_string())
         .filter(|n| n.ends_with("_deg"))

@@ -52,13 +52,6 @@ pub struct UserTake {
     pub model: OneClassSvm,
 }
 
-fn failed(path: &Path) -> impl Fn(PolarsError) -> DatasetsError + '_ {
-    move |e| DatasetsError::Refused {
-        path: path.to_path_buf(),
-        message: format!("reading failed: {e}"),
-    }
-}
-
 fn f64s(df: &DataFrame, name: &str) -> PolarsResult<Vec<Option<f64>>> {
     Ok(df.column(name)?.f64()?.iter().collect())
 }
@@ -71,7 +64,7 @@ pub fn read_user(
     dofs: &[String],
     path: &Path,
 ) -> Result<UserTake, DatasetsError> {
-    let err = failed(path);
+    let err = DatasetsError::query(path);
     let mine = col("user_id").eq(lit(user));
     let f = frames.filter(mine.clone()).collect().map_err(&err)?;
     let m = models.filter(mine).collect().map_err(&err)?;

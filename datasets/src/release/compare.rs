@@ -41,13 +41,6 @@ pub struct Drift {
     pub new: Option<f64>,
 }
 
-fn failed(release: &Release) -> impl Fn(PolarsError) -> DatasetsError + '_ {
-    move |e| DatasetsError::Refused {
-        path: release.dir.clone(),
-        message: format!("comparing failed: {e}"),
-    }
-}
-
 fn first_u64(df: &DataFrame, name: &str) -> PolarsResult<u64> {
     let c = df.column(name)?.cast(&DataType::UInt64)?;
     Ok(c.u64()?.get(0).unwrap_or(0))
@@ -127,7 +120,7 @@ fn row_changes(old: &Release, new: &Release, table: &str) -> Result<RowChanges, 
     let keys = schema::tables::key(table).unwrap_or(&[]);
     let a = old.checked_scan(table)?;
     let mut b = new.checked_scan(table)?;
-    let columns = b.collect_schema().map_err(failed(new))?;
+    let columns = b.collect_schema().map_err(DatasetsError::query(&new.dir))?;
     let values: Vec<String> = columns
         .iter_names()
         .map(|n| n.to_string())
@@ -157,8 +150,8 @@ fn row_changes(old: &Release, new: &Release, table: &str) -> Result<RowChanges, 
                 .alias("changed"),
         ])
         .collect()
-        .map_err(failed(new))?;
-    let get = |n: &str| first_u64(&counts, n).map_err(failed(new));
+        .map_err(DatasetsError::query(&new.dir))?;
+    let get = |n: &str| first_u64(&counts, n).map_err(DatasetsError::query(&new.dir));
     Ok(RowChanges {
         table: table.to_string(),
         added: get("added")?,
@@ -191,8 +184,8 @@ fn label_flips(old: &Release, new: &Release) -> Result<Vec<LabelFlips>, Datasets
         ])
         .sort(["user_id"], SortMultipleOptions::default())
         .collect()
-        .map_err(failed(new))?;
-    let err = failed(new);
+        .map_err(DatasetsError::query(&new.dir))?;
+    let err = DatasetsError::query(&new.dir);
     let users = df
         .column("user_id")
         .and_then(|c| c.str().cloned())
@@ -218,7 +211,9 @@ fn label_flips(old: &Release, new: &Release) -> Result<Vec<LabelFlips>, Datasets
 /// Mean and standard deviation of every angle over usable frames, Θ_union size, kappa.
 fn statistics(r: &Release) -> Result<Vec<(String, Option<f64>)>, DatasetsError> {
     let mut frames = r.checked_scan("frames")?;
-    let names = frames.collect_schema().map_err(failed(r))?;
+    let names = frames
+        .collect_schema()
+        .map_err(DatasetsError::query(&r.dir))?;
     let angles: Vec<String> = names
         .iter_names()
         .map(|n| n.to_string())
@@ -233,29 +228,32 @@ fn statistics(r: &Release) -> Result<Vec<(String, Option<f64>)>, DatasetsError> 
         .filter(col("usable"))
         .select(exprs)
         .collect()
-        .map_err(failed(r))?;
+        .map_err(DatasetsError::query(&r.dir))?;
     let mut out = Vec::new();
     for name in df.get_column_names() {
-        out.push((name.to_string(), first_f64(&df, name).map_err(failed(r))?));
+        out.push((
+            name.to_string(),
+            first_f64(&df, name).map_err(DatasetsError::query(&r.dir))?,
+        ));
     }
     let union = r
         .checked_scan("grid")?
         .select([col("in_union").cast(DataType::UInt64).sum().alias("u")])
         .collect()
-        .map_err(failed(r))?;
+        .map_err(DatasetsError::query(&r.dir))?;
     out.push((
         "Θ_union points".into(),
-        first_f64(&union, "u").map_err(failed(r))?,
+        first_f64(&union, "u").map_err(DatasetsError::query(&r.dir))?,
     ));
     let kappa = r
         .checked_scan("agreement")?
         .filter(col("scope").eq(lit("overall")))
         .select([col("kappa")])
         .collect()
-        .map_err(failed(r))?;
+        .map_err(DatasetsError::query(&r.dir))?;
     out.push((
         "kappa, all items".into(),
-        first_f64(&kappa, "kappa").map_err(failed(r))?,
+        first_f64(&kappa, "kappa").map_err(DatasetsError::query(&r.dir))?,
     ));
     Ok(out)
 }

@@ -1,7 +1,7 @@
 //! datasheet.md: the sections of "Datasheets for Datasets" (Gebru et al. 2021), filled
 //! from study.toml and from what the release measured.
 
-use super::tables::lower_name;
+use super::tables::{band_text, lower_name};
 use super::Content;
 use crate::splits::Scheme;
 use ingest::qc::Severity;
@@ -81,19 +81,7 @@ fn composition(c: &Content) -> String {
     let _ = writeln!(s, "- Demographics: {}.", demographics(c));
     let _ = writeln!(s, "\nConditions (resistance-band configurations):\n");
     for cond in &study.conditions {
-        let bands: Vec<String> = cond
-            .bands
-            .iter()
-            .map(|b| {
-                format!(
-                    "{}→{} {} {}",
-                    b.from,
-                    b.to,
-                    lower_name(&b.strength),
-                    lower_name(&b.placement)
-                )
-            })
-            .collect();
+        let bands: Vec<String> = cond.bands.iter().map(band_text).collect();
         let _ = writeln!(
             s,
             "- {} {}: {}; resembles {}.",

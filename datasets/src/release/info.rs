@@ -45,13 +45,6 @@ pub struct KappaHeadline {
     pub n: u64,
 }
 
-fn query_error(path: &Path) -> impl Fn(PolarsError) -> DatasetsError + '_ {
-    move |e| DatasetsError::Refused {
-        path: path.to_path_buf(),
-        message: format!("query failed: {e}"),
-    }
-}
-
 /// Rows of a two-column (text key, count) result as a map.
 fn counts(df: &DataFrame, key: &str, value: &str) -> PolarsResult<BTreeMap<String, u64>> {
     let keys = df.column(key)?.str()?.clone();
@@ -72,7 +65,7 @@ fn scalar(df: &DataFrame, name: &str) -> PolarsResult<u64> {
 pub fn release_info(dir: &Path) -> Result<ReleaseInfo, DatasetsError> {
     let release = Release::open(dir)?;
     let m = &release.manifest;
-    let err = query_error(dir);
+    let err = DatasetsError::query(dir);
     let takes = release.checked_scan("takes")?.collect().map_err(&err)?;
     let by_condition = takes
         .clone()
@@ -144,7 +137,7 @@ pub fn release_info(dir: &Path) -> Result<ReleaseInfo, DatasetsError> {
 }
 
 fn kappa_headlines(release: &Release) -> Result<Vec<KappaHeadline>, DatasetsError> {
-    let err = query_error(&release.dir);
+    let err = DatasetsError::query(&release.dir);
     let df = release
         .checked_scan("agreement")?
         .filter(

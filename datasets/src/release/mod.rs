@@ -69,10 +69,7 @@ pub struct ReleaseSummary {
 }
 
 fn refuse(path: &Path, message: impl Into<String>) -> DatasetsError {
-    DatasetsError::Refused {
-        path: path.to_path_buf(),
-        message: message.into(),
-    }
+    DatasetsError::refused(path, message)
 }
 
 /// SOURCE_DATE_EPOCH from the environment: absent is `None`, malformed is an error.
@@ -207,8 +204,8 @@ fn write_tables(
     let mut files = Vec::new();
     progress.start("writing tables", schema::tables::TABLES.len() as u64);
     for table in schema::tables::TABLES {
-        let schema =
-            Arc::new(schema::tables::table(table, &dofs).expect("every listed table has a schema"));
+        let fields = schema::tables::table(table, &dofs).expect("every listed table has a schema");
+        let schema = Arc::new(fields.with_metadata(table_metadata(content, table)));
         let path = dir.join(format!("{table}.parquet"));
         let mut rows = 0u64;
         let mut batches = table_batches(table, &schema, content);
@@ -231,6 +228,29 @@ fn write_tables(
     }
     progress.finish();
     Ok(files)
+}
+
+/// File-level metadata of every table. The release version is deliberately not in it: a
+/// table whose rows did not change keeps its bytes from one version to the next, which is
+/// what lets `diff` and `--previous` tell a correction from a re-release.
+fn table_metadata(content: &Content, table: &str) -> std::collections::HashMap<String, String> {
+    [
+        (
+            "datagrace.dataset_id",
+            content.raw.study.study.dataset_id.clone(),
+        ),
+        ("datagrace.format_version", FORMAT_VERSION.to_string()),
+        ("datagrace.table", table.to_string()),
+        (
+            "datagrace.description",
+            schema::tables::describe(table)
+                .unwrap_or_default()
+                .to_string(),
+        ),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
 }
 
 fn unique_columns(table: &str) -> &'static [&'static str] {

@@ -54,47 +54,48 @@ pub fn participants(schema: &Arc<Schema>, raw: &RawStudy) -> Batch {
     )
 }
 
+/// A unit enum's name in snake case: `SeverelyLimits` → `severely_limits`.
+fn snake_name(v: &dyn std::fmt::Debug) -> String {
+    let mut out = String::new();
+    for (i, ch) in format!("{v:?}").chars().enumerate() {
+        if ch.is_uppercase() && i > 0 {
+            out.push('_');
+        }
+        out.push(ch.to_ascii_lowercase());
+    }
+    out
+}
+
+/// A resistance band as `from→to strength placement`.
+pub fn band_text(b: &ingest::study::Band) -> String {
+    format!(
+        "{}→{} {} {}",
+        b.from,
+        b.to,
+        snake_name(&b.strength),
+        snake_name(&b.placement)
+    )
+}
+
 pub fn conditions(schema: &Arc<Schema>, study: &Study) -> Batch {
     let c = &study.conditions;
-    let snake = |v: &dyn std::fmt::Debug| {
-        let s = format!("{v:?}");
-        let mut out = String::new();
-        for (i, ch) in s.chars().enumerate() {
-            if ch.is_uppercase() && i > 0 {
-                out.push('_');
-            }
-            out.push(ch.to_ascii_lowercase());
-        }
-        out
-    };
+    let joined = |items: Vec<String>| items.join("; ");
     batch(
         schema,
         vec![
             strings(c.iter().map(|x| x.id.0.clone())),
             strings(c.iter().map(|x| x.label.clone())),
+            strings(
+                c.iter()
+                    .map(|x| joined(x.bands.iter().map(band_text).collect())),
+            ),
             strings(c.iter().map(|x| {
-                let bands: Vec<String> = x
-                    .bands
-                    .iter()
-                    .map(|b| {
-                        format!(
-                            "{}→{} {} {}",
-                            b.from,
-                            b.to,
-                            snake(&b.strength),
-                            snake(&b.placement)
-                        )
-                    })
-                    .collect();
-                bands.join("; ")
-            })),
-            strings(c.iter().map(|x| {
-                let r: Vec<String> = x
-                    .restricts
-                    .iter()
-                    .map(|r| format!("{}:{}", snake(&r.motion), snake(&r.effect)))
-                    .collect();
-                r.join("; ")
+                joined(
+                    x.restricts
+                        .iter()
+                        .map(|r| format!("{}:{}", snake_name(&r.motion), snake_name(&r.effect)))
+                        .collect(),
+                )
             })),
             strings(c.iter().map(|x| x.clinical_patterns.join("; "))),
         ],

@@ -116,13 +116,8 @@ fn fold_users(
         }
         (_, None) => col("seed").is_null(),
     };
-    let mut filter = col("scheme").eq(lit(req.scheme.name())).and(seed);
-    let all_folds = scan(release, "splits")?
-        .filter(filter.clone())
-        .select([col("fold").n_unique().alias("folds")])
-        .collect()
-        .map_err(DatasetsError::query(&path))?;
-    filter = filter.and(col("fold").eq(lit(req.fold)));
+    let of_scheme = col("scheme").eq(lit(req.scheme.name())).and(seed);
+    let mut filter = of_scheme.clone().and(col("fold").eq(lit(req.fold)));
     if let Some(role) = req.role {
         filter = filter.and(col("role").eq(lit(role.name())));
     }
@@ -142,7 +137,12 @@ fn fold_users(
         .filter_map(|(u, r)| Role::parse(&r).map(|r| (u, r)))
         .collect();
     if users.is_empty() {
-        let folds = all_folds
+        let folds = scan(release, "splits")?
+            .filter(of_scheme)
+            .select([col("fold").n_unique().alias("folds")])
+            .collect()
+            .map_err(DatasetsError::query(&path))?;
+        let folds = folds
             .column("folds")
             .ok()
             .and_then(|c| c.get(0).ok())

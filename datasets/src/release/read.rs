@@ -119,17 +119,28 @@ pub fn read_table(path: &Path) -> Result<Vec<RecordBatch>, DatasetsError> {
         .map_err(|e| refuse(path, format!("not a readable Parquet table: {e}")))
 }
 
+/// Column `name` of every batch as an array of type `A`.
+fn typed_columns<'a, A: Array + 'static>(
+    batches: &'a [RecordBatch],
+    name: &str,
+    type_name: &str,
+) -> Result<Vec<&'a A>, String> {
+    batches
+        .iter()
+        .map(|b| {
+            b.column_by_name(name)
+                .ok_or_else(|| format!("no column `{name}`"))?
+                .as_any()
+                .downcast_ref::<A>()
+                .ok_or_else(|| format!("column `{name}` is not {type_name}"))
+        })
+        .collect()
+}
+
 /// A non-null text column across batches.
 pub fn string_column(batches: &[RecordBatch], name: &str) -> Result<Vec<String>, String> {
     let mut out = Vec::new();
-    for b in batches {
-        let column = b
-            .column_by_name(name)
-            .ok_or_else(|| format!("no column `{name}`"))?;
-        let strings = column
-            .as_any()
-            .downcast_ref::<StringArray>()
-            .ok_or_else(|| format!("column `{name}` is not text"))?;
+    for strings in typed_columns::<StringArray>(batches, name, "text")? {
         if strings.null_count() > 0 {
             return Err(format!("column `{name}` has nulls"));
         }
@@ -140,18 +151,8 @@ pub fn string_column(batches: &[RecordBatch], name: &str) -> Result<Vec<String>,
 
 /// A UInt32 column across batches; nulls are `None`.
 pub fn u32_column(batches: &[RecordBatch], name: &str) -> Result<Vec<Option<u32>>, String> {
-    let mut out = Vec::new();
-    for b in batches {
-        let column = b
-            .column_by_name(name)
-            .ok_or_else(|| format!("no column `{name}`"))?;
-        let values = column
-            .as_any()
-            .downcast_ref::<UInt32Array>()
-            .ok_or_else(|| format!("column `{name}` is not UInt32"))?;
-        out.extend(values.iter());
-    }
-    Ok(out)
+    let columns = typed_columns::<UInt32Array>(batches, name, "UInt32")?;
+    Ok(columns.into_iter().flat_map(|c| c.iter()).collect())
 }
 
 /// What a version bump is judged on: the tables and the users they hold.

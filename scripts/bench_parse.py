@@ -9,9 +9,11 @@ Writes a `--seconds 180` synthetic study (one participant), then times, best of 
   polars     pl.read_csv(TAKE, skip_rows=6)  (polars counts the blank line 2 itself)
 and prints MB/s and the ratio to pandas.
 
-usage: bench_parse.py [--bin target/release/datagrace] [--runs 3]
+usage: bench_parse.py [--bin target/release/datagrace] [--runs 3] [--seconds 180] [--json FILE]
+(--json writes the rows scripts/bench puts in its table)
 """
 import argparse
+import json
 import os
 import platform
 import subprocess
@@ -32,13 +34,15 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", default="target/release/datagrace")
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--seconds", type=float, default=180)
+    ap.add_argument("--json")
     args = ap.parse_args()
     import pandas as pd
     import polars as pl
 
     with tempfile.TemporaryDirectory() as tmp:
         raw = os.path.join(tmp, "raw")
-        subprocess.run([args.bin, "synth", raw, "--participants", "1", "--seconds", "180"], check=True,
+        subprocess.run([args.bin, "synth", raw, "--participants", "1", "--seconds", str(args.seconds)], check=True,
                        capture_output=True)
         take = os.path.join(raw, "takes", sorted(os.listdir(os.path.join(raw, "takes")))[0])
         mb = os.path.getsize(take) / 1e6
@@ -65,6 +69,13 @@ def main():
         print(f"{'reader':<10} {'seconds':>8} {'MB/s':>8} {'vs pandas':>10}")
         for name, t in results:
             print(f"{name:<10} {t:8.3f} {mb / t:8.1f} {pandas_time / t:9.2f}x")
+        if args.json:
+            ours = dict(results)["datagrace"]
+            rows = [{"benchmark": f"parse one Motive CSV take ({mb:.0f} MB)", "measure": "MB/s",
+                     "ours": f"{mb / ours:.0f} MB/s", "peer": f"{mb / t:.0f} MB/s", "peer_name": name,
+                     "ratio": t / ours} for name, t in results if name != "datagrace"]
+            with open(args.json, "w") as f:
+                json.dump(rows, f, indent=1)
 
 
 if __name__ == "__main__":

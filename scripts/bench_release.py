@@ -17,6 +17,7 @@ usage:
   bench_release.py peer RAW OUT      # the reference pipeline alone
 """
 import argparse
+import json
 import hashlib
 import os
 import resource
@@ -221,6 +222,19 @@ def bench(args):
         print(f"| peak memory | {rust[1]:.0f} MiB | {py[1]:.0f} MiB | {py[1] / rust[1]:.1f}× |")
         print(f"| verify ({mb:.0f} MB) vs sha256sum -c | {mb / verify[0]:.0f} MB/s | {mb / sums[0]:.0f} MB/s | "
               f"{sums[0] / verify[0]:.2f}× |")
+        if args.json:
+            study = f"raw → release ({raw_mb:.0f} MB raw)"
+            peer_name = "Python (pandas, scipy, scikit-learn, pyarrow)"
+            rows = [{"benchmark": study, "measure": "wall", "ours": f"{rust[0]:.1f} s", "peer": f"{py[0]:.1f} s",
+                     "peer_name": peer_name, "ratio": py[0] / rust[0]},
+                    {"benchmark": study, "measure": "CPU", "ours": f"{rust[2]:.1f} s", "peer": f"{py[2]:.1f} s",
+                     "peer_name": peer_name, "ratio": py[2] / rust[2]},
+                    {"benchmark": study, "measure": "peak RSS", "ours": f"{rust[1]:.0f} MiB",
+                     "peer": f"{py[1]:.0f} MiB", "peer_name": peer_name, "ratio": py[1] / rust[1]},
+                    {"benchmark": f"verify a {mb:.0f} MB release", "measure": "MB/s", "ours": f"{mb / verify[0]:.0f} MB/s",
+                     "peer": f"{mb / sums[0]:.0f} MB/s", "peer_name": "sha256sum -c", "ratio": sums[0] / verify[0]}]
+            with open(args.json, "w") as f:
+                json.dump(rows, f, indent=1)
     finally:
         shutil.rmtree(work)
 
@@ -234,6 +248,7 @@ def main():
     p.add_argument("--participants", type=int, default=11)
     p.add_argument("--seconds", type=float, default=180)
     p.add_argument("--raw", help="an existing raw study instead of a fresh synth")
+    p.add_argument("--json", help="write the rows scripts/bench puts in its table")
     bench(p.parse_args())
 
 

@@ -6,32 +6,105 @@ use serde::de::DeserializeOwned;
 use std::path::Path;
 
 /// Reads participants.csv. A column outside the allow-list is refused by name, because
-/// it may carry personal data (names, birth dates, record numbers).
+/// it may carry personal data (names, birth dates, record numbers); so is an exact age.
 pub fn read_participants(path: &Path) -> Result<Vec<Participant>, IngestError> {
-    read_table(path, &PARTICIPANT_COLUMNS)
+    read_table(path, &PARTICIPANT_COLUMNS, check_participant)
 }
 
 pub fn read_sessions(path: &Path) -> Result<Vec<Session>, IngestError> {
-    read_table(path, &SESSION_COLUMNS)
+    read_table(path, &SESSION_COLUMNS, |_| Ok(()))
 }
 
-/// Reads a CSV table whose header must hold exactly `columns` (in any order).
-fn read_table<T: DeserializeOwned>(path: &Path, columns: &[&str]) -> Result<Vec<T>, IngestError> {
+/// Standing heights outside this range (cm) are typing errors (a height in mm or m).
+const PLAUSIBLE_HEIGHT_CM: std::ops::RangeInclusive<f64> = 50.0..=250.0;
+
+/// A rule a participant row breaks: the column and the rule.
+type RowProblem = (&'static str, String);
+
+fn check_participant(p: &Participant) -> Result<(), RowProblem> {
+    if !is_code(&p.participant_id.0) {
+        return Err((
+            "participant_id",
+            format!(
+                "`{}` is not a pseudonymous code such as `P01` (1–16 letters, digits or `_`; \
+                 never a name, and no `-`, which joins participant and condition in user ids)",
+                p.participant_id
+            ),
+        ));
+    }
+    if !PLAUSIBLE_HEIGHT_CM.contains(&p.height_cm) {
+        return Err((
+            "height_cm",
+            format!(
+                "{} cm is not a plausible standing height ({}–{} cm); is it in mm or m?",
+                p.height_cm,
+                PLAUSIBLE_HEIGHT_CM.start(),
+                PLAUSIBLE_HEIGHT_CM.end()
+            ),
+        ));
+    }
+    if !is_age_band(&p.age_band) {
+        return Err((
+            "age_band",
+            format!(
+                "`{}` is not an age band such as `20-24` or `80+`; exact ages are not kept",
+                p.age_band
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn is_code(id: &str) -> bool {
+    (1..=16).contains(&id.len()) && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_')
+}
+
+/// `lo-hi` with lo < hi, or `lo+`, in years.
+fn is_age_band(band: &str) -> bool {
+    let years = |s: &str| !s.is_empty() && s.len() <= 3 && s.bytes().all(|b| b.is_ascii_digit());
+    match band.split_once('-') {
+        Some((lo, hi)) if years(lo) && years(hi) => lo.parse::<u32>().ok() < hi.parse::<u32>().ok(),
+        _ => band.strip_suffix('+').is_some_and(years),
+    }
+}
+
+/// Reads a CSV table whose header must hold exactly `columns` (in any order); every row
+/// must also pass `check`.
+fn read_table<T: DeserializeOwned>(
+    path: &Path,
+    columns: &[&str],
+    check: impl Fn(&T) -> Result<(), RowProblem>,
+) -> Result<Vec<T>, IngestError> {
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_path(path)
-        .map_err(|e| csv_error(path, &[], e))?;
-    let header: Vec<String> = reader
+        .map_err(|e| csv_error(path, &[], None, e))?;
+    let header_record = reader
         .headers()
-        .map_err(|e| csv_error(path, &[], e))?
-        .iter()
-        .map(str::to_owned)
-        .collect();
+        .map_err(|e| csv_error(path, &[], None, e))?
+        .clone();
+    let header: Vec<String> = header_record.iter().map(str::to_owned).collect();
     check_header(path, &header, columns)?;
-    reader
-        .deserialize()
-        .map(|row| row.map_err(|e| csv_error(path, &header, e)))
-        .collect()
+    let mut rows = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| csv_error(path, &header, None, e))?;
+        let row: T = record
+            .deserialize(Some(&header_record))
+            .map_err(|e| csv_error(path, &header, Some(&record), e))?;
+        check(&row).map_err(|(column, rule)| {
+            let row = record.position().map_or(0, |p| p.line());
+            IngestError::invalid(
+                path,
+                Location::Cell {
+                    row,
+                    column: column.into(),
+                },
+                rule,
+            )
+        })?;
+        rows.push(row);
+    }
+    Ok(rows)
 }
 
 fn check_header(path: &Path, header: &[String], columns: &[&str]) -> Result<(), IngestError> {
@@ -71,15 +144,23 @@ fn check_header(path: &Path, header: &[String], columns: &[&str]) -> Result<(), 
     Ok(())
 }
 
-fn csv_error(path: &Path, header: &[String], e: csv::Error) -> IngestError {
+fn csv_error(
+    path: &Path,
+    header: &[String],
+    record: Option<&csv::StringRecord>,
+    e: csv::Error,
+) -> IngestError {
     let row = e.position().map(|p| p.line());
-    let column = match e.kind() {
-        csv::ErrorKind::Deserialize { err, .. } => err.field().map(|f| f as usize),
-        _ => None,
-    };
     let rule = match e.kind() {
         csv::ErrorKind::Deserialize { err, .. } => err.kind().to_string(),
         _ => e.to_string(),
+    };
+    let column = match e.kind() {
+        csv::ErrorKind::Deserialize { err, .. } => err
+            .field()
+            .map(|f| f as usize)
+            .or_else(|| record.and_then(|r| cell_quoted_in(r, &rule))),
+        _ => None,
     };
     let location = match (row, column.and_then(|c| header.get(c))) {
         (Some(row), Some(column)) => Location::Cell {
@@ -93,6 +174,13 @@ fn csv_error(path: &Path, header: &[String], e: csv::Error) -> IngestError {
         csv::ErrorKind::Io(io) => IngestError::io(path, io),
         _ => IngestError::invalid(path, location, rule),
     }
+}
+
+/// The csv crate gives no field for serde's own errors (an unknown enum variant); those
+/// quote the rejected text in backticks, so the cell is the one that holds it.
+fn cell_quoted_in(record: &csv::StringRecord, rule: &str) -> Option<usize> {
+    let quoted = rule.split('`').nth(1)?;
+    record.iter().position(|cell| cell == quoted)
 }
 
 #[cfg(test)]
@@ -138,6 +226,41 @@ mod tests {
         );
         let err = read_sessions(f.path()).unwrap_err().to_string();
         assert!(err.contains("row 3, column `order`"), "{err}");
+    }
+
+    #[test]
+    fn a_value_outside_a_category_names_its_column() {
+        let f =
+            file_with("participant_id,sex,age_band,height_cm,handedness\nP01,f,20-24,170,right\n");
+        let err = read_participants(f.path()).unwrap_err().to_string();
+        assert!(
+            err.contains("row 2, column `sex`: unknown variant `f`"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn exact_ages_and_heights_in_the_wrong_unit_are_refused() {
+        for (row, rule) in [
+            (
+                "P01,female,22,170,right",
+                "row 2, column `age_band`: `22` is not an age band",
+            ),
+            ("P01,female,24-20,170,right", "column `age_band`"),
+            (
+                "P01,female,20-24,1.70,right",
+                "row 2, column `height_cm`: 1.7 cm",
+            ),
+            (
+                "Ann Smith,female,20-24,170,right",
+                "column `participant_id`: `Ann Smith`",
+            ),
+        ] {
+            let f = file_with(&format!("{}\n{row}\n", PARTICIPANT_COLUMNS.join(",")));
+            let err = read_participants(f.path()).unwrap_err().to_string();
+            assert!(err.contains(rule), "{err}");
+        }
+        assert!(is_age_band("20-24") && is_age_band("25-30") && is_age_band("80+"));
     }
 
     #[test]

@@ -12,6 +12,12 @@ pub enum Location {
     Line(u64),
     /// A 1-based row of a table, counting the header as row 1.
     Row(u64),
+    /// A 0-based byte offset in a binary file.
+    Byte(u64),
+    /// A frame of a recording, by its sequence number.
+    Frame(u64),
+    /// A 1-based message of a recording (MCAP), in log order.
+    Message(u64),
     /// A cell: 1-based row and the column's header name.
     Cell { row: u64, column: String },
 }
@@ -62,6 +68,9 @@ impl fmt::Display for Location {
             } => write!(f, "key `{path}` (line {line}): "),
             Location::Line(line) => write!(f, "line {line}: "),
             Location::Row(row) => write!(f, "row {row}: "),
+            Location::Message(n) => write!(f, "message {n}: "),
+            Location::Frame(n) => write!(f, "frame {n}: "),
+            Location::Byte(n) => write!(f, "byte {n}: "),
             Location::Cell { row, column } => write!(f, "row {row}, column `{column}`: "),
         }
     }

@@ -80,7 +80,7 @@ fn motive_csv_defects_are_refused_with_their_place() {
         (
             "no axis row",
             GOOD[..GOOD.find("Frame,Time").unwrap()].to_string(),
-            "never reaches the `Frame,Time` axis row",
+            "row 6: the file ends inside the header, before the `Frame,Time` axis row",
         ),
         (
             "wrong axis row",

@@ -13,7 +13,8 @@ time and peak memory of each, and their ratios.
 Targets (docs/from.md): SV count within 1%, rho within 1e-3 relative, sign agreement
 >= 99.99%, at tol 1e-7 decision values within 1e-6. Exits 1 if a target is missed.
 
-usage: svm_vs_sklearn.py DATAGRACE_BIN FILE.csv [...] [--steps 20] [--tight]
+usage: svm_vs_sklearn.py DATAGRACE_BIN FILE.csv [...] [--steps 20] [--tight] [--json FILE]
+(--json writes the timing rows scripts/bench puts in its table)
 """
 import argparse
 import json
@@ -109,6 +110,17 @@ def synth_angles(binary, tmp):
     return angles
 
 
+def timing_rows(r, steps):
+    """Fit and grid times of one file as rows of scripts/bench's table."""
+    what = f"{r['file']} ({r['frames']} frames)"
+    return [{"benchmark": f"fROM fit, {what}", "measure": "s", "ours": f"{r['fit'][0]:.2f} s",
+             "peer": f"{r['fit'][1]:.2f} s", "peer_name": "scikit-learn OneClassSVM.fit",
+             "ratio": r["fit"][1] / r["fit"][0]},
+            {"benchmark": f"fROM grid {steps}^4, {what}", "measure": "s", "ours": f"{r['grid'][0]:.2f} s",
+             "peer": f"{r['grid'][1]:.2f} s", "peer_name": "scikit-learn decision_function",
+             "ratio": r["grid"][1] / r["grid"][0]}]
+
+
 def main():
     if len(sys.argv) > 1 and sys.argv[1] == "--worker":
         return worker(sys.argv[2:])
@@ -118,8 +130,10 @@ def main():
     ap.add_argument("--synth", action="store_true", help="also a full-scale synthetic take (180 s)")
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--tight", action="store_true")
+    ap.add_argument("--json")
     args = ap.parse_args()
     ok = True
+    bench_rows = []
     with tempfile.TemporaryDirectory() as tmp:
         print(f"{'file':<36} {'frames':>6} {'SV dg/sk':>11} {'rho rel':>8} {'sign agr':>9} {'fit dg/sk s':>13} "
               f"{'grid dg/sk s':>14} {'grid x':>7} {'peak MB dg/sk':>14}")
@@ -129,6 +143,7 @@ def main():
             sv_ok = abs(r["sv"][0] - r["sv"][1]) <= 0.01 * r["sv"][1]
             good = sv_ok and r["rho_rel"] < 1e-3 and r["agree"] >= 0.9999
             ok &= good
+            bench_rows += timing_rows(r, args.steps)
             print(f"{r['file']:<36} {r['frames']:>6} {r['sv'][0]:>5}/{r['sv'][1]:<5} {r['rho_rel']:8.1e} "
                   f"{100 * r['agree']:8.4f}% {r['fit'][0]:6.2f}/{r['fit'][1]:<6.2f} {r['grid'][0]:6.2f}/{r['grid'][1]:<7.2f}"
                   f" {r['grid'][1] / r['grid'][0]:6.1f} {r['mem'][0]:6.0f}/{r['mem'][1]:<6.0f} {'ok' if good else 'MISSED'}")
@@ -137,6 +152,9 @@ def main():
                 tight_ok = t["max_dec"] < 1e-6
                 ok &= tight_ok
                 print(f"  tol 1e-7: max |decision diff| on the grid = {t['max_dec']:.2e} {'ok' if tight_ok else 'MISSED'}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(bench_rows, f, indent=1)
     sys.exit(0 if ok else 1)
 
 

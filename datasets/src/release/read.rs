@@ -2,7 +2,7 @@
 //! as Arrow batches.
 
 use super::digest::file_sha256;
-use super::manifest::{FileEntry, Manifest, MANIFEST};
+use super::manifest::{format_problem, seal_problem, FileEntry, Manifest, MANIFEST, SHA256SUMS};
 use super::verify::verify_release;
 use super::{refuse, CHANGELOG};
 use crate::DatasetsError;
@@ -19,6 +19,9 @@ pub struct Release {
 }
 
 impl Release {
+    /// Opens a sealed release: its manifest parses, its format is one this datagrace
+    /// reads, and SHA256SUMS agrees with the manifest. Tables are checked as they are read
+    /// ([`Release::checked_path`]); `verify` checks everything.
     pub fn open(dir: &Path) -> Result<Release, DatasetsError> {
         let path = dir.join(MANIFEST);
         let text = std::fs::read_to_string(&path).map_err(|e| DatasetsError::io(&path, e))?;
@@ -28,6 +31,22 @@ impl Release {
                 format!("line {}: not a datagrace manifest: {e}", e.line()),
             )
         })?;
+        let sums = std::fs::read_to_string(dir.join(SHA256SUMS)).ok();
+        if let Some(problem) =
+            format_problem(&manifest).or_else(|| seal_problem(&manifest, &text, sums.as_deref()))
+        {
+            return Err(refuse(
+                dir,
+                format!("{problem}; the release is damaged or was edited; run `datagrace verify`"),
+            ));
+        }
+        if let Some(missing) = manifest.files.iter().find(|f| !dir.join(&f.path).is_file()) {
+            return Err(refuse(
+                &dir.join(&missing.path),
+                "listed in the manifest but missing: the release is incomplete; run \
+                 `datagrace verify` and fetch it again",
+            ));
+        }
         let changelog = std::fs::read_to_string(dir.join(CHANGELOG)).unwrap_or_default();
         Ok(Release {
             dir: dir.to_path_buf(),
@@ -83,6 +102,13 @@ impl Release {
                     entry.sha256
                 ),
             ));
+        }
+        if entry.rows.is_some() {
+            // Only the footer is read: a re-sealed damaged table is refused by name here
+            // rather than deep inside a query.
+            let file = std::fs::File::open(&path).map_err(|e| DatasetsError::io(&path, e))?;
+            ParquetRecordBatchReaderBuilder::try_new(file)
+                .map_err(|e| refuse(&path, format!("not a readable Parquet table: {e}")))?;
         }
         Ok(path)
     }

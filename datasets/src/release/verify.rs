@@ -4,8 +4,8 @@
 //! manifest path that escapes the release; then the splits are proven free of leakage
 //! and croissant.json is checked against the manifest.
 
-use super::digest::{file_sha256, schema_fingerprint, text_sha256};
-use super::manifest::{safe_path, Manifest, MANIFEST, SHA256SUMS};
+use super::digest::{file_sha256, schema_fingerprint};
+use super::manifest::{format_problem, safe_path, seal_problem, Manifest, MANIFEST, SHA256SUMS};
 use super::{proofs, CHANGELOG, CROISSANT, DATASHEET};
 use crate::DatasetsError;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
@@ -71,6 +71,7 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, DatasetsError> {
         }
     };
     report.version = Some(manifest.version.clone());
+    report.problems.extend(format_problem(&manifest));
     let mut listed = vec![MANIFEST.to_string(), SHA256SUMS.to_string()];
     for entry in &manifest.files {
         if !safe_path(&entry.path) {
@@ -114,7 +115,10 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, DatasetsError> {
             );
         }
     }
-    check_sums(dir, &manifest, &text, &mut report.problems);
+    let sums = std::fs::read_to_string(dir.join(SHA256SUMS)).ok();
+    report
+        .problems
+        .extend(seal_problem(&manifest, &text, sums.as_deref()));
     let required = schema::tables::TABLES
         .iter()
         .map(|t| format!("{t}.parquet"))
@@ -175,17 +179,6 @@ fn check_table(
         problems.push(format!(
             "{name}: its schema differs from the one the manifest fingerprints"
         ));
-    }
-}
-
-fn check_sums(dir: &Path, manifest: &Manifest, manifest_text: &str, problems: &mut Vec<String>) {
-    let expected = manifest.sha256sums(&text_sha256(manifest_text));
-    match std::fs::read_to_string(dir.join(SHA256SUMS)) {
-        Ok(found) if found == expected => {}
-        Ok(_) => problems.push(format!(
-            "{SHA256SUMS}: does not match the manifest and the files it lists"
-        )),
-        Err(_) => problems.push(format!("{SHA256SUMS}: missing")),
     }
 }
 

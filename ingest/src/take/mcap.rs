@@ -61,30 +61,27 @@ pub fn read_mcap(path: &Path) -> Result<Take, IngestError> {
     let bytes = std::fs::read(path).map_err(|e| IngestError::io(path, e))?;
     let bad = |location: Location, rule: String| IngestError::invalid(path, location, rule);
     let mut frames: BTreeMap<u32, FrameData> = BTreeMap::new();
+    if let Some((byte, rule)) = super::mcap_records::record_problem(&bytes) {
+        return Err(bad(Location::Byte(byte), rule));
+    }
     let stream = mcap::MessageStream::new(&bytes)
         .map_err(|e| bad(Location::File, format!("not a readable MCAP file: {e}")))?;
     for (n, message) in stream.enumerate() {
-        let message = message.map_err(|e| {
-            bad(
-                Location::Row(n as u64 + 1),
-                format!("message {}: {e}", n + 1),
-            )
-        })?;
-        let at = || Location::Row(n as u64 + 1);
+        let at = || Location::Message(n as u64 + 1);
+        let message = message.map_err(|e| bad(at(), e.to_string()))?;
+        let topic = message.channel.topic.as_str();
+        if topic != BONES_TOPIC && topic != MARKERS_TOPIC {
+            continue;
+        }
         let frame = frames.entry(message.sequence).or_default();
         frame.time_ns = message.log_time;
-        match message.channel.topic.as_str() {
-            BONES_TOPIC => {
-                let t: Transforms = serde_json::from_slice(&message.data)
-                    .map_err(|e| bad(at(), format!("message {} on {BONES_TOPIC}: {e}", n + 1)))?;
-                frame.bones = Some(t.transforms);
-            }
-            MARKERS_TOPIC => {
-                let m: Markers = serde_json::from_slice(&message.data)
-                    .map_err(|e| bad(at(), format!("message {} on {MARKERS_TOPIC}: {e}", n + 1)))?;
-                frame.markers = Some(m.markers);
-            }
-            _ => {}
+        let invalid = |e: serde_json::Error| bad(at(), format!("on {topic}: {e}"));
+        if topic == BONES_TOPIC {
+            let t: Transforms = serde_json::from_slice(&message.data).map_err(invalid)?;
+            frame.bones = Some(t.transforms);
+        } else {
+            let m: Markers = serde_json::from_slice(&message.data).map_err(invalid)?;
+            frame.markers = Some(m.markers);
         }
     }
     if frames.is_empty() {
@@ -181,7 +178,7 @@ fn assemble(
             if values.iter().any(|v| !v.is_finite()) {
                 return Err(IngestError::invalid(
                     path,
-                    Location::Row(frame as u64),
+                    Location::Frame(u64::from(frame)),
                     format!("bone `{}` has a non-finite value", t.child_frame_id),
                 ));
             }
@@ -201,7 +198,7 @@ fn assemble(
                 other => {
                     return Err(IngestError::invalid(
                         path,
-                        Location::Row(frame as u64),
+                        Location::Frame(u64::from(frame)),
                         format!("unknown marker kind `{other}`"),
                     ))
                 }
@@ -231,7 +228,7 @@ fn assemble(
             if m.position.is_some() && p.iter().any(|v| !v.is_finite()) {
                 return Err(IngestError::invalid(
                     path,
-                    Location::Row(frame as u64),
+                    Location::Frame(u64::from(frame)),
                     format!("marker `{}` has a non-finite position", m.label),
                 ));
             }

@@ -5,6 +5,7 @@
 mod angle_table;
 mod lines;
 mod mcap;
+mod mcap_records;
 mod motive;
 mod number;
 mod trc;

@@ -81,8 +81,9 @@ pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
         if !advance(&mut lines)? {
             return Err(IngestError::invalid(
                 path,
-                Location::File,
-                "the header never reaches the `Frame,Time` axis row: no frame data (truncated, or header only)",
+                Location::Row(lines.line()),
+                "the file ends inside the header, before the `Frame,Time` axis row: no frame \
+                 data (truncated, or header only)",
             ));
         }
         if lines.is_blank() && header_rows.is_empty() {

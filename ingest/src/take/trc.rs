@@ -13,8 +13,11 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
     let mut lines = std::io::BufReader::with_capacity(1 << 20, file)
         .lines()
         .enumerate();
+    let mut lines_read = 0u64;
     let mut next = |what: &str| -> Result<(u64, String), IngestError> {
-        match lines.next() {
+        let line = lines.next();
+        lines_read += u64::from(line.is_some());
+        match line {
             Some((i, Ok(line))) => Ok((i as u64 + 1, line.trim_end_matches('\r').to_string())),
             Some((i, Err(e))) => Err(IngestError::invalid(
                 path,
@@ -23,7 +26,7 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
             )),
             None => Err(IngestError::invalid(
                 path,
-                Location::File,
+                Location::Line(lines_read + 1),
                 format!("the file ends before its {what}"),
             )),
         }
@@ -89,6 +92,16 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
                 format!("marker `{label}` appears twice"),
             ));
         }
+    }
+    let declared_markers = setting("NumMarkers").and_then(|n| n.parse::<usize>().ok());
+    if let Some(declared) = declared_markers.filter(|&n| n != labels.len()) {
+        return Err(bad_setting(
+            "NumMarkers",
+            format!(
+                "NumMarkers is {declared} but the marker-name row (line {names_line}) names {}",
+                labels.len()
+            ),
+        ));
     }
     let (axes_line, axes) = next("axis row")?;
     let expected: Vec<String> = (1..=labels.len())

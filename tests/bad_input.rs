@@ -1,0 +1,1190 @@
+//! Bad input, kind by kind. Each input datagrace reads — study.toml, participants.csv,
+//! sessions.csv, Motive CSV, TRC and MCAP takes, score CSVs and workbooks, a release for
+//! `verify` and for `export` — gets realistic defects, one at a time, in a copy of a good
+//! input. Every defect must end in exit code 1 with a message that names the file and the
+//! place in it, and leave every file as it was: no release, no export, nothing changed.
+
+mod common;
+
+use common::{datagrace, stderr};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+
+/// One defect: what is done to a copy of a good input, and what the message must say
+/// (the file, the place and the rule).
+struct Defect {
+    what: &'static str,
+    edit: fn(&Path),
+    says: &'static [&'static str],
+}
+
+fn defect(what: &'static str, edit: fn(&Path), says: &'static [&'static str]) -> Defect {
+    Defect { what, edit, says }
+}
+
+/// The command under test, given the defective input and a scratch directory for outputs.
+type Command = fn(&Path, &Path) -> Vec<OsString>;
+
+fn release_into_scratch(raw: &Path, scratch: &Path) -> Vec<OsString> {
+    let out = scratch.join("releases");
+    args(&[
+        "release".as_ref(),
+        raw.as_os_str(),
+        "--version".as_ref(),
+        "1.0.0".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ])
+}
+
+/// TRC takes carry markers only, so no study of them can be released (joint angles need
+/// a skeleton's bones); the reader is exercised through `inspect`.
+fn inspect_trc(raw: &Path, _: &Path) -> Vec<OsString> {
+    args(&["inspect".as_ref(), raw.join(TRC_TAKE).as_os_str()])
+}
+
+fn verify(release: &Path, _: &Path) -> Vec<OsString> {
+    args(&["verify".as_ref(), release.as_os_str()])
+}
+
+fn export_fold(release: &Path, scratch: &Path) -> Vec<OsString> {
+    let out = scratch.join("fold0.parquet");
+    let fixed = [
+        "--scheme",
+        "leave-one-user-out",
+        "--fold",
+        "0",
+        "--format",
+        "parquet",
+    ];
+    let mut a = args(&["export".as_ref(), release.as_os_str()]);
+    a.extend(fixed.iter().map(OsString::from));
+    a.extend(args(&["--out".as_ref(), out.as_os_str()]));
+    a
+}
+
+fn args(parts: &[&std::ffi::OsStr]) -> Vec<OsString> {
+    parts.iter().map(|p| p.to_os_string()).collect()
+}
+
+/// Runs every defect on its own copy of `template` and reports all that were not refused
+/// as the rules say.
+fn assert_all_refused(template: &Path, command: Command, defects: &[Defect]) {
+    assert!(
+        defects.len() >= 8,
+        "the matrix asks for 8 defects per input kind"
+    );
+    let failures: Vec<String> = defects
+        .iter()
+        .filter_map(|d| refusal_problem(template, command, d))
+        .collect();
+    assert!(failures.is_empty(), "\n{}", failures.join("\n\n"));
+}
+
+fn refusal_problem(template: &Path, command: Command, d: &Defect) -> Option<String> {
+    let scratch = tempfile::tempdir().unwrap();
+    let input = scratch.path().join(template.file_name().unwrap());
+    copy_dir(template, &input);
+    (d.edit)(&input);
+    let before = snapshot(scratch.path());
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_datagrace"))
+        .args(command(&input, scratch.path()))
+        .output()
+        .unwrap();
+    let message = format!("{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
+    let mut problems = Vec::new();
+    if o.status.code() != Some(1) {
+        problems.push(format!("exit code {:?}, not 1", o.status.code()));
+    }
+    for s in d.says {
+        if !message.contains(s) {
+            problems.push(format!("the message does not say `{s}`"));
+        }
+    }
+    let after = snapshot(scratch.path());
+    if after != before {
+        let changed: Vec<&PathBuf> = after
+            .keys()
+            .chain(before.keys())
+            .filter(|p| after.get(*p) != before.get(*p))
+            .collect();
+        problems.push(format!("files were written or changed: {changed:?}"));
+    }
+    (!problems.is_empty()).then(|| {
+        format!(
+            "{}: {}\n  message: {}",
+            d.what,
+            problems.join("; "),
+            message.trim()
+        )
+    })
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let path = entry.unwrap().path();
+        let target = to.join(path.file_name().unwrap());
+        if path.is_dir() {
+            copy_dir(&path, &target);
+        } else {
+            std::fs::copy(&path, &target).unwrap();
+        }
+    }
+}
+
+/// Every file under `dir` with the SHA-256 of its bytes.
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                let digest = Sha256::digest(std::fs::read(&path).unwrap()).to_vec();
+                out.insert(path.strip_prefix(dir).unwrap().to_path_buf(), digest);
+            }
+        }
+    }
+    out
+}
+
+// ---- the good inputs ----
+
+/// A synthetic study of 3 participants (P03's scores are a workbook), 1 s takes.
+fn study(tmp: &Path, take_format: &str) -> PathBuf {
+    let raw = tmp.join("raw");
+    let o = datagrace(&[
+        "synth",
+        raw.to_str().unwrap(),
+        "--participants",
+        "3",
+        "--seconds",
+        "1",
+        "--take-format",
+        take_format,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    raw
+}
+
+fn release(tmp: &Path) -> PathBuf {
+    let raw = study(tmp, "motive-csv");
+    let out = tmp.join("releases");
+    let o = datagrace(&[
+        "release",
+        raw.to_str().unwrap(),
+        "--version",
+        "1.0.0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    out.join("datagrace-1.0.0")
+}
+
+// ---- edits ----
+
+fn text(dir: &Path, file: &str) -> String {
+    std::fs::read_to_string(dir.join(file)).unwrap()
+}
+
+/// Replaces the first `from` in `file`; the defect must exist to be tested.
+fn replace(dir: &Path, file: &str, from: &str, to: &str) {
+    let old = text(dir, file);
+    assert!(old.contains(from), "{file} has no `{from}`");
+    std::fs::write(dir.join(file), old.replacen(from, to, 1)).unwrap();
+}
+
+/// Replaces 1-based line `n` of `file` with `f` of it.
+fn edit_line(dir: &Path, file: &str, n: usize, f: impl FnOnce(&str) -> String) {
+    let old = text(dir, file);
+    let mut lines: Vec<String> = old.lines().map(String::from).collect();
+    lines[n - 1] = f(&lines[n - 1]);
+    std::fs::write(dir.join(file), lines.join("\n") + "\n").unwrap();
+}
+
+/// Replaces the last cell of line `n` of a delimited file.
+fn set_last_cell(dir: &Path, file: &str, n: usize, sep: char, value: &str) {
+    edit_line(dir, file, n, |l| {
+        let (head, _) = l.rsplit_once(sep).unwrap();
+        format!("{head}{sep}{value}")
+    });
+}
+
+/// Replaces the first cell of line `n` of a delimited file.
+fn set_first_cell(dir: &Path, file: &str, n: usize, sep: char, value: &str) {
+    edit_line(dir, file, n, |l| {
+        let (_, tail) = l.split_once(sep).unwrap();
+        format!("{value}{sep}{tail}")
+    });
+}
+
+fn keep_bytes(dir: &Path, file: &str, n: usize) {
+    let bytes = std::fs::read(dir.join(file)).unwrap();
+    std::fs::write(dir.join(file), &bytes[..n.min(bytes.len())]).unwrap();
+}
+
+fn write(dir: &Path, file: &str, bytes: &[u8]) {
+    std::fs::write(dir.join(file), bytes).unwrap();
+}
+
+fn remove(dir: &Path, file: &str) {
+    std::fs::remove_file(dir.join(file)).unwrap();
+}
+
+fn flip_byte(dir: &Path, file: &str, at: usize) {
+    let mut bytes = std::fs::read(dir.join(file)).unwrap();
+    bytes[at] ^= 0xff;
+    std::fs::write(dir.join(file), bytes).unwrap();
+}
+
+// ---- workbooks: read with calamine, edit as a grid, written back with rust_xlsxwriter ----
+
+const WORKBOOK: &str = "scores/P03.xlsx";
+
+type Grid = Vec<Vec<calamine::Data>>;
+
+fn edit_workbook(dir: &Path, f: impl FnOnce(&mut Grid)) {
+    use calamine::Reader;
+    let path = dir.join(WORKBOOK);
+    let mut book: calamine::Xlsx<_> = calamine::open_workbook(&path).unwrap();
+    let name = book.sheet_names()[0].clone();
+    let range = book.worksheet_range(&name).unwrap();
+    let mut grid: Grid = range.rows().map(|r| r.to_vec()).collect();
+    f(&mut grid);
+    let mut out = rust_xlsxwriter::Workbook::new();
+    let sheet = out.add_worksheet().set_name(&name).unwrap();
+    for (r, row) in grid.iter().enumerate() {
+        for (c, cell) in row.iter().enumerate() {
+            let (r, c) = (r as u32, c as u16);
+            match cell {
+                calamine::Data::String(s) => sheet.write_string(r, c, s).map(|_| ()),
+                calamine::Data::Float(x) => sheet.write_number(r, c, *x).map(|_| ()),
+                calamine::Data::Int(x) => sheet.write_number(r, c, *x as f64).map(|_| ()),
+                _ => Ok(()),
+            }
+            .unwrap();
+        }
+    }
+    out.save(&path).unwrap();
+}
+
+fn column(grid: &Grid, name: &str) -> usize {
+    grid[0]
+        .iter()
+        .position(|c| matches!(c, calamine::Data::String(s) if s == name))
+        .unwrap_or_else(|| panic!("no column {name}"))
+}
+
+fn set_cell(grid: &mut Grid, row: usize, name: &str, value: calamine::Data) {
+    let c = column(grid, name);
+    grid[row][c] = value;
+}
+
+fn s(text: &str) -> calamine::Data {
+    calamine::Data::String(text.into())
+}
+
+// ---- MCAP: read message by message, edited, written back with the same channels ----
+
+const TRC_TAKE: &str = "takes/P01_C1.trc";
+
+const MCAP_TAKE: &str = "takes/P01_C1.mcap";
+
+struct McapMessage {
+    topic: String,
+    schema: (String, String, Vec<u8>),
+    sequence: u32,
+    log_time: u64,
+    data: Vec<u8>,
+}
+
+struct McapTake {
+    messages: Vec<McapMessage>,
+    metadata: Vec<mcap::records::Metadata>,
+}
+
+fn edit_mcap(dir: &Path, f: impl FnOnce(&mut McapTake)) {
+    let path = dir.join(MCAP_TAKE);
+    let bytes = std::fs::read(&path).unwrap();
+    let messages = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| {
+            let m = m.unwrap();
+            let schema = m.channel.schema.as_ref().unwrap();
+            McapMessage {
+                topic: m.channel.topic.clone(),
+                schema: (
+                    schema.name.clone(),
+                    schema.encoding.clone(),
+                    schema.data.to_vec(),
+                ),
+                sequence: m.sequence,
+                log_time: m.log_time,
+                data: m.data.to_vec(),
+            }
+        })
+        .collect();
+    let metadata = mcap::read::LinearReader::new(&bytes)
+        .unwrap()
+        .filter_map(|r| match r.unwrap() {
+            mcap::records::Record::Metadata(m) => Some(m),
+            _ => None,
+        })
+        .collect();
+    let mut take = McapTake { messages, metadata };
+    f(&mut take);
+    write_mcap(&path, &take);
+}
+
+fn write_mcap(path: &Path, take: &McapTake) {
+    let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = mcap::WriteOptions::new()
+        .compression(None)
+        .create(file)
+        .unwrap();
+    let mut channels: BTreeMap<String, u16> = BTreeMap::new();
+    for m in &take.messages {
+        if !channels.contains_key(&m.topic) {
+            let (name, encoding, data) = &m.schema;
+            let schema = w.add_schema(name, encoding, data).unwrap();
+            let channel = w
+                .add_channel(schema, &m.topic, "json", &BTreeMap::new())
+                .unwrap();
+            channels.insert(m.topic.clone(), channel);
+        }
+        let header = mcap::records::MessageHeader {
+            channel_id: channels[&m.topic],
+            sequence: m.sequence,
+            log_time: m.log_time,
+            publish_time: m.log_time,
+        };
+        w.write_to_known_channel(&header, &m.data).unwrap();
+    }
+    for m in &take.metadata {
+        w.write_metadata(m).unwrap();
+    }
+    w.finish().unwrap();
+}
+
+/// Rewrites the JSON of message `n` (0-based) with `f`.
+fn edit_message(take: &mut McapTake, n: usize, f: impl FnOnce(&mut serde_json::Value)) {
+    let mut value: serde_json::Value = serde_json::from_slice(&take.messages[n].data).unwrap();
+    f(&mut value);
+    take.messages[n].data = serde_json::to_vec(&value).unwrap();
+}
+
+/// The index of the first message on `topic`.
+fn first_on(take: &McapTake, topic: &str) -> usize {
+    take.messages.iter().position(|m| m.topic == topic).unwrap()
+}
+
+// ---- releases: an edit, then SHA256SUMS and the manifest sealed again around it ----
+
+/// Seals a release again after an edit, as someone who "fixes" a release by hand would:
+/// every listed file's SHA-256 and size in the manifest, then SHA256SUMS. Only checks
+/// deeper than the hashes can find what was done.
+fn reseal(dir: &Path) {
+    let manifest_path = dir.join("manifest.json");
+    let mut manifest: serde_json::Value =
+        serde_json::from_str(&text(dir, "manifest.json")).unwrap();
+    for f in manifest["files"].as_array_mut().unwrap() {
+        let bytes = std::fs::read(dir.join(f["path"].as_str().unwrap())).unwrap_or_default();
+        f["sha256"] = hex(&Sha256::digest(&bytes)).into();
+        f["bytes"] = bytes.len().into();
+    }
+    let manifest_text = serde_json::to_string_pretty(&manifest).unwrap() + "\n";
+    std::fs::write(&manifest_path, &manifest_text).unwrap();
+    let mut lines: Vec<(String, String)> = manifest["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            let path = f["path"].as_str().unwrap().to_string();
+            (path, f["sha256"].as_str().unwrap().to_string())
+        })
+        .collect();
+    lines.push((
+        "manifest.json".into(),
+        hex(&Sha256::digest(manifest_text.as_bytes())),
+    ));
+    lines.sort();
+    let sums: String = lines
+        .iter()
+        .map(|(path, sha)| format!("{sha}  {path}\n"))
+        .collect();
+    std::fs::write(dir.join("SHA256SUMS"), sums).unwrap();
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn edit_manifest(dir: &Path, f: impl FnOnce(&mut serde_json::Value)) {
+    let mut manifest: serde_json::Value =
+        serde_json::from_str(&text(dir, "manifest.json")).unwrap();
+    f(&mut manifest);
+    let text = serde_json::to_string_pretty(&manifest).unwrap() + "\n";
+    std::fs::write(dir.join("manifest.json"), text).unwrap();
+}
+
+// ---- the matrix ----
+
+#[test]
+fn study_toml_defects_are_refused_with_the_key_and_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "motive-csv");
+    assert_all_refused(
+        &raw,
+        release_into_scratch,
+        &[
+            defect(
+                "an arm that is neither left nor right",
+                |d| replace(d, "study.toml", "arm = \"right\"", "arm = \"middle\""),
+                &[
+                    "study.toml: key `study.arm` (line 10)",
+                    "unknown arm `middle`",
+                ],
+            ),
+            defect(
+                "a number where the name belongs",
+                |d| replace(d, "study.toml", "name = \"DataGRACE\"", "name = 3"),
+                &["study.toml: key `study.name` (line 7)", "expected a string"],
+            ),
+            defect(
+                "two conditions with one id",
+                |d| replace(d, "study.toml", "id = \"C2\"", "id = \"C1\""),
+                &[
+                    "study.toml: key `conditions[1].id`",
+                    "duplicate condition id `C1`",
+                ],
+            ),
+            defect(
+                "an instrument with an empty scale",
+                |d| replace(d, "study.toml", "scale = [0, 1, 2, 3]", "scale = []"),
+                &[
+                    "study.toml: key `instruments[0].scale`",
+                    "at least one score",
+                ],
+            ),
+            defect(
+                "a table header left unclosed",
+                |d| replace(d, "study.toml", "[study]", "[study"),
+                &["study.toml: line 6", "unclosed table"],
+            ),
+            defect(
+                "a band from an anchor that is not declared",
+                |d| replace(d, "study.toml", "{ from = \"F1\"", "{ from = \"F9\""),
+                &["study.toml: key `conditions[1].bands[0].from`", "`F9`"],
+            ),
+            defect(
+                "a restricted motion that does not exist",
+                |d| {
+                    replace(
+                        d,
+                        "study.toml",
+                        "\"shoulder_flexion\"",
+                        "\"shoulder_flying\"",
+                    )
+                },
+                &[
+                    "study.toml: key `conditions[1].restricts[0].motion`",
+                    "shoulder_flying",
+                ],
+            ),
+            defect(
+                "a required key left out",
+                |d| replace(d, "study.toml", "dataset_id = \"datagrace\"\n", ""),
+                &["study.toml: key `study`", "dataset_id"],
+            ),
+            defect(
+                "a misspelt section",
+                |d| replace(d, "study.toml", "[anchors]", "[anchor]"),
+                &["study.toml: key `anchor`", "unknown field"],
+            ),
+            defect(
+                "a text file that is not TOML",
+                |d| write(d, "study.toml", b"participants: 11\nconditions: 4\n"),
+                &["study.toml: line 1"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn participants_csv_defects_are_refused_with_the_row_and_column() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "motive-csv");
+    assert_all_refused(
+        &raw,
+        release_into_scratch,
+        &[
+            defect(
+                "a height that is not a number",
+                |d| replace(d, "participants.csv", "179.6", "abc"),
+                &[
+                    "participants.csv: row 3, column `height_cm`",
+                    "invalid float",
+                ],
+            ),
+            defect(
+                "a participant listed twice",
+                |d| replace(d, "participants.csv", "P02,male", "P01,male"),
+                &[
+                    "participants.csv: row 3, column `participant_id`",
+                    "listed twice",
+                ],
+            ),
+            defect(
+                "a sex outside the recorded categories",
+                |d| replace(d, "participants.csv", "P02,male", "P02,m"),
+                &[
+                    "participants.csv: row 3, column `sex`",
+                    "unknown variant `m`",
+                ],
+            ),
+            defect(
+                "an age band written as an age",
+                |d| replace(d, "participants.csv", "P02,male,20-24", "P02,male,22"),
+                &[
+                    "participants.csv: row 3, column `age_band`",
+                    "exact ages are not kept",
+                ],
+            ),
+            defect(
+                "an implausible height",
+                |d| replace(d, "participants.csv", "179.6", "1796"),
+                &["participants.csv: row 3, column `height_cm`", "1796 cm"],
+            ),
+            defect(
+                "a participant id that breaks the P01 pattern",
+                |d| replace(d, "participants.csv", "P02,male", "participant 2,male"),
+                &[
+                    "participants.csv: row 3, column `participant_id`",
+                    "pseudonymous code",
+                ],
+            ),
+            defect(
+                "a row with a cell too many",
+                |d| replace(d, "participants.csv", "179.6,right", "179.6,right,extra"),
+                &["participants.csv: row 3"],
+            ),
+            defect(
+                "the handedness column left out",
+                |d| {
+                    let t = text(d, "participants.csv");
+                    let cut: String = t
+                        .lines()
+                        .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
+                        .collect();
+                    write(d, "participants.csv", cut.as_bytes());
+                },
+                &["participants.csv: row 1", "handedness"],
+            ),
+            defect(
+                "a participant with sessions missing from the table",
+                |d| replace(d, "participants.csv", "P02,male,20-24,179.6,right\n", ""),
+                &["sessions.csv: row 6, column `participant_id`", "P02"],
+            ),
+            defect(
+                "a name column, which must never reach a release",
+                |d| {
+                    replace(d, "participants.csv", "handedness\n", "handedness,name\n");
+                    replace(
+                        d,
+                        "participants.csv",
+                        "173.7,right\n",
+                        "173.7,right,Jane Doe\n",
+                    );
+                },
+                &["participants.csv: row 1, column `name`", "allow-list"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn sessions_csv_defects_are_refused_with_the_row_and_column() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "motive-csv");
+    assert_all_refused(
+        &raw,
+        release_into_scratch,
+        &[
+            defect(
+                "a condition the study does not declare",
+                |d| replace(d, "sessions.csv", "P02,C3,2", "P02,C9,2"),
+                &[
+                    "sessions.csv: row 7, column `condition_id`",
+                    "`C9` is not declared",
+                ],
+            ),
+            defect(
+                "a status that is neither ok nor excluded",
+                |d| replace(d, "sessions.csv", "P02_C3.csv,ok", "P02_C3.csv,maybe"),
+                &["sessions.csv: row 7", "`maybe`"],
+            ),
+            defect(
+                "a take that is not on disk",
+                |d| remove(d, "takes/P02_C3.csv"),
+                &["sessions.csv: row 7, column `take_file`", "does not exist"],
+            ),
+            defect(
+                "an exclusion without a reason",
+                |d| {
+                    replace(d, "sessions.csv", "excluded,technical error: skeleton asset lost its calibration during the take; take discarded", "excluded,")
+                },
+                &["sessions.csv: row 12, column `reason`"],
+            ),
+            defect(
+                "one participant-condition recorded twice",
+                |d| replace(d, "sessions.csv", "P02,C3,2", "P02,C1,2"),
+                &["sessions.csv: row 7", "twice"],
+            ),
+            defect(
+                "an order that is not a number",
+                |d| replace(d, "sessions.csv", "P02,C3,2", "P02,C3,second"),
+                &["sessions.csv: row 7, column `order`"],
+            ),
+            defect(
+                "a take path that leaves the study directory",
+                |d| replace(d, "sessions.csv", "takes/P02_C3.csv", "../../etc/passwd"),
+                &["sessions.csv: row 7, column `take_file`"],
+            ),
+            defect(
+                "a participant that is not in participants.csv",
+                |d| replace(d, "sessions.csv", "P02,C3,2", "P09,C3,2"),
+                &["sessions.csv: row 7, column `participant_id`", "P09"],
+            ),
+            defect(
+                "an ok session without a take",
+                |d| replace(d, "sessions.csv", "takes/P02_C3.csv", ""),
+                &["sessions.csv: row 7, column `take_file`"],
+            ),
+            defect(
+                "a misspelt header",
+                |d| replace(d, "sessions.csv", "condition_id", "conditon_id"),
+                &["sessions.csv: row 1", "condition_id"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn score_csv_defects_are_refused_with_the_row_and_column() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "motive-csv");
+    assert_all_refused(
+        &raw,
+        release_into_scratch,
+        &[
+            defect(
+                "a score off the item's scale",
+                |d| set_last_cell(d, "scores/live.csv", 4, ',', "7"),
+                &["scores/live.csv: row 4, column `score`", "not on the scale"],
+            ),
+            defect(
+                "a score written as a word",
+                |d| set_last_cell(d, "scores/live.csv", 4, ',', "three"),
+                &["scores/live.csv: row 4, column `score`"],
+            ),
+            defect(
+                "a half point",
+                |d| set_last_cell(d, "scores/live.csv", 4, ',', "2.5"),
+                &["scores/live.csv: row 4, column `score`"],
+            ),
+            defect(
+                "an item the instruments do not have",
+                |d| replace(d, "scores/live.csv", "arat_03", "arat_99"),
+                &["scores/live.csv: row 4, column `item_id`", "arat_99"],
+            ),
+            defect(
+                "a rater other than live or video",
+                |d| {
+                    replace(
+                        d,
+                        "scores/live.csv",
+                        "P01,C2,live,arat_03",
+                        "P01,C2,nurse,arat_03",
+                    )
+                },
+                &["scores/live.csv: row 4, column `rater`"],
+            ),
+            defect(
+                "one item scored twice",
+                |d| replace(d, "scores/live.csv", "arat_03", "arat_02"),
+                &["scores/live.csv: row 4", "arat_02"],
+            ),
+            defect(
+                "a session that sessions.csv does not have",
+                |d| {
+                    replace(
+                        d,
+                        "scores/live.csv",
+                        "P01,C2,live,arat_03",
+                        "P09,C2,live,arat_03",
+                    )
+                },
+                &["scores/live.csv: row 4, column `participant_id`"],
+            ),
+            defect(
+                "a negative score",
+                |d| set_last_cell(d, "scores/live.csv", 4, ',', "-1"),
+                &["scores/live.csv: row 4, column `score`"],
+            ),
+            defect(
+                "the score column missing",
+                |d| replace(d, "scores/live.csv", "item_id,score", "item_id,value"),
+                &["scores/live.csv: row 1", "score"],
+            ),
+            defect(
+                "a row cut short",
+                |d| edit_line(d, "scores/live.csv", 4, |_| "P01,C2,live".into()),
+                &["scores/live.csv: row 4"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn motive_csv_defects_are_refused_with_the_row_and_column() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "motive-csv");
+    const T: &str = "takes/P01_C1.csv";
+    assert_all_refused(
+        &raw,
+        release_into_scratch,
+        &[
+            defect(
+                "a format version Motive never wrote",
+                |d| replace(d, T, "Format Version,1.24", "Format Version,0.9"),
+                &["P01_C1.csv: row 1, column `#2`", "`0.9` is not supported"],
+            ),
+            defect(
+                "a length unit that is not metric",
+                |d| replace(d, T, "Millimeters", "Furlongs"),
+                &["P01_C1.csv: row 1, column `#22`", "`Furlongs`"],
+            ),
+            defect(
+                "a frame rate that is not a number",
+                |d| {
+                    replace(
+                        d,
+                        T,
+                        "Export Frame Rate,120.000000",
+                        "Export Frame Rate,fast",
+                    )
+                },
+                &["P01_C1.csv: row 1, column `#10`", "`fast`"],
+            ),
+            defect(
+                "a position that is not a number",
+                |d| set_last_cell(d, T, 50, ',', "abc"),
+                &[
+                    "P01_C1.csv: row 50, column `#255 Marker P01_Skeleton:T10 Position Z`",
+                    "`abc` is not a number",
+                ],
+            ),
+            defect(
+                "a frame row cut short",
+                |d| edit_line(d, T, 50, |l| l[..l.len() / 2].to_string()),
+                &["P01_C1.csv: row 50", "truncated row"],
+            ),
+            defect(
+                "Euler angles instead of quaternions",
+                |d| replace(d, T, ",X,Y,Z,W,", ",X,Y,Z,Q,"),
+                &[
+                    "P01_C1.csv: row 3, column `#3 Bone P01_Skeleton:P01_Skeleton Rotation X`",
+                    "not a quaternion",
+                ],
+            ),
+            defect(
+                "a file cut off inside the header",
+                |d| keep_bytes(d, T, 1000),
+                &["P01_C1.csv: row 3: the file ends inside the header"],
+            ),
+            defect(
+                "an empty file",
+                |d| write(d, T, b""),
+                &["P01_C1.csv: the file is empty"],
+            ),
+            defect(
+                "a frame number repeated",
+                |d| set_first_cell(d, T, 60, ',', "51"),
+                &["P01_C1.csv: QC error: frame 51 appears twice"],
+            ),
+            defect(
+                "an infinite position",
+                |d| set_last_cell(d, T, 50, ',', "inf"),
+                &[
+                    "P01_C1.csv: row 50, column `#255 Marker P01_Skeleton:T10 Position Z`",
+                    "not a finite number",
+                ],
+            ),
+            defect(
+                "the right upper-arm bone renamed",
+                |d| {
+                    let t = text(d, T).replace("P01_Skeleton:RUArm", "P01_Skeleton:RUArm2");
+                    write(d, T, t.as_bytes());
+                },
+                &[
+                    "P01_C1.csv: no skeleton (P01_Skeleton) has all of the bones",
+                    "RUArm",
+                ],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn trc_defects_are_refused_with_the_line_and_column() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "trc");
+    const T: &str = TRC_TAKE;
+    assert_all_refused(
+        &raw,
+        inspect_trc,
+        &[
+            defect(
+                "a data rate that is not a number",
+                |d| edit_line(d, T, 3, |l| l.replacen("120", "fast", 1)),
+                &["P01_C1.trc: row 3, column `DataRate`"],
+            ),
+            defect(
+                "units that are not a length",
+                |d| edit_line(d, T, 3, |l| l.replace("\tmm\t", "\tkg\t")),
+                &["P01_C1.trc: row 3, column `Units`"],
+            ),
+            defect(
+                "more markers declared than named",
+                |d| edit_line(d, T, 3, |l| l.replacen("\t27\t", "\t28\t", 1)),
+                &["P01_C1.trc: row 3, column `NumMarkers`"],
+            ),
+            defect(
+                "a coordinate that is not a number",
+                |d| set_last_cell(d, T, 20, '\t', "abc"),
+                &[
+                    "P01_C1.trc: row 20, column `RASI Z`",
+                    "`abc` is not a number",
+                ],
+            ),
+            defect(
+                "a frame row cut short",
+                |d| edit_line(d, T, 20, |l| l[..l.len() / 2].to_string()),
+                &["P01_C1.trc: line 20"],
+            ),
+            defect(
+                "the marker-name row missing",
+                |d| edit_line(d, T, 4, |_| String::new()),
+                &["P01_C1.trc: line 4"],
+            ),
+            defect(
+                "an empty file",
+                |d| write(d, T, b""),
+                &["P01_C1.trc: the file is empty"],
+            ),
+            defect(
+                "a header only",
+                |d| {
+                    let all = text(d, T);
+                    let header: Vec<&str> = all.lines().take(4).collect();
+                    write(d, T, (header.join("\n") + "\n").as_bytes());
+                },
+                &["P01_C1.trc: line 5: the file ends before its axis row"],
+            ),
+            defect(
+                "a data rate of zero",
+                |d| set_first_cell(d, T, 3, '\t', "0"),
+                &["P01_C1.trc: row 3, column `DataRate`", "positive"],
+            ),
+            defect(
+                "an infinite coordinate",
+                |d| set_last_cell(d, T, 20, '\t', "inf"),
+                &["P01_C1.trc: row 20, column `RASI Z`", "not a finite number"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn mcap_defects_are_refused_with_the_message_or_frame() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "mcap");
+    assert_all_refused(
+        &raw,
+        release_into_scratch,
+        &[
+            defect(
+                "a file cut off mid-record",
+                |d| {
+                    let n = std::fs::metadata(d.join(MCAP_TAKE)).unwrap().len() as usize;
+                    keep_bytes(d, MCAP_TAKE, n / 2);
+                },
+                &["P01_C1.mcap: byte ", "runs past the end of its file"],
+            ),
+            defect(
+                "a 41-byte file whose header claims a 1.3 GB string (found by fuzzing)",
+                |d| {
+                    let fuzzed = "ingest/tests/fixtures/fuzz/mcap_string_longer_than_record.mcap";
+                    let bytes = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join(fuzzed));
+                    write(d, MCAP_TAKE, &bytes.unwrap());
+                },
+                &["P01_C1.mcap: byte 8: field 1 of a record with opcode 0x01 declares 1297237586 bytes"],
+            ),
+            defect(
+                "only the magic and a broken record header",
+                |d| write(d, MCAP_TAKE, b"\x89MCAP0\r\n\x01\xff\xff\xff\xff"),
+                &["P01_C1.mcap: byte 8: a record runs past the end of its file (5 bytes left)"],
+            ),
+            defect(
+                "a bones message that is not JSON",
+                |d| {
+                    edit_mcap(d, |t| {
+                        let n = first_on(t, "/datagrace/bones");
+                        t.messages[n].data = b"{transforms: oops".to_vec();
+                    })
+                },
+                &["P01_C1.mcap: message 1: on /datagrace/bones"],
+            ),
+            defect(
+                "a transform without its rotation",
+                |d| {
+                    edit_mcap(d, |t| {
+                        let n = first_on(t, "/datagrace/bones");
+                        edit_message(t, n, |v| {
+                            v["transforms"][0]
+                                .as_object_mut()
+                                .unwrap()
+                                .remove("rotation");
+                        });
+                    })
+                },
+                &["P01_C1.mcap: message 1: on /datagrace/bones", "rotation"],
+            ),
+            defect(
+                "a marker of an unknown kind",
+                |d| {
+                    edit_mcap(d, |t| {
+                        let n = first_on(t, "/datagrace/markers");
+                        edit_message(t, n, |v| v["markers"][0]["kind"] = "ghost".into());
+                    })
+                },
+                &["P01_C1.mcap: frame 0: unknown marker kind `ghost`"],
+            ),
+            defect(
+                "a position given as text",
+                |d| {
+                    edit_mcap(d, |t| {
+                        let n = first_on(t, "/datagrace/markers");
+                        edit_message(t, n, |v| v["markers"][0]["position"]["x"] = "1.5".into());
+                    })
+                },
+                &["P01_C1.mcap: message 2: on /datagrace/markers"],
+            ),
+            defect(
+                "no take metadata (no frame rate)",
+                |d| edit_mcap(d, |t| t.metadata.clear()),
+                &["P01_C1.mcap: the `", "rate_hz"],
+            ),
+            defect(
+                "a frame rate of zero",
+                |d| {
+                    edit_mcap(d, |t| {
+                        t.metadata[0].metadata.insert("rate_hz".into(), "0".into());
+                    })
+                },
+                &["P01_C1.mcap: the `", "positive rate_hz"],
+            ),
+            defect(
+                "no messages on the take's topics",
+                |d| {
+                    edit_mcap(d, |t| {
+                        for m in &mut t.messages {
+                            m.topic = format!("/old{}", m.topic);
+                        }
+                    })
+                },
+                &["P01_C1.mcap: no messages on /datagrace/bones or /datagrace/markers"],
+            ),
+            defect(
+                "a frame's time going backwards",
+                |d| {
+                    edit_mcap(d, |t| {
+                        let last = t.messages.len() - 1;
+                        t.messages[last].log_time = 0;
+                        t.messages[last - 1].log_time = 0;
+                    })
+                },
+                &["P01_C1.mcap: QC error: time does not increase"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn score_workbook_defects_are_refused_with_the_row_and_column() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "motive-csv");
+    assert_all_refused(
+        &raw,
+        release_into_scratch,
+        &[
+            defect(
+                "a score off the item's scale",
+                |d| edit_workbook(d, |g| set_cell(g, 1, "arat_01", calamine::Data::Float(7.0))),
+                &["P03.xlsx: row 2, column `arat_01`", "not on the scale"],
+            ),
+            defect(
+                "a score written as a word",
+                |d| edit_workbook(d, |g| set_cell(g, 1, "arat_01", s("three"))),
+                &["P03.xlsx: row 2, column `arat_01`"],
+            ),
+            defect(
+                "a half point",
+                |d| edit_workbook(d, |g| set_cell(g, 1, "arat_01", calamine::Data::Float(2.5))),
+                &["P03.xlsx: row 2, column `arat_01`"],
+            ),
+            defect(
+                "a rater other than live or video",
+                |d| edit_workbook(d, |g| set_cell(g, 1, "rater", s("nurse"))),
+                &["P03.xlsx: row 2, column `rater`"],
+            ),
+            defect(
+                "an item the instruments do not have",
+                |d| {
+                    edit_workbook(d, |g| {
+                        let c = column(g, "arat_01");
+                        g[0][c] = s("arat_99");
+                    })
+                },
+                &["P03.xlsx: row 1, column `arat_99`"],
+            ),
+            defect(
+                "one session and rater entered twice",
+                |d| {
+                    edit_workbook(d, |g| {
+                        let first = g[1].clone();
+                        g[2] = first;
+                    })
+                },
+                &["P03.xlsx: row 3"],
+            ),
+            defect(
+                "the condition column missing",
+                |d| {
+                    edit_workbook(d, |g| {
+                        let c = column(g, "condition_id");
+                        g[0][c] = s("cond");
+                    })
+                },
+                &["P03.xlsx: row 1", "condition_id"],
+            ),
+            defect(
+                "a session that sessions.csv does not have",
+                |d| edit_workbook(d, |g| set_cell(g, 1, "participant_id", s("P09"))),
+                &["P03.xlsx: row 2, column `participant_id`"],
+            ),
+            defect(
+                "a CSV saved with an .xlsx name",
+                |d| write(d, WORKBOOK, b"participant_id,condition_id,rater\n"),
+                &["P03.xlsx: "],
+            ),
+            defect(
+                "a workbook cut off in transfer",
+                |d| keep_bytes(d, WORKBOOK, 2000),
+                &["P03.xlsx: "],
+            ),
+            defect(
+                "an item column twice",
+                |d| {
+                    edit_workbook(d, |g| {
+                        let c = column(g, "arat_02");
+                        g[0][c] = s("arat_01");
+                    })
+                },
+                &["P03.xlsx: row 1, column `arat_01`", "twice"],
+            ),
+        ],
+    );
+}
+
+/// The defects a release directory can have, for `verify` and for `export`. Re-sealed
+/// ones have SHA256SUMS and the manifest rewritten around the edit.
+fn release_defects() -> Vec<Defect> {
+    vec![
+        defect(
+            "a flipped byte in a table",
+            |d| flip_byte(d, "splits.parquet", 100),
+            &["splits.parquet: SHA-256"],
+        ),
+        defect(
+            "a table deleted",
+            |d| remove(d, "takes.parquet"),
+            &["takes.parquet: listed in the manifest but missing"],
+        ),
+        defect(
+            "manifest.json cut off",
+            |d| keep_bytes(d, "manifest.json", 200),
+            &["manifest.json: line", "not a datagrace manifest"],
+        ),
+        defect(
+            "manifest.json deleted",
+            |d| remove(d, "manifest.json"),
+            &["manifest.json: No such file"],
+        ),
+        defect(
+            "SHA256SUMS deleted",
+            |d| remove(d, "SHA256SUMS"),
+            &["SHA256SUMS: missing"],
+        ),
+        defect(
+            "a row count edited in the manifest",
+            |d| edit_manifest(d, |m| m["files"][0]["rows"] = 99.into()),
+            &["SHA256SUMS: line", "manifest.json"],
+        ),
+        defect(
+            "a hash edited in SHA256SUMS",
+            |d| {
+                edit_line(d, "SHA256SUMS", 3, |l| {
+                    format!("{}{}", "0".repeat(64), &l[64..])
+                })
+            },
+            &["SHA256SUMS: line 3"],
+        ),
+        defect(
+            "a format this datagrace does not read, re-sealed",
+            |d| {
+                edit_manifest(d, |m| m["format_version"] = 9.into());
+                reseal(d);
+            },
+            &["manifest.json: key `format_version`: 9"],
+        ),
+        defect(
+            "a table truncated and re-sealed",
+            |d| {
+                keep_bytes(d, "splits.parquet", 500);
+                reseal(d);
+            },
+            &["splits.parquet: not a readable Parquet table"],
+        ),
+    ]
+}
+
+#[test]
+fn damaged_releases_fail_verify_naming_the_file_and_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let release = release(tmp.path());
+    assert_all_refused(&release, verify, &release_defects());
+}
+
+#[test]
+fn damaged_releases_are_not_exported() {
+    let tmp = tempfile::tempdir().unwrap();
+    let release = release(tmp.path());
+    assert_all_refused(&release, export_fold, &release_defects());
+}

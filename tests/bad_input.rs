@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{datagrace, stderr};
+use common::{datagrace, stderr, synth_study_with};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::ffi::OsString;
@@ -157,19 +157,8 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 
 /// A synthetic study of 3 participants (P03's scores are a workbook), 1 s takes.
 fn study(tmp: &Path, take_format: &str) -> PathBuf {
-    let raw = tmp.join("raw");
-    let o = datagrace(&[
-        "synth",
-        raw.to_str().unwrap(),
-        "--participants",
-        "3",
-        "--seconds",
-        "1",
-        "--take-format",
-        take_format,
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    raw
+    let options = ["--participants", "3", "--seconds", "1", "--take-format"];
+    synth_study_with(tmp, &[&options[..], &[take_format]].concat())
 }
 
 fn release(tmp: &Path) -> PathBuf {

@@ -1,16 +1,7 @@
-//! Motive CSV exports: any bytes either read as a take (then QC and joint angles run on it) or are
-//! refused with an error; never a panic, never a runaway allocation.
+//! Motive CSV exports: read as a take (then QC and joint angles) or refused; never a panic, never
+//! a runaway allocation.
 #![no_main]
 
-use libfuzzer_sys::fuzz_target;
-use std::sync::OnceLock;
-
-fuzz_target!(|data: &[u8]| {
-    static STUDY: OnceLock<ingest::study::Study> = OnceLock::new();
-    let study = STUDY.get_or_init(datagrace_fuzz::study);
-    let path = datagrace_fuzz::as_file("take.csv", data);
-    if let Ok(take) = ingest::take::read_motive_csv(&path) {
-        let _ = ingest::qc::check_take(&take, study);
-        let _ = ingest::angles::take_angles(&take, study, ingest::study::Convention::Isb);
-    }
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    datagrace_fuzz::take("take.csv", data, ingest::take::read_motive_csv);
 });

@@ -1,12 +1,17 @@
 //! What every fuzz target shares: an allocator that turns a runaway allocation into a
 //! crash libFuzzer reports (a small input must never make datagrace reserve gigabytes,
-//! and reserved-but-untouched memory never shows in RSS), and a way to hand an input to
-//! the readers, which take paths.
+//! and reserved-but-untouched memory never shows in RSS), a way to hand an input to the
+//! readers, which take paths, and the study QC and the checks run against.
+
+use ingest::study::{Convention, Study};
+use ingest::take::Take;
+use ingest::IngestError;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::OnceLock;
 
 /// No single allocation may exceed this, nor all live allocations together.
 pub const MAX_ALLOCATION: usize = 256 << 20;
@@ -65,8 +70,19 @@ pub fn as_file(name: &str, data: &[u8]) -> PathBuf {
 }
 
 /// The DataGRACE study, which QC and the score checks are run against.
-pub fn study() -> ingest::study::Study {
-    let text = include_str!("../../datasets/recipes/datagrace/study.toml");
-    ingest::study::Study::from_toml(text, std::path::Path::new("study.toml"))
-        .expect("the recipe parses")
+pub fn study() -> &'static Study {
+    static STUDY: OnceLock<Study> = OnceLock::new();
+    STUDY.get_or_init(|| {
+        let text = include_str!("../../datasets/recipes/datagrace/study.toml");
+        Study::from_toml(text, Path::new("study.toml")).expect("the recipe parses")
+    })
+}
+
+/// A take target: `data` as a file named `name` either reads as a take, on which QC and
+/// the ISB joint angles then run, or is refused with an error.
+pub fn take(name: &str, data: &[u8], read: fn(&Path) -> Result<Take, IngestError>) {
+    if let Ok(take) = read(&as_file(name, data)) {
+        let _ = ingest::qc::check_take(&take, study());
+        let _ = ingest::angles::take_angles(&take, study(), Convention::Isb);
+    }
 }

@@ -1,7 +1,7 @@
 //! Running the `datagrace` binary from tests.
 #![allow(dead_code)] // each test file uses its own subset
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 pub fn datagrace(args: &[&str]) -> Output {
@@ -13,15 +13,18 @@ pub fn datagrace(args: &[&str]) -> Output {
 
 /// A synthetic study in `tmp/raw`, written through the CLI.
 pub fn synth_study(tmp: &tempfile::TempDir, participants: &str, seconds: &str) -> PathBuf {
-    let raw = tmp.path().join("raw");
-    let o = datagrace(&[
-        "synth",
-        raw.to_str().unwrap(),
-        "--participants",
-        participants,
-        "--seconds",
-        seconds,
-    ]);
+    synth_study_with(
+        tmp.path(),
+        &["--participants", participants, "--seconds", seconds],
+    )
+}
+
+/// A synthetic study in `dir/raw` with the given `synth` options.
+pub fn synth_study_with(dir: &Path, options: &[&str]) -> PathBuf {
+    let raw = dir.join("raw");
+    let mut args = vec!["synth", raw.to_str().unwrap()];
+    args.extend(options);
+    let o = datagrace(&args);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     raw
 }

@@ -6,8 +6,9 @@
     `unit` and a non-empty `description` in its metadata;
   * duckdb counts users per condition, frames per take and labels per user, which must
     equal `datagrace info --json` and the takes table;
-  * mlcroissant loads croissant.json without errors and reads the first record of every
-    RecordSet;
+  * `mlcroissant validate --jsonld croissant.json` passes (warnings, such as a study
+    without a license, are printed but allowed), and mlcroissant reads the first record of
+    every RecordSet;
   * python `mcap` reads a `datagrace export --format mcap` of one fold: one angles message
     per frame of each user.
 Exits 1 on the first disagreement.
@@ -58,6 +59,10 @@ def main():
     check(labels == (1, info["union_points"], info["users"]),
           f"duckdb labels per user: every one of {labels[2]} users has Θ_union = {labels[1]} labels")
 
+    validate = subprocess.run(["mlcroissant", "validate", "--jsonld", release / "croissant.json"],
+                              capture_output=True, text=True)
+    print(validate.stderr.strip())
+    check(validate.returncode == 0, "mlcroissant validate croissant.json")
     import mlcroissant as mlc
     dataset = mlc.Dataset(jsonld=str(release / "croissant.json"))
     for record_set in dataset.metadata.record_sets:

@@ -51,9 +51,11 @@ def main():
     t = lambda name: f"read_parquet('{release / (name + '.parquet')}')"
     per_condition = dict(db.sql(f"select condition_id, count(*) from {t('takes')} group by 1").fetchall())
     check(per_condition == info["users_by_condition"], f"duckdb users per condition {per_condition}")
-    frames = db.sql(f"""select count(*) from (select user_id, count(*) n from {t('frames')} group by 1) f
-                        join {t('takes')} k using (user_id) where f.n <> k.frames""").fetchall()[0][0]
-    check(frames == 0, "duckdb frames per take equal takes.frames")
+    mismatched, total = db.sql(f"""select count(*) filter (where f.n <> k.frames), sum(f.n) from
+                                   (select user_id, count(*) n from {t('frames')} group by 1) f
+                                   join {t('takes')} k using (user_id)""").fetchall()[0]
+    check(mismatched == 0 and total == info["frames"],
+          f"duckdb frames per take equal takes.frames and sum to info's {info['frames']} frames")
     labels = db.sql(f"select count(distinct n), min(n), count(*) from "
                     f"(select user_id, count(*) n from {t('labels')} group by 1)").fetchall()[0]
     check(labels == (1, info["union_points"], info["users"]),

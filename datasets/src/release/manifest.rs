@@ -1,6 +1,7 @@
 //! manifest.json and SHA256SUMS: what a release holds, byte for byte.
 
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 pub const MANIFEST: &str = "manifest.json";
 pub const SHA256SUMS: &str = "SHA256SUMS";
@@ -58,13 +59,9 @@ pub fn format_problem(manifest: &Manifest) -> Option<String> {
 /// The seal: SHA256SUMS must be exactly the lines the manifest and its own bytes give, so
 /// an edit to either, or to a file's hash in one of them, is caught without hashing the
 /// tables.
-pub fn seal_problem(
-    manifest: &Manifest,
-    manifest_text: &str,
-    sums: Option<&str>,
-) -> Option<String> {
+pub fn seal_problem(dir: &Path, manifest: &Manifest, manifest_text: &str) -> Option<String> {
     let expected = manifest.sha256sums(&super::digest::text_sha256(manifest_text));
-    let Some(found) = sums else {
+    let Ok(found) = std::fs::read_to_string(dir.join(SHA256SUMS)) else {
         return Some(format!("{SHA256SUMS}: missing"));
     };
     if found == expected {

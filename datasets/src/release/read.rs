@@ -2,7 +2,7 @@
 //! as Arrow batches.
 
 use super::digest::file_sha256;
-use super::manifest::{format_problem, seal_problem, FileEntry, Manifest, MANIFEST, SHA256SUMS};
+use super::manifest::{format_problem, seal_problem, FileEntry, Manifest, MANIFEST};
 use super::verify::verify_release;
 use super::{refuse, CHANGELOG};
 use crate::DatasetsError;
@@ -31,9 +31,8 @@ impl Release {
                 format!("line {}: not a datagrace manifest: {e}", e.line()),
             )
         })?;
-        let sums = std::fs::read_to_string(dir.join(SHA256SUMS)).ok();
         if let Some(problem) =
-            format_problem(&manifest).or_else(|| seal_problem(&manifest, &text, sums.as_deref()))
+            format_problem(&manifest).or_else(|| seal_problem(dir, &manifest, &text))
         {
             return Err(refuse(
                 dir,

@@ -115,10 +115,7 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, DatasetsError> {
             );
         }
     }
-    let sums = std::fs::read_to_string(dir.join(SHA256SUMS)).ok();
-    report
-        .problems
-        .extend(seal_problem(&manifest, &text, sums.as_deref()));
+    report.problems.extend(seal_problem(dir, &manifest, &text));
     let required = schema::tables::TABLES
         .iter()
         .map(|t| format!("{t}.parquet"))

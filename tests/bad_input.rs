@@ -213,6 +213,29 @@ fn set_first_cell(dir: &Path, file: &str, n: usize, sep: char, value: &str) {
     });
 }
 
+/// Rewrites `file` with CRLF line ends and two blank lines after line `after`, as a
+/// spreadsheet program on Windows (and a careless hand) might save it.
+fn crlf_with_blank_lines(dir: &Path, file: &str, after: usize) {
+    let old = text(dir, file);
+    let mut lines: Vec<&str> = old.lines().collect();
+    lines.splice(after..after, ["", ""]);
+    std::fs::write(dir.join(file), lines.join("\r\n") + "\r\n").unwrap();
+}
+
+/// Puts one byte that is not UTF-8 at the start of 1-based line `n`.
+fn non_utf8_at_line_start(dir: &Path, file: &str, n: usize) {
+    let mut bytes = std::fs::read(dir.join(file)).unwrap();
+    let start = bytes
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| **b == b'\n')
+        .nth(n - 2)
+        .map(|(i, _)| i + 1)
+        .unwrap();
+    bytes.insert(start, 0xff);
+    std::fs::write(dir.join(file), bytes).unwrap();
+}
+
 fn keep_bytes(dir: &Path, file: &str, n: usize) {
     let bytes = std::fs::read(dir.join(file)).unwrap();
     std::fs::write(dir.join(file), &bytes[..n.min(bytes.len())]).unwrap();
@@ -522,6 +545,14 @@ fn participants_csv_defects_are_refused_with_the_row_and_column() {
                 ],
             ),
             defect(
+                "a bad height in a CRLF file with blank lines, on physical line 5",
+                |d| {
+                    replace(d, "participants.csv", "179.6", "abc");
+                    crlf_with_blank_lines(d, "participants.csv", 1);
+                },
+                &["participants.csv: row 5, column `height_cm`"],
+            ),
+            defect(
                 "a participant listed twice",
                 |d| replace(d, "participants.csv", "P02,male", "P01,male"),
                 &[
@@ -736,6 +767,14 @@ fn score_csv_defects_are_refused_with_the_row_and_column() {
                 |d| edit_line(d, "scores/live.csv", 4, |_| "P01,C2,live".into()),
                 &["scores/live.csv: row 4"],
             ),
+            defect(
+                "a bad score in a CRLF sheet with blank lines, on physical line 6",
+                |d| {
+                    set_last_cell(d, "scores/live.csv", 4, ',', "7");
+                    crlf_with_blank_lines(d, "scores/live.csv", 2);
+                },
+                &["scores/live.csv: row 6, column `score`", "not on the scale"],
+            ),
         ],
     );
 }
@@ -895,6 +934,19 @@ fn trc_defects_are_refused_with_the_line_and_column() {
                 "an infinite coordinate",
                 |d| set_last_cell(d, T, 20, '\t', "inf"),
                 &["P01_C1.trc: row 20, column `RASI Z`", "not a finite number"],
+            ),
+            defect(
+                "one byte that is not UTF-8 in the third frame row",
+                |d| non_utf8_at_line_start(d, T, 8),
+                &["P01_C1.trc: line 8: field 1 is not UTF-8 text"],
+            ),
+            defect(
+                "a bad coordinate in a CRLF file with blank lines, on physical line 22",
+                |d| {
+                    set_last_cell(d, T, 20, '\t', "abc");
+                    crlf_with_blank_lines(d, T, 6);
+                },
+                &["P01_C1.trc: row 22, column `RASI Z`"],
             ),
         ],
     );

@@ -56,11 +56,11 @@ fn synth_into_a_directory_with_files_fails_with_exit_1_and_keeps_them() {
 }
 
 #[test]
-fn impossible_synth_settings_fail_with_exit_1_and_write_nothing() {
+fn impossible_synth_settings_are_usage_errors_and_write_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("raw");
     let o = datagrace(&["synth", out.to_str().unwrap(), "--seconds=-3"]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(
         stderr(&o).contains("--seconds -3 must be in (0, 3600]"),
         "{}",
@@ -326,11 +326,21 @@ fn from_fit_and_grid_write_a_model_and_a_parquet_grid() {
         "--out",
         "x.parquet",
     ]);
-    assert_eq!(crossed.status.code(), Some(1));
+    assert_eq!(crossed.status.code(), Some(2));
+    assert!(
+        stderr(&crossed).contains("--min 9 exceeds --max 1 in DOF 1"),
+        "{}",
+        stderr(&crossed)
+    );
     let csv = datagrace(&[
         "from", "grid", m, "--min", "0,0,0,0", "--max", "1,1,1,1", "--out", "x.csv",
     ]);
-    assert_eq!(csv.status.code(), Some(1));
+    assert_eq!(csv.status.code(), Some(2));
+    assert!(
+        stderr(&csv).contains("must end in .parquet"),
+        "{}",
+        stderr(&csv)
+    );
     std::fs::write(&model, "{\"format\": \"something else\"}").unwrap();
     let out = tmp.path().join("broken.parquet");
     let o = datagrace(&[
@@ -391,8 +401,12 @@ fn angles_write_parquet_with_the_same_rows_and_byte_identical_reruns() {
         "--out",
         "angles.json",
     ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("must name a .csv or .parquet file"));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("must end in .csv or .parquet"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -413,6 +427,8 @@ fn release_then_verify_and_a_tampered_release_fails() {
     let release = out.join("datagrace-1.2.3");
     let o = datagrace(&["verify", release.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    assert!(stdout(&o).contains("0 problems"), "{}", stdout(&o));
+    exports_refuse_bad_requests(&release, tmp.path());
     let again = datagrace(&[
         "release",
         raw_s,
@@ -423,8 +439,76 @@ fn release_then_verify_and_a_tampered_release_fails() {
     ]);
     assert_eq!(again.status.code(), Some(1));
     std::fs::write(release.join("stray.csv"), "x").unwrap();
+    let o = datagrace(&["verify", release.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).ends_with(": 1 problem\n"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("error: error"), "{}", stderr(&o));
     let o = datagrace(&["verify", release.to_str().unwrap(), "--json"]);
     assert_eq!(o.status.code(), Some(1));
     let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(json["problems"][0], "stray.csv: not listed in the manifest");
+}
+
+/// Requests no release could satisfy are usage errors (exit 2) that say what is wrong;
+/// an output in a directory that does not exist is named as such, not by a temporary path.
+fn exports_refuse_bad_requests(release: &Path, tmp: &Path) {
+    let export = |extra: &[&str], out: &Path| {
+        let mut args = vec!["export", release.to_str().unwrap(), "--format", "parquet"];
+        args.extend_from_slice(extra);
+        args.extend(["--out", out.to_str().unwrap()]);
+        datagrace(&args)
+    };
+    let out = tmp.join("fold.parquet");
+    let benchmark = ["--scheme", "benchmark", "--fold", "0"];
+    let o = export(&benchmark, &out);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("benchmark needs --seed (seeds 0–4)"),
+        "{}",
+        stderr(&o)
+    );
+    let o = export(&[&benchmark[..], &["--seed", "7"]].concat(), &out);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("benchmark has no seed 7 (seeds 0–4)"),
+        "{}",
+        stderr(&o)
+    );
+    let louo = ["--scheme", "leave-one-user-out", "--fold", "0"];
+    let o = export(&[&louo[..], &["--seed", "1"]].concat(), &out);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = export(&["--scheme", "leave-one-out", "--fold", "0"], &out);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!out.exists());
+
+    let missing_dir = tmp.join("no-such-dir").join("fold.parquet");
+    let o = export(&louo, &missing_dir);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("no-such-dir: directory does not exist"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!stderr(&o).contains(".datagrace-"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_version_that_is_not_semantic_is_a_usage_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("releases");
+    let o = datagrace(&[
+        "release",
+        "raw",
+        "--version",
+        "1.0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("`1.0` is not a semantic version X.Y.Z"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
 }

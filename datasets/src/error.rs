@@ -1,3 +1,4 @@
+use crate::from::svm::SvmError;
 use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
@@ -9,13 +10,12 @@ pub enum DatasetsError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{}: {message}", path.display())]
-    Refused { path: PathBuf, message: String },
-    #[error("{}: writing the workbook failed: {source}", path.display())]
-    Xlsx {
-        path: PathBuf,
-        source: rust_xlsxwriter::XlsxError,
-    },
+    /// The recording at `path` cannot train a one-class SVM.
+    #[error("{}: cannot fit the fROM: {source}", path.display())]
+    Svm { path: PathBuf, source: SvmError },
+    /// The input at `path` fails a check; `reason` says which and what to do.
+    #[error("{}: {reason}", path.display())]
+    Refused { path: PathBuf, reason: String },
 }
 
 impl DatasetsError {
@@ -26,16 +26,17 @@ impl DatasetsError {
         }
     }
 
-    /// The input at `path` fails a check.
-    pub fn refused(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
+    /// The input at `path` fails a check: the one way a refusal is made.
+    pub fn refused(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
         DatasetsError::Refused {
             path: path.into(),
-            message: message.into(),
+            reason: reason.into(),
         }
     }
 
-    /// Maps a failed Polars query over the release (or file) at `path`.
-    pub fn query(path: &std::path::Path) -> impl Fn(polars::error::PolarsError) -> Self + '_ {
-        move |e| DatasetsError::refused(path, format!("query failed: {e}"))
+    /// Maps a failed fit of the recording at `path`.
+    pub fn svm(path: impl Into<PathBuf>) -> impl FnOnce(SvmError) -> Self {
+        let path = path.into();
+        move |source| DatasetsError::Svm { path, source }
     }
 }

@@ -42,6 +42,27 @@ impl Scheme {
         Scheme::ALL.into_iter().find(|s| s.name() == name)
     }
 
+    /// Schemes that draw at random, so a fold is named by seed and number.
+    pub fn is_seeded(self) -> bool {
+        self == Scheme::Benchmark
+    }
+
+    /// Why `seed` cannot name folds of this scheme, if it cannot: a seeded scheme needs
+    /// one of [`SEEDS`], the others take none.
+    pub fn seed_problem(self, seed: Option<u32>) -> Option<String> {
+        match (self.is_seeded(), seed) {
+            (true, None) => Some(format!("{} needs --seed (seeds 0–4)", self.name())),
+            (true, Some(s)) if !SEEDS.contains(&s) => {
+                Some(format!("{} has no seed {s} (seeds 0–4)", self.name()))
+            }
+            (false, Some(_)) => Some(format!(
+                "{} draws no random numbers; drop --seed",
+                self.name()
+            )),
+            _ => None,
+        }
+    }
+
     /// Schemes that hold out whole participants: no participant may be on both sides.
     fn participant_level(self) -> bool {
         matches!(self, Scheme::HeldOutParticipant | Scheme::Benchmark)
@@ -60,6 +81,8 @@ pub enum Role {
 }
 
 impl Role {
+    pub const ALL: [Role; 2] = [Role::Train, Role::Test];
+
     pub fn name(self) -> &'static str {
         match self {
             Role::Train => "train",
@@ -68,9 +91,7 @@ impl Role {
     }
 
     pub fn parse(name: &str) -> Option<Role> {
-        [Role::Train, Role::Test]
-            .into_iter()
-            .find(|r| r.name() == name)
+        Role::ALL.into_iter().find(|r| r.name() == name)
     }
 }
 

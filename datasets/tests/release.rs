@@ -6,10 +6,10 @@
 use datasets::release::manifest::Manifest;
 use datasets::release::progress::Quiet;
 use datasets::release::verify::verify_release;
-use datasets::release::{build_release, Bump, ReleaseOptions, ReleaseSummary};
-use datasets::synth::{synthesize, SynthOptions};
+use datasets::release::{build_release, Bump, ReleaseOptions, ReleaseSummary, Version};
 use datasets::DatasetsError;
 use std::path::{Path, PathBuf};
+use synth::{synthesize, SynthOptions};
 
 /// 2026-12-13T00:00:00Z.
 const EPOCH: i64 = 1_797_120_000;
@@ -21,7 +21,7 @@ fn release(
     previous: Option<&Path>,
 ) -> Result<ReleaseSummary, DatasetsError> {
     let options = ReleaseOptions {
-        version,
+        version: version.parse().expect("a test names a semantic version"),
         out,
         previous,
         source_date_epoch: Some(EPOCH),
@@ -157,10 +157,8 @@ fn a_published_version_is_never_overwritten() {
     let err = build(&raw, "2.0.0", &out).unwrap_err().to_string();
     assert!(err.contains("never overwritten"), "{err}");
     assert_eq!(files(&first.dir), before);
-    assert!(build(&raw, "2.0", &out)
-        .unwrap_err()
-        .to_string()
-        .contains("not a semantic version"));
+    let short = "2.0".parse::<Version>().unwrap_err();
+    assert!(short.contains("not a semantic version"), "{short}");
 }
 
 /// Rewrites `file` in a release and re-seals the manifest and SHA256SUMS around it, as a

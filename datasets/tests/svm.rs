@@ -2,7 +2,7 @@
 //! support vectors, dual coefficients and ρ as scikit-learn 1.9 computed them (RBF,
 //! γ 0.0003, ν 0.1), the KKT conditions, Σα = νn, and the cache bound.
 
-use datasets::from::svm::{fit, rbf, SvmParams};
+use datasets::from::svm::{fit, rbf, SvmError, SvmParams};
 
 const X: [[f64; 4]; 60] = [
     [40.03, 86.09, 2.68, 54.56],
@@ -200,22 +200,24 @@ fn the_kernel_cache_stays_within_its_bound() {
 
 #[test]
 fn bad_parameters_are_refused() {
-    assert!(fit(&[], &params(1e-3)).is_err());
-    assert!(fit(
-        &X,
-        &SvmParams {
-            nu: 0.0,
-            ..params(1e-3)
-        }
-    )
-    .is_err());
-    assert!(fit(
-        &X,
-        &SvmParams {
-            gamma: -1.0,
-            ..params(1e-3)
-        }
-    )
-    .is_err());
-    assert!(fit(&[[f64::NAN, 0.0, 0.0, 0.0]], &params(1e-3)).is_err());
+    let refused = |x: &[[f64; 4]], p: SvmParams| fit(x, &p).unwrap_err();
+    assert_eq!(refused(&[], params(1e-3)), SvmError::Empty);
+    let zero_nu = SvmParams {
+        nu: 0.0,
+        ..params(1e-3)
+    };
+    assert_eq!(refused(&X, zero_nu), SvmError::BadNu(0.0));
+    let negative_gamma = SvmParams {
+        gamma: -1.0,
+        ..params(1e-3)
+    };
+    assert_eq!(refused(&X, negative_gamma), SvmError::BadGamma(-1.0));
+    let zero_tol = SvmParams {
+        tol: 0.0,
+        ..params(1e-3)
+    };
+    assert_eq!(refused(&X, zero_tol), SvmError::BadTol(0.0));
+    let mut x = X.to_vec();
+    x[2][1] = f64::NAN;
+    assert_eq!(refused(&x, params(1e-3)), SvmError::NotFinite(2));
 }

@@ -73,7 +73,7 @@ pub fn as_file(name: &str, data: &[u8]) -> PathBuf {
 pub fn study() -> &'static Study {
     static STUDY: OnceLock<Study> = OnceLock::new();
     STUDY.get_or_init(|| {
-        let text = include_str!("../../datasets/recipes/datagrace/study.toml");
+        let text = include_str!("../../ingest/recipes/datagrace/study.toml");
         Study::from_toml(text, Path::new("study.toml")).expect("the recipe parses")
     })
 }

@@ -1,5 +1,6 @@
 //! participants.csv and sessions.csv: who took part and which sessions were recorded.
 
+use crate::csv_text::CsvText;
 use crate::{IngestError, Location};
 use schema::raw::{Participant, Session, PARTICIPANT_COLUMNS, SESSION_COLUMNS};
 use serde::de::DeserializeOwned;
@@ -75,24 +76,24 @@ fn read_table<T: DeserializeOwned>(
     columns: &[&str],
     check: impl Fn(&T) -> Result<(), RowProblem>,
 ) -> Result<Vec<T>, IngestError> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| csv_error(path, &[], None, e))?;
+    let text = CsvText::read(path)?;
+    let mut builder = csv::ReaderBuilder::new();
+    builder.trim(csv::Trim::All);
+    let mut reader = text.reader(&builder);
     let header_record = reader
         .headers()
-        .map_err(|e| csv_error(path, &[], None, e))?
+        .map_err(|e| csv_error(path, &text, &[], None, e))?
         .clone();
     let header: Vec<String> = header_record.iter().map(str::to_owned).collect();
     check_header(path, &header, columns)?;
     let mut rows = Vec::new();
     for record in reader.records() {
-        let record = record.map_err(|e| csv_error(path, &header, None, e))?;
+        let record = record.map_err(|e| csv_error(path, &text, &header, None, e))?;
         let row: T = record
             .deserialize(Some(&header_record))
-            .map_err(|e| csv_error(path, &header, Some(&record), e))?;
+            .map_err(|e| csv_error(path, &text, &header, Some(&record), e))?;
         check(&row).map_err(|(column, rule)| {
-            let row = record.position().map_or(0, |p| p.line());
+            let row = text.line(record.position());
             IngestError::invalid(
                 path,
                 Location::Cell {
@@ -146,11 +147,12 @@ fn check_header(path: &Path, header: &[String], columns: &[&str]) -> Result<(), 
 
 fn csv_error(
     path: &Path,
+    text: &CsvText,
     header: &[String],
     record: Option<&csv::StringRecord>,
     e: csv::Error,
 ) -> IngestError {
-    let row = e.position().map(|p| p.line());
+    let row = e.position().map(|p| text.line(Some(p)));
     let rule = match e.kind() {
         csv::ErrorKind::Deserialize { err, .. } => err.kind().to_string(),
         _ => e.to_string(),

@@ -44,7 +44,10 @@ pub fn summarize(rec: &Recording) -> TakeSummary {
         Recording::Take(take) => summarize_take(take),
         Recording::Angles(table) => TakeSummary {
             path: table.path.display().to_string(),
-            format: format!("solved-angle table ({:?})", table.convention).to_lowercase(),
+            format: format!(
+                "solved-angle table ({})",
+                schema::serde_name(&table.convention)
+            ),
             rate_hz: None,
             frames: table.values.len(),
             declared_frames: None,

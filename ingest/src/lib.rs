@@ -3,12 +3,14 @@
 
 pub mod angles;
 pub mod cohort;
+mod csv_text;
 mod error;
 pub mod inspect;
 pub mod kinematics;
 pub mod output;
 pub mod qc;
 mod raw_study;
+pub mod recipes;
 pub mod scores;
 pub mod study;
 pub mod take;

@@ -650,3 +650,172 @@ fn check_quaternions(take: &Take, study: &Study, out: &mut Vec<Finding>) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::take::{LengthUnit, TakeFormat};
+
+    const RATE: f64 = 120.0;
+
+    fn study() -> Study {
+        crate::recipes::datagrace().unwrap()
+    }
+
+    /// A take of `frames` (numbers as written) at 120 Hz with every required marker
+    /// present and at rest: marker k at 50·k mm along x, the elbow 300 mm below the
+    /// shoulder, so the upper arm measures a believable length.
+    fn take(frames: Vec<i64>) -> Take {
+        let rows = frames.len();
+        let required = study().release.required_markers;
+        let home = |k: usize, label: &str| match label {
+            "RELB" => [0.0, -300.0, 0.0],
+            "RSHO" => [0.0, 0.0, 0.0],
+            _ => [50.0 * (k + 1) as f64, 0.0, 0.0],
+        };
+        let markers = required
+            .iter()
+            .enumerate()
+            .map(|(k, label)| MarkerTrack {
+                asset: None,
+                label: label.clone(),
+                kind: MarkerKind::Labeled,
+                position: vec![home(k, label); rows],
+            })
+            .collect();
+        Take {
+            path: "t.csv".into(),
+            format: TakeFormat::Trc,
+            rate_hz: RATE,
+            declared_frames: None,
+            declared_unit: LengthUnit::Millimeters,
+            start_time: None,
+            times: frames.iter().map(|&f| f as f64 / RATE).collect(),
+            frames,
+            bones: vec![],
+            rigid_bodies: vec![],
+            markers,
+            quality_columns: 0,
+        }
+    }
+
+    /// Occludes marker `label` on `rows`.
+    fn occlude(t: &mut Take, label: &str, rows: std::ops::Range<usize>) {
+        let m = t.markers.iter_mut().find(|m| m.label == label).unwrap();
+        m.position[rows].fill([f64::NAN; 3]);
+    }
+
+    fn checks(qc: &TakeQc) -> Vec<&'static str> {
+        qc.findings.iter().map(|f| f.check).collect()
+    }
+
+    fn the<'a>(qc: &'a TakeQc, check: &str) -> &'a Finding {
+        qc.findings
+            .iter()
+            .find(|f| f.check == check)
+            .unwrap_or_else(|| panic!("no `{check}` finding in {:?}", checks(qc)))
+    }
+
+    #[test]
+    fn runs_are_inclusive_row_ranges_including_one_at_the_end() {
+        let flags = [false, true, true, false, true, false, true, true];
+        assert_eq!(runs(flags.into_iter()), [(1, 2), (4, 4), (6, 7)]);
+        assert_eq!(runs([false, false].into_iter()), []);
+    }
+
+    #[test]
+    fn a_clean_take_has_no_findings_and_full_coverage() {
+        let qc = check_take(&take((0..240).collect()), &study());
+        assert_eq!(checks(&qc), Vec::<&str>::new());
+        assert!(qc
+            .markers
+            .iter()
+            .all(|m| m.coverage == 1.0 && m.gap_count == 0));
+    }
+
+    #[test]
+    fn a_gap_is_reported_in_frame_numbers_and_graded_by_length() {
+        let mut t = take((1000..1360).collect());
+        // 0.6 s of RELB missing (rows 10..=81): longer than the 0.5 s warning, shorter
+        // than the 2 s error for a required marker.
+        occlude(&mut t, "RELB", 10..82);
+        let qc = check_take(&t, &study());
+        let gap = the(&qc, "gap");
+        assert_eq!(gap.severity, Severity::Warning);
+        assert_eq!(gap.marker.as_deref(), Some("RELB"));
+        assert_eq!((gap.first_frame, gap.last_frame), (Some(1010), Some(1081)));
+        assert!((gap.value - 72.0 / RATE).abs() < 1e-12);
+        let relb = qc.markers.iter().find(|m| m.label == "RELB").unwrap();
+        assert_eq!(relb.gaps, [(1010, 1081)]);
+        assert_eq!(relb.longest_gap_frames, 72);
+        assert!((relb.coverage - 288.0 / 360.0).abs() < 1e-12);
+        // 80% coverage of a required marker is below the 90% minimum: an error.
+        assert_eq!(the(&qc, "coverage").severity, Severity::Error);
+    }
+
+    #[test]
+    fn a_long_gap_of_a_required_marker_is_an_error() {
+        let mut t = take((0..600).collect());
+        occlude(&mut t, "C7", 100..400); // 2.5 s
+        let qc = check_take(&t, &study());
+        assert_eq!(the(&qc, "gap").severity, Severity::Error);
+        assert_eq!(the(&qc, "gap").threshold, 2.0);
+    }
+
+    #[test]
+    fn a_missing_required_marker_is_an_error_naming_it() {
+        let mut t = take((0..120).collect());
+        t.markers.retain(|m| m.label != "RWRA");
+        let qc = check_take(&t, &study());
+        let f = the(&qc, "required_marker");
+        assert_eq!(
+            (f.severity, f.marker.as_deref()),
+            (Severity::Error, Some("RWRA"))
+        );
+    }
+
+    #[test]
+    fn frame_numbering_defects_are_told_apart() {
+        let dropped = check_take(&take(vec![0, 1, 2, 5, 6]), &study());
+        let f = the(&dropped, "dropped_frames");
+        assert_eq!((f.severity, f.value), (Severity::Warning, 2.0));
+        assert_eq!((f.first_frame, f.last_frame), (Some(3), Some(4)));
+
+        let mut twice = take(vec![0, 1, 1, 2]);
+        twice.times = vec![0.0, 1.0 / RATE, 2.0 / RATE, 3.0 / RATE];
+        assert_eq!(
+            the(&check_take(&twice, &study()), "duplicate_frame").severity,
+            Severity::Error
+        );
+
+        let backwards = check_take(&take(vec![0, 2, 1, 3]), &study());
+        let f = the(&backwards, "frame_order");
+        assert_eq!((f.first_frame, f.last_frame), (Some(2), Some(1)));
+        assert!(checks(&backwards).contains(&"time_order"));
+    }
+
+    #[test]
+    fn a_declared_frame_count_or_rate_the_rows_contradict_is_a_warning() {
+        let mut t = take((0..100).collect());
+        t.declared_frames = Some(830);
+        t.rate_hz = 100.0;
+        let qc = check_take(&t, &study());
+        let count = the(&qc, "frame_count");
+        assert_eq!((count.value, count.threshold), (100.0, 830.0));
+        let rate = the(&qc, "rate_mismatch");
+        assert!((rate.value - RATE).abs() < 1e-9, "{}", rate.value);
+        assert_eq!(rate.threshold, 100.0);
+    }
+
+    #[test]
+    fn a_marker_faster_than_the_swap_velocity_is_flagged_on_its_frames() {
+        let mut t = take((0..120).collect());
+        // 100 mm in one frame at 120 Hz is 12 m/s, three times the 4 m/s limit.
+        t.markers[3].position[50][0] += 100.0;
+        let qc = check_take(&t, &study());
+        let f = the(&qc, "velocity_spike");
+        assert_eq!(f.marker.as_deref(), Some(t.markers[3].label.as_str()));
+        assert_eq!((f.first_frame, f.last_frame), (Some(50), Some(51)));
+        assert!((f.value - 12_000.0).abs() < 1e-6, "{}", f.value);
+    }
+}

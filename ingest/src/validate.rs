@@ -192,10 +192,10 @@ impl fmt::Display for ValidationReport {
         }
         write!(
             f,
-            "{}: {} errors, {} warnings",
+            "{}: {}, {}",
             if self.passed() { "passed" } else { "failed" },
-            self.errors,
-            self.warnings
+            schema::counted(self.errors, "error"),
+            schema::counted(self.warnings, "warning")
         )
     }
 }

@@ -233,7 +233,7 @@ fn trc_defects_are_refused_with_their_place() {
 fn millimetres_declared_as_meters_fail_unit_sanity() {
     let study = ingest::study::Study::load(std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../datasets/recipes/datagrace/study.toml"
+        "/../ingest/recipes/datagrace/study.toml"
     )))
     .unwrap();
     let text = GOOD

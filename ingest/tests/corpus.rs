@@ -30,7 +30,7 @@ fn take(name: &str) -> Take {
 fn study() -> Study {
     Study::load(Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../datasets/recipes/datagrace/study.toml"
+        "/../ingest/recipes/datagrace/study.toml"
     )))
     .unwrap()
 }

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 fn study() -> Study {
     Study::load(Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../datasets/recipes/datagrace/study.toml"
+        "/../ingest/recipes/datagrace/study.toml"
     )))
     .unwrap()
 }

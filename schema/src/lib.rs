@@ -11,3 +11,24 @@ pub mod tables;
 pub use bones::{Bone, Side};
 pub use dof::Dof;
 pub use ids::{ConditionId, ParticipantId, Rater, UserId};
+pub use tables::Table;
+
+/// `n` and a noun in the number it takes: "1 problem", "3 problems".
+pub fn counted(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
+/// A unit enum's value as datagrace writes it: its serde name (`SeverelyLimits` →
+/// `severely_limits` under `rename_all = "snake_case"`), the same text study.toml and the
+/// raw tables use to read it.
+pub fn serde_name(value: &impl serde::Serialize) -> String {
+    match serde_json::to_value(value) {
+        Ok(serde_json::Value::String(name)) => name,
+        Ok(other) => other.to_string(),
+        Err(e) => e.to_string(),
+    }
+}

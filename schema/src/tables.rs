@@ -32,72 +32,192 @@ fn deg(name: &str, description: &str) -> Field {
     col(name, DataType::Float64, "deg", description)
 }
 
-/// Names of the release tables, in manifest order.
-pub const TABLES: [&str; 13] = [
-    "participants",
-    "conditions",
-    "sessions",
-    "takes",
-    "marker_qc",
-    "frames",
-    "scores",
-    "score_vectors",
-    "agreement",
-    "from_models",
-    "grid",
-    "labels",
-    "splits",
-];
-
-/// The columns that identify a row of a table: what `diff` matches rows on.
-pub fn key(name: &str) -> Option<&'static [&'static str]> {
-    Some(match name {
-        "participants" => &["participant_id"],
-        "conditions" => &["condition_id"],
-        "sessions" | "takes" => &["user_id"],
-        "marker_qc" => &["user_id", "check", "marker", "first_frame"],
-        "frames" => &["user_id", "frame"],
-        "scores" => &["user_id", "rater", "item_id"],
-        "score_vectors" => &["user_id", "item_id"],
-        "agreement" => &["scope", "id"],
-        "from_models" => &["user_id", "support_index"],
-        "grid" => &["grid_id"],
-        "labels" => &["user_id", "grid_id"],
-        "splits" => &["scheme", "seed", "fold", "user_id"],
-        _ => return None,
-    })
+/// A table of a release. Every property of a table is an exhaustive match here, so a new
+/// table cannot be half-registered: the compiler asks for its name, key, description,
+/// schema and writer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Table {
+    Participants,
+    Conditions,
+    Sessions,
+    Takes,
+    MarkerQc,
+    Frames,
+    Scores,
+    ScoreVectors,
+    Agreement,
+    FromModels,
+    Grid,
+    Labels,
+    Splits,
 }
 
-/// What a table holds, in a sentence.
-pub fn describe(name: &str) -> Option<&'static str> {
-    Some(match name {
-        "participants" => "Pseudonymous participants with allow-listed demographics.",
-        "conditions" => "Mobility conditions: resistance-band configuration and what it restricts.",
-        "sessions" => "Every participant-condition session, its order and whether it was excluded.",
-        "takes" => "The motion capture take of each user, with its source SHA-256.",
-        "marker_qc" => "Marker quality-control findings of every take.",
-        "frames" => "Joint angles of every frame with their flags.",
-        "scores" => "Item-level OT scores of both raters.",
-        "score_vectors" => "Each user's score vector σ.",
-        "agreement" => "Live-video inter-rater agreement (Cohen's kappa) at every scope.",
-        "from_models" => "Each user's one-class SVM: support vectors, coefficients, ρ, γ, ν.",
-        "grid" => "The Θ_bound mesh: grid_id → joint angles, with Θ_union membership.",
-        "labels" => "fROM membership of every user at every Θ_union point.",
-        "splits" => "Train/test assignment of users for every split scheme, seed and fold.",
-        _ => return None,
-    })
+impl Table {
+    /// Every table, in manifest order.
+    pub const ALL: [Table; 13] = [
+        Table::Participants,
+        Table::Conditions,
+        Table::Sessions,
+        Table::Takes,
+        Table::MarkerQc,
+        Table::Frames,
+        Table::Scores,
+        Table::ScoreVectors,
+        Table::Agreement,
+        Table::FromModels,
+        Table::Grid,
+        Table::Labels,
+        Table::Splits,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Table::Participants => "participants",
+            Table::Conditions => "conditions",
+            Table::Sessions => "sessions",
+            Table::Takes => "takes",
+            Table::MarkerQc => "marker_qc",
+            Table::Frames => "frames",
+            Table::Scores => "scores",
+            Table::ScoreVectors => "score_vectors",
+            Table::Agreement => "agreement",
+            Table::FromModels => "from_models",
+            Table::Grid => "grid",
+            Table::Labels => "labels",
+            Table::Splits => "splits",
+        }
+    }
+
+    /// The table's file in a release directory.
+    pub fn file_name(self) -> String {
+        format!("{}.parquet", self.name())
+    }
+
+    pub fn from_name(name: &str) -> Option<Table> {
+        Table::ALL.into_iter().find(|t| t.name() == name)
+    }
+
+    /// The table whose file a release lists as `path`.
+    pub fn from_file_name(path: &str) -> Option<Table> {
+        Table::from_name(path.strip_suffix(".parquet")?)
+    }
+
+    /// The columns that identify a row: what `diff` matches rows on.
+    pub fn key(self) -> &'static [&'static str] {
+        match self {
+            Table::Participants => &["participant_id"],
+            Table::Conditions => &["condition_id"],
+            Table::Sessions | Table::Takes => &["user_id"],
+            Table::MarkerQc => &["user_id", "check", "marker", "first_frame"],
+            Table::Frames => &["user_id", "frame"],
+            Table::Scores => &["user_id", "rater", "item_id"],
+            Table::ScoreVectors => &["user_id", "item_id"],
+            Table::Agreement => &["scope", "id"],
+            Table::FromModels => &["user_id", "support_index"],
+            Table::Grid => &["grid_id"],
+            Table::Labels => &["user_id", "grid_id"],
+            Table::Splits => &["scheme", "seed", "fold", "user_id"],
+        }
+    }
+
+    /// Columns whose values (almost) never repeat, so dictionary encoding only costs.
+    pub fn unique_columns(self) -> &'static [&'static str] {
+        match self {
+            Table::Frames => &["frame", "time_s"],
+            Table::Grid | Table::Labels => &["grid_id"],
+            _ => &[],
+        }
+    }
+
+    /// What the table holds, in a sentence.
+    pub fn description(self) -> &'static str {
+        match self {
+            Table::Participants => "Pseudonymous participants with allow-listed demographics.",
+            Table::Conditions => {
+                "Mobility conditions: resistance-band configuration and what it restricts."
+            }
+            Table::Sessions => {
+                "Every participant-condition session, its order and whether it was excluded."
+            }
+            Table::Takes => "The motion capture take of each user, with its source SHA-256.",
+            Table::MarkerQc => "Marker quality-control findings of every take.",
+            Table::Frames => "Joint angles of every frame with their flags.",
+            Table::Scores => "Item-level OT scores of both raters.",
+            Table::ScoreVectors => "Each user's score vector σ.",
+            Table::Agreement => "Live-video inter-rater agreement (Cohen's kappa) at every scope.",
+            Table::FromModels => {
+                "Each user's one-class SVM: support vectors, coefficients, ρ, γ, ν."
+            }
+            Table::Grid => "The Θ_bound mesh: grid_id → joint angles, with Θ_union membership.",
+            Table::Labels => "fROM membership of every user at every Θ_union point.",
+            Table::Splits => {
+                "Train/test assignment of users for every split scheme, seed and fold."
+            }
+        }
+    }
+
+    /// The table's columns, with the release's four DOF column names.
+    pub fn schema(self, dofs: &[&str; 4]) -> Schema {
+        Schema::new(fields(self, dofs))
+    }
 }
 
-pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
-    let fields = match name {
-        "participants" => vec![
+impl std::fmt::Display for Table {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The columns of one frame's joint angles and flags, after whatever identifies the take:
+/// shared by the release's `frames` table and `datagrace angles --out FILE.parquet`.
+pub fn frame_columns(dofs: &[&str; 4]) -> Vec<Field> {
+    let mut f = vec![
+        col("frame", DataType::Int64, "", "frame number in the take"),
+        col(
+            "time_s",
+            DataType::Float64,
+            "s",
+            "time from the start of the take",
+        ),
+    ];
+    f.extend(
+        dofs.iter()
+            .map(|d| nullable(deg(d, "joint angle; null where a bone is missing"))),
+    );
+    f.extend([
+        col(
+            "missing",
+            DataType::Boolean,
+            "",
+            "a bone the angles need is missing",
+        ),
+        col(
+            "gimbal_lock",
+            DataType::Boolean,
+            "",
+            "shoulder at gimbal lock",
+        ),
+        col(
+            "implausible",
+            DataType::Boolean,
+            "",
+            "an angle lies outside the plausible range",
+        ),
+        col("usable", DataType::Boolean, "", "used for fROM fitting"),
+    ]);
+    f
+}
+
+fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
+    match table {
+        Table::Participants => vec![
             text("participant_id", "pseudonymous participant id"),
             text("sex", "female, male or other"),
             text("age_band", "five-year age band"),
             col("height_cm", DataType::Float64, "cm", "standing height"),
             text("handedness", "right, left or ambidextrous"),
         ],
-        "conditions" => vec![
+        Table::Conditions => vec![
             text("condition_id", "condition id"),
             text("label", "short description"),
             text(
@@ -113,7 +233,7 @@ pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
                 "clinical presentations the condition resembles, `;`-separated",
             ),
         ],
-        "sessions" => {
+        Table::Sessions => {
             let mut f = user_columns();
             f.extend([
                 col(
@@ -127,7 +247,7 @@ pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
             ]);
             f
         }
-        "takes" => {
+        Table::Takes => {
             let mut f = user_columns();
             f.extend([
                 text("take_file", "take path in the raw study"),
@@ -144,7 +264,7 @@ pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
             ]);
             f
         }
-        "marker_qc" => {
+        Table::MarkerQc => {
             let mut f = user_columns();
             f.extend([
                 text("severity", "error or warning"),
@@ -179,45 +299,12 @@ pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
             ]);
             f
         }
-        "frames" => {
+        Table::Frames => {
             let mut f = user_columns();
-            f.extend([
-                col("frame", DataType::Int64, "", "frame number in the take"),
-                col(
-                    "time_s",
-                    DataType::Float64,
-                    "s",
-                    "time from the start of the take",
-                ),
-            ]);
-            f.extend(
-                dofs.iter()
-                    .map(|d| nullable(deg(d, "joint angle; null where a bone is missing"))),
-            );
-            f.extend([
-                col(
-                    "missing",
-                    DataType::Boolean,
-                    "",
-                    "a bone the angles need is missing",
-                ),
-                col(
-                    "gimbal_lock",
-                    DataType::Boolean,
-                    "",
-                    "shoulder at gimbal lock",
-                ),
-                col(
-                    "implausible",
-                    DataType::Boolean,
-                    "",
-                    "an angle lies outside the plausible range",
-                ),
-                col("usable", DataType::Boolean, "", "used for fROM fitting"),
-            ]);
+            f.extend(frame_columns(dofs));
             f
         }
-        "scores" => {
+        Table::Scores => {
             let mut f = user_columns();
             f.extend([
                 text(
@@ -236,7 +323,7 @@ pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
             ]);
             f
         }
-        "score_vectors" => {
+        Table::ScoreVectors => {
             let mut f = user_columns();
             f.extend([
                 text("item_id", "item id, in study order"),
@@ -261,7 +348,7 @@ pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
             ]);
             f
         }
-        "agreement" => vec![
+        Table::Agreement => vec![
             text("scope", "overall, instrument, participant or item"),
             text(
                 "id",
@@ -290,7 +377,7 @@ pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
             )),
             nullable(text("band", "Landis & Koch band of the unweighted kappa")),
         ],
-        "from_models" => {
+        Table::FromModels => {
             let mut f = user_columns();
             f.push(col(
                 "support_index",
@@ -307,7 +394,7 @@ pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
             ]);
             f
         }
-        "grid" => {
+        Table::Grid => {
             let mut f = vec![col(
                 "grid_id",
                 DataType::UInt32,
@@ -323,7 +410,7 @@ pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
             ));
             f
         }
-        "labels" => vec![
+        Table::Labels => vec![
             text("user_id", "participant and condition"),
             col("grid_id", DataType::UInt32, "", "Θ_union mesh point id"),
             col(
@@ -333,7 +420,7 @@ pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
                 "the point lies in the user's fROM",
             ),
         ],
-        "splits" => {
+        Table::Splits => {
             let mut f = vec![
                 text(
                     "scheme",
@@ -357,7 +444,5 @@ pub fn table(name: &str, dofs: &[&str; 4]) -> Option<Schema> {
             f.push(text("role", "train or test"));
             f
         }
-        _ => return None,
-    };
-    Some(Schema::new(fields))
+    }
 }

@@ -72,10 +72,7 @@ impl FromModel {
         params: &SvmParams,
     ) -> Result<FromModel, DatasetsError> {
         let (convention, frames, n_excluded) = training_frames(path, study)?;
-        let svm = fit(&frames, params).map_err(|e| DatasetsError::Refused {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        let svm = fit(&frames, params).map_err(DatasetsError::svm(path))?;
         let bounds = Bounds {
             min: std::array::from_fn(|d| frames.iter().map(|f| f[d]).fold(f64::INFINITY, f64::min)),
             max: std::array::from_fn(|d| {
@@ -88,7 +85,7 @@ impl FromModel {
         Ok(FromModel {
             format: MODEL_FORMAT.into(),
             source: path.display().to_string(),
-            convention: format!("{convention:?}").to_lowercase(),
+            convention: schema::serde_name(&convention),
             dofs: dof_columns(convention).map(String::from).to_vec(),
             unit: "deg".into(),
             gamma: svm.gamma,
@@ -120,20 +117,17 @@ impl FromModel {
 
     pub fn load(path: &Path) -> Result<FromModel, DatasetsError> {
         let text = std::fs::read_to_string(path).map_err(|e| DatasetsError::io(path, e))?;
-        let model: FromModel = serde_json::from_str(&text).map_err(|e| DatasetsError::Refused {
-            path: path.to_path_buf(),
-            message: format!(
-                "not a datagrace fROM model: line {}, column {}: {e}",
-                e.line(),
-                e.column()
-            ),
+        let model: FromModel = serde_json::from_str(&text).map_err(|e| {
+            DatasetsError::refused(
+                path,
+                format!(
+                    "not a datagrace fROM model: line {}, column {}: {e}",
+                    e.line(),
+                    e.column()
+                ),
+            )
         })?;
-        let refuse = |message: String| {
-            Err(DatasetsError::Refused {
-                path: path.to_path_buf(),
-                message,
-            })
-        };
+        let refuse = |reason: String| Err(DatasetsError::refused(path, reason));
         if model.format != MODEL_FORMAT {
             return refuse(format!("format `{}` is not `{MODEL_FORMAT}`", model.format));
         }

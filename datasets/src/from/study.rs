@@ -22,10 +22,7 @@ pub fn fit_study(raw: &RawStudy, params: &SvmParams) -> Result<Vec<UserFrom>, Da
         .map(|s| {
             let path = raw.dir.join(&s.take_file);
             let (_, frames, excluded_frames) = training_frames(&path, &raw.study)?;
-            let model = fit(&frames, params).map_err(|e| DatasetsError::Refused {
-                path: path.clone(),
-                message: e.to_string(),
-            })?;
+            let model = fit(&frames, params).map_err(DatasetsError::svm(&path))?;
             let user = UserId {
                 participant: s.participant_id.clone(),
                 condition: s.condition_id.clone(),

@@ -130,8 +130,8 @@ fn record_sets(c: &Content, files: &[FileEntry]) -> Vec<Value> {
     files
         .iter()
         .filter_map(|f| {
-            let table = f.path.strip_suffix(".parquet")?;
-            let schema = schema::tables::table(table, &dofs)?;
+            let table = schema::Table::from_file_name(&f.path)?;
+            let schema = table.schema(&dofs);
             let fields: Vec<Value> = schema
                 .fields()
                 .iter()
@@ -156,9 +156,9 @@ fn record_sets(c: &Content, files: &[FileEntry]) -> Vec<Value> {
                 .collect();
             Some(json!({
                 "@type": "cr:RecordSet",
-                "@id": table,
-                "name": table,
-                "description": schema::tables::describe(table).unwrap_or_default(),
+                "@id": table.name(),
+                "name": table.name(),
+                "description": table.description(),
                 "field": fields,
             }))
         })
@@ -181,7 +181,7 @@ fn rai(c: &Content) -> Vec<(&'static str, String)> {
                  Motive (marker set {}); {} users with a usable take.",
                 c.raw.participants.len(),
                 study.conditions.len(),
-                super::tables::lower_name(&study.study.arm),
+                schema::serde_name(&study.study.arm),
                 study.markers.set,
                 c.takes.len()
             ),

@@ -1,12 +1,13 @@
 //! datasheet.md: the sections of "Datasheets for Datasets" (Gebru et al. 2021), filled
 //! from study.toml and from what the release measured.
 
-use super::tables::{band_text, lower_name};
+use super::tables::band_text;
 use super::Content;
 use crate::splits::Scheme;
 use ingest::qc::Severity;
 use ingest::scores::kappa::{Scope, ScopeAgreement};
 use schema::raw::SessionStatus;
+use schema::serde_name;
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
@@ -75,7 +76,7 @@ fn composition(c: &Content) -> String {
         s,
         "- {} frames of {} arm joint angles, {} of them usable for fROM fitting.",
         c.frames(),
-        lower_name(&study.study.arm),
+        serde_name(&study.study.arm),
         c.usable_frames()
     );
     let _ = writeln!(s, "- Demographics: {}.", demographics(c));
@@ -99,7 +100,7 @@ fn composition(c: &Content) -> String {
         s,
         "\nTables: {}. Every column carries a unit and a description in its Arrow field \
          metadata.",
-        schema::tables::TABLES.join(", ")
+        schema::Table::ALL.map(|t| t.name()).join(", ")
     );
     s
 }
@@ -107,7 +108,7 @@ fn composition(c: &Content) -> String {
 fn demographics(c: &Content) -> String {
     let mut counts: BTreeMap<String, usize> = BTreeMap::new();
     for p in &c.raw.participants {
-        *counts.entry(lower_name(&p.sex)).or_default() += 1;
+        *counts.entry(serde_name(&p.sex)).or_default() += 1;
     }
     let sexes: Vec<String> = counts.iter().map(|(k, n)| format!("{n} {k}")).collect();
     let mut bands: Vec<&str> = c
@@ -201,7 +202,7 @@ fn preprocessing(c: &Content) -> String {
         "- Angles: convention `{}` (docs/kinematics.md), degrees; frames with a missing \
          bone, at gimbal lock or outside the plausible ranges of study.toml are flagged and \
          not used for fitting.",
-        lower_name(&study.kinematics.convention)
+        serde_name(&study.kinematics.convention)
     );
     let _ = writeln!(
         s,

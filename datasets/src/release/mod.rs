@@ -6,14 +6,12 @@
 //! never overwritten. Same inputs ⇒ the same bytes.
 
 mod changelog;
-pub mod compare;
 mod content;
 mod croissant;
 mod datasheet;
 mod date;
 pub mod diff;
 pub mod digest;
-pub mod info;
 pub mod manifest;
 pub mod progress;
 mod proofs;
@@ -23,13 +21,15 @@ pub mod verify;
 
 use crate::parquet_out::{write_parquet, ROWS_PER_GROUP};
 use crate::DatasetsError;
-pub use changelog::{required_bump, Bump};
+pub use changelog::{required_bump, Bump, Version};
 pub use content::{Content, RecordedTake};
 use digest::{file_sha256, schema_fingerprint, text_sha256};
 use ingest::angles::dof_columns;
+use ingest::output::StagedDir;
 use ingest::RawStudy;
 use manifest::{FileEntry, Manifest, FORMAT_VERSION, MANIFEST, SHA256SUMS};
 use progress::Progress;
+use schema::Table;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -42,8 +42,7 @@ pub const CROISSANT: &str = "croissant.json";
 pub const CHANGELOG: &str = "CHANGELOG.md";
 
 pub struct ReleaseOptions<'a> {
-    /// Semantic version `X.Y.Z`.
-    pub version: &'a str,
+    pub version: Version,
     /// The directory that holds releases.
     pub out: &'a Path,
     /// The release this one follows; its CHANGELOG continues and the version bump is
@@ -90,15 +89,7 @@ pub fn build_release(
     options: &ReleaseOptions,
     progress: &dyn Progress,
 ) -> Result<ReleaseSummary, DatasetsError> {
-    let version = changelog::Version::parse(options.version).ok_or_else(|| {
-        refuse(
-            options.out,
-            format!(
-                "--version `{}` is not a semantic version X.Y.Z",
-                options.version
-            ),
-        )
-    })?;
+    let version = options.version;
     let name = format!("datagrace-{version}");
     let target = options.out.join(&name);
     if target.exists() {
@@ -115,10 +106,7 @@ pub fn build_release(
     let content = content::compute(raw, progress)?;
 
     std::fs::create_dir_all(options.out).map_err(|e| DatasetsError::io(options.out, e))?;
-    let staging = tempfile::Builder::new()
-        .prefix(&format!(".{name}.partial-"))
-        .tempdir_in(options.out)
-        .map_err(|e| DatasetsError::io(options.out, e))?;
+    let staging = StagedDir::beside(&target)?;
     let dir = staging.path();
     let mut files = write_tables(dir, &content, progress)?;
     let mut manifest = Manifest {
@@ -165,8 +153,7 @@ pub fn build_release(
             "this version appeared while building; it is left untouched",
         ));
     }
-    let built = staging.keep();
-    std::fs::rename(&built, &target).map_err(|e| DatasetsError::io(&target, e))?;
+    staging.publish()?;
     Ok(ReleaseSummary {
         dir: target,
         users: content.takes.len(),
@@ -202,14 +189,17 @@ fn write_tables(
 ) -> Result<Vec<FileEntry>, DatasetsError> {
     let dofs = dof_columns(content.raw.study.kinematics.convention);
     let mut files = Vec::new();
-    progress.start("writing tables", schema::tables::TABLES.len() as u64);
-    for table in schema::tables::TABLES {
-        let fields = schema::tables::table(table, &dofs).expect("every listed table has a schema");
-        let schema = Arc::new(fields.with_metadata(table_metadata(content, table)));
-        let path = dir.join(format!("{table}.parquet"));
+    progress.start("writing tables", Table::ALL.len() as u64);
+    for table in Table::ALL {
+        let schema = Arc::new(
+            table
+                .schema(&dofs)
+                .with_metadata(table_metadata(content, table)),
+        );
+        let path = dir.join(table.file_name());
         let mut rows = 0u64;
         let mut batches = table_batches(table, &schema, content);
-        write_parquet(&path, schema.clone(), unique_columns(table), || {
+        write_parquet(&path, schema.clone(), table.unique_columns(), || {
             let batch = batches.next()?;
             if let Ok(b) = &batch {
                 rows += b.num_rows() as u64;
@@ -218,7 +208,7 @@ fn write_tables(
         })?;
         let (sha256, bytes) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
         files.push(FileEntry {
-            path: format!("{table}.parquet"),
+            path: table.file_name(),
             sha256,
             bytes,
             rows: Some(rows),
@@ -233,55 +223,42 @@ fn write_tables(
 /// File-level metadata of every table. The release version is deliberately not in it: a
 /// table whose rows did not change keeps its bytes from one version to the next, which is
 /// what lets `diff` and `--previous` tell a correction from a re-release.
-fn table_metadata(content: &Content, table: &str) -> std::collections::HashMap<String, String> {
+fn table_metadata(content: &Content, table: Table) -> std::collections::HashMap<String, String> {
     [
         (
             "datagrace.dataset_id",
             content.raw.study.study.dataset_id.clone(),
         ),
         ("datagrace.format_version", FORMAT_VERSION.to_string()),
-        ("datagrace.table", table.to_string()),
-        (
-            "datagrace.description",
-            schema::tables::describe(table)
-                .unwrap_or_default()
-                .to_string(),
-        ),
+        ("datagrace.table", table.name().to_string()),
+        ("datagrace.description", table.description().to_string()),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
     .collect()
 }
 
-fn unique_columns(table: &str) -> &'static [&'static str] {
-    match table {
-        "frames" => &["frame", "time_s"],
-        "grid" | "labels" => &["grid_id"],
-        _ => &[],
-    }
-}
-
 type Batches<'a> = Box<dyn Iterator<Item = tables::Batch> + 'a>;
 
 fn table_batches<'a>(
-    table: &str,
+    table: Table,
     schema: &'a Arc<arrow_schema::Schema>,
     c: &'a Content,
 ) -> Batches<'a> {
     let (raw, takes, mesh, labelling) = (&c.raw, &c.takes, &c.mesh, &c.labelling);
     let one = |b: tables::Batch| -> Batches<'a> { Box::new(std::iter::once(b)) };
     match table {
-        "participants" => one(tables::participants(schema, raw)),
-        "conditions" => one(tables::conditions(schema, &raw.study)),
-        "sessions" => one(tables::sessions(schema, raw)),
-        "takes" => one(tables::takes(schema, takes)),
-        "marker_qc" => one(tables::marker_qc(schema, takes)),
-        "frames" => Box::new(takes.iter().map(move |t| tables::frames(schema, t))),
-        "scores" => one(tables::scores(schema, &raw.study, &c.scores)),
-        "score_vectors" => one(tables::score_vectors(schema, &c.vectors)),
-        "agreement" => one(tables::agreement(schema, &c.agreement)),
-        "from_models" => one(tables::from_models(schema, takes, &c.models)),
-        "grid" => Box::new((0..mesh.len()).step_by(ROWS_PER_GROUP).map(move |s| {
+        Table::Participants => one(tables::participants(schema, raw)),
+        Table::Conditions => one(tables::conditions(schema, &raw.study)),
+        Table::Sessions => one(tables::sessions(schema, raw)),
+        Table::Takes => one(tables::takes(schema, takes)),
+        Table::MarkerQc => one(tables::marker_qc(schema, takes)),
+        Table::Frames => Box::new(takes.iter().map(move |t| tables::frames(schema, t))),
+        Table::Scores => one(tables::scores(schema, &raw.study, &c.scores)),
+        Table::ScoreVectors => one(tables::score_vectors(schema, &c.vectors)),
+        Table::Agreement => one(tables::agreement(schema, &c.agreement)),
+        Table::FromModels => one(tables::from_models(schema, takes, &c.models)),
+        Table::Grid => Box::new((0..mesh.len()).step_by(ROWS_PER_GROUP).map(move |s| {
             tables::grid(
                 schema,
                 mesh,
@@ -289,15 +266,12 @@ fn table_batches<'a>(
                 s..(s + ROWS_PER_GROUP).min(mesh.len()),
             )
         })),
-        "labels" => Box::new(
+        Table::Labels => Box::new(
             takes
                 .iter()
                 .enumerate()
                 .map(move |(u, t)| tables::labels(schema, &t.user.to_string(), labelling, u)),
         ),
-        "splits" => one(tables::splits(schema, &c.splits)),
-        other => {
-            unreachable!("table `{other}` is listed in schema::tables::TABLES without a builder")
-        }
+        Table::Splits => one(tables::splits(schema, &c.splits)),
     }
 }

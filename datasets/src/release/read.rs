@@ -8,6 +8,7 @@ use super::{refuse, CHANGELOG};
 use crate::DatasetsError;
 use arrow_array::{Array, RecordBatch, StringArray, UInt32Array};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use schema::Table;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
@@ -61,8 +62,8 @@ impl Release {
             return Err(refuse(
                 dir,
                 format!(
-                    "the release fails verify ({} problems, first: {first})",
-                    report.problems.len()
+                    "the release fails verify ({}, first: {first})",
+                    schema::counted(report.problems.len(), "problem")
                 ),
             ));
         }
@@ -70,20 +71,20 @@ impl Release {
     }
 
     /// Every batch of a table listed in the manifest.
-    pub fn table(&self, name: &str) -> Result<Vec<RecordBatch>, DatasetsError> {
-        let file = format!("{name}.parquet");
+    pub fn table(&self, table: Table) -> Result<Vec<RecordBatch>, DatasetsError> {
+        let file = table.file_name();
         if !self.manifest.files.iter().any(|f| f.path == file) {
             return Err(refuse(
                 &self.dir,
-                format!("the release has no table `{name}`"),
+                format!("the release has no table `{table}`"),
             ));
         }
         read_table(&self.dir.join(file))
     }
 
     /// The path of a table whose bytes are the manifest's; refuses a damaged one.
-    pub fn checked_path(&self, table: &str) -> Result<PathBuf, DatasetsError> {
-        let file = format!("{table}.parquet");
+    pub fn checked_path(&self, table: Table) -> Result<PathBuf, DatasetsError> {
+        let file = table.file_name();
         let path = self.dir.join(&file);
         let entry = self
             .manifest
@@ -112,18 +113,9 @@ impl Release {
         Ok(path)
     }
 
-    /// A lazy Polars scan of a table checked with [`Release::checked_path`].
-    pub fn checked_scan(&self, table: &str) -> Result<polars::prelude::LazyFrame, DatasetsError> {
-        use polars::prelude::{LazyFrame, PlRefPath};
-        let path = self.checked_path(table)?;
-        let text = path.to_string_lossy().into_owned();
-        LazyFrame::scan_parquet(PlRefPath::new(&text), Default::default())
-            .map_err(|e| refuse(&path, format!("not a readable Parquet table: {e}")))
-    }
-
     pub fn facts(&self) -> Result<Facts, DatasetsError> {
-        let users = string_column(&self.table("takes")?, "user_id")
-            .map_err(|m| refuse(&self.dir.join("takes.parquet"), m))?;
+        let users = string_column(&self.table(Table::Takes)?, "user_id")
+            .map_err(|m| refuse(&self.dir.join(Table::Takes.file_name()), m))?;
         Ok(Facts {
             version: self.manifest.version.clone(),
             format_version: self.manifest.format_version,

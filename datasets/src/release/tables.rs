@@ -14,6 +14,7 @@ use ingest::scores::kappa::{Scope, ScopeAgreement};
 use ingest::scores::{ScoreSet, ScoreVector};
 use ingest::study::Study;
 use ingest::RawStudy;
+use schema::serde_name;
 use std::sync::Arc;
 
 pub type Batch = Result<RecordBatch, ArrowError>;
@@ -34,36 +35,18 @@ fn batch(schema: &Arc<Schema>, columns: Vec<ArrayRef>) -> Batch {
     RecordBatch::try_new(schema.clone(), columns)
 }
 
-/// A unit enum's name as the release writes it: `Female` → `female`.
-pub fn lower_name(v: &dyn std::fmt::Debug) -> String {
-    format!("{v:?}").to_lowercase()
-}
-
 pub fn participants(schema: &Arc<Schema>, raw: &RawStudy) -> Batch {
     let p = &raw.participants;
-    let name = lower_name;
     batch(
         schema,
         vec![
             strings(p.iter().map(|x| x.participant_id.0.clone())),
-            strings(p.iter().map(|x| name(&x.sex))),
+            strings(p.iter().map(|x| serde_name(&x.sex))),
             strings(p.iter().map(|x| x.age_band.clone())),
             f64s(p.iter().map(|x| x.height_cm)),
-            strings(p.iter().map(|x| name(&x.handedness))),
+            strings(p.iter().map(|x| serde_name(&x.handedness))),
         ],
     )
-}
-
-/// A unit enum's name in snake case: `SeverelyLimits` → `severely_limits`.
-fn snake_name(v: &dyn std::fmt::Debug) -> String {
-    let mut out = String::new();
-    for (i, ch) in format!("{v:?}").chars().enumerate() {
-        if ch.is_uppercase() && i > 0 {
-            out.push('_');
-        }
-        out.push(ch.to_ascii_lowercase());
-    }
-    out
 }
 
 /// A resistance band as `from→to strength placement`.
@@ -72,8 +55,8 @@ pub fn band_text(b: &ingest::study::Band) -> String {
         "{}→{} {} {}",
         b.from,
         b.to,
-        snake_name(&b.strength),
-        snake_name(&b.placement)
+        serde_name(&b.strength),
+        serde_name(&b.placement)
     )
 }
 
@@ -93,7 +76,7 @@ pub fn conditions(schema: &Arc<Schema>, study: &Study) -> Batch {
                 joined(
                     x.restricts
                         .iter()
-                        .map(|r| format!("{}:{}", snake_name(&r.motion), snake_name(&r.effect)))
+                        .map(|r| format!("{}:{}", serde_name(&r.motion), serde_name(&r.effect)))
                         .collect(),
                 )
             })),
@@ -114,7 +97,7 @@ pub fn sessions(schema: &Arc<Schema>, raw: &RawStudy) -> Batch {
             strings(s.iter().map(|x| x.participant_id.0.clone())),
             strings(s.iter().map(|x| x.condition_id.0.clone())),
             Arc::new(UInt32Array::from_iter_values(s.iter().map(|x| x.order))),
-            strings(s.iter().map(|x| format!("{:?}", x.status).to_lowercase())),
+            strings(s.iter().map(|x| serde_name(&x.status))),
             strings(s.iter().map(|x| x.reason.clone())),
         ],
     )
@@ -179,19 +162,7 @@ pub fn marker_qc(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
 pub fn frames(schema: &Arc<Schema>, take: &RecordedTake) -> Batch {
     let s = &take.series;
     let mut columns = user_columns(&[take], |_| s.frames.len());
-    columns.push(Arc::new(Int64Array::from(s.frames.clone())));
-    columns.push(Arc::new(Float64Array::from(s.times.clone())));
-    for d in 0..4 {
-        columns.push(Arc::new(Float64Array::from_iter(
-            s.values.iter().map(|v| (!v[d].is_nan()).then_some(v[d])),
-        )));
-    }
-    columns.extend([
-        bools(s.flags.iter().map(|f| f.missing)),
-        bools(s.flags.iter().map(|f| f.gimbal_lock)),
-        bools(s.flags.iter().map(|f| f.implausible)),
-        bools(s.flags.iter().map(|f| f.usable())),
-    ]);
+    columns.extend(crate::angles_parquet::frame_arrays(s, 0..s.frames.len()));
     batch(schema, columns)
 }
 

@@ -40,11 +40,11 @@ impl std::fmt::Display for VerifyReport {
         }
         write!(
             f,
-            "{}: {} files, {} bytes checked, {} problems",
+            "{}: {}, {} bytes checked, {}",
             if self.passed() { "verified" } else { "failed" },
-            self.files_checked,
+            schema::counted(self.files_checked, "file"),
             self.bytes_checked,
-            self.problems.len()
+            schema::counted(self.problems.len(), "problem")
         )
     }
 }
@@ -116,9 +116,9 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, DatasetsError> {
         }
     }
     report.problems.extend(seal_problem(dir, &manifest, &text));
-    let required = schema::tables::TABLES
+    let required = schema::Table::ALL
         .iter()
-        .map(|t| format!("{t}.parquet"))
+        .map(|t| t.file_name())
         .chain([DATASHEET, CROISSANT, CHANGELOG].map(String::from));
     for file in required {
         if !manifest.files.iter().any(|f| f.path == file) {

@@ -149,10 +149,10 @@ impl fmt::Display for KappaReport {
         }
         write!(
             f,
-            "{}: {} errors, {} warnings",
+            "{}: {}, {}",
             if self.passed() { "passed" } else { "failed" },
-            self.errors,
-            self.warnings
+            schema::counted(self.errors, "error"),
+            schema::counted(self.warnings, "warning")
         )
     }
 }

@@ -1,6 +1,7 @@
 //! Reading a score sheet into a plain table of text cells, from CSV or from the first
 //! worksheet of an XLSX workbook, and recognising its form from the header.
 
+use crate::csv_text::CsvText;
 use crate::{IngestError, Location};
 use calamine::{Data, Reader};
 use schema::raw::{SCORE_LONG_COLUMNS, SCORE_WIDE_KEY_COLUMNS};
@@ -71,18 +72,16 @@ pub fn read_sheet(path: &Path) -> Result<Sheet, IngestError> {
 }
 
 fn read_csv(path: &Path) -> Result<Vec<(u64, Vec<String>)>, IngestError> {
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .from_path(path)
-        .map_err(|e| IngestError::io(path, std::io::Error::other(e)))?;
+    let text = CsvText::read(path)?;
+    let mut builder = csv::ReaderBuilder::new();
+    builder.has_headers(false).flexible(true);
     let mut rows = Vec::new();
-    for record in reader.records() {
+    for record in text.reader(&builder).records() {
         let record = record.map_err(|e| {
-            let row = e.position().map_or(0, |p| p.line());
+            let row = text.line(e.position());
             IngestError::invalid(path, Location::Row(row), format!("unreadable CSV: {e}"))
         })?;
-        let row = record.position().map_or(0, |p| p.line());
+        let row = text.line(record.position());
         rows.push((row, record.iter().map(|c| c.trim().to_string()).collect()));
     }
     Ok(rows)

@@ -8,7 +8,7 @@ mod validate;
 
 use crate::{IngestError, Location};
 use schema::{Bone, ConditionId, Dof, Rater, Side};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -69,14 +69,14 @@ pub struct Band {
     pub placement: Placement,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BandStrength {
     Easy,
     Hard,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Placement {
     Front,
@@ -92,7 +92,7 @@ pub struct Restriction {
 }
 
 /// An anatomical motion a band configuration acts on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Motion {
     ShoulderFlexion,
@@ -104,7 +104,7 @@ pub enum Motion {
 }
 
 /// How a condition acts on a motion, in the paper's words.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Effect {
     /// "limits": the range is reduced.
@@ -142,7 +142,7 @@ pub struct Subtest {
 }
 
 /// Lyle's ARAT shortcut (SPEC §3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Shortcut {
     /// Item 1 = max → subtest full marks; item 1 < max and item 2 = 0 → subtest 0.
@@ -176,13 +176,25 @@ pub struct Kinematics {
     pub alignment: Alignment,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Convention {
     /// ISB shoulder Y-X-Y and elbow flexion (Wu et al. 2005).
     Isb,
     /// ZYX Euler angles of the prior learning-rom work.
     Keyvanian,
+}
+
+impl Convention {
+    pub const ALL: [Convention; 2] = [Convention::Isb, Convention::Keyvanian];
+
+    /// The name study.toml and `--convention` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Convention::Isb => "isb",
+            Convention::Keyvanian => "keyvanian",
+        }
+    }
 }
 
 /// How ISB segment frames are read off Motive bones.

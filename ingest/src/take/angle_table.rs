@@ -5,6 +5,7 @@
 //! shoulder_flexion_deg, elbow_flexion_deg`), as in the learning-rom solved angles.
 
 use super::number::parse_cell;
+use crate::csv_text::CsvText;
 use crate::study::Convention;
 use crate::{IngestError, Location};
 use std::path::{Path, PathBuf};
@@ -34,10 +35,10 @@ pub const KEYVANIAN_COLUMNS: [&str; 4] = [
 ];
 
 pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| IngestError::io(path, std::io::Error::other(e)))?;
+    let text = CsvText::read(path)?;
+    let mut builder = csv::ReaderBuilder::new();
+    builder.trim(csv::Trim::All);
+    let mut reader = text.reader(&builder);
     let header: Vec<String> = reader
         .headers()
         .map_err(|e| IngestError::invalid(path, Location::Row(1), e.to_string()))?
@@ -92,7 +93,7 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
             Ok(false) => break,
             Ok(true) => {}
             Err(e) => {
-                let row = e.position().map_or(0, |p| p.line());
+                let row = text.line(e.position());
                 return Err(IngestError::invalid(
                     path,
                     Location::Row(row),
@@ -100,7 +101,7 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
                 ));
             }
         }
-        let row = record.position().map_or(0, |p| p.line());
+        let row = text.line(record.position());
         let cell = |j: usize| -> Result<Option<f64>, IngestError> {
             parse_cell(record.get(j).unwrap_or("")).map_err(|rule| {
                 IngestError::invalid(

@@ -3,7 +3,9 @@
 //! the line a user sees in an editor. Double-quoted fields (Motive quotes its ids) are
 //! unquoted, `""` standing for one quote.
 
+use crate::{IngestError, Location};
 use std::io::BufRead;
+use std::path::Path;
 
 pub(crate) struct DelimitedLines<R> {
     reader: R,
@@ -19,7 +21,29 @@ pub(crate) struct DelimitedLines<R> {
 #[derive(Debug)]
 pub(crate) enum LineError {
     Io(std::io::Error),
-    NotUtf8 { line: u64 },
+    /// The line is not UTF-8 text from `byte` (0-based) on, in its field `field` (1-based).
+    NotUtf8 {
+        line: u64,
+        field: usize,
+        byte: usize,
+    },
+}
+
+impl LineError {
+    /// The error as the reader of the file at `path` reports it.
+    pub fn at(self, path: &Path) -> IngestError {
+        match self {
+            LineError::Io(io) => IngestError::io(path, io),
+            LineError::NotUtf8 { line, field, byte } => IngestError::invalid(
+                path,
+                Location::Line(line),
+                format!(
+                    "field {field} is not UTF-8 text (byte {} of the line)",
+                    byte + 1
+                ),
+            ),
+        }
+    }
 }
 
 impl<R: BufRead> DelimitedLines<R> {
@@ -53,31 +77,17 @@ impl<R: BufRead> DelimitedLines<R> {
         if self.line == 1 && self.raw.starts_with(&[0xEF, 0xBB, 0xBF]) {
             self.raw.drain(..3);
         }
-        self.split().ok_or(LineError::NotUtf8 { line: self.line })?;
-        Ok(true)
-    }
-
-    fn split(&mut self) -> Option<()> {
-        let raw = std::str::from_utf8(&self.raw).ok()?;
-        self.fields.clear();
-        self.quoted = memchr::memchr(b'"', raw.as_bytes()).is_some();
-        if !self.quoted {
-            // Fast path (every data row): fields are ranges of the raw line.
-            let mut start = 0;
-            for end in memchr::memchr_iter(self.delimiter, raw.as_bytes()) {
-                self.fields.push((start, end));
-                start = end + 1;
+        let raw = match std::str::from_utf8(&self.raw) {
+            Ok(raw) => raw,
+            Err(e) => {
+                let byte = e.valid_up_to();
+                let field = 1 + memchr::memchr_iter(self.delimiter, &self.raw[..byte]).count();
+                let line = self.line;
+                return Err(LineError::NotUtf8 { line, field, byte });
             }
-            self.fields.push((start, raw.len()));
-            return Some(());
-        }
-        self.text.clear();
-        for cell in split_quoted(raw, self.delimiter) {
-            let start = self.text.len();
-            self.text.push_str(&cell);
-            self.fields.push((start, self.text.len()));
-        }
-        Some(())
+        };
+        self.quoted = split_line(raw, self.delimiter, &mut self.fields, &mut self.text);
+        Ok(true)
     }
 
     /// The underlying reader, positioned just after the current line.
@@ -123,6 +133,34 @@ impl<R: BufRead> DelimitedLines<R> {
     pub fn fields(&self) -> Vec<String> {
         (0..self.len()).map(|i| self.get(i).to_string()).collect()
     }
+}
+
+/// Splits `line` into field ranges; `true` when it held quotes, so the ranges index the
+/// unquoted `text` rather than the line.
+fn split_line(
+    line: &str,
+    delimiter: u8,
+    fields: &mut Vec<(usize, usize)>,
+    text: &mut String,
+) -> bool {
+    fields.clear();
+    if memchr::memchr(b'"', line.as_bytes()).is_none() {
+        // Fast path (every data row): fields are ranges of the raw line.
+        let mut start = 0;
+        for end in memchr::memchr_iter(delimiter, line.as_bytes()) {
+            fields.push((start, end));
+            start = end + 1;
+        }
+        fields.push((start, line.len()));
+        return false;
+    }
+    text.clear();
+    for cell in split_quoted(line, delimiter) {
+        let start = text.len();
+        text.push_str(&cell);
+        fields.push((start, text.len()));
+    }
+    true
 }
 
 /// Splits a line that holds double quotes: quoted fields are unquoted (`""` is one
@@ -192,8 +230,15 @@ mod tests {
 
     #[test]
     fn invalid_utf8_is_reported_with_its_line() {
-        let mut r = DelimitedLines::new(&b"ok\n\xff\n"[..], b',');
+        let mut r = DelimitedLines::new(&b"ok\nab,c\xff\n"[..], b',');
         assert!(r.advance().unwrap());
-        assert!(matches!(r.advance(), Err(LineError::NotUtf8 { line: 2 })));
+        assert!(matches!(
+            r.advance(),
+            Err(LineError::NotUtf8 {
+                line: 2,
+                field: 2,
+                byte: 4
+            })
+        ));
     }
 }

@@ -5,6 +5,7 @@
 mod angle_table;
 mod lines;
 mod mcap;
+pub mod mcap_out;
 mod mcap_records;
 mod motive;
 mod number;

@@ -9,7 +9,7 @@
 //! space, unknown length units, a malformed header, and any cell that is not a finite
 //! number where one is expected.
 
-use super::lines::{DelimitedLines, LineError};
+use super::lines::DelimitedLines;
 use super::number::parse_cell_bytes;
 use super::{LengthUnit, MarkerKind, MarkerTrack, RigidTrack, Take, TakeFormat};
 use crate::{IngestError, Location};
@@ -66,7 +66,7 @@ enum Target {
 pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
     let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
     let mut lines = DelimitedLines::new(std::io::BufReader::with_capacity(1 << 20, file), b',');
-    let advance = |lines: &mut DelimitedLines<_>| lines.advance().map_err(|e| line_error(path, e));
+    let advance = |lines: &mut DelimitedLines<_>| lines.advance().map_err(|e| e.at(path));
 
     if !advance(&mut lines)? {
         return Err(IngestError::invalid(
@@ -439,15 +439,6 @@ fn clip(s: &str) -> String {
         format!("{}…", s.chars().take(40).collect::<String>())
     } else {
         s.to_string()
-    }
-}
-
-pub(crate) fn line_error(path: &Path, e: LineError) -> IngestError {
-    match e {
-        LineError::Io(io) => IngestError::io(path, io),
-        LineError::NotUtf8 { line } => {
-            IngestError::invalid(path, Location::Row(line), "not UTF-8 text")
-        }
     }
 }
 

@@ -2,33 +2,26 @@
 //! preamble (`PathFileType`, setting names, setting values), a marker-name row, an axis
 //! row (`X1 Y1 Z1 …`), then one row per frame. Empty cells are occluded markers.
 
+use super::lines::DelimitedLines;
 use super::number::parse_cell;
 use super::{LengthUnit, MarkerKind, MarkerTrack, Take, TakeFormat};
 use crate::{IngestError, Location};
-use std::io::BufRead;
 use std::path::Path;
 
 pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
     let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
-    let mut lines = std::io::BufReader::with_capacity(1 << 20, file)
-        .lines()
-        .enumerate();
-    let mut lines_read = 0u64;
+    let mut lines = DelimitedLines::new(std::io::BufReader::with_capacity(1 << 20, file), b'\t');
+    // The preamble's lines, each with its physical line number; the end of the file is
+    // an error here, since a TRC needs all five.
     let mut next = |what: &str| -> Result<(u64, String), IngestError> {
-        let line = lines.next();
-        lines_read += u64::from(line.is_some());
-        match line {
-            Some((i, Ok(line))) => Ok((i as u64 + 1, line.trim_end_matches('\r').to_string())),
-            Some((i, Err(e))) => Err(IngestError::invalid(
+        if lines.advance().map_err(|e| e.at(path))? {
+            Ok((lines.line(), lines.fields().join("\t")))
+        } else {
+            Err(IngestError::invalid(
                 path,
-                Location::Line(i as u64 + 1),
-                format!("unreadable: {e}"),
-            )),
-            None => Err(IngestError::invalid(
-                path,
-                Location::Line(lines_read + 1),
+                Location::Line(lines.line() + 1),
                 format!("the file ends before its {what}"),
-            )),
+            ))
         }
     };
     let (_, first) = next("PathFileType line")?;
@@ -148,16 +141,12 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
     let scale = unit.to_mm();
     let width = 2 + 3 * take.markers.len();
     let marker_labels: Vec<String> = take.markers.iter().map(|m| m.label.clone()).collect();
-    loop {
-        let (line_no, line) = match next("data") {
-            Ok(l) => l,
-            Err(_) if !take.frames.is_empty() => break,
-            Err(e) => return Err(e),
-        };
-        if line.trim().is_empty() {
+    while lines.advance().map_err(|e| e.at(path))? {
+        if lines.is_blank() {
             continue;
         }
-        let cells: Vec<&str> = line.split('\t').map(str::trim).collect();
+        let line_no = lines.line();
+        let cells: Vec<&str> = (0..lines.len()).map(|j| lines.get(j)).collect();
         if cells.len() < width {
             return Err(IngestError::invalid(
                 path,
@@ -215,6 +204,13 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
                 .position
                 .push(if present == 3 { p } else { [f64::NAN; 3] });
         }
+    }
+    if take.frames.is_empty() {
+        return Err(IngestError::invalid(
+            path,
+            Location::Line(lines.line() + 1),
+            "the file ends before its data",
+        ));
     }
     Ok(take)
 }

@@ -1,0 +1,40 @@
+//! `datagrace eval RELEASE --scheme S --predictions FILE`: nMCC of predictions per fold.
+
+use super::{by_name, print_report, Outcome};
+use datasets::splits::Scheme;
+use std::path::PathBuf;
+use tools::eval::{evaluate, EvalRequest};
+
+/// Score predicted labels per fold of a scheme: nMCC per fold and user, mean ± sd.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The release directory.
+    release: PathBuf,
+    /// Split scheme whose test folds the predictions are for.
+    #[arg(long, value_parser = by_name::<Scheme>())]
+    scheme: Scheme,
+    /// Only this seed of a seeded scheme (default: all its seeds).
+    #[arg(long)]
+    seed: Option<u32>,
+    /// CSV or Parquet with user_id, grid_id and label (0/1) or probability; optional
+    /// seed and fold columns.
+    #[arg(long)]
+    predictions: PathBuf,
+    /// Probabilities at or above it count as inside the fROM.
+    #[arg(long, default_value_t = 0.5)]
+    threshold: f64,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: Args) -> Outcome {
+    let report = evaluate(&EvalRequest {
+        release: &a.release,
+        scheme: a.scheme,
+        seed: a.seed,
+        predictions: &a.predictions,
+        threshold: a.threshold,
+    })?;
+    print_report(&report, a.json)
+}

@@ -1,0 +1,49 @@
+//! `datagrace release RAW --version X.Y.Z --out DIR`: a versioned release.
+
+use super::Outcome;
+use crate::progress::Bars;
+use datasets::release::{self, ReleaseOptions, ReleaseSummary, Version};
+use std::path::PathBuf;
+
+/// Build a versioned release of a raw study: Parquet tables, splits, datasheet,
+/// croissant.json, CHANGELOG.md, manifest.json, SHA256SUMS.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The raw study directory.
+    raw: PathBuf,
+    /// Semantic version X.Y.Z of the release.
+    #[arg(long)]
+    version: Version,
+    /// Directory that holds releases; the release is OUT/datagrace-X.Y.Z.
+    #[arg(long)]
+    out: PathBuf,
+    /// The release this one follows: the version bump is checked against the
+    /// difference and the CHANGELOG continues.
+    #[arg(long)]
+    previous: Option<PathBuf>,
+}
+
+pub fn run(a: Args) -> Outcome {
+    let options = ReleaseOptions {
+        version: a.version,
+        out: &a.out,
+        previous: a.previous.as_deref(),
+        source_date_epoch: release::source_date_epoch()?,
+    };
+    print_summary(&release::build_release(&a.raw, &options, &Bars::new())?);
+    Ok(())
+}
+
+pub fn print_summary(s: &ReleaseSummary) {
+    println!(
+        "wrote {}: {} files; {} users, {} frames; Θ_union {} of {} mesh points; kappa {}{}",
+        s.dir.display(),
+        s.files,
+        s.users,
+        s.frames,
+        s.union_points,
+        s.mesh_points,
+        s.kappa.map_or("undefined".into(), |k| format!("{k:.3}")),
+        s.bump.map_or(String::new(), |b| format!("; {b} bump"))
+    );
+}

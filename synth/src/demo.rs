@@ -1,0 +1,95 @@
+//! `datagrace demo`: the main job on the embedded default study — synth → validate →
+//! kappa → release → verify — into a directory the demo owns and replaces on each run.
+
+use crate::{synthesize, SynthError, SynthOptions, SynthSummary};
+use datasets::release::progress::Progress;
+use datasets::release::verify::{verify_release, VerifyReport};
+use datasets::release::{self, ReleaseOptions, ReleaseSummary, Version};
+use ingest::scores::report::{kappa_for, KappaReport};
+use ingest::validate::{validate_study, ValidationReport};
+use std::path::Path;
+
+/// Marks a directory as the demo's own, so a later demo may replace it.
+pub const DEMO_MARKER: &str = ".datagrace-demo";
+
+/// The version the demo releases.
+pub const DEMO_VERSION: Version = Version {
+    major: 1,
+    minor: 0,
+    patch: 0,
+};
+
+/// A finished step of the demo, for the caller to report as it happens.
+pub enum DemoStep<'a> {
+    Synthesized(&'a SynthSummary),
+    Validated(&'a ValidationReport),
+    Scored(&'a KappaReport),
+    Released(&'a ReleaseSummary),
+    Verified(&'a VerifyReport),
+}
+
+/// Runs the demo into `out` (raw study in `out/raw`, release in `out/releases`). A step
+/// that finds problems ends the demo with [`SynthError::Demo`] holding its report.
+pub fn run_demo(
+    out: &Path,
+    progress: &dyn Progress,
+    on_step: &mut dyn FnMut(DemoStep),
+) -> Result<ReleaseSummary, SynthError> {
+    claim_dir(out)?;
+    let raw = out.join("raw");
+    on_step(DemoStep::Synthesized(&synthesize(
+        &SynthOptions::default(),
+        &raw,
+    )?));
+    let validation = validate_study(&raw)?;
+    on_step(DemoStep::Validated(&validation));
+    if !validation.passed() {
+        return Err(failed("validation of the default study", &validation));
+    }
+    let (_, kappa) = kappa_for(std::slice::from_ref(&raw), ingest::recipes::datagrace)?;
+    on_step(DemoStep::Scored(&kappa));
+    if !kappa.passed() {
+        return Err(failed("the default study's score sheets", &kappa));
+    }
+    let options = ReleaseOptions {
+        version: DEMO_VERSION,
+        out: &out.join("releases"),
+        previous: None,
+        source_date_epoch: release::source_date_epoch()?,
+    };
+    let summary = release::build_release(&raw, &options, progress)?;
+    on_step(DemoStep::Released(&summary));
+    let verified = verify_release(&summary.dir)?;
+    on_step(DemoStep::Verified(&verified));
+    if !verified.passed() {
+        return Err(failed("verification of the demo release", &verified));
+    }
+    Ok(summary)
+}
+
+fn failed(step: &'static str, report: &impl std::fmt::Display) -> SynthError {
+    SynthError::Demo {
+        step,
+        report: report.to_string(),
+    }
+}
+
+/// Clears `out` if an earlier demo made it; refuses any other non-empty directory.
+fn claim_dir(out: &Path) -> Result<(), SynthError> {
+    let marker = out.join(DEMO_MARKER);
+    let io = |e| SynthError::io(out, e);
+    if marker.exists() {
+        std::fs::remove_dir_all(out).map_err(io)?;
+    } else if out.read_dir().is_ok_and(|mut d| d.next().is_some()) {
+        return Err(SynthError::refused(
+            out,
+            "not empty and not made by `datagrace demo`; choose another --out",
+        ));
+    }
+    std::fs::create_dir_all(out).map_err(io)?;
+    std::fs::write(
+        &marker,
+        "made by `datagrace demo`; replaced by the next demo\n",
+    )
+    .map_err(|e| SynthError::io(&marker, e))
+}

@@ -1,0 +1,206 @@
+//! `datagrace synth`: a complete raw study shaped like DataGRACE (SPEC §2, docs/synth.md),
+//! written through the same file formats a real study uses — study.toml,
+//! participants.csv, sessions.csv, one Motive 1.24 CSV per usable session, score sheets
+//! from both raters (CSV, and XLSX for some participants) — plus ground truth in `truth/`.
+//!
+//! Every random draw comes from a stream forked off the seed per participant and session,
+//! so the same seed gives a byte-identical tree whatever the thread count, and takes are
+//! streamed to disk frame by frame: a full-scale study never sits in memory.
+
+mod body;
+mod cohort;
+mod defects;
+pub mod demo;
+mod error;
+mod limits;
+mod motion;
+mod motive_csv;
+mod scores;
+mod sheets;
+mod take;
+mod take_formats;
+
+use ingest::output::StagedDir;
+use ingest::recipes::DATAGRACE_STUDY_TOML;
+use ingest::study::Study;
+use rayon::prelude::*;
+use schema::raw::{
+    SessionStatus, PARTICIPANTS_FILE, SCORES_DIR, SESSIONS_FILE, STUDY_FILE, TAKES_DIR, TRUTH_DIR,
+};
+use std::path::{Path, PathBuf};
+
+pub use cohort::EXCLUSION_REASON;
+pub use error::SynthError;
+pub use motion::FREE_PHASE_S;
+pub use take_formats::TakeFileFormat;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthOptions {
+    pub participants: usize,
+    pub seconds: f64,
+    pub rate: f64,
+    pub seed: u64,
+    pub take_format: TakeFileFormat,
+}
+
+impl Default for SynthOptions {
+    fn default() -> Self {
+        SynthOptions {
+            participants: 11,
+            seconds: 60.0,
+            rate: 120.0,
+            seed: 0,
+            take_format: TakeFileFormat::MotiveCsv,
+        }
+    }
+}
+
+/// What a synth run wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthSummary {
+    pub out: PathBuf,
+    pub participants: usize,
+    pub sessions: usize,
+    pub excluded: usize,
+    pub takes: usize,
+    /// Rows written over all takes (dropped frames are not written).
+    pub frames: u64,
+    pub take_bytes: u64,
+    pub score_files: Vec<String>,
+}
+
+/// Stream ids for the generator's independent random streams.
+const COHORT_STREAM: u64 = 1;
+const PARTICIPANT_STREAM: u64 = 1 << 20;
+const SESSION_STREAM: u64 = 1 << 30;
+
+/// Writes the synthetic DataGRACE study into `out`, which must not exist or be empty.
+/// The tree is built in a hidden sibling directory and renamed into place at the end, so a
+/// failed run leaves nothing at `out`.
+pub fn synthesize(options: &SynthOptions, out: &Path) -> Result<SynthSummary, SynthError> {
+    check_options(options)?;
+    let study = ingest::recipes::datagrace()?;
+    let staging = staging_dir(out)?;
+    let summary = write_study(&study, options, staging.path())?;
+    staging.publish()?;
+    Ok(SynthSummary {
+        out: out.to_path_buf(),
+        ..summary
+    })
+}
+
+fn check_options(o: &SynthOptions) -> Result<(), SynthError> {
+    let refuse = |reason: String| Err(SynthError::BadOption(reason));
+    if o.participants == 0 || o.participants > 999 {
+        return refuse(format!(
+            "--participants {} must be between 1 and 999",
+            o.participants
+        ));
+    }
+    if !(o.rate.is_finite() && (1.0..=2000.0).contains(&o.rate)) {
+        return refuse(format!("--rate {} must be between 1 and 2000 Hz", o.rate));
+    }
+    if !(o.seconds.is_finite() && o.seconds > 0.0 && o.seconds <= 3600.0) {
+        return refuse(format!("--seconds {} must be in (0, 3600]", o.seconds));
+    }
+    if o.seconds * o.rate < 10.0 {
+        return refuse("a take needs at least 10 frames; raise --seconds or --rate".into());
+    }
+    Ok(())
+}
+
+/// Where the study is built: a hidden sibling of `out`, published over it at the end.
+fn staging_dir(out: &Path) -> Result<StagedDir, SynthError> {
+    if out.exists() {
+        let empty = out.is_dir()
+            && std::fs::read_dir(out)
+                .map_err(|e| SynthError::io(out, e))?
+                .next()
+                .is_none();
+        if !empty {
+            return Err(SynthError::refused(
+                out,
+                "already exists and is not empty; give a new directory",
+            ));
+        }
+    }
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| SynthError::io(parent, e))?;
+    }
+    Ok(StagedDir::beside(out)?)
+}
+
+fn write_study(study: &Study, o: &SynthOptions, dir: &Path) -> Result<SynthSummary, SynthError> {
+    for sub in [TAKES_DIR, SCORES_DIR, TRUTH_DIR] {
+        let path = dir.join(sub);
+        std::fs::create_dir_all(&path).map_err(|e| SynthError::io(&path, e))?;
+    }
+    write_file(&dir.join(STUDY_FILE), DATAGRACE_STUDY_TOML.as_bytes())?;
+
+    let root = datasets::rng::Rng::new(o.seed);
+    let mut cohort_rng = root.fork(COHORT_STREAM);
+    let people = cohort::participants(&mut cohort_rng, o.participants);
+    let condition_ids: Vec<_> = study.conditions.iter().map(|c| c.id.clone()).collect();
+    let planned = cohort::sessions(
+        &mut cohort_rng,
+        &people,
+        &condition_ids,
+        o.take_format.extension(),
+    );
+    write_csv(&dir.join(PARTICIPANTS_FILE), people.iter().map(|p| &p.row))?;
+    write_csv(&dir.join(SESSIONS_FILE), planned.iter().map(|s| &s.row))?;
+
+    let subjects: Vec<take::Subject> = people
+        .iter()
+        .map(|p| take::Subject::new(study, p, root.fork(PARTICIPANT_STREAM + p.index as u64)))
+        .collect::<Result<_, _>>()
+        .map_err(|reason| SynthError::refused(dir.join(STUDY_FILE), reason))?;
+    let usable: Vec<&cohort::PlannedSession> = planned
+        .iter()
+        .filter(|s| s.row.status == SessionStatus::Ok)
+        .collect();
+    let recorded: Vec<take::RecordedSession> = usable
+        .par_iter()
+        .map(|s| {
+            let stream =
+                SESSION_STREAM + (s.participant * study.conditions.len() + s.condition) as u64;
+            take::record(
+                study,
+                o,
+                dir,
+                s,
+                &subjects[s.participant],
+                root.fork(stream),
+            )
+        })
+        .collect::<Result<_, _>>()?;
+
+    take::write_truth_tables(dir, &recorded)?;
+    let score_files = sheets::write_score_sheets(dir, study, &recorded)?;
+    Ok(SynthSummary {
+        out: dir.to_path_buf(),
+        participants: people.len(),
+        sessions: planned.len(),
+        excluded: planned.len() - usable.len(),
+        takes: recorded.len(),
+        frames: recorded.iter().map(|r| r.frames).sum(),
+        take_bytes: recorded.iter().map(|r| r.bytes).sum(),
+        score_files,
+    })
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> Result<(), SynthError> {
+    std::fs::write(path, bytes).map_err(|e| SynthError::io(path, e))
+}
+
+fn write_csv<'a, T: serde::Serialize + 'a>(
+    path: &Path,
+    rows: impl IntoIterator<Item = &'a T>,
+) -> Result<(), SynthError> {
+    let io = |e: csv::Error| SynthError::io(path, e.into());
+    let mut w = csv::Writer::from_path(path).map_err(io)?;
+    for row in rows {
+        w.serialize(row).map_err(io)?;
+    }
+    w.flush().map_err(|e| SynthError::io(path, e))
+}

@@ -1,0 +1,52 @@
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum ToolsError {
+    #[error(transparent)]
+    Datasets(#[from] datasets::DatasetsError),
+    #[error(transparent)]
+    Ingest(#[from] ingest::IngestError),
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// A Polars query over the release (or file) at `path` failed.
+    #[error("{}: query failed: {source}", path.display())]
+    Query {
+        path: PathBuf,
+        source: polars::error::PolarsError,
+    },
+    #[error("{}: plotting failed: {reason}", path.display())]
+    Plot { path: PathBuf, reason: String },
+    /// The request itself is malformed (a flag value no release could satisfy).
+    #[error("{0}")]
+    Usage(String),
+    /// The input at `path` fails a check; `reason` says which and what to do.
+    #[error("{}: {reason}", path.display())]
+    Refused { path: PathBuf, reason: String },
+}
+
+impl ToolsError {
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        ToolsError::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    pub fn refused(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
+        ToolsError::Refused {
+            path: path.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// Maps a failed Polars query over the release (or file) at `path`.
+    pub fn query(path: &Path) -> impl Fn(polars::error::PolarsError) -> Self + '_ {
+        move |source| ToolsError::Query {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}

@@ -1,0 +1,390 @@
+//! What a researcher does with a release: export a fold in any format (the same values in
+//! each), refuse a damaged release, score predictions with nMCC, see what a release holds
+//! and what changed between two.
+
+use datasets::release::progress::Quiet;
+use datasets::release::read::Release;
+use datasets::release::{build_release, ReleaseOptions, ReleaseSummary};
+use datasets::splits::{Role, Scheme};
+use polars::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use synth::{synthesize, SynthOptions};
+use tools::compare::compare;
+use tools::eval::{evaluate, EvalRequest};
+use tools::export::{export, ExportRequest, Format, View};
+use tools::info::release_info;
+
+/// One small release shared by the tests (3 participants, 11 users); never modified.
+fn shared_release() -> &'static (tempfile::TempDir, ReleaseSummary) {
+    static RELEASE: OnceLock<(tempfile::TempDir, ReleaseSummary)> = OnceLock::new();
+    RELEASE.get_or_init(|| {
+        let tmp = tempfile::tempdir().unwrap();
+        let built = small_release(tmp.path(), "1.0.0");
+        (tmp, built)
+    })
+}
+
+fn small_release(dir: &Path, version: &str) -> ReleaseSummary {
+    let options = SynthOptions {
+        participants: 3,
+        seconds: 3.0,
+        seed: 11,
+        ..SynthOptions::default()
+    };
+    let raw = dir.join("raw");
+    if !raw.exists() {
+        synthesize(&options, &raw).unwrap();
+    }
+    let release = ReleaseOptions {
+        version: version.parse().expect("a test names a semantic version"),
+        out: &dir.join("out"),
+        previous: None,
+        source_date_epoch: None,
+    };
+    build_release(&raw, &release, &Quiet).unwrap()
+}
+
+fn request<'a>(release: &'a Path, out: &'a Path, format: Format) -> ExportRequest<'a> {
+    ExportRequest {
+        release,
+        scheme: Scheme::LeaveOneUserOut,
+        fold: 3,
+        seed: None,
+        role: None,
+        view: View::Classification,
+        format,
+        out,
+    }
+}
+
+fn read(path: &Path, format: Format) -> DataFrame {
+    let text = path.to_string_lossy().into_owned();
+    let p = PlRefPath::new(&text);
+    let lazy = match format {
+        Format::Parquet => LazyFrame::scan_parquet(p, Default::default()),
+        Format::Arrow => LazyFrame::scan_ipc(p, Default::default(), Default::default()),
+        Format::Csv => LazyCsvReader::new(p).with_has_header(true).finish(),
+        Format::Jsonl => LazyJsonLineReader::new(p).finish(),
+        Format::Mcap => unreachable!("MCAP exports are directories of takes"),
+    };
+    lazy.unwrap().collect().unwrap()
+}
+
+#[test]
+fn a_folds_export_has_users_times_union_rows_per_role() {
+    let (tmp, built) = shared_release();
+    let union = built.union_points as u64;
+    for (role, users) in [(None, 11), (Some(Role::Train), 10), (Some(Role::Test), 1)] {
+        let out = tmp.path().join(format!("fold3-{role:?}.parquet"));
+        let mut req = request(&built.dir, &out, Format::Parquet);
+        req.role = role;
+        let s = export(&req).unwrap();
+        assert_eq!(s.rows, users * union, "{role:?}");
+        assert_eq!(read(&out, Format::Parquet).height() as u64, users * union);
+    }
+}
+
+#[test]
+fn every_format_holds_the_same_values() {
+    let (tmp, built) = shared_release();
+    let mut frames = Vec::new();
+    for format in [Format::Parquet, Format::Csv, Format::Arrow, Format::Jsonl] {
+        let out = tmp.path().join(format!("test-fold.{format:?}"));
+        let mut req = request(&built.dir, &out, format);
+        req.role = Some(Role::Test);
+        export(&req).unwrap();
+        frames.push(read(&out, format));
+    }
+    let parquet = &frames[0];
+    let names: Vec<String> = parquet
+        .get_column_names()
+        .iter()
+        .map(|n| n.to_string())
+        .collect();
+    assert_eq!(&names[..3], ["user_id", "role", "grid_id"]);
+    assert_eq!(names.last().unwrap(), "label");
+    assert!(names.iter().any(|n| n == "sigma_arat_01"));
+    assert!(names.iter().any(|n| n == "elevation_deg"));
+    for other in &frames[1..] {
+        assert_eq!(other.height(), parquet.height());
+        for name in &names {
+            let a = parquet.column(name).unwrap();
+            let b = other.column(name).unwrap().cast(a.dtype()).unwrap();
+            assert!(a.equals_missing(&b), "column {name} differs");
+        }
+    }
+}
+
+#[test]
+fn frames_and_scores_views_hold_the_folds_users() {
+    let (tmp, built) = shared_release();
+    let out = tmp.path().join("hop-frames.parquet");
+    let mut req = request(&built.dir, &out, Format::Parquet);
+    req.scheme = Scheme::HeldOutParticipant;
+    req.fold = 0;
+    req.role = Some(Role::Test);
+    req.view = View::Frames;
+    let s = export(&req).unwrap();
+    let users: Vec<&str> = s.users.iter().map(|(u, _)| u.as_str()).collect();
+    assert!(users.iter().all(|u| u.starts_with("P01-")), "{users:?}");
+    let df = read(&out, Format::Parquet);
+    assert_eq!(df.height() as u64, s.rows);
+    assert!(df
+        .column("role")
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .all(|r| r == Some("test")));
+
+    req.view = View::Scores;
+    let scores = export(&req).unwrap();
+    assert!(scores.rows > 0);
+}
+
+#[test]
+fn a_wrong_fold_or_seed_is_refused_with_the_reason() {
+    let (tmp, built) = shared_release();
+    let out = tmp.path().join("never.parquet");
+    let mut req = request(&built.dir, &out, Format::Parquet);
+    req.fold = 11;
+    let e = export(&req).unwrap_err().to_string();
+    assert!(
+        e.contains("leave-one-user-out has no fold 11 (it has 11 folds"),
+        "{e}"
+    );
+    req.fold = 0;
+    req.scheme = Scheme::Benchmark;
+    assert!(export(&req)
+        .unwrap_err()
+        .to_string()
+        .contains("needs --seed"));
+    req.scheme = Scheme::HeldOutCondition;
+    req.seed = Some(1);
+    assert!(export(&req)
+        .unwrap_err()
+        .to_string()
+        .contains("drop --seed"));
+    assert!(!out.exists());
+}
+
+#[test]
+fn export_refuses_a_damaged_release_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (_, built) = shared_release();
+    let copy = tmp.path().join("copy");
+    std::fs::create_dir(&copy).unwrap();
+    for entry in std::fs::read_dir(&built.dir).unwrap() {
+        let p = entry.unwrap().path();
+        std::fs::copy(&p, copy.join(p.file_name().unwrap())).unwrap();
+    }
+    let labels = copy.join("labels.parquet");
+    let mut bytes = std::fs::read(&labels).unwrap();
+    let k = bytes.len() / 3;
+    bytes[k] ^= 0x10;
+    std::fs::write(&labels, bytes).unwrap();
+    let out = tmp.path().join("fold.parquet");
+    let e = export(&request(&copy, &out, Format::Parquet))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("labels.parquet: SHA-256"), "{e}");
+    assert!(e.contains("differs from the manifest"), "{e}");
+    assert!(!out.exists());
+    assert_eq!(
+        std::fs::read_dir(tmp.path()).unwrap().count(),
+        1,
+        "no temporary file left"
+    );
+}
+
+/// Predictions for every test user of a scheme: the truth, or a constant.
+fn predictions(release: &Path, out: &Path, constant: Option<bool>) -> PathBuf {
+    let text = release
+        .join("labels.parquet")
+        .to_string_lossy()
+        .into_owned();
+    let labels = LazyFrame::scan_parquet(PlRefPath::new(&text), Default::default()).unwrap();
+    let label = match constant {
+        Some(v) => lit(v).alias("label"),
+        None => col("label"),
+    };
+    let mut df = labels
+        .select([col("user_id"), col("grid_id"), label])
+        .collect()
+        .unwrap();
+    let mut file = std::fs::File::create(out).unwrap();
+    CsvWriter::new(&mut file).finish(&mut df).unwrap();
+    out.to_path_buf()
+}
+
+#[test]
+fn eval_scores_perfect_and_one_class_predictions_as_the_paper_does() {
+    let (tmp, built) = shared_release();
+    let perfect = predictions(&built.dir, &tmp.path().join("perfect.csv"), None);
+    let req = EvalRequest {
+        release: &built.dir,
+        scheme: Scheme::LeaveOneUserOut,
+        seed: None,
+        predictions: &perfect,
+        threshold: 0.5,
+    };
+    let report = evaluate(&req).unwrap();
+    assert_eq!(report.folds.len(), 11);
+    assert!(
+        report
+            .folds
+            .iter()
+            .all(|f| (f.nmcc - 1.0).abs() < 1e-12 && f.users.len() == 1),
+        "{report}"
+    );
+    assert!((report.mean - 1.0).abs() < 1e-12 && report.sd < 1e-12);
+    let points: u64 = report
+        .folds
+        .iter()
+        .flat_map(|f| &f.users)
+        .map(|u| u.points)
+        .sum();
+    assert_eq!(points, 11 * built.union_points as u64);
+
+    // Everything inside: one predicted class, MCC 0, nMCC 0.5 in every fold.
+    let inside = predictions(&built.dir, &tmp.path().join("inside.csv"), Some(true));
+    let report = evaluate(&EvalRequest {
+        predictions: &inside,
+        ..req
+    })
+    .unwrap();
+    assert!(report
+        .folds
+        .iter()
+        .all(|f| f.nmcc == 0.5 && f.confusion.tn == 0));
+
+    let report = evaluate(&EvalRequest {
+        scheme: Scheme::Benchmark,
+        seed: Some(2),
+        predictions: &perfect,
+        ..req
+    })
+    .unwrap();
+    assert_eq!(report.folds.len(), 1);
+    assert_eq!(
+        report.folds[0].users.len(),
+        8,
+        "two held-out participants × 4 conditions"
+    );
+}
+
+#[test]
+fn eval_refuses_predictions_that_miss_test_points() {
+    let (tmp, built) = shared_release();
+    let path = tmp.path().join("partial.csv");
+    std::fs::write(&path, "user_id,grid_id,probability\nP01-C1,0,0.9\n").unwrap();
+    let e = evaluate(&EvalRequest {
+        release: &built.dir,
+        scheme: Scheme::HeldOutCondition,
+        seed: None,
+        predictions: &path,
+        threshold: 0.5,
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("no prediction for"), "{e}");
+}
+
+#[test]
+fn info_and_compare_agree_with_the_build() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (_, built) = shared_release();
+    let info = release_info(&built.dir).unwrap();
+    assert_eq!(info.users, 11);
+    assert_eq!(info.participants, 3);
+    assert_eq!(info.frames, built.frames as u64);
+    assert_eq!(info.union_points, built.union_points as u64);
+    assert_eq!(info.splits["leave-one-user-out"], 11);
+    assert_eq!(info.splits["benchmark"], 5);
+    assert_eq!(info.users_by_condition.values().sum::<u64>(), 11);
+    assert_eq!(info.kappa[0].kappa, built.kappa);
+
+    // The same study built again: nothing changed in any table, no label flips.
+    let again = small_release(tmp.path(), "1.0.1");
+    let diff = compare(
+        &Release::open(&built.dir).unwrap(),
+        &Release::open(&again.dir).unwrap(),
+    )
+    .unwrap();
+    assert!(diff.grid_comparable);
+    assert!(diff
+        .tables
+        .iter()
+        .all(|t| t.added + t.removed + t.changed == 0));
+    assert!(diff.label_flips.iter().all(|l| l.flips == 0));
+    assert_eq!(diff.label_flips.len(), 11);
+    assert!(diff.drift.iter().all(|d| d.old == d.new));
+}
+
+#[test]
+fn an_mcap_export_has_one_take_per_user_with_angles_arm_and_decision() {
+    let (tmp, built) = shared_release();
+    let out = tmp.path().join("mcap-test");
+    let mut req = request(&built.dir, &out, Format::Mcap);
+    req.scheme = Scheme::HeldOutCondition;
+    req.fold = 0;
+    req.role = Some(Role::Test);
+    let s = export(&req).unwrap();
+    assert_eq!(s.users.len(), 3, "C1 of three participants");
+    let mut messages = 0;
+    for (user, _) in &s.users {
+        let bytes = std::fs::read(out.join(format!("{user}.mcap"))).unwrap();
+        let mut topics = std::collections::BTreeMap::<String, usize>::new();
+        let mut decisions = 0;
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            *topics.entry(m.channel.topic.clone()).or_default() += 1;
+            if m.channel.topic == "/datagrace/joint_angles" {
+                let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+                let decision = v
+                    .get("from_decision")
+                    .expect("every frame has from_decision");
+                assert!(decision.is_number() || decision.is_null(), "{decision}");
+                decisions += usize::from(decision.is_number());
+            }
+        }
+        let frames = topics["/datagrace/joint_angles"];
+        assert!(topics["/datagrace/arm"] <= frames && topics["/datagrace/arm"] > 0);
+        assert_eq!(
+            decisions, topics["/datagrace/arm"],
+            "{user}: a decision exactly where the frame has angles to draw the arm"
+        );
+        messages += frames;
+    }
+    assert_eq!(messages as u64, s.rows, "one angles message per frame");
+    assert!(export(&req).unwrap_err().to_string().contains("exists"));
+}
+
+#[test]
+fn plots_are_png_and_svg_the_same_bytes_every_time() {
+    let (tmp, built) = shared_release();
+    let (a, b) = (tmp.path().join("plots-a"), tmp.path().join("plots-b"));
+    let files = tools::plot::plot_user(&built.dir, "P02-C3", &a).unwrap();
+    tools::plot::plot_user(&built.dir, "P02-C3", &b).unwrap();
+    assert_eq!(
+        files.len(),
+        8,
+        "two fROM slices, QC and kappa, each PNG and SVG"
+    );
+    for f in &files {
+        let bytes = std::fs::read(f).unwrap();
+        let name = f.file_name().unwrap();
+        match f.extension().and_then(|e| e.to_str()) {
+            Some("png") => assert!(bytes.starts_with(b"\x89PNG"), "{f:?}"),
+            _ => assert!(String::from_utf8_lossy(&bytes).contains("<svg"), "{f:?}"),
+        }
+        assert_eq!(
+            bytes,
+            std::fs::read(b.join(name)).unwrap(),
+            "{name:?} differs"
+        );
+    }
+    let e = tools::plot::plot_user(&built.dir, "P09-C1", &a).unwrap_err();
+    assert!(e.to_string().contains("no user `P09-C1`"), "{e}");
+}

@@ -50,15 +50,8 @@ fn verify(release: &Path, _: &Path) -> Vec<OsString> {
 }
 
 fn export_fold(release: &Path, scratch: &Path) -> Vec<OsString> {
-    let out = scratch.join("fold0.parquet");
-    let fixed = [
-        "--scheme",
-        "leave-one-user-out",
-        "--fold",
-        "0",
-        "--format",
-        "parquet",
-    ];
+    let out = scratch.join("fold0");
+    let fixed = ["--scheme", "leave-one-user-out", "--fold", "0"];
     let mut a = args(&["export".as_ref(), release.as_os_str()]);
     a.extend(fixed.iter().map(OsString::from));
     a.extend(args(&["--out".as_ref(), out.as_os_str()]));

@@ -453,7 +453,7 @@ fn release_then_verify_and_a_tampered_release_fails() {
 /// an output in a directory that does not exist is named as such, not by a temporary path.
 fn exports_refuse_bad_requests(release: &Path, tmp: &Path) {
     let export = |extra: &[&str], out: &Path| {
-        let mut args = vec!["export", release.to_str().unwrap(), "--format", "parquet"];
+        let mut args = vec!["export", release.to_str().unwrap(), "--layout", "wide"];
         args.extend_from_slice(extra);
         args.extend(["--out", out.to_str().unwrap()]);
         datagrace(&args)

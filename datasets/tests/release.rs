@@ -70,12 +70,12 @@ fn a_fresh_release_verifies_and_two_builds_are_byte_identical() {
     assert!(a.union_points > 0 && a.union_points < a.mesh_points);
     let report = verify_release(&a.dir).unwrap();
     assert!(report.passed(), "{report}");
-    assert_eq!(report.files_checked, 16);
+    assert_eq!(report.files_checked, 17);
     let (fa, fb) = (files(&a.dir), files(&b.dir));
     assert_eq!(
         fa.len(),
-        18,
-        "13 tables, datasheet, croissant, CHANGELOG, manifest.json, SHA256SUMS"
+        19,
+        "13 tables, datasheet, croissant, CHANGELOG, README (dataset card), manifest.json, SHA256SUMS"
     );
     for ((name, x), (_, y)) in fa.iter().zip(&fb) {
         assert!(x == y, "{name} differs between two builds");

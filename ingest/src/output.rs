@@ -99,6 +99,24 @@ impl StagedDir {
     }
 }
 
+impl StagedDir {
+    /// As [`StagedDir::publish`], over an existing target: the old tree is moved aside
+    /// first and removed once the new one is in place.
+    pub fn publish_replacing(self) -> Result<(), IngestError> {
+        let old = self.dir.path().with_extension("replaced");
+        std::fs::rename(&self.target, &old).map_err(|e| IngestError::io(&self.target, e))?;
+        let target = self.target.clone();
+        match self.publish() {
+            Ok(()) => std::fs::remove_dir_all(&old).map_err(|e| IngestError::io(&old, e)),
+            Err(e) => {
+                // Put the old tree back: a failed replacement changes nothing.
+                let _ = std::fs::rename(&old, &target);
+                Err(e)
+            }
+        }
+    }
+}
+
 /// Creates `path` with whatever `write` produces, or leaves no file at all.
 pub fn write_atomically(
     path: &Path,
@@ -116,7 +134,7 @@ pub fn write_atomically(
 
 /// The directory an output goes in; a missing one is the user's to create, so it is
 /// named in the error rather than made.
-fn existing_parent(target: &Path) -> Result<&Path, IngestError> {
+pub fn existing_parent(target: &Path) -> Result<&Path, IngestError> {
     let parent = match target.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),

@@ -10,7 +10,9 @@
     without a license, are printed but allowed), and mlcroissant reads the first record of
     every RecordSet;
   * python `mcap` reads a `datagrace export --format mcap` of one fold: one angles message
-    per frame of each user.
+    per frame of each user;
+  * Hugging Face `datasets` loads two tables offline by the dataset card's configs
+    (`load_dataset(RELEASE_DIR, "frames")`) and by file, with the manifest's row counts.
 Exits 1 on the first disagreement.
 
 usage: release_readers.py DATAGRACE_BIN RELEASE_DIR
@@ -84,6 +86,23 @@ def main():
                     counts[channel.topic] = counts.get(channel.topic, 0) + 1
             check(counts.get("/datagrace/joint_angles") == takes[path.stem],
                   f"mcap reads {path.name}: {counts}")
+
+    hugging_face(release, manifest)
+
+
+def hugging_face(release, manifest):
+    import os
+    os.environ["HF_DATASETS_OFFLINE"] = "1"
+    import datasets
+    rows = {f["path"]: f.get("rows") for f in manifest["files"]}
+    with tempfile.TemporaryDirectory() as cache:
+        frames = datasets.load_dataset(str(release), "frames", split="train", cache_dir=cache)
+        check(frames.num_rows == rows["frames.parquet"],
+              f"datasets.load_dataset(release, 'frames'): {frames.num_rows} rows")
+        vectors = datasets.load_dataset("parquet", data_files=str(release / "score_vectors.parquet"),
+                                        split="train", cache_dir=cache)
+        check(vectors.num_rows == rows["score_vectors.parquet"],
+              f"datasets.load_dataset('parquet', score_vectors.parquet): {vectors.num_rows} rows")
 
 
 if __name__ == "__main__":

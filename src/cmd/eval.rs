@@ -16,6 +16,9 @@ pub struct Args {
     /// Only this seed of a seeded scheme (default: all its seeds).
     #[arg(long)]
     seed: Option<u32>,
+    /// Only this fold (repeatable; default: every fold).
+    #[arg(long = "fold")]
+    folds: Vec<u32>,
     /// CSV or Parquet with user_id, grid_id and label (0/1) or probability; optional
     /// seed and fold columns.
     #[arg(long)]
@@ -33,6 +36,7 @@ pub fn run(a: Args) -> Outcome {
         release: &a.release,
         scheme: a.scheme,
         seed: a.seed,
+        folds: &a.folds,
         predictions: &a.predictions,
         threshold: a.threshold,
     })?;

@@ -1,12 +1,12 @@
-//! `datagrace export RELEASE --scheme S --fold K --format F --out FILE`: one fold as a file.
+//! `datagrace export RELEASE --scheme S --fold K --out OUT`: one fold for a researcher.
 
-use super::{by_name, Failure, Outcome};
+use super::{by_name, Outcome};
 use datasets::splits::{Role, Scheme};
 use std::path::PathBuf;
-use tools::export::{export, ExportRequest, Format, View};
+use tools::export::{human_bytes, plan, ExportRequest, Format, Layout, View};
 
-/// One fold of a release as a file: the classification set [σ_u; θ] → label, or the
-/// fold's frames or scores.
+/// One fold of a release: the classification set [σ_u; θ] → label (normalized: users,
+/// points and labels tables; or wide: one table), or the fold's frames or scores.
 #[derive(clap::Args)]
 pub struct Args {
     /// The release directory.
@@ -23,31 +23,47 @@ pub struct Args {
     /// Only the train or the test users of the fold (default: both, with a role column).
     #[arg(long, value_parser = by_name::<Role>())]
     role: Option<Role>,
-    /// What rows the export holds.
-    #[arg(long, value_parser = by_name::<View>(), default_value = "classification")]
-    view: View,
-    /// Output format; mcap writes a directory of per-user files.
-    #[arg(long, value_parser = by_name::<Format>())]
+    /// What rows the export holds (default: classification; frames for --format mcap).
+    #[arg(long, value_parser = by_name::<View>())]
+    view: Option<View>,
+    /// Layout of the classification view: a directory of three tables, or one table.
+    #[arg(long, value_parser = by_name::<Layout>(), default_value = "normalized")]
+    layout: Layout,
+    /// Output format; normalized and mcap exports write a directory.
+    #[arg(long, value_parser = by_name::<Format>(), default_value = "parquet")]
     format: Format,
-    /// Output file (a directory for mcap); must not name a missing directory's child.
+    /// Output file, or directory for normalized and mcap exports; its directory must exist.
     #[arg(long)]
     out: PathBuf,
+    /// Replace an existing --out.
+    #[arg(long)]
+    force: bool,
 }
 
 pub fn run(a: Args) -> Outcome {
-    if let Some(problem) = a.scheme.seed_problem(a.seed) {
-        return Err(Failure::Usage(problem));
-    }
-    let s = export(&ExportRequest {
+    let view = a.view.unwrap_or(match a.format {
+        Format::Mcap => View::Frames,
+        _ => View::Classification,
+    });
+    let request = ExportRequest {
         release: &a.release,
         scheme: a.scheme,
         fold: a.fold,
         seed: a.seed,
         role: a.role,
-        view: a.view,
+        view,
+        layout: a.layout,
         format: a.format,
         out: &a.out,
-    })?;
+        force: a.force,
+    };
+    let plan = plan(&request)?;
+    eprintln!(
+        "exporting {} rows, about {}",
+        plan.rows,
+        human_bytes(plan.estimated_bytes)
+    );
+    let s = plan.write()?;
     let train = s.users.iter().filter(|(_, r)| *r == Role::Train).count();
     let test = s.users.len() - train;
     println!(

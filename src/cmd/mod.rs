@@ -9,6 +9,7 @@ use std::path::Path;
 use std::process::ExitCode;
 
 mod angles;
+mod baseline;
 mod demo;
 mod diff;
 mod eval;
@@ -48,6 +49,7 @@ pub enum Command {
     Diff(diff::Args),
     Export(export::Args),
     Eval(eval::Args),
+    Baseline(baseline::Args),
     Info(info::Args),
     Plot(plot::Args),
     Demo(demo::Args),
@@ -67,6 +69,7 @@ impl Command {
             Command::Diff(a) => diff::run(a),
             Command::Export(a) => export::run(a),
             Command::Eval(a) => eval::run(a),
+            Command::Baseline(a) => baseline::run(a),
             Command::Info(a) => info::run(a),
             Command::Plot(a) => plot::run(a),
             Command::Demo(a) => demo::run(a),
@@ -222,7 +225,9 @@ named!(
     ingest::study::Convention,
     ::synth::TakeFileFormat,
     tools::export::View,
-    tools::export::Format
+    tools::export::Format,
+    tools::export::Layout,
+    tools::baseline::Method
 );
 
 #[cfg(test)]

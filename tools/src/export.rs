@@ -4,6 +4,8 @@
 //! full label table never has to fit in memory. Every file read is first checked against
 //! the manifest's SHA-256; the output appears only when complete.
 
+use crate::export_normalized::{write_normalized, ExportedUser};
+use crate::folds::scheme_folds;
 use crate::scan::scan;
 use crate::ToolsError;
 use datasets::release::read::Release;
@@ -69,6 +71,27 @@ impl Format {
     }
 }
 
+/// How the classification view is laid out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// A directory of users.parquet, points.parquet and labels.parquet (see
+    /// [`crate::export_normalized`]): σ and θ once, not on every row.
+    Normalized,
+    /// One table, `user_id, role, grid_id, sigma_<item>…, θ…, label`.
+    Wide,
+}
+
+impl Layout {
+    pub const ALL: [Layout; 2] = [Layout::Normalized, Layout::Wide];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Layout::Normalized => "normalized",
+            Layout::Wide => "wide",
+        }
+    }
+}
+
 pub struct ExportRequest<'a> {
     pub release: &'a Path,
     pub scheme: Scheme,
@@ -78,8 +101,12 @@ pub struct ExportRequest<'a> {
     /// Only this side of the fold; both when `None`.
     pub role: Option<Role>,
     pub view: View,
+    /// The classification view's layout; the other views are one table.
+    pub layout: Layout,
     pub format: Format,
     pub out: &'a Path,
+    /// Replace an existing output.
+    pub force: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -90,94 +117,267 @@ pub struct ExportSummary {
     pub users: Vec<(String, Role)>,
 }
 
-pub fn export(req: &ExportRequest) -> Result<ExportSummary, ToolsError> {
+/// An export checked and sized, not yet written.
+pub struct ExportPlan<'a> {
+    req: &'a ExportRequest<'a>,
+    release: Release,
+    users: Vec<ExportedUser>,
+    /// Rows of the main table (labels, frames or scores) the export will hold.
+    pub rows: u64,
+    /// What the output will take on disk, roughly.
+    pub estimated_bytes: u64,
+}
+
+/// Checks the request and the release, counts the rows and estimates the size; refuses
+/// an export the disk has no room for.
+pub fn plan<'a>(req: &'a ExportRequest<'a>) -> Result<ExportPlan<'a>, ToolsError> {
+    check_request(req)?;
     let release = Release::open(req.release)?;
-    if req.format == Format::Mcap {
-        return export_mcap(&release, req);
+    for table in needed_tables(req) {
+        release.checked_path(table)?;
     }
-    let tables: &[Table] = match req.view {
-        View::Classification => &[
+    let users = fold_users(&release, req)?;
+    let pairs = roles(&users);
+    let rows = count_rows(&release, main_table(req.view), &pairs)?;
+    let estimated_bytes = rows.saturating_mul(bytes_per_row(req));
+    let parent = ingest::output::existing_parent(req.out)?;
+    let free = fs4::available_space(parent).map_err(|e| ToolsError::io(parent, e))?;
+    if estimated_bytes > free {
+        return Err(ToolsError::refused(
+            req.out,
+            format!(
+                "the export needs about {} and the disk has {} free; choose another \
+                 --out, a narrower --role, or --layout normalized / --format parquet",
+                human_bytes(estimated_bytes),
+                human_bytes(free)
+            ),
+        ));
+    }
+    Ok(ExportPlan {
+        req,
+        release,
+        users,
+        rows,
+        estimated_bytes,
+    })
+}
+
+pub fn export(req: &ExportRequest) -> Result<ExportSummary, ToolsError> {
+    plan(req)?.write()
+}
+
+impl ExportPlan<'_> {
+    pub fn write(self) -> Result<ExportSummary, ToolsError> {
+        let (req, release) = (self.req, &self.release);
+        let pairs = roles(&self.users);
+        if req.format == Format::Mcap {
+            export_mcap(release, req, &pairs)?;
+        } else if req.view == View::Classification && req.layout == Layout::Normalized {
+            let staging = StagedDir::beside(req.out)?;
+            write_normalized(
+                release,
+                &self.users,
+                &provenance(req, release),
+                staging.path(),
+            )?;
+            publish_dir(staging, req)?;
+        } else {
+            let query = match req.view {
+                View::Classification => classification(release, &pairs)?,
+                view => with_roles(scan(release, main_table(view))?, &pairs)?,
+            };
+            sink_atomically(query, req.format, req.out)?;
+        }
+        Ok(ExportSummary {
+            out: req.out.to_path_buf(),
+            rows: self.rows,
+            users: pairs,
+        })
+    }
+}
+
+/// Requests that no release could satisfy: usage errors.
+fn check_request(req: &ExportRequest) -> Result<(), ToolsError> {
+    if let Some(problem) = req.scheme.seed_problem(req.seed) {
+        return Err(ToolsError::Usage(problem));
+    }
+    let out = req.out.display();
+    let usage = |m: String| Err(ToolsError::Usage(m));
+    match (req.format, req.view) {
+        (Format::Mcap, View::Frames) => {}
+        (Format::Mcap, view) => {
+            return usage(format!(
+                "--format mcap writes each user's frames (angles, arm, fROM decision); \
+                 --view {} cannot be written as MCAP — use --view frames",
+                view.name()
+            ))
+        }
+        _ => {}
+    }
+    let writes_directory = req.format == Format::Mcap
+        || (req.view == View::Classification && req.layout == Layout::Normalized);
+    if req.view == View::Classification
+        && req.layout == Layout::Normalized
+        && req.format != Format::Parquet
+    {
+        return usage(format!(
+            "--layout normalized is written as Parquet; use --format parquet, or --layout \
+             wide for {}",
+            req.format.name()
+        ));
+    }
+    let extension = req
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let known = [
+        "parquet", "csv", "arrow", "ipc", "feather", "jsonl", "ndjson", "mcap",
+    ];
+    if writes_directory {
+        if let Some(e) = extension.as_deref().filter(|e| known.contains(e)) {
+            return usage(format!(
+                "--out {out}: this export writes a directory, and `.{e}` names a file; give a \
+                 directory name (or --layout wide for one file)"
+            ));
+        }
+    } else {
+        let fits = match req.format {
+            Format::Parquet => &["parquet"][..],
+            Format::Csv => &["csv"],
+            Format::Arrow => &["arrow", "ipc", "feather"],
+            Format::Jsonl => &["jsonl", "ndjson"],
+            Format::Mcap => &[],
+        };
+        if !extension.as_deref().is_some_and(|e| fits.contains(&e)) {
+            return usage(format!(
+                "--out {out}: --format {} writes a .{} file",
+                req.format.name(),
+                fits.join(" / .")
+            ));
+        }
+    }
+    if req.out.exists() && !req.force {
+        return Err(ToolsError::refused(
+            req.out,
+            "exists; give another --out, or --force to replace it",
+        ));
+    }
+    Ok(())
+}
+
+fn needed_tables(req: &ExportRequest) -> Vec<Table> {
+    match (req.format, req.view) {
+        (Format::Mcap, _) => vec![Table::Splits, Table::Frames, Table::FromModels],
+        (_, View::Classification) => vec![
             Table::Splits,
             Table::Labels,
             Table::Grid,
             Table::ScoreVectors,
         ],
-        View::Frames => &[Table::Splits, Table::Frames],
-        View::Scores => &[Table::Splits, Table::Scores],
-    };
-    for &table in tables {
-        release.checked_path(table)?;
+        (_, View::Frames) => vec![Table::Splits, Table::Frames],
+        (_, View::Scores) => vec![Table::Splits, Table::Scores],
     }
-    let users = fold_users(&release, req)?;
-    let base = match req.view {
+}
+
+fn main_table(view: View) -> Table {
+    match view {
         View::Classification => Table::Labels,
         View::Frames => Table::Frames,
         View::Scores => Table::Scores,
-    };
-    let rows = count_rows(&release, base, &users)?;
-    let query = match req.view {
-        View::Classification => classification(&release, &users)?,
-        _ => with_roles(scan(&release, base)?, &users)?,
-    };
-    sink_atomically(query, req.format, req.out)?;
-    Ok(ExportSummary {
-        out: req.out.to_path_buf(),
-        rows,
-        users,
-    })
+    }
 }
 
-/// The users of the requested fold and side, with their roles, in splits order.
-fn fold_users(release: &Release, req: &ExportRequest) -> Result<Vec<(String, Role)>, ToolsError> {
-    let path = release.dir.join(Table::Splits.file_name());
-    if let Some(problem) = req.scheme.seed_problem(req.seed) {
-        return Err(ToolsError::Usage(problem));
+/// Rough bytes per exported row of the main table, measured on the demo release: enough
+/// to warn before a 68 GB JSONL file, not a promise.
+fn bytes_per_row(req: &ExportRequest) -> u64 {
+    match (req.view, req.layout, req.format) {
+        (View::Classification, Layout::Normalized, _) => 3,
+        (View::Classification, _, Format::Parquet) => 4,
+        (View::Classification, _, Format::Csv) => 420,
+        (View::Classification, _, Format::Arrow) => 460,
+        (View::Classification, _, Format::Jsonl) => 1650,
+        (_, _, Format::Parquet) => 12,
+        (_, _, Format::Csv) => 110,
+        (_, _, Format::Arrow) => 90,
+        (_, _, Format::Jsonl) => 260,
+        (_, _, Format::Mcap) => 900,
     }
-    let seed = match req.seed {
-        Some(s) => col("seed").eq(lit(s)),
-        None => col("seed").is_null(),
-    };
-    let of_scheme = col("scheme").eq(lit(req.scheme.name())).and(seed);
-    let mut filter = of_scheme.clone().and(col("fold").eq(lit(req.fold)));
-    if let Some(role) = req.role {
-        filter = filter.and(col("role").eq(lit(role.name())));
+}
+
+pub fn human_bytes(n: u64) -> String {
+    match n {
+        n if n >= 1 << 30 => format!("{:.1} GB", n as f64 / 1e9),
+        n if n >= 1 << 20 => format!("{:.0} MB", n as f64 / 1e6),
+        n => format!("{:.0} kB", (n as f64 / 1e3).max(1.0)),
     }
-    let df = scan(release, Table::Splits)?
-        .filter(filter)
-        .select([col("user_id"), col("role")])
-        .collect()
-        .map_err(ToolsError::query(&path))?;
-    let text = |name: &str| -> Result<Vec<String>, ToolsError> {
-        let column = df.column(name).and_then(|c| c.str().cloned());
-        let column = column.map_err(ToolsError::query(&path))?;
-        Ok(column.iter().flatten().map(str::to_string).collect())
-    };
-    let users: Vec<(String, Role)> = text("user_id")?
+}
+
+/// What every exported file says about where it comes from.
+fn provenance(req: &ExportRequest, release: &Release) -> Vec<(String, String)> {
+    let mut m: Vec<(String, String)> = release
+        .identity
+        .metadata()
         .into_iter()
-        .zip(text("role")?)
-        .filter_map(|(u, r)| Role::parse(&r).map(|r| (u, r)))
+        .map(|(k, v)| (k.to_string(), v))
         .collect();
-    if users.is_empty() {
-        let folds = scan(release, Table::Splits)?
-            .filter(of_scheme)
-            .select([col("fold").n_unique().alias("folds")])
-            .collect()
-            .map_err(ToolsError::query(&path))?;
-        let folds = folds
-            .column("folds")
-            .ok()
-            .and_then(|c| c.get(0).ok())
-            .map_or("0".to_string(), |v| v.to_string());
-        return Err(ToolsError::refused(
-            req.release,
-            format!(
-                "{} has no fold {} (it has {folds} folds, numbered from 0)",
+    let seed = req.seed.map_or("none".to_string(), |s| s.to_string());
+    let role = req.role.map_or("train and test", Role::name);
+    for (k, v) in [
+        ("scheme", req.scheme.name().to_string()),
+        ("seed", seed),
+        ("fold", req.fold.to_string()),
+        ("role", role.to_string()),
+        ("view", req.view.name().to_string()),
+        ("layout", req.layout.name().to_string()),
+    ] {
+        m.push((format!("datagrace.export.{k}"), v));
+    }
+    m
+}
+
+/// Publishes a directory export, replacing an existing one only with --force.
+fn publish_dir(staging: StagedDir, req: &ExportRequest) -> Result<(), ToolsError> {
+    if req.force && req.out.exists() {
+        Ok(staging.publish_replacing()?)
+    } else {
+        Ok(staging.publish()?)
+    }
+}
+
+fn roles(users: &[ExportedUser]) -> Vec<(String, Role)> {
+    users.iter().map(|u| (u.user_id.clone(), u.role)).collect()
+}
+
+/// The users of the requested fold and side, train users first.
+fn fold_users(release: &Release, req: &ExportRequest) -> Result<Vec<ExportedUser>, ToolsError> {
+    let folds = scheme_folds(release, req.scheme, req.seed)?;
+    let Some(fold) = folds.iter().find(|f| f.fold == req.fold) else {
+        let last = folds.iter().map(|f| f.fold).max();
+        return Err(ToolsError::Usage(match last {
+            Some(last) => format!(
+                "{} has no fold {} (folds 0–{last})",
                 req.scheme.name(),
                 req.fold
             ),
-        ));
-    }
-    Ok(users)
+            None => format!("the release has no folds of {}", req.scheme.name()),
+        }));
+    };
+    let sides = match req.role {
+        Some(role) => vec![role],
+        None => Role::ALL.to_vec(),
+    };
+    Ok(sides
+        .into_iter()
+        .flat_map(|role| {
+            fold.users(role).iter().map(move |u| ExportedUser {
+                user_id: u.user_id.clone(),
+                participant_id: u.participant_id.clone(),
+                condition_id: u.condition_id.clone(),
+                role,
+            })
+        })
+        .collect())
 }
 
 fn user_filter(users: &[(String, Role)]) -> Expr {
@@ -194,6 +394,24 @@ fn count_rows(
     table: Table,
     users: &[(String, Role)],
 ) -> Result<u64, ToolsError> {
+    if table == Table::Labels {
+        // Every user has one label per Θ_union point: the manifest's row counts suffice,
+        // and scanning 42 M labels to count them would cost more than the export.
+        let rows = |t: Table| {
+            let file = t.file_name();
+            release
+                .manifest
+                .files
+                .iter()
+                .find(|f| f.path == file)
+                .and_then(|f| f.rows)
+        };
+        if let (Some(labels), Some(takes)) = (rows(Table::Labels), rows(Table::Takes)) {
+            if takes > 0 && labels % takes == 0 {
+                return Ok(labels / takes * users.len() as u64);
+            }
+        }
+    }
     let path = release.dir.join(table.file_name());
     let df = scan(release, table)?
         .filter(user_filter(users))
@@ -343,18 +561,12 @@ fn sink_atomically(query: LazyFrame, format: Format, out: &Path) -> Result<(), T
 }
 
 /// One `<user_id>.mcap` per user of the fold in the directory `req.out`, built in a hidden
-/// sibling and renamed into place; an existing directory is refused.
-fn export_mcap(release: &Release, req: &ExportRequest) -> Result<ExportSummary, ToolsError> {
-    for table in [Table::Splits, Table::Frames, Table::FromModels] {
-        release.checked_path(table)?;
-    }
-    if req.out.exists() {
-        return Err(ToolsError::refused(
-            req.out,
-            "exists; an MCAP export writes a new directory of per-user files",
-        ));
-    }
-    let users = fold_users(release, req)?;
+/// sibling and renamed into place.
+fn export_mcap(
+    release: &Release,
+    req: &ExportRequest,
+    users: &[(String, Role)],
+) -> Result<(), ToolsError> {
     let mut frames = scan(release, Table::Frames)?;
     let dofs: Vec<String> = frames
         .collect_schema()
@@ -364,8 +576,7 @@ fn export_mcap(release: &Release, req: &ExportRequest) -> Result<ExportSummary, 
         .filter(|n| n.ends_with("_deg"))
         .collect();
     let staging = StagedDir::beside(req.out)?;
-    let mut rows = 0u64;
-    for (user, _) in &users {
+    for (user, _) in users {
         let take = crate::export_mcap::read_user(
             user,
             frames.clone(),
@@ -373,15 +584,9 @@ fn export_mcap(release: &Release, req: &ExportRequest) -> Result<ExportSummary, 
             &dofs,
             &release.dir,
         )?;
-        rows += take.frames.len() as u64;
         let path = staging.path().join(format!("{user}.mcap"));
         let file = std::fs::File::create(&path).map_err(|e| ToolsError::io(&path, e))?;
         crate::export_mcap::write_user_mcap(&take, file).map_err(|e| ToolsError::io(&path, e))?;
     }
-    staging.publish()?;
-    Ok(ExportSummary {
-        out: req.out.to_path_buf(),
-        rows,
-        users,
-    })
+    publish_dir(staging, req)
 }

@@ -3,13 +3,19 @@
 //! releases row by row (compare), and plot a user's fROM. Each reads a release only after
 //! checking it against its manifest.
 
+pub mod baseline;
 pub mod compare;
 mod error;
 pub mod eval;
 pub mod export;
 mod export_mcap;
+pub mod export_normalized;
+pub mod folds;
 pub mod info;
+pub mod labels;
 pub mod plot;
+pub mod predictions;
 mod scan;
+pub mod score;
 
 pub use error::ToolsError;

@@ -1,49 +1,17 @@
 //! What a researcher does with a release: export a fold in any format (the same values in
-//! each), refuse a damaged release, score predictions with nMCC, see what a release holds
-//! and what changed between two.
+//! each), refuse a damaged release, see what a release holds and what changed between two.
+//! Scoring predictions is in eval.rs.
 
-use datasets::release::progress::Quiet;
+mod common;
+
+use common::{shared_release, small_release};
 use datasets::release::read::Release;
-use datasets::release::{build_release, ReleaseOptions, ReleaseSummary};
 use datasets::splits::{Role, Scheme};
 use polars::prelude::*;
-use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
-use synth::{synthesize, SynthOptions};
+use std::path::Path;
 use tools::compare::compare;
-use tools::eval::{evaluate, EvalRequest};
-use tools::export::{export, ExportRequest, Format, View};
+use tools::export::{export, ExportRequest, Format, Layout, View};
 use tools::info::release_info;
-
-/// One small release shared by the tests (3 participants, 11 users); never modified.
-fn shared_release() -> &'static (tempfile::TempDir, ReleaseSummary) {
-    static RELEASE: OnceLock<(tempfile::TempDir, ReleaseSummary)> = OnceLock::new();
-    RELEASE.get_or_init(|| {
-        let tmp = tempfile::tempdir().unwrap();
-        let built = small_release(tmp.path(), "1.0.0");
-        (tmp, built)
-    })
-}
-
-fn small_release(dir: &Path, version: &str) -> ReleaseSummary {
-    let options = SynthOptions {
-        participants: 3,
-        seconds: 3.0,
-        seed: 11,
-        ..SynthOptions::default()
-    };
-    let raw = dir.join("raw");
-    if !raw.exists() {
-        synthesize(&options, &raw).unwrap();
-    }
-    let release = ReleaseOptions {
-        version: version.parse().expect("a test names a semantic version"),
-        out: &dir.join("out"),
-        previous: None,
-        source_date_epoch: None,
-    };
-    build_release(&raw, &release, &Quiet).unwrap()
-}
 
 fn request<'a>(release: &'a Path, out: &'a Path, format: Format) -> ExportRequest<'a> {
     ExportRequest {
@@ -53,8 +21,10 @@ fn request<'a>(release: &'a Path, out: &'a Path, format: Format) -> ExportReques
         seed: None,
         role: None,
         view: View::Classification,
+        layout: Layout::Wide,
         format,
         out,
+        force: false,
     }
 }
 
@@ -139,6 +109,7 @@ fn frames_and_scores_views_hold_the_folds_users() {
         .all(|r| r == Some("test")));
 
     req.view = View::Scores;
+    req.force = true;
     let scores = export(&req).unwrap();
     assert!(scores.rows > 0);
 }
@@ -151,7 +122,7 @@ fn a_wrong_fold_or_seed_is_refused_with_the_reason() {
     req.fold = 11;
     let e = export(&req).unwrap_err().to_string();
     assert!(
-        e.contains("leave-one-user-out has no fold 11 (it has 11 folds"),
+        e.contains("leave-one-user-out has no fold 11 (folds 0–10)"),
         "{e}"
     );
     req.fold = 0;
@@ -167,6 +138,113 @@ fn a_wrong_fold_or_seed_is_refused_with_the_reason() {
         .to_string()
         .contains("drop --seed"));
     assert!(!out.exists());
+}
+
+#[test]
+fn a_normalized_fold_joins_back_to_the_wide_table_and_carries_its_provenance() {
+    let (tmp, built) = shared_release();
+    let wide_path = tmp.path().join("wide-louo3.parquet");
+    export(&request(&built.dir, &wide_path, Format::Parquet)).unwrap();
+    let dir = tmp.path().join("louo3");
+    let req = ExportRequest {
+        layout: Layout::Normalized,
+        ..request(&built.dir, &dir, Format::Parquet)
+    };
+    let s = export(&req).unwrap();
+    assert_eq!(s.rows, 11 * built.union_points as u64);
+    let scan = |f: &str| {
+        let text = dir.join(f).to_string_lossy().into_owned();
+        LazyFrame::scan_parquet(PlRefPath::new(&text), Default::default()).unwrap()
+    };
+    let joined = scan("labels.parquet")
+        .join(
+            scan("users.parquet"),
+            [col("user_id")],
+            [col("user_id")],
+            JoinArgs::new(JoinType::Inner),
+        )
+        .join(
+            scan("points.parquet"),
+            [col("grid_id")],
+            [col("grid_id")],
+            JoinArgs::new(JoinType::Inner),
+        )
+        .collect()
+        .unwrap();
+    let wide = read(&wide_path, Format::Parquet);
+    let names: Vec<String> = wide
+        .get_column_names()
+        .iter()
+        .map(|n| n.to_string())
+        .collect();
+    let order: Vec<Expr> = names.iter().map(|n| col(n.as_str())).collect();
+    let sort = |df: DataFrame| {
+        df.lazy()
+            .select(order.clone())
+            .sort(["user_id", "grid_id"], Default::default())
+            .collect()
+            .unwrap()
+    };
+    assert!(
+        sort(joined).equals_missing(&sort(wide)),
+        "the same rows and values"
+    );
+    assert_eq!(
+        read(&dir.join("points.parquet"), Format::Parquet).height(),
+        built.union_points
+    );
+    assert!(std::fs::read_to_string(dir.join("README.md"))
+        .unwrap()
+        .contains("joined to `users`"));
+
+    // Units, descriptions and where the file comes from, in pyarrow's terms.
+    let file = std::fs::File::open(dir.join("labels.parquet")).unwrap();
+    let reader =
+        parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file).unwrap();
+    let schema = reader.schema();
+    assert_eq!(
+        schema.metadata()["datagrace.export.scheme"],
+        "leave-one-user-out"
+    );
+    assert_eq!(schema.metadata()["datagrace.export.fold"], "3");
+    assert_eq!(schema.metadata()["datagrace.release_version"], "1.0.0");
+    let grid_id = schema.field_with_name("grid_id").unwrap();
+    assert!(grid_id.metadata()["description"].contains("Θ_union"));
+
+    // An existing output is refused; --force replaces it.
+    let again = export(&req).expect_err("refused").to_string();
+    assert!(again.contains("--force"), "{again}");
+    export(&ExportRequest { force: true, ..req }).unwrap();
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 4);
+}
+
+#[test]
+fn requests_no_release_could_satisfy_are_usage_errors() {
+    let (tmp, built) = shared_release();
+    let usage = |req: &ExportRequest| match export(req) {
+        Err(tools::ToolsError::Usage(m)) => m,
+        other => panic!("not a usage error: {:?}", other.map(|s| s.out)),
+    };
+    let file = tmp.path().join("x.parquet");
+    let (m, d) = (tmp.path().join("m"), tmp.path().join("d"));
+    let scores_as_mcap = ExportRequest {
+        view: View::Scores,
+        ..request(&built.dir, &m, Format::Mcap)
+    };
+    assert!(usage(&scores_as_mcap).contains("--view scores cannot be written as MCAP"));
+    let csv_named_parquet = request(&built.dir, &file, Format::Csv);
+    assert!(usage(&csv_named_parquet).contains("--format csv writes a .csv file"));
+    let normalized_csv = ExportRequest {
+        layout: Layout::Normalized,
+        ..request(&built.dir, &d, Format::Csv)
+    };
+    assert!(usage(&normalized_csv).contains("written as Parquet"));
+    let normalized_into_a_file_name = ExportRequest {
+        layout: Layout::Normalized,
+        ..request(&built.dir, &file, Format::Parquet)
+    };
+    assert!(usage(&normalized_into_a_file_name).contains("writes a directory"));
+    assert!(!file.exists());
 }
 
 #[test]
@@ -196,99 +274,6 @@ fn export_refuses_a_damaged_release_and_writes_nothing() {
         1,
         "no temporary file left"
     );
-}
-
-/// Predictions for every test user of a scheme: the truth, or a constant.
-fn predictions(release: &Path, out: &Path, constant: Option<bool>) -> PathBuf {
-    let text = release
-        .join("labels.parquet")
-        .to_string_lossy()
-        .into_owned();
-    let labels = LazyFrame::scan_parquet(PlRefPath::new(&text), Default::default()).unwrap();
-    let label = match constant {
-        Some(v) => lit(v).alias("label"),
-        None => col("label"),
-    };
-    let mut df = labels
-        .select([col("user_id"), col("grid_id"), label])
-        .collect()
-        .unwrap();
-    let mut file = std::fs::File::create(out).unwrap();
-    CsvWriter::new(&mut file).finish(&mut df).unwrap();
-    out.to_path_buf()
-}
-
-#[test]
-fn eval_scores_perfect_and_one_class_predictions_as_the_paper_does() {
-    let (tmp, built) = shared_release();
-    let perfect = predictions(&built.dir, &tmp.path().join("perfect.csv"), None);
-    let req = EvalRequest {
-        release: &built.dir,
-        scheme: Scheme::LeaveOneUserOut,
-        seed: None,
-        predictions: &perfect,
-        threshold: 0.5,
-    };
-    let report = evaluate(&req).unwrap();
-    assert_eq!(report.folds.len(), 11);
-    assert!(
-        report
-            .folds
-            .iter()
-            .all(|f| (f.nmcc - 1.0).abs() < 1e-12 && f.users.len() == 1),
-        "{report}"
-    );
-    assert!((report.mean - 1.0).abs() < 1e-12 && report.sd < 1e-12);
-    let points: u64 = report
-        .folds
-        .iter()
-        .flat_map(|f| &f.users)
-        .map(|u| u.points)
-        .sum();
-    assert_eq!(points, 11 * built.union_points as u64);
-
-    // Everything inside: one predicted class, MCC 0, nMCC 0.5 in every fold.
-    let inside = predictions(&built.dir, &tmp.path().join("inside.csv"), Some(true));
-    let report = evaluate(&EvalRequest {
-        predictions: &inside,
-        ..req
-    })
-    .unwrap();
-    assert!(report
-        .folds
-        .iter()
-        .all(|f| f.nmcc == 0.5 && f.confusion.tn == 0));
-
-    let report = evaluate(&EvalRequest {
-        scheme: Scheme::Benchmark,
-        seed: Some(2),
-        predictions: &perfect,
-        ..req
-    })
-    .unwrap();
-    assert_eq!(report.folds.len(), 1);
-    assert_eq!(
-        report.folds[0].users.len(),
-        8,
-        "two held-out participants × 4 conditions"
-    );
-}
-
-#[test]
-fn eval_refuses_predictions_that_miss_test_points() {
-    let (tmp, built) = shared_release();
-    let path = tmp.path().join("partial.csv");
-    std::fs::write(&path, "user_id,grid_id,probability\nP01-C1,0,0.9\n").unwrap();
-    let e = evaluate(&EvalRequest {
-        release: &built.dir,
-        scheme: Scheme::HeldOutCondition,
-        seed: None,
-        predictions: &path,
-        threshold: 0.5,
-    })
-    .unwrap_err()
-    .to_string();
-    assert!(e.contains("no prediction for"), "{e}");
 }
 
 #[test]
@@ -327,6 +312,7 @@ fn an_mcap_export_has_one_take_per_user_with_angles_arm_and_decision() {
     let (tmp, built) = shared_release();
     let out = tmp.path().join("mcap-test");
     let mut req = request(&built.dir, &out, Format::Mcap);
+    req.view = View::Frames;
     req.scheme = Scheme::HeldOutCondition;
     req.fold = 0;
     req.role = Some(Role::Test);

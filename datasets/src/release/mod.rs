@@ -12,6 +12,7 @@ mod datasheet;
 mod date;
 pub mod diff;
 pub mod digest;
+mod hf_card;
 pub mod manifest;
 pub mod progress;
 mod proofs;
@@ -40,6 +41,8 @@ pub const GRID_STEPS: usize = 40;
 pub const DATASHEET: &str = "datasheet.md";
 pub const CROISSANT: &str = "croissant.json";
 pub const CHANGELOG: &str = "CHANGELOG.md";
+/// The Hugging Face dataset card.
+pub const README: &str = "README.md";
 
 pub struct ReleaseOptions<'a> {
     pub version: Version,
@@ -138,6 +141,11 @@ pub fn build_release(
     files.push(write_document(dir, CROISSANT, &croissant)?);
     let log = changelog::render(&entry, previous.as_ref().map(|p| p.changelog.as_str()));
     files.push(write_document(dir, CHANGELOG, &log)?);
+    files.push(write_document(
+        dir,
+        README,
+        &hf_card::render(&content, &version_text),
+    )?);
     manifest.files = files;
     let manifest_text = serde_json::to_string_pretty(&manifest)
         .map_err(|e| DatasetsError::io(dir, std::io::Error::other(e)))?

@@ -1,7 +1,7 @@
 //! A release as its readers see it: the manifest, the CHANGELOG, and its tables read back
 //! as Arrow batches.
 
-use super::digest::file_sha256;
+use super::digest::{file_sha256, text_sha256};
 use super::manifest::{format_problem, seal_problem, FileEntry, Manifest, MANIFEST};
 use super::verify::verify_release;
 use super::{refuse, CHANGELOG};
@@ -17,6 +17,53 @@ pub struct Release {
     pub manifest: Manifest,
     /// CHANGELOG.md, empty when the release has none.
     pub changelog: String,
+    pub identity: ReleaseIdentity,
+}
+
+/// What names one release exactly: files derived from it (exports, predictions) carry it
+/// in their metadata, so a file made for another release is recognised as such.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReleaseIdentity {
+    pub dataset_id: String,
+    pub version: String,
+    /// SHA-256 of manifest.json, which holds every file's SHA-256.
+    pub manifest_sha256: String,
+}
+
+impl ReleaseIdentity {
+    pub const DATASET_ID: &'static str = "datagrace.dataset_id";
+    pub const VERSION: &'static str = "datagrace.release_version";
+    pub const MANIFEST_SHA256: &'static str = "datagrace.manifest_sha256";
+
+    /// The identity as file metadata: (key, value) pairs.
+    pub fn metadata(&self) -> [(&'static str, String); 3] {
+        [
+            (Self::DATASET_ID, self.dataset_id.clone()),
+            (Self::VERSION, self.version.clone()),
+            (Self::MANIFEST_SHA256, self.manifest_sha256.clone()),
+        ]
+    }
+
+    /// The identity a file's metadata carries, if it carries one (`get` looks a key up).
+    pub fn from_metadata(get: impl Fn(&str) -> Option<String>) -> Option<ReleaseIdentity> {
+        Some(ReleaseIdentity {
+            dataset_id: get(Self::DATASET_ID)?,
+            version: get(Self::VERSION)?,
+            manifest_sha256: get(Self::MANIFEST_SHA256)?,
+        })
+    }
+}
+
+impl std::fmt::Display for ReleaseIdentity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} {} (manifest {})",
+            self.dataset_id,
+            self.version,
+            &self.manifest_sha256[..self.manifest_sha256.len().min(12)]
+        )
+    }
 }
 
 impl Release {
@@ -48,10 +95,16 @@ impl Release {
             ));
         }
         let changelog = std::fs::read_to_string(dir.join(CHANGELOG)).unwrap_or_default();
+        let identity = ReleaseIdentity {
+            dataset_id: manifest.dataset_id.clone(),
+            version: manifest.version.clone(),
+            manifest_sha256: text_sha256(&text),
+        };
         Ok(Release {
             dir: dir.to_path_buf(),
             manifest,
             changelog,
+            identity,
         })
     }
 

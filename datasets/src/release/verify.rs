@@ -6,7 +6,7 @@
 
 use super::digest::{file_sha256, schema_fingerprint};
 use super::manifest::{format_problem, safe_path, seal_problem, Manifest, MANIFEST, SHA256SUMS};
-use super::{proofs, CHANGELOG, CROISSANT, DATASHEET};
+use super::{proofs, CHANGELOG, CROISSANT, DATASHEET, README};
 use crate::DatasetsError;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde::Serialize;
@@ -119,7 +119,7 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, DatasetsError> {
     let required = schema::Table::ALL
         .iter()
         .map(|t| t.file_name())
-        .chain([DATASHEET, CROISSANT, CHANGELOG].map(String::from));
+        .chain([DATASHEET, CROISSANT, CHANGELOG, README].map(String::from));
     for file in required {
         if !manifest.files.iter().any(|f| f.path == file) {
             report.problems.push(format!(

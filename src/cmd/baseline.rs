@@ -1,0 +1,53 @@
+//! `datagrace baseline RELEASE --scheme S --method M --out PRED`: reference predictions.
+
+use super::{by_name, print_report, Outcome};
+use datasets::splits::Scheme;
+use std::path::PathBuf;
+use tools::baseline::{baseline, BaselineRequest, Method};
+
+/// The paper's non-personalised baselines as predictions for every fold of a scheme, in
+/// the format eval reads, with their nMCC: the floor a model must beat.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The release directory.
+    release: PathBuf,
+    /// Split scheme whose folds are predicted.
+    #[arg(long, value_parser = by_name::<Scheme>())]
+    scheme: Scheme,
+    /// Only this seed of a seeded scheme (default: all its seeds).
+    #[arg(long)]
+    seed: Option<u32>,
+    /// user-agnostic: majority vote of the fold's training users at each point;
+    /// condition: the same vote over the training users with the test user's condition.
+    #[arg(long, value_parser = by_name::<Method>())]
+    method: Method,
+    /// The predictions file to write, .parquet or .csv.
+    #[arg(long)]
+    out: PathBuf,
+    /// Replace an existing --out.
+    #[arg(long)]
+    force: bool,
+    /// Print the scores as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: Args) -> Outcome {
+    let s = baseline(&BaselineRequest {
+        release: &a.release,
+        scheme: a.scheme,
+        seed: a.seed,
+        method: a.method,
+        out: &a.out,
+        force: a.force,
+    })?;
+    if !a.json {
+        println!(
+            "wrote {}: {} predictions ({})",
+            s.out.display(),
+            s.rows,
+            a.method.name()
+        );
+    }
+    print_report(&s.report, a.json)
+}

@@ -1,0 +1,246 @@
+//! `datagrace baseline`: the paper's non-personalised baselines as reference predictions,
+//! for every fold of a scheme, in the format `eval` reads (with the release's identity in
+//! the file), scored as `eval` scores them: the floor a personalised model must beat.
+//!
+//! - `user-agnostic`: at each Θ_union point, 1 iff at least half of the fold's training
+//!   users have label 1 there (a majority vote);
+//! - `condition`: the same vote over the training users with the test user's condition,
+//!   or over all training users when the fold has none (held-out-condition).
+
+use crate::labels::Bits;
+use crate::predictions::csv_identity_line;
+use crate::score::{EvalReport, Scoring};
+use crate::ToolsError;
+use arrow_array::{ArrayRef, RecordBatch, StringArray, UInt32Array, UInt8Array};
+use arrow_schema::{DataType, Field, Schema};
+use datasets::parquet_out::write_parquet;
+use datasets::release::read::{Release, ReleaseIdentity};
+use datasets::splits::Scheme;
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    UserAgnostic,
+    Condition,
+}
+
+impl Method {
+    pub const ALL: [Method; 2] = [Method::UserAgnostic, Method::Condition];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::UserAgnostic => "user-agnostic",
+            Method::Condition => "condition",
+        }
+    }
+}
+
+pub struct BaselineRequest<'a> {
+    pub release: &'a Path,
+    pub scheme: Scheme,
+    /// Only this seed of a seeded scheme; all seeds when `None`.
+    pub seed: Option<u32>,
+    pub method: Method,
+    /// `.parquet` or `.csv`.
+    pub out: &'a Path,
+    /// Replace an existing output.
+    pub force: bool,
+}
+
+pub struct BaselineSummary {
+    pub out: PathBuf,
+    pub rows: u64,
+    pub report: EvalReport,
+}
+
+pub fn baseline(req: &BaselineRequest) -> Result<BaselineSummary, ToolsError> {
+    if let Some(problem) = req.seed.and_then(|_| req.scheme.seed_problem(req.seed)) {
+        return Err(ToolsError::Usage(problem));
+    }
+    let csv = match req.out.extension().and_then(|e| e.to_str()) {
+        Some("parquet") => false,
+        Some("csv") => true,
+        _ => {
+            return Err(ToolsError::Usage(format!(
+                "--out {}: the file must end in .parquet or .csv",
+                req.out.display()
+            )))
+        }
+    };
+    if req.out.exists() && !req.force {
+        return Err(ToolsError::refused(
+            req.out,
+            "exists; give another --out, or --force to replace it",
+        ));
+    }
+    let release = Release::open(req.release)?;
+    let scoring = Scoring::load(&release, req.scheme, req.seed, &[])?;
+    let predicted = predict(&scoring, req.method);
+    let rows = if csv {
+        write_csv(req, &release.identity, &scoring, &predicted)?
+    } else {
+        write_predictions_parquet(req, &release.identity, &scoring, &predicted)?
+    };
+    let report = scoring.score(
+        req.release.to_path_buf(),
+        req.scheme.name(),
+        |k, j| &predicted[k][j],
+        vec![],
+    );
+    Ok(BaselineSummary {
+        out: req.out.to_path_buf(),
+        rows,
+        report,
+    })
+}
+
+/// The baseline's predictions for the `j`-th test user of fold `k`, as `[k][j]`.
+fn predict(scoring: &Scoring, method: Method) -> Vec<Vec<Bits>> {
+    let points = scoring.union.len();
+    scoring
+        .folds
+        .iter()
+        .enumerate()
+        .map(|(k, fold)| {
+            let train = &scoring.train[k];
+            let everyone = majority(scoring, train, points);
+            let mut by_condition: HashMap<&str, Bits> = HashMap::new();
+            fold.test
+                .iter()
+                .map(|tested| {
+                    let c = tested.condition_id.as_str();
+                    let voters: Vec<usize> = (0..train.len())
+                        .filter(|&t| fold.train[t].condition_id == c)
+                        .map(|t| train[t])
+                        .collect();
+                    if method == Method::UserAgnostic || voters.is_empty() {
+                        return everyone.clone();
+                    }
+                    by_condition
+                        .entry(c)
+                        .or_insert_with(|| majority(scoring, &voters, points))
+                        .clone()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// 1 where at least half of `voters` have label 1.
+fn majority(scoring: &Scoring, voters: &[usize], points: usize) -> Bits {
+    let mut votes = vec![0u32; points];
+    for &v in voters {
+        for p in scoring.book.truth[v].ones() {
+            votes[p] += 1;
+        }
+    }
+    let mut out = Bits::new(points);
+    let n = voters.len() as u32;
+    for (p, &count) in votes.iter().enumerate() {
+        if n > 0 && 2 * count >= n {
+            out.set(p);
+        }
+    }
+    out
+}
+
+/// The metadata every predictions file carries: the release it was made for and how.
+fn provenance(req: &BaselineRequest, id: &ReleaseIdentity) -> Vec<(String, String)> {
+    let mut m: Vec<(String, String)> = id
+        .metadata()
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+    m.push(("datagrace.baseline".into(), req.method.name().into()));
+    m.push(("datagrace.scheme".into(), req.scheme.name().into()));
+    m
+}
+
+fn predictions_schema(req: &BaselineRequest, id: &ReleaseIdentity) -> Schema {
+    let f = |name: &str, ty: DataType, nullable: bool, description: &str| {
+        datasets::parquet_out::field(name, ty, nullable, "", description)
+    };
+    let fields: Vec<Field> = vec![
+        f(
+            "seed",
+            DataType::UInt32,
+            true,
+            "seed of the fold; null for unseeded schemes",
+        ),
+        f(
+            "fold",
+            DataType::UInt32,
+            false,
+            "fold number within the scheme and seed",
+        ),
+        f("user_id", DataType::Utf8, false, "the test user"),
+        f("grid_id", DataType::UInt32, false, "Θ_union mesh point id"),
+        f(
+            "label",
+            DataType::UInt8,
+            false,
+            "predicted fROM membership, 0 or 1",
+        ),
+    ];
+    let metadata: HashMap<String, String> = provenance(req, id).into_iter().collect();
+    Schema::new(fields).with_metadata(metadata)
+}
+
+fn write_predictions_parquet(
+    req: &BaselineRequest,
+    id: &ReleaseIdentity,
+    scoring: &Scoring,
+    predicted: &[Vec<Bits>],
+) -> Result<u64, ToolsError> {
+    let schema = Arc::new(predictions_schema(req, id));
+    let mut pairs =
+        (0..scoring.folds.len()).flat_map(|k| (0..scoring.test[k].len()).map(move |j| (k, j)));
+    let mut rows = 0u64;
+    write_parquet(req.out, schema.clone(), &["grid_id"], || {
+        let (k, j) = pairs.next()?;
+        let fold = &scoring.folds[k];
+        let n = scoring.union.len();
+        let bits = &predicted[k][j];
+        rows += n as u64;
+        let columns: Vec<ArrayRef> = vec![
+            Arc::new(UInt32Array::from(vec![fold.seed; n])),
+            Arc::new(UInt32Array::from(vec![fold.fold; n])),
+            Arc::new(StringArray::from(vec![fold.test[j].user_id.as_str(); n])),
+            Arc::new(UInt32Array::from(scoring.union.grid_ids.clone())),
+            Arc::new(UInt8Array::from_iter_values(
+                (0..n).map(|p| u8::from(bits.get(p))),
+            )),
+        ];
+        Some(RecordBatch::try_new(schema.clone(), columns))
+    })?;
+    Ok(rows)
+}
+
+fn write_csv(
+    req: &BaselineRequest,
+    id: &ReleaseIdentity,
+    scoring: &Scoring,
+    predicted: &[Vec<Bits>],
+) -> Result<u64, ToolsError> {
+    let mut rows = 0u64;
+    ingest::output::write_atomically(req.out, |w| {
+        w.write_all(csv_identity_line(id).as_bytes())?;
+        writeln!(w, "seed,fold,user_id,grid_id,label")?;
+        for (k, fold) in scoring.folds.iter().enumerate() {
+            let seed = fold.seed.map_or(String::new(), |s| s.to_string());
+            for (j, user) in fold.test.iter().enumerate() {
+                let bits = &predicted[k][j];
+                for (p, grid_id) in scoring.union.grid_ids.iter().enumerate() {
+                    let label = u8::from(bits.get(p));
+                    writeln!(w, "{seed},{},{},{grid_id},{label}", fold.fold, user.user_id)?;
+                }
+                rows += scoring.union.len() as u64;
+            }
+        }
+        Ok(())
+    })?;
+    Ok(rows)
+}

@@ -1,0 +1,302 @@
+//! The classification set of one fold, normalized: what the wide table repeats on every
+//! row is written once. `users.parquet` holds each user's role and σ, `points.parquet`
+//! each Θ_union point's angles, `labels.parquet` one row per (user, point) with the label;
+//! they join on `user_id` and `grid_id` (README.md in the directory says how). Tables are
+//! streamed batch by batch from the release, so memory does not grow with the fold.
+
+use crate::labels::{batches, column};
+use crate::ToolsError;
+use arrow_array::{Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray};
+use arrow_schema::{DataType, Field, Schema};
+use datasets::parquet_out::{field, write_parquet};
+use datasets::release::read::{read_table, string_column, u32_column, Release};
+use datasets::splits::Role;
+use schema::Table;
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+use std::sync::Arc;
+
+/// A user of the exported fold.
+pub struct ExportedUser {
+    pub user_id: String,
+    pub participant_id: String,
+    pub condition_id: String,
+    pub role: Role,
+}
+
+pub const USERS: &str = "users.parquet";
+pub const POINTS: &str = "points.parquet";
+pub const LABELS: &str = "labels.parquet";
+pub const README: &str = "README.md";
+
+/// Writes the three tables and README.md into `dir` (a staging directory); returns the
+/// number of label rows.
+pub fn write_normalized(
+    release: &Release,
+    users: &[ExportedUser],
+    provenance: &[(String, String)],
+    dir: &Path,
+) -> Result<u64, ToolsError> {
+    let items = write_users(release, users, provenance, &dir.join(USERS))?;
+    let points = write_points(release, provenance, &dir.join(POINTS))?;
+    let rows = write_labels(release, users, provenance, &dir.join(LABELS))?;
+    let readme = readme(users, &items, points, rows, provenance);
+    std::fs::write(dir.join(README), readme).map_err(|e| ToolsError::io(dir.join(README), e))?;
+    Ok(rows)
+}
+
+/// A table's schema: the release's field metadata, the export's provenance.
+fn with_provenance(fields: Vec<Field>, provenance: &[(String, String)]) -> Arc<Schema> {
+    let metadata: HashMap<String, String> = provenance.iter().cloned().collect();
+    Arc::new(Schema::new(fields).with_metadata(metadata))
+}
+
+/// The release field `name` of `table`, as the release documents it.
+fn release_field(release: &Release, table: Table, name: &str) -> Result<Field, ToolsError> {
+    let dofs = dof_names(release)?;
+    let dofs: [&str; 4] = std::array::from_fn(|d| dofs[d].as_str());
+    let schema = table.schema(&dofs);
+    schema
+        .field_with_name(name)
+        .cloned()
+        .map_err(|_| ToolsError::refused(&release.dir, format!("{table} has no column `{name}`")))
+}
+
+/// The release's four DOF columns, from its grid table.
+fn dof_names(release: &Release) -> Result<Vec<String>, ToolsError> {
+    let path = release.dir.join(Table::Grid.file_name());
+    let file = std::fs::File::open(&path).map_err(|e| ToolsError::io(&path, e))?;
+    let builder = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+        .map_err(|e| ToolsError::refused(&path, format!("not a readable Parquet table: {e}")))?;
+    let names: Vec<String> = builder
+        .schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().clone())
+        .filter(|n| n.ends_with("_deg"))
+        .collect();
+    if names.len() == 4 {
+        Ok(names)
+    } else {
+        Err(ToolsError::refused(
+            &path,
+            "the grid does not have four `_deg` columns",
+        ))
+    }
+}
+
+/// users.parquet; returns the σ item ids in σ order.
+fn write_users(
+    release: &Release,
+    users: &[ExportedUser],
+    provenance: &[(String, String)],
+    path: &Path,
+) -> Result<Vec<String>, ToolsError> {
+    let source = release.checked_path(Table::ScoreVectors)?;
+    let batches = read_table(&source)?;
+    let bad = |m: String| ToolsError::refused(&source, m);
+    let ids = string_column(&batches, "user_id").map_err(bad)?;
+    let items = string_column(&batches, "item_id").map_err(bad)?;
+    let positions = u32_column(&batches, "position").map_err(bad)?;
+    let sigma: Vec<f64> = batches
+        .iter()
+        .map(|b| column::<Float64Array>(&source, b, "sigma").map(|c| c.values().to_vec()))
+        .collect::<Result<Vec<_>, _>>()?
+        .concat();
+    let mut order: BTreeMap<u32, String> = BTreeMap::new();
+    let mut by_user: HashMap<&str, BTreeMap<u32, f64>> = HashMap::new();
+    for k in 0..ids.len() {
+        let p = positions[k].ok_or_else(|| bad(format!("row {}: null position", k + 1)))?;
+        order.insert(p, items[k].clone());
+        by_user.entry(&ids[k]).or_default().insert(p, sigma[k]);
+    }
+    let text = |name: &str, description: &str| field(name, DataType::Utf8, false, "", description);
+    let mut fields = vec![
+        release_field(release, Table::Takes, "user_id")?,
+        text("role", "train or test in the exported fold"),
+        release_field(release, Table::Takes, "participant_id")?,
+        release_field(release, Table::Takes, "condition_id")?,
+    ];
+    let mut columns: Vec<ArrayRef> = vec![
+        Arc::new(StringArray::from_iter_values(
+            users.iter().map(|u| &u.user_id),
+        )),
+        Arc::new(StringArray::from_iter_values(
+            users.iter().map(|u| u.role.name()),
+        )),
+        Arc::new(StringArray::from_iter_values(
+            users.iter().map(|u| &u.participant_id),
+        )),
+        Arc::new(StringArray::from_iter_values(
+            users.iter().map(|u| &u.condition_id),
+        )),
+    ];
+    for (p, item) in &order {
+        fields.push(field(
+            &format!("sigma_{item}"),
+            DataType::Float64,
+            true,
+            "",
+            &format!(
+                "σ of item {item}: the policy rater's score over the item's maximum, in [0, 1]"
+            ),
+        ));
+        let values = users.iter().map(|u| {
+            by_user
+                .get(u.user_id.as_str())
+                .and_then(|v| v.get(p))
+                .copied()
+        });
+        columns.push(Arc::new(Float64Array::from_iter(values)));
+    }
+    let schema = with_provenance(fields, provenance);
+    let mut once = Some(RecordBatch::try_new(schema.clone(), columns));
+    write_parquet(path, schema, &[], || once.take())?;
+    Ok(order.into_values().collect())
+}
+
+/// points.parquet: the Θ_union points of the grid; returns how many.
+fn write_points(
+    release: &Release,
+    provenance: &[(String, String)],
+    path: &Path,
+) -> Result<u64, ToolsError> {
+    let source = release.checked_path(Table::Grid)?;
+    let dofs = dof_names(release)?;
+    let mut names: Vec<&str> = vec!["grid_id"];
+    names.extend(dofs.iter().map(String::as_str));
+    let mut fields = Vec::new();
+    for name in &names {
+        fields.push(release_field(release, Table::Grid, name)?);
+    }
+    let schema = with_provenance(fields, provenance);
+    let mut input = batches(&source, &[&names[..], &["in_union"]].concat())?;
+    let mut rows = 0u64;
+    let mut failure = None;
+    write_parquet(path, schema.clone(), &["grid_id"], || {
+        let batch = match input
+            .next()?
+            .and_then(|b| inside_union(&source, &b, &names))
+        {
+            Ok(b) => b,
+            Err(e) => {
+                failure = Some(e);
+                return None;
+            }
+        };
+        rows += batch.num_rows() as u64;
+        Some(RecordBatch::try_new(
+            schema.clone(),
+            batch.columns().to_vec(),
+        ))
+    })?;
+    failure.map_or(Ok(rows), Err)
+}
+
+/// The rows of a grid batch inside Θ_union, with the `names` columns.
+fn inside_union(
+    source: &Path,
+    batch: &RecordBatch,
+    names: &[&str],
+) -> Result<RecordBatch, ToolsError> {
+    let inside = column::<BooleanArray>(source, batch, "in_union")?;
+    let kept = arrow_select::filter::filter_record_batch(batch, inside)
+        .map_err(|e| ToolsError::refused(source, e.to_string()))?;
+    let indices: Vec<usize> = names
+        .iter()
+        .map(|n| kept.schema().index_of(n))
+        .collect::<Result<_, _>>()
+        .map_err(|e| ToolsError::refused(source, e.to_string()))?;
+    kept.project(&indices)
+        .map_err(|e| ToolsError::refused(source, e.to_string()))
+}
+
+/// labels.parquet: the release's label rows of the fold's users.
+fn write_labels(
+    release: &Release,
+    users: &[ExportedUser],
+    provenance: &[(String, String)],
+    path: &Path,
+) -> Result<u64, ToolsError> {
+    let source = release.checked_path(Table::Labels)?;
+    let names = ["user_id", "grid_id", "label"];
+    let mut fields = Vec::new();
+    for name in names {
+        fields.push(release_field(release, Table::Labels, name)?);
+    }
+    let schema = with_provenance(fields, provenance);
+    let wanted: HashMap<&str, ()> = users.iter().map(|u| (u.user_id.as_str(), ())).collect();
+    let mut input = batches(&source, &names)?;
+    let mut rows = 0u64;
+    let mut failure = None;
+    write_parquet(path, schema.clone(), &["grid_id"], || loop {
+        let batch = match input.next()?.and_then(|b| of_users(&source, &b, &wanted)) {
+            Ok(b) => b,
+            Err(e) => {
+                failure = Some(e);
+                return None;
+            }
+        };
+        if batch.num_rows() == 0 {
+            continue;
+        }
+        rows += batch.num_rows() as u64;
+        return Some(RecordBatch::try_new(
+            schema.clone(),
+            batch.columns().to_vec(),
+        ));
+    })?;
+    failure.map_or(Ok(rows), Err)
+}
+
+/// The rows of a labels batch whose user is `wanted`.
+fn of_users(
+    source: &Path,
+    batch: &RecordBatch,
+    wanted: &HashMap<&str, ()>,
+) -> Result<RecordBatch, ToolsError> {
+    let users = column::<StringArray>(source, batch, "user_id")?;
+    let mut last: Option<(&str, bool)> = None;
+    let keep = BooleanArray::from_iter((0..users.len()).map(|i| {
+        let user = users.value(i);
+        let keep = match last {
+            Some((name, keep)) if name == user => keep,
+            _ => wanted.contains_key(user),
+        };
+        last = Some((user, keep));
+        Some(keep)
+    }));
+    arrow_select::filter::filter_record_batch(batch, &keep)
+        .map_err(|e| ToolsError::refused(source, e.to_string()))
+}
+
+fn readme(
+    users: &[ExportedUser],
+    items: &[String],
+    points: u64,
+    rows: u64,
+    provenance: &[(String, String)],
+) -> String {
+    let count = |role: Role| users.iter().filter(|u| u.role == role).count();
+    let lines: Vec<String> = provenance
+        .iter()
+        .map(|(k, v)| format!("- `{k}`: {v}"))
+        .collect();
+    format!(
+        "# One fold of a datagrace release, normalized\n\n\
+         {}\n\n\
+         | file | rows | what |\n|---|---|---|\n\
+         | `{USERS}` | {} ({} train, {} test) | `user_id`, `role`, `participant_id`, `condition_id`, then σ: `sigma_<item>` for {} items |\n\
+         | `{POINTS}` | {points} | the Θ_union points: `grid_id` and the four joint angles (deg) |\n\
+         | `{LABELS}` | {rows} | `user_id`, `grid_id`, `label`: whether the point is in the user's fROM |\n\n\
+         The classification set is `labels` joined to `users` on `user_id` and to `points` on\n\
+         `grid_id`: one example [σ_u; θ] → label per row of `labels`. Every column carries its\n\
+         unit and description in the Arrow field metadata; every file carries the provenance\n\
+         above in its schema metadata. Loading it in Python: docs/researchers.md.\n",
+        lines.join("\n"),
+        users.len(),
+        count(Role::Train),
+        count(Role::Test),
+        items.len(),
+    )
+}

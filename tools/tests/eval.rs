@@ -1,0 +1,322 @@
+//! Scoring predictions as the paper did, strictly: every wrong row is refused with its row
+//! and column, a file made for another release is refused, a subset of folds can be
+//! scored, and the paper's baselines score as eval scores the files they write.
+
+mod common;
+
+use common::{shared_release, small_release};
+use datasets::splits::Scheme;
+use polars::prelude::*;
+use std::path::{Path, PathBuf};
+use tools::baseline::{baseline, BaselineRequest, Method};
+use tools::eval::{evaluate, EvalRequest};
+
+fn request<'a>(release: &'a Path, predictions: &'a Path) -> EvalRequest<'a> {
+    EvalRequest {
+        release,
+        scheme: Scheme::LeaveOneUserOut,
+        seed: None,
+        folds: &[],
+        predictions,
+        threshold: 0.5,
+    }
+}
+
+/// The release's own labels as a predictions CSV (`user_id,grid_id,label`), every row
+/// passed through `edit` (which may drop it).
+fn truth_csv(
+    release: &Path,
+    out: &Path,
+    edit: impl Fn(usize, String) -> Option<String>,
+) -> PathBuf {
+    let text = release
+        .join("labels.parquet")
+        .to_string_lossy()
+        .into_owned();
+    let df = LazyFrame::scan_parquet(PlRefPath::new(&text), Default::default())
+        .unwrap()
+        .collect()
+        .unwrap();
+    let users = df.column("user_id").unwrap().str().unwrap().clone();
+    let ids = df.column("grid_id").unwrap().u32().unwrap().clone();
+    let labels = df.column("label").unwrap().bool().unwrap().clone();
+    let mut csv = String::from("user_id,grid_id,label\n");
+    for k in 0..df.height() {
+        let row = format!(
+            "{},{},{}",
+            users.get(k).unwrap(),
+            ids.get(k).unwrap(),
+            u8::from(labels.get(k).unwrap())
+        );
+        if let Some(row) = edit(k, row) {
+            csv.push_str(&row);
+            csv.push('\n');
+        }
+    }
+    std::fs::write(out, csv).unwrap();
+    out.to_path_buf()
+}
+
+#[test]
+fn perfect_and_one_class_predictions_score_as_the_paper_does() {
+    let (tmp, built) = shared_release();
+    let perfect = truth_csv(&built.dir, &tmp.path().join("perfect.csv"), |_, r| Some(r));
+    let report = evaluate(&request(&built.dir, &perfect)).unwrap();
+    assert_eq!(report.folds.len(), 11);
+    assert!(
+        report
+            .folds
+            .iter()
+            .all(|f| (f.nmcc - 1.0).abs() < 1e-12 && f.users.len() == 1),
+        "{report}"
+    );
+    assert!((report.mean - 1.0).abs() < 1e-12 && report.sd < 1e-12);
+    let points: u64 = report
+        .folds
+        .iter()
+        .flat_map(|f| &f.users)
+        .map(|u| u.points)
+        .sum();
+    assert_eq!(points, 11 * built.union_points as u64);
+    assert_eq!(
+        report.warnings.len(),
+        1,
+        "a CSV that names no release: {:?}",
+        report.warnings
+    );
+    assert!(report.warnings[0].contains("names no release"));
+
+    // Everything inside: one predicted class, MCC 0, nMCC 0.5 in every fold.
+    let inside = tmp.path().join("inside.csv");
+    truth_csv(&built.dir, &inside, |_, r| {
+        Some(format!("{}1", &r[..r.len() - 1]))
+    });
+    let report = evaluate(&request(&built.dir, &inside)).unwrap();
+    assert!(report
+        .folds
+        .iter()
+        .all(|f| f.nmcc == 0.5 && f.confusion.tn == 0));
+
+    let benchmark = EvalRequest {
+        scheme: Scheme::Benchmark,
+        seed: Some(2),
+        ..request(&built.dir, &perfect)
+    };
+    let report = evaluate(&benchmark).unwrap();
+    assert_eq!(report.folds.len(), 1);
+    assert_eq!(
+        report.folds[0].users.len(),
+        8,
+        "two held-out participants × 4 conditions"
+    );
+}
+
+/// What a defect does to row `k` of the truth (dropping it with `None`).
+type RowEdit = Box<dyn Fn(usize, String) -> Option<String>>;
+
+#[test]
+fn wrong_rows_are_refused_with_their_line_and_column() {
+    let (tmp, built) = shared_release();
+    let union = built.union_points;
+    // Line 2 is the first data row (P01-C1's first point); rows are users × Θ_union points.
+    let cases: Vec<(&str, RowEdit, &str)> = vec![
+        (
+            "a duplicate row",
+            Box::new(|k, r| Some(if k == 1 { format!("{r}\n{r}") } else { r })),
+            "line 4, column `grid_id`: a second prediction for user",
+        ),
+        (
+            "an unknown user",
+            Box::new(|k, r| {
+                let (_, rest) = r.split_once(',').unwrap();
+                Some(if k == 2 { format!("P09-C1,{rest}") } else { r })
+            }),
+            "line 4, column `user_id`: user `P09-C1` is not in the release",
+        ),
+        (
+            "a point outside Θ_union",
+            Box::new(|k, r| {
+                let mut cells: Vec<String> = r.split(',').map(String::from).collect();
+                if k == 0 {
+                    cells[1] = "99999999".into();
+                }
+                Some(cells.join(","))
+            }),
+            "line 2, column `grid_id`: 99999999 is not a Θ_union point",
+        ),
+        (
+            "a label of 2",
+            Box::new(|k, r| {
+                Some(if k == 5 {
+                    format!("{}2", &r[..r.len() - 1])
+                } else {
+                    r
+                })
+            }),
+            "line 7, column `label`: 2 is not 0 or 1",
+        ),
+        (
+            "a missing point",
+            Box::new(move |k, r| (k != union + 3).then_some(r)),
+            "no prediction for 1 Θ_union points of test user",
+        ),
+    ];
+    for (what, edit, says) in cases {
+        let path = truth_csv(&built.dir, &tmp.path().join("wrong.csv"), edit);
+        let e = evaluate(&request(&built.dir, &path))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(says), "{what}: {e}");
+        assert!(e.contains("wrong.csv"), "{what} names the file: {e}");
+    }
+    let first_row = truth_csv(&built.dir, &tmp.path().join("first.csv"), |k, r| {
+        (k == 0).then_some(r)
+    });
+    let first_row = std::fs::read_to_string(first_row).unwrap();
+    let (user_and_point, _) = first_row.lines().nth(1).unwrap().rsplit_once(',').unwrap();
+    for probability in ["NaN", "1.7", "-0.1"] {
+        let path = tmp.path().join("probability.csv");
+        let text = format!("user_id,grid_id,probability\n{user_and_point},{probability}\n");
+        std::fs::write(&path, text).unwrap();
+        let e = evaluate(&request(&built.dir, &path))
+            .unwrap_err()
+            .to_string();
+        let says = format!("line 2, column `probability`: {probability} is not in [0, 1]");
+        assert!(e.contains(&says), "probability {probability}: {e}");
+    }
+}
+
+#[test]
+fn a_subset_of_folds_can_be_scored_and_rows_of_others_are_reported() {
+    let (tmp, built) = shared_release();
+    let union = built.union_points;
+    // Only the first user's rows: fold 0 of leave-one-user-out.
+    let first = truth_csv(&built.dir, &tmp.path().join("first.csv"), move |k, r| {
+        (k < union).then_some(r)
+    });
+    let e = evaluate(&request(&built.dir, &first))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("no prediction for") && e.contains("--fold"),
+        "{e}"
+    );
+    let fold0 = EvalRequest {
+        folds: &[0],
+        ..request(&built.dir, &first)
+    };
+    let report = evaluate(&fold0).unwrap();
+    assert_eq!(report.folds.len(), 1);
+    let first_user = std::fs::read_to_string(&first).unwrap();
+    let first_user = first_user
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap();
+    assert_eq!(report.folds[0].users[0].user_id, first_user);
+
+    let all = truth_csv(&built.dir, &tmp.path().join("all.csv"), |_, r| Some(r));
+    let report = evaluate(&EvalRequest {
+        folds: &[0, 2],
+        ..request(&built.dir, &all)
+    })
+    .unwrap();
+    assert_eq!(
+        report.folds.iter().map(|f| f.fold).collect::<Vec<_>>(),
+        [0, 2]
+    );
+    let ignored = 9 * union;
+    assert!(
+        report
+            .warnings
+            .iter()
+            .any(|w| w.starts_with(&format!("{ignored} rows"))),
+        "{:?}",
+        report.warnings
+    );
+    let e = evaluate(&EvalRequest {
+        folds: &[40],
+        ..request(&built.dir, &all)
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("leave-one-user-out has no fold 40 (folds 0–10)"),
+        "{e}"
+    );
+}
+
+#[test]
+fn baselines_score_as_eval_scores_their_files_and_name_their_release() {
+    let (tmp, built) = shared_release();
+    let mut scores = Vec::new();
+    for (method, file) in [
+        (Method::UserAgnostic, "agnostic.parquet"),
+        (Method::Condition, "condition.csv"),
+    ] {
+        let out = tmp.path().join(file);
+        let made = baseline(&BaselineRequest {
+            release: &built.dir,
+            scheme: Scheme::LeaveOneUserOut,
+            seed: None,
+            method,
+            out: &out,
+            force: false,
+        })
+        .unwrap();
+        assert_eq!(made.rows, 11 * built.union_points as u64);
+        let scored = evaluate(&request(&built.dir, &out)).unwrap();
+        assert!(scored.warnings.is_empty(), "{:?}", scored.warnings);
+        assert_eq!(scored.mean, made.report.mean, "{method:?}");
+        for (a, b) in scored.folds.iter().zip(&made.report.folds) {
+            assert_eq!(a.confusion, b.confusion);
+        }
+        assert!(
+            made.report.mean > 0.5,
+            "{method:?} beats chance: {}",
+            made.report
+        );
+        scores.push(made.report.mean);
+        let again = BaselineRequest {
+            release: &built.dir,
+            scheme: Scheme::LeaveOneUserOut,
+            seed: None,
+            method,
+            out: &out,
+            force: false,
+        };
+        let e = baseline(&again)
+            .err()
+            .expect("an existing output is refused")
+            .to_string();
+        assert!(e.contains("--force"), "{e}");
+    }
+    // With no training user of the test user's condition, `condition` is `user-agnostic`.
+    let held_out = |method, file: &str| {
+        baseline(&BaselineRequest {
+            release: &built.dir,
+            scheme: Scheme::HeldOutCondition,
+            seed: None,
+            method,
+            out: &tmp.path().join(file),
+            force: true,
+        })
+        .unwrap()
+        .report
+        .mean
+    };
+    assert_eq!(
+        held_out(Method::UserAgnostic, "hoc-a.parquet"),
+        held_out(Method::Condition, "hoc-c.parquet")
+    );
+
+    // A file made for release 1.0.0 does not score against 1.0.1.
+    let other = tempfile::tempdir().unwrap();
+    let next = small_release(other.path(), "1.0.1");
+    let e = evaluate(&request(&next.dir, &tmp.path().join("agnostic.parquet")))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("made for release") && e.contains("1.0.0"), "{e}");
+}

@@ -2,6 +2,7 @@
 //! matched on each table's key (`schema::tables::key`); label flips per user; and the
 //! drift of the angle statistics, Θ_union and kappa between two releases.
 
+use crate::labels::{LabelBook, Union};
 use crate::scan::checked_scan;
 use crate::ToolsError;
 use datasets::release::read::Release;
@@ -26,7 +27,13 @@ pub struct RowChanges {
     pub added: u64,
     pub removed: u64,
     pub changed: u64,
+    /// The keys of the first rows added, removed or changed (up to ten), as
+    /// `column=value` pairs: which scores, which users.
+    pub examples: Vec<String>,
 }
+
+/// How many changed keys a diff names per table.
+const EXAMPLES: u32 = 10;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct LabelFlips {
@@ -71,13 +78,14 @@ pub fn compare(old: &Release, new: &Release) -> Result<ContentDiff, ToolsError> 
                 added: 0,
                 removed: 0,
                 changed: 0,
+                examples: vec![],
             }
         } else {
             row_changes(old, new, table)?
         };
         tables.push(changes);
     }
-    let grid_comparable = same_file(old, new, "grid");
+    let grid_comparable = same_file(old, new, Table::Grid);
     let label_flips = if grid_comparable {
         label_flips(old, new)?
     } else {
@@ -91,8 +99,8 @@ pub fn compare(old: &Release, new: &Release) -> Result<ContentDiff, ToolsError> 
     })
 }
 
-fn same_file(old: &Release, new: &Release, table: &str) -> bool {
-    let file = format!("{table}.parquet");
+fn same_file(old: &Release, new: &Release, table: Table) -> bool {
+    let file = table.file_name();
     let sha = |r: &Release| {
         r.manifest
             .files
@@ -134,7 +142,27 @@ fn row_changes(old: &Release, new: &Release, table: Table) -> Result<RowChanges,
         .map(|v| col(v.as_str()).neq_missing(col(format!("{v}_new"))))
         .reduce(|x, y| x.or(y))
         .unwrap_or(lit(false));
-    let counts = full_join(a, b, keys)
+    let joined = full_join(a, b, keys);
+    let status = when(col("__old").is_null())
+        .then(lit("added"))
+        .when(col("__new").is_null())
+        .then(lit("removed"))
+        .otherwise(lit("changed"));
+    let touched = col("__old")
+        .is_null()
+        .or(col("__new").is_null())
+        .or(both.clone().and(differs.clone()));
+    let mut examples_columns: Vec<Expr> = keys.iter().map(|k| col(*k)).collect();
+    examples_columns.push(status.alias("__status"));
+    let sample = joined
+        .clone()
+        .filter(touched)
+        .select(examples_columns)
+        .limit(EXAMPLES)
+        .collect()
+        .map_err(ToolsError::query(&new.dir))?;
+    let examples = describe_keys(&sample, keys).map_err(ToolsError::query(&new.dir))?;
+    let counts = joined
         .select([
             col("__old")
                 .is_null()
@@ -159,54 +187,57 @@ fn row_changes(old: &Release, new: &Release, table: Table) -> Result<RowChanges,
         added: get("added")?,
         removed: get("removed")?,
         changed: get("changed")?,
+        examples,
     })
 }
 
+/// `status: key=value, …` for every row of `sample`.
+fn describe_keys(sample: &DataFrame, keys: &[&str]) -> PolarsResult<Vec<String>> {
+    let status = sample.column("__status")?.str()?.clone();
+    let columns: Vec<Column> = keys
+        .iter()
+        .map(|k| sample.column(k).and_then(|c| c.cast(&DataType::String)))
+        .collect::<PolarsResult<_>>()?;
+    let mut out = Vec::new();
+    for row in 0..sample.height() {
+        let pairs: Vec<String> = keys
+            .iter()
+            .zip(&columns)
+            .map(|(k, c)| {
+                let v = c.str().ok().and_then(|s| s.get(row)).unwrap_or("null");
+                format!("{k}={v}")
+            })
+            .collect();
+        out.push(format!(
+            "{} {}",
+            status.get(row).unwrap_or_default(),
+            pairs.join(", ")
+        ));
+    }
+    Ok(out)
+}
+
+/// Label flips per user in both releases, from the releases' label bitsets; only called
+/// when both have the same grid, so Θ_union positions name the same points.
 fn label_flips(old: &Release, new: &Release) -> Result<Vec<LabelFlips>, ToolsError> {
-    let on = [col("user_id"), col("grid_id")];
-    let df = checked_scan(old, Table::Labels)?
-        .join(
-            checked_scan(new, Table::Labels)?,
-            on.clone(),
-            on,
-            JoinArgs {
-                suffix: Some("_new".into()),
-                ..JoinArgs::new(JoinType::Inner)
-            },
-        )
-        .group_by([col("user_id")])
-        .agg([
-            len().alias("points"),
-            col("label")
-                .neq(col("label_new"))
-                .cast(DataType::UInt64)
-                .sum()
-                .alias("flips"),
-        ])
-        .sort(["user_id"], SortMultipleOptions::default())
-        .collect()
-        .map_err(ToolsError::query(&new.dir))?;
-    let err = ToolsError::query(&new.dir);
-    let users = df
-        .column("user_id")
-        .and_then(|c| c.str().cloned())
-        .map_err(&err)?;
-    let points = df
-        .column("points")
-        .and_then(|c| c.cast(&DataType::UInt64))
-        .map_err(&err)?;
-    let flips = df
-        .column("flips")
-        .and_then(|c| c.cast(&DataType::UInt64))
-        .map_err(&err)?;
-    let (points, flips) = (points.u64().map_err(&err)?, flips.u64().map_err(&err)?);
-    Ok((0..df.height())
-        .map(|k| LabelFlips {
-            user_id: users.get(k).unwrap_or_default().to_string(),
-            points: points.get(k).unwrap_or(0),
-            flips: flips.get(k).unwrap_or(0),
+    let union = Union::read(old)?;
+    let (a, b) = (LabelBook::read(old, &union)?, LabelBook::read(new, &union)?);
+    let mut flips: Vec<LabelFlips> = a
+        .users
+        .iter()
+        .enumerate()
+        .filter_map(|(i, user)| {
+            let j = b.user(user)?;
+            let (x, y) = (&a.truth[i], &b.truth[j]);
+            Some(LabelFlips {
+                user_id: user.clone(),
+                points: x.len() as u64,
+                flips: x.count() + y.count() - 2 * x.count_and(y),
+            })
         })
-        .collect())
+        .collect();
+    flips.sort_by(|p, q| p.user_id.cmp(&q.user_id));
+    Ok(flips)
 }
 
 /// Mean and standard deviation of every angle over usable frames, Θ_union size, kappa.
@@ -287,6 +318,9 @@ impl fmt::Display for ContentDiff {
                 "| {} | {} | {} | {} |",
                 t.table, t.added, t.removed, t.changed
             )?;
+        }
+        for t in self.tables.iter().filter(|t| !t.examples.is_empty()) {
+            writeln!(f, "{}: {}", t.table, t.examples.join("; "))?;
         }
         if self.grid_comparable {
             let flipped: Vec<String> = self

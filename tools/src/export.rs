@@ -1,10 +1,12 @@
-//! `datagrace export`: one fold of a release in the format a researcher's code reads.
-//! Polars lazy scans over the release's Parquet tables with the fold's users pushed down
-//! into the scans, executed by the streaming engine straight into the output file, so the
-//! full label table never has to fit in memory. Every file read is first checked against
-//! the manifest's SHA-256; the output appears only when complete.
+//! `datagrace export`: one fold of a release in the format a researcher's code reads. The
+//! classification set is streamed batch by batch from the labels with arrow-rs, normalized
+//! ([`crate::export_normalized`]) or wide ([`crate::export_wide`]); the frames and scores
+//! views are Polars lazy scans with the fold's users pushed down, sunk by the streaming
+//! engine. Every file read is first checked against the manifest's SHA-256; the output
+//! appears only when complete.
 
 use crate::export_normalized::{write_normalized, ExportedUser};
+use crate::export_wide::write_wide;
 use crate::folds::scheme_folds;
 use crate::scan::scan;
 use crate::ToolsError;
@@ -181,11 +183,11 @@ impl ExportPlan<'_> {
                 staging.path(),
             )?;
             publish_dir(staging, req)?;
+        } else if req.view == View::Classification {
+            let provenance = provenance(req, release);
+            write_wide(release, &self.users, &provenance, req.format, req.out)?;
         } else {
-            let query = match req.view {
-                View::Classification => classification(release, &pairs)?,
-                view => with_roles(scan(release, main_table(view))?, &pairs)?,
-            };
+            let query = with_roles(scan(release, main_table(req.view))?, &pairs)?;
             sink_atomically(query, req.format, req.out)?;
         }
         Ok(ExportSummary {
@@ -445,91 +447,6 @@ fn with_roles(table: LazyFrame, users: &[(String, Role)]) -> Result<LazyFrame, T
         [col("user_id")],
         inner_keep_left_order(),
     ))
-}
-
-/// The classification set: labels joined with the user's σ (wide) and the point's θ,
-/// as `user_id, role, grid_id, sigma_<item>…, θ…, label`.
-fn classification(release: &Release, users: &[(String, Role)]) -> Result<LazyFrame, ToolsError> {
-    let path = release.dir.join(Table::ScoreVectors.file_name());
-    let vectors = scan(release, Table::ScoreVectors)?
-        .select([
-            col("user_id"),
-            col("item_id"),
-            col("position"),
-            col("sigma"),
-        ])
-        .collect()
-        .map_err(ToolsError::query(&path))?;
-    let (sigma, sigma_columns) = sigma_wide(&vectors).map_err(ToolsError::query(&path))?;
-    let mut grid = scan(release, Table::Grid)?.drop(cols(["in_union"]));
-    let theta: Vec<String> = grid
-        .collect_schema()
-        .map_err(ToolsError::query(&path))?
-        .iter_names()
-        .filter(|n| n.as_str() != "grid_id")
-        .map(|n| n.to_string())
-        .collect();
-    let order: Vec<Expr> = ["user_id", "role", "grid_id"]
-        .into_iter()
-        .map(String::from)
-        .chain(sigma_columns)
-        .chain(theta)
-        .chain(["label".to_string()])
-        .map(|c| col(c.as_str()))
-        .collect();
-    Ok(with_roles(scan(release, Table::Labels)?, users)?
-        .join(
-            sigma,
-            [col("user_id")],
-            [col("user_id")],
-            inner_keep_left_order(),
-        )
-        .join(
-            grid,
-            [col("grid_id")],
-            [col("grid_id")],
-            inner_keep_left_order(),
-        )
-        .select(order))
-}
-
-/// σ as one row per user and one `sigma_<item_id>` column per item, in σ order; and the
-/// names of those columns.
-fn sigma_wide(vectors: &DataFrame) -> PolarsResult<(LazyFrame, Vec<String>)> {
-    let users = vectors.column("user_id")?.str()?.clone();
-    let items = vectors.column("item_id")?.str()?.clone();
-    let positions = vectors.column("position")?.u32()?.clone();
-    let sigma = vectors.column("sigma")?.f64()?.clone();
-    let mut order: Vec<String> = Vec::new();
-    let mut by_user: Vec<(String, Vec<(u32, f64)>)> = Vec::new();
-    for k in 0..vectors.height() {
-        let (Some(u), Some(item), Some(p), Some(s)) =
-            (users.get(k), items.get(k), positions.get(k), sigma.get(k))
-        else {
-            continue;
-        };
-        if order.len() <= p as usize {
-            order.resize(p as usize + 1, String::new());
-        }
-        order[p as usize] = item.to_string();
-        match by_user.last_mut() {
-            Some((last, values)) if last == u => values.push((p, s)),
-            _ => by_user.push((u.to_string(), vec![(p, s)])),
-        }
-    }
-    let mut columns = vec![Column::new(
-        "user_id".into(),
-        by_user.iter().map(|(u, _)| u.as_str()).collect::<Vec<_>>(),
-    )];
-    let names: Vec<String> = order.iter().map(|item| format!("sigma_{item}")).collect();
-    for (p, name) in names.iter().enumerate() {
-        let values: Vec<Option<f64>> = by_user
-            .iter()
-            .map(|(_, v)| v.iter().find(|(q, _)| *q as usize == p).map(|(_, s)| *s))
-            .collect();
-        columns.push(Column::new(name.as_str().into(), values));
-    }
-    Ok((DataFrame::new_infer_height(columns)?.lazy(), names))
 }
 
 /// Runs `query` into `out` through a temporary sibling, renamed into place when complete.

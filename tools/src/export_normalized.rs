@@ -46,13 +46,17 @@ pub fn write_normalized(
 }
 
 /// A table's schema: the release's field metadata, the export's provenance.
-fn with_provenance(fields: Vec<Field>, provenance: &[(String, String)]) -> Arc<Schema> {
+pub(crate) fn with_provenance(fields: Vec<Field>, provenance: &[(String, String)]) -> Arc<Schema> {
     let metadata: HashMap<String, String> = provenance.iter().cloned().collect();
     Arc::new(Schema::new(fields).with_metadata(metadata))
 }
 
 /// The release field `name` of `table`, as the release documents it.
-fn release_field(release: &Release, table: Table, name: &str) -> Result<Field, ToolsError> {
+pub(crate) fn release_field(
+    release: &Release,
+    table: Table,
+    name: &str,
+) -> Result<Field, ToolsError> {
     let dofs = dof_names(release)?;
     let dofs: [&str; 4] = std::array::from_fn(|d| dofs[d].as_str());
     let schema = table.schema(&dofs);
@@ -63,7 +67,7 @@ fn release_field(release: &Release, table: Table, name: &str) -> Result<Field, T
 }
 
 /// The release's four DOF columns, from its grid table.
-fn dof_names(release: &Release) -> Result<Vec<String>, ToolsError> {
+pub(crate) fn dof_names(release: &Release) -> Result<Vec<String>, ToolsError> {
     let path = release.dir.join(Table::Grid.file_name());
     let file = std::fs::File::open(&path).map_err(|e| ToolsError::io(&path, e))?;
     let builder = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
@@ -85,6 +89,68 @@ fn dof_names(release: &Release) -> Result<Vec<String>, ToolsError> {
     }
 }
 
+/// Every user's σ: the item ids in σ order, and each user's values in that order.
+pub(crate) struct Sigma {
+    pub items: Vec<String>,
+    pub by_user: HashMap<String, Vec<Option<f64>>>,
+}
+
+impl Sigma {
+    pub fn read(release: &Release) -> Result<Sigma, ToolsError> {
+        let source = release.checked_path(Table::ScoreVectors)?;
+        let batches = read_table(&source)?;
+        let bad = |m: String| ToolsError::refused(&source, m);
+        let ids = string_column(&batches, "user_id").map_err(bad)?;
+        let items = string_column(&batches, "item_id").map_err(bad)?;
+        let positions = u32_column(&batches, "position").map_err(bad)?;
+        let sigma: Vec<f64> = batches
+            .iter()
+            .map(|b| column::<Float64Array>(&source, b, "sigma").map(|c| c.values().to_vec()))
+            .collect::<Result<Vec<_>, _>>()?
+            .concat();
+        let mut order: BTreeMap<u32, String> = BTreeMap::new();
+        let mut values: HashMap<&str, BTreeMap<u32, f64>> = HashMap::new();
+        for k in 0..ids.len() {
+            let p = positions[k].ok_or_else(|| bad(format!("row {}: null position", k + 1)))?;
+            order.insert(p, items[k].clone());
+            values.entry(&ids[k]).or_default().insert(p, sigma[k]);
+        }
+        let by_user = values
+            .into_iter()
+            .map(|(user, v)| {
+                let row = order.keys().map(|p| v.get(p).copied()).collect();
+                (user.to_string(), row)
+            })
+            .collect();
+        Ok(Sigma {
+            items: order.into_values().collect(),
+            by_user,
+        })
+    }
+
+    /// The σ fields, in σ order.
+    pub fn fields(&self) -> Vec<Field> {
+        self.items
+            .iter()
+            .map(|item| {
+                field(
+                    &format!("sigma_{item}"),
+                    DataType::Float64,
+                    true,
+                    "",
+                    &format!(
+                        "σ of item {item}: the policy rater's score over the item's maximum, in [0, 1]"
+                    ),
+                )
+            })
+            .collect()
+    }
+
+    pub fn of(&self, user_id: &str, k: usize) -> Option<f64> {
+        self.by_user.get(user_id).and_then(|v| v[k])
+    }
+}
+
 /// users.parquet; returns the σ item ids in σ order.
 fn write_users(
     release: &Release,
@@ -92,24 +158,7 @@ fn write_users(
     provenance: &[(String, String)],
     path: &Path,
 ) -> Result<Vec<String>, ToolsError> {
-    let source = release.checked_path(Table::ScoreVectors)?;
-    let batches = read_table(&source)?;
-    let bad = |m: String| ToolsError::refused(&source, m);
-    let ids = string_column(&batches, "user_id").map_err(bad)?;
-    let items = string_column(&batches, "item_id").map_err(bad)?;
-    let positions = u32_column(&batches, "position").map_err(bad)?;
-    let sigma: Vec<f64> = batches
-        .iter()
-        .map(|b| column::<Float64Array>(&source, b, "sigma").map(|c| c.values().to_vec()))
-        .collect::<Result<Vec<_>, _>>()?
-        .concat();
-    let mut order: BTreeMap<u32, String> = BTreeMap::new();
-    let mut by_user: HashMap<&str, BTreeMap<u32, f64>> = HashMap::new();
-    for k in 0..ids.len() {
-        let p = positions[k].ok_or_else(|| bad(format!("row {}: null position", k + 1)))?;
-        order.insert(p, items[k].clone());
-        by_user.entry(&ids[k]).or_default().insert(p, sigma[k]);
-    }
+    let sigma = Sigma::read(release)?;
     let text = |name: &str, description: &str| field(name, DataType::Utf8, false, "", description);
     let mut fields = vec![
         release_field(release, Table::Takes, "user_id")?,
@@ -117,6 +166,7 @@ fn write_users(
         release_field(release, Table::Takes, "participant_id")?,
         release_field(release, Table::Takes, "condition_id")?,
     ];
+    fields.extend(sigma.fields());
     let mut columns: Vec<ArrayRef> = vec![
         Arc::new(StringArray::from_iter_values(
             users.iter().map(|u| &u.user_id),
@@ -131,28 +181,14 @@ fn write_users(
             users.iter().map(|u| &u.condition_id),
         )),
     ];
-    for (p, item) in &order {
-        fields.push(field(
-            &format!("sigma_{item}"),
-            DataType::Float64,
-            true,
-            "",
-            &format!(
-                "σ of item {item}: the policy rater's score over the item's maximum, in [0, 1]"
-            ),
-        ));
-        let values = users.iter().map(|u| {
-            by_user
-                .get(u.user_id.as_str())
-                .and_then(|v| v.get(p))
-                .copied()
-        });
+    for k in 0..sigma.items.len() {
+        let values = users.iter().map(|u| sigma.of(&u.user_id, k));
         columns.push(Arc::new(Float64Array::from_iter(values)));
     }
     let schema = with_provenance(fields, provenance);
     let mut once = Some(RecordBatch::try_new(schema.clone(), columns));
     write_parquet(path, schema, &[], || once.take())?;
-    Ok(order.into_values().collect())
+    Ok(sigma.items)
 }
 
 /// points.parquet: the Θ_union points of the grid; returns how many.
@@ -225,7 +261,7 @@ fn write_labels(
         fields.push(release_field(release, Table::Labels, name)?);
     }
     let schema = with_provenance(fields, provenance);
-    let wanted: HashMap<&str, ()> = users.iter().map(|u| (u.user_id.as_str(), ())).collect();
+    let wanted: HashMap<&str, Role> = users.iter().map(|u| (u.user_id.as_str(), u.role)).collect();
     let mut input = batches(&source, &names)?;
     let mut rows = 0u64;
     let mut failure = None;
@@ -250,10 +286,10 @@ fn write_labels(
 }
 
 /// The rows of a labels batch whose user is `wanted`.
-fn of_users(
+pub(crate) fn of_users(
     source: &Path,
     batch: &RecordBatch,
-    wanted: &HashMap<&str, ()>,
+    wanted: &HashMap<&str, Role>,
 ) -> Result<RecordBatch, ToolsError> {
     let users = column::<StringArray>(source, batch, "user_id")?;
     let mut last: Option<(&str, bool)> = None;

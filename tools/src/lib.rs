@@ -10,6 +10,7 @@ pub mod eval;
 pub mod export;
 mod export_mcap;
 pub mod export_normalized;
+mod export_wide;
 pub mod folds;
 pub mod info;
 pub mod labels;

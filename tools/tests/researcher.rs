@@ -374,3 +374,38 @@ fn plots_are_png_and_svg_the_same_bytes_every_time() {
     let e = tools::plot::plot_user(&built.dir, "P09-C1", &a).unwrap_err();
     assert!(e.to_string().contains("no user `P09-C1`"), "{e}");
 }
+
+#[test]
+fn compare_names_the_scores_that_changed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let first = small_release(tmp.path(), "1.0.0");
+    // One live score lowered by a point: a correction.
+    let sheet = tmp.path().join("raw/scores/live.csv");
+    let text = std::fs::read_to_string(&sheet).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let k = (1..lines.len())
+        .find(|&k| lines[k].ends_with(",2") || lines[k].ends_with(",3"))
+        .expect("a score above 1");
+    let (head, score) = lines[k].rsplit_once(',').unwrap();
+    let head = head.to_string();
+    let lowered = score.parse::<u8>().unwrap() - 1;
+    lines[k] = format!("{head},{lowered}");
+    let cells: Vec<&str> = head.split(',').collect();
+    let (participant, condition, item) = (cells[0], cells[1], cells[cells.len() - 1]);
+    std::fs::write(&sheet, lines.join("\n") + "\n").unwrap();
+    let second = small_release(tmp.path(), "1.0.1");
+
+    let (old, new) = (
+        Release::open(&first.dir).unwrap(),
+        Release::open(&second.dir).unwrap(),
+    );
+    let diff = compare(&old, &new).unwrap();
+    let scores = diff.tables.iter().find(|t| t.table == "scores").unwrap();
+    assert_eq!((scores.added, scores.removed, scores.changed), (0, 0, 1));
+    let key = format!("changed user_id={participant}-{condition}, rater=live, item_id={item}");
+    assert_eq!(scores.examples, [key]);
+    assert!(
+        diff.to_string().contains("scores: changed user_id="),
+        "{diff}"
+    );
+}

@@ -1,0 +1,360 @@
+//! The classification set of one fold as one wide table — `user_id, role, grid_id,
+//! sigma_<item>…, θ…, label` — built batch by batch from the release's labels: σ looked up
+//! per user, θ per Θ_union point, so memory holds one batch and the θ of Θ_union, never
+//! the fold. Parquet and Arrow IPC keep the release's field metadata and the export's
+//! provenance; CSV and JSONL hold the same values as text.
+
+use crate::export::Format;
+use crate::export_normalized::{
+    dof_names, of_users, release_field, with_provenance, ExportedUser, Sigma,
+};
+use crate::labels::{batches, column, Union};
+use crate::ToolsError;
+use arrow_array::{
+    Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array,
+};
+use arrow_schema::{DataType, Schema};
+use datasets::parquet_out::{field, write_parquet};
+use datasets::release::read::Release;
+use datasets::splits::Role;
+use schema::Table;
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::Path;
+use std::sync::Arc;
+
+/// Writes the wide table of `users` to `out` (through a staged file); returns its rows.
+pub fn write_wide(
+    release: &Release,
+    users: &[ExportedUser],
+    provenance: &[(String, String)],
+    format: Format,
+    out: &Path,
+) -> Result<u64, ToolsError> {
+    let rows = WideRows::new(release, users, provenance)?;
+    match format {
+        Format::Parquet => rows.into_parquet(out),
+        Format::Arrow => rows.into_ipc(out),
+        Format::Csv | Format::Jsonl => rows.into_text(out, format == Format::Jsonl),
+        Format::Mcap => Err(ToolsError::Usage(
+            "the classification view cannot be written as MCAP".into(),
+        )),
+    }
+}
+
+/// The source of wide batches: the fold's label rows joined with σ and θ.
+struct WideRows<'a> {
+    source: std::path::PathBuf,
+    schema: Arc<Schema>,
+    sigma: Sigma,
+    union: Union,
+    /// θ of every Θ_union point, per DOF, by union position.
+    theta: [Vec<f64>; 4],
+    roles: HashMap<&'a str, Role>,
+    input: Box<dyn Iterator<Item = Result<RecordBatch, ToolsError>>>,
+}
+
+impl<'a> WideRows<'a> {
+    fn new(
+        release: &Release,
+        users: &'a [ExportedUser],
+        provenance: &[(String, String)],
+    ) -> Result<WideRows<'a>, ToolsError> {
+        let sigma = Sigma::read(release)?;
+        let union = Union::read(release)?;
+        let dofs = dof_names(release)?;
+        let theta = read_theta(release, &union, &dofs)?;
+        let mut fields = vec![
+            release_field(release, Table::Labels, "user_id")?,
+            field(
+                "role",
+                DataType::Utf8,
+                false,
+                "",
+                "train or test in the exported fold",
+            ),
+            release_field(release, Table::Labels, "grid_id")?,
+        ];
+        fields.extend(sigma.fields());
+        for d in &dofs {
+            fields.push(release_field(release, Table::Grid, d)?);
+        }
+        fields.push(release_field(release, Table::Labels, "label")?);
+        let source = release.checked_path(Table::Labels)?;
+        let input = Box::new(batches(&source, &["user_id", "grid_id", "label"])?);
+        Ok(WideRows {
+            source,
+            schema: with_provenance(fields, provenance),
+            sigma,
+            union,
+            theta,
+            roles: users.iter().map(|u| (u.user_id.as_str(), u.role)).collect(),
+            input,
+        })
+    }
+
+    /// The next non-empty wide batch, or `None` at the end.
+    fn next_batch(&mut self) -> Option<Result<RecordBatch, ToolsError>> {
+        loop {
+            let batch = match self.input.next()? {
+                Ok(b) => b,
+                Err(e) => return Some(Err(e)),
+            };
+            match of_users(&self.source, &batch, &self.roles).and_then(|b| self.widen(&b)) {
+                Ok(b) if b.num_rows() == 0 => continue,
+                other => return Some(other),
+            }
+        }
+    }
+
+    fn widen(&self, labels: &RecordBatch) -> Result<RecordBatch, ToolsError> {
+        let path = &self.source;
+        let users = column::<StringArray>(path, labels, "user_id")?;
+        let ids = column::<UInt32Array>(path, labels, "grid_id")?;
+        let n = labels.num_rows();
+        let role = |i: usize| self.roles.get(users.value(i)).map_or("", |r| r.name());
+        let mut columns: Vec<ArrayRef> = vec![
+            labels
+                .column_by_name("user_id")
+                .cloned()
+                .unwrap_or_else(|| Arc::new(users.clone())),
+            Arc::new(StringArray::from_iter_values((0..n).map(role))),
+            Arc::new(ids.clone()),
+        ];
+        // One σ lookup per run of a user's rows, not per row and item.
+        let missing = vec![None; self.sigma.items.len()];
+        let mut run: Option<(&str, &[Option<f64>])> = None;
+        let row_sigma: Vec<&[Option<f64>]> = (0..n)
+            .map(|i| {
+                let user = users.value(i);
+                match run {
+                    Some((u, v)) if u == user => v,
+                    _ => {
+                        let v = self
+                            .sigma
+                            .by_user
+                            .get(user)
+                            .map_or(&missing[..], |v| &v[..]);
+                        run = Some((user, v));
+                        v
+                    }
+                }
+            })
+            .collect();
+        for k in 0..self.sigma.items.len() {
+            let values = row_sigma.iter().map(|v| v[k]);
+            columns.push(Arc::new(Float64Array::from_iter(values)));
+        }
+        let positions: Vec<usize> = ids
+            .values()
+            .iter()
+            .map(|&g| {
+                self.union.position(u64::from(g)).ok_or_else(|| {
+                    ToolsError::refused(path, format!("grid_id {g} is not in Θ_union"))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        for theta in &self.theta {
+            let values = positions.iter().map(|&p| theta[p]);
+            columns.push(Arc::new(Float64Array::from_iter_values(values)));
+        }
+        columns.push(Arc::new(
+            column::<BooleanArray>(path, labels, "label")?.clone(),
+        ));
+        RecordBatch::try_new(self.schema.clone(), columns)
+            .map_err(|e| ToolsError::refused(path, e.to_string()))
+    }
+
+    fn into_parquet(mut self, out: &Path) -> Result<u64, ToolsError> {
+        let (schema, mut rows, mut failure) = (self.schema.clone(), 0u64, None);
+        write_parquet(out, schema, &["grid_id"], || match self.next_batch()? {
+            Ok(b) => {
+                rows += b.num_rows() as u64;
+                Some(Ok(b))
+            }
+            Err(e) => {
+                failure = Some(e);
+                None
+            }
+        })?;
+        failure.map_or(Ok(rows), Err)
+    }
+
+    fn into_ipc(mut self, out: &Path) -> Result<u64, ToolsError> {
+        let mut rows = 0u64;
+        let mut failure = None;
+        let schema = self.schema.clone();
+        ingest::output::write_atomically(out, |w| {
+            let mut writer = arrow_ipc::writer::FileWriter::try_new(w, &schema)
+                .map_err(std::io::Error::other)?;
+            while let Some(batch) = self.next_batch() {
+                match batch {
+                    Ok(b) => {
+                        rows += b.num_rows() as u64;
+                        writer.write(&b).map_err(std::io::Error::other)?;
+                    }
+                    Err(e) => {
+                        failure = Some(e);
+                        return Err(std::io::Error::other("export stopped"));
+                    }
+                }
+            }
+            writer.finish().map_err(std::io::Error::other)
+        })
+        .map_err(|e| failure.take().map_or(ToolsError::from(e), |f| f))?;
+        Ok(rows)
+    }
+
+    fn into_text(mut self, out: &Path, jsonl: bool) -> Result<u64, ToolsError> {
+        let names: Vec<String> = self
+            .schema
+            .fields()
+            .iter()
+            .map(|f| f.name().clone())
+            .collect();
+        let mut rows = 0u64;
+        let mut failure = None;
+        ingest::output::write_atomically(out, |w| {
+            if !jsonl {
+                writeln!(w, "{}", names.join(","))?;
+            }
+            while let Some(batch) = self.next_batch() {
+                let b = match batch {
+                    Ok(b) => b,
+                    Err(e) => {
+                        failure = Some(e);
+                        return Err(std::io::Error::other("export stopped"));
+                    }
+                };
+                rows += b.num_rows() as u64;
+                write_text_rows(w, &b, &names, jsonl)?;
+            }
+            Ok(())
+        })
+        .map_err(|e| failure.take().map_or(ToolsError::from(e), |f| f))?;
+        Ok(rows)
+    }
+}
+
+/// θ of every Θ_union point, per DOF, by union position.
+fn read_theta(
+    release: &Release,
+    union: &Union,
+    dofs: &[String],
+) -> Result<[Vec<f64>; 4], ToolsError> {
+    let source = release.checked_path(Table::Grid)?;
+    let mut theta: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0.0; union.len()]);
+    let mut names: Vec<&str> = vec!["grid_id"];
+    names.extend(dofs.iter().map(String::as_str));
+    for batch in batches(&source, &names)? {
+        let batch = batch?;
+        let ids = column::<UInt32Array>(&source, &batch, "grid_id")?;
+        for (d, dof) in dofs.iter().enumerate() {
+            let values = column::<Float64Array>(&source, &batch, dof)?;
+            for (i, &g) in ids.values().iter().enumerate() {
+                if let Some(p) = union.position(u64::from(g)) {
+                    theta[d][p] = values.value(i);
+                }
+            }
+        }
+    }
+    Ok(theta)
+}
+
+/// A batch's rows as CSV lines or JSON objects, one per line.
+fn write_text_rows(
+    w: &mut impl Write,
+    batch: &RecordBatch,
+    names: &[String],
+    jsonl: bool,
+) -> std::io::Result<()> {
+    let cells: Vec<Cell> = batch.columns().iter().map(Cell::of).collect();
+    let keys: Vec<String> = names
+        .iter()
+        .map(|n| serde_json::to_string(n).unwrap_or_default())
+        .collect();
+    let mut line = String::with_capacity(1024);
+    for row in 0..batch.num_rows() {
+        line.clear();
+        if jsonl {
+            line.push('{');
+        }
+        for (c, cell) in cells.iter().enumerate() {
+            if c > 0 {
+                line.push(',');
+            }
+            if jsonl {
+                line.push_str(&keys[c]);
+                line.push(':');
+            }
+            cell.push(&mut line, row, jsonl);
+        }
+        if jsonl {
+            line.push('}');
+        }
+        line.push('\n');
+        w.write_all(line.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// A column of a wide batch, as its cells are written in text.
+enum Cell<'a> {
+    Text(&'a StringArray),
+    Id(&'a UInt32Array),
+    Number(&'a Float64Array),
+    Flag(&'a BooleanArray),
+    Other,
+}
+
+impl<'a> Cell<'a> {
+    fn of(array: &'a ArrayRef) -> Cell<'a> {
+        let any = array.as_any();
+        if let Some(a) = any.downcast_ref::<StringArray>() {
+            Cell::Text(a)
+        } else if let Some(a) = any.downcast_ref::<UInt32Array>() {
+            Cell::Id(a)
+        } else if let Some(a) = any.downcast_ref::<Float64Array>() {
+            Cell::Number(a)
+        } else if let Some(a) = any.downcast_ref::<BooleanArray>() {
+            Cell::Flag(a)
+        } else {
+            Cell::Other
+        }
+    }
+
+    fn push(&self, line: &mut String, row: usize, jsonl: bool) {
+        use std::fmt::Write as _;
+        let null = if jsonl { "null" } else { "" };
+        match self {
+            Cell::Text(a) if a.is_valid(row) => {
+                if jsonl {
+                    line.push_str(&serde_json::to_string(a.value(row)).unwrap_or_default());
+                } else {
+                    push_csv_text(line, a.value(row));
+                }
+            }
+            Cell::Id(a) if a.is_valid(row) => {
+                let _ = write!(line, "{}", a.value(row));
+            }
+            Cell::Number(a) if a.is_valid(row) && a.value(row).is_finite() => {
+                let _ = write!(line, "{}", a.value(row));
+            }
+            Cell::Flag(a) if a.is_valid(row) => {
+                line.push_str(if a.value(row) { "true" } else { "false" });
+            }
+            _ => line.push_str(null),
+        }
+    }
+}
+
+/// A CSV cell, quoted only when it must be.
+fn push_csv_text(line: &mut String, text: &str) {
+    if text.contains([',', '"', '\n', '\r']) {
+        line.push('"');
+        line.push_str(&text.replace('"', "\"\""));
+        line.push('"');
+    } else {
+        line.push_str(text);
+    }
+}

@@ -1,18 +1,17 @@
 //! `datagrace export`: one fold of a release in the format a researcher's code reads. The
 //! classification set is streamed batch by batch from the labels with arrow-rs, normalized
-//! ([`crate::export_normalized`]) or wide ([`crate::export_wide`]); the frames and scores
-//! views are Polars lazy scans with the fold's users pushed down, sunk by the streaming
-//! engine. Every file read is first checked against the manifest's SHA-256; the output
-//! appears only when complete.
+//! ([`crate::export_normalized`]) or wide ([`crate::export_wide`]), and so are the frames
+//! and scores views. Every file read is first checked against the manifest's SHA-256; the
+//! output appears only when complete.
 
 use crate::export_normalized::{write_normalized, ExportedUser};
-use crate::export_wide::write_wide;
+use crate::export_wide::{write_user_table, write_wide};
 use crate::folds::scheme_folds;
 use crate::scan::scan;
 use crate::ToolsError;
 use datasets::release::read::Release;
 use datasets::splits::{Role, Scheme};
-use ingest::output::{StagedDir, StagedFile};
+use ingest::output::StagedDir;
 use polars::prelude::*;
 use schema::Table;
 use std::path::{Path, PathBuf};
@@ -187,8 +186,15 @@ impl ExportPlan<'_> {
             let provenance = provenance(req, release);
             write_wide(release, &self.users, &provenance, req.format, req.out)?;
         } else {
-            let query = with_roles(scan(release, main_table(req.view))?, &pairs)?;
-            sink_atomically(query, req.format, req.out)?;
+            let (table, provenance) = (main_table(req.view), provenance(req, release));
+            write_user_table(
+                release,
+                table,
+                &self.users,
+                &provenance,
+                req.format,
+                req.out,
+            )?;
         }
         Ok(ExportSummary {
             out: req.out.to_path_buf(),
@@ -425,56 +431,6 @@ fn count_rows(
         .and_then(|c| c.get(0))
         .map_err(ToolsError::query(&path))?;
     Ok(rows.extract::<u64>().unwrap_or(0))
-}
-
-fn inner_keep_left_order() -> JoinArgs {
-    JoinArgs {
-        maintain_order: MaintainOrderJoin::Left,
-        ..JoinArgs::new(JoinType::Inner)
-    }
-}
-
-/// Rows of `table` for the fold's users, with their `role`.
-fn with_roles(table: LazyFrame, users: &[(String, Role)]) -> Result<LazyFrame, ToolsError> {
-    let ids: Vec<&str> = users.iter().map(|(u, _)| u.as_str()).collect();
-    let roles: Vec<&str> = users.iter().map(|(_, r)| r.name()).collect();
-    let roles = df!("user_id" => ids, "role" => roles)
-        .map_err(|e| ToolsError::refused(Table::Splits.file_name(), e.to_string()))?
-        .lazy();
-    Ok(table.filter(user_filter(users)).join(
-        roles,
-        [col("user_id")],
-        [col("user_id")],
-        inner_keep_left_order(),
-    ))
-}
-
-/// Runs `query` into `out` through a temporary sibling, renamed into place when complete.
-fn sink_atomically(query: LazyFrame, format: Format, out: &Path) -> Result<(), ToolsError> {
-    let staged = StagedFile::beside(out)?;
-    let text = staged.path().to_string_lossy().into_owned();
-    let file_format = match format {
-        Format::Parquet => FileWriteFormat::Parquet(Arc::new(ParquetWriteOptions {
-            compression: ParquetCompression::Zstd(None),
-            ..ParquetWriteOptions::default()
-        })),
-        Format::Csv => FileWriteFormat::Csv(CsvWriterOptions::default()),
-        Format::Arrow => FileWriteFormat::Ipc(IpcWriterOptions::default()),
-        Format::Jsonl => FileWriteFormat::NDJson(NDJsonWriterOptions::default()),
-        Format::Mcap => unreachable!("MCAP exports are written by export_mcap"),
-    };
-    let sink = query
-        .sink(
-            SinkDestination::File {
-                target: SinkTarget::Path(PlRefPath::new(&text)),
-            },
-            file_format,
-            UnifiedSinkArgs::default(),
-        )
-        .map_err(ToolsError::query(out))?;
-    sink.collect_with_engine(Engine::Streaming)
-        .map_err(ToolsError::query(out))?;
-    Ok(staged.publish()?)
 }
 
 /// One `<user_id>.mcap` per user of the fold in the directory `req.out`, built in a hidden

@@ -31,14 +31,117 @@ pub fn write_wide(
     format: Format,
     out: &Path,
 ) -> Result<u64, ToolsError> {
-    let rows = WideRows::new(release, users, provenance)?;
+    let mut rows = WideRows::new(release, users, provenance)?;
+    write_batches(&mut rows, &["grid_id"], format, out)
+}
+
+/// Writes the frames or scores of `users` (with their role) to `out`; returns its rows.
+pub fn write_user_table(
+    release: &Release,
+    table: Table,
+    users: &[ExportedUser],
+    provenance: &[(String, String)],
+    format: Format,
+    out: &Path,
+) -> Result<u64, ToolsError> {
+    let mut rows = UserRows::new(release, table, users, provenance)?;
+    write_batches(&mut rows, table.unique_columns(), format, out)
+}
+
+/// Batches of one exported table, all of one schema.
+trait Batches {
+    fn schema(&self) -> Arc<Schema>;
+    /// The next non-empty batch, or `None` at the end.
+    fn next_batch(&mut self) -> Option<Result<RecordBatch, ToolsError>>;
+}
+
+fn write_batches(
+    rows: &mut dyn Batches,
+    unique_columns: &[&str],
+    format: Format,
+    out: &Path,
+) -> Result<u64, ToolsError> {
     match format {
-        Format::Parquet => rows.into_parquet(out),
-        Format::Arrow => rows.into_ipc(out),
-        Format::Csv | Format::Jsonl => rows.into_text(out, format == Format::Jsonl),
+        Format::Parquet => into_parquet(rows, unique_columns, out),
+        Format::Arrow => into_ipc(rows, out),
+        Format::Csv | Format::Jsonl => into_text(rows, out, format == Format::Jsonl),
         Format::Mcap => Err(ToolsError::Usage(
-            "the classification view cannot be written as MCAP".into(),
+            "only --view frames can be written as MCAP".into(),
         )),
+    }
+}
+
+/// A release table's rows of the fold's users, with a `role` column appended.
+struct UserRows<'a> {
+    source: std::path::PathBuf,
+    schema: Arc<Schema>,
+    roles: HashMap<&'a str, Role>,
+    input: Box<dyn Iterator<Item = Result<RecordBatch, ToolsError>>>,
+}
+
+impl<'a> UserRows<'a> {
+    fn new(
+        release: &Release,
+        table: Table,
+        users: &'a [ExportedUser],
+        provenance: &[(String, String)],
+    ) -> Result<UserRows<'a>, ToolsError> {
+        let source = release.checked_path(table)?;
+        // The release's own fields, with their units and descriptions, then the role.
+        let dofs = dof_names(release)?;
+        let dofs: [&str; 4] = std::array::from_fn(|d| dofs[d].as_str());
+        let mut fields: Vec<arrow_schema::Field> = table
+            .schema(&dofs)
+            .fields()
+            .iter()
+            .map(|f| f.as_ref().clone())
+            .collect();
+        let names: Vec<String> = fields.iter().map(|f| f.name().clone()).collect();
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        let input = Box::new(batches(&source, &names)?);
+        fields.push(field(
+            "role",
+            DataType::Utf8,
+            false,
+            "",
+            "train or test in the exported fold",
+        ));
+        Ok(UserRows {
+            source,
+            schema: with_provenance(fields, provenance),
+            roles: users.iter().map(|u| (u.user_id.as_str(), u.role)).collect(),
+            input,
+        })
+    }
+
+    fn with_role(&self, kept: RecordBatch) -> Result<RecordBatch, ToolsError> {
+        let users = column::<StringArray>(&self.source, &kept, "user_id")?;
+        let roles =
+            (0..users.len()).map(|i| self.roles.get(users.value(i)).map_or("", |r| r.name()));
+        let mut columns = kept.columns().to_vec();
+        columns.push(Arc::new(StringArray::from_iter_values(roles)));
+        RecordBatch::try_new(self.schema.clone(), columns)
+            .map_err(|e| ToolsError::refused(&self.source, e.to_string()))
+    }
+}
+
+impl Batches for UserRows<'_> {
+    fn schema(&self) -> Arc<Schema> {
+        self.schema.clone()
+    }
+
+    fn next_batch(&mut self) -> Option<Result<RecordBatch, ToolsError>> {
+        loop {
+            let batch = match self.input.next()? {
+                Ok(b) => b,
+                Err(e) => return Some(Err(e)),
+            };
+            match of_users(&self.source, &batch, &self.roles) {
+                Ok(b) if b.num_rows() == 0 => continue,
+                Ok(b) => return Some(self.with_role(b)),
+                Err(e) => return Some(Err(e)),
+            }
+        }
     }
 }
 
@@ -91,20 +194,6 @@ impl<'a> WideRows<'a> {
             roles: users.iter().map(|u| (u.user_id.as_str(), u.role)).collect(),
             input,
         })
-    }
-
-    /// The next non-empty wide batch, or `None` at the end.
-    fn next_batch(&mut self) -> Option<Result<RecordBatch, ToolsError>> {
-        loop {
-            let batch = match self.input.next()? {
-                Ok(b) => b,
-                Err(e) => return Some(Err(e)),
-            };
-            match of_users(&self.source, &batch, &self.roles).and_then(|b| self.widen(&b)) {
-                Ok(b) if b.num_rows() == 0 => continue,
-                other => return Some(other),
-            }
-        }
     }
 
     fn widen(&self, labels: &RecordBatch) -> Result<RecordBatch, ToolsError> {
@@ -164,10 +253,35 @@ impl<'a> WideRows<'a> {
         RecordBatch::try_new(self.schema.clone(), columns)
             .map_err(|e| ToolsError::refused(path, e.to_string()))
     }
+}
 
-    fn into_parquet(mut self, out: &Path) -> Result<u64, ToolsError> {
-        let (schema, mut rows, mut failure) = (self.schema.clone(), 0u64, None);
-        write_parquet(out, schema, &["grid_id"], || match self.next_batch()? {
+impl Batches for WideRows<'_> {
+    fn schema(&self) -> Arc<Schema> {
+        self.schema.clone()
+    }
+
+    fn next_batch(&mut self) -> Option<Result<RecordBatch, ToolsError>> {
+        loop {
+            let batch = match self.input.next()? {
+                Ok(b) => b,
+                Err(e) => return Some(Err(e)),
+            };
+            match of_users(&self.source, &batch, &self.roles).and_then(|b| self.widen(&b)) {
+                Ok(b) if b.num_rows() == 0 => continue,
+                other => return Some(other),
+            }
+        }
+    }
+}
+
+fn into_parquet(
+    input: &mut dyn Batches,
+    unique_columns: &[&str],
+    out: &Path,
+) -> Result<u64, ToolsError> {
+    let (schema, mut rows, mut failure) = (input.schema(), 0u64, None);
+    write_parquet(out, schema, unique_columns, || {
+        match input.next_batch()? {
             Ok(b) => {
                 rows += b.num_rows() as u64;
                 Some(Ok(b))
@@ -176,64 +290,64 @@ impl<'a> WideRows<'a> {
                 failure = Some(e);
                 None
             }
-        })?;
-        failure.map_or(Ok(rows), Err)
-    }
+        }
+    })?;
+    failure.map_or(Ok(rows), Err)
+}
 
-    fn into_ipc(mut self, out: &Path) -> Result<u64, ToolsError> {
-        let mut rows = 0u64;
-        let mut failure = None;
-        let schema = self.schema.clone();
-        ingest::output::write_atomically(out, |w| {
-            let mut writer = arrow_ipc::writer::FileWriter::try_new(w, &schema)
-                .map_err(std::io::Error::other)?;
-            while let Some(batch) = self.next_batch() {
-                match batch {
-                    Ok(b) => {
-                        rows += b.num_rows() as u64;
-                        writer.write(&b).map_err(std::io::Error::other)?;
-                    }
-                    Err(e) => {
-                        failure = Some(e);
-                        return Err(std::io::Error::other("export stopped"));
-                    }
+fn into_ipc(input: &mut dyn Batches, out: &Path) -> Result<u64, ToolsError> {
+    let mut rows = 0u64;
+    let mut failure = None;
+    let schema = input.schema();
+    ingest::output::write_atomically(out, |w| {
+        let mut writer =
+            arrow_ipc::writer::FileWriter::try_new(w, &schema).map_err(std::io::Error::other)?;
+        while let Some(batch) = input.next_batch() {
+            match batch {
+                Ok(b) => {
+                    rows += b.num_rows() as u64;
+                    writer.write(&b).map_err(std::io::Error::other)?;
+                }
+                Err(e) => {
+                    failure = Some(e);
+                    return Err(std::io::Error::other("export stopped"));
                 }
             }
-            writer.finish().map_err(std::io::Error::other)
-        })
-        .map_err(|e| failure.take().map_or(ToolsError::from(e), |f| f))?;
-        Ok(rows)
-    }
+        }
+        writer.finish().map_err(std::io::Error::other)
+    })
+    .map_err(|e| failure.take().map_or(ToolsError::from(e), |f| f))?;
+    Ok(rows)
+}
 
-    fn into_text(mut self, out: &Path, jsonl: bool) -> Result<u64, ToolsError> {
-        let names: Vec<String> = self
-            .schema
-            .fields()
-            .iter()
-            .map(|f| f.name().clone())
-            .collect();
-        let mut rows = 0u64;
-        let mut failure = None;
-        ingest::output::write_atomically(out, |w| {
-            if !jsonl {
-                writeln!(w, "{}", names.join(","))?;
-            }
-            while let Some(batch) = self.next_batch() {
-                let b = match batch {
-                    Ok(b) => b,
-                    Err(e) => {
-                        failure = Some(e);
-                        return Err(std::io::Error::other("export stopped"));
-                    }
-                };
-                rows += b.num_rows() as u64;
-                write_text_rows(w, &b, &names, jsonl)?;
-            }
-            Ok(())
-        })
-        .map_err(|e| failure.take().map_or(ToolsError::from(e), |f| f))?;
-        Ok(rows)
-    }
+fn into_text(input: &mut dyn Batches, out: &Path, jsonl: bool) -> Result<u64, ToolsError> {
+    let names: Vec<String> = input
+        .schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().clone())
+        .collect();
+    let mut rows = 0u64;
+    let mut failure = None;
+    ingest::output::write_atomically(out, |w| {
+        if !jsonl {
+            writeln!(w, "{}", names.join(","))?;
+        }
+        while let Some(batch) = input.next_batch() {
+            let b = match batch {
+                Ok(b) => b,
+                Err(e) => {
+                    failure = Some(e);
+                    return Err(std::io::Error::other("export stopped"));
+                }
+            };
+            rows += b.num_rows() as u64;
+            write_text_rows(w, &b, &names, jsonl)?;
+        }
+        Ok(())
+    })
+    .map_err(|e| failure.take().map_or(ToolsError::from(e), |f| f))?;
+    Ok(rows)
 }
 
 /// θ of every Θ_union point, per DOF, by union position.

@@ -108,6 +108,16 @@ fn frames_and_scores_views_hold_the_folds_users() {
         .iter()
         .all(|r| r == Some("test")));
 
+    let file = std::fs::File::open(&out).unwrap();
+    let frames =
+        parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file).unwrap();
+    let schema = frames.schema();
+    assert_eq!(schema.metadata()["datagrace.export.view"], "frames");
+    assert_eq!(
+        schema.field_with_name("time_s").unwrap().metadata()["unit"],
+        "s"
+    );
+
     req.view = View::Scores;
     req.force = true;
     let scores = export(&req).unwrap();

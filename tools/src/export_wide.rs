@@ -131,17 +131,8 @@ impl Batches for UserRows<'_> {
     }
 
     fn next_batch(&mut self) -> Option<Result<RecordBatch, ToolsError>> {
-        loop {
-            let batch = match self.input.next()? {
-                Ok(b) => b,
-                Err(e) => return Some(Err(e)),
-            };
-            match of_users(&self.source, &batch, &self.roles) {
-                Ok(b) if b.num_rows() == 0 => continue,
-                Ok(b) => return Some(self.with_role(b)),
-                Err(e) => return Some(Err(e)),
-            }
-        }
+        let kept = next_of_users(self.input.as_mut(), &self.source, &self.roles)?;
+        Some(kept.and_then(|b| self.with_role(b)))
     }
 }
 
@@ -261,15 +252,26 @@ impl Batches for WideRows<'_> {
     }
 
     fn next_batch(&mut self) -> Option<Result<RecordBatch, ToolsError>> {
-        loop {
-            let batch = match self.input.next()? {
-                Ok(b) => b,
-                Err(e) => return Some(Err(e)),
-            };
-            match of_users(&self.source, &batch, &self.roles).and_then(|b| self.widen(&b)) {
-                Ok(b) if b.num_rows() == 0 => continue,
-                other => return Some(other),
-            }
+        let kept = next_of_users(self.input.as_mut(), &self.source, &self.roles)?;
+        Some(kept.and_then(|b| self.widen(&b)))
+    }
+}
+
+/// The rows of `roles`' users in the next batch of `input` that has any; `None` at the end.
+fn next_of_users(
+    input: &mut dyn Iterator<Item = Result<RecordBatch, ToolsError>>,
+    source: &Path,
+    roles: &HashMap<&str, Role>,
+) -> Option<Result<RecordBatch, ToolsError>> {
+    loop {
+        let batch = match input.next()? {
+            Ok(b) => b,
+            Err(e) => return Some(Err(e)),
+        };
+        match of_users(source, &batch, roles) {
+            Ok(b) if b.num_rows() == 0 => continue,
+            Ok(b) => return Some(Ok(b)),
+            Err(e) => return Some(Err(e)),
         }
     }
 }

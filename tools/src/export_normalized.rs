@@ -37,9 +37,10 @@ pub fn write_normalized(
     provenance: &[(String, String)],
     dir: &Path,
 ) -> Result<u64, ToolsError> {
-    let items = write_users(release, users, provenance, &dir.join(USERS))?;
-    let points = write_points(release, provenance, &dir.join(POINTS))?;
-    let rows = write_labels(release, users, provenance, &dir.join(LABELS))?;
+    let schema = ReleaseSchema::read(release)?;
+    let items = write_users(release, &schema, users, provenance, &dir.join(USERS))?;
+    let points = write_points(release, &schema, provenance, &dir.join(POINTS))?;
+    let rows = write_labels(release, &schema, users, provenance, &dir.join(LABELS))?;
     let readme = readme(users, &items, points, rows, provenance);
     std::fs::write(dir.join(README), readme).map_err(|e| ToolsError::io(dir.join(README), e))?;
     Ok(rows)
@@ -51,41 +52,51 @@ pub(crate) fn with_provenance(fields: Vec<Field>, provenance: &[(String, String)
     Arc::new(Schema::new(fields).with_metadata(metadata))
 }
 
-/// The release field `name` of `table`, as the release documents it.
-pub(crate) fn release_field(
-    release: &Release,
-    table: Table,
-    name: &str,
-) -> Result<Field, ToolsError> {
-    let dofs = dof_names(release)?;
-    let dofs: [&str; 4] = std::array::from_fn(|d| dofs[d].as_str());
-    let schema = table.schema(&dofs);
-    schema
-        .field_with_name(name)
-        .cloned()
-        .map_err(|_| ToolsError::refused(&release.dir, format!("{table} has no column `{name}`")))
+/// The release's tables as it documents them: its four DOF columns (read once, from the
+/// grid's footer) and every field's type, unit and description.
+pub(crate) struct ReleaseSchema {
+    pub dofs: Vec<String>,
+    dir: std::path::PathBuf,
 }
 
-/// The release's four DOF columns, from its grid table.
-pub(crate) fn dof_names(release: &Release) -> Result<Vec<String>, ToolsError> {
-    let path = release.dir.join(Table::Grid.file_name());
-    let file = std::fs::File::open(&path).map_err(|e| ToolsError::io(&path, e))?;
-    let builder = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
-        .map_err(|e| ToolsError::refused(&path, format!("not a readable Parquet table: {e}")))?;
-    let names: Vec<String> = builder
-        .schema()
-        .fields()
-        .iter()
-        .map(|f| f.name().clone())
-        .filter(|n| n.ends_with("_deg"))
-        .collect();
-    if names.len() == 4 {
-        Ok(names)
-    } else {
-        Err(ToolsError::refused(
-            &path,
-            "the grid does not have four `_deg` columns",
-        ))
+impl ReleaseSchema {
+    pub fn read(release: &Release) -> Result<ReleaseSchema, ToolsError> {
+        let path = release.dir.join(Table::Grid.file_name());
+        let file = std::fs::File::open(&path).map_err(|e| ToolsError::io(&path, e))?;
+        let builder = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+            .map_err(|e| {
+                ToolsError::refused(&path, format!("not a readable Parquet table: {e}"))
+            })?;
+        let dofs: Vec<String> = builder
+            .schema()
+            .fields()
+            .iter()
+            .map(|f| f.name().clone())
+            .filter(|n| n.ends_with("_deg"))
+            .collect();
+        if dofs.len() != 4 {
+            return Err(ToolsError::refused(
+                &path,
+                "the grid does not have four `_deg` columns",
+            ));
+        }
+        Ok(ReleaseSchema {
+            dofs,
+            dir: release.dir.clone(),
+        })
+    }
+
+    pub fn table(&self, table: Table) -> Schema {
+        let dofs: [&str; 4] = std::array::from_fn(|d| self.dofs[d].as_str());
+        table.schema(&dofs)
+    }
+
+    /// The release field `name` of `table`.
+    pub fn field(&self, table: Table, name: &str) -> Result<Field, ToolsError> {
+        self.table(table)
+            .field_with_name(name)
+            .cloned()
+            .map_err(|_| ToolsError::refused(&self.dir, format!("{table} has no column `{name}`")))
     }
 }
 
@@ -154,6 +165,7 @@ impl Sigma {
 /// users.parquet; returns the σ item ids in σ order.
 fn write_users(
     release: &Release,
+    schema: &ReleaseSchema,
     users: &[ExportedUser],
     provenance: &[(String, String)],
     path: &Path,
@@ -161,10 +173,10 @@ fn write_users(
     let sigma = Sigma::read(release)?;
     let text = |name: &str, description: &str| field(name, DataType::Utf8, false, "", description);
     let mut fields = vec![
-        release_field(release, Table::Takes, "user_id")?,
+        schema.field(Table::Takes, "user_id")?,
         text("role", "train or test in the exported fold"),
-        release_field(release, Table::Takes, "participant_id")?,
-        release_field(release, Table::Takes, "condition_id")?,
+        schema.field(Table::Takes, "participant_id")?,
+        schema.field(Table::Takes, "condition_id")?,
     ];
     fields.extend(sigma.fields());
     let mut columns: Vec<ArrayRef> = vec![
@@ -194,16 +206,16 @@ fn write_users(
 /// points.parquet: the Θ_union points of the grid; returns how many.
 fn write_points(
     release: &Release,
+    schema: &ReleaseSchema,
     provenance: &[(String, String)],
     path: &Path,
 ) -> Result<u64, ToolsError> {
     let source = release.checked_path(Table::Grid)?;
-    let dofs = dof_names(release)?;
     let mut names: Vec<&str> = vec!["grid_id"];
-    names.extend(dofs.iter().map(String::as_str));
+    names.extend(schema.dofs.iter().map(String::as_str));
     let mut fields = Vec::new();
     for name in &names {
-        fields.push(release_field(release, Table::Grid, name)?);
+        fields.push(schema.field(Table::Grid, name)?);
     }
     let schema = with_provenance(fields, provenance);
     let mut input = batches(&source, &[&names[..], &["in_union"]].concat())?;
@@ -250,6 +262,7 @@ fn inside_union(
 /// labels.parquet: the release's label rows of the fold's users.
 fn write_labels(
     release: &Release,
+    schema: &ReleaseSchema,
     users: &[ExportedUser],
     provenance: &[(String, String)],
     path: &Path,
@@ -258,7 +271,7 @@ fn write_labels(
     let names = ["user_id", "grid_id", "label"];
     let mut fields = Vec::new();
     for name in names {
-        fields.push(release_field(release, Table::Labels, name)?);
+        fields.push(schema.field(Table::Labels, name)?);
     }
     let schema = with_provenance(fields, provenance);
     let wanted: HashMap<&str, Role> = users.iter().map(|u| (u.user_id.as_str(), u.role)).collect();

@@ -5,9 +5,7 @@
 //! provenance; CSV and JSONL hold the same values as text.
 
 use crate::export::Format;
-use crate::export_normalized::{
-    dof_names, of_users, release_field, with_provenance, ExportedUser, Sigma,
-};
+use crate::export_normalized::{of_users, with_provenance, ExportedUser, ReleaseSchema, Sigma};
 use crate::labels::{batches, column, Union};
 use crate::ToolsError;
 use arrow_array::{
@@ -88,10 +86,8 @@ impl<'a> UserRows<'a> {
     ) -> Result<UserRows<'a>, ToolsError> {
         let source = release.checked_path(table)?;
         // The release's own fields, with their units and descriptions, then the role.
-        let dofs = dof_names(release)?;
-        let dofs: [&str; 4] = std::array::from_fn(|d| dofs[d].as_str());
-        let mut fields: Vec<arrow_schema::Field> = table
-            .schema(&dofs)
+        let mut fields: Vec<arrow_schema::Field> = ReleaseSchema::read(release)?
+            .table(table)
             .fields()
             .iter()
             .map(|f| f.as_ref().clone())
@@ -156,10 +152,11 @@ impl<'a> WideRows<'a> {
     ) -> Result<WideRows<'a>, ToolsError> {
         let sigma = Sigma::read(release)?;
         let union = Union::read(release)?;
-        let dofs = dof_names(release)?;
-        let theta = read_theta(release, &union, &dofs)?;
+        let schema = ReleaseSchema::read(release)?;
+        let dofs = &schema.dofs;
+        let theta = read_theta(release, &union, dofs)?;
         let mut fields = vec![
-            release_field(release, Table::Labels, "user_id")?,
+            schema.field(Table::Labels, "user_id")?,
             field(
                 "role",
                 DataType::Utf8,
@@ -167,13 +164,13 @@ impl<'a> WideRows<'a> {
                 "",
                 "train or test in the exported fold",
             ),
-            release_field(release, Table::Labels, "grid_id")?,
+            schema.field(Table::Labels, "grid_id")?,
         ];
         fields.extend(sigma.fields());
-        for d in &dofs {
-            fields.push(release_field(release, Table::Grid, d)?);
+        for d in dofs {
+            fields.push(schema.field(Table::Grid, d)?);
         }
-        fields.push(release_field(release, Table::Labels, "label")?);
+        fields.push(schema.field(Table::Labels, "label")?);
         let source = release.checked_path(Table::Labels)?;
         let input = Box::new(batches(&source, &["user_id", "grid_id", "label"])?);
         Ok(WideRows {

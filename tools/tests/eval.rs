@@ -251,21 +251,20 @@ fn a_subset_of_folds_can_be_scored_and_rows_of_others_are_reported() {
 #[test]
 fn baselines_score_as_eval_scores_their_files_and_name_their_release() {
     let (tmp, built) = shared_release();
-    let mut scores = Vec::new();
     for (method, file) in [
         (Method::UserAgnostic, "agnostic.parquet"),
         (Method::Condition, "condition.csv"),
     ] {
         let out = tmp.path().join(file);
-        let made = baseline(&BaselineRequest {
+        let louo = BaselineRequest {
             release: &built.dir,
             scheme: Scheme::LeaveOneUserOut,
             seed: None,
             method,
             out: &out,
             force: false,
-        })
-        .unwrap();
+        };
+        let made = baseline(&louo).unwrap();
         assert_eq!(made.rows, 11 * built.union_points as u64);
         let scored = evaluate(&request(&built.dir, &out)).unwrap();
         assert!(scored.warnings.is_empty(), "{:?}", scored.warnings);
@@ -278,16 +277,7 @@ fn baselines_score_as_eval_scores_their_files_and_name_their_release() {
             "{method:?} beats chance: {}",
             made.report
         );
-        scores.push(made.report.mean);
-        let again = BaselineRequest {
-            release: &built.dir,
-            scheme: Scheme::LeaveOneUserOut,
-            seed: None,
-            method,
-            out: &out,
-            force: false,
-        };
-        let e = baseline(&again)
+        let e = baseline(&louo)
             .err()
             .expect("an existing output is refused")
             .to_string();

@@ -2,14 +2,17 @@
 //! matched on each table's key (`schema::tables::key`); label flips per user; and the
 //! drift of the angle statistics, Θ_union and kappa between two releases.
 
+use crate::export_normalized::ReleaseSchema;
 use crate::labels::{LabelBook, Union};
-use crate::scan::checked_scan;
+use crate::scan::{all_batches, cell_text, checked_batches, column, encode_cell, nullable_column};
 use crate::ToolsError;
+use arrow_array::{Array, BooleanArray, Float64Array, RecordBatch, StringArray};
 use datasets::release::read::Release;
-use polars::prelude::*;
 use schema::Table;
 use serde::Serialize;
+use sha2::{Digest, Sha256};
 use std::fmt;
+use std::path::Path;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct ContentDiff {
@@ -33,7 +36,7 @@ pub struct RowChanges {
 }
 
 /// How many changed keys a diff names per table.
-const EXAMPLES: u32 = 10;
+const EXAMPLES: usize = 10;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct LabelFlips {
@@ -48,16 +51,6 @@ pub struct Drift {
     pub statistic: String,
     pub old: Option<f64>,
     pub new: Option<f64>,
-}
-
-fn first_u64(df: &DataFrame, name: &str) -> PolarsResult<u64> {
-    let c = df.column(name)?.cast(&DataType::UInt64)?;
-    Ok(c.u64()?.get(0).unwrap_or(0))
-}
-
-fn first_f64(df: &DataFrame, name: &str) -> PolarsResult<Option<f64>> {
-    let c = df.column(name)?.cast(&DataType::Float64)?;
-    Ok(c.f64()?.get(0))
 }
 
 /// Compares the tables both releases have with the same schema.
@@ -111,110 +104,204 @@ fn same_file(old: &Release, new: &Release, table: Table) -> bool {
     sha(old).is_some() && sha(old) == sha(new)
 }
 
-fn full_join(old: LazyFrame, new: LazyFrame, keys: &[&str]) -> LazyFrame {
-    let on: Vec<Expr> = keys.iter().map(|k| col(*k)).collect();
-    old.with_column(lit(true).alias("__old")).join(
-        new.with_column(lit(true).alias("__new")),
-        on.clone(),
-        on,
-        JoinArgs {
-            suffix: Some("_new".into()),
-            nulls_equal: true,
-            coalesce: JoinCoalesce::CoalesceColumns,
-            ..JoinArgs::new(JoinType::Full)
-        },
-    )
-}
-
 fn row_changes(old: &Release, new: &Release, table: Table) -> Result<RowChanges, ToolsError> {
-    let keys = table.key();
-    let a = checked_scan(old, table)?;
-    let mut b = checked_scan(new, table)?;
-    let columns = b.collect_schema().map_err(ToolsError::query(&new.dir))?;
-    let values: Vec<String> = columns
-        .iter_names()
-        .map(|n| n.to_string())
-        .filter(|n| !keys.contains(&n.as_str()))
-        .collect();
-    let both = col("__old").is_not_null().and(col("__new").is_not_null());
-    let differs = values
-        .iter()
-        .map(|v| col(v.as_str()).neq_missing(col(format!("{v}_new"))))
-        .reduce(|x, y| x.or(y))
-        .unwrap_or(lit(false));
-    let joined = full_join(a, b, keys);
-    let status = when(col("__old").is_null())
-        .then(lit("added"))
-        .when(col("__new").is_null())
-        .then(lit("removed"))
-        .otherwise(lit("changed"));
-    let touched = col("__old")
-        .is_null()
-        .or(col("__new").is_null())
-        .or(both.clone().and(differs.clone()));
-    let mut examples_columns: Vec<Expr> = keys.iter().map(|k| col(*k)).collect();
-    examples_columns.push(status.alias("__status"));
-    let sample = joined
-        .clone()
-        .filter(touched)
-        .select(examples_columns)
-        .limit(EXAMPLES)
-        .collect()
-        .map_err(ToolsError::query(&new.dir))?;
-    let examples = describe_keys(&sample, keys).map_err(ToolsError::query(&new.dir))?;
-    let counts = joined
-        .select([
-            col("__old")
-                .is_null()
-                .cast(DataType::UInt64)
-                .sum()
-                .alias("added"),
-            col("__new")
-                .is_null()
-                .cast(DataType::UInt64)
-                .sum()
-                .alias("removed"),
-            both.and(differs)
-                .cast(DataType::UInt64)
-                .sum()
-                .alias("changed"),
-        ])
-        .collect()
-        .map_err(ToolsError::query(&new.dir))?;
-    let get = |n: &str| first_u64(&counts, n).map_err(ToolsError::query(&new.dir));
+    let (old_path, new_path) = (old.checked_path(table)?, new.checked_path(table)?);
+    let (a, b) = (digests(&old_path, table)?, digests(&new_path, table)?);
+    // Built in key order, so it stays sorted for the binary searches of `examples_of`.
+    let mut touched: Vec<(u128, Status)> = Vec::new();
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() || j < b.len() {
+        let (x, y) = (a.get(i), b.get(j));
+        match (x, y) {
+            (Some(x), Some(y)) if x.key == y.key => {
+                if x.values != y.values {
+                    touched.push((x.key, Status::Changed));
+                }
+                (i, j) = (i + 1, j + 1);
+            }
+            (Some(x), Some(y)) if x.key < y.key => {
+                touched.push((x.key, Status::Removed));
+                i += 1;
+            }
+            (Some(x), None) => {
+                touched.push((x.key, Status::Removed));
+                i += 1;
+            }
+            (_, Some(y)) => {
+                touched.push((y.key, Status::Added));
+                j += 1;
+            }
+            (None, None) => unreachable!("the loop runs while either side has rows"),
+        }
+    }
+    let count = |status: Status| touched.iter().filter(|(_, s)| *s == status).count() as u64;
+    let mut examples = examples_of(
+        &new_path,
+        table,
+        &touched,
+        &[Status::Added, Status::Changed],
+    )?;
+    if examples.len() < EXAMPLES {
+        examples.extend(examples_of(&old_path, table, &touched, &[Status::Removed])?);
+    }
+    examples.truncate(EXAMPLES);
     Ok(RowChanges {
         table: table.to_string(),
-        added: get("added")?,
-        removed: get("removed")?,
-        changed: get("changed")?,
+        added: count(Status::Added),
+        removed: count(Status::Removed),
+        changed: count(Status::Changed),
         examples,
     })
 }
 
-/// `status: key=value, …` for every row of `sample`.
-fn describe_keys(sample: &DataFrame, keys: &[&str]) -> PolarsResult<Vec<String>> {
-    let status = sample.column("__status")?.str()?.clone();
-    let columns: Vec<Column> = keys
-        .iter()
-        .map(|k| sample.column(k).and_then(|c| c.cast(&DataType::String)))
-        .collect::<PolarsResult<_>>()?;
-    let mut out = Vec::new();
-    for row in 0..sample.height() {
-        let pairs: Vec<String> = keys
+/// What happened to a key between two releases.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Status {
+    Added,
+    Removed,
+    Changed,
+}
+
+impl Status {
+    fn name(self) -> &'static str {
+        match self {
+            Status::Added => "added",
+            Status::Removed => "removed",
+            Status::Changed => "changed",
+        }
+    }
+}
+
+/// A row as digests of its key cells and of its other cells: two rows match when their
+/// keys' digests do, and differ when their values' digests do (128-bit truncated SHA-256,
+/// so a collision among a release's rows is out of reach).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct RowDigest {
+    key: u128,
+    values: u128,
+}
+
+fn digest(bytes: &[u8]) -> u128 {
+    let hash = Sha256::digest(bytes);
+    u128::from_le_bytes(hash[..16].try_into().expect("SHA-256 has 32 bytes"))
+}
+
+/// The rows of a table as digests, visited in file order with each row's key columns.
+fn each_row(
+    path: &Path,
+    table: Table,
+    mut visit: impl FnMut(RowDigest, &RecordBatch, &[usize], usize) -> Result<bool, ToolsError>,
+) -> Result<(), ToolsError> {
+    let (mut key, mut values) = (Vec::new(), Vec::new());
+    for batch in all_batches(path)? {
+        let batch = batch?;
+        let keys: Vec<usize> = table
+            .key()
             .iter()
-            .zip(&columns)
-            .map(|(k, c)| {
-                let v = c.str().ok().and_then(|s| s.get(row)).unwrap_or("null");
-                format!("{k}={v}")
+            .map(|k| {
+                batch
+                    .schema()
+                    .index_of(k)
+                    .map_err(|_| ToolsError::refused(path, format!("no key column `{k}`")))
             })
-            .collect();
-        out.push(format!(
-            "{} {}",
-            status.get(row).unwrap_or_default(),
-            pairs.join(", ")
+            .collect::<Result<_, _>>()?;
+        for row in 0..batch.num_rows() {
+            key.clear();
+            values.clear();
+            for (c, array) in batch.columns().iter().enumerate() {
+                let out = if keys.contains(&c) {
+                    &mut key
+                } else {
+                    &mut values
+                };
+                encode_cell(array, row, out).ok_or_else(|| {
+                    let name = batch.schema().field(c).name().clone();
+                    ToolsError::refused(
+                        path,
+                        format!("column `{name}` has a type no release table has"),
+                    )
+                })?;
+            }
+            let d = RowDigest {
+                key: digest(&key),
+                values: digest(&values),
+            };
+            if !visit(d, &batch, &keys, row)? {
+                return Ok(());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Every row's digests, sorted by key; refuses a table whose key repeats.
+fn digests(path: &Path, table: Table) -> Result<Vec<RowDigest>, ToolsError> {
+    let mut rows = Vec::new();
+    each_row(path, table, |d, _, _, _| {
+        rows.push(d);
+        Ok(true)
+    })?;
+    rows.sort_unstable();
+    if let Some(w) = rows.windows(2).find(|w| w[0].key == w[1].key) {
+        let mut named = String::new();
+        each_row(path, table, |d, batch, keys, row| {
+            if d.key == w[0].key {
+                named = describe_key(batch, keys, row);
+            }
+            Ok(named.is_empty())
+        })?;
+        return Err(ToolsError::refused(
+            path,
+            format!(
+                "two rows have the key {named}: a table's key ({}) is unique",
+                table.key().join(", ")
+            ),
         ));
     }
+    Ok(rows)
+}
+
+/// `status key=value, …` for the first rows of the file whose status is one of `wanted`.
+fn examples_of(
+    path: &Path,
+    table: Table,
+    touched: &[(u128, Status)],
+    wanted: &[Status],
+) -> Result<Vec<String>, ToolsError> {
+    let mut out = Vec::new();
+    if !touched.iter().any(|(_, s)| wanted.contains(s)) {
+        return Ok(out);
+    }
+    each_row(path, table, |d, batch, keys, row| {
+        let found = touched.binary_search_by_key(&d.key, |(k, _)| *k);
+        if let Some((_, status)) = found
+            .ok()
+            .map(|i| touched[i])
+            .filter(|(_, s)| wanted.contains(s))
+        {
+            out.push(format!(
+                "{} {}",
+                status.name(),
+                describe_key(batch, keys, row)
+            ));
+        }
+        Ok(out.len() < EXAMPLES)
+    })?;
     Ok(out)
+}
+
+fn describe_key(batch: &RecordBatch, keys: &[usize], row: usize) -> String {
+    let schema = batch.schema();
+    keys.iter()
+        .map(|c| {
+            format!(
+                "{}={}",
+                schema.field(*c).name(),
+                cell_text(batch.column(*c), row)
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Label flips per user in both releases, from the releases' label bitsets; only called
@@ -242,48 +329,77 @@ fn label_flips(old: &Release, new: &Release) -> Result<Vec<LabelFlips>, ToolsErr
 
 /// Mean and standard deviation of every angle over usable frames, Θ_union size, kappa.
 fn statistics(r: &Release) -> Result<Vec<(String, Option<f64>)>, ToolsError> {
-    let mut frames = checked_scan(r, Table::Frames)?;
-    let names = frames.collect_schema().map_err(ToolsError::query(&r.dir))?;
-    let angles: Vec<String> = names
-        .iter_names()
-        .map(|n| n.to_string())
-        .filter(|n| n.ends_with("_deg"))
-        .collect();
-    let mut exprs = Vec::new();
-    for a in &angles {
-        exprs.push(col(a.as_str()).mean().alias(format!("mean {a}")));
-        exprs.push(col(a.as_str()).std(1).alias(format!("sd {a}")));
+    let dofs = ReleaseSchema::read(r)?.dofs;
+    let mut moments = vec![Moments::default(); dofs.len()];
+    let path = r.dir.join(Table::Frames.file_name());
+    let mut columns = vec!["usable"];
+    columns.extend(dofs.iter().map(String::as_str));
+    for batch in checked_batches(r, Table::Frames, &columns)? {
+        let batch = batch?;
+        let usable = column::<BooleanArray>(&path, &batch, "usable")?;
+        for (d, name) in dofs.iter().enumerate() {
+            let angles = nullable_column::<Float64Array>(&path, &batch, name)?;
+            for k in (0..batch.num_rows()).filter(|k| usable.value(*k) && angles.is_valid(*k)) {
+                moments[d].add(angles.value(k));
+            }
+        }
     }
-    let df = frames
-        .filter(col("usable"))
-        .select(exprs)
-        .collect()
-        .map_err(ToolsError::query(&r.dir))?;
     let mut out = Vec::new();
-    for name in df.get_column_names() {
-        out.push((
-            name.to_string(),
-            first_f64(&df, name).map_err(ToolsError::query(&r.dir))?,
-        ));
+    for (name, m) in dofs.iter().zip(&moments) {
+        out.push((format!("mean {name}"), m.mean()));
+        out.push((format!("sd {name}"), m.sample_sd()));
     }
-    let union = checked_scan(r, Table::Grid)?
-        .select([col("in_union").cast(DataType::UInt64).sum().alias("u")])
-        .collect()
-        .map_err(ToolsError::query(&r.dir))?;
-    out.push((
-        "Θ_union points".into(),
-        first_f64(&union, "u").map_err(ToolsError::query(&r.dir))?,
-    ));
-    let kappa = checked_scan(r, Table::Agreement)?
-        .filter(col("scope").eq(lit("overall")))
-        .select([col("kappa")])
-        .collect()
-        .map_err(ToolsError::query(&r.dir))?;
-    out.push((
-        "kappa, all items".into(),
-        first_f64(&kappa, "kappa").map_err(ToolsError::query(&r.dir))?,
-    ));
+    out.push(("Θ_union points".into(), Some(union_points(r)? as f64)));
+    out.push(("kappa, all items".into(), overall_kappa(r)?));
     Ok(out)
+}
+
+/// Running mean and sum of squared deviations (Welford), so the moments of millions of
+/// angles keep their digits.
+#[derive(Debug, Clone, Default)]
+struct Moments {
+    n: u64,
+    mean: f64,
+    m2: f64,
+}
+
+impl Moments {
+    fn add(&mut self, x: f64) {
+        self.n += 1;
+        let delta = x - self.mean;
+        self.mean += delta / self.n as f64;
+        self.m2 += delta * (x - self.mean);
+    }
+
+    fn mean(&self) -> Option<f64> {
+        (self.n > 0).then_some(self.mean)
+    }
+
+    fn sample_sd(&self) -> Option<f64> {
+        (self.n > 1).then(|| (self.m2 / (self.n - 1) as f64).sqrt())
+    }
+}
+
+fn union_points(r: &Release) -> Result<u64, ToolsError> {
+    let path = r.dir.join(Table::Grid.file_name());
+    let mut n = 0;
+    for batch in checked_batches(r, Table::Grid, &["in_union"])? {
+        n += column::<BooleanArray>(&path, &batch?, "in_union")?.true_count() as u64;
+    }
+    Ok(n)
+}
+
+fn overall_kappa(r: &Release) -> Result<Option<f64>, ToolsError> {
+    let path = r.dir.join(Table::Agreement.file_name());
+    for batch in checked_batches(r, Table::Agreement, &["scope", "kappa"])? {
+        let batch = batch?;
+        let scope = column::<StringArray>(&path, &batch, "scope")?;
+        let kappa = nullable_column::<Float64Array>(&path, &batch, "kappa")?;
+        if let Some(k) = (0..batch.num_rows()).find(|k| scope.value(*k) == "overall") {
+            return Ok(kappa.is_valid(k).then(|| kappa.value(k)));
+        }
+    }
+    Ok(None)
 }
 
 fn drift(old: &Release, new: &Release) -> Result<Vec<Drift>, ToolsError> {

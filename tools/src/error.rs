@@ -1,4 +1,4 @@
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ToolsError {
@@ -10,12 +10,6 @@ pub enum ToolsError {
     Io {
         path: PathBuf,
         source: std::io::Error,
-    },
-    /// A Polars query over the release (or file) at `path` failed.
-    #[error("{}: query failed: {source}", path.display())]
-    Query {
-        path: PathBuf,
-        source: polars::error::PolarsError,
     },
     #[error("{}: plotting failed: {reason}", path.display())]
     Plot { path: PathBuf, reason: String },
@@ -39,14 +33,6 @@ impl ToolsError {
         ToolsError::Refused {
             path: path.into(),
             reason: reason.into(),
-        }
-    }
-
-    /// Maps a failed Polars query over the release (or file) at `path`.
-    pub fn query(path: &Path) -> impl Fn(polars::error::PolarsError) -> Self + '_ {
-        move |source| ToolsError::Query {
-            path: path.to_path_buf(),
-            source,
         }
     }
 }

@@ -7,13 +7,14 @@
 use crate::export_normalized::{write_normalized, ExportedUser};
 use crate::export_wide::{write_user_table, write_wide};
 use crate::folds::scheme_folds;
-use crate::scan::scan;
+use crate::scan::{batches, column};
 use crate::ToolsError;
+use arrow_array::StringArray;
 use datasets::release::read::Release;
 use datasets::splits::{Role, Scheme};
 use ingest::output::StagedDir;
-use polars::prelude::*;
 use schema::Table;
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 /// What rows an export holds.
@@ -388,14 +389,6 @@ fn fold_users(release: &Release, req: &ExportRequest) -> Result<Vec<ExportedUser
         .collect())
 }
 
-fn user_filter(users: &[(String, Role)]) -> Expr {
-    let ids = Series::new(
-        "ids".into(),
-        users.iter().map(|(u, _)| u.as_str()).collect::<Vec<_>>(),
-    );
-    col("user_id").is_in(lit(ids).implode(false), false)
-}
-
 /// Rows of `table` that belong to the fold's users: what an export of it holds.
 fn count_rows(
     release: &Release,
@@ -421,16 +414,14 @@ fn count_rows(
         }
     }
     let path = release.dir.join(table.file_name());
-    let df = scan(release, table)?
-        .filter(user_filter(users))
-        .select([len().alias("rows")])
-        .collect()
-        .map_err(ToolsError::query(&path))?;
-    let rows = df
-        .column("rows")
-        .and_then(|c| c.get(0))
-        .map_err(ToolsError::query(&path))?;
-    Ok(rows.extract::<u64>().unwrap_or(0))
+    let wanted: BTreeSet<&str> = users.iter().map(|(u, _)| u.as_str()).collect();
+    let mut rows = 0;
+    for batch in batches(&path, &["user_id"])? {
+        let batch = batch?;
+        let ids = column::<StringArray>(&path, &batch, "user_id")?;
+        rows += ids.iter().flatten().filter(|u| wanted.contains(u)).count() as u64;
+    }
+    Ok(rows)
 }
 
 /// One `<user_id>.mcap` per user of the fold in the directory `req.out`, built in a hidden
@@ -440,24 +431,10 @@ fn export_mcap(
     req: &ExportRequest,
     users: &[(String, Role)],
 ) -> Result<(), ToolsError> {
-    let mut frames = scan(release, Table::Frames)?;
-    let dofs: Vec<String> = frames
-        .collect_schema()
-        .map_err(ToolsError::query(req.out))?
-        .iter_names()
-        .map(|n| n.to_string())
-        .filter(|n| n.ends_with("_deg"))
-        .collect();
     let staging = StagedDir::beside(req.out)?;
-    for (user, _) in users {
-        let take = crate::export_mcap::read_user(
-            user,
-            frames.clone(),
-            scan(release, Table::FromModels)?,
-            &dofs,
-            &release.dir,
-        )?;
-        let path = staging.path().join(format!("{user}.mcap"));
+    let ids: Vec<&str> = users.iter().map(|(u, _)| u.as_str()).collect();
+    for take in crate::export_mcap::read_takes(release, &ids)? {
+        let path = staging.path().join(format!("{}.mcap", take.user_id));
         let file = std::fs::File::create(&path).map_err(|e| ToolsError::io(&path, e))?;
         crate::export_mcap::write_user_mcap(&take, file).map_err(|e| ToolsError::io(&path, e))?;
     }

@@ -5,15 +5,18 @@
 //! line. The four angles and the user's SVM decision f(θ) along the trajectory are a
 //! plottable channel.
 
+use crate::export_normalized::ReleaseSchema;
+use crate::scan::{checked_batches, column, nullable_column};
 use crate::ToolsError;
+use arrow_array::{Array, BooleanArray, Float64Array, Int64Array, StringArray};
 use datasets::from::svm::OneClassSvm;
+use datasets::release::read::Release;
 use ingest::take::mcap_out::{mcap_error, nanoseconds, time_json};
 use nalgebra::{UnitQuaternion, Vector3};
-use polars::prelude::*;
+use schema::Table;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Write};
-use std::path::Path;
 
 pub const ANGLES_TOPIC: &str = "/datagrace/joint_angles";
 pub const ANGLES_SCHEMA: &str = "datagrace.JointAngles";
@@ -52,88 +55,119 @@ pub struct UserTake {
     pub model: OneClassSvm,
 }
 
-fn f64s(df: &DataFrame, name: &str) -> PolarsResult<Vec<Option<f64>>> {
-    Ok(df.column(name)?.f64()?.iter().collect())
+/// The takes and fROM models of `users`, in that order, from one pass over the release's
+/// frames and one over its models; a user the release does not hold is refused.
+pub fn read_takes(release: &Release, users: &[&str]) -> Result<Vec<UserTake>, ToolsError> {
+    let dofs = ReleaseSchema::read(release)?.dofs;
+    let mut takes: BTreeMap<&str, UserTake> = users
+        .iter()
+        .map(|u| (*u, UserTake::empty(u, &dofs)))
+        .collect();
+    read_frames(release, &dofs, &mut takes)?;
+    read_models(release, &dofs, &mut takes)?;
+    users
+        .iter()
+        .map(|u| {
+            let take = takes.remove(u).filter(|t| !t.frames.is_empty());
+            take.ok_or_else(|| {
+                ToolsError::refused(&release.dir, format!("the release has no user `{u}`"))
+            })
+        })
+        .collect()
 }
 
-/// Reads one user's frames and fROM model; `frames` and `models` are checked scans.
-pub fn read_user(
-    user: &str,
-    frames: LazyFrame,
-    models: LazyFrame,
+impl UserTake {
+    fn empty(user_id: &str, dofs: &[String]) -> UserTake {
+        UserTake {
+            user_id: user_id.to_string(),
+            dofs: dofs.to_vec(),
+            frames: vec![],
+            times: vec![],
+            angles: vec![],
+            usable: vec![],
+            model: OneClassSvm {
+                gamma: 0.0,
+                nu: 0.0,
+                rho: 0.0,
+                support: vec![],
+                coef: vec![],
+                support_index: vec![],
+                n_train: 0,
+                iterations: 0,
+                cache_peak_bytes: 0,
+            },
+        }
+    }
+}
+
+fn read_frames(
+    release: &Release,
     dofs: &[String],
-    path: &Path,
-) -> Result<UserTake, ToolsError> {
-    let err = ToolsError::query(path);
-    let mine = col("user_id").eq(lit(user));
-    let f = frames.filter(mine.clone()).collect().map_err(&err)?;
-    let m = models.filter(mine).collect().map_err(&err)?;
-    let angle_columns: Vec<Vec<Option<f64>>> = dofs
-        .iter()
-        .map(|d| f64s(&f, d))
-        .collect::<PolarsResult<_>>()
-        .map_err(&err)?;
-    let angles = (0..f.height())
-        .map(|k| {
-            let v: Vec<f64> = angle_columns.iter().filter_map(|c| c[k]).collect();
-            <[f64; 4]>::try_from(v).ok()
-        })
-        .collect();
-    let support: Vec<Vec<Option<f64>>> = dofs
-        .iter()
-        .map(|d| f64s(&m, d))
-        .collect::<PolarsResult<_>>()
-        .map_err(&err)?;
-    let first = |name: &str| -> Result<f64, ToolsError> {
-        Ok(f64s(&m, name)
-            .map_err(&err)?
-            .first()
-            .copied()
-            .flatten()
-            .unwrap_or(0.0))
-    };
-    let model = OneClassSvm {
-        gamma: first("gamma")?,
-        nu: first("nu")?,
-        rho: first("rho")?,
-        support: (0..m.height())
-            .map(|k| std::array::from_fn(|d| support[d][k].unwrap_or(0.0)))
-            .collect(),
-        coef: f64s(&m, "alpha")
-            .map_err(&err)?
-            .into_iter()
-            .flatten()
-            .collect(),
-        support_index: vec![],
-        n_train: 0,
-        iterations: 0,
-        cache_peak_bytes: 0,
-    };
-    Ok(UserTake {
-        user_id: user.to_string(),
-        dofs: dofs.to_vec(),
-        frames: f
-            .column("frame")
-            .and_then(|c| c.i64().cloned())
-            .map_err(&err)?
+    takes: &mut BTreeMap<&str, UserTake>,
+) -> Result<(), ToolsError> {
+    let path = release.dir.join(Table::Frames.file_name());
+    let mut columns = vec!["user_id", "frame", "time_s", "usable"];
+    columns.extend(dofs.iter().map(String::as_str));
+    for batch in checked_batches(release, Table::Frames, &columns)? {
+        let batch = batch?;
+        let users = column::<StringArray>(&path, &batch, "user_id")?;
+        let frames = column::<Int64Array>(&path, &batch, "frame")?;
+        let times = column::<Float64Array>(&path, &batch, "time_s")?;
+        let usable = column::<BooleanArray>(&path, &batch, "usable")?;
+        let angles = dofs
             .iter()
-            .map(|v| v.unwrap_or(0))
-            .collect(),
-        times: f64s(&f, "time_s")
-            .map_err(&err)?
-            .into_iter()
-            .map(|v| v.unwrap_or(0.0))
-            .collect(),
-        angles,
-        usable: f
-            .column("usable")
-            .and_then(|c| c.bool().cloned())
-            .map_err(&err)?
+            .map(|d| nullable_column::<Float64Array>(&path, &batch, d))
+            .collect::<Result<Vec<_>, _>>()?;
+        for k in 0..batch.num_rows() {
+            let Some(take) = takes.get_mut(users.value(k)) else {
+                continue;
+            };
+            take.frames.push(frames.value(k));
+            take.times.push(times.value(k));
+            take.usable.push(usable.value(k));
+            let all = angles.iter().all(|a| a.is_valid(k));
+            take.angles
+                .push(all.then(|| std::array::from_fn(|d| angles[d].value(k))));
+        }
+    }
+    Ok(())
+}
+
+fn read_models(
+    release: &Release,
+    dofs: &[String],
+    takes: &mut BTreeMap<&str, UserTake>,
+) -> Result<(), ToolsError> {
+    let path = release.dir.join(Table::FromModels.file_name());
+    let mut columns = vec!["user_id", "alpha", "rho", "gamma", "nu"];
+    columns.extend(dofs.iter().map(String::as_str));
+    for batch in checked_batches(release, Table::FromModels, &columns)? {
+        let batch = batch?;
+        let users = column::<StringArray>(&path, &batch, "user_id")?;
+        let number = |name: &str| column::<Float64Array>(&path, &batch, name);
+        let (alpha, rho, gamma, nu) = (
+            number("alpha")?,
+            number("rho")?,
+            number("gamma")?,
+            number("nu")?,
+        );
+        let support = dofs
             .iter()
-            .map(|v| v.unwrap_or(false))
-            .collect(),
-        model,
-    })
+            .map(|d| number(d))
+            .collect::<Result<Vec<_>, _>>()?;
+        for k in 0..batch.num_rows() {
+            let Some(take) = takes.get_mut(users.value(k)) else {
+                continue;
+            };
+            let model = &mut take.model;
+            (model.gamma, model.nu, model.rho) = (gamma.value(k), nu.value(k), rho.value(k));
+            model.coef.push(alpha.value(k));
+            model
+                .support
+                .push(std::array::from_fn(|d| support[d].value(k)));
+        }
+    }
+    Ok(())
 }
 
 /// Segment orientations of the reconstructed arm in the thorax frame (ISB: X anterior,

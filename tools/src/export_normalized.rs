@@ -4,7 +4,7 @@
 //! they join on `user_id` and `grid_id` (README.md in the directory says how). Tables are
 //! streamed batch by batch from the release, so memory does not grow with the fold.
 
-use crate::labels::{batches, column};
+use crate::scan::{batches, column};
 use crate::ToolsError;
 use arrow_array::{Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray};
 use arrow_schema::{DataType, Field, Schema};

@@ -6,7 +6,8 @@
 
 use crate::export::Format;
 use crate::export_normalized::{of_users, with_provenance, ExportedUser, ReleaseSchema, Sigma};
-use crate::labels::{batches, column, Union};
+use crate::labels::Union;
+use crate::scan::{batches, column};
 use crate::ToolsError;
 use arrow_array::{
     Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array,

@@ -1,13 +1,13 @@
 //! `datagrace info`: what a release holds, at a glance — version, tables with rows and
 //! sizes, users by condition, frames, QC and kappa headlines, Θ_union, split schemes.
 
-use crate::scan::{checked_scan, headline_agreement};
+use crate::scan::{checked_batches, column, nullable_column};
 use crate::ToolsError;
+use arrow_array::{Array, BooleanArray, Float64Array, StringArray, UInt32Array, UInt64Array};
 use datasets::release::read::Release;
-use polars::prelude::*;
 use schema::Table;
 use serde::Serialize;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 use std::path::Path;
 
@@ -47,67 +47,11 @@ pub struct KappaHeadline {
     pub n: u64,
 }
 
-/// Rows of a two-column (text key, count) result as a map.
-fn counts(df: &DataFrame, key: &str, value: &str) -> PolarsResult<BTreeMap<String, u64>> {
-    let keys = df.column(key)?.str()?.clone();
-    let values = df.column(value)?.cast(&DataType::UInt64)?;
-    let values = values.u64()?.clone();
-    Ok(keys
-        .iter()
-        .zip(values.iter())
-        .filter_map(|(k, v)| Some((k?.to_string(), v?)))
-        .collect())
-}
-
-fn scalar(df: &DataFrame, name: &str) -> PolarsResult<u64> {
-    let c = df.column(name)?.cast(&DataType::UInt64)?;
-    Ok(c.u64()?.get(0).unwrap_or(0))
-}
-
 pub fn release_info(dir: &Path) -> Result<ReleaseInfo, ToolsError> {
     let release = Release::open(dir)?;
     let m = &release.manifest;
-    let err = ToolsError::query(dir);
-    let takes = checked_scan(&release, Table::Takes)?
-        .collect()
-        .map_err(&err)?;
-    let by_condition = takes
-        .clone()
-        .lazy()
-        .group_by([col("condition_id")])
-        .agg([len().alias("n")])
-        .collect()
-        .map_err(&err)?;
-    let totals = takes
-        .clone()
-        .lazy()
-        .select([
-            len().alias("users"),
-            col("participant_id").n_unique().alias("participants"),
-            col("frames").sum().alias("frames"),
-            col("usable_frames").sum().alias("usable"),
-        ])
-        .collect()
-        .map_err(&err)?;
-    let qc = checked_scan(&release, Table::MarkerQc)?
-        .group_by([col("severity")])
-        .agg([len().alias("n")])
-        .collect()
-        .map_err(&err)?;
-    let grid = checked_scan(&release, Table::Grid)?
-        .select([
-            len().alias("points"),
-            col("in_union").cast(DataType::UInt64).sum().alias("union"),
-        ])
-        .collect()
-        .map_err(&err)?;
-    let splits = checked_scan(&release, Table::Splits)?
-        .select([col("scheme"), col("seed"), col("fold")])
-        .unique(None, UniqueKeepStrategy::First)
-        .group_by([col("scheme")])
-        .agg([len().alias("folds")])
-        .collect()
-        .map_err(&err)?;
+    let takes = TakeTotals::read(&release)?;
+    let (mesh_points, union_points) = grid_points(&release)?;
     Ok(ReleaseInfo {
         dataset_id: m.dataset_id.clone(),
         version: m.version.clone(),
@@ -124,51 +68,129 @@ pub fn release_info(dir: &Path) -> Result<ReleaseInfo, ToolsError> {
             })
             .collect(),
         bytes: m.files.iter().map(|f| f.bytes).sum(),
-        users: scalar(&totals, "users").map_err(&err)?,
-        users_by_condition: counts(&by_condition, "condition_id", "n").map_err(&err)?,
-        participants: scalar(&totals, "participants").map_err(&err)?,
-        frames: scalar(&totals, "frames").map_err(&err)?,
-        usable_frames: scalar(&totals, "usable").map_err(&err)?,
-        qc: counts(&qc, "severity", "n").map_err(&err)?,
+        users: takes.users,
+        users_by_condition: takes.by_condition,
+        participants: takes.participants.len() as u64,
+        frames: takes.frames,
+        usable_frames: takes.usable_frames,
+        qc: qc_by_severity(&release)?,
         kappa: kappa_headlines(&release)?,
-        mesh_points: scalar(&grid, "points").map_err(&err)?,
-        union_points: scalar(&grid, "union").map_err(&err)?,
-        splits: counts(&splits, "scheme", "folds").map_err(&err)?,
+        mesh_points,
+        union_points,
+        splits: folds_by_scheme(&release)?,
     })
 }
 
+#[derive(Default)]
+struct TakeTotals {
+    users: u64,
+    by_condition: BTreeMap<String, u64>,
+    participants: BTreeSet<String>,
+    frames: u64,
+    usable_frames: u64,
+}
+
+impl TakeTotals {
+    fn read(release: &Release) -> Result<TakeTotals, ToolsError> {
+        let path = release.dir.join(Table::Takes.file_name());
+        let columns = ["condition_id", "participant_id", "frames", "usable_frames"];
+        let mut t = TakeTotals::default();
+        for batch in checked_batches(release, Table::Takes, &columns)? {
+            let batch = batch?;
+            let conditions = column::<StringArray>(&path, &batch, "condition_id")?;
+            let participants = column::<StringArray>(&path, &batch, "participant_id")?;
+            let frames = column::<UInt64Array>(&path, &batch, "frames")?;
+            let usable = column::<UInt64Array>(&path, &batch, "usable_frames")?;
+            for k in 0..batch.num_rows() {
+                t.users += 1;
+                *t.by_condition
+                    .entry(conditions.value(k).to_string())
+                    .or_default() += 1;
+                t.participants.insert(participants.value(k).to_string());
+                t.frames += frames.value(k);
+                t.usable_frames += usable.value(k);
+            }
+        }
+        Ok(t)
+    }
+}
+
+fn qc_by_severity(release: &Release) -> Result<BTreeMap<String, u64>, ToolsError> {
+    let path = release.dir.join(Table::MarkerQc.file_name());
+    let mut out = BTreeMap::new();
+    for batch in checked_batches(release, Table::MarkerQc, &["severity"])? {
+        let batch = batch?;
+        for s in column::<StringArray>(&path, &batch, "severity")?
+            .iter()
+            .flatten()
+        {
+            *out.entry(s.to_string()).or_default() += 1;
+        }
+    }
+    Ok(out)
+}
+
+/// Points of the Θ_bound mesh and of Θ_union.
+fn grid_points(release: &Release) -> Result<(u64, u64), ToolsError> {
+    let path = release.dir.join(Table::Grid.file_name());
+    let (mut mesh, mut union) = (0, 0);
+    for batch in checked_batches(release, Table::Grid, &["in_union"])? {
+        let batch = batch?;
+        mesh += batch.num_rows() as u64;
+        union += column::<BooleanArray>(&path, &batch, "in_union")?.true_count() as u64;
+    }
+    Ok((mesh, union))
+}
+
+/// Distinct (seed, fold) pairs per split scheme.
+fn folds_by_scheme(release: &Release) -> Result<BTreeMap<String, u64>, ToolsError> {
+    let path = release.dir.join(Table::Splits.file_name());
+    let mut folds = BTreeSet::new();
+    for batch in checked_batches(release, Table::Splits, &["scheme", "seed", "fold"])? {
+        let batch = batch?;
+        let schemes = column::<StringArray>(&path, &batch, "scheme")?;
+        let seeds = nullable_column::<UInt32Array>(&path, &batch, "seed")?;
+        let fold = column::<UInt32Array>(&path, &batch, "fold")?;
+        for k in 0..batch.num_rows() {
+            let seed = seeds.is_valid(k).then(|| seeds.value(k));
+            folds.insert((schemes.value(k).to_string(), seed, fold.value(k)));
+        }
+    }
+    let mut out = BTreeMap::new();
+    for (scheme, _, _) in folds {
+        *out.entry(scheme).or_default() += 1;
+    }
+    Ok(out)
+}
+
+/// The agreement rows a summary shows, in the table's order: over all items and per
+/// instrument.
 fn kappa_headlines(release: &Release) -> Result<Vec<KappaHeadline>, ToolsError> {
-    let err = ToolsError::query(&release.dir);
-    let df = headline_agreement(release)?;
-    let get = |name: &str| df.column(name).cloned().map_err(&err);
-    let (scope, id, kappa, band, n) = (
-        get("scope")?,
-        get("id")?,
-        get("kappa")?,
-        get("band")?,
-        get("n")?,
-    );
-    let (scope, id, band) = (
-        scope.str().map_err(&err)?.clone(),
-        id.str().map_err(&err)?.clone(),
-        band.str().map_err(&err)?.clone(),
-    );
-    let (kappa, n) = (
-        kappa.f64().map_err(&err)?.clone(),
-        n.u64().map_err(&err)?.clone(),
-    );
-    Ok((0..df.height())
-        .map(|k| KappaHeadline {
-            scope: match (scope.get(k), id.get(k)) {
-                (Some("overall"), _) => "all items".to_string(),
-                (_, Some(i)) => i.to_string(),
-                _ => String::new(),
-            },
-            kappa: kappa.get(k),
-            band: band.get(k).map(str::to_string),
-            n: n.get(k).unwrap_or(0),
-        })
-        .collect())
+    let path = release.dir.join(Table::Agreement.file_name());
+    let mut out = Vec::new();
+    let columns = ["scope", "id", "kappa", "band", "n"];
+    for batch in checked_batches(release, Table::Agreement, &columns)? {
+        let batch = batch?;
+        let scope = column::<StringArray>(&path, &batch, "scope")?;
+        let id = column::<StringArray>(&path, &batch, "id")?;
+        let kappa = nullable_column::<Float64Array>(&path, &batch, "kappa")?;
+        let band = nullable_column::<StringArray>(&path, &batch, "band")?;
+        let n = column::<UInt64Array>(&path, &batch, "n")?;
+        for k in 0..batch.num_rows() {
+            let scope = match scope.value(k) {
+                "overall" => "all items".to_string(),
+                "instrument" => id.value(k).to_string(),
+                _ => continue,
+            };
+            out.push(KappaHeadline {
+                scope,
+                kappa: kappa.is_valid(k).then(|| kappa.value(k)),
+                band: band.is_valid(k).then(|| band.value(k).to_string()),
+                n: n.value(k),
+            });
+        }
+    }
+    Ok(out)
 }
 
 impl fmt::Display for ReleaseInfo {

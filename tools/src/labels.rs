@@ -2,14 +2,12 @@
 //! 42 M labels of a full-scale release take 5 MB and a fold is scored with popcounts. The
 //! tables are read batch by batch, only the columns needed.
 
+use crate::scan::{batches, column};
 use crate::ToolsError;
-use arrow_array::{Array, BooleanArray, RecordBatch, StringArray, UInt32Array};
+use arrow_array::{BooleanArray, StringArray, UInt32Array};
 use datasets::release::read::Release;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use parquet::arrow::ProjectionMask;
 use schema::Table;
 use std::collections::HashMap;
-use std::path::Path;
 
 /// A fixed-length set of bits, one per Θ_union point.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -174,46 +172,6 @@ impl LabelBook {
     pub fn user(&self, user_id: &str) -> Option<usize> {
         self.index.get(user_id).copied()
     }
-}
-
-/// The batches of `columns` of a Parquet file.
-pub(crate) fn batches(
-    path: &Path,
-    columns: &[&str],
-) -> Result<impl Iterator<Item = Result<RecordBatch, ToolsError>>, ToolsError> {
-    let unreadable = |e: &dyn std::fmt::Display| {
-        ToolsError::refused(path, format!("not a readable Parquet table: {e}"))
-    };
-    let file = std::fs::File::open(path).map_err(|e| ToolsError::io(path, e))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| unreadable(&e))?;
-    let mask = ProjectionMask::columns(builder.parquet_schema(), columns.iter().copied());
-    let reader = builder
-        .with_projection(mask)
-        .with_batch_size(1 << 16)
-        .build()
-        .map_err(|e| unreadable(&e))?;
-    let path = path.to_path_buf();
-    Ok(reader.map(move |b| {
-        b.map_err(|e| ToolsError::refused(&path, format!("not a readable Parquet table: {e}")))
-    }))
-}
-
-/// Column `name` of a release table's batch, of the type its schema gives it.
-pub(crate) fn column<'a, A: Array + 'static>(
-    path: &Path,
-    batch: &'a RecordBatch,
-    name: &str,
-) -> Result<&'a A, ToolsError> {
-    batch
-        .column_by_name(name)
-        .and_then(|c| c.as_any().downcast_ref::<A>())
-        .filter(|c| c.null_count() == 0)
-        .ok_or_else(|| {
-            ToolsError::refused(
-                path,
-                format!("column `{name}` is missing, of another type, or has nulls"),
-            )
-        })
 }
 
 #[cfg(test)]

@@ -4,15 +4,16 @@
 //! shade changes, and the frames on top — and the QC findings of the user's take; for the
 //! release, the inter-rater agreement.
 
-use crate::export_mcap::{read_user, UserTake};
-use crate::scan::{checked_scan, headline_agreement};
+use crate::export_mcap::{read_takes, UserTake};
+use crate::scan::{checked_batches, column, nullable_column};
 use crate::ToolsError;
+use arrow_array::{Array, Float64Array, StringArray};
 use datasets::release::read::Release;
 use ingest::output::StagedFile;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use polars::prelude::*;
 use schema::Table;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
@@ -45,27 +46,8 @@ const SLICES: [(usize, usize); 2] = [(1, 3), (0, 1)];
 pub fn plot_user(release_dir: &Path, user: &str, out: &Path) -> Result<Vec<PathBuf>, ToolsError> {
     register_font();
     let release = Release::open(release_dir)?;
-    let mut frames = checked_scan(&release, Table::Frames)?;
-    let dofs: Vec<String> = frames
-        .collect_schema()
-        .map_err(ToolsError::query(release_dir))?
-        .iter_names()
-        .map(|n| n.to_string())
-        .filter(|n| n.ends_with("_deg"))
-        .collect();
-    let take = read_user(
-        user,
-        frames,
-        checked_scan(&release, Table::FromModels)?,
-        &dofs,
-        release_dir,
-    )?;
-    if take.frames.is_empty() {
-        return Err(ToolsError::refused(
-            release_dir,
-            format!("the release has no user `{user}`"),
-        ));
-    }
+    let take = read_takes(&release, &[user])?.remove(0);
+    let dofs = take.dofs.clone();
     let bounds = theta_bound(&release, &dofs)?;
     std::fs::create_dir_all(out).map_err(|e| ToolsError::io(out, e))?;
     let mut written = Vec::new();
@@ -148,23 +130,21 @@ fn both_formats(dir: &Path, name: &str, figure: &Figure) -> Result<Vec<PathBuf>,
 
 /// Per-DOF [min, max] of the release's Θ_bound mesh.
 fn theta_bound(release: &Release, dofs: &[String]) -> Result<Vec<(f64, f64)>, ToolsError> {
-    let mut exprs = Vec::new();
-    for d in dofs {
-        exprs.push(col(d.as_str()).min().alias(format!("min {d}")));
-        exprs.push(col(d.as_str()).max().alias(format!("max {d}")));
+    let path = release.dir.join(Table::Grid.file_name());
+    let columns: Vec<&str> = dofs.iter().map(String::as_str).collect();
+    let mut bounds = vec![(f64::INFINITY, f64::NEG_INFINITY); dofs.len()];
+    for batch in checked_batches(release, Table::Grid, &columns)? {
+        let batch = batch?;
+        for (d, name) in dofs.iter().enumerate() {
+            for v in column::<Float64Array>(&path, &batch, name)?.values() {
+                bounds[d] = (bounds[d].0.min(*v), bounds[d].1.max(*v));
+            }
+        }
     }
-    let df = checked_scan(release, Table::Grid)?
-        .select(exprs)
-        .collect()
-        .map_err(ToolsError::query(&release.dir))?;
-    let get = |name: String| -> Result<f64, ToolsError> {
-        let c = df.column(&name).map_err(ToolsError::query(&release.dir))?;
-        let v = c.f64().map_err(ToolsError::query(&release.dir))?.get(0);
-        v.ok_or_else(|| ToolsError::refused(&release.dir, "the grid table is empty"))
-    };
-    dofs.iter()
-        .map(|d| Ok((get(format!("min {d}"))?, get(format!("max {d}"))?)))
-        .collect()
+    if bounds.iter().any(|(lo, hi)| lo > hi) {
+        return Err(ToolsError::refused(&path, "the grid table is empty"));
+    }
+    Ok(bounds)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -295,66 +275,55 @@ fn draw_bars<DB: DrawingBackend>(
     Ok(())
 }
 
+/// The user's QC findings per (check, severity), sorted.
 fn qc_counts(release: &Release, user: &str) -> Result<Vec<(String, f64)>, ToolsError> {
-    let df = checked_scan(release, Table::MarkerQc)?
-        .filter(col("user_id").eq(lit(user)))
-        .group_by([col("check"), col("severity")])
-        .agg([len().alias("n")])
-        .sort(["check", "severity"], SortMultipleOptions::default())
-        .collect()
-        .map_err(ToolsError::query(&release.dir))?;
-    let err = ToolsError::query(&release.dir);
-    let check = df
-        .column("check")
-        .and_then(|c| c.str().cloned())
-        .map_err(&err)?;
-    let severity = df
-        .column("severity")
-        .and_then(|c| c.str().cloned())
-        .map_err(&err)?;
-    let n = df
-        .column("n")
-        .and_then(|c| c.cast(&DataType::Float64))
-        .map_err(&err)?;
-    let n = n.f64().map_err(&err)?;
-    Ok((0..df.height())
-        .map(|k| {
-            let label = format!(
-                "{} ({})",
-                check.get(k).unwrap_or_default(),
-                severity.get(k).unwrap_or_default()
-            );
-            (label, n.get(k).unwrap_or(0.0))
-        })
+    let path = release.dir.join(Table::MarkerQc.file_name());
+    let mut counts: BTreeMap<(String, String), u64> = BTreeMap::new();
+    let columns = ["user_id", "check", "severity"];
+    for batch in checked_batches(release, Table::MarkerQc, &columns)? {
+        let batch = batch?;
+        let users = column::<StringArray>(&path, &batch, "user_id")?;
+        let check = column::<StringArray>(&path, &batch, "check")?;
+        let severity = column::<StringArray>(&path, &batch, "severity")?;
+        for k in (0..batch.num_rows()).filter(|k| users.value(*k) == user) {
+            let key = (check.value(k).to_string(), severity.value(k).to_string());
+            *counts.entry(key).or_default() += 1;
+        }
+    }
+    Ok(counts
+        .into_iter()
+        .map(|((check, severity), n)| (format!("{check} ({severity})"), n as f64))
         .collect())
 }
 
+/// Every defined kappa over all items and per instrument, unweighted then weighted.
 fn kappa_rows(release: &Release) -> Result<Vec<(String, f64)>, ToolsError> {
-    let df = headline_agreement(release)?;
-    let err = ToolsError::query(&release.dir);
-    let id = df
-        .column("id")
-        .and_then(|c| c.str().cloned())
-        .map_err(&err)?;
-    let mut rows = Vec::new();
-    for (column, weighting) in [
+    let path = release.dir.join(Table::Agreement.file_name());
+    let weightings = [
         ("kappa", ""),
         ("kappa_linear", " linear"),
         ("kappa_quadratic", " quadratic"),
-    ] {
-        let values = df
-            .column(column)
-            .and_then(|c| c.f64().cloned())
-            .map_err(&err)?;
-        for k in 0..df.height() {
-            let scope = match id.get(k) {
-                Some("") | None => "all",
-                Some(i) => i,
-            };
-            if let Some(v) = values.get(k) {
-                rows.push((format!("{scope}{weighting}"), v));
+    ];
+    let mut columns = vec!["scope", "id"];
+    columns.extend(weightings.iter().map(|(c, _)| *c));
+    let mut rows = vec![vec![]; weightings.len()];
+    for batch in checked_batches(release, Table::Agreement, &columns)? {
+        let batch = batch?;
+        let scope = column::<StringArray>(&path, &batch, "scope")?;
+        let id = column::<StringArray>(&path, &batch, "id")?;
+        for (w, (name, weighting)) in weightings.iter().enumerate() {
+            let values = nullable_column::<Float64Array>(&path, &batch, name)?;
+            for k in 0..batch.num_rows() {
+                let label = match scope.value(k) {
+                    "overall" => "all",
+                    "instrument" => id.value(k),
+                    _ => continue,
+                };
+                if values.is_valid(k) {
+                    rows[w].push((format!("{label}{weighting}"), values.value(k)));
+                }
             }
         }
     }
-    Ok(rows)
+    Ok(rows.concat())
 }

@@ -1,34 +1,186 @@
-//! Lazy Polars scans of release tables and of researchers' files.
+//! Reads of release tables with arrow-rs: the batches of the columns a tool needs, streamed;
+//! typed access to a batch's columns; and one row's cells as bytes (to compare rows) or as
+//! text (to name them).
 
 use crate::ToolsError;
+use arrow_array::cast::AsArray;
+use arrow_array::types::{Float64Type, Int64Type, UInt32Type, UInt64Type, UInt8Type};
+use arrow_array::{Array, RecordBatch};
+use arrow_schema::DataType;
 use datasets::release::read::Release;
-use polars::prelude::{col, lit, DataFrame, LazyFrame, PlRefPath, ScanArgsParquet};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::ProjectionMask;
 use schema::Table;
 use std::path::Path;
 
-/// A scan of a release table whose bytes were checked against the manifest.
-pub(crate) fn checked_scan(release: &Release, table: Table) -> Result<LazyFrame, ToolsError> {
-    parquet_scan(&release.checked_path(table)?)
+/// Rows per batch: large enough that per-batch work vanishes, small enough to stream.
+const BATCH_ROWS: usize = 1 << 16;
+
+pub(crate) type Batches = Box<dyn Iterator<Item = Result<RecordBatch, ToolsError>>>;
+
+/// The batches of `columns` of a Parquet file.
+pub(crate) fn batches(path: &Path, columns: &[&str]) -> Result<Batches, ToolsError> {
+    read(path, Some(columns))
 }
 
-/// A scan of a release table already checked with [`Release::checked_path`].
-pub(crate) fn scan(release: &Release, table: Table) -> Result<LazyFrame, ToolsError> {
-    parquet_scan(&release.dir.join(table.file_name()))
+/// The batches of every column of a Parquet file.
+pub(crate) fn all_batches(path: &Path) -> Result<Batches, ToolsError> {
+    read(path, None)
 }
 
-/// The agreement rows a summary shows: over all items and per instrument.
-pub(crate) fn headline_agreement(release: &Release) -> Result<DataFrame, ToolsError> {
-    let overall_or_instrument = col("scope")
-        .eq(lit("overall"))
-        .or(col("scope").eq(lit("instrument")));
-    checked_scan(release, Table::Agreement)?
-        .filter(overall_or_instrument)
-        .collect()
-        .map_err(ToolsError::query(&release.dir))
+/// The batches of `columns` of a release table whose bytes were checked against the
+/// manifest.
+pub(crate) fn checked_batches(
+    release: &Release,
+    table: Table,
+    columns: &[&str],
+) -> Result<Batches, ToolsError> {
+    batches(&release.checked_path(table)?, columns)
 }
 
-pub(crate) fn parquet_scan(path: &Path) -> Result<LazyFrame, ToolsError> {
-    let text = path.to_string_lossy().into_owned();
-    LazyFrame::scan_parquet(PlRefPath::new(&text), ScanArgsParquet::default())
-        .map_err(|e| ToolsError::refused(path, format!("not a readable Parquet table: {e}")))
+fn read(path: &Path, columns: Option<&[&str]>) -> Result<Batches, ToolsError> {
+    let unreadable = |e: &dyn std::fmt::Display| {
+        ToolsError::refused(path, format!("not a readable Parquet table: {e}"))
+    };
+    let file = std::fs::File::open(path).map_err(|e| ToolsError::io(path, e))?;
+    let mut builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| unreadable(&e))?;
+    if let Some(columns) = columns {
+        let mask = ProjectionMask::columns(builder.parquet_schema(), columns.iter().copied());
+        builder = builder.with_projection(mask);
+    }
+    let reader = builder
+        .with_batch_size(BATCH_ROWS)
+        .build()
+        .map_err(|e| unreadable(&e))?;
+    let path = path.to_path_buf();
+    Ok(Box::new(reader.map(move |b| {
+        b.map_err(|e| ToolsError::refused(&path, format!("not a readable Parquet table: {e}")))
+    })))
+}
+
+/// Column `name` of a release table's batch, of the type its schema gives it, without nulls.
+pub(crate) fn column<'a, A: Array + 'static>(
+    path: &Path,
+    batch: &'a RecordBatch,
+    name: &str,
+) -> Result<&'a A, ToolsError> {
+    nullable_column(path, batch, name)
+        .ok()
+        .filter(|c: &&A| c.null_count() == 0)
+        .ok_or_else(|| {
+            ToolsError::refused(
+                path,
+                format!("column `{name}` is missing, of another type, or has nulls"),
+            )
+        })
+}
+
+/// Column `name` of a release table's batch, of the type its schema gives it.
+pub(crate) fn nullable_column<'a, A: Array + 'static>(
+    path: &Path,
+    batch: &'a RecordBatch,
+    name: &str,
+) -> Result<&'a A, ToolsError> {
+    batch
+        .column_by_name(name)
+        .and_then(|c| c.as_any().downcast_ref::<A>())
+        .ok_or_else(|| {
+            ToolsError::refused(
+                path,
+                format!("column `{name}` is missing or of another type"),
+            )
+        })
+}
+
+/// Appends the cell at `row` of `array` to `out` so that two cells of one type append the
+/// same bytes exactly when they are equal (null included). `None` for a type no release
+/// table has.
+pub(crate) fn encode_cell(array: &dyn Array, row: usize, out: &mut Vec<u8>) -> Option<()> {
+    if array.is_null(row) {
+        out.push(0);
+        return Some(());
+    }
+    out.push(1);
+    match array.data_type() {
+        DataType::Utf8 => {
+            let s = array.as_string::<i32>().value(row).as_bytes();
+            out.extend_from_slice(&(s.len() as u64).to_le_bytes());
+            out.extend_from_slice(s);
+        }
+        DataType::Boolean => out.push(array.as_boolean().value(row) as u8),
+        DataType::Float64 => {
+            let v = array.as_primitive::<Float64Type>().value(row);
+            out.extend_from_slice(&v.to_bits().to_le_bytes());
+        }
+        DataType::Int64 => {
+            out.extend_from_slice(&array.as_primitive::<Int64Type>().value(row).to_le_bytes())
+        }
+        DataType::UInt64 => {
+            out.extend_from_slice(&array.as_primitive::<UInt64Type>().value(row).to_le_bytes())
+        }
+        DataType::UInt32 => {
+            out.extend_from_slice(&array.as_primitive::<UInt32Type>().value(row).to_le_bytes())
+        }
+        DataType::UInt8 => out.push(array.as_primitive::<UInt8Type>().value(row)),
+        _ => return None,
+    }
+    Some(())
+}
+
+/// The cell at `row` of `array` as text: `null`, or the value as a release reader shows it.
+pub(crate) fn cell_text(array: &dyn Array, row: usize) -> String {
+    if array.is_null(row) {
+        return "null".into();
+    }
+    match array.data_type() {
+        DataType::Utf8 => array.as_string::<i32>().value(row).to_string(),
+        DataType::Boolean => array.as_boolean().value(row).to_string(),
+        DataType::Float64 => array.as_primitive::<Float64Type>().value(row).to_string(),
+        DataType::Int64 => array.as_primitive::<Int64Type>().value(row).to_string(),
+        DataType::UInt64 => array.as_primitive::<UInt64Type>().value(row).to_string(),
+        DataType::UInt32 => array.as_primitive::<UInt32Type>().value(row).to_string(),
+        DataType::UInt8 => array.as_primitive::<UInt8Type>().value(row).to_string(),
+        other => format!("<{other}>"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use arrow_array::{Float64Array, StringArray};
+
+    fn encoded(array: &dyn Array, row: usize) -> Vec<u8> {
+        let mut out = Vec::new();
+        encode_cell(array, row, &mut out).unwrap();
+        out
+    }
+
+    #[test]
+    fn equal_cells_encode_alike_and_unequal_ones_do_not() {
+        let text = StringArray::from(vec![Some("ab"), Some("ab"), Some("a"), None]);
+        assert_eq!(encoded(&text, 0), encoded(&text, 1));
+        assert_ne!(encoded(&text, 0), encoded(&text, 2));
+        assert_ne!(encoded(&text, 2), encoded(&text, 3));
+        let x = Float64Array::from(vec![Some(0.1), None, Some(1.0 / 10.0), Some(0.3 - 0.2)]);
+        assert_eq!(encoded(&x, 0), encoded(&x, 2));
+        assert_ne!(
+            encoded(&x, 0),
+            encoded(&x, 3),
+            "0.3 − 0.2 is 0.09999999999999998"
+        );
+        assert_ne!(encoded(&x, 0), encoded(&x, 1));
+        assert_eq!(
+            (cell_text(&x, 0), cell_text(&x, 1)),
+            ("0.1".into(), "null".into())
+        );
+    }
+
+    #[test]
+    fn text_cells_of_different_splits_encode_differently() {
+        // Length prefixes keep ("ab", "c") and ("a", "bc") apart when keys are concatenated.
+        let a = StringArray::from(vec!["ab", "a"]);
+        let b = StringArray::from(vec!["c", "bc"]);
+        let row = |k: usize| [encoded(&a, k), encoded(&b, k)].concat();
+        assert_ne!(row(0), row(1));
+    }
 }

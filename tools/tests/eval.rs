@@ -4,9 +4,9 @@
 
 mod common;
 
+use common::read::Value;
 use common::{shared_release, small_release};
 use datasets::splits::Scheme;
-use polars::prelude::*;
 use std::path::{Path, PathBuf};
 use tools::baseline::{baseline, BaselineRequest, Method};
 use tools::eval::{evaluate, EvalRequest};
@@ -29,25 +29,13 @@ fn truth_csv(
     out: &Path,
     edit: impl Fn(usize, String) -> Option<String>,
 ) -> PathBuf {
-    let text = release
-        .join("labels.parquet")
-        .to_string_lossy()
-        .into_owned();
-    let df = LazyFrame::scan_parquet(PlRefPath::new(&text), Default::default())
-        .unwrap()
-        .collect()
-        .unwrap();
-    let users = df.column("user_id").unwrap().str().unwrap().clone();
-    let ids = df.column("grid_id").unwrap().u32().unwrap().clone();
-    let labels = df.column("label").unwrap().bool().unwrap().clone();
+    let labels = common::read::parquet_rows(&release.join("labels.parquet"));
     let mut csv = String::from("user_id,grid_id,label\n");
-    for k in 0..df.height() {
-        let row = format!(
-            "{},{},{}",
-            users.get(k).unwrap(),
-            ids.get(k).unwrap(),
-            u8::from(labels.get(k).unwrap())
-        );
+    for (k, cells) in labels.enumerate() {
+        let [Value::Text(user), Value::Int(id), Value::Bool(label)] = &cells[..] else {
+            panic!("labels are (user_id, grid_id, label): {cells:?}");
+        };
+        let row = format!("{user},{id},{}", u8::from(*label));
         if let Some(row) = edit(k, row) {
             csv.push_str(&row);
             csv.push('\n');

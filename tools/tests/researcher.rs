@@ -4,10 +4,13 @@
 
 mod common;
 
+use common::read::{
+    arrow_rows, csv_rows, index, jsonl_rows, parquet_rows, parquet_schema, Row, RowIter, Value,
+};
 use common::{shared_release, small_release};
 use datasets::release::read::Release;
 use datasets::splits::{Role, Scheme};
-use polars::prelude::*;
+use std::collections::BTreeMap;
 use std::path::Path;
 use tools::compare::compare;
 use tools::export::{export, ExportRequest, Format, Layout, View};
@@ -28,17 +31,17 @@ fn request<'a>(release: &'a Path, out: &'a Path, format: Format) -> ExportReques
     }
 }
 
-fn read(path: &Path, format: Format) -> DataFrame {
-    let text = path.to_string_lossy().into_owned();
-    let p = PlRefPath::new(&text);
-    let lazy = match format {
-        Format::Parquet => LazyFrame::scan_parquet(p, Default::default()),
-        Format::Arrow => LazyFrame::scan_ipc(p, Default::default(), Default::default()),
-        Format::Csv => LazyCsvReader::new(p).with_has_header(true).finish(),
-        Format::Jsonl => LazyJsonLineReader::new(p).finish(),
+/// An export read back with its format's own reader, in the column order of `like`, the
+/// same rows exported as Parquet (which also types the text formats' cells).
+fn read(path: &Path, format: Format, like: &Path) -> RowIter {
+    let schema = parquet_schema(like);
+    match format {
+        Format::Parquet => parquet_rows(path),
+        Format::Arrow => arrow_rows(path, &schema),
+        Format::Csv => csv_rows(path, &schema),
+        Format::Jsonl => jsonl_rows(path, &schema),
         Format::Mcap => unreachable!("MCAP exports are directories of takes"),
-    };
-    lazy.unwrap().collect().unwrap()
+    }
 }
 
 #[test]
@@ -51,39 +54,43 @@ fn a_folds_export_has_users_times_union_rows_per_role() {
         req.role = role;
         let s = export(&req).unwrap();
         assert_eq!(s.rows, users * union, "{role:?}");
-        assert_eq!(read(&out, Format::Parquet).height() as u64, users * union);
+        assert_eq!(parquet_rows(&out).count() as u64, users * union);
     }
 }
 
 #[test]
 fn every_format_holds_the_same_values() {
     let (tmp, built) = shared_release();
-    let mut frames = Vec::new();
-    for format in [Format::Parquet, Format::Csv, Format::Arrow, Format::Jsonl] {
+    let parquet = tmp.path().join("test-fold.Parquet");
+    let formats = [Format::Parquet, Format::Csv, Format::Arrow, Format::Jsonl];
+    for format in formats {
         let out = tmp.path().join(format!("test-fold.{format:?}"));
         let mut req = request(&built.dir, &out, format);
         req.role = Some(Role::Test);
         export(&req).unwrap();
-        frames.push(read(&out, format));
     }
-    let parquet = &frames[0];
-    let names: Vec<String> = parquet
-        .get_column_names()
-        .iter()
-        .map(|n| n.to_string())
-        .collect();
+    let schema = parquet_schema(&parquet);
+    let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
     assert_eq!(&names[..3], ["user_id", "role", "grid_id"]);
-    assert_eq!(names.last().unwrap(), "label");
-    assert!(names.iter().any(|n| n == "sigma_arat_01"));
-    assert!(names.iter().any(|n| n == "elevation_deg"));
-    for other in &frames[1..] {
-        assert_eq!(other.height(), parquet.height());
-        for name in &names {
-            let a = parquet.column(name).unwrap();
-            let b = other.column(name).unwrap().cast(a.dtype()).unwrap();
-            assert!(a.equals_missing(&b), "column {name} differs");
+    assert_eq!(names.last().unwrap(), &"label");
+    assert!(names.contains(&"sigma_arat_01"));
+    assert!(names.contains(&"elevation_deg"));
+    let mut readers: Vec<RowIter> = formats
+        .iter()
+        .map(|f| read(&tmp.path().join(format!("test-fold.{f:?}")), *f, &parquet))
+        .collect();
+    let mut rows = 0;
+    while let Some(row) = readers[0].next() {
+        for (f, other) in formats.iter().zip(&mut readers).skip(1) {
+            assert_eq!(other.next().as_ref(), Some(&row), "{f:?} row {rows}");
         }
+        rows += 1;
     }
+    assert!(
+        readers.iter_mut().all(|r| r.next().is_none()),
+        "as many rows"
+    );
+    assert_eq!(rows, built.union_points);
 }
 
 #[test]
@@ -98,15 +105,11 @@ fn frames_and_scores_views_hold_the_folds_users() {
     let s = export(&req).unwrap();
     let users: Vec<&str> = s.users.iter().map(|(u, _)| u.as_str()).collect();
     assert!(users.iter().all(|u| u.starts_with("P01-")), "{users:?}");
-    let df = read(&out, Format::Parquet);
-    assert_eq!(df.height() as u64, s.rows);
-    assert!(df
-        .column("role")
-        .unwrap()
-        .str()
-        .unwrap()
-        .iter()
-        .all(|r| r == Some("test")));
+    let role = index(&parquet_schema(&out), "role");
+    let test = Value::Text("test".into());
+    let roles: Vec<Value> = parquet_rows(&out).map(|r| r[role].clone()).collect();
+    assert_eq!(roles.len() as u64, s.rows);
+    assert!(roles.iter().all(|r| *r == test));
 
     let file = std::fs::File::open(&out).unwrap();
     let frames =
@@ -162,47 +165,15 @@ fn a_normalized_fold_joins_back_to_the_wide_table_and_carries_its_provenance() {
     };
     let s = export(&req).unwrap();
     assert_eq!(s.rows, 11 * built.union_points as u64);
-    let scan = |f: &str| {
-        let text = dir.join(f).to_string_lossy().into_owned();
-        LazyFrame::scan_parquet(PlRefPath::new(&text), Default::default()).unwrap()
-    };
-    let joined = scan("labels.parquet")
-        .join(
-            scan("users.parquet"),
-            [col("user_id")],
-            [col("user_id")],
-            JoinArgs::new(JoinType::Inner),
-        )
-        .join(
-            scan("points.parquet"),
-            [col("grid_id")],
-            [col("grid_id")],
-            JoinArgs::new(JoinType::Inner),
-        )
-        .collect()
-        .unwrap();
-    let wide = read(&wide_path, Format::Parquet);
-    let names: Vec<String> = wide
-        .get_column_names()
-        .iter()
-        .map(|n| n.to_string())
-        .collect();
-    let order: Vec<Expr> = names.iter().map(|n| col(n.as_str())).collect();
-    let sort = |df: DataFrame| {
-        df.lazy()
-            .select(order.clone())
-            .sort(["user_id", "grid_id"], Default::default())
-            .collect()
-            .unwrap()
-    };
-    assert!(
-        sort(joined).equals_missing(&sort(wide)),
-        "the same rows and values"
-    );
-    assert_eq!(
-        read(&dir.join("points.parquet"), Format::Parquet).height(),
-        built.union_points
-    );
+    let mut joined = Joined::read(&dir, &parquet_schema(&wide_path));
+    assert_eq!(joined.points.len(), built.union_points);
+    let mut rows = 0;
+    for wide in parquet_rows(&wide_path) {
+        assert_eq!(joined.next().as_ref(), Some(&wide), "row {rows}");
+        rows += 1;
+    }
+    assert!(joined.next().is_none());
+    assert_eq!(rows, 11 * built.union_points);
     assert!(std::fs::read_to_string(dir.join("README.md"))
         .unwrap()
         .contains("joined to `users`"));
@@ -226,6 +197,76 @@ fn a_normalized_fold_joins_back_to_the_wide_table_and_carries_its_provenance() {
     assert!(again.contains("--force"), "{again}");
     export(&ExportRequest { force: true, ..req }).unwrap();
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 4);
+}
+
+/// A normalized export joined back, row by row: each label row with its user's row
+/// (`users.parquet`) and its point's row (`points.parquet`), as the wide table's columns.
+struct Joined {
+    labels: RowIter,
+    /// Positions of `user_id` and `grid_id` in a label row.
+    keys: (usize, usize),
+    users: BTreeMap<Value, Row>,
+    points: BTreeMap<Value, Row>,
+    /// Per wide column: which normalized table holds it, and where.
+    plan: Vec<(Source, usize)>,
+}
+
+#[derive(Clone, Copy)]
+enum Source {
+    Label,
+    User,
+    Point,
+}
+
+impl Joined {
+    fn read(dir: &Path, wide: &arrow_schema::SchemaRef) -> Joined {
+        let schema = |file: &str| parquet_schema(&dir.join(file));
+        let by = |file: &str, key: &str| -> BTreeMap<Value, Row> {
+            let k = index(&schema(file), key);
+            parquet_rows(&dir.join(file))
+                .map(|r| (r[k].clone(), r))
+                .collect()
+        };
+        let sources = [
+            (Source::Label, schema("labels.parquet")),
+            (Source::User, schema("users.parquet")),
+            (Source::Point, schema("points.parquet")),
+        ];
+        let plan = wide
+            .fields()
+            .iter()
+            .map(|f| {
+                sources
+                    .iter()
+                    .find_map(|(s, schema)| Some((*s, schema.index_of(f.name()).ok()?)))
+                    .unwrap_or_else(|| panic!("no normalized table has {}", f.name()))
+            })
+            .collect();
+        let labels = &sources[0].1;
+        Joined {
+            labels: parquet_rows(&dir.join("labels.parquet")),
+            keys: (index(labels, "user_id"), index(labels, "grid_id")),
+            users: by("users.parquet", "user_id"),
+            points: by("points.parquet", "grid_id"),
+            plan,
+        }
+    }
+}
+
+impl Iterator for Joined {
+    type Item = Row;
+
+    fn next(&mut self) -> Option<Row> {
+        let label = self.labels.next()?;
+        let user = &self.users[&label[self.keys.0]];
+        let point = &self.points[&label[self.keys.1]];
+        let row = |s: Source| match s {
+            Source::Label => &label,
+            Source::User => user,
+            Source::Point => point,
+        };
+        Some(self.plan.iter().map(|(s, c)| row(*s)[*c].clone()).collect())
+    }
 }
 
 #[test]

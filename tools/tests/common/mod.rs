@@ -1,4 +1,6 @@
-//! The small releases the researcher tests read.
+//! The small releases the researcher tests read, and readers of what they export.
+
+pub mod read;
 
 use datasets::release::progress::Quiet;
 use datasets::release::{build_release, ReleaseOptions, ReleaseSummary};

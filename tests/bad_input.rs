@@ -268,7 +268,18 @@ fn edit_workbook(dir: &Path, f: impl FnOnce(&mut Grid)) {
         for (c, cell) in row.iter().enumerate() {
             let (r, c) = (r as u32, c as u16);
             match cell {
+                // `=…` is a formula; its saved result is stripped below.
+                calamine::Data::String(s) if s.starts_with('=') => {
+                    sheet.write_formula(r, c, s.as_str()).map(|_| ())
+                }
                 calamine::Data::String(s) => sheet.write_string(r, c, s).map(|_| ()),
+                calamine::Data::DateTime(_) => {
+                    let date = rust_xlsxwriter::ExcelDateTime::from_ymd(2024, 3, 5).unwrap();
+                    let format = rust_xlsxwriter::Format::new().set_num_format("yyyy-mm-dd");
+                    sheet
+                        .write_datetime_with_format(r, c, &date, &format)
+                        .map(|_| ())
+                }
                 calamine::Data::Float(x) => sheet.write_number(r, c, *x).map(|_| ()),
                 calamine::Data::Int(x) => sheet.write_number(r, c, *x as f64).map(|_| ()),
                 _ => Ok(()),
@@ -277,6 +288,42 @@ fn edit_workbook(dir: &Path, f: impl FnOnce(&mut Grid)) {
         }
     }
     out.save(&path).unwrap();
+    strip_formula_results(&path);
+}
+
+/// Removes every formula's saved result (`<f>…</f><v>0</v>` → `<f>…</f>`), as in a
+/// workbook written by a script and never opened in a spreadsheet.
+fn strip_formula_results(path: &Path) {
+    use std::io::{Read, Write};
+    let mut archive = zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
+    let mut entries = Vec::new();
+    for i in 0..archive.len() {
+        let mut entry = archive.by_index(i).unwrap();
+        let mut bytes = Vec::new();
+        entry.read_to_end(&mut bytes).unwrap();
+        entries.push((entry.name().unwrap().to_string(), bytes));
+    }
+    let mut out = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
+    for (name, bytes) in entries {
+        let bytes = if name.starts_with("xl/worksheets/") {
+            let xml = String::from_utf8(bytes).unwrap();
+            let mut stripped = String::new();
+            let mut rest = xml.as_str();
+            while let Some(at) = rest.find("</f><v>") {
+                let end = rest[at..].find("</v>").unwrap() + at + 4;
+                stripped.push_str(&rest[..at + 4]);
+                rest = &rest[end..];
+            }
+            stripped.push_str(rest);
+            stripped.into_bytes()
+        } else {
+            bytes
+        };
+        let options = zip::write::SimpleFileOptions::default();
+        out.start_file(name, options).unwrap();
+        out.write_all(&bytes).unwrap();
+    }
+    out.finish().unwrap();
 }
 
 fn column(grid: &Grid, name: &str) -> usize {
@@ -460,6 +507,30 @@ fn study_toml_defects_are_refused_with_the_key_and_line() {
                 "a number where the name belongs",
                 |d| replace(d, "study.toml", "name = \"DataGRACE\"", "name = 3"),
                 &["study.toml: key `study.name` (line 7)", "expected a string"],
+            ),
+            defect(
+                "a condition label with a contact's e-mail",
+                |d| {
+                    replace(
+                        d,
+                        "study.toml",
+                        "label = \"No bands\"",
+                        "label = \"No bands (ask lab@clinic.example)\"",
+                    )
+                },
+                &["study.toml: key `conditions[0].label`", "an e-mail address"],
+            ),
+            defect(
+                "a description that names whom to contact",
+                |d| {
+                    replace(
+                        d,
+                        "study.toml",
+                        "from two occupational therapists.",
+                        "from two occupational therapists; contact Okafor.",
+                    )
+                },
+                &["study.toml: key `study.description`", "a person's name"],
             ),
             defect(
                 "two conditions with one id",
@@ -655,6 +726,45 @@ fn sessions_csv_defects_are_refused_with_the_row_and_column() {
                 &["sessions.csv: row 12, column `reason`"],
             ),
             defect(
+                "an exclusion reason with a clinician's name, a phone number and an e-mail",
+                |d| {
+                    replace(
+                        d,
+                        "sessions.csv",
+                        "take discarded",
+                        "ask Dr Okafor on 0151 496 0123 or h.okafor@clinic.example",
+                    )
+                },
+                &[
+                    "sessions.csv: row 12, column `reason`",
+                    "an e-mail address and a phone number and a person's name",
+                ],
+            ),
+            defect(
+                "an exclusion reason naming the participant",
+                |d| {
+                    replace(
+                        d,
+                        "sessions.csv",
+                        "take discarded",
+                        "Maria Lopez left early",
+                    )
+                },
+                &["sessions.csv: row 12, column `reason`", "a person's name"],
+            ),
+            defect(
+                "an exclusion reason with a street address",
+                |d| {
+                    replace(
+                        d,
+                        "sessions.csv",
+                        "take discarded",
+                        "moved to 12 Baker Street",
+                    )
+                },
+                &["sessions.csv: row 12, column `reason`", "a street address"],
+            ),
+            defect(
                 "one participant-condition recorded twice",
                 |d| replace(d, "sessions.csv", "P02,C3,2", "P02,C1,2"),
                 &["sessions.csv: row 7", "twice"],
@@ -668,6 +778,65 @@ fn sessions_csv_defects_are_refused_with_the_row_and_column() {
                 "a take path that leaves the study directory",
                 |d| replace(d, "sessions.csv", "takes/P02_C3.csv", "../../etc/passwd"),
                 &["sessions.csv: row 7, column `take_file`"],
+            ),
+            defect(
+                "an absolute take path",
+                |d| {
+                    let absolute = d.join("takes/P02_C3.csv");
+                    replace(
+                        d,
+                        "sessions.csv",
+                        "takes/P02_C3.csv",
+                        absolute.to_str().unwrap(),
+                    )
+                },
+                &[
+                    "sessions.csv: row 7, column `take_file`",
+                    "is an absolute path",
+                ],
+            ),
+            defect(
+                "a take that is a symlink to a file outside the study",
+                |d| {
+                    let outside = d.parent().unwrap().join("outside_take.csv");
+                    std::fs::rename(d.join("takes/P02_C3.csv"), &outside).unwrap();
+                    std::os::unix::fs::symlink(&outside, d.join("takes/P02_C3.csv")).unwrap();
+                },
+                &[
+                    "sessions.csv: row 7, column `take_file`",
+                    "outside the study directory",
+                ],
+            ),
+            defect(
+                "two sessions naming one take",
+                |d| replace(d, "sessions.csv", "takes/P02_C3.csv", "takes/P02_C1.csv"),
+                &["sessions.csv: row", "column `take_file`", "is named by row"],
+            ),
+            defect(
+                "one take copied under two names",
+                |d| {
+                    std::fs::copy(d.join("takes/P02_C1.csv"), d.join("takes/P02_C3.csv")).unwrap();
+                },
+                &[
+                    "sessions.csv",
+                    "takes/P02_C1.csv",
+                    "takes/P02_C3.csv",
+                    "same file (SHA-256)",
+                ],
+            ),
+            defect(
+                "a take trimmed from another user's take",
+                |d| {
+                    let text = std::fs::read_to_string(d.join("takes/P02_C1.csv")).unwrap();
+                    let lines: Vec<&str> = text.lines().collect();
+                    let kept = &lines[..lines.len() - 40];
+                    std::fs::write(d.join("takes/P02_C3.csv"), kept.join("\n") + "\n").unwrap();
+                },
+                &[
+                    "sessions.csv",
+                    "hold the same recording",
+                    "takes/P02_C3.csv",
+                ],
             ),
             defect(
                 "a participant that is not in participants.csv",
@@ -715,6 +884,28 @@ fn score_csv_defects_are_refused_with_the_row_and_column() {
                 "an item the instruments do not have",
                 |d| replace(d, "scores/live.csv", "arat_03", "arat_99"),
                 &["scores/live.csv: row 4, column `item_id`", "arat_99"],
+            ),
+            defect(
+                "a formula without a saved value",
+                |d| edit_workbook(d, |g| set_cell(g, 1, "arat_01", s("=1+2"))),
+                &[
+                    "P03.xlsx: row 2, column `arat_01`",
+                    "a formula with no saved value: open and save the file in Excel or LibreOffice",
+                ],
+            ),
+            defect(
+                "a date typed into a score cell",
+                |d| {
+                    let date = calamine::ExcelDateTime::new(
+                        45356.0,
+                        calamine::ExcelDateTimeType::DateTime,
+                        false,
+                    );
+                    edit_workbook(d, |g| {
+                        set_cell(g, 1, "arat_01", calamine::Data::DateTime(date))
+                    })
+                },
+                &["P03.xlsx: row 2, column `arat_01`", "a date, not a score"],
             ),
             defect(
                 "a rater other than live or video",

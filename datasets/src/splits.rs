@@ -160,8 +160,7 @@ pub fn build_splits(users: &[UserId], holdout: usize) -> Vec<Assignment> {
         }
     }
     push_folds(Scheme::WithinCondition, None, within);
-    for seed in SEEDS {
-        let held = benchmark_holdout(users, seed, holdout);
+    for (seed, held) in SEEDS.into_iter().zip(benchmark_holdouts(users, holdout)) {
         push_folds(
             Scheme::Benchmark,
             Some(seed),
@@ -181,19 +180,27 @@ fn conditions(users: &[UserId]) -> Vec<ConditionId> {
     set.into_iter().collect()
 }
 
-/// The benchmark's held-out participants for a seed: participants in a seeded order,
-/// those with a user in every condition first, so that every condition loses the same
-/// number of users to the holdout whenever enough participants are complete.
-fn benchmark_holdout(users: &[UserId], seed: u32, holdout: usize) -> BTreeSet<ParticipantId> {
+/// The benchmark's held-out participants, per seed of [`SEEDS`]: one seeded order of the
+/// participants, those with a user in every condition first, dealt out `holdout` at a time
+/// and round again when it runs out. So no participant is held out twice while there are
+/// participants enough (`SEEDS.len() × holdout`), holdout counts never differ by more than
+/// one, and every condition loses the same number of users whenever enough participants
+/// are complete.
+fn benchmark_holdouts(users: &[UserId], holdout: usize) -> Vec<BTreeSet<ParticipantId>> {
     let all_conditions = conditions(users).len();
     let mut order = participants(users);
-    Rng::new(u64::from(seed))
-        .fork(BENCHMARK_STREAM)
-        .shuffle(&mut order);
+    Rng::new(0).fork(BENCHMARK_STREAM).shuffle(&mut order);
     let complete =
         |p: &ParticipantId| users.iter().filter(|u| &u.participant == p).count() == all_conditions;
     order.sort_by_key(|p| !complete(p));
-    order.into_iter().take(holdout).collect()
+    let holdout = holdout.min(order.len());
+    (0..SEEDS.len())
+        .map(|s| {
+            (0..holdout)
+                .map(|k| order[(s * holdout + k) % order.len()].clone())
+                .collect()
+        })
+        .collect()
 }
 
 /// The benchmark's random stream, apart from any other use of the seed.
@@ -354,6 +361,9 @@ fn scheme_problems(scheme: Scheme, folds: &Folds, users: &[UserId]) -> Vec<Strin
             scheme.name()
         ));
     }
+    if scheme == Scheme::Benchmark {
+        problems.extend(uneven_holdouts(&of_scheme, users));
+    }
     if scheme.tests_each_user_once() {
         let mut tested: BTreeMap<&UserId, usize> = BTreeMap::new();
         for (_, members) in &of_scheme {
@@ -372,6 +382,40 @@ fn scheme_problems(scheme: Scheme, folds: &Folds, users: &[UserId]) -> Vec<Strin
         }
     }
     problems
+}
+
+/// The benchmark's seeds hold participants out as evenly as the study allows: how often
+/// each participant is held out differs by at most one across participants (so none is
+/// held out twice while another never is).
+fn uneven_holdouts(
+    of_scheme: &[(&FoldKey, &Vec<&Assignment>)],
+    users: &[UserId],
+) -> Option<String> {
+    let mut held: BTreeMap<&ParticipantId, usize> =
+        users.iter().map(|u| (&u.participant, 0)).collect();
+    for (_, members) in of_scheme {
+        for p in side(members, Role::Test, |u| &u.participant) {
+            *held.entry(p).or_default() += 1;
+        }
+    }
+    let (least, most) = (held.values().min()?, held.values().max()?);
+    if most - least <= 1 {
+        return None;
+    }
+    let named = |n: usize| {
+        let ps: Vec<String> = held
+            .iter()
+            .filter(|(_, k)| **k == n)
+            .map(|(p, _)| p.to_string())
+            .collect();
+        ps.join(", ")
+    };
+    Some(format!(
+        "benchmark: {} held out in {most} seeds while {} in {least}; the seeds must hold \
+         participants out as evenly as possible",
+        named(*most),
+        named(*least)
+    ))
 }
 
 #[cfg(test)]
@@ -439,11 +483,75 @@ mod tests {
             assert!(test.iter().all(|u| u.participant.0 != "P03"));
             holdouts.insert(participants(&test.into_iter().cloned().collect::<Vec<_>>()));
         }
-        assert!(holdouts.len() > 1, "seeds draw different holdouts");
+        let held: Vec<&ParticipantId> = holdouts.iter().flatten().collect();
+        let distinct: BTreeSet<&ParticipantId> = held.iter().copied().collect();
+        assert_eq!(
+            (held.len(), distinct.len()),
+            (10, 10),
+            "no participant held out twice"
+        );
         assert_eq!(
             build_splits(&users, 2),
             splits,
             "the draw is fixed per seed"
+        );
+    }
+
+    #[test]
+    fn a_small_study_spreads_its_holdouts_evenly_over_the_seeds() {
+        // 3 participants × 2 conditions, one held out per seed: 5 holdouts over 3
+        // participants are 2, 2 and 1.
+        let users: Vec<UserId> = ["P01", "P02", "P03"]
+            .iter()
+            .flat_map(|p| {
+                ["C1", "C2"].map(|c| UserId {
+                    participant: ParticipantId(p.to_string()),
+                    condition: ConditionId(c.to_string()),
+                })
+            })
+            .collect();
+        let mut counts: Vec<usize> = benchmark_holdouts(&users, 1)
+            .iter()
+            .flatten()
+            .fold(
+                BTreeMap::new(),
+                |mut n: BTreeMap<&ParticipantId, usize>, p| {
+                    *n.entry(p).or_default() += 1;
+                    n
+                },
+            )
+            .into_values()
+            .collect();
+        counts.sort();
+        assert_eq!(counts, [1, 2, 2]);
+        assert_eq!(
+            leakage_problems(&users, &build_splits(&users, 1)),
+            Vec::<String>::new()
+        );
+    }
+
+    #[test]
+    fn seeds_that_hold_out_a_participant_twice_while_another_never_fail_the_proof() {
+        let users = datagrace_users();
+        let mut splits = build_splits(&users, 2);
+        // Seed 1 made a copy of seed 0's draw.
+        let seed0: BTreeMap<UserId, Role> = splits
+            .iter()
+            .filter(|a| a.scheme == Scheme::Benchmark && a.seed == Some(0))
+            .map(|a| (a.user.clone(), a.role))
+            .collect();
+        for a in splits
+            .iter_mut()
+            .filter(|a| a.scheme == Scheme::Benchmark && a.seed == Some(1))
+        {
+            a.role = seed0[&a.user];
+        }
+        let problems = leakage_problems(&users, &splits);
+        assert_eq!(problems.len(), 1, "{problems:?}");
+        assert!(
+            problems[0].contains("held out in 2 seeds while") && problems[0].contains("in 0;"),
+            "{}",
+            problems[0]
         );
     }
 

@@ -25,6 +25,7 @@ fn release(
         out,
         previous,
         source_date_epoch: Some(EPOCH),
+        strict: false,
     };
     build_release(raw, &options, &Quiet)
 }
@@ -314,6 +315,104 @@ fn the_documents_are_filled_from_the_study_and_its_numbers() {
         read("CHANGELOG.md"),
         "# Changelog\n\n## 1.0.0 — 2026-12-13\n\nFirst release.\n"
     );
+}
+
+#[test]
+fn a_synthetic_study_says_so_first_and_states_what_a_datasheet_asks() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = tiny_study(tmp.path());
+    let built = build(&raw, "1.0.0", &tmp.path().join("out")).unwrap();
+    assert_eq!(built.warnings, Vec::<String>::new());
+    let read = |f: &str| std::fs::read_to_string(built.dir.join(f)).unwrap();
+    let sheet = read("datasheet.md");
+    assert!(
+        sheet
+            .lines()
+            .nth(2)
+            .unwrap()
+            .starts_with("**Synthetic data**: made by datagrace synth 0.1.0, seed 5, not recorded"),
+        "{sheet}"
+    );
+    // synth answers every recommended question; only the optional funding and URL are open.
+    let open: Vec<&str> = sheet.lines().filter(|l| l.contains("not stated")).collect();
+    assert_eq!(
+        open,
+        [
+            "- Funding: not stated (study.toml `dataset.funding`).",
+            "- Published at: not stated (study.toml `dataset.url`)."
+        ]
+    );
+    assert!(sheet.contains("- Licence: CC0-1.0."));
+    assert!(sheet.contains("age bands as the data has them"));
+    let croissant: serde_json::Value = serde_json::from_str(&read("croissant.json")).unwrap();
+    assert!(croissant["description"]
+        .as_str()
+        .unwrap()
+        .starts_with("Synthetic data"));
+    assert_eq!(
+        croissant["license"],
+        "https://spdx.org/licenses/CC0-1.0.html"
+    );
+    assert_eq!(croissant["creator"][0]["name"], "datagrace synth 0.1.0");
+    assert!(croissant["rai:dataBiases"]
+        .as_str()
+        .unwrap()
+        .contains("generator"));
+    assert!(read("README.md").contains("**Synthetic data**"));
+    let manifest: serde_json::Value = serde_json::from_str(&read("manifest.json")).unwrap();
+    assert_eq!(manifest["synthetic"], true);
+}
+
+#[test]
+fn a_study_that_states_nothing_is_warned_about_and_refused_with_strict() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = tiny_study(tmp.path());
+    // The DataGRACE recipe's own statement: the paper gives no licence, ethics approval…
+    std::fs::write(
+        raw.join("study.toml"),
+        ingest::recipes::DATAGRACE_STUDY_TOML,
+    )
+    .unwrap();
+    let built = build(&raw, "1.0.0", &tmp.path().join("out")).unwrap();
+    let missing: Vec<&str> = built
+        .warnings
+        .iter()
+        .filter_map(|w| w.split('`').nth(1))
+        .collect();
+    assert_eq!(
+        missing,
+        [
+            "dataset.license",
+            "dataset.collected",
+            "dataset.ethics",
+            "dataset.consent",
+            "dataset.biases",
+            "dataset.maintenance",
+            "dataset.contact"
+        ]
+    );
+    let sheet = std::fs::read_to_string(built.dir.join("datasheet.md")).unwrap();
+    assert!(sheet.contains("- Ethics approval: not stated (study.toml `dataset.ethics`)."));
+    assert!(sheet.contains("- Created by: Ziang Liu, Yuanchen Ju"));
+    assert!(!sheet.contains("Synthetic"));
+    let croissant = std::fs::read_to_string(built.dir.join("croissant.json")).unwrap();
+    assert!(!croissant.contains("\"license\""));
+
+    let strict = ReleaseOptions {
+        version: "1.0.1".parse().unwrap(),
+        out: &tmp.path().join("out"),
+        previous: None,
+        source_date_epoch: Some(EPOCH),
+        strict: true,
+    };
+    let e = build_release(&raw, &strict, &Quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("--strict: study.toml gives no `dataset.license`"),
+        "{e}"
+    );
+    assert!(!tmp.path().join("out/datagrace-1.0.1").exists());
 }
 
 /// Marks a session excluded, or restores the original sessions.csv.

@@ -13,7 +13,25 @@ pub fn read_participants(path: &Path) -> Result<Vec<Participant>, IngestError> {
 }
 
 pub fn read_sessions(path: &Path) -> Result<Vec<Session>, IngestError> {
-    read_table(path, &SESSION_COLUMNS, |_| Ok(()))
+    read_table(path, &SESSION_COLUMNS, check_session)
+}
+
+/// A session's reason enters the release (sessions.parquet, datasheet.md): it may not look
+/// like personal data.
+fn check_session(s: &Session) -> Result<(), RowProblem> {
+    let hits = crate::pii::scan_free_text(&s.reason);
+    if hits.is_empty() {
+        return Ok(());
+    }
+    Err((
+        "reason",
+        format!(
+            "the reason looks like it holds {}; reasons enter the release (sessions.parquet, \
+             datasheet.md): say what happened without names, contact details or dates \
+             (docs/raw-study.md)",
+            hits.join(" and ")
+        ),
+    ))
 }
 
 /// Standing heights outside this range (cm) are typing errors (a height in mm or m).
@@ -263,6 +281,19 @@ mod tests {
             assert!(err.contains(rule), "{err}");
         }
         assert!(is_age_band("20-24") && is_age_band("25-30") && is_age_band("80+"));
+    }
+
+    #[test]
+    fn a_reason_with_personal_data_is_refused_with_what_it_looks_like() {
+        let f = file_with(
+            "participant_id,condition_id,order,take_file,status,reason\n\
+             P01,C1,1,,excluded,\"fell; call Maria Lopez on 0151 496 0123\"\n",
+        );
+        let err = read_sessions(f.path()).unwrap_err().to_string();
+        assert!(
+            err.contains("row 2, column `reason`: the reason looks like it holds a phone number and a person's name"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -7,9 +7,11 @@ use crate::study::Study;
 use crate::{IngestError, Location};
 use schema::raw::{
     Participant, Session, SessionStatus, PARTICIPANTS_FILE, SCORES_DIR, SESSIONS_FILE, STUDY_FILE,
+    TAKES_DIR,
 };
+use std::collections::BTreeSet;
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 
 #[derive(Debug, Clone)]
 pub struct RawStudy {
@@ -76,6 +78,22 @@ impl RawStudy {
             ) {
                 problems.push(e);
             }
+            let same_take = |t: &Session| !s.take_file.is_empty() && t.take_file == s.take_file;
+            if let Some(first) = self.sessions[..i].iter().position(same_take) {
+                problems.push(IngestError::invalid(
+                    &sessions_path,
+                    Location::Cell {
+                        row,
+                        column: "take_file".into(),
+                    },
+                    format!(
+                        "take `{}` is named by row {} too: two users cannot share a take \
+                         (their frames would sit on both sides of a split)",
+                        s.take_file,
+                        first + 2
+                    ),
+                ));
+            }
             let same = |t: &Session| {
                 t.participant_id == s.participant_id && t.condition_id == s.condition_id
             };
@@ -92,7 +110,34 @@ impl RawStudy {
                 ));
             }
         }
+        for sheet in &self.score_sheets {
+            if let Err(target) = inside(&self.dir, sheet) {
+                problems.push(IngestError::invalid(
+                    sheet,
+                    Location::File,
+                    format!(
+                        "a symlink to {target}, outside the study directory; copy the sheet \
+                         into scores/ instead"
+                    ),
+                ));
+            }
+        }
         problems
+    }
+
+    /// Files in takes/ that no session names, by path relative to the study.
+    pub fn orphan_takes(&self) -> Vec<String> {
+        let named: BTreeSet<&str> = self.sessions.iter().map(|s| s.take_file.as_str()).collect();
+        let Ok(entries) = std::fs::read_dir(self.dir.join(TAKES_DIR)) else {
+            return vec![];
+        };
+        let mut orphans: Vec<String> = entries
+            .filter_map(|e| e.ok()?.file_name().into_string().ok())
+            .map(|name| format!("{TAKES_DIR}/{name}"))
+            .filter(|path| !named.contains(path.as_str()))
+            .collect();
+        orphans.sort();
+        orphans
     }
 
     pub fn usable_sessions(&self) -> impl Iterator<Item = &Session> {
@@ -143,17 +188,52 @@ fn check_session(
             cell("take_file"),
             "an ok session needs a take file",
         )),
-        SessionStatus::Ok if !dir.join(&s.take_file).is_file() => Err(IngestError::invalid(
-            file,
-            cell("take_file"),
-            format!("take `{}` does not exist", s.take_file),
-        )),
+        SessionStatus::Ok => check_take_path(dir, &s.take_file)
+            .map_err(|rule| IngestError::invalid(file, cell("take_file"), rule)),
         SessionStatus::Excluded if s.reason.trim().is_empty() => Err(IngestError::invalid(
             file,
             cell("reason"),
             "an excluded session needs a reason",
         )),
         _ => Ok(()),
+    }
+}
+
+/// A take path must name a file inside the study directory, so the study can be archived
+/// and rebuilt on its own: relative, without `..`, and not a symlink that leads outside.
+fn check_take_path(dir: &Path, take: &str) -> Result<(), String> {
+    let path = Path::new(take);
+    if path.is_absolute() {
+        return Err(format!(
+            "`{take}` is an absolute path; name the take relative to the study directory \
+             (takes/…) and copy it there"
+        ));
+    }
+    if path.components().any(|c| c == Component::ParentDir) {
+        return Err(format!(
+            "`{take}` leaves the study directory (`..`); copy the take into takes/"
+        ));
+    }
+    let full = dir.join(path);
+    if !full.is_file() {
+        return Err(format!("take `{take}` does not exist"));
+    }
+    inside(dir, &full).map_err(|target| {
+        format!(
+            "`{take}` is a symlink to {target}, outside the study directory; copy the take \
+             into takes/ instead"
+        )
+    })
+}
+
+/// `Ok` when `path`, symlinks resolved, lies inside `dir`; otherwise where it leads.
+fn inside(dir: &Path, path: &Path) -> Result<(), String> {
+    let resolve = |p: &Path| std::fs::canonicalize(p).map_err(|e| format!("{}: {e}", p.display()));
+    let (root, target) = (resolve(dir)?, resolve(path)?);
+    if target.starts_with(&root) {
+        Ok(())
+    } else {
+        Err(target.display().to_string())
     }
 }
 

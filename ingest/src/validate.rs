@@ -3,12 +3,15 @@
 //! of its frames give usable angles. Problems are collected, not stopped at.
 
 use crate::angles::take_angles;
+use crate::duplicates::{shared_takes, TakePrint};
 use crate::qc::{check_take, Finding, Severity};
 use crate::scores::report::study_scores;
 use crate::scores::SheetFinding;
 use crate::take::{read_recording, Recording};
 use crate::{IngestError, RawStudy};
 use rayon::prelude::*;
+use schema::raw::SESSIONS_FILE;
+use schema::UserId;
 use serde::Serialize;
 use std::fmt;
 use std::path::Path;
@@ -21,6 +24,8 @@ pub struct ValidationReport {
     pub usable_sessions: usize,
     /// Problems between study.toml, participants.csv, sessions.csv and the files on disk.
     pub consistency_errors: Vec<String>,
+    /// Files in takes/ that no session names: warnings, as they are not released.
+    pub orphan_takes: Vec<String>,
     /// Problems in the score sheets (docs/scores.md).
     pub score_findings: Vec<SheetFinding>,
     pub takes: Vec<TakeReport>,
@@ -42,6 +47,9 @@ pub struct TakeReport {
     pub errors: usize,
     pub warnings: usize,
     pub angles: Option<AngleCounts>,
+    /// The take's digest and angle fingerprint, for the duplicate check across users.
+    #[serde(skip)]
+    pub print: Option<TakePrint>,
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -60,7 +68,7 @@ impl ValidationReport {
 
 pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
     let raw = RawStudy::open(dir)?;
-    let consistency_errors: Vec<String> =
+    let mut consistency_errors: Vec<String> =
         raw.consistency().iter().map(ToString::to_string).collect();
     let scores = study_scores(&raw)?;
     let sessions: Vec<_> = raw
@@ -70,13 +78,25 @@ pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
     let takes: Vec<TakeReport> = sessions
         .par_iter()
         .map(|s| {
-            let mut report = check_one(&raw, &dir.join(&s.take_file));
+            let user = UserId {
+                participant: s.participant_id.clone(),
+                condition: s.condition_id.clone(),
+            };
+            let mut report = check_one(&raw, &s.take_file, user);
             report.take_file = s.take_file.clone();
             report.participant_id = s.participant_id.0.clone();
             report.condition_id = s.condition_id.0.clone();
             report
         })
         .collect();
+    let prints: Vec<TakePrint> = takes.iter().filter_map(|t| t.print.clone()).collect();
+    consistency_errors.extend(shared_takes(&prints).iter().map(|d| {
+        format!(
+            "{}: {d}; two users cannot share a recording",
+            dir.join(SESSIONS_FILE).display()
+        )
+    }));
+    let orphan_takes = raw.orphan_takes();
     let take_errors: usize = takes
         .iter()
         .map(|t| t.errors + usize::from(t.read_error.is_some()))
@@ -87,14 +107,18 @@ pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
         sessions: raw.sessions.len(),
         usable_sessions: raw.usable_sessions().count(),
         errors: consistency_errors.len() + take_errors + scores.errors(),
-        warnings: takes.iter().map(|t| t.warnings).sum::<usize>() + scores.warnings(),
+        warnings: takes.iter().map(|t| t.warnings).sum::<usize>()
+            + scores.warnings()
+            + orphan_takes.len(),
         consistency_errors,
+        orphan_takes,
         score_findings: scores.findings,
         takes,
     })
 }
 
-fn check_one(raw: &RawStudy, path: &Path) -> TakeReport {
+fn check_one(raw: &RawStudy, take_file: &str, user: UserId) -> TakeReport {
+    let path = &raw.dir.join(take_file);
     let mut report = TakeReport {
         take_file: String::new(),
         participant_id: String::new(),
@@ -107,6 +131,7 @@ fn check_one(raw: &RawStudy, path: &Path) -> TakeReport {
         errors: 0,
         warnings: 0,
         angles: None,
+        print: None,
     };
     let take = match read_recording(path) {
         Ok(Recording::Take(take)) => take,
@@ -128,6 +153,12 @@ fn check_one(raw: &RawStudy, path: &Path) -> TakeReport {
     report.findings = qc.findings;
     match take_angles(&take, &raw.study, raw.study.kinematics.convention) {
         Ok(series) => {
+            match crate::digest::file_sha256(path) {
+                Ok((sha256, _)) => {
+                    report.print = Some(TakePrint::new(take_file, user, sha256, &series))
+                }
+                Err(e) => report.read_error = Some(format!("{}: {e}", path.display())),
+            }
             report.angles = Some(AngleCounts {
                 usable: series.usable_frames(),
                 missing: series.count(|f| f.missing),
@@ -149,6 +180,12 @@ impl fmt::Display for ValidationReport {
         )?;
         for e in &self.consistency_errors {
             writeln!(f, "error: {e}")?;
+        }
+        for t in &self.orphan_takes {
+            writeln!(
+                f,
+                "warning: {t} is in takes/ but no session names it; it is not released"
+            )?;
         }
         for finding in &self.score_findings {
             writeln!(f, "{finding}")?;

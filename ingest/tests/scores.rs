@@ -305,5 +305,5 @@ fn personal_data_in_notes_is_flagged_where_it_is() {
         flagged[0].contains("row 3, column `notes`") && flagged[0].contains("a phone number"),
         "{flagged:?}"
     );
-    assert!(flagged[1].contains("a name"));
+    assert!(flagged[1].contains("a person's name"));
 }

@@ -6,9 +6,9 @@
     `unit` and a non-empty `description` in its metadata;
   * duckdb counts users per condition, frames per take and labels per user, which must
     equal `datagrace info --json` and the takes table;
-  * `mlcroissant validate --jsonld croissant.json` passes (warnings, such as a study
-    without a license, are printed but allowed), and mlcroissant reads the first record of
-    every RecordSet;
+  * `mlcroissant validate --jsonld croissant.json` passes with no warnings (the release
+    is synthetic, and synth's study.toml states licence, citation and the rest), and
+    mlcroissant reads the first record of every RecordSet;
   * python `mcap` reads a `datagrace export --format mcap` of one fold: one angles message
     per frame of each user;
   * Hugging Face `datasets` loads two tables offline by the dataset card's configs
@@ -67,6 +67,8 @@ def main():
                               capture_output=True, text=True)
     print(validate.stderr.strip())
     check(validate.returncode == 0, "mlcroissant validate croissant.json")
+    check("warning(s) during the validation" not in validate.stderr,
+          "mlcroissant validate gives no warnings")
     import mlcroissant as mlc
     dataset = mlc.Dataset(jsonld=str(release / "croissant.json"))
     for record_set in dataset.metadata.record_sets:

@@ -21,6 +21,10 @@ pub struct Args {
     /// difference and the CHANGELOG continues.
     #[arg(long)]
     previous: Option<PathBuf>,
+    /// Refuse, rather than warn, when study.toml's [dataset] leaves out what a datasheet
+    /// needs (licence, citation, ethics, …) or SOURCE_DATE_EPOCH is not set.
+    #[arg(long)]
+    strict: bool,
 }
 
 pub fn run(a: Args) -> Outcome {
@@ -29,14 +33,19 @@ pub fn run(a: Args) -> Outcome {
         out: &a.out,
         previous: a.previous.as_deref(),
         source_date_epoch: release::source_date_epoch()?,
+        strict: a.strict,
     };
     print_summary(&release::build_release(&a.raw, &options, &Bars::new())?);
     Ok(())
 }
 
 pub fn print_summary(s: &ReleaseSummary) {
+    for w in &s.warnings {
+        eprintln!("warning: {w}");
+    }
     println!(
-        "wrote {}: {} files; {} users, {} frames; Θ_union {} of {} mesh points; kappa {}{}",
+        "wrote {}: {} files; {} users, {} frames; Θ_union {} of {} mesh points; kappa {}{}\n\
+         manifest.json SHA-256 {} (verify --expect-manifest)",
         s.dir.display(),
         s.files,
         s.users,
@@ -44,6 +53,7 @@ pub fn print_summary(s: &ReleaseSummary) {
         s.union_points,
         s.mesh_points,
         s.kappa.map_or("undefined".into(), |k| format!("{k:.3}")),
-        s.bump.map_or(String::new(), |b| format!("; {b} bump"))
+        s.bump.map_or(String::new(), |b| format!("; {b} bump")),
+        s.manifest_sha256
     );
 }

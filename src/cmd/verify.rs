@@ -1,27 +1,83 @@
-//! `datagrace verify RELEASE`: a release against its manifest, and its leakage proof.
+//! `datagrace verify RELEASE`: a release against its manifest, and its leakage proof;
+//! optionally pinned to the release a CI job expects, and reported in a CI's own form.
 
-use super::{print_verdict, Outcome};
+use super::{print_verdict, Failure, Outcome};
+use datasets::release::ci_report::{github_annotations, junit_xml};
+use datasets::release::verify::{verify_release, Expected};
+use datasets::release::Version;
 use schema::counted;
 use std::path::PathBuf;
 
+/// How the verdict is printed.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Form {
+    /// Human text.
+    Text,
+    /// The report as JSON (the same as --json).
+    Json,
+    /// GitHub Actions annotations: `::error file=…::…` per problem.
+    Github,
+    /// A JUnit XML report written to --out (one test case per file); text on stdout.
+    Junit,
+}
+
 /// Check a release against its manifest: hashes, sizes, rows, schemas, no extra files,
-/// and that its splits do not leak.
+/// that its splits do not leak, and optionally that it is the release a job pins.
 #[derive(clap::Args)]
 pub struct Args {
     /// The release directory (holds manifest.json and SHA256SUMS).
     release: PathBuf,
     /// Print the report as JSON.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "format")]
     json: bool,
+    /// Report form: text, json, github (annotations) or junit (XML to --out).
+    #[arg(long, value_enum, default_value = "text")]
+    format: Form,
+    /// The JUnit XML file of --format junit.
+    #[arg(long, required_if_eq("format", "junit"))]
+    out: Option<PathBuf>,
+    /// Fail unless the release is this version (X.Y.Z).
+    #[arg(long, value_name = "X.Y.Z")]
+    expect_version: Option<Version>,
+    /// Fail unless manifest.json has this SHA-256 (as `release` and `info` print it).
+    #[arg(long, value_name = "SHA256")]
+    expect_manifest: Option<String>,
 }
 
 pub fn run(a: Args) -> Outcome {
-    let report = datasets::release::verify::verify_release(&a.release)?;
-    print_verdict(&report, a.json, report.passed(), || {
+    let mut report = verify_release(&a.release)?;
+    report.expect(&Expected {
+        version: a.expect_version.map(|v| v.to_string()),
+        manifest_sha256: a.expect_manifest.map(|s| s.to_ascii_lowercase()),
+    });
+    let summary = || {
         format!(
             "{}: {}",
             a.release.display(),
             counted(report.problems.len(), "problem")
         )
-    })
+    };
+    let form = if a.json { Form::Json } else { a.format };
+    match form {
+        Form::Text => print_verdict(&report, false, report.passed(), summary),
+        Form::Json => print_verdict(&report, true, report.passed(), summary),
+        Form::Github => {
+            print!("{}", github_annotations(&report));
+            if report.passed() {
+                Ok(())
+            } else {
+                Err(Failure::found(summary()))
+            }
+        }
+        Form::Junit => {
+            let out = a
+                .out
+                .as_deref()
+                .expect("clap requires --out with --format junit");
+            ingest::output::write_atomically(out, |w| {
+                std::io::Write::write_all(w, junit_xml(&report).as_bytes())
+            })?;
+            print_verdict(&report, false, report.passed(), summary)
+        }
+    }
 }

@@ -56,6 +56,7 @@ pub fn run_demo(
         out: &out.join("releases"),
         previous: None,
         source_date_epoch: release::source_date_epoch()?,
+        strict: false,
     };
     let summary = release::build_release(&raw, &options, progress)?;
     on_step(DemoStep::Released(&summary));

@@ -130,12 +130,60 @@ fn staging_dir(out: &Path) -> Result<StagedDir, SynthError> {
     Ok(StagedDir::beside(out)?)
 }
 
+/// The DataGRACE recipe with its `[dataset]` statement replaced by the generator's own: the
+/// study says it is synthetic, made by which version with which seed, and claims nothing
+/// the GRACE paper says about its participants.
+pub fn synthetic_study_toml(seed: u64) -> String {
+    let recipe = DATAGRACE_STUDY_TOML;
+    let start = recipe
+        .find("\n[dataset]\n")
+        .expect("the recipe has a [dataset] section")
+        + 1;
+    let next_table = recipe[start + 1..]
+        .find("\n[")
+        .map_or(recipe.len(), |i| start + 1 + i);
+    // The section ends at the blank line before the next table (and that table's comment).
+    let end = recipe[..next_table]
+        .rfind("\n\n")
+        .map_or(next_table, |i| i + 1);
+    let version = env!("CARGO_PKG_VERSION");
+    let statement = format!(
+        r#"[dataset]
+# Made by `datagrace synth`, not recorded: no person took part (docs/synth.md).
+synthetic = true
+generator = "datagrace synth {version}, seed {seed}"
+creators = ["datagrace synth {version}"]
+license = "CC0-1.0"
+citation = "A synthetic study shaped like DataGRACE, made by datagrace synth {version} with seed {seed}. DataGRACE: Z. Liu et al., GRACE: Generalizing Robot-Assisted Caregiving with User Functionality Embeddings, arXiv:2501.17855, 2025."
+intended_uses = [
+  "Testing and benchmarking datagrace and code that reads its releases, at the size and shape of DataGRACE.",
+]
+out_of_scope_uses = [
+  "Any conclusion about people, movement or clinical scores: every value is generated, none measured.",
+]
+limitations = [
+  "Motion, scores and demographics come from the generator's model of the DataGRACE protocol (docs/synth.md), not from people; marker defects are injected on purpose.",
+]
+biases = [
+  "Every value follows the generator's assumptions about how bands restrict the arm and how raters disagree (docs/synth.md).",
+]
+annotators = "No one: both raters' scores are generated from the same latent ability (docs/synth.md)."
+maintenance = "Regenerated on demand: the same generator version and seed give the same bytes."
+contact = "The datagrace project's issue tracker."
+"#
+    );
+    format!("{}{statement}{}", &recipe[..start], &recipe[end..])
+}
+
 fn write_study(study: &Study, o: &SynthOptions, dir: &Path) -> Result<SynthSummary, SynthError> {
     for sub in [TAKES_DIR, SCORES_DIR, TRUTH_DIR] {
         let path = dir.join(sub);
         std::fs::create_dir_all(&path).map_err(|e| SynthError::io(&path, e))?;
     }
-    write_file(&dir.join(STUDY_FILE), DATAGRACE_STUDY_TOML.as_bytes())?;
+    write_file(
+        &dir.join(STUDY_FILE),
+        synthetic_study_toml(o.seed).as_bytes(),
+    )?;
 
     let root = datasets::rng::Rng::new(o.seed);
     let mut cohort_rng = root.fork(COHORT_STREAM);

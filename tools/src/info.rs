@@ -16,6 +16,10 @@ pub struct ReleaseInfo {
     pub dataset_id: String,
     pub version: String,
     pub tool_version: String,
+    /// SHA-256 of manifest.json: what `verify --expect-manifest` pins.
+    pub manifest_sha256: String,
+    /// The study says its data was generated, not recorded.
+    pub synthetic: bool,
     pub tables: Vec<TableInfo>,
     pub bytes: u64,
     pub users: u64,
@@ -56,6 +60,8 @@ pub fn release_info(dir: &Path) -> Result<ReleaseInfo, ToolsError> {
         dataset_id: m.dataset_id.clone(),
         version: m.version.clone(),
         tool_version: m.tool_version.clone(),
+        manifest_sha256: release.identity.manifest_sha256.clone(),
+        synthetic: m.synthetic,
         tables: m
             .files
             .iter()
@@ -195,6 +201,12 @@ fn kappa_headlines(release: &Release) -> Result<Vec<KappaHeadline>, ToolsError> 
 
 impl fmt::Display for ReleaseInfo {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.synthetic {
+            writeln!(
+                f,
+                "SYNTHETIC data: generated, not recorded; no person took part (datasheet.md)"
+            )?;
+        }
         writeln!(
             f,
             "{} {} (datagrace {}), {:.1} MB",
@@ -203,6 +215,7 @@ impl fmt::Display for ReleaseInfo {
             self.tool_version,
             self.bytes as f64 / 1e6
         )?;
+        writeln!(f, "manifest.json SHA-256 {}", self.manifest_sha256)?;
         let by: Vec<String> = self
             .users_by_condition
             .iter()

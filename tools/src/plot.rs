@@ -12,6 +12,7 @@ use datasets::release::read::Release;
 use ingest::output::StagedFile;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use schema::Table;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -61,17 +62,21 @@ pub fn plot_user(release_dir: &Path, user: &str, out: &Path) -> Result<Vec<PathB
         };
         written.extend(both_formats(out, &name, &figure)?);
     }
-    let figure = Figure::Bars {
+    let figure = Figure::Bars(Bars {
         title: format!("marker QC findings, {user}"),
-        y_label: "findings",
+        value_label: "findings (count)",
         bars: qc_counts(&release, user)?,
-    };
+        series: &SEVERITIES,
+        counts: true,
+    });
     written.extend(both_formats(out, &format!("{user}_qc"), &figure)?);
-    let figure = Figure::Bars {
-        title: "inter-rater agreement (Cohen's kappa)".into(),
-        y_label: "κ",
+    let figure = Figure::Bars(Bars {
+        title: "inter-rater agreement, live vs video rater".into(),
+        value_label: "Cohen's kappa",
         bars: kappa_rows(&release)?,
-    };
+        series: &WEIGHTING_NAMES,
+        counts: false,
+    });
     written.extend(both_formats(out, "kappa", &figure)?);
     Ok(written)
 }
@@ -83,21 +88,48 @@ enum Figure<'a> {
         a: usize,
         b: usize,
     },
-    Bars {
-        title: String,
-        y_label: &'static str,
-        bars: Vec<(String, f64)>,
-    },
+    Bars(Bars),
 }
+
+/// A horizontal bar chart: one labelled bar per row, its value written at its end, and
+/// the colour naming its series (a legend says which).
+struct Bars {
+    title: String,
+    value_label: &'static str,
+    bars: Vec<Bar>,
+    series: &'static [&'static str],
+    /// Whole numbers: the axis ticks and the values are written without decimals.
+    counts: bool,
+}
+
+struct Bar {
+    label: String,
+    value: f64,
+    /// Index into [`Bars::series`].
+    series: usize,
+}
+
+/// Series colours, in order (colour-blind safe: Okabe–Ito blue, orange, bluish green).
+const SERIES_COLOURS: [RGBColor; 3] = [
+    RGBColor(0, 114, 178),
+    RGBColor(230, 159, 0),
+    RGBColor(0, 158, 115),
+];
+
+const SEVERITIES: [&str; 2] = ["warning", "error"];
+
+/// Agreement columns, the legend's name for each, and the suffix of a bar's label.
+const WEIGHTINGS: [(&str, &str, &str); 3] = [
+    ("kappa", "unweighted", ""),
+    ("kappa_linear", "linearly weighted", " (linear)"),
+    ("kappa_quadratic", "quadratically weighted", " (quadratic)"),
+];
+const WEIGHTING_NAMES: [&str; 3] = [WEIGHTINGS[0].1, WEIGHTINGS[1].1, WEIGHTINGS[2].1];
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, figure: &Figure) -> Result<(), String> {
     match figure {
         Figure::Slice { take, bounds, a, b } => draw_slice(root, take, bounds, *a, *b),
-        Figure::Bars {
-            title,
-            y_label,
-            bars,
-        } => draw_bars(root, title, y_label, bars),
+        Figure::Bars(bars) => draw_bars(root, bars),
     }
 }
 
@@ -229,41 +261,104 @@ fn draw_slice<DB: DrawingBackend>(
 
 fn draw_bars<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    title: &str,
-    y_label: &str,
-    bars: &[(String, f64)],
+    figure: &Bars,
 ) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let top = bars.iter().map(|(_, v)| *v).fold(1.0, f64::max) * 1.1;
+    let bars = &figure.bars;
     let n = bars.len().max(1);
+    let lo = bars.iter().map(|b| b.value).fold(0.0, f64::min);
+    let hi = bars
+        .iter()
+        .map(|b| b.value)
+        .fold(if figure.counts { 1.0 } else { 0.0 }, f64::max);
+    // Room right of the longest bar for its value and the legend.
+    let hi = hi + (hi - lo).max(1e-9) * 0.45;
+    let label_width = bars
+        .iter()
+        .map(|b| b.label.chars().count())
+        .max()
+        .unwrap_or(4) as u32
+        * 9
+        + 20;
     let mut chart = ChartBuilder::on(root)
-        .caption(title, (FONT, 22))
-        .margin(15)
-        .x_label_area_size(80)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..n as f64, 0.0..top)
+        .caption(&figure.title, (FONT, 22))
+        .margin(20)
+        .x_label_area_size(50)
+        .y_label_area_size(label_width)
+        // A segmented 0..n has the n + 1 slots 0..=n: one per bar, and the top one empty
+        // for the legend.
+        .build_cartesian_2d(lo..hi, (0..n).into_segmented())
         .map_err(|e| e.to_string())?;
-    let names: Vec<String> = bars.iter().map(|(n, _)| n.clone()).collect();
+    // The first bar on top.
+    let row = |k: usize| n - 1 - k;
+    let counts = figure.counts;
     chart
         .configure_mesh()
-        .disable_x_mesh()
-        .x_labels(n)
-        .x_label_formatter(&|x| {
-            let k = x.floor() as usize;
-            names.get(k).cloned().unwrap_or_default()
+        .disable_y_mesh()
+        .y_labels(n + 1)
+        .y_label_formatter(&|v| match v {
+            SegmentValue::CenterOf(r) => n
+                .checked_sub(1 + *r)
+                .and_then(|k| bars.get(k))
+                .map(|b| b.label.clone())
+                .unwrap_or_default(),
+            _ => String::new(),
         })
-        .y_desc(y_label)
-        .label_style((FONT, 14))
+        .x_labels(if counts {
+            (hi as usize + 1).min(12)
+        } else {
+            12
+        })
+        .x_label_formatter(&|x| {
+            if counts {
+                format!("{x:.0}")
+            } else {
+                format!("{x:.1}")
+            }
+        })
+        .x_desc(figure.value_label)
+        .axis_desc_style((FONT, 16))
+        .label_style((FONT, 15))
         .draw()
         .map_err(|e| e.to_string())?;
-    chart
-        .draw_series(bars.iter().enumerate().map(|(k, (_, v))| {
-            Rectangle::new(
-                [(k as f64 + 0.15, 0.0), (k as f64 + 0.85, *v)],
-                RGBColor(70, 110, 180).filled(),
-            )
-        }))
-        .map_err(|e| e.to_string())?;
+    let value_style =
+        TextStyle::from((FONT, 14).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
+    for (s, name) in figure.series.iter().enumerate() {
+        let colour = SERIES_COLOURS[s % SERIES_COLOURS.len()];
+        let mine = || bars.iter().enumerate().filter(move |(_, b)| b.series == s);
+        if mine().next().is_none() {
+            continue;
+        }
+        chart
+            .draw_series(mine().map(|(k, b)| {
+                let mut r = Rectangle::new(
+                    [
+                        (0.0, SegmentValue::Exact(row(k))),
+                        (b.value, SegmentValue::Exact(row(k) + 1)),
+                    ],
+                    colour.filled(),
+                );
+                r.set_margin(5, 5, 0, 0);
+                r
+            }))
+            .map_err(|e| e.to_string())?
+            .label(*name)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], colour.filled()));
+        chart
+            .draw_series(mine().map(|(k, b)| {
+                let text = if counts {
+                    format!(" {:.0}", b.value)
+                } else {
+                    format!(" {:.3}", b.value)
+                };
+                Text::new(
+                    text,
+                    (b.value.max(0.0), SegmentValue::CenterOf(row(k))),
+                    value_style.clone(),
+                )
+            }))
+            .map_err(|e| e.to_string())?;
+    }
     if bars.is_empty() {
         root.draw_text(
             "none",
@@ -271,12 +366,21 @@ fn draw_bars<DB: DrawingBackend>(
             (SIZE.0 as i32 / 2, SIZE.1 as i32 / 2),
         )
         .map_err(|e| e.to_string())?;
+    } else {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .label_font((FONT, 14))
+            .draw()
+            .map_err(|e| e.to_string())?;
     }
     Ok(())
 }
 
 /// The user's QC findings per (check, severity), sorted.
-fn qc_counts(release: &Release, user: &str) -> Result<Vec<(String, f64)>, ToolsError> {
+fn qc_counts(release: &Release, user: &str) -> Result<Vec<Bar>, ToolsError> {
     let path = release.dir.join(Table::MarkerQc.file_name());
     let mut counts: BTreeMap<(String, String), u64> = BTreeMap::new();
     let columns = ["user_id", "check", "severity"];
@@ -292,38 +396,45 @@ fn qc_counts(release: &Release, user: &str) -> Result<Vec<(String, f64)>, ToolsE
     }
     Ok(counts
         .into_iter()
-        .map(|((check, severity), n)| (format!("{check} ({severity})"), n as f64))
+        .map(|((check, severity), n)| Bar {
+            label: check.replace('_', " "),
+            value: n as f64,
+            series: SEVERITIES.iter().position(|s| *s == severity).unwrap_or(0),
+        })
         .collect())
 }
 
-/// Every defined kappa over all items and per instrument, unweighted then weighted.
-fn kappa_rows(release: &Release) -> Result<Vec<(String, f64)>, ToolsError> {
+/// Every defined kappa over all items and per instrument, each scope's weightings
+/// together.
+fn kappa_rows(release: &Release) -> Result<Vec<Bar>, ToolsError> {
     let path = release.dir.join(Table::Agreement.file_name());
-    let weightings = [
-        ("kappa", ""),
-        ("kappa_linear", " linear"),
-        ("kappa_quadratic", " quadratic"),
-    ];
     let mut columns = vec!["scope", "id"];
-    columns.extend(weightings.iter().map(|(c, _)| *c));
-    let mut rows = vec![vec![]; weightings.len()];
+    columns.extend(WEIGHTINGS.iter().map(|(c, _, _)| *c));
+    let mut rows = Vec::new();
     for batch in checked_batches(release, Table::Agreement, &columns)? {
         let batch = batch?;
         let scope = column::<StringArray>(&path, &batch, "scope")?;
         let id = column::<StringArray>(&path, &batch, "id")?;
-        for (w, (name, weighting)) in weightings.iter().enumerate() {
-            let values = nullable_column::<Float64Array>(&path, &batch, name)?;
-            for k in 0..batch.num_rows() {
-                let label = match scope.value(k) {
-                    "overall" => "all",
-                    "instrument" => id.value(k),
-                    _ => continue,
-                };
-                if values.is_valid(k) {
-                    rows[w].push((format!("{label}{weighting}"), values.value(k)));
+        let values = WEIGHTINGS
+            .iter()
+            .map(|(name, _, _)| nullable_column::<Float64Array>(&path, &batch, name))
+            .collect::<Result<Vec<_>, _>>()?;
+        for k in 0..batch.num_rows() {
+            let label = match scope.value(k) {
+                "overall" => "all items",
+                "instrument" => id.value(k),
+                _ => continue,
+            };
+            for (w, (_, _, suffix)) in WEIGHTINGS.iter().enumerate() {
+                if values[w].is_valid(k) {
+                    rows.push(Bar {
+                        label: format!("{label}{suffix}"),
+                        value: values[w].value(k),
+                        series: w,
+                    });
                 }
             }
         }
     }
-    Ok(rows.concat())
+    Ok(rows)
 }

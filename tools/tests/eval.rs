@@ -85,9 +85,10 @@ fn perfect_and_one_class_predictions_score_as_the_paper_does() {
         .iter()
         .all(|f| f.nmcc == 0.5 && f.confusion.tn == 0));
 
+    // Seed 0 holds out the first two participants of the dealt order: the complete ones.
     let benchmark = EvalRequest {
         scheme: Scheme::Benchmark,
-        seed: Some(2),
+        seed: Some(0),
         ..request(&built.dir, &perfect)
     };
     let report = evaluate(&benchmark).unwrap();

@@ -12,6 +12,7 @@ use crate::from::svm::{fit, OneClassSvm, SvmParams};
 use crate::splits::{build_splits, leakage_problems, Assignment};
 use crate::DatasetsError;
 use ingest::angles::{take_angles, AngleSeries};
+use ingest::duplicates::{shared_takes, TakePrint};
 use ingest::qc::{check_take, Severity, TakeQc};
 use ingest::scores::kappa::{agreement_table, Scope, ScopeAgreement};
 use ingest::scores::report::study_scores;
@@ -103,6 +104,7 @@ pub fn compute(raw: RawStudy, progress: &dyn Progress) -> Result<Content, Datase
         ));
     }
     let takes = record_takes(&raw, progress)?;
+    refuse_shared_takes(&raw, &takes)?;
     let scores = study_scores(&raw)?;
     if let Some(first) = scores
         .findings
@@ -246,6 +248,28 @@ fn record_take(
         qc,
         series,
     })
+}
+
+/// Two users holding one recording would put a test user's frames in training: refused.
+fn refuse_shared_takes(raw: &RawStudy, takes: &[RecordedTake]) -> Result<(), DatasetsError> {
+    let prints: Vec<TakePrint> = takes
+        .iter()
+        .map(|t| TakePrint::new(&t.take_file, t.user.clone(), t.sha256.clone(), &t.series))
+        .collect();
+    let shared = shared_takes(&prints);
+    if shared.is_empty() {
+        return Ok(());
+    }
+    let pairs: Vec<String> = shared.iter().map(ToString::to_string).collect();
+    Err(refuse(
+        &raw.dir.join(schema::raw::SESSIONS_FILE),
+        format!(
+            "{} pair(s) of users share a recording, which would leak between train and test: \
+             {}",
+            shared.len(),
+            pairs.join("; ")
+        ),
+    ))
 }
 
 /// SHA-256 over the sorted (path, SHA-256) of the raw files the release reads.

@@ -2,7 +2,7 @@
 //! extension — a FileObject with SHA-256 per file, a RecordSet per table with typed,
 //! unit-carrying fields, and the responsible-AI fields, inter-rater agreement as numbers.
 
-use super::datasheet::{agreement_line, scope_name};
+use super::datasheet::{agreement_line, personal_information, raters, scope_name, synthetic_line};
 use super::manifest::FileEntry;
 use super::Content;
 use arrow_schema::DataType;
@@ -18,19 +18,38 @@ pub const DATAGRACE_NS: &str = "https://datagrace.github.io/ns/";
 /// `files`: the files the metadata describes (tables and the datasheet), already written.
 pub fn render(c: &Content, version: &str, date: Option<&str>, files: &[FileEntry]) -> String {
     let info = &c.raw.study.study;
+    let d = &c.raw.study.dataset;
     let mut doc = Map::new();
     doc.insert("@context".into(), context());
     doc.insert("@type".into(), json!("sc:Dataset"));
     doc.insert("conformsTo".into(), json!([CROISSANT_SPEC, RAI_SPEC]));
     doc.insert("name".into(), json!(info.dataset_id));
     doc.insert("alternateName".into(), json!(info.name));
-    doc.insert("description".into(), json!(info.description));
+    let description = match synthetic_line(d) {
+        Some(line) => format!("{} {}", line.replace("**", ""), info.description),
+        None => info.description.clone(),
+    };
+    doc.insert("description".into(), json!(description));
     doc.insert("version".into(), json!(version));
+    doc.insert("isLiveDataset".into(), json!(false));
+    if !d.creators.is_empty() {
+        let creators: Vec<Value> = d
+            .creators
+            .iter()
+            .map(|name| json!({"@type": "sc:Person", "name": name}))
+            .collect();
+        doc.insert("creator".into(), Value::Array(creators));
+    }
     let optional = [
         ("datePublished", date.map(str::to_string)),
-        ("license", info.license.clone()),
-        ("url", info.url.clone()),
-        ("citeAs", info.cite_as.clone()),
+        (
+            "license",
+            d.license
+                .as_ref()
+                .map(|l| format!("https://spdx.org/licenses/{l}.html")),
+        ),
+        ("url", d.url.clone()),
+        ("citeAs", d.citation.clone()),
     ];
     for (key, value) in optional {
         if let Some(v) = value {
@@ -165,83 +184,93 @@ fn record_sets(c: &Content, files: &[FileEntry]) -> Vec<Value> {
         .collect()
 }
 
+/// The RAI fields: the study's statements where it makes them, measured facts otherwise;
+/// a field the study leaves out is left out.
 fn rai(c: &Content) -> Vec<(&'static str, String)> {
     let study = &c.raw.study;
+    let d = &study.dataset;
     let instruments: Vec<&str> = study.instruments.iter().map(|i| i.name.as_str()).collect();
     let agreement: Vec<String> = c
         .headline_agreement()
         .map(|a| format!("{}: {}", scope_name(&a.scope), agreement_line(a)))
         .collect();
-    vec![
+    let formats: std::collections::BTreeSet<&str> =
+        c.takes.iter().map(|t| t.format.as_str()).collect();
+    let raters = raters(c);
+    let collected = d
+        .collected
+        .as_ref()
+        .map_or(String::new(), |p| format!(" Collected {p}."));
+    let mut out = vec![
         (
             "rai:dataCollection",
             format!(
-                "{} participants each emulated {} mobility conditions with resistance bands \
-                 in a randomised order while their {} arm was recorded with OptiTrack \
-                 Motive (marker set {}); {} users with a usable take.",
+                "{} participants × {} conditions of study.toml, {} arm, marker set {}; {} users \
+                 with a usable take ({}).{collected}",
                 c.raw.participants.len(),
                 study.conditions.len(),
                 schema::serde_name(&study.study.arm),
                 study.markers.set,
-                c.takes.len()
+                c.takes.len(),
+                formats.into_iter().collect::<Vec<_>>().join(", ")
             ),
         ),
-        ("rai:dataCollectionType", "Experiments".to_string()),
         (
             "rai:dataCollectionRawData",
-            "Motive skeleton exports (takes table, with SHA-256 of every source file) and \
-             item-level OT score sheets."
-                .to_string(),
+            format!(
+                "Takes (takes table, with the SHA-256 of every source file) and item-level \
+                 score sheets of the raters {}.",
+                raters.join(", ")
+            ),
         ),
         (
             "rai:dataAnnotationProtocol",
             format!(
-                "Two occupational therapists scored every session item by item: the live \
-                 rater ran the session, the video rater scored the recording blind to the \
-                 study purpose. Instruments: {}.",
-                instruments.join("; ")
+                "Item-level scores of {} for every session by the raters {}.{}",
+                instruments.join("; "),
+                raters.join(" and "),
+                d.annotators
+                    .as_ref()
+                    .map_or(String::new(), |a| format!(" {a}"))
             ),
         ),
         (
             "rai:annotationsPerItem",
-            "2 (live and video rater)".to_string(),
-        ),
-        (
-            "rai:annotatorDemographics",
-            "Two occupational therapists.".to_string(),
+            format!("{} ({})", raters.len(), raters.join(", ")),
         ),
         (
             "rai:dataAnnotationAnalysis",
-            format!("Cohen's kappa, live vs video — {}.", agreement.join("; ")),
+            format!(
+                "Cohen's kappa between the raters — {}.",
+                agreement.join("; ")
+            ),
         ),
         (
             "rai:dataPreprocessingProtocol",
-            "Marker QC (docs/qc.md); ISB shoulder angles and elbow flexion in degrees \
-             (docs/kinematics.md); implausible, gimbal-locked and incomplete frames flagged \
-             and not fitted; one-class SVM fROM per user on a 40^4 joint grid (docs/from.md)."
-                .to_string(),
+            format!(
+                "Marker QC (docs/qc.md); joint angles in degrees, convention {} \
+                 (docs/kinematics.md); implausible, gimbal-locked and incomplete frames flagged \
+                 and not fitted; one-class SVM fROM per user on a {}^4 joint grid (docs/from.md).",
+                schema::serde_name(&study.kinematics.convention),
+                c.mesh.steps
+            ),
         ),
-        (
-            "rai:personalSensitiveInformation",
-            "Participants are pseudonymous (P01…). Only allow-listed demographics are \
-             released: sex, five-year age band, height, handedness. No names, dates of birth \
-             or record numbers. Health-related scores describe emulated, not real, \
-             impairment."
-                .to_string(),
-        ),
-        (
-            "rai:dataLimitations",
-            "Impairment is emulated with resistance bands by unimpaired participants; few \
-             participants; right arm only; fROM models reflect one exploration task."
-                .to_string(),
-        ),
-        (
-            "rai:dataUseCases",
-            "Learning fROM from clinical scores for robot-assisted caregiving; evaluation \
-             with the splits of splits.parquet. Not for clinical diagnosis."
-                .to_string(),
-        ),
-    ]
+        ("rai:personalSensitiveInformation", personal_information(c)),
+    ];
+    let joined = |items: &[String]| (!items.is_empty()).then(|| items.join(" "));
+    let uses = match (joined(&d.intended_uses), joined(&d.out_of_scope_uses)) {
+        (Some(u), Some(o)) => Some(format!("{u} Out of scope: {o}")),
+        (u, o) => u.or(o.map(|o| format!("Out of scope: {o}"))),
+    };
+    let stated = [
+        ("rai:annotatorDemographics", d.annotators.clone()),
+        ("rai:dataLimitations", joined(&d.limitations)),
+        ("rai:dataBiases", joined(&d.biases)),
+        ("rai:dataUseCases", uses),
+        ("rai:dataReleaseMaintenancePlan", d.maintenance.clone()),
+    ];
+    out.extend(stated.into_iter().filter_map(|(k, v)| Some((k, v?))));
+    out
 }
 
 fn agreement(c: &Content) -> Value {

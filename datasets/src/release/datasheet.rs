@@ -6,6 +6,7 @@ use super::Content;
 use crate::splits::Scheme;
 use ingest::qc::Severity;
 use ingest::scores::kappa::{Scope, ScopeAgreement};
+use ingest::study::DatasetStatement;
 use schema::raw::SessionStatus;
 use schema::serde_name;
 use std::collections::BTreeMap;
@@ -15,6 +16,9 @@ pub fn render(c: &Content, version: &str, date: Option<&str>) -> String {
     let mut md = String::new();
     let study = &c.raw.study;
     let _ = writeln!(md, "# Datasheet: {} {version}\n", study.study.name);
+    if let Some(line) = synthetic_line(&study.dataset) {
+        let _ = writeln!(md, "{line}\n");
+    }
     if let Some(d) = date {
         let _ = writeln!(md, "Released {d}.\n");
     }
@@ -27,11 +31,53 @@ pub fn render(c: &Content, version: &str, date: Option<&str>) -> String {
         &preprocessing(c),
     );
     section(&mut md, "Uses", &uses(c));
+    section(
+        &mut md,
+        "Limitations and biases",
+        &limitations(&study.dataset),
+    );
     section(&mut md, "Distribution", &distribution(c));
-    section(&mut md, "Maintenance", MAINTENANCE);
+    section(&mut md, "Maintenance", &maintenance(&study.dataset));
     md.truncate(md.trim_end().len());
     md.push('\n');
     md
+}
+
+/// The first thing a reader of a synthetic release's documents is told.
+pub fn synthetic_line(d: &DatasetStatement) -> Option<String> {
+    d.synthetic.then(|| {
+        format!(
+            "**Synthetic data**: made by {}, not recorded; no person took part and every \
+             value is generated.",
+            d.generator
+                .as_deref()
+                .unwrap_or("a generator the study does not name")
+        )
+    })
+}
+
+/// The study's answer as a sentence, or that study.toml does not give one.
+fn stated(answer: Option<&str>, key: &str) -> String {
+    let text = answer.map_or_else(
+        || format!("not stated (study.toml `dataset.{key}`)"),
+        |a| a.trim().to_string(),
+    );
+    if text.ends_with(['.', '!', '?']) {
+        text
+    } else {
+        text + "."
+    }
+}
+
+fn bullets(s: &mut String, title: &str, items: &[String], key: &str) {
+    if items.is_empty() {
+        let _ = writeln!(s, "- {title}: {}", stated(None, key));
+        return;
+    }
+    let _ = writeln!(s, "- {title}:");
+    for item in items {
+        let _ = writeln!(s, "  - {item}");
+    }
 }
 
 fn section(md: &mut String, title: &str, body: &str) {
@@ -39,12 +85,13 @@ fn section(md: &mut String, title: &str, body: &str) {
 }
 
 fn motivation(c: &Content) -> String {
+    let d = &c.raw.study.dataset;
+    let creators = (!d.creators.is_empty()).then(|| d.creators.join(", "));
     format!(
-        "{}\n\nThe dataset supports learning a person's functional range of motion (fROM) \
-         from clinical scores for robot-assisted caregiving: each user's joint-space fROM, \
-         completed by a one-class SVM, is paired with the user's item-level OT score \
-         vector σ.\n",
-        c.raw.study.study.description
+        "{}\n\n- Created by: {}\n- Funding: {}\n",
+        c.raw.study.study.description,
+        stated(creators.as_deref(), "creators"),
+        stated(d.funding.as_deref(), "funding")
     )
 }
 
@@ -111,29 +158,45 @@ fn demographics(c: &Content) -> String {
         *counts.entry(serde_name(&p.sex)).or_default() += 1;
     }
     let sexes: Vec<String> = counts.iter().map(|(k, n)| format!("{n} {k}")).collect();
-    let mut bands: Vec<&str> = c
-        .raw
-        .participants
-        .iter()
-        .map(|p| p.age_band.as_str())
-        .collect();
-    bands.sort_unstable();
-    bands.dedup();
-    format!("{}; age bands {}", sexes.join(", "), bands.join(", "))
+    format!(
+        "{}; age bands {}",
+        sexes.join(", "),
+        age_bands(c).join(", ")
+    )
 }
 
 fn collection(c: &Content) -> String {
     let study = &c.raw.study;
+    let d = &study.dataset;
     let mut s = String::new();
     let formats: BTreeMap<&str, usize> = c.takes.iter().fold(BTreeMap::new(), |mut m, t| {
         *m.entry(t.format.as_str()).or_default() += 1;
         m
     });
     let formats: Vec<String> = formats.iter().map(|(f, n)| format!("{n} × {f}")).collect();
+    if d.synthetic {
+        let _ = writeln!(
+            s,
+            "- Collected, ethics approval and consent: not applicable, the data was generated \
+             and no person took part."
+        );
+    } else {
+        let _ = writeln!(
+            s,
+            "- Collected: {}",
+            stated(d.collected.as_deref(), "collected")
+        );
+        let _ = writeln!(
+            s,
+            "- Ethics approval: {}",
+            stated(d.ethics.as_deref(), "ethics")
+        );
+        let _ = writeln!(s, "- Consent: {}", stated(d.consent.as_deref(), "consent"));
+    }
     let _ = writeln!(
         s,
-        "Motion capture: OptiTrack Motive skeleton exports ({}), marker set {}. Each \
-         participant performed every condition in a randomised order (sessions table).",
+        "- Takes: {}; marker set {}; each participant's condition order is in the sessions \
+         table.",
         formats.join(", "),
         study.markers.set
     );
@@ -147,18 +210,29 @@ fn collection(c: &Content) -> String {
     }
     let _ = writeln!(
         s,
-        "\nScores: {} item scores by two occupational therapists per session — `live` (ran \
-         the session) and `video` (a second OT, blind to the study purpose, scoring the \
-         recording). Instruments: {}.",
+        "\nScores: {} item scores from the raters {}; instruments: {}.\n\n- Annotators: {}",
         c.scores.scores.len(),
+        raters(c).join(" and "),
         study
             .instruments
             .iter()
             .map(|i| i.name.as_str())
             .collect::<Vec<_>>()
-            .join("; ")
+            .join("; "),
+        stated(d.annotators.as_deref(), "annotators")
     );
     s
+}
+
+/// The raters whose scores the release holds, by id.
+pub fn raters(c: &Content) -> Vec<String> {
+    let ids: std::collections::BTreeSet<String> = c
+        .scores
+        .scores
+        .iter()
+        .map(|s| format!("`{}`", serde_name(&s.rater)))
+        .collect();
+    ids.into_iter().collect()
 }
 
 fn qc_summary(c: &Content) -> BTreeMap<(&'static str, &'static str), usize> {
@@ -232,10 +306,20 @@ fn preprocessing(c: &Content) -> String {
 }
 
 fn uses(c: &Content) -> String {
-    let mut s = String::from(
-        "Learning a map from clinical scores σ to fROM membership of joint configurations \
-         (the classification set: [σ_u ; θ] → label). Splits (splits.parquet, \
-         docs/splits.md), proven free of leakage when built and by `datagrace verify`:\n\n",
+    let d = &c.raw.study.dataset;
+    let mut s = String::new();
+    bullets(&mut s, "Intended uses", &d.intended_uses, "intended_uses");
+    bullets(
+        &mut s,
+        "Out of scope",
+        &d.out_of_scope_uses,
+        "out_of_scope_uses",
+    );
+    let _ = writeln!(
+        s,
+        "\nThe classification set pairs each user's score vector σ with joint configurations \
+         θ and the label of θ in the user's fROM. Splits (splits.parquet, docs/splits.md), \
+         proven free of leakage when built and by `datagrace verify`:\n"
     );
     for scheme in Scheme::ALL {
         let folds: std::collections::BTreeSet<_> = c
@@ -246,37 +330,64 @@ fn uses(c: &Content) -> String {
             .collect();
         let _ = writeln!(s, "- {}: {} folds", scheme.name(), folds.len());
     }
-    let _ = writeln!(
-        s,
-        "\nNot for clinical diagnosis: conditions are emulated with resistance bands by \
-         unimpaired participants, and the fROM models are fitted to a short exploration \
-         task."
-    );
+    s
+}
+
+fn limitations(d: &DatasetStatement) -> String {
+    let mut s = String::new();
+    bullets(&mut s, "Limitations", &d.limitations, "limitations");
+    bullets(&mut s, "Known biases", &d.biases, "biases");
     s
 }
 
 fn distribution(c: &Content) -> String {
-    let info = &c.raw.study.study;
+    let d = &c.raw.study.dataset;
     let mut s = String::from(
         "Parquet tables with manifest.json, SHA256SUMS (`sha256sum -c SHA256SUMS`), \
-         croissant.json and this datasheet; `datagrace verify` checks them all.\n",
+         croissant.json and this datasheet; `datagrace verify` checks them all.\n\n",
     );
-    if let Some(l) = &info.license {
-        let _ = writeln!(s, "\nLicence: {l}.");
-    }
-    if let Some(u) = &info.url {
-        let _ = writeln!(s, "\nPublished at {u}.");
-    }
-    if let Some(cite) = &info.cite_as {
-        let _ = writeln!(s, "\nCite as: {cite}");
-    }
-    s.push_str(
-        "\nPersonal information: participants are pseudonymous (P01…); only allow-listed \
-         demographics (sex, five-year age band, height, handedness) are released.\n",
+    let _ = writeln!(s, "- Licence: {}", stated(d.license.as_deref(), "license"));
+    let _ = writeln!(s, "- Published at: {}", stated(d.url.as_deref(), "url"));
+    let _ = writeln!(
+        s,
+        "- Cite as: {}",
+        stated(d.citation.as_deref(), "citation")
     );
+    let _ = writeln!(s, "- Personal information: {}", personal_information(c));
     s
 }
 
-const MAINTENANCE: &str = "Versions follow semantic versioning (docs/release.md): major for \
-removed tables, changed schemas or removed users; minor for added data; patch for \
-corrections. A published version is never overwritten; CHANGELOG.md records every change.\n";
+/// What the release holds about people, from its tables.
+pub fn personal_information(c: &Content) -> String {
+    format!(
+        "participants are pseudonymous ids ({}); the only demographics released are the \
+         allow-listed columns {} (age bands as the data has them: {}). Free text was checked \
+         for names, contact details, dates and addresses.",
+        c.raw.participants.len(),
+        schema::raw::PARTICIPANT_COLUMNS[1..].join(", "),
+        age_bands(c).join(", ")
+    )
+}
+
+fn age_bands(c: &Content) -> Vec<&str> {
+    let mut bands: Vec<&str> = c
+        .raw
+        .participants
+        .iter()
+        .map(|p| p.age_band.as_str())
+        .collect();
+    bands.sort_unstable();
+    bands.dedup();
+    bands
+}
+
+fn maintenance(d: &DatasetStatement) -> String {
+    format!(
+        "- Maintained by: {}\n- Contact: {}\n- Versions follow semantic versioning \
+         (docs/release.md): major for removed tables, changed schemas or removed users; minor \
+         for added data; patch for corrections. A published version is never overwritten; \
+         CHANGELOG.md records every change.\n",
+        stated(d.maintenance.as_deref(), "maintenance"),
+        stated(d.contact.as_deref(), "contact")
+    )
+}

@@ -2,29 +2,8 @@
 
 use arrow_schema::Schema;
 use sha2::{Digest, Sha256};
-use std::io::Read;
-use std::path::Path;
 
-pub fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
-}
-
-/// SHA-256 and size of a file, read in 1 MiB chunks.
-pub fn file_sha256(path: &Path) -> std::io::Result<(String, u64)> {
-    let mut file = std::fs::File::open(path)?;
-    let mut hasher = Sha256::new();
-    let mut buf = vec![0u8; 1 << 20];
-    let mut bytes = 0u64;
-    loop {
-        let n = file.read(&mut buf)?;
-        if n == 0 {
-            break;
-        }
-        hasher.update(&buf[..n]);
-        bytes += n as u64;
-    }
-    Ok((hex(&hasher.finalize()), bytes))
-}
+pub use ingest::digest::{file_sha256, hex};
 
 /// A schema's identity: every field's name, type, nullability, unit and description.
 pub fn schema_fingerprint(schema: &Schema) -> String {

@@ -11,7 +11,7 @@ pub fn render(c: &Content, version: &str) -> String {
     let info = &c.raw.study.study;
     let mut s = String::from("---\n");
     // Hugging Face's value for a licence the card does not name; datasheet.md says more.
-    let license = info.license.as_deref().unwrap_or("other");
+    let license = c.raw.study.dataset.license.as_deref().unwrap_or("other");
     let _ = writeln!(s, "license: {}", yaml_text(&license.to_ascii_lowercase()));
     let _ = writeln!(s, "pretty_name: {}", yaml_text(&info.name));
     s.push_str("tags:\n- motion-capture\n- range-of-motion\n- rehabilitation\n- robotics\n");
@@ -27,6 +27,9 @@ pub fn render(c: &Content, version: &str) -> String {
     }
     s.push_str("---\n\n");
     let _ = writeln!(s, "# {} {version}\n", info.name);
+    if let Some(line) = super::datasheet::synthetic_line(&c.raw.study.dataset) {
+        let _ = writeln!(s, "{line}\n");
+    }
     let _ = writeln!(s, "{}\n", info.description.trim());
     let _ = writeln!(
         s,

@@ -16,6 +16,9 @@ pub struct Manifest {
     /// SHA-256 over the raw study files the release was built from (path and SHA-256 of
     /// each, sorted by path).
     pub source_digest: String,
+    /// The study says its data was generated, not recorded (study.toml `dataset.synthetic`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub synthetic: bool,
     pub files: Vec<FileEntry>,
 }
 

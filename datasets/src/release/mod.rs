@@ -6,6 +6,7 @@
 //! never overwritten. Same inputs ⇒ the same bytes.
 
 mod changelog;
+pub mod ci_report;
 mod content;
 mod croissant;
 mod datasheet;
@@ -54,6 +55,9 @@ pub struct ReleaseOptions<'a> {
     /// Seconds since the epoch for dates in the documents (SOURCE_DATE_EPOCH); no date
     /// is written without it.
     pub source_date_epoch: Option<i64>,
+    /// Refuse the release when study.toml leaves out what a datasheet needs, rather than
+    /// warn.
+    pub strict: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -68,6 +72,10 @@ pub struct ReleaseSummary {
     pub kappa: Option<f64>,
     /// The bump relative to `--previous`.
     pub bump: Option<Bump>,
+    /// What the datasheet and Croissant cannot say because the study does not.
+    pub warnings: Vec<String>,
+    /// SHA-256 of manifest.json: what `verify --expect-manifest` pins.
+    pub manifest_sha256: String,
 }
 
 fn refuse(path: &Path, message: impl Into<String>) -> DatasetsError {
@@ -106,6 +114,13 @@ pub fn build_release(
         .map(read::Release::open_verified)
         .transpose()?;
     let raw = RawStudy::open(raw_dir)?;
+    let warnings = statement_warnings(&raw, options.source_date_epoch);
+    if options.strict && !warnings.is_empty() {
+        return Err(refuse(
+            &raw_dir.join(schema::raw::STUDY_FILE),
+            format!("--strict: {}", warnings.join("; ")),
+        ));
+    }
     let content = content::compute(raw, progress)?;
 
     std::fs::create_dir_all(options.out).map_err(|e| DatasetsError::io(options.out, e))?;
@@ -118,6 +133,7 @@ pub fn build_release(
         format_version: FORMAT_VERSION,
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         source_digest: content.source_digest.clone(),
+        synthetic: content.raw.study.dataset.synthetic,
         files: vec![],
     };
     let date = options.source_date_epoch.map(date::iso_date);
@@ -151,9 +167,10 @@ pub fn build_release(
         .map_err(|e| DatasetsError::io(dir, std::io::Error::other(e)))?
         + "\n";
     write(&dir.join(MANIFEST), &manifest_text)?;
+    let manifest_sha256 = text_sha256(&manifest_text);
     write(
         &dir.join(SHA256SUMS),
-        &manifest.sha256sums(&text_sha256(&manifest_text)),
+        &manifest.sha256sums(&manifest_sha256),
     )?;
     if target.exists() {
         return Err(refuse(
@@ -171,7 +188,34 @@ pub fn build_release(
         files: manifest.files.len() + 2,
         kappa: content.overall_kappa(),
         bump,
+        warnings,
+        manifest_sha256,
     })
+}
+
+/// What the release will lack: each recommended `[dataset]` field study.toml leaves out,
+/// takes no session names, and the publication date without SOURCE_DATE_EPOCH.
+fn statement_warnings(raw: &RawStudy, source_date_epoch: Option<i64>) -> Vec<String> {
+    let mut out: Vec<String> = raw
+        .study
+        .dataset
+        .missing()
+        .into_iter()
+        .map(|key| {
+            format!("study.toml gives no `{key}`: the datasheet says \"not stated\" (docs/study-toml.md)")
+        })
+        .collect();
+    out.extend(
+        raw.orphan_takes()
+            .into_iter()
+            .map(|t| format!("{t} is in takes/ but no session names it; it is not in the release")),
+    );
+    if source_date_epoch.is_none() {
+        out.push(
+            "SOURCE_DATE_EPOCH is not set: the documents carry no publication date".to_string(),
+        );
+    }
+    out
 }
 
 fn write(path: &Path, text: &str) -> Result<(), DatasetsError> {

@@ -35,7 +35,27 @@ fn users_of(dir: &Path, table: &str) -> Result<Vec<UserId>, String> {
     Ok(users)
 }
 
-/// Leakage problems of `splits.parquet` against the users of `takes.parquet`.
+/// Users whose takes have the same SHA-256 in `takes.parquet`: one recording under two
+/// users leaks whatever the splits say.
+fn shared_digests(dir: &Path) -> Result<Vec<String>, String> {
+    let batches = read_table(&dir.join("takes.parquet")).map_err(|e| e.to_string())?;
+    let column = |name| string_column(&batches, name).map_err(|e| format!("takes.parquet: {e}"));
+    let (users, digests) = (column("user_id")?, column("sha256")?);
+    let mut first: std::collections::BTreeMap<&str, &str> = std::collections::BTreeMap::new();
+    let mut problems = Vec::new();
+    for (user, digest) in users.iter().zip(&digests) {
+        if let Some(other) = first.insert(digest, user) {
+            problems.push(format!(
+                "takes.parquet: users {other} and {user} share the take with SHA-256 {digest}: \
+                 one recording under two users leaks between train and test"
+            ));
+        }
+    }
+    Ok(problems)
+}
+
+/// Leakage problems of `splits.parquet` against the users of `takes.parquet`, and takes
+/// shared between users.
 pub fn split_problems(dir: &Path) -> Vec<String> {
     let run = || -> Result<Vec<String>, String> {
         let users = users_of(dir, "takes.parquet")?;
@@ -74,6 +94,7 @@ pub fn split_problems(dir: &Path) -> Vec<String> {
                 .into_iter()
                 .map(|p| format!("splits.parquet: {p}")),
         );
+        problems.extend(shared_digests(dir)?);
         Ok(problems)
     };
     run().unwrap_or_else(|e| vec![e])

@@ -16,6 +16,10 @@ use std::path::Path;
 pub struct VerifyReport {
     pub release: String,
     pub version: Option<String>,
+    /// SHA-256 of manifest.json: names the release exactly (`--expect-manifest`).
+    pub manifest_sha256: Option<String>,
+    /// The files the manifest lists, and manifest.json and SHA256SUMS.
+    pub files: Vec<String>,
     pub files_checked: usize,
     pub bytes_checked: u64,
     pub problems: Vec<String>,
@@ -25,6 +29,46 @@ impl VerifyReport {
     pub fn passed(&self) -> bool {
         self.problems.is_empty()
     }
+
+    /// Adds a problem for each way an intact release is not the one a job expects.
+    pub fn expect(&mut self, expected: &Expected) {
+        let mismatch = |what: &str, found: &Option<String>, want: &Option<String>| {
+            let want = want.as_ref()?;
+            (found.as_ref() != Some(want)).then(|| {
+                format!(
+                    "{MANIFEST}: {what} is {}, but {want} was expected: this is not the \
+                     release the job pins",
+                    found.as_deref().unwrap_or("unknown")
+                )
+            })
+        };
+        let problems = [
+            mismatch(
+                "the version (--expect-version)",
+                &self.version,
+                &expected.version,
+            ),
+            mismatch(
+                "the SHA-256 of manifest.json (--expect-manifest)",
+                &self.manifest_sha256,
+                &expected.manifest_sha256,
+            ),
+        ];
+        self.problems.extend(problems.into_iter().flatten());
+    }
+
+    /// The release file a problem is about: every problem begins `FILE: `.
+    pub fn file_of(problem: &str) -> &str {
+        problem.split_once(": ").map_or(MANIFEST, |(file, _)| file)
+    }
+}
+
+/// What a CI job pins a release to, beyond its being intact.
+#[derive(Debug, Clone, Default)]
+pub struct Expected {
+    pub version: Option<String>,
+    /// SHA-256 of manifest.json, as `release` and `info` print it.
+    pub manifest_sha256: Option<String>,
 }
 
 impl std::fmt::Display for VerifyReport {
@@ -56,6 +100,8 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, DatasetsError> {
     let mut report = VerifyReport {
         release: dir.display().to_string(),
         version: None,
+        manifest_sha256: Some(super::digest::text_sha256(&text)),
+        files: vec![MANIFEST.to_string()],
         files_checked: 0,
         bytes_checked: 0,
         problems: vec![],
@@ -144,6 +190,7 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, DatasetsError> {
             .problems
             .push(format!("{extra}: not listed in the manifest"));
     }
+    report.files = listed;
     Ok(report)
 }
 

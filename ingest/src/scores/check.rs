@@ -1,9 +1,9 @@
 //! Checking score sheets against study.toml and sessions.csv, and expanding Lyle's ARAT
 //! shortcut. Every finding names the file, row and column.
 
-use super::pii::scan_free_text;
 use super::sheet::{Sheet, SheetForm};
 use super::{CellRef, ItemScore, SheetFinding};
+use crate::pii::scan_free_text;
 use crate::qc::Severity;
 use crate::study::{Shortcut, Study};
 use schema::raw::{
@@ -135,7 +135,7 @@ fn columns(
 ) -> Vec<Option<Column>> {
     let at = |name: &str| CellRef {
         file: sheet.file.clone(),
-        row: 1,
+        row: sheet.header_row,
         column: name.to_string(),
     };
     let mut seen: Vec<&str> = Vec::new();
@@ -195,6 +195,27 @@ fn read_rows(
     recorded: &mut BTreeMap<Key, BTreeMap<String, Recorded>>,
     findings: &mut Vec<SheetFinding>,
 ) {
+    if let (Some(first), Some(last)) = (sheet.title_rows.first(), sheet.title_rows.last()) {
+        let at = CellRef {
+            file: sheet.file.clone(),
+            row: *first,
+            column: String::new(),
+        };
+        let rows = if first == last {
+            format!("row {first}")
+        } else {
+            format!("rows {first}–{last}")
+        };
+        findings.push(SheetFinding::at(
+            Severity::Warning,
+            "title_rows",
+            &at,
+            format!(
+                "{rows} above the header (row {}) are read as a title and skipped",
+                sheet.header_row
+            ),
+        ));
+    }
     let roles = columns(sheet, items, findings);
     let position =
         |want: fn(&Column) -> bool| roles.iter().position(|r| r.as_ref().is_some_and(want));
@@ -226,12 +247,19 @@ fn read_rows(
             error(findings, "row_too_wide", &at, message);
             continue;
         }
+        let unreadable = |j: usize| sheet.unreadable.get(&(*row, j));
+        for j in 0..sheet.header.len() {
+            if let Some(problem) = unreadable(j) {
+                error(findings, "unreadable_cell", &cell(j), problem.to_string());
+            }
+        }
         let text = |j: usize| cells.get(j).map(String::as_str).unwrap_or("");
         let Some(key) = row_key(study, &key_columns, &text, &cell, sessions, findings) else {
             continue;
         };
         for (j, role) in roles.iter().enumerate() {
             match role {
+                Some(Column::Item(_)) if unreadable(j).is_some() => {}
                 Some(Column::Notes) => {
                     for hit in scan_free_text(text(j)) {
                         findings.push(SheetFinding::at(
@@ -248,6 +276,9 @@ fn read_rows(
                 Some(Column::ItemId) => {
                     let item = text(j);
                     let score_at = position(|c| matches!(c, Column::Score)).unwrap_or(j);
+                    if unreadable(score_at).is_some() {
+                        continue;
+                    }
                     if !items.contains_key(item) {
                         error(
                             findings,

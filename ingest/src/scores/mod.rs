@@ -5,13 +5,11 @@
 
 mod check;
 pub mod kappa;
-mod pii;
 pub mod report;
 mod sheet;
 mod sigma;
 
 pub use check::{check_sheets, ScoreSet, SessionList};
-pub use pii::scan_free_text;
 pub use sheet::{read_sheet, Sheet, SheetForm};
 pub use sigma::{score_vectors, ScoreVector};
 

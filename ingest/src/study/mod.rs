@@ -18,6 +18,9 @@ pub use axes::{AxisFrame, SignedAxis};
 #[serde(deny_unknown_fields)]
 pub struct Study {
     pub study: StudyInfo,
+    /// What the datasheet and Croissant say that only the study can (absent: all unknown).
+    #[serde(default)]
+    pub dataset: DatasetStatement,
     pub anchors: BTreeMap<String, String>,
     pub conditions: Vec<Condition>,
     pub instruments: Vec<Instrument>,
@@ -36,15 +39,81 @@ pub struct StudyInfo {
     /// The arm whose fROM the study measures.
     #[serde(with = "side_name")]
     pub arm: Side,
-    /// Licence of the released data (an SPDX id or URL), for the datasheet and Croissant.
+}
+
+/// `[dataset]`: what "Datasheets for Datasets" and Croissant's RAI fields ask that only the
+/// study can answer. The datasheet and croissant.json say these in the study's words and
+/// add only what the release measured; a missing recommended field is a release warning
+/// (docs/study-toml.md).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetStatement {
+    /// The data was made by a program, not recorded from people.
     #[serde(default)]
+    pub synthetic: bool,
+    /// For synthetic data: the program, its version and seed.
+    pub generator: Option<String>,
+    /// People or groups who made the dataset.
+    #[serde(default)]
+    pub creators: Vec<String>,
+    /// SPDX licence id of the released data, e.g. `CC-BY-4.0`.
     pub license: Option<String>,
     /// Where the dataset is published.
-    #[serde(default)]
     pub url: Option<String>,
     /// How to cite the dataset.
+    pub citation: Option<String>,
+    /// When the data was collected (a period, e.g. `2024-03 to 2024-06`).
+    pub collected: Option<String>,
+    pub funding: Option<String>,
+    /// The ethics approval (board and protocol number).
+    pub ethics: Option<String>,
+    /// What participants consented to.
+    pub consent: Option<String>,
     #[serde(default)]
-    pub cite_as: Option<String>,
+    pub intended_uses: Vec<String>,
+    #[serde(default)]
+    pub out_of_scope_uses: Vec<String>,
+    #[serde(default)]
+    pub limitations: Vec<String>,
+    #[serde(default)]
+    pub biases: Vec<String>,
+    /// Who scored the sessions and their training.
+    pub annotators: Option<String>,
+    /// Who maintains the dataset and how errors are corrected.
+    pub maintenance: Option<String>,
+    /// Whom to contact about the dataset.
+    pub contact: Option<String>,
+}
+
+impl DatasetStatement {
+    /// The recommended fields the study leaves out, as `dataset.<key>` (consent, ethics and
+    /// the collection period are not asked of synthetic data).
+    pub fn missing(&self) -> Vec<&'static str> {
+        let recorded = !self.synthetic;
+        let checks = [
+            ("dataset.creators", !self.creators.is_empty()),
+            ("dataset.license", self.license.is_some()),
+            ("dataset.citation", self.citation.is_some()),
+            ("dataset.collected", !recorded || self.collected.is_some()),
+            ("dataset.ethics", !recorded || self.ethics.is_some()),
+            ("dataset.consent", !recorded || self.consent.is_some()),
+            ("dataset.intended_uses", !self.intended_uses.is_empty()),
+            (
+                "dataset.out_of_scope_uses",
+                !self.out_of_scope_uses.is_empty(),
+            ),
+            ("dataset.limitations", !self.limitations.is_empty()),
+            ("dataset.biases", !self.biases.is_empty()),
+            ("dataset.annotators", self.annotators.is_some()),
+            ("dataset.maintenance", self.maintenance.is_some()),
+            ("dataset.contact", self.contact.is_some()),
+        ];
+        checks
+            .into_iter()
+            .filter(|(_, given)| !given)
+            .map(|(key, _)| key)
+            .collect()
+    }
 }
 
 /// A mobility condition: the resistance bands a participant wears and what they restrict.

@@ -12,7 +12,92 @@ pub(super) fn check(study: &Study) -> Result<(), Failure> {
     check_instruments(study)?;
     check_markers(study)?;
     check_qc(study)?;
-    check_release(study)
+    check_release(study)?;
+    check_free_text(study)
+}
+
+/// The study's prose enters the release (datasheet, Croissant, tables): none of it may
+/// look like personal data. `dataset.creators`, `citation` and `contact` name people on
+/// purpose, and are not read.
+fn check_free_text(study: &Study) -> Result<(), Failure> {
+    for (path, text) in prose(study) {
+        let hits = crate::pii::scan(text, crate::pii::Text::Prose);
+        if !hits.is_empty() {
+            return fail(
+                path,
+                format!(
+                    "the text looks like it holds {}; it enters the release's datasheet and \
+                     Croissant: write it without personal data (docs/raw-study.md)",
+                    hits.join(" and ")
+                ),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Every free text of study.toml with its key path.
+fn prose(study: &Study) -> Vec<(String, &str)> {
+    let mut out = vec![
+        ("study.name".to_string(), study.study.name.as_str()),
+        (
+            "study.description".to_string(),
+            study.study.description.as_str(),
+        ),
+    ];
+    let d = &study.dataset;
+    let single = [
+        ("generator", &d.generator),
+        ("collected", &d.collected),
+        ("funding", &d.funding),
+        ("ethics", &d.ethics),
+        ("consent", &d.consent),
+        ("annotators", &d.annotators),
+        ("maintenance", &d.maintenance),
+    ];
+    for (key, text) in single {
+        if let Some(text) = text {
+            out.push((format!("dataset.{key}"), text.as_str()));
+        }
+    }
+    let lists = [
+        ("intended_uses", &d.intended_uses),
+        ("out_of_scope_uses", &d.out_of_scope_uses),
+        ("limitations", &d.limitations),
+        ("biases", &d.biases),
+    ];
+    for (key, texts) in lists {
+        for (k, text) in texts.iter().enumerate() {
+            out.push((format!("dataset.{key}[{k}]"), text.as_str()));
+        }
+    }
+    for (c, condition) in study.conditions.iter().enumerate() {
+        out.push((format!("conditions[{c}].label"), condition.label.as_str()));
+        for (k, p) in condition.clinical_patterns.iter().enumerate() {
+            out.push((
+                format!("conditions[{c}].clinical_patterns[{k}]"),
+                p.as_str(),
+            ));
+        }
+    }
+    for (i, inst) in study.instruments.iter().enumerate() {
+        out.push((format!("instruments[{i}].name"), inst.name.as_str()));
+        for (s, sub) in inst.subtests.iter().enumerate() {
+            if let Some(label) = &sub.label {
+                out.push((
+                    format!("instruments[{i}].subtests[{s}].label"),
+                    label.as_str(),
+                ));
+            }
+            for (k, item) in sub.items.iter().enumerate() {
+                out.push((
+                    format!("instruments[{i}].subtests[{s}].items[{k}].label"),
+                    item.label.as_str(),
+                ));
+            }
+        }
+    }
+    out
 }
 
 fn fail<T>(path: impl Into<String>, rule: impl Into<String>) -> Result<T, Failure> {
@@ -31,7 +116,29 @@ fn first_duplicate<'a>(values: impl IntoIterator<Item = &'a str>) -> Option<(usi
     None
 }
 
+/// An SPDX licence id: letters, digits, `.`, `-` and `+`, such as `CC-BY-4.0`.
+fn is_spdx_id(id: &str) -> bool {
+    !id.is_empty()
+        && id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '+'))
+}
+
 fn check_info(study: &Study) -> Result<(), Failure> {
+    if let Some(license) = study.dataset.license.as_deref().filter(|l| !is_spdx_id(l)) {
+        return fail(
+            "dataset.license",
+            format!(
+                "`{license}` is not an SPDX licence id such as `CC-BY-4.0` (spdx.org/licenses)"
+            ),
+        );
+    }
+    if study.dataset.generator.is_some() && !study.dataset.synthetic {
+        return fail(
+            "dataset.generator",
+            "a generator is named but `synthetic` is not true: say `synthetic = true`, or drop the generator",
+        );
+    }
     let id = &study.study.dataset_id;
     let slug = !id.is_empty()
         && id

@@ -34,6 +34,7 @@ pub fn small_release(dir: &Path, version: &str) -> ReleaseSummary {
         out: &dir.join("out"),
         previous: None,
         source_date_epoch: None,
+        strict: false,
     };
     build_release(&raw, &release, &Quiet).unwrap()
 }

@@ -88,17 +88,17 @@ impl std::fmt::Display for SharedTake {
 /// Every pair of takes of different users that are the same file or hold the same
 /// recording, in the takes' order.
 pub fn shared_takes(takes: &[TakePrint]) -> Vec<SharedTake> {
-    let mut owners: BTreeMap<u64, BTreeSet<usize>> = BTreeMap::new();
-    for (i, t) in takes.iter().enumerate() {
-        for run in &t.runs {
-            owners.entry(*run).or_default().insert(i);
-        }
-    }
+    // (run, take) sorted by run: takes sharing a run sit side by side.
+    let mut runs: Vec<(u64, usize)> = takes
+        .iter()
+        .enumerate()
+        .flat_map(|(i, t)| t.runs.iter().map(move |r| (*r, i)))
+        .collect();
+    runs.sort_unstable();
     let mut common: BTreeMap<(usize, usize), usize> = BTreeMap::new();
-    for holders in owners.values().filter(|h| h.len() > 1) {
-        let holders: Vec<usize> = holders.iter().copied().collect();
-        for (k, &i) in holders.iter().enumerate() {
-            for &j in &holders[k + 1..] {
+    for holders in runs.chunk_by(|a, b| a.0 == b.0).filter(|h| h.len() > 1) {
+        for (k, &(_, i)) in holders.iter().enumerate() {
+            for &(_, j) in &holders[k + 1..] {
                 *common.entry((i, j)).or_default() += 1;
             }
         }

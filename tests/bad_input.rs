@@ -1413,3 +1413,38 @@ fn damaged_releases_are_not_exported() {
     let release = release(tmp.path());
     assert_all_refused(&release, export_fold, &release_defects());
 }
+
+#[test]
+fn what_is_kept_but_worth_a_look_is_warned_about_by_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "motive-csv");
+    // A take no session names, and a score sheet with a title above its header.
+    std::fs::copy(raw.join("takes/P02_C3.csv"), raw.join("takes/spare.csv")).unwrap();
+    let live = text(&raw, "scores/live.csv");
+    write(
+        &raw,
+        "scores/live.csv",
+        format!("ARAT/FMA scores,,\nsession 2024,,\n{live}").as_bytes(),
+    );
+    let o = datagrace(&["validate", raw.to_str().unwrap()]);
+    let out = common::stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(&o));
+    assert!(
+        out.contains("warning: takes/spare.csv is in takes/ but no session names it"),
+        "{out}"
+    );
+    assert!(
+        out.contains("live.csv: row 1") && out.contains("rows 1–2 above the header (row 3)"),
+        "{out}"
+    );
+    let release = datagrace(&[
+        "release",
+        raw.to_str().unwrap(),
+        "--version",
+        "1.0.0",
+        "--out",
+        tmp.path().join("releases").to_str().unwrap(),
+    ]);
+    assert_eq!(release.status.code(), Some(0), "{}", stderr(&release));
+    assert!(stderr(&release).contains("warning: takes/spare.csv is in takes/"));
+}

@@ -16,22 +16,43 @@ pub fn read_sessions(path: &Path) -> Result<Vec<Session>, IngestError> {
     read_table(path, &SESSION_COLUMNS, check_session)
 }
 
-/// A session's reason enters the release (sessions.parquet, datasheet.md): it may not look
-/// like personal data.
+/// A session's reason and its take's path enter the release (sessions.parquet,
+/// takes.parquet, datasheet.md): neither may look like personal data. A path is read
+/// with `_`, `-`, `.` and `/` as spaces, so `takes/Maria_Lopez.csv` reads as a name; only
+/// names and e-mail addresses count there, since Motive names takes by date and time
+/// (`Take 2024-03-04 10.15.22 AM.csv`).
 fn check_session(s: &Session) -> Result<(), RowProblem> {
-    let hits = crate::pii::scan_free_text(&s.reason);
-    if hits.is_empty() {
-        return Ok(());
-    }
-    Err((
-        "reason",
-        format!(
-            "the reason looks like it holds {}; reasons enter the release (sessions.parquet, \
-             datasheet.md): say what happened without names, contact details or dates \
-             (docs/raw-study.md)",
-            hits.join(" and ")
+    let path_words = s.take_file.replace(['_', '-', '.', '/'], " ");
+    let in_paths = ["a person's name", "an e-mail address"];
+    let mut path_hits: Vec<&str> = crate::pii::scan_free_text(&path_words)
+        .into_iter()
+        .chain(crate::pii::scan_free_text(&s.take_file))
+        .filter(|h| in_paths.contains(h))
+        .collect();
+    path_hits.sort_unstable();
+    path_hits.dedup();
+    let fields = [
+        (
+            "reason",
+            "the reason",
+            crate::pii::scan_free_text(&s.reason),
         ),
-    ))
+        ("take_file", "the take's path", path_hits),
+    ];
+    for (column, what, hits) in fields {
+        if !hits.is_empty() {
+            return Err((
+                column,
+                format!(
+                    "{what} looks like it holds {}; it enters the release (sessions.parquet, \
+                     takes.parquet, datasheet.md): say what happened, or name the file, \
+                     without names, contact details or dates (docs/raw-study.md)",
+                    hits.join(" and ")
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Standing heights outside this range (cm) are typing errors (a height in mm or m).
@@ -292,6 +313,17 @@ mod tests {
         let err = read_sessions(f.path()).unwrap_err().to_string();
         assert!(
             err.contains("row 2, column `reason`: the reason looks like it holds a phone number and a person's name"),
+            "{err}"
+        );
+        let f = file_with(
+            "participant_id,condition_id,order,take_file,status,reason\n\
+             P01,C1,1,takes/Maria_Lopez_C1.csv,ok,\n",
+        );
+        let err = read_sessions(f.path()).unwrap_err().to_string();
+        assert!(
+            err.contains(
+                "row 2, column `take_file`: the take's path looks like it holds a person's name"
+            ),
             "{err}"
         );
     }

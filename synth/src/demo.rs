@@ -19,6 +19,10 @@ pub const DEMO_VERSION: Version = Version {
     patch: 0,
 };
 
+/// The demo release's publication date unless SOURCE_DATE_EPOCH gives one: the day this
+/// version's demo was fixed (2026-12-15), so the same datagrace gives the same bytes.
+pub const DEMO_DATE_EPOCH: i64 = 1_797_292_800;
+
 /// A finished step of the demo, for the caller to report as it happens.
 pub enum DemoStep<'a> {
     Synthesized(&'a SynthSummary),
@@ -55,8 +59,9 @@ pub fn run_demo(
         version: DEMO_VERSION,
         out: &out.join("releases"),
         previous: None,
-        source_date_epoch: release::source_date_epoch()?,
-        strict: false,
+        source_date_epoch: Some(release::source_date_epoch()?.unwrap_or(DEMO_DATE_EPOCH)),
+        // The synthetic study states everything a datasheet asks.
+        strict: true,
     };
     let summary = release::build_release(&raw, &options, progress)?;
     on_step(DemoStep::Released(&summary));

@@ -16,15 +16,16 @@ use std::path::Path;
 /// Rows per batch: large enough that per-batch work vanishes, small enough to stream.
 const BATCH_ROWS: usize = 1 << 16;
 
-pub(crate) type Batches = Box<dyn Iterator<Item = Result<RecordBatch, ToolsError>>>;
+/// A table read batch by batch; each batch a result, as the file may break mid-way.
+pub(crate) type BatchStream = Box<dyn Iterator<Item = Result<RecordBatch, ToolsError>>>;
 
 /// The batches of `columns` of a Parquet file.
-pub(crate) fn batches(path: &Path, columns: &[&str]) -> Result<Batches, ToolsError> {
+pub(crate) fn batches(path: &Path, columns: &[&str]) -> Result<BatchStream, ToolsError> {
     read(path, Some(columns))
 }
 
 /// The batches of every column of a Parquet file.
-pub(crate) fn all_batches(path: &Path) -> Result<Batches, ToolsError> {
+pub(crate) fn all_batches(path: &Path) -> Result<BatchStream, ToolsError> {
     read(path, None)
 }
 
@@ -34,11 +35,11 @@ pub(crate) fn checked_batches(
     release: &Release,
     table: Table,
     columns: &[&str],
-) -> Result<Batches, ToolsError> {
+) -> Result<BatchStream, ToolsError> {
     batches(&release.checked_path(table)?, columns)
 }
 
-fn read(path: &Path, columns: Option<&[&str]>) -> Result<Batches, ToolsError> {
+fn read(path: &Path, columns: Option<&[&str]>) -> Result<BatchStream, ToolsError> {
     let unreadable = |e: &dyn std::fmt::Display| {
         ToolsError::refused(path, format!("not a readable Parquet table: {e}"))
     };

@@ -156,17 +156,22 @@ fn study(tmp: &Path, take_format: &str) -> PathBuf {
 
 fn release(tmp: &Path) -> PathBuf {
     let raw = study(tmp, "motive-csv");
+    let o = release_1_0_0(&raw, tmp);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    tmp.join("releases/datagrace-1.0.0")
+}
+
+/// `datagrace release RAW --version 1.0.0 --out TMP/releases`.
+fn release_1_0_0(raw: &Path, tmp: &Path) -> std::process::Output {
     let out = tmp.join("releases");
-    let o = datagrace(&[
+    datagrace(&[
         "release",
         raw.to_str().unwrap(),
         "--version",
         "1.0.0",
         "--out",
         out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    out.join("datagrace-1.0.0")
+    ])
 }
 
 // ---- edits ----
@@ -1437,14 +1442,7 @@ fn what_is_kept_but_worth_a_look_is_warned_about_by_name() {
         out.contains("live.csv: row 1") && out.contains("rows 1–2 above the header (row 3)"),
         "{out}"
     );
-    let release = datagrace(&[
-        "release",
-        raw.to_str().unwrap(),
-        "--version",
-        "1.0.0",
-        "--out",
-        tmp.path().join("releases").to_str().unwrap(),
-    ]);
+    let release = release_1_0_0(&raw, tmp.path());
     assert_eq!(release.status.code(), Some(0), "{}", stderr(&release));
     assert!(stderr(&release).contains("warning: takes/spare.csv is in takes/"));
 }

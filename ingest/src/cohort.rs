@@ -24,6 +24,7 @@ pub fn read_sessions(path: &Path) -> Result<Vec<Session>, IngestError> {
 fn check_session(s: &Session) -> Result<(), RowProblem> {
     let path_words = s.take_file.replace(['_', '-', '.', '/'], " ");
     let in_paths = ["a person's name", "an e-mail address"];
+    // The path as written too: with `.` a space, an e-mail address is no longer one.
     let mut path_hits: Vec<&str> = crate::pii::scan_free_text(&path_words)
         .into_iter()
         .chain(crate::pii::scan_free_text(&s.take_file))

@@ -82,11 +82,7 @@ pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
                 participant: s.participant_id.clone(),
                 condition: s.condition_id.clone(),
             };
-            let mut report = check_one(&raw, &s.take_file, user);
-            report.take_file = s.take_file.clone();
-            report.participant_id = s.participant_id.0.clone();
-            report.condition_id = s.condition_id.0.clone();
-            report
+            check_one(&raw, &s.take_file, user)
         })
         .collect();
     let prints: Vec<TakePrint> = takes.iter().filter_map(|t| t.print.clone()).collect();
@@ -120,9 +116,9 @@ pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
 fn check_one(raw: &RawStudy, take_file: &str, user: UserId) -> TakeReport {
     let path = &raw.dir.join(take_file);
     let mut report = TakeReport {
-        take_file: String::new(),
-        participant_id: String::new(),
-        condition_id: String::new(),
+        take_file: take_file.to_string(),
+        participant_id: user.participant.0.clone(),
+        condition_id: user.condition.0.clone(),
         read_error: None,
         frames: 0,
         labeled_markers: 0,

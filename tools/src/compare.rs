@@ -3,6 +3,7 @@
 //! drift of the angle statistics, Θ_union and kappa between two releases.
 
 use crate::export_normalized::ReleaseSchema;
+use crate::info::grid_points;
 use crate::labels::{LabelBook, Union};
 use crate::scan::{all_batches, cell_text, checked_batches, column, encode_cell, nullable_column};
 use crate::ToolsError;
@@ -331,10 +332,10 @@ fn label_flips(old: &Release, new: &Release) -> Result<Vec<LabelFlips>, ToolsErr
 fn statistics(r: &Release) -> Result<Vec<(String, Option<f64>)>, ToolsError> {
     let dofs = ReleaseSchema::read(r)?.dofs;
     let mut moments = vec![Moments::default(); dofs.len()];
-    let path = r.dir.join(Table::Frames.file_name());
     let mut columns = vec!["usable"];
     columns.extend(dofs.iter().map(String::as_str));
-    for batch in checked_batches(r, Table::Frames, &columns)? {
+    let (path, batches) = checked_batches(r, Table::Frames, &columns)?;
+    for batch in batches {
         let batch = batch?;
         let usable = column::<BooleanArray>(&path, &batch, "usable")?;
         for (d, name) in dofs.iter().enumerate() {
@@ -349,7 +350,8 @@ fn statistics(r: &Release) -> Result<Vec<(String, Option<f64>)>, ToolsError> {
         out.push((format!("mean {name}"), m.mean()));
         out.push((format!("sd {name}"), m.sample_sd()));
     }
-    out.push(("Θ_union points".into(), Some(union_points(r)? as f64)));
+    let (_, union) = grid_points(r)?;
+    out.push(("Θ_union points".into(), Some(union as f64)));
     out.push(("kappa, all items".into(), overall_kappa(r)?));
     Ok(out)
 }
@@ -380,18 +382,9 @@ impl Moments {
     }
 }
 
-fn union_points(r: &Release) -> Result<u64, ToolsError> {
-    let path = r.dir.join(Table::Grid.file_name());
-    let mut n = 0;
-    for batch in checked_batches(r, Table::Grid, &["in_union"])? {
-        n += column::<BooleanArray>(&path, &batch?, "in_union")?.true_count() as u64;
-    }
-    Ok(n)
-}
-
 fn overall_kappa(r: &Release) -> Result<Option<f64>, ToolsError> {
-    let path = r.dir.join(Table::Agreement.file_name());
-    for batch in checked_batches(r, Table::Agreement, &["scope", "kappa"])? {
+    let (path, batches) = checked_batches(r, Table::Agreement, &["scope", "kappa"])?;
+    for batch in batches {
         let batch = batch?;
         let scope = column::<StringArray>(&path, &batch, "scope")?;
         let kappa = nullable_column::<Float64Array>(&path, &batch, "kappa")?;

@@ -105,10 +105,10 @@ fn read_frames(
     dofs: &[String],
     takes: &mut BTreeMap<&str, UserTake>,
 ) -> Result<(), ToolsError> {
-    let path = release.dir.join(Table::Frames.file_name());
     let mut columns = vec!["user_id", "frame", "time_s", "usable"];
     columns.extend(dofs.iter().map(String::as_str));
-    for batch in checked_batches(release, Table::Frames, &columns)? {
+    let (path, batches) = checked_batches(release, Table::Frames, &columns)?;
+    for batch in batches {
         let batch = batch?;
         let users = column::<StringArray>(&path, &batch, "user_id")?;
         let frames = column::<Int64Array>(&path, &batch, "frame")?;
@@ -138,10 +138,10 @@ fn read_models(
     dofs: &[String],
     takes: &mut BTreeMap<&str, UserTake>,
 ) -> Result<(), ToolsError> {
-    let path = release.dir.join(Table::FromModels.file_name());
     let mut columns = vec!["user_id", "alpha", "rho", "gamma", "nu"];
     columns.extend(dofs.iter().map(String::as_str));
-    for batch in checked_batches(release, Table::FromModels, &columns)? {
+    let (path, batches) = checked_batches(release, Table::FromModels, &columns)?;
+    for batch in batches {
         let batch = batch?;
         let users = column::<StringArray>(&path, &batch, "user_id")?;
         let number = |name: &str| column::<Float64Array>(&path, &batch, name);

@@ -98,10 +98,10 @@ struct TakeTotals {
 
 impl TakeTotals {
     fn read(release: &Release) -> Result<TakeTotals, ToolsError> {
-        let path = release.dir.join(Table::Takes.file_name());
         let columns = ["condition_id", "participant_id", "frames", "usable_frames"];
         let mut t = TakeTotals::default();
-        for batch in checked_batches(release, Table::Takes, &columns)? {
+        let (path, batches) = checked_batches(release, Table::Takes, &columns)?;
+        for batch in batches {
             let batch = batch?;
             let conditions = column::<StringArray>(&path, &batch, "condition_id")?;
             let participants = column::<StringArray>(&path, &batch, "participant_id")?;
@@ -122,9 +122,9 @@ impl TakeTotals {
 }
 
 fn qc_by_severity(release: &Release) -> Result<BTreeMap<String, u64>, ToolsError> {
-    let path = release.dir.join(Table::MarkerQc.file_name());
     let mut out = BTreeMap::new();
-    for batch in checked_batches(release, Table::MarkerQc, &["severity"])? {
+    let (path, batches) = checked_batches(release, Table::MarkerQc, &["severity"])?;
+    for batch in batches {
         let batch = batch?;
         for s in column::<StringArray>(&path, &batch, "severity")?
             .iter()
@@ -137,10 +137,10 @@ fn qc_by_severity(release: &Release) -> Result<BTreeMap<String, u64>, ToolsError
 }
 
 /// Points of the Θ_bound mesh and of Θ_union.
-fn grid_points(release: &Release) -> Result<(u64, u64), ToolsError> {
-    let path = release.dir.join(Table::Grid.file_name());
+pub(crate) fn grid_points(release: &Release) -> Result<(u64, u64), ToolsError> {
     let (mut mesh, mut union) = (0, 0);
-    for batch in checked_batches(release, Table::Grid, &["in_union"])? {
+    let (path, batches) = checked_batches(release, Table::Grid, &["in_union"])?;
+    for batch in batches {
         let batch = batch?;
         mesh += batch.num_rows() as u64;
         union += column::<BooleanArray>(&path, &batch, "in_union")?.true_count() as u64;
@@ -150,9 +150,9 @@ fn grid_points(release: &Release) -> Result<(u64, u64), ToolsError> {
 
 /// Distinct (seed, fold) pairs per split scheme.
 fn folds_by_scheme(release: &Release) -> Result<BTreeMap<String, u64>, ToolsError> {
-    let path = release.dir.join(Table::Splits.file_name());
     let mut folds = BTreeSet::new();
-    for batch in checked_batches(release, Table::Splits, &["scheme", "seed", "fold"])? {
+    let (path, batches) = checked_batches(release, Table::Splits, &["scheme", "seed", "fold"])?;
+    for batch in batches {
         let batch = batch?;
         let schemes = column::<StringArray>(&path, &batch, "scheme")?;
         let seeds = nullable_column::<UInt32Array>(&path, &batch, "seed")?;
@@ -172,10 +172,10 @@ fn folds_by_scheme(release: &Release) -> Result<BTreeMap<String, u64>, ToolsErro
 /// The agreement rows a summary shows, in the table's order: over all items and per
 /// instrument.
 fn kappa_headlines(release: &Release) -> Result<Vec<KappaHeadline>, ToolsError> {
-    let path = release.dir.join(Table::Agreement.file_name());
     let mut out = Vec::new();
     let columns = ["scope", "id", "kappa", "band", "n"];
-    for batch in checked_batches(release, Table::Agreement, &columns)? {
+    let (path, batches) = checked_batches(release, Table::Agreement, &columns)?;
+    for batch in batches {
         let batch = batch?;
         let scope = column::<StringArray>(&path, &batch, "scope")?;
         let id = column::<StringArray>(&path, &batch, "id")?;

@@ -162,10 +162,10 @@ fn both_formats(dir: &Path, name: &str, figure: &Figure) -> Result<Vec<PathBuf>,
 
 /// Per-DOF [min, max] of the release's Θ_bound mesh.
 fn theta_bound(release: &Release, dofs: &[String]) -> Result<Vec<(f64, f64)>, ToolsError> {
-    let path = release.dir.join(Table::Grid.file_name());
     let columns: Vec<&str> = dofs.iter().map(String::as_str).collect();
     let mut bounds = vec![(f64::INFINITY, f64::NEG_INFINITY); dofs.len()];
-    for batch in checked_batches(release, Table::Grid, &columns)? {
+    let (path, batches) = checked_batches(release, Table::Grid, &columns)?;
+    for batch in batches {
         let batch = batch?;
         for (d, name) in dofs.iter().enumerate() {
             for v in column::<Float64Array>(&path, &batch, name)?.values() {
@@ -381,10 +381,10 @@ fn draw_bars<DB: DrawingBackend>(
 
 /// The user's QC findings per (check, severity), sorted.
 fn qc_counts(release: &Release, user: &str) -> Result<Vec<Bar>, ToolsError> {
-    let path = release.dir.join(Table::MarkerQc.file_name());
     let mut counts: BTreeMap<(String, String), u64> = BTreeMap::new();
     let columns = ["user_id", "check", "severity"];
-    for batch in checked_batches(release, Table::MarkerQc, &columns)? {
+    let (path, batches) = checked_batches(release, Table::MarkerQc, &columns)?;
+    for batch in batches {
         let batch = batch?;
         let users = column::<StringArray>(&path, &batch, "user_id")?;
         let check = column::<StringArray>(&path, &batch, "check")?;
@@ -407,11 +407,11 @@ fn qc_counts(release: &Release, user: &str) -> Result<Vec<Bar>, ToolsError> {
 /// Every defined kappa over all items and per instrument, each scope's weightings
 /// together.
 fn kappa_rows(release: &Release) -> Result<Vec<Bar>, ToolsError> {
-    let path = release.dir.join(Table::Agreement.file_name());
     let mut columns = vec!["scope", "id"];
     columns.extend(WEIGHTINGS.iter().map(|(c, _, _)| *c));
     let mut rows = Vec::new();
-    for batch in checked_batches(release, Table::Agreement, &columns)? {
+    let (path, batches) = checked_batches(release, Table::Agreement, &columns)?;
+    for batch in batches {
         let batch = batch?;
         let scope = column::<StringArray>(&path, &batch, "scope")?;
         let id = column::<StringArray>(&path, &batch, "id")?;

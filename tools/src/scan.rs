@@ -11,7 +11,7 @@ use datasets::release::read::Release;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ProjectionMask;
 use schema::Table;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Rows per batch: large enough that per-batch work vanishes, small enough to stream.
 const BATCH_ROWS: usize = 1 << 16;
@@ -29,14 +29,16 @@ pub(crate) fn all_batches(path: &Path) -> Result<BatchStream, ToolsError> {
     read(path, None)
 }
 
-/// The batches of `columns` of a release table whose bytes were checked against the
-/// manifest.
+/// The table's path and the batches of its `columns`, its bytes checked against the
+/// manifest; the path is for naming the table in errors.
 pub(crate) fn checked_batches(
     release: &Release,
     table: Table,
     columns: &[&str],
-) -> Result<BatchStream, ToolsError> {
-    batches(&release.checked_path(table)?, columns)
+) -> Result<(PathBuf, BatchStream), ToolsError> {
+    let path = release.checked_path(table)?;
+    let batches = batches(&path, columns)?;
+    Ok((path, batches))
 }
 
 fn read(path: &Path, columns: Option<&[&str]>) -> Result<BatchStream, ToolsError> {

@@ -4,7 +4,11 @@
 use clap::Parser;
 use std::process::ExitCode;
 
+#[cfg(not(feature = "verify"))]
+compile_error!("build with the default features (every command) or `--features verify`");
+
 mod cmd;
+#[cfg(feature = "full")]
 mod progress;
 
 fn main() -> ExitCode {

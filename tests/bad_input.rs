@@ -187,6 +187,24 @@ fn replace(dir: &Path, file: &str, from: &str, to: &str) {
     std::fs::write(dir.join(file), old.replacen(from, to, 1)).unwrap();
 }
 
+/// Adds sessions.csv's optional `duplicate_of` column, in which `session` (`P02,C3`)
+/// declares its take a duplicate of user `of`'s, with `reason` as its reason.
+fn declare_duplicate(dir: &Path, session: &str, of: &str, reason: &str) {
+    let mut out = String::new();
+    for (i, line) in text(dir, "sessions.csv").lines().enumerate() {
+        let row = match line.rsplit_once(',') {
+            _ if i == 0 => format!("{line},duplicate_of"),
+            Some((head, _)) if line.starts_with(&format!("{session},")) => {
+                format!("{head},{reason},{of}")
+            }
+            _ => format!("{line},"),
+        };
+        out += &row;
+        out.push('\n');
+    }
+    write(dir, "sessions.csv", out.as_bytes());
+}
+
 /// Replaces 1-based line `n` of `file` with `f` of it.
 fn edit_line(dir: &Path, file: &str, n: usize, f: impl FnOnce(&str) -> String) {
     let old = text(dir, file);
@@ -844,6 +862,35 @@ fn sessions_csv_defects_are_refused_with_the_row_and_column() {
                 ],
             ),
             defect(
+                "a declared duplicate without a reason",
+                |d| declare_duplicate(d, "P02,C3", "P02-C1", ""),
+                &[
+                    "sessions.csv: row 7, column `duplicate_of`",
+                    "needs a reason",
+                ],
+            ),
+            defect(
+                "a declared duplicate of a user the study does not have",
+                |d| declare_duplicate(d, "P02,C3", "P09-C1", "one recording for both"),
+                &[
+                    "sessions.csv: row 7, column `duplicate_of`",
+                    "`P09-C1` is not the user",
+                ],
+            ),
+            defect(
+                "a declared duplicate of the session's own user",
+                |d| declare_duplicate(d, "P02,C3", "P02-C3", "one recording for both"),
+                &["sessions.csv: row 7, column `duplicate_of`", "own user"],
+            ),
+            defect(
+                "a declared duplicate from an excluded session",
+                |d| declare_duplicate(d, "P03,C4", "P03-C3", "the take was lost"),
+                &[
+                    "sessions.csv: row 12, column `duplicate_of`",
+                    "an excluded session has no take",
+                ],
+            ),
+            defect(
                 "a participant that is not in participants.csv",
                 |d| replace(d, "sessions.csv", "P02,C3,2", "P09,C3,2"),
                 &["sessions.csv: row 7, column `participant_id`", "P09"],
@@ -1445,4 +1492,50 @@ fn what_is_kept_but_worth_a_look_is_warned_about_by_name() {
     let release = release_1_0_0(&raw, tmp.path());
     assert_eq!(release.status.code(), Some(0), "{}", stderr(&release));
     assert!(stderr(&release).contains("warning: takes/spare.csv is in takes/"));
+}
+
+#[test]
+fn a_declared_duplicate_is_released_listed_in_the_datasheet_and_verified() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "motive-csv");
+    let reason = "one recording stands for both band settings";
+    std::fs::copy(raw.join("takes/P02_C1.csv"), raw.join("takes/P02_C3.csv")).unwrap();
+    declare_duplicate(&raw, "P02,C3", "P02-C1", reason);
+    let o = datagrace(&["validate", raw.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", common::stdout(&o));
+    let release = release_1_0_0(&raw, tmp.path());
+    assert_eq!(release.status.code(), Some(0), "{}", stderr(&release));
+    let dir = tmp.path().join("releases/datagrace-1.0.0");
+    assert!(
+        text(&dir, "datasheet.md").contains(&format!(
+            "Declared duplicate: P02-C3's take holds the recording of P02-C1 — {reason}."
+        )),
+        "{}",
+        text(&dir, "datasheet.md")
+    );
+    let verified = datagrace(&["verify", dir.to_str().unwrap()]);
+    assert_eq!(
+        verified.status.code(),
+        Some(0),
+        "{}",
+        common::stdout(&verified)
+    );
+}
+
+#[test]
+fn two_sessions_may_name_one_take_when_they_declare_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "motive-csv");
+    replace(&raw, "sessions.csv", "takes/P02_C3.csv", "takes/P02_C1.csv");
+    std::fs::remove_file(raw.join("takes/P02_C3.csv")).unwrap();
+    let refused = datagrace(&["validate", raw.to_str().unwrap()]);
+    assert_eq!(refused.status.code(), Some(1));
+    let said = format!("{}{}", common::stdout(&refused), stderr(&refused));
+    assert!(
+        said.contains("unless one declares it in `duplicate_of`"),
+        "{said}"
+    );
+    declare_duplicate(&raw, "P02,C3", "P02-C1", "one recording for both");
+    let o = datagrace(&["validate", raw.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", common::stdout(&o));
 }

@@ -5,6 +5,8 @@ use std::path::PathBuf;
 pub enum DatasetsError {
     #[error(transparent)]
     Ingest(#[from] ingest::IngestError),
+    #[error(transparent)]
+    Sealed(#[from] sealed::SealedError),
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,
@@ -38,5 +40,11 @@ impl DatasetsError {
     pub fn svm(path: impl Into<PathBuf>) -> impl FnOnce(SvmError) -> Self {
         let path = path.into();
         move |source| DatasetsError::Svm { path, source }
+    }
+}
+
+impl From<schema::output::PathIo> for DatasetsError {
+    fn from(e: schema::output::PathIo) -> Self {
+        DatasetsError::io(e.path, e.source)
     }
 }

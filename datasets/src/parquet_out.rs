@@ -44,7 +44,7 @@ pub fn write_parquet(
     mut next_batch: impl FnMut() -> Option<Result<RecordBatch, arrow_schema::ArrowError>>,
 ) -> Result<(), DatasetsError> {
     let props = properties(unique_columns);
-    ingest::output::write_atomically(path, |w| {
+    schema::output::write_atomically(path, |w| {
         let mut writer =
             ArrowWriter::try_new(w, schema.clone(), Some(props)).map_err(std::io::Error::other)?;
         while let Some(batch) = next_batch() {

@@ -3,11 +3,11 @@
 //! that escapes, leaking splits and a croissant.json that disagrees with the manifest; a
 //! published version is never overwritten; `--previous` checks the version bump.
 
-use datasets::release::manifest::Manifest;
 use datasets::release::progress::Quiet;
-use datasets::release::verify::verify_release;
 use datasets::release::{build_release, Bump, ReleaseOptions, ReleaseSummary, Version};
 use datasets::DatasetsError;
+use schema::manifest::Manifest;
+use sealed::verify::verify_release;
 use std::path::{Path, PathBuf};
 use synth::{synthesize, SynthOptions};
 

@@ -277,7 +277,7 @@ pub fn table_angles(
 /// missing), then the flags `missing, gimbal_lock, implausible, usable`.
 pub fn write_angles_csv(series: &AngleSeries, path: &std::path::Path) -> Result<(), IngestError> {
     use crate::take::push_fixed6;
-    crate::output::write_atomically(path, |w| {
+    schema::output::write_atomically(path, |w| {
         use std::io::Write;
         let dofs = dof_columns(series.convention).join(",");
         writeln!(
@@ -304,5 +304,6 @@ pub fn write_angles_csv(series: &AngleSeries, path: &std::path::Path) -> Result<
             w.write_all(&line)?;
         }
         Ok(())
-    })
+    })?;
+    Ok(())
 }

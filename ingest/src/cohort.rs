@@ -2,18 +2,25 @@
 
 use crate::csv_text::CsvText;
 use crate::{IngestError, Location};
-use schema::raw::{Participant, Session, PARTICIPANT_COLUMNS, SESSION_COLUMNS};
+use schema::raw::{
+    Participant, Session, PARTICIPANT_COLUMNS, SESSION_COLUMNS, SESSION_OPTIONAL_COLUMNS,
+};
 use serde::de::DeserializeOwned;
 use std::path::Path;
 
 /// Reads participants.csv. A column outside the allow-list is refused by name, because
 /// it may carry personal data (names, birth dates, record numbers); so is an exact age.
 pub fn read_participants(path: &Path) -> Result<Vec<Participant>, IngestError> {
-    read_table(path, &PARTICIPANT_COLUMNS, check_participant)
+    read_table(path, &PARTICIPANT_COLUMNS, &[], check_participant)
 }
 
 pub fn read_sessions(path: &Path) -> Result<Vec<Session>, IngestError> {
-    read_table(path, &SESSION_COLUMNS, check_session)
+    read_table(
+        path,
+        &SESSION_COLUMNS,
+        &SESSION_OPTIONAL_COLUMNS,
+        check_session,
+    )
 }
 
 /// A session's reason and its take's path enter the release (sessions.parquet,
@@ -109,11 +116,12 @@ fn is_age_band(band: &str) -> bool {
     }
 }
 
-/// Reads a CSV table whose header must hold exactly `columns` (in any order); every row
-/// must also pass `check`.
+/// Reads a CSV table whose header must hold every one of `columns` and may hold the
+/// `optional` ones, in any order, and nothing else; every row must also pass `check`.
 fn read_table<T: DeserializeOwned>(
     path: &Path,
     columns: &[&str],
+    optional: &[&str],
     check: impl Fn(&T) -> Result<(), RowProblem>,
 ) -> Result<Vec<T>, IngestError> {
     let text = CsvText::read(path)?;
@@ -125,7 +133,7 @@ fn read_table<T: DeserializeOwned>(
         .map_err(|e| csv_error(path, &text, &[], None, e))?
         .clone();
     let header: Vec<String> = header_record.iter().map(str::to_owned).collect();
-    check_header(path, &header, columns)?;
+    check_header(path, &header, columns, optional)?;
     let mut rows = Vec::new();
     for record in reader.records() {
         let record = record.map_err(|e| csv_error(path, &text, &header, None, e))?;
@@ -148,9 +156,15 @@ fn read_table<T: DeserializeOwned>(
     Ok(rows)
 }
 
-fn check_header(path: &Path, header: &[String], columns: &[&str]) -> Result<(), IngestError> {
+fn check_header(
+    path: &Path,
+    header: &[String],
+    columns: &[&str],
+    optional: &[&str],
+) -> Result<(), IngestError> {
+    let allowed: Vec<&str> = columns.iter().chain(optional).copied().collect();
     for (i, name) in header.iter().enumerate() {
-        if !columns.contains(&name.as_str()) {
+        if !allowed.contains(&name.as_str()) {
             return Err(IngestError::invalid(
                 path,
                 Location::Cell {
@@ -160,7 +174,7 @@ fn check_header(path: &Path, header: &[String], columns: &[&str]) -> Result<(), 
                 format!(
                     "column {} is not on the allow-list ({}); remove it — it may carry personal data",
                     i + 1,
-                    columns.join(", ")
+                    allowed.join(", ")
                 ),
             ));
         }

@@ -38,6 +38,12 @@ pub enum IngestError {
     },
 }
 
+impl From<schema::output::PathIo> for IngestError {
+    fn from(e: schema::output::PathIo) -> Self {
+        IngestError::io(e.path, e.source)
+    }
+}
+
 impl IngestError {
     pub fn invalid(file: impl Into<PathBuf>, location: Location, rule: impl Into<String>) -> Self {
         IngestError::Invalid {

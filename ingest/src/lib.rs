@@ -4,12 +4,10 @@
 pub mod angles;
 pub mod cohort;
 mod csv_text;
-pub mod digest;
 pub mod duplicates;
 mod error;
 pub mod inspect;
 pub mod kinematics;
-pub mod output;
 pub mod pii;
 pub mod qc;
 mod raw_study;

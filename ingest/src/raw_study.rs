@@ -3,12 +3,14 @@
 //! and every usable session has its take on disk.
 
 use crate::cohort::{read_participants, read_sessions};
+use crate::duplicates::{shared_takes, SharedTake, TakePrint};
 use crate::study::Study;
 use crate::{IngestError, Location};
 use schema::raw::{
     Participant, Session, SessionStatus, PARTICIPANTS_FILE, SCORES_DIR, SESSIONS_FILE, STUDY_FILE,
     TAKES_DIR,
 };
+use schema::UserId;
 use std::collections::BTreeSet;
 use std::fmt;
 use std::path::{Component, Path, PathBuf};
@@ -78,7 +80,21 @@ impl RawStudy {
             ) {
                 problems.push(e);
             }
-            let same_take = |t: &Session| !s.take_file.is_empty() && t.take_file == s.take_file;
+            if let Err(rule) = self.check_declared_duplicate(s) {
+                problems.push(IngestError::invalid(
+                    &sessions_path,
+                    Location::Cell {
+                        row,
+                        column: "duplicate_of".into(),
+                    },
+                    rule,
+                ));
+            }
+            let same_take = |t: &Session| {
+                !s.take_file.is_empty()
+                    && t.take_file == s.take_file
+                    && !self.declared_duplicate(&s.user(), &t.user())
+            };
             if let Some(first) = self.sessions[..i].iter().position(same_take) {
                 problems.push(IngestError::invalid(
                     &sessions_path,
@@ -88,7 +104,8 @@ impl RawStudy {
                     },
                     format!(
                         "take `{}` is named by row {} too: two users cannot share a take \
-                         (their frames would sit on both sides of a split)",
+                         (their frames would sit on both sides of a split) unless one \
+                         declares it in `duplicate_of` with a reason",
                         s.take_file,
                         first + 2
                     ),
@@ -138,6 +155,60 @@ impl RawStudy {
             .collect();
         orphans.sort();
         orphans
+    }
+
+    /// Whether one of the two users' sessions declares its take a deliberate duplicate of
+    /// the other's (sessions.csv `duplicate_of`).
+    pub fn declared_duplicate(&self, a: &UserId, b: &UserId) -> bool {
+        let declares = |from: &UserId, of: &UserId| {
+            self.sessions
+                .iter()
+                .any(|s| s.user() == *from && s.duplicate_of == of.to_string())
+        };
+        declares(a, b) || declares(b, a)
+    }
+
+    /// The pairs of `takes` that hold one recording and that no session declares.
+    pub fn undeclared_shared_takes(&self, takes: &[TakePrint]) -> Vec<SharedTake> {
+        shared_takes(takes)
+            .into_iter()
+            .filter(|d| !self.declared_duplicate(&d.first.1, &d.second.1))
+            .collect()
+    }
+
+    /// The sessions that declare their take a duplicate of another user's.
+    pub fn declared_duplicates(&self) -> impl Iterator<Item = &Session> {
+        self.sessions.iter().filter(|s| !s.duplicate_of.is_empty())
+    }
+
+    /// A `duplicate_of` must name another usable session of the study, from a usable
+    /// session, with the reason the take is shared.
+    fn check_declared_duplicate(&self, s: &Session) -> Result<(), String> {
+        if s.duplicate_of.is_empty() {
+            return Ok(());
+        }
+        let of = &s.duplicate_of;
+        if s.status != SessionStatus::Ok {
+            return Err(format!(
+                "an excluded session has no take to duplicate `{of}`; leave `duplicate_of` empty"
+            ));
+        }
+        if *of == s.user().to_string() {
+            return Err(format!("`{of}` is this session's own user"));
+        }
+        if !self.usable_sessions().any(|t| t.user().to_string() == *of) {
+            return Err(format!(
+                "`{of}` is not the user (participant-condition, e.g. `P01-C1`) of an ok \
+                 session in {SESSIONS_FILE}"
+            ));
+        }
+        if s.reason.trim().is_empty() {
+            return Err(format!(
+                "a declared duplicate of `{of}` needs a reason (column `reason`): the \
+                 datasheet lists it"
+            ));
+        }
+        Ok(())
     }
 
     pub fn usable_sessions(&self) -> impl Iterator<Item = &Session> {

@@ -3,7 +3,7 @@
 //! of its frames give usable angles. Problems are collected, not stopped at.
 
 use crate::angles::take_angles;
-use crate::duplicates::{shared_takes, TakePrint};
+use crate::duplicates::TakePrint;
 use crate::qc::{check_take, Finding, Severity};
 use crate::scores::report::study_scores;
 use crate::scores::SheetFinding;
@@ -86,9 +86,10 @@ pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
         })
         .collect();
     let prints: Vec<TakePrint> = takes.iter().filter_map(|t| t.print.clone()).collect();
-    consistency_errors.extend(shared_takes(&prints).iter().map(|d| {
+    consistency_errors.extend(raw.undeclared_shared_takes(&prints).iter().map(|d| {
         format!(
-            "{}: {d}; two users cannot share a recording",
+            "{}: {d}; two users cannot share a recording (if deliberate, declare it: \
+             `duplicate_of` and `reason`, docs/raw-study.md)",
             dir.join(SESSIONS_FILE).display()
         )
     }));
@@ -149,7 +150,7 @@ fn check_one(raw: &RawStudy, take_file: &str, user: UserId) -> TakeReport {
     report.findings = qc.findings;
     match take_angles(&take, &raw.study, raw.study.kinematics.convention) {
         Ok(series) => {
-            match crate::digest::file_sha256(path) {
+            match schema::digest::file_sha256(path) {
                 Ok((sha256, _)) => {
                     report.print = Some(TakePrint::new(take_file, user, sha256, &series))
                 }

@@ -32,6 +32,7 @@ fn session(p: &str, c: &str, status: SessionStatus) -> Session {
         } else {
             "technical error".into()
         },
+        duplicate_of: String::new(),
     }
 }
 

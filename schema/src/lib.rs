@@ -1,12 +1,17 @@
 //! The datagrace data model that every stage shares: identifiers, the skeleton's bones,
-//! the four joint degrees of freedom, raters, and the column names of the raw study files.
+//! the four joint degrees of freedom, raters, the column names of the raw study files, a
+//! release's manifest and the SHA-256 digests it records, and publishing outputs atomically.
 
 mod bones;
+pub mod digest;
 mod dof;
 mod ids;
+pub mod manifest;
 pub mod mcap;
+pub mod output;
 pub mod raw;
 pub mod tables;
+pub mod version;
 
 pub use bones::{Bone, Side};
 pub use dof::Dof;

@@ -1,7 +1,7 @@
 //! File names, row types and column names of a raw study directory (SPEC §2,
 //! docs/raw-study.md). The row types are the columns: their field names are the headers.
 
-use crate::{ConditionId, ParticipantId, Rater};
+use crate::{ConditionId, ParticipantId, Rater, UserId};
 use serde::{Deserialize, Serialize};
 
 pub const STUDY_FILE: &str = "study.toml";
@@ -58,8 +58,23 @@ pub struct Session {
     /// Take path relative to the study directory; empty when there is no take.
     pub take_file: String,
     pub status: SessionStatus,
-    /// Why a session is excluded; empty for `ok` sessions.
+    /// Why a session is excluded, or why its take duplicates another user's; empty
+    /// otherwise.
     pub reason: String,
+    /// The user (`P01-C1`) whose take this session's take deliberately duplicates (the
+    /// same recording filed under two conditions, say), declared with a reason; empty for
+    /// none. An optional column: the duplicate checks refuse any undeclared sharing.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub duplicate_of: String,
+}
+
+impl Session {
+    pub fn user(&self) -> UserId {
+        UserId {
+            participant: self.participant_id.clone(),
+            condition: self.condition_id.clone(),
+        }
+    }
 }
 
 pub const SESSION_COLUMNS: [&str; 6] = [
@@ -70,6 +85,9 @@ pub const SESSION_COLUMNS: [&str; 6] = [
     "status",
     "reason",
 ];
+
+/// Columns sessions.csv may leave out.
+pub const SESSION_OPTIONAL_COLUMNS: [&str; 1] = ["duplicate_of"];
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

@@ -243,7 +243,16 @@ fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
                     "position in the participant's randomised condition order",
                 ),
                 text("status", "ok or excluded"),
-                text("reason", "why the session was excluded; empty when ok"),
+                text(
+                    "reason",
+                    "why the session was excluded, or why its take duplicates another \
+                     user's; empty otherwise",
+                ),
+                text(
+                    "duplicate_of",
+                    "the user whose take this session's take deliberately duplicates, as \
+                     sessions.csv declares it; empty for none",
+                ),
             ]);
             f
         }

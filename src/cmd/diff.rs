@@ -1,7 +1,8 @@
 //! `datagrace diff OLD NEW`: what changed between two releases.
 
 use super::Outcome;
-use datasets::release::{self, read::Release};
+use datasets::release;
+use sealed::read::Release;
 use std::path::PathBuf;
 
 /// What changed between two releases, and the version bump it requires.

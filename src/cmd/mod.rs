@@ -1,27 +1,42 @@
 //! One file per command: its arguments (each with help text) and a `run` that calls the
-//! library and prints the result. Shared here: failures and their exit codes, the report
-//! printer, the study loader and the parser for library enums offered by name.
+//! library and prints the result. Shared here: failures and their exit codes and the report
+//! printer. The `verify` feature alone builds `verify` and `info` (a CI's light verifier);
+//! `full`, the default, every command.
 
-use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand};
-use ingest::study::Study;
-use std::path::Path;
 use std::process::ExitCode;
 
+#[cfg(feature = "full")]
 mod angles;
+#[cfg(feature = "full")]
+mod args;
+#[cfg(feature = "full")]
 mod baseline;
+#[cfg(feature = "full")]
 mod demo;
+#[cfg(feature = "full")]
 mod diff;
+#[cfg(feature = "full")]
 mod eval;
+#[cfg(feature = "full")]
 mod export;
+#[cfg(feature = "full")]
 mod from;
+#[cfg(feature = "verify")]
 mod info;
+#[cfg(feature = "full")]
 mod inspect;
+#[cfg(feature = "full")]
 mod kappa;
+#[cfg(feature = "full")]
 mod plot;
+#[cfg(feature = "full")]
 mod release;
+#[cfg(feature = "full")]
 mod synth;
+#[cfg(feature = "full")]
 mod validate;
+#[cfg(feature = "verify")]
 mod verify;
 
 #[derive(Parser)]
@@ -37,41 +52,71 @@ pub struct Cli {
 
 #[derive(Subcommand)]
 pub enum Command {
+    #[cfg(feature = "full")]
     Synth(synth::Args),
+    #[cfg(feature = "full")]
     Validate(validate::Args),
+    #[cfg(feature = "full")]
     Inspect(inspect::Args),
+    #[cfg(feature = "full")]
     Angles(angles::Args),
+    #[cfg(feature = "full")]
     Kappa(kappa::Args),
+    #[cfg(feature = "full")]
     #[command(subcommand)]
     From(from::Command),
+    #[cfg(feature = "full")]
     Release(release::Args),
+    #[cfg(feature = "verify")]
     Verify(verify::Args),
+    #[cfg(feature = "full")]
     Diff(diff::Args),
+    #[cfg(feature = "full")]
     Export(export::Args),
+    #[cfg(feature = "full")]
     Eval(eval::Args),
+    #[cfg(feature = "full")]
     Baseline(baseline::Args),
+    #[cfg(feature = "verify")]
     Info(info::Args),
+    #[cfg(feature = "full")]
     Plot(plot::Args),
+    #[cfg(feature = "full")]
     Demo(demo::Args),
 }
 
 impl Command {
     pub fn run(self) -> Outcome {
         match self {
+            #[cfg(feature = "full")]
             Command::Synth(a) => synth::run(a),
+            #[cfg(feature = "full")]
             Command::Validate(a) => validate::run(a),
+            #[cfg(feature = "full")]
             Command::Inspect(a) => inspect::run(a),
+            #[cfg(feature = "full")]
             Command::Angles(a) => angles::run(a),
+            #[cfg(feature = "full")]
             Command::Kappa(a) => kappa::run(a),
+            #[cfg(feature = "full")]
             Command::From(c) => c.run(),
+            #[cfg(feature = "full")]
             Command::Release(a) => release::run(a),
+            #[cfg(feature = "verify")]
             Command::Verify(a) => verify::run(a),
+            #[cfg(feature = "full")]
             Command::Diff(a) => diff::run(a),
+            #[cfg(feature = "full")]
             Command::Export(a) => export::run(a),
+            #[cfg(feature = "full")]
             Command::Eval(a) => eval::run(a),
+            #[cfg(feature = "full")]
             Command::Baseline(a) => baseline::run(a),
+            #[cfg(feature = "verify")]
             Command::Info(a) => info::run(a),
+            #[cfg(feature = "full")]
             Command::Plot(a) => plot::run(a),
+            #[cfg(feature = "full")]
             Command::Demo(a) => demo::run(a),
         }
     }
@@ -118,11 +163,14 @@ macro_rules! data_failures {
     )*};
 }
 data_failures!(
-    ingest::IngestError,
-    datasets::DatasetsError,
+    sealed::SealedError,
+    schema::output::PathIo,
     serde_json::Error
 );
+#[cfg(feature = "full")]
+data_failures!(ingest::IngestError, datasets::DatasetsError);
 
+#[cfg(feature = "full")]
 impl From<tools::ToolsError> for Failure {
     fn from(e: tools::ToolsError) -> Failure {
         match e {
@@ -132,6 +180,7 @@ impl From<tools::ToolsError> for Failure {
     }
 }
 
+#[cfg(feature = "full")]
 impl From<::synth::SynthError> for Failure {
     fn from(e: ::synth::SynthError) -> Failure {
         match e {
@@ -166,69 +215,8 @@ pub fn print_verdict<R: serde::Serialize + std::fmt::Display>(
     }
 }
 
-/// The study definition at `path`, or DataGRACE's.
-pub fn load_study(path: Option<&Path>) -> Result<Study, ingest::IngestError> {
-    match path {
-        Some(path) => Study::load(path),
-        None => ingest::recipes::datagrace(),
-    }
-}
-
-/// Checks that `out` names a file with one of `extensions`; returns the one it has.
-pub fn output_extension(out: &Path, extensions: &[&'static str]) -> Result<&'static str, Failure> {
-    let given = out.extension().and_then(|e| e.to_str()).unwrap_or_default();
-    extensions
-        .iter()
-        .copied()
-        .find(|e| given.eq_ignore_ascii_case(e))
-        .ok_or_else(|| {
-            let wanted: Vec<String> = extensions.iter().map(|e| format!(".{e}")).collect();
-            Failure::Usage(format!(
-                "--out {}: the file must end in {}",
-                out.display(),
-                wanted.join(" or ")
-            ))
-        })
-}
-
-/// A library enum the command line offers by its names.
-pub trait Named: Copy + Send + Sync + 'static {
-    const ALL: &'static [Self];
-    fn name(self) -> &'static str;
-}
-
-/// A clap parser over a [`Named`] enum: its names are the possible values (listed in
-/// `--help`, suggested on a typo), so the command line holds no copy of the enum.
-pub fn by_name<T: Named>() -> impl TypedValueParser<Value = T> {
-    PossibleValuesParser::new(T::ALL.iter().map(|t| t.name())).try_map(|s: String| {
-        T::ALL
-            .iter()
-            .copied()
-            .find(|t| t.name() == s)
-            .ok_or_else(|| format!("`{s}` is not a possible value"))
-    })
-}
-
-macro_rules! named {
-    ($($t:ty),*) => {$(
-        impl Named for $t {
-            const ALL: &'static [Self] = &<$t>::ALL;
-            fn name(self) -> &'static str {
-                <$t>::name(self)
-            }
-        }
-    )*};
-}
-named!(
-    datasets::splits::Scheme,
-    datasets::splits::Role,
-    ingest::study::Convention,
-    ::synth::TakeFileFormat,
-    tools::export::View,
-    tools::export::Format,
-    tools::export::Layout,
-    tools::baseline::Method
-);
+#[cfg(feature = "full")]
+use args::{by_name, load_study, output_extension};
 
 #[cfg(test)]
 mod tests {

@@ -2,10 +2,10 @@
 //! optionally pinned to the release a CI job expects, and reported in a CI's own form.
 
 use super::{print_verdict, Failure, Outcome};
-use datasets::release::ci_report::{github_annotations, junit_xml};
-use datasets::release::verify::{verify_release, Expected};
-use datasets::release::Version;
 use schema::counted;
+use schema::version::Version;
+use sealed::ci_report::{github_annotations, junit_xml};
+use sealed::verify::{verify_release, Expected};
 use std::path::PathBuf;
 
 /// How the verdict is printed.
@@ -45,6 +45,14 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Outcome {
+    if let Some(sha) = a.expect_manifest.as_deref() {
+        if sha.len() != 64 || !sha.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return Err(Failure::Usage(format!(
+                "--expect-manifest `{sha}` is not a SHA-256 (64 hex digits); `datagrace info` \
+                 prints the release's"
+            )));
+        }
+    }
     let mut report = verify_release(&a.release)?;
     report.expect(&Expected {
         version: a.expect_version.map(|v| v.to_string()),
@@ -74,7 +82,7 @@ pub fn run(a: Args) -> Outcome {
                 .out
                 .as_deref()
                 .expect("clap requires --out with --format junit");
-            ingest::output::write_atomically(out, |w| {
+            schema::output::write_atomically(out, |w| {
                 std::io::Write::write_all(w, junit_xml(&report).as_bytes())
             })?;
             print_verdict(&report, false, report.passed(), summary)

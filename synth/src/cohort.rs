@@ -113,6 +113,7 @@ pub fn sessions(
                     } else {
                         String::new()
                     },
+                    duplicate_of: String::new(),
                 },
                 participant: p.index,
                 condition: c,

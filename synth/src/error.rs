@@ -6,6 +6,8 @@ pub enum SynthError {
     Ingest(#[from] ingest::IngestError),
     #[error(transparent)]
     Datasets(#[from] datasets::DatasetsError),
+    #[error(transparent)]
+    Sealed(#[from] sealed::SealedError),
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,
@@ -40,5 +42,11 @@ impl SynthError {
             path: path.into(),
             reason: reason.into(),
         }
+    }
+}
+
+impl From<schema::output::PathIo> for SynthError {
+    fn from(e: schema::output::PathIo) -> Self {
+        SynthError::io(e.path, e.source)
     }
 }

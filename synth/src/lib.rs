@@ -20,10 +20,10 @@ mod sheets;
 mod take;
 mod take_formats;
 
-use ingest::output::StagedDir;
 use ingest::recipes::DATAGRACE_STUDY_TOML;
 use ingest::study::Study;
 use rayon::prelude::*;
+use schema::output::StagedDir;
 use schema::raw::{
     SessionStatus, PARTICIPANTS_FILE, SCORES_DIR, SESSIONS_FILE, STUDY_FILE, TAKES_DIR, TRUTH_DIR,
 };

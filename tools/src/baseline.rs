@@ -14,8 +14,8 @@ use crate::ToolsError;
 use arrow_array::{ArrayRef, RecordBatch, StringArray, UInt32Array, UInt8Array};
 use arrow_schema::{DataType, Field, Schema};
 use datasets::parquet_out::write_parquet;
-use datasets::release::read::{Release, ReleaseIdentity};
 use datasets::splits::Scheme;
+use sealed::read::{Release, ReleaseIdentity};
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -226,7 +226,7 @@ fn write_csv(
     predicted: &[Vec<Bits>],
 ) -> Result<u64, ToolsError> {
     let mut rows = 0u64;
-    ingest::output::write_atomically(req.out, |w| {
+    schema::output::write_atomically(req.out, |w| {
         w.write_all(csv_identity_line(id).as_bytes())?;
         writeln!(w, "seed,fold,user_id,grid_id,label")?;
         for (k, fold) in scoring.folds.iter().enumerate() {

@@ -3,13 +3,13 @@
 //! drift of the angle statistics, Θ_union and kappa between two releases.
 
 use crate::export_normalized::ReleaseSchema;
-use crate::info::grid_points;
 use crate::labels::{LabelBook, Union};
-use crate::scan::{all_batches, cell_text, checked_batches, column, encode_cell, nullable_column};
 use crate::ToolsError;
 use arrow_array::{Array, BooleanArray, Float64Array, RecordBatch, StringArray};
-use datasets::release::read::Release;
 use schema::Table;
+use sealed::info::grid_points;
+use sealed::read::Release;
+use sealed::scan::{all_batches, cell_text, checked_batches, column, encode_cell, nullable_column};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::fmt;

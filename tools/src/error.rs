@@ -6,6 +6,8 @@ pub enum ToolsError {
     Datasets(#[from] datasets::DatasetsError),
     #[error(transparent)]
     Ingest(#[from] ingest::IngestError),
+    #[error(transparent)]
+    Sealed(#[from] sealed::SealedError),
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,
@@ -34,5 +36,11 @@ impl ToolsError {
             path: path.into(),
             reason: reason.into(),
         }
+    }
+}
+
+impl From<schema::output::PathIo> for ToolsError {
+    fn from(e: schema::output::PathIo) -> Self {
+        ToolsError::io(e.path, e.source)
     }
 }

@@ -7,13 +7,13 @@
 use crate::export_normalized::{write_normalized, ExportedUser};
 use crate::export_wide::{write_user_table, write_wide};
 use crate::folds::scheme_folds;
-use crate::scan::{batches, column};
 use crate::ToolsError;
 use arrow_array::StringArray;
-use datasets::release::read::Release;
 use datasets::splits::{Role, Scheme};
-use ingest::output::StagedDir;
+use schema::output::StagedDir;
 use schema::Table;
+use sealed::read::Release;
+use sealed::scan::{batches, column};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
@@ -142,7 +142,7 @@ pub fn plan<'a>(req: &'a ExportRequest<'a>) -> Result<ExportPlan<'a>, ToolsError
     let pairs = roles(&users);
     let rows = count_rows(&release, main_table(req.view), &pairs)?;
     let estimated_bytes = rows.saturating_mul(bytes_per_row(req));
-    let parent = ingest::output::existing_parent(req.out)?;
+    let parent = schema::output::existing_parent(req.out)?;
     let free = fs4::available_space(parent).map_err(|e| ToolsError::io(parent, e))?;
     if estimated_bytes > free {
         return Err(ToolsError::refused(

@@ -6,14 +6,14 @@
 //! plottable channel.
 
 use crate::export_normalized::ReleaseSchema;
-use crate::scan::{checked_batches, column, nullable_column};
 use crate::ToolsError;
 use arrow_array::{Array, BooleanArray, Float64Array, Int64Array, StringArray};
 use datasets::from::svm::OneClassSvm;
-use datasets::release::read::Release;
 use ingest::take::mcap_out::{mcap_error, nanoseconds, time_json};
 use nalgebra::{UnitQuaternion, Vector3};
 use schema::Table;
+use sealed::read::Release;
+use sealed::scan::{checked_batches, column, nullable_column};
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Write};

@@ -4,14 +4,14 @@
 //! they join on `user_id` and `grid_id` (README.md in the directory says how). Tables are
 //! streamed batch by batch from the release, so memory does not grow with the fold.
 
-use crate::scan::{batches, column};
 use crate::ToolsError;
 use arrow_array::{Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray};
 use arrow_schema::{DataType, Field, Schema};
 use datasets::parquet_out::{field, write_parquet};
-use datasets::release::read::{read_table, string_column, u32_column, Release};
 use datasets::splits::Role;
 use schema::Table;
+use sealed::read::{read_table, string_column, u32_column, Release};
+use sealed::scan::{batches, column};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 use std::sync::Arc;
@@ -224,6 +224,7 @@ fn write_points(
     write_parquet(path, schema.clone(), &["grid_id"], || {
         let batch = match input
             .next()?
+            .map_err(ToolsError::from)
             .and_then(|b| inside_union(&source, &b, &names))
         {
             Ok(b) => b,
@@ -279,7 +280,11 @@ fn write_labels(
     let mut rows = 0u64;
     let mut failure = None;
     write_parquet(path, schema.clone(), &["grid_id"], || loop {
-        let batch = match input.next()?.and_then(|b| of_users(&source, &b, &wanted)) {
+        let batch = match input
+            .next()?
+            .map_err(ToolsError::from)
+            .and_then(|b| of_users(&source, &b, &wanted))
+        {
             Ok(b) => b,
             Err(e) => {
                 failure = Some(e);

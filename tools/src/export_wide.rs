@@ -7,16 +7,17 @@
 use crate::export::Format;
 use crate::export_normalized::{of_users, with_provenance, ExportedUser, ReleaseSchema, Sigma};
 use crate::labels::Union;
-use crate::scan::{batches, column};
 use crate::ToolsError;
 use arrow_array::{
     Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array,
 };
 use arrow_schema::{DataType, Schema};
 use datasets::parquet_out::{field, write_parquet};
-use datasets::release::read::Release;
 use datasets::splits::Role;
 use schema::Table;
+use sealed::read::Release;
+use sealed::scan::{batches, column, BatchStream};
+use sealed::SealedError;
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::Path;
@@ -75,7 +76,7 @@ struct UserRows<'a> {
     source: std::path::PathBuf,
     schema: Arc<Schema>,
     roles: HashMap<&'a str, Role>,
-    input: Box<dyn Iterator<Item = Result<RecordBatch, ToolsError>>>,
+    input: BatchStream,
 }
 
 impl<'a> UserRows<'a> {
@@ -95,7 +96,7 @@ impl<'a> UserRows<'a> {
             .collect();
         let names: Vec<String> = fields.iter().map(|f| f.name().clone()).collect();
         let names: Vec<&str> = names.iter().map(String::as_str).collect();
-        let input = Box::new(batches(&source, &names)?);
+        let input = batches(&source, &names)?;
         fields.push(field(
             "role",
             DataType::Utf8,
@@ -142,7 +143,7 @@ struct WideRows<'a> {
     /// θ of every Θ_union point, per DOF, by union position.
     theta: [Vec<f64>; 4],
     roles: HashMap<&'a str, Role>,
-    input: Box<dyn Iterator<Item = Result<RecordBatch, ToolsError>>>,
+    input: BatchStream,
 }
 
 impl<'a> WideRows<'a> {
@@ -173,7 +174,7 @@ impl<'a> WideRows<'a> {
         }
         fields.push(schema.field(Table::Labels, "label")?);
         let source = release.checked_path(Table::Labels)?;
-        let input = Box::new(batches(&source, &["user_id", "grid_id", "label"])?);
+        let input = batches(&source, &["user_id", "grid_id", "label"])?;
         Ok(WideRows {
             source,
             schema: with_provenance(fields, provenance),
@@ -257,14 +258,14 @@ impl Batches for WideRows<'_> {
 
 /// The rows of `roles`' users in the next batch of `input` that has any; `None` at the end.
 fn next_of_users(
-    input: &mut dyn Iterator<Item = Result<RecordBatch, ToolsError>>,
+    input: &mut dyn Iterator<Item = Result<RecordBatch, SealedError>>,
     source: &Path,
     roles: &HashMap<&str, Role>,
 ) -> Option<Result<RecordBatch, ToolsError>> {
     loop {
         let batch = match input.next()? {
             Ok(b) => b,
-            Err(e) => return Some(Err(e)),
+            Err(e) => return Some(Err(e.into())),
         };
         match of_users(source, &batch, roles) {
             Ok(b) if b.num_rows() == 0 => continue,
@@ -299,7 +300,7 @@ fn into_ipc(input: &mut dyn Batches, out: &Path) -> Result<u64, ToolsError> {
     let mut rows = 0u64;
     let mut failure = None;
     let schema = input.schema();
-    ingest::output::write_atomically(out, |w| {
+    schema::output::write_atomically(out, |w| {
         let mut writer =
             arrow_ipc::writer::FileWriter::try_new(w, &schema).map_err(std::io::Error::other)?;
         while let Some(batch) = input.next_batch() {
@@ -329,7 +330,7 @@ fn into_text(input: &mut dyn Batches, out: &Path, jsonl: bool) -> Result<u64, To
         .collect();
     let mut rows = 0u64;
     let mut failure = None;
-    ingest::output::write_atomically(out, |w| {
+    schema::output::write_atomically(out, |w| {
         if !jsonl {
             writeln!(w, "{}", names.join(","))?;
         }

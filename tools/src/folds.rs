@@ -1,9 +1,9 @@
 //! The folds of a split scheme, read from splits.parquet: each fold's train and test users.
 
 use crate::ToolsError;
-use datasets::release::read::{read_table, string_column, u32_column, Release};
 use datasets::splits::{Role, Scheme};
 use schema::Table;
+use sealed::read::{read_table, string_column, u32_column, Release};
 
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Fold {

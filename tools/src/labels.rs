@@ -2,11 +2,11 @@
 //! 42 M labels of a full-scale release take 5 MB and a fold is scored with popcounts. The
 //! tables are read batch by batch, only the columns needed.
 
-use crate::scan::{batches, column};
 use crate::ToolsError;
 use arrow_array::{BooleanArray, StringArray, UInt32Array};
-use datasets::release::read::Release;
 use schema::Table;
+use sealed::read::Release;
+use sealed::scan::{batches, column};
 use std::collections::HashMap;
 
 /// A fixed-length set of bits, one per Θ_union point.

@@ -1,6 +1,6 @@
 //! datagrace researcher tools over a published release: export a fold (or its frames,
-//! scores or per-user MCAP), score predictions (eval), summarise (info), compare two
-//! releases row by row (compare), and plot a user's fROM. Each reads a release only after
+//! scores or per-user MCAP), score predictions (eval), compare two releases row by row
+//! (compare), and plot a user's fROM; `info` is [`sealed::info`]. Each reads a release only after
 //! checking it against its manifest.
 
 pub mod baseline;
@@ -12,11 +12,9 @@ mod export_mcap;
 pub mod export_normalized;
 mod export_wide;
 pub mod folds;
-pub mod info;
 pub mod labels;
 pub mod plot;
 pub mod predictions;
-mod scan;
 pub mod score;
 
 pub use error::ToolsError;

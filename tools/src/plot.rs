@@ -5,15 +5,15 @@
 //! release, the inter-rater agreement.
 
 use crate::export_mcap::{read_takes, UserTake};
-use crate::scan::{checked_batches, column, nullable_column};
 use crate::ToolsError;
 use arrow_array::{Array, Float64Array, StringArray};
-use datasets::release::read::Release;
-use ingest::output::StagedFile;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
+use schema::output::StagedFile;
 use schema::Table;
+use sealed::read::Release;
+use sealed::scan::{checked_batches, column, nullable_column};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Once;

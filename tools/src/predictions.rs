@@ -14,8 +14,8 @@ use arrow_array::types::{
 };
 use arrow_array::{Array, ArrayRef, RecordBatch};
 use arrow_schema::DataType;
-use datasets::release::read::ReleaseIdentity;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use sealed::read::ReleaseIdentity;
 use std::collections::HashMap;
 use std::io::BufRead;
 use std::path::Path;

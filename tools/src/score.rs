@@ -6,8 +6,8 @@
 use crate::folds::{scheme_folds, Fold, FoldUser};
 use crate::labels::{Bits, LabelBook, Union};
 use crate::ToolsError;
-use datasets::release::read::Release;
 use datasets::splits::Scheme;
+use sealed::read::Release;
 use serde::Serialize;
 use std::collections::BTreeSet;
 use std::path::PathBuf;

@@ -8,13 +8,13 @@ use common::read::{
     arrow_rows, csv_rows, index, jsonl_rows, parquet_rows, parquet_schema, Row, RowIter, Value,
 };
 use common::{shared_release, small_release};
-use datasets::release::read::Release;
 use datasets::splits::{Role, Scheme};
+use sealed::info::release_info;
+use sealed::read::Release;
 use std::collections::BTreeMap;
 use std::path::Path;
 use tools::compare::compare;
 use tools::export::{export, ExportRequest, Format, Layout, View};
-use tools::info::release_info;
 
 fn request<'a>(release: &'a Path, out: &'a Path, format: Format) -> ExportRequest<'a> {
     ExportRequest {

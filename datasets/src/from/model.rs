@@ -153,7 +153,7 @@ impl FromModel {
     pub fn save(&self, path: &Path) -> Result<(), DatasetsError> {
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| DatasetsError::io(path, std::io::Error::other(e)))?;
-        ingest::output::write_atomically(path, |w| std::io::Write::write_all(w, text.as_bytes()))?;
+        schema::output::write_atomically(path, |w| std::io::Write::write_all(w, text.as_bytes()))?;
         Ok(())
     }
 

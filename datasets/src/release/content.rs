@@ -3,7 +3,6 @@
 //! Θ_bound mesh with Θ_union labels, and the splits with their leakage proof. Any check
 //! that fails refuses the release here, so a refused release writes nothing.
 
-use super::digest::{file_sha256, text_sha256};
 use super::progress::Progress;
 use super::{refuse, GRID_STEPS};
 use crate::from::grid::Mesh;
@@ -12,7 +11,7 @@ use crate::from::svm::{fit, OneClassSvm, SvmParams};
 use crate::splits::{build_splits, leakage_problems, Assignment};
 use crate::DatasetsError;
 use ingest::angles::{take_angles, AngleSeries};
-use ingest::duplicates::{shared_takes, TakePrint};
+use ingest::duplicates::TakePrint;
 use ingest::qc::{check_take, Severity, TakeQc};
 use ingest::scores::kappa::{agreement_table, Scope, ScopeAgreement};
 use ingest::scores::report::study_scores;
@@ -20,6 +19,7 @@ use ingest::scores::{score_vectors, ScoreSet, ScoreVector};
 use ingest::take::{read_recording, Recording};
 use ingest::RawStudy;
 use rayon::prelude::*;
+use schema::digest::{file_sha256, text_sha256};
 use schema::UserId;
 use std::path::Path;
 
@@ -256,7 +256,7 @@ fn refuse_shared_takes(raw: &RawStudy, takes: &[RecordedTake]) -> Result<(), Dat
         .iter()
         .map(|t| TakePrint::new(&t.take_file, t.user.clone(), t.sha256.clone(), &t.series))
         .collect();
-    let shared = shared_takes(&prints);
+    let shared = raw.undeclared_shared_takes(&prints);
     if shared.is_empty() {
         return Ok(());
     }
@@ -264,8 +264,8 @@ fn refuse_shared_takes(raw: &RawStudy, takes: &[RecordedTake]) -> Result<(), Dat
     Err(refuse(
         &raw.dir.join(schema::raw::SESSIONS_FILE),
         format!(
-            "{} pair(s) of users share a recording, which would leak between train and test: \
-             {}",
+            "{} pair(s) of users share a recording, which would leak between train and test \
+             (if deliberate, declare it: `duplicate_of` and `reason`, docs/raw-study.md): {}",
             shared.len(),
             pairs.join("; ")
         ),

@@ -3,11 +3,11 @@
 //! unit-carrying fields, and the responsible-AI fields, inter-rater agreement as numbers.
 
 use super::datasheet::{agreement_line, personal_information, raters, scope_name, synthetic_line};
-use super::manifest::FileEntry;
 use super::Content;
 use arrow_schema::DataType;
 use ingest::angles::dof_columns;
 use ingest::scores::kappa::Scope;
+use schema::manifest::FileEntry;
 use serde_json::{json, Map, Value};
 
 pub const CROISSANT_SPEC: &str = "http://mlcommons.org/croissant/1.0";

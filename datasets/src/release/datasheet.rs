@@ -119,6 +119,17 @@ fn composition(c: &Content) -> String {
             x.participant_id, x.condition_id, x.reason
         );
     }
+    for x in c.raw.declared_duplicates() {
+        let _ = writeln!(
+            s,
+            "- Declared duplicate: {}'s take holds the recording of {} — {}. Both users carry \
+             it, so a split that puts one in train and the other in test leaks it (the \
+             participant-level schemes do not, when both are one participant's).",
+            x.user(),
+            x.duplicate_of,
+            x.reason
+        );
+    }
     let _ = writeln!(
         s,
         "- {} frames of {} arm joint angles, {} of them usable for fROM fitting.",

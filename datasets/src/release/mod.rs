@@ -6,44 +6,35 @@
 //! never overwritten. Same inputs ⇒ the same bytes.
 
 mod changelog;
-pub mod ci_report;
 mod content;
 mod croissant;
 mod datasheet;
 mod date;
 pub mod diff;
-pub mod digest;
 mod hf_card;
-pub mod manifest;
 pub mod progress;
-mod proofs;
-pub mod read;
 mod tables;
-pub mod verify;
 
 use crate::parquet_out::{write_parquet, ROWS_PER_GROUP};
 use crate::DatasetsError;
-pub use changelog::{required_bump, Bump, Version};
+pub use changelog::required_bump;
 pub use content::{Content, RecordedTake};
-use digest::{file_sha256, schema_fingerprint, text_sha256};
 use ingest::angles::dof_columns;
-use ingest::output::StagedDir;
 use ingest::RawStudy;
-use manifest::{FileEntry, Manifest, FORMAT_VERSION, MANIFEST, SHA256SUMS};
 use progress::Progress;
+use schema::digest::{file_sha256, schema_fingerprint, text_sha256};
+use schema::manifest::{
+    FileEntry, Manifest, CHANGELOG, CROISSANT, DATASHEET, FORMAT_VERSION, MANIFEST, README,
+    SHA256SUMS,
+};
+use schema::output::StagedDir;
+pub use schema::version::{Bump, Version};
 use schema::Table;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// Mesh points per DOF of Θ_bound.
 pub const GRID_STEPS: usize = 40;
-
-/// The documents written beside the tables, in manifest order.
-pub const DATASHEET: &str = "datasheet.md";
-pub const CROISSANT: &str = "croissant.json";
-pub const CHANGELOG: &str = "CHANGELOG.md";
-/// The Hugging Face dataset card.
-pub const README: &str = "README.md";
 
 pub struct ReleaseOptions<'a> {
     pub version: Version,
@@ -111,7 +102,7 @@ pub fn build_release(
     }
     let previous = options
         .previous
-        .map(read::Release::open_verified)
+        .map(sealed::read::Release::open_verified)
         .transpose()?;
     let raw = RawStudy::open(raw_dir)?;
     let warnings = statement_warnings(&raw, options.source_date_epoch);
@@ -139,7 +130,7 @@ pub fn build_release(
     let date = options.source_date_epoch.map(date::iso_date);
     let (entry, bump) = match &previous {
         Some(prev) => {
-            let staged = read::Facts::staged(&manifest, &files, content.users());
+            let staged = sealed::read::Facts::staged(&manifest, &files, content.users());
             let change = diff::diff(&prev.facts()?, &staged);
             let bump = changelog::check_bump(&prev.manifest.version, &version, &change)
                 .map_err(|message| refuse(&target, message))?;

@@ -99,6 +99,7 @@ pub fn sessions(schema: &Arc<Schema>, raw: &RawStudy) -> Batch {
             Arc::new(UInt32Array::from_iter_values(s.iter().map(|x| x.order))),
             strings(s.iter().map(|x| serde_name(&x.status))),
             strings(s.iter().map(|x| x.reason.clone())),
+            strings(s.iter().map(|x| x.duplicate_of.clone())),
         ],
     )
 }

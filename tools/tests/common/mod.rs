@@ -4,17 +4,35 @@ pub mod read;
 
 use datasets::release::progress::Quiet;
 use datasets::release::{build_release, ReleaseOptions, ReleaseSummary};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use synth::{synthesize, SynthOptions};
 
+/// The directory of the shared release and of what tests write beside it.
+pub struct SharedDir(PathBuf);
+
+impl SharedDir {
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
 /// One small release shared by the tests (3 participants, 11 users); never modified.
-pub fn shared_release() -> &'static (tempfile::TempDir, ReleaseSummary) {
-    static RELEASE: OnceLock<(tempfile::TempDir, ReleaseSummary)> = OnceLock::new();
+/// A static is never dropped, so a temporary directory would outlive every run: the
+/// release lives in one directory per test binary under cargo's target tmp, emptied at
+/// the start of each run.
+pub fn shared_release() -> &'static (SharedDir, ReleaseSummary) {
+    static RELEASE: OnceLock<(SharedDir, ReleaseSummary)> = OnceLock::new();
     RELEASE.get_or_init(|| {
-        let tmp = tempfile::tempdir().unwrap();
-        let built = small_release(tmp.path(), "1.0.0");
-        (tmp, built)
+        let binary = std::env::current_exe().unwrap();
+        let name = binary.file_stem().unwrap().to_string_lossy().into_owned();
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-shared"));
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+        std::fs::create_dir_all(&dir).unwrap();
+        let built = small_release(&dir, "1.0.0");
+        (SharedDir(dir), built)
     })
 }
 

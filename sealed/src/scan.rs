@@ -2,12 +2,12 @@
 //! typed access to a batch's columns; and one row's cells as bytes (to compare rows) or as
 //! text (to name them).
 
-use crate::ToolsError;
+use crate::read::Release;
+use crate::SealedError;
 use arrow_array::cast::AsArray;
 use arrow_array::types::{Float64Type, Int64Type, UInt32Type, UInt64Type, UInt8Type};
 use arrow_array::{Array, RecordBatch};
 use arrow_schema::DataType;
-use datasets::release::read::Release;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ProjectionMask;
 use schema::Table;
@@ -17,35 +17,35 @@ use std::path::{Path, PathBuf};
 const BATCH_ROWS: usize = 1 << 16;
 
 /// A table read batch by batch; each batch a result, as the file may break mid-way.
-pub(crate) type BatchStream = Box<dyn Iterator<Item = Result<RecordBatch, ToolsError>>>;
+pub type BatchStream = Box<dyn Iterator<Item = Result<RecordBatch, SealedError>>>;
 
 /// The batches of `columns` of a Parquet file.
-pub(crate) fn batches(path: &Path, columns: &[&str]) -> Result<BatchStream, ToolsError> {
+pub fn batches(path: &Path, columns: &[&str]) -> Result<BatchStream, SealedError> {
     read(path, Some(columns))
 }
 
 /// The batches of every column of a Parquet file.
-pub(crate) fn all_batches(path: &Path) -> Result<BatchStream, ToolsError> {
+pub fn all_batches(path: &Path) -> Result<BatchStream, SealedError> {
     read(path, None)
 }
 
 /// The table's path and the batches of its `columns`, its bytes checked against the
 /// manifest; the path is for naming the table in errors.
-pub(crate) fn checked_batches(
+pub fn checked_batches(
     release: &Release,
     table: Table,
     columns: &[&str],
-) -> Result<(PathBuf, BatchStream), ToolsError> {
+) -> Result<(PathBuf, BatchStream), SealedError> {
     let path = release.checked_path(table)?;
     let batches = batches(&path, columns)?;
     Ok((path, batches))
 }
 
-fn read(path: &Path, columns: Option<&[&str]>) -> Result<BatchStream, ToolsError> {
+fn read(path: &Path, columns: Option<&[&str]>) -> Result<BatchStream, SealedError> {
     let unreadable = |e: &dyn std::fmt::Display| {
-        ToolsError::refused(path, format!("not a readable Parquet table: {e}"))
+        SealedError::refused(path, format!("not a readable Parquet table: {e}"))
     };
-    let file = std::fs::File::open(path).map_err(|e| ToolsError::io(path, e))?;
+    let file = std::fs::File::open(path).map_err(|e| SealedError::io(path, e))?;
     let mut builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| unreadable(&e))?;
     if let Some(columns) = columns {
         let mask = ProjectionMask::columns(builder.parquet_schema(), columns.iter().copied());
@@ -57,21 +57,21 @@ fn read(path: &Path, columns: Option<&[&str]>) -> Result<BatchStream, ToolsError
         .map_err(|e| unreadable(&e))?;
     let path = path.to_path_buf();
     Ok(Box::new(reader.map(move |b| {
-        b.map_err(|e| ToolsError::refused(&path, format!("not a readable Parquet table: {e}")))
+        b.map_err(|e| SealedError::refused(&path, format!("not a readable Parquet table: {e}")))
     })))
 }
 
 /// Column `name` of a release table's batch, of the type its schema gives it, without nulls.
-pub(crate) fn column<'a, A: Array + 'static>(
+pub fn column<'a, A: Array + 'static>(
     path: &Path,
     batch: &'a RecordBatch,
     name: &str,
-) -> Result<&'a A, ToolsError> {
+) -> Result<&'a A, SealedError> {
     nullable_column(path, batch, name)
         .ok()
         .filter(|c: &&A| c.null_count() == 0)
         .ok_or_else(|| {
-            ToolsError::refused(
+            SealedError::refused(
                 path,
                 format!("column `{name}` is missing, of another type, or has nulls"),
             )
@@ -79,16 +79,16 @@ pub(crate) fn column<'a, A: Array + 'static>(
 }
 
 /// Column `name` of a release table's batch, of the type its schema gives it.
-pub(crate) fn nullable_column<'a, A: Array + 'static>(
+pub fn nullable_column<'a, A: Array + 'static>(
     path: &Path,
     batch: &'a RecordBatch,
     name: &str,
-) -> Result<&'a A, ToolsError> {
+) -> Result<&'a A, SealedError> {
     batch
         .column_by_name(name)
         .and_then(|c| c.as_any().downcast_ref::<A>())
         .ok_or_else(|| {
-            ToolsError::refused(
+            SealedError::refused(
                 path,
                 format!("column `{name}` is missing or of another type"),
             )
@@ -98,7 +98,7 @@ pub(crate) fn nullable_column<'a, A: Array + 'static>(
 /// Appends the cell at `row` of `array` to `out` so that two cells of one type append the
 /// same bytes exactly when they are equal (null included). `None` for a type no release
 /// table has.
-pub(crate) fn encode_cell(array: &dyn Array, row: usize, out: &mut Vec<u8>) -> Option<()> {
+pub fn encode_cell(array: &dyn Array, row: usize, out: &mut Vec<u8>) -> Option<()> {
     if array.is_null(row) {
         out.push(0);
         return Some(());
@@ -131,7 +131,7 @@ pub(crate) fn encode_cell(array: &dyn Array, row: usize, out: &mut Vec<u8>) -> O
 }
 
 /// The cell at `row` of `array` as text: `null`, or the value as a release reader shows it.
-pub(crate) fn cell_text(array: &dyn Array, row: usize) -> String {
+pub fn cell_text(array: &dyn Array, row: usize) -> String {
     if array.is_null(row) {
         return "null".into();
     }

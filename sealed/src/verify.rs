@@ -4,11 +4,12 @@
 //! manifest path that escapes the release; then the splits are proven free of leakage
 //! and croissant.json is checked against the manifest.
 
-use super::digest::{file_sha256, schema_fingerprint};
-use super::manifest::{format_problem, safe_path, seal_problem, Manifest, MANIFEST, SHA256SUMS};
-use super::{proofs, CHANGELOG, CROISSANT, DATASHEET, README};
-use crate::DatasetsError;
+use crate::proofs;
+use crate::SealedError;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use schema::digest::{file_sha256, schema_fingerprint};
+use schema::manifest::{format_problem, safe_path, seal_problem, Manifest, MANIFEST, SHA256SUMS};
+use schema::manifest::{CHANGELOG, CROISSANT, DATASHEET, README};
 use serde::Serialize;
 use std::path::Path;
 
@@ -93,14 +94,14 @@ impl std::fmt::Display for VerifyReport {
     }
 }
 
-pub fn verify_release(dir: &Path) -> Result<VerifyReport, DatasetsError> {
+pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
     let manifest_path = dir.join(MANIFEST);
-    let text = std::fs::read_to_string(&manifest_path)
-        .map_err(|e| DatasetsError::io(&manifest_path, e))?;
+    let text =
+        std::fs::read_to_string(&manifest_path).map_err(|e| SealedError::io(&manifest_path, e))?;
     let mut report = VerifyReport {
         release: dir.display().to_string(),
         version: None,
-        manifest_sha256: Some(super::digest::text_sha256(&text)),
+        manifest_sha256: Some(schema::digest::text_sha256(&text)),
         files: vec![MANIFEST.to_string()],
         files_checked: 0,
         bytes_checked: 0,

@@ -7,6 +7,13 @@ pub const MANIFEST: &str = "manifest.json";
 pub const SHA256SUMS: &str = "SHA256SUMS";
 pub const FORMAT_VERSION: u32 = 1;
 
+/// The documents written beside the tables, in manifest order.
+pub const DATASHEET: &str = "datasheet.md";
+pub const CROISSANT: &str = "croissant.json";
+pub const CHANGELOG: &str = "CHANGELOG.md";
+/// The Hugging Face dataset card.
+pub const README: &str = "README.md";
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
     pub dataset_id: String,
@@ -30,7 +37,7 @@ pub struct FileEntry {
     pub bytes: u64,
     /// Rows, for tables.
     pub rows: Option<u64>,
-    /// [`super::digest::schema_fingerprint`] of the table's schema.
+    /// [`crate::digest::schema_fingerprint`] of the table's schema.
     pub schema_fingerprint: Option<String>,
 }
 
@@ -63,7 +70,7 @@ pub fn format_problem(manifest: &Manifest) -> Option<String> {
 /// an edit to either, or to a file's hash in one of them, is caught without hashing the
 /// tables.
 pub fn seal_problem(dir: &Path, manifest: &Manifest, manifest_text: &str) -> Option<String> {
-    let expected = manifest.sha256sums(&super::digest::text_sha256(manifest_text));
+    let expected = manifest.sha256sums(&crate::digest::text_sha256(manifest_text));
     let Ok(found) = std::fs::read_to_string(dir.join(SHA256SUMS)) else {
         return Some(format!("{SHA256SUMS}: missing"));
     };

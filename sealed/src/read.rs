@@ -1,13 +1,14 @@
 //! A release as its readers see it: the manifest, the CHANGELOG, and its tables read back
 //! as Arrow batches.
 
-use super::digest::{file_sha256, text_sha256};
-use super::manifest::{format_problem, seal_problem, FileEntry, Manifest, MANIFEST};
-use super::verify::verify_release;
-use super::{refuse, CHANGELOG};
-use crate::DatasetsError;
+use crate::refuse;
+use crate::verify::verify_release;
+use crate::SealedError;
 use arrow_array::{Array, RecordBatch, StringArray, UInt32Array};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use schema::digest::{file_sha256, text_sha256};
+use schema::manifest::CHANGELOG;
+use schema::manifest::{format_problem, seal_problem, FileEntry, Manifest, MANIFEST};
 use schema::Table;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -70,9 +71,9 @@ impl Release {
     /// Opens a sealed release: its manifest parses, its format is one this datagrace
     /// reads, and SHA256SUMS agrees with the manifest. Tables are checked as they are read
     /// ([`Release::checked_path`]); `verify` checks everything.
-    pub fn open(dir: &Path) -> Result<Release, DatasetsError> {
+    pub fn open(dir: &Path) -> Result<Release, SealedError> {
         let path = dir.join(MANIFEST);
-        let text = std::fs::read_to_string(&path).map_err(|e| DatasetsError::io(&path, e))?;
+        let text = std::fs::read_to_string(&path).map_err(|e| SealedError::io(&path, e))?;
         let manifest: Manifest = serde_json::from_str(&text).map_err(|e| {
             refuse(
                 &path,
@@ -109,7 +110,7 @@ impl Release {
     }
 
     /// Opens a release that must pass `verify` first (one a new release builds on).
-    pub fn open_verified(dir: &Path) -> Result<Release, DatasetsError> {
+    pub fn open_verified(dir: &Path) -> Result<Release, SealedError> {
         let report = verify_release(dir)?;
         if let Some(first) = report.problems.first() {
             return Err(refuse(
@@ -124,7 +125,7 @@ impl Release {
     }
 
     /// Every batch of a table listed in the manifest.
-    pub fn table(&self, table: Table) -> Result<Vec<RecordBatch>, DatasetsError> {
+    pub fn table(&self, table: Table) -> Result<Vec<RecordBatch>, SealedError> {
         let file = table.file_name();
         if !self.manifest.files.iter().any(|f| f.path == file) {
             return Err(refuse(
@@ -136,7 +137,7 @@ impl Release {
     }
 
     /// The path of a table whose bytes are the manifest's; refuses a damaged one.
-    pub fn checked_path(&self, table: Table) -> Result<PathBuf, DatasetsError> {
+    pub fn checked_path(&self, table: Table) -> Result<PathBuf, SealedError> {
         let file = table.file_name();
         let path = self.dir.join(&file);
         let entry = self
@@ -145,7 +146,7 @@ impl Release {
             .iter()
             .find(|f| f.path == file)
             .ok_or_else(|| refuse(&self.dir, format!("the manifest lists no `{file}`")))?;
-        let (sha256, _) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
+        let (sha256, _) = file_sha256(&path).map_err(|e| SealedError::io(&path, e))?;
         if sha256 != entry.sha256 {
             return Err(refuse(
                 &path,
@@ -159,14 +160,14 @@ impl Release {
         if entry.rows.is_some() {
             // Only the footer is read: a re-sealed damaged table is refused by name here
             // rather than deep inside a query.
-            let file = std::fs::File::open(&path).map_err(|e| DatasetsError::io(&path, e))?;
+            let file = std::fs::File::open(&path).map_err(|e| SealedError::io(&path, e))?;
             ParquetRecordBatchReaderBuilder::try_new(file)
                 .map_err(|e| refuse(&path, format!("not a readable Parquet table: {e}")))?;
         }
         Ok(path)
     }
 
-    pub fn facts(&self) -> Result<Facts, DatasetsError> {
+    pub fn facts(&self) -> Result<Facts, SealedError> {
         let users = string_column(&self.table(Table::Takes)?, "user_id")
             .map_err(|m| refuse(&self.dir.join(Table::Takes.file_name()), m))?;
         Ok(Facts {
@@ -179,8 +180,8 @@ impl Release {
     }
 }
 
-pub fn read_table(path: &Path) -> Result<Vec<RecordBatch>, DatasetsError> {
-    let file = std::fs::File::open(path).map_err(|e| DatasetsError::io(path, e))?;
+pub fn read_table(path: &Path) -> Result<Vec<RecordBatch>, SealedError> {
+    let file = std::fs::File::open(path).map_err(|e| SealedError::io(path, e))?;
     let reader = ParquetRecordBatchReaderBuilder::try_new(file)
         .and_then(|b| b.build())
         .map_err(|e| refuse(path, format!("not a readable Parquet table: {e}")))?;

@@ -1,10 +1,10 @@
 //! `datagrace info`: what a release holds, at a glance — version, tables with rows and
 //! sizes, users by condition, frames, QC and kappa headlines, Θ_union, split schemes.
 
+use crate::read::Release;
 use crate::scan::{checked_batches, column, nullable_column};
-use crate::ToolsError;
+use crate::SealedError;
 use arrow_array::{Array, BooleanArray, Float64Array, StringArray, UInt32Array, UInt64Array};
-use datasets::release::read::Release;
 use schema::Table;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
@@ -51,7 +51,7 @@ pub struct KappaHeadline {
     pub n: u64,
 }
 
-pub fn release_info(dir: &Path) -> Result<ReleaseInfo, ToolsError> {
+pub fn release_info(dir: &Path) -> Result<ReleaseInfo, SealedError> {
     let release = Release::open(dir)?;
     let m = &release.manifest;
     let takes = TakeTotals::read(&release)?;
@@ -97,7 +97,7 @@ struct TakeTotals {
 }
 
 impl TakeTotals {
-    fn read(release: &Release) -> Result<TakeTotals, ToolsError> {
+    fn read(release: &Release) -> Result<TakeTotals, SealedError> {
         let columns = ["condition_id", "participant_id", "frames", "usable_frames"];
         let mut t = TakeTotals::default();
         let (path, batches) = checked_batches(release, Table::Takes, &columns)?;
@@ -121,7 +121,7 @@ impl TakeTotals {
     }
 }
 
-fn qc_by_severity(release: &Release) -> Result<BTreeMap<String, u64>, ToolsError> {
+fn qc_by_severity(release: &Release) -> Result<BTreeMap<String, u64>, SealedError> {
     let mut out = BTreeMap::new();
     let (path, batches) = checked_batches(release, Table::MarkerQc, &["severity"])?;
     for batch in batches {
@@ -137,7 +137,7 @@ fn qc_by_severity(release: &Release) -> Result<BTreeMap<String, u64>, ToolsError
 }
 
 /// Points of the Θ_bound mesh and of Θ_union.
-pub(crate) fn grid_points(release: &Release) -> Result<(u64, u64), ToolsError> {
+pub fn grid_points(release: &Release) -> Result<(u64, u64), SealedError> {
     let (mut mesh, mut union) = (0, 0);
     let (path, batches) = checked_batches(release, Table::Grid, &["in_union"])?;
     for batch in batches {
@@ -149,7 +149,7 @@ pub(crate) fn grid_points(release: &Release) -> Result<(u64, u64), ToolsError> {
 }
 
 /// Distinct (seed, fold) pairs per split scheme.
-fn folds_by_scheme(release: &Release) -> Result<BTreeMap<String, u64>, ToolsError> {
+fn folds_by_scheme(release: &Release) -> Result<BTreeMap<String, u64>, SealedError> {
     let mut folds = BTreeSet::new();
     let (path, batches) = checked_batches(release, Table::Splits, &["scheme", "seed", "fold"])?;
     for batch in batches {
@@ -171,7 +171,7 @@ fn folds_by_scheme(release: &Release) -> Result<BTreeMap<String, u64>, ToolsErro
 
 /// The agreement rows a summary shows, in the table's order: over all items and per
 /// instrument.
-fn kappa_headlines(release: &Release) -> Result<Vec<KappaHeadline>, ToolsError> {
+fn kappa_headlines(release: &Release) -> Result<Vec<KappaHeadline>, SealedError> {
     let mut out = Vec::new();
     let columns = ["scope", "id", "kappa", "band", "n"];
     let (path, batches) = checked_batches(release, Table::Agreement, &columns)?;

@@ -2,7 +2,7 @@
 //! workflow commands (one `::error` annotation per problem) and a JUnit XML report (one
 //! test case per release file, failing with that file's problems).
 
-use super::verify::VerifyReport;
+use crate::verify::VerifyReport;
 use std::fmt::Write;
 
 /// One `::error file=…,title=…::message` line per problem, then a `::notice` verdict.

@@ -3,10 +3,26 @@
 //! flushed to disk (files, then directories), renamed into place, and the rename itself is
 //! flushed by syncing the parent directory. Every writer of datagrace goes through here.
 
-use crate::IngestError;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+
+/// An I/O failure on a named file or directory.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {source}", path.display())]
+pub struct PathIo {
+    pub path: PathBuf,
+    pub source: std::io::Error,
+}
+
+impl PathIo {
+    pub fn new(path: impl Into<PathBuf>, source: std::io::Error) -> PathIo {
+        PathIo {
+            path: path.into(),
+            source,
+        }
+    }
+}
 
 /// A file being written beside `target`; [`StagedFile::publish`] moves it into place.
 /// Dropped unpublished, it is removed.
@@ -25,7 +41,7 @@ pub struct StagedDir {
 impl StagedFile {
     /// An empty hidden file in the directory of `target`, which must exist. It keeps the
     /// target's extension, for writers that choose a format by it.
-    pub fn beside(target: &Path) -> Result<StagedFile, IngestError> {
+    pub fn beside(target: &Path) -> Result<StagedFile, PathIo> {
         let parent = existing_parent(target)?;
         let suffix = target
             .extension()
@@ -34,7 +50,7 @@ impl StagedFile {
             .prefix(".datagrace-")
             .suffix(&suffix)
             .tempfile_in(parent)
-            .map_err(|e| IngestError::io(parent, e))?
+            .map_err(|e| PathIo::new(parent, e))?
             .into_temp_path();
         Ok(StagedFile {
             tmp,
@@ -49,8 +65,8 @@ impl StagedFile {
 
     /// Syncs the file, makes it readable, renames it to the target (replacing a file
     /// there) and syncs the directory.
-    pub fn publish(self) -> Result<(), IngestError> {
-        let io = |e| IngestError::io(&self.target, e);
+    pub fn publish(self) -> Result<(), PathIo> {
+        let io = |e| PathIo::new(&self.target, e);
         File::open(&self.tmp)
             .and_then(|f| f.sync_all())
             .map_err(io)?;
@@ -58,14 +74,14 @@ impl StagedFile {
         let target = self.target.clone();
         self.tmp
             .persist(&target)
-            .map_err(|e| IngestError::io(&target, e.error))?;
+            .map_err(|e| PathIo::new(&target, e.error))?;
         sync_parent(&target)
     }
 }
 
 impl StagedDir {
     /// An empty hidden directory in the directory of `target`, which must exist.
-    pub fn beside(target: &Path) -> Result<StagedDir, IngestError> {
+    pub fn beside(target: &Path) -> Result<StagedDir, PathIo> {
         let parent = existing_parent(target)?;
         let name = target
             .file_name()
@@ -73,7 +89,7 @@ impl StagedDir {
         let dir = tempfile::Builder::new()
             .prefix(&format!(".{name}.partial-"))
             .tempdir_in(parent)
-            .map_err(|e| IngestError::io(parent, e))?;
+            .map_err(|e| PathIo::new(parent, e))?;
         Ok(StagedDir {
             dir,
             target: target.to_path_buf(),
@@ -86,14 +102,14 @@ impl StagedDir {
 
     /// Syncs every file and directory of the tree, makes them readable, renames the tree
     /// to the target (which must not exist, or be an empty directory) and syncs the parent.
-    pub fn publish(self) -> Result<(), IngestError> {
+    pub fn publish(self) -> Result<(), PathIo> {
         sync_tree(self.dir.path())?;
         let built = self.dir.keep();
         let target = self.target;
         std::fs::rename(&built, &target).map_err(|e| {
             // Nothing is left half-published: the staged tree goes, the target is untouched.
             let _ = std::fs::remove_dir_all(&built);
-            IngestError::io(&target, e)
+            PathIo::new(&target, e)
         })?;
         sync_parent(&target)
     }
@@ -102,12 +118,12 @@ impl StagedDir {
 impl StagedDir {
     /// As [`StagedDir::publish`], over an existing target: the old tree is moved aside
     /// first and removed once the new one is in place.
-    pub fn publish_replacing(self) -> Result<(), IngestError> {
+    pub fn publish_replacing(self) -> Result<(), PathIo> {
         let old = self.dir.path().with_extension("replaced");
-        std::fs::rename(&self.target, &old).map_err(|e| IngestError::io(&self.target, e))?;
+        std::fs::rename(&self.target, &old).map_err(|e| PathIo::new(&self.target, e))?;
         let target = self.target.clone();
         match self.publish() {
-            Ok(()) => std::fs::remove_dir_all(&old).map_err(|e| IngestError::io(&old, e)),
+            Ok(()) => std::fs::remove_dir_all(&old).map_err(|e| PathIo::new(&old, e)),
             Err(e) => {
                 // Put the old tree back: a failed replacement changes nothing.
                 let _ = std::fs::rename(&old, &target);
@@ -121,9 +137,9 @@ impl StagedDir {
 pub fn write_atomically(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<&mut File>) -> std::io::Result<()>,
-) -> Result<(), IngestError> {
+) -> Result<(), PathIo> {
     let staged = StagedFile::beside(path)?;
-    let io = |e| IngestError::io(path, e);
+    let io = |e| PathIo::new(path, e);
     let mut file = File::create(staged.path()).map_err(io)?;
     let mut w = BufWriter::with_capacity(1 << 20, &mut file);
     write(&mut w).map_err(io)?;
@@ -134,7 +150,7 @@ pub fn write_atomically(
 
 /// The directory an output goes in; a missing one is the user's to create, so it is
 /// named in the error rather than made.
-pub fn existing_parent(target: &Path) -> Result<&Path, IngestError> {
+pub fn existing_parent(target: &Path) -> Result<&Path, PathIo> {
     let parent = match target.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -142,7 +158,7 @@ pub fn existing_parent(target: &Path) -> Result<&Path, IngestError> {
     if parent.is_dir() {
         Ok(parent)
     } else {
-        Err(IngestError::io(
+        Err(PathIo::new(
             parent,
             std::io::Error::new(
                 std::io::ErrorKind::NotFound,
@@ -155,8 +171,8 @@ pub fn existing_parent(target: &Path) -> Result<&Path, IngestError> {
     }
 }
 
-fn sync_tree(dir: &Path) -> Result<(), IngestError> {
-    let io = |p: &Path, e| IngestError::io(p, e);
+fn sync_tree(dir: &Path) -> Result<(), PathIo> {
+    let io = |p: &Path, e| PathIo::new(p, e);
     for entry in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
         let path = entry.map_err(|e| io(dir, e))?.path();
         if path.is_dir() {
@@ -172,12 +188,12 @@ fn sync_tree(dir: &Path) -> Result<(), IngestError> {
     sync_dir(dir).map_err(|e| io(dir, e))
 }
 
-fn sync_parent(target: &Path) -> Result<(), IngestError> {
+fn sync_parent(target: &Path) -> Result<(), PathIo> {
     let parent = match target.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    sync_dir(parent).map_err(|e| IngestError::io(parent, e))
+    sync_dir(parent).map_err(|e| PathIo::new(parent, e))
 }
 
 /// Flushes a directory's entries (a rename into it) to disk. Only Unix can open a

@@ -2,10 +2,11 @@
 //! of leakage against the release's own users, and croissant.json describes exactly the
 //! files of the manifest with the same SHA-256.
 
-use super::manifest::Manifest;
-use super::read::{read_table, string_column, u32_column};
+use crate::read::{read_table, string_column, u32_column};
 use crate::splits::{leakage_problems, Assignment, Role, Scheme};
+use schema::manifest::Manifest;
 use schema::{ConditionId, ParticipantId, UserId};
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 /// Users as listed in a table's participant and condition columns, checked against its
@@ -35,16 +36,21 @@ fn users_of(dir: &Path, table: &str) -> Result<Vec<UserId>, String> {
     Ok(users)
 }
 
-/// Users whose takes have the same SHA-256 in `takes.parquet`: one recording under two
-/// users leaks whatever the splits say.
+/// Users whose takes have the same SHA-256 in `takes.parquet` and whose sessions do not
+/// declare the duplicate: one recording under two users leaks whatever the splits say.
 fn shared_digests(dir: &Path) -> Result<Vec<String>, String> {
     let batches = read_table(&dir.join("takes.parquet")).map_err(|e| e.to_string())?;
     let column = |name| string_column(&batches, name).map_err(|e| format!("takes.parquet: {e}"));
     let (users, digests) = (column("user_id")?, column("sha256")?);
-    let mut first: std::collections::BTreeMap<&str, &str> = std::collections::BTreeMap::new();
+    let declared = declared_duplicates(dir)?;
+    let mut first: BTreeMap<&str, &str> = BTreeMap::new();
     let mut problems = Vec::new();
     for (user, digest) in users.iter().zip(&digests) {
-        if let Some(other) = first.insert(digest, user) {
+        let Some(other) = first.insert(digest, user) else {
+            continue;
+        };
+        let pair = |a: &str, b: &str| declared.contains(&(a.to_string(), b.to_string()));
+        if !pair(user, other) && !pair(other, user) {
             problems.push(format!(
                 "takes.parquet: users {other} and {user} share the take with SHA-256 {digest}: \
                  one recording under two users leaks between train and test"
@@ -52,6 +58,26 @@ fn shared_digests(dir: &Path) -> Result<Vec<String>, String> {
         }
     }
     Ok(problems)
+}
+
+/// (user, the user whose take it duplicates) as sessions.parquet declares them; none in a
+/// release from before the `duplicate_of` column.
+fn declared_duplicates(dir: &Path) -> Result<BTreeSet<(String, String)>, String> {
+    let batches = read_table(&dir.join("sessions.parquet")).map_err(|e| e.to_string())?;
+    if batches
+        .first()
+        .and_then(|b| b.column_by_name("duplicate_of"))
+        .is_none()
+    {
+        return Ok(BTreeSet::new());
+    }
+    let column = |name| string_column(&batches, name).map_err(|e| format!("sessions.parquet: {e}"));
+    let (users, of) = (column("user_id")?, column("duplicate_of")?);
+    Ok(users
+        .into_iter()
+        .zip(of)
+        .filter(|(_, of)| !of.is_empty())
+        .collect())
 }
 
 /// Leakage problems of `splits.parquet` against the users of `takes.parquet`, and takes

@@ -1,0 +1,330 @@
+//! Train/test splits as a release records them (SPEC §4) and the proof that none leaks:
+//! no user (and for participant-level schemes no participant, for the condition-level
+//! scheme no condition) on both sides of a fold, and every user tested exactly once where
+//! the scheme promises it. The proof runs when a release is built and again in `verify`.
+
+use schema::{ConditionId, ParticipantId, UserId};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// Seeds of the schemes that draw at random.
+pub const SEEDS: [u32; 5] = [0, 1, 2, 3, 4];
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Scheme {
+    LeaveOneUserOut,
+    HeldOutParticipant,
+    HeldOutCondition,
+    WithinCondition,
+    Benchmark,
+}
+
+impl Scheme {
+    pub const ALL: [Scheme; 5] = [
+        Scheme::LeaveOneUserOut,
+        Scheme::HeldOutParticipant,
+        Scheme::HeldOutCondition,
+        Scheme::WithinCondition,
+        Scheme::Benchmark,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::LeaveOneUserOut => "leave-one-user-out",
+            Scheme::HeldOutParticipant => "held-out-participant",
+            Scheme::HeldOutCondition => "held-out-condition",
+            Scheme::WithinCondition => "within-condition",
+            Scheme::Benchmark => "benchmark",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<Scheme> {
+        Scheme::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// Schemes that draw at random, so a fold is named by seed and number.
+    pub fn is_seeded(self) -> bool {
+        self == Scheme::Benchmark
+    }
+
+    /// Why `seed` cannot name folds of this scheme, if it cannot: a seeded scheme needs
+    /// one of [`SEEDS`], the others take none.
+    pub fn seed_problem(self, seed: Option<u32>) -> Option<String> {
+        match (self.is_seeded(), seed) {
+            (true, None) => Some(format!("{} needs --seed (seeds 0–4)", self.name())),
+            (true, Some(s)) if !SEEDS.contains(&s) => {
+                Some(format!("{} has no seed {s} (seeds 0–4)", self.name()))
+            }
+            (false, Some(_)) => Some(format!(
+                "{} draws no random numbers; drop --seed",
+                self.name()
+            )),
+            _ => None,
+        }
+    }
+
+    /// Schemes that hold out whole participants: no participant may be on both sides.
+    fn participant_level(self) -> bool {
+        matches!(self, Scheme::HeldOutParticipant | Scheme::Benchmark)
+    }
+
+    /// Schemes whose folds together test every user exactly once.
+    fn tests_each_user_once(self) -> bool {
+        self != Scheme::Benchmark
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Role {
+    Train,
+    Test,
+}
+
+impl Role {
+    pub const ALL: [Role; 2] = [Role::Train, Role::Test];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Train => "train",
+            Role::Test => "test",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<Role> {
+        Role::ALL.into_iter().find(|r| r.name() == name)
+    }
+}
+
+/// One row of `splits.parquet`: a user's role in one fold of one scheme.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Assignment {
+    pub scheme: Scheme,
+    /// The seed, for schemes that draw at random.
+    pub seed: Option<u32>,
+    pub fold: u32,
+    pub user: UserId,
+    pub role: Role,
+}
+
+/// The users' participants, sorted and once each.
+pub fn participants(users: &[UserId]) -> Vec<ParticipantId> {
+    let set: BTreeSet<_> = users.iter().map(|u| u.participant.clone()).collect();
+    set.into_iter().collect()
+}
+
+/// The users' conditions, sorted and once each.
+pub fn conditions(users: &[UserId]) -> Vec<ConditionId> {
+    let set: BTreeSet<_> = users.iter().map(|u| u.condition.clone()).collect();
+    set.into_iter().collect()
+}
+
+/// What is wrong with `splits` as splits of `users`; empty when there is no leakage and
+/// every scheme is complete.
+pub fn leakage_problems(users: &[UserId], splits: &[Assignment]) -> Vec<String> {
+    let mut problems = Vec::new();
+    let known: BTreeSet<&UserId> = users.iter().collect();
+    let mut folds: Folds = BTreeMap::new();
+    for a in splits {
+        if !known.contains(&a.user) {
+            problems.push(format!(
+                "{} fold {}: user {} is not a user of the release",
+                a.scheme.name(),
+                a.fold,
+                a.user
+            ));
+        }
+        folds.entry((a.scheme, a.seed, a.fold)).or_default().push(a);
+    }
+    for ((scheme, seed, fold), members) in &folds {
+        let label = fold_label(*scheme, *seed, *fold);
+        problems.extend(fold_problems(&label, *scheme, members, users));
+    }
+    for scheme in Scheme::ALL {
+        problems.extend(scheme_problems(scheme, &folds, users));
+    }
+    problems
+}
+
+fn fold_label(scheme: Scheme, seed: Option<u32>, fold: u32) -> String {
+    match seed {
+        Some(s) => format!("{} seed {s} fold {fold}", scheme.name()),
+        None => format!("{} fold {fold}", scheme.name()),
+    }
+}
+
+fn side<'a, T: Ord>(
+    members: &[&'a Assignment],
+    role: Role,
+    key: impl Fn(&'a UserId) -> T,
+) -> BTreeSet<T> {
+    members
+        .iter()
+        .filter(|a| a.role == role)
+        .map(|a| key(&a.user))
+        .collect()
+}
+
+fn fold_problems(
+    label: &str,
+    scheme: Scheme,
+    members: &[&Assignment],
+    users: &[UserId],
+) -> Vec<String> {
+    let mut problems = Vec::new();
+    let mut seen = BTreeSet::new();
+    for a in members {
+        if !seen.insert(&a.user) {
+            problems.push(format!("{label}: user {} is listed twice", a.user));
+        }
+    }
+    let train = side(members, Role::Train, |u| u);
+    let test = side(members, Role::Test, |u| u);
+    if test.is_empty() || train.is_empty() {
+        problems.push(format!("{label}: needs both train and test users"));
+    }
+    let mut overlap = |what: &str, both: Vec<String>| {
+        if !both.is_empty() {
+            problems.push(format!(
+                "{label}: {what} in both train and test: {}",
+                both.join(", ")
+            ));
+        }
+    };
+    overlap(
+        "users",
+        train.intersection(&test).map(|u| u.to_string()).collect(),
+    );
+    if scheme.participant_level() {
+        let (tr, te) = (
+            side(members, Role::Train, |u| &u.participant),
+            side(members, Role::Test, |u| &u.participant),
+        );
+        overlap(
+            "participants",
+            tr.intersection(&te).map(|p| p.to_string()).collect(),
+        );
+    }
+    if scheme == Scheme::HeldOutCondition {
+        let (tr, te) = (
+            side(members, Role::Train, |u| &u.condition),
+            side(members, Role::Test, |u| &u.condition),
+        );
+        overlap(
+            "conditions",
+            tr.intersection(&te).map(|c| c.to_string()).collect(),
+        );
+    }
+    let expected: Vec<&UserId> = match scheme {
+        Scheme::WithinCondition => {
+            let conditions: BTreeSet<_> = members.iter().map(|a| &a.user.condition).collect();
+            if conditions.len() > 1 {
+                problems.push(format!("{label}: mixes users of several conditions"));
+            }
+            users
+                .iter()
+                .filter(|u| conditions.contains(&u.condition))
+                .collect()
+        }
+        _ => users.iter().collect(),
+    };
+    let missing: Vec<String> = expected
+        .iter()
+        .filter(|u| !seen.contains(*u))
+        .map(|u| u.to_string())
+        .collect();
+    if !missing.is_empty() {
+        problems.push(format!(
+            "{label}: users in neither train nor test: {}",
+            missing.join(", ")
+        ));
+    }
+    problems
+}
+
+/// A fold's key: scheme, seed, fold number.
+type FoldKey = (Scheme, Option<u32>, u32);
+type Folds<'a> = BTreeMap<FoldKey, Vec<&'a Assignment>>;
+
+fn scheme_problems(scheme: Scheme, folds: &Folds, users: &[UserId]) -> Vec<String> {
+    let mut problems = Vec::new();
+    let of_scheme: Vec<(&FoldKey, &Vec<&Assignment>)> =
+        folds.iter().filter(|((s, _, _), _)| *s == scheme).collect();
+    let expected_folds = match scheme {
+        Scheme::LeaveOneUserOut | Scheme::WithinCondition => users.len(),
+        Scheme::HeldOutParticipant => participants(users).len(),
+        Scheme::HeldOutCondition => conditions(users).len(),
+        Scheme::Benchmark => SEEDS.len(),
+    };
+    if of_scheme.len() != expected_folds {
+        problems.push(format!(
+            "{}: {} folds, expected {expected_folds}",
+            scheme.name(),
+            of_scheme.len()
+        ));
+    }
+    let seeds: BTreeSet<Option<u32>> = of_scheme.iter().map(|((_, s, _), _)| *s).collect();
+    let expected_seeds: BTreeSet<Option<u32>> = match scheme {
+        Scheme::Benchmark => SEEDS.iter().copied().map(Some).collect(),
+        _ => BTreeSet::from([None]),
+    };
+    if !of_scheme.is_empty() && seeds != expected_seeds {
+        problems.push(format!(
+            "{}: seeds {seeds:?}, expected {expected_seeds:?}",
+            scheme.name()
+        ));
+    }
+    if scheme == Scheme::Benchmark {
+        problems.extend(uneven_holdouts(&of_scheme, users));
+    }
+    if scheme.tests_each_user_once() {
+        let mut tested: BTreeMap<&UserId, usize> = BTreeMap::new();
+        for (_, members) in &of_scheme {
+            for a in members.iter().filter(|a| a.role == Role::Test) {
+                *tested.entry(&a.user).or_default() += 1;
+            }
+        }
+        for u in users {
+            let n = tested.get(u).copied().unwrap_or(0);
+            if n != 1 {
+                problems.push(format!(
+                    "{}: user {u} is tested {n} times, expected once",
+                    scheme.name()
+                ));
+            }
+        }
+    }
+    problems
+}
+
+/// The benchmark's seeds hold participants out as evenly as the study allows: how often
+/// each participant is held out differs by at most one across participants (so none is
+/// held out twice while another never is).
+fn uneven_holdouts(
+    of_scheme: &[(&FoldKey, &Vec<&Assignment>)],
+    users: &[UserId],
+) -> Option<String> {
+    let mut held: BTreeMap<&ParticipantId, usize> =
+        users.iter().map(|u| (&u.participant, 0)).collect();
+    for (_, members) in of_scheme {
+        for p in side(members, Role::Test, |u| &u.participant) {
+            *held.entry(p).or_default() += 1;
+        }
+    }
+    let (least, most) = (held.values().min()?, held.values().max()?);
+    if most - least <= 1 {
+        return None;
+    }
+    let named = |n: usize| {
+        let ps: Vec<String> = held
+            .iter()
+            .filter(|(_, k)| **k == n)
+            .map(|(p, _)| p.to_string())
+            .collect();
+        ps.join(", ")
+    };
+    Some(format!(
+        "benchmark: {} held out in {most} seeds while {} in {least}; the seeds must hold \
+         participants out as evenly as possible",
+        named(*most),
+        named(*least)
+    ))
+}

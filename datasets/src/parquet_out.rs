@@ -6,7 +6,7 @@ use crate::DatasetsError;
 use arrow_array::RecordBatch;
 use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::ArrowWriter;
-use parquet::basic::{Compression, ZstdLevel};
+use parquet::basic::{Compression, Encoding, ZstdLevel};
 use parquet::file::properties::WriterProperties;
 use parquet::schema::types::ColumnPath;
 use std::collections::HashMap;
@@ -23,15 +23,24 @@ pub fn field(name: &str, ty: DataType, nullable: bool, unit: &str, description: 
 }
 
 /// `unique_columns` hold (nearly) distinct values, where dictionary encoding only costs
-/// time; it stays on for the others.
-fn properties(unique_columns: &[&str]) -> WriterProperties {
+/// time; it stays on for the others. Those of integer type are ids in ascending runs
+/// (`grid_id`, `frame`), which delta encoding stores in a few bits each: labels.parquet
+/// falls from 2.8 to 0.13 bytes per label (docs/performance.md), with the same schema.
+fn properties(schema: &Schema, unique_columns: &[&str]) -> WriterProperties {
     let level = ZstdLevel::try_new(3).expect("3 is a valid zstd level");
     let mut builder = WriterProperties::builder()
         .set_compression(Compression::ZSTD(level))
         .set_created_by(format!("datagrace {}", env!("CARGO_PKG_VERSION")))
         .set_max_row_group_row_count(Some(ROWS_PER_GROUP));
     for column in unique_columns {
-        builder = builder.set_column_dictionary_enabled(ColumnPath::from(*column), false);
+        let path = ColumnPath::from(*column);
+        builder = builder.set_column_dictionary_enabled(path.clone(), false);
+        let integer = schema
+            .field_with_name(column)
+            .is_ok_and(|f| f.data_type().is_integer());
+        if integer {
+            builder = builder.set_column_encoding(path, Encoding::DELTA_BINARY_PACKED);
+        }
     }
     builder.build()
 }
@@ -43,7 +52,7 @@ pub fn write_parquet(
     unique_columns: &[&str],
     mut next_batch: impl FnMut() -> Option<Result<RecordBatch, arrow_schema::ArrowError>>,
 ) -> Result<(), DatasetsError> {
-    let props = properties(unique_columns);
+    let props = properties(&schema, unique_columns);
     schema::output::write_atomically(path, |w| {
         let mut writer =
             ArrowWriter::try_new(w, schema.clone(), Some(props)).map_err(std::io::Error::other)?;

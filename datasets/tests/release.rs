@@ -83,6 +83,16 @@ fn a_fresh_release_verifies_and_two_builds_are_byte_identical() {
     }
     // No staging directory is left beside the release.
     assert_eq!(std::fs::read_dir(tmp.path().join("a")).unwrap().count(), 1);
+    // Labels grow as users × Θ_union, so each must cost a fraction of a byte
+    // (delta-encoded grid ids, bit-packed labels): 0.13 in the DataGRACE-sized demo
+    // (docs/performance.md), 0.23 here, where Θ_union is sparser in the mesh and so the
+    // gaps between grid ids wider; 2.8 before delta encoding.
+    let (labels, bytes) = fa.iter().find(|(n, _)| n == "labels.parquet").unwrap();
+    let per_label = bytes.len() as f64 / (a.users * a.union_points) as f64;
+    assert!(
+        per_label <= 0.25,
+        "{labels}: {per_label:.3} bytes per label"
+    );
 }
 
 #[test]

@@ -62,6 +62,18 @@ def main():
                     f"(select user_id, count(*) n from {t('labels')} group by 1)").fetchall()[0]
     check(labels == (1, info["union_points"], info["users"]),
           f"duckdb labels per user: every one of {labels[2]} users has Θ_union = {labels[1]} labels")
+    # docs/release.md's readings of the delta-encoded labels: pyarrow with a filter, and
+    # duckdb's share inside and join to the grid, agree with each other.
+    import pyarrow.compute as pc
+    first = db.sql(f"select min(user_id) from {t('labels')}").fetchall()[0][0]
+    one = pq.read_table(release / "labels.parquet", filters=[("user_id", "=", first)])
+    share = dict(db.sql(f"select user_id, avg(label::INT) from {t('labels')} group by 1").fetchall())
+    joined = db.sql(f"select count(*), count(g.grid_id) from {t('labels')} l join {t('grid')} g "
+                    f"using (grid_id) where l.user_id = '{first}' and g.in_union").fetchall()[0]
+    check(one.num_rows == info["union_points"] == joined[0] == joined[1]
+          and abs(pc.sum(one["label"]).as_py() / one.num_rows - share[first]) < 1e-12,
+          f"docs/release.md's label readings agree for {first}: {one.num_rows} points, "
+          f"{share[first]:.4f} inside")
 
     validate = subprocess.run(["mlcroissant", "validate", "--jsonld", release / "croissant.json"],
                               capture_output=True, text=True)

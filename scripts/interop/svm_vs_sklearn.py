@@ -68,7 +68,14 @@ def mesh(lo, hi, steps):
     return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 4)
 
 
-def compare(binary, path, steps, tol, tmp):
+def grid_eval_seconds(grid_eval, model, lo, hi, steps, corner):
+    """The fastest of 3 in-process evaluations of the mesh (datasets/examples/grid_eval.rs)."""
+    out = subprocess.run([grid_eval, model, corner(lo), corner(hi), str(steps), "3"],
+                         capture_output=True, text=True, check=True).stdout
+    return json.loads(out)["seconds"]
+
+
+def compare(binary, path, steps, tol, tmp, grid_eval=None):
     x = training_frames(path)
     model = os.path.join(tmp, "model.json")
     dg_fit, dg_mem = run([binary, "from", "fit", path, "--out", model, "--tol", str(tol)])
@@ -85,13 +92,14 @@ def compare(binary, path, steps, tol, tmp):
     dg_grid, _ = run([binary, "from", "grid", model, "--min=" + corner(lo), "--max=" + corner(hi),
                       "--steps", str(steps), "--out", out])
     dg_dec = pq.read_table(out, columns=["decision"]).column("decision").to_numpy()
+    evaluation = grid_eval_seconds(grid_eval, model, lo, hi, steps, corner) if grid_eval else None
     sure = (np.abs(sk_dec) >= 1e-3) & (np.abs(dg_dec) >= 1e-3)
     agree = np.mean(np.sign(sk_dec[sure]) == np.sign(dg_dec[sure]))
     n_sv, sk_sv = len(ours["dual_coef"]), n_sk_sv
     rho_rel = abs(ours["rho"] - sk_rho) / abs(sk_rho)
     return dict(file=os.path.basename(path), frames=len(x), sv=(n_sv, sk_sv), rho_rel=rho_rel, agree=agree,
                 max_dec=np.abs(sk_dec - dg_dec).max(), fit=(dg_fit, sk_fit), grid=(dg_grid, sk_grid),
-                mem=(dg_mem, sk_mem))
+                evaluation=evaluation, mem=(dg_mem, sk_mem))
 
 
 def worker(argv):
@@ -116,9 +124,14 @@ def timing_rows(r, steps):
     return [{"benchmark": f"fROM fit, {what}", "measure": "s", "ours": f"{r['fit'][0]:.2f} s",
              "peer": f"{r['fit'][1]:.2f} s", "peer_name": "scikit-learn OneClassSVM.fit",
              "ratio": r["fit"][1] / r["fit"][0]},
-            {"benchmark": f"fROM grid {steps}^4, {what}", "measure": "s", "ours": f"{r['grid'][0]:.2f} s",
+            {"benchmark": f"fROM grid {steps}^4 (`from grid`, with its Parquet write), {what}",
+             "measure": "s", "ours": f"{r['grid'][0]:.2f} s",
              "peer": f"{r['grid'][1]:.2f} s", "peer_name": "scikit-learn decision_function",
-             "ratio": r["grid"][1] / r["grid"][0]}]
+             "ratio": r["grid"][1] / r["grid"][0]}] + \
+        ([{"benchmark": f"fROM grid {steps}^4, evaluation only, {what}", "measure": "s",
+           "ours": f"{r['evaluation']:.3f} s", "peer": f"{r['grid'][1]:.2f} s",
+           "peer_name": "scikit-learn decision_function", "ratio": r["grid"][1] / r["evaluation"]}]
+         if r["evaluation"] else [])
 
 
 def main():
@@ -131,6 +144,7 @@ def main():
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--tight", action="store_true")
     ap.add_argument("--json")
+    ap.add_argument("--grid-eval", help="datasets' grid_eval example: also time the evaluation alone")
     args = ap.parse_args()
     ok = True
     bench_rows = []
@@ -139,7 +153,7 @@ def main():
               f"{'grid dg/sk s':>14} {'grid x':>7} {'peak MB dg/sk':>14}")
         files = list(args.files) + ([synth_angles(args.binary, tmp)] if args.synth else [])
         for path in files:
-            r = compare(args.binary, path, args.steps, 1e-3, tmp)
+            r = compare(args.binary, path, args.steps, 1e-3, tmp, args.grid_eval)
             sv_ok = abs(r["sv"][0] - r["sv"][1]) <= 0.01 * r["sv"][1]
             good = sv_ok and r["rho_rel"] < 1e-3 and r["agree"] >= 0.9999
             ok &= good

@@ -12,6 +12,7 @@ use schema::manifest::{format_problem, safe_path, seal_problem, Manifest, MANIFE
 use schema::manifest::{CHANGELOG, CROISSANT, DATASHEET, README};
 use serde::Serialize;
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 #[derive(Debug, Clone, Serialize)]
 pub struct VerifyReport {
@@ -120,7 +121,8 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
     report.version = Some(manifest.version.clone());
     report.problems.extend(format_problem(&manifest));
     let mut listed = vec![MANIFEST.to_string(), SHA256SUMS.to_string()];
-    for entry in &manifest.files {
+    let digests = hash_all(dir, &manifest);
+    for (entry, digest) in manifest.files.iter().zip(digests) {
         if !safe_path(&entry.path) {
             report.problems.push(format!(
                 "{MANIFEST}: path `{}` escapes the release directory",
@@ -130,7 +132,7 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
         }
         listed.push(entry.path.clone());
         let path = dir.join(&entry.path);
-        let Ok((sha256, bytes)) = file_sha256(&path) else {
+        let Some(Ok((sha256, bytes))) = digest else {
             report.problems.push(format!(
                 "{}: listed in the manifest but missing",
                 entry.path
@@ -193,6 +195,42 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
     }
     report.files = listed;
     Ok(report)
+}
+
+/// SHA-256 and size of every file the manifest lists (`None` for a path that escapes),
+/// hashed on all cores: one file's hash is sequential, but a release has several large
+/// ones. Results come back in manifest order, whatever finishes first.
+fn hash_all(dir: &Path, manifest: &Manifest) -> Vec<Option<std::io::Result<(String, u64)>>> {
+    let files = &manifest.files;
+    let next = AtomicUsize::new(0);
+    let threads = std::thread::available_parallelism().map_or(1, usize::from);
+    let found: Vec<(usize, std::io::Result<(String, u64)>)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads.min(files.len()))
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(entry) = files.get(k) else {
+                            return mine;
+                        };
+                        if safe_path(&entry.path) {
+                            mine.push((k, file_sha256(&dir.join(&entry.path))));
+                        }
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect()
+    });
+    let mut out: Vec<Option<_>> = (0..files.len()).map(|_| None).collect();
+    for (k, digest) in found {
+        out[k] = Some(digest);
+    }
+    out
 }
 
 fn check_table(

@@ -30,7 +30,43 @@ pub struct Labelling {
     /// Mesh point ids inside at least one user's fROM, ascending.
     pub union: Vec<u32>,
     /// Per user (input order), the label at each Θ_union point.
-    pub labels: Vec<Vec<bool>>,
+    pub labels: Vec<UserLabels>,
+}
+
+/// One user's labels at the Θ_union points, in union order, one bit each: users × Θ_union
+/// labels are the largest thing a release holds in memory (466 M at 10× DataGRACE).
+#[derive(Debug, Clone, PartialEq)]
+pub struct UserLabels {
+    bits: Vec<u64>,
+    len: usize,
+}
+
+impl UserLabels {
+    fn collect(labels: impl ExactSizeIterator<Item = bool>) -> UserLabels {
+        let len = labels.len();
+        let mut bits = vec![0u64; len.div_ceil(64)];
+        for (k, inside) in labels.enumerate() {
+            bits[k / 64] |= u64::from(inside) << (k % 64);
+        }
+        UserLabels { bits, len }
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The label at the `k`-th Θ_union point.
+    pub fn get(&self, k: usize) -> bool {
+        k < self.len && self.bits[k / 64] >> (k % 64) & 1 == 1
+    }
+
+    pub fn iter(&self) -> impl ExactSizeIterator<Item = bool> + '_ {
+        (0..self.len).map(|k| self.get(k))
+    }
 }
 
 fn inside_bits(model: &OneClassSvm, mesh: &Mesh) -> Vec<u64> {
@@ -57,10 +93,11 @@ pub fn label_users(models: &[OneClassSvm], mesh: &Mesh) -> Labelling {
     let labels = inside
         .par_iter()
         .map(|bits| {
-            union
-                .iter()
-                .map(|&i| bits[i as usize / 64] >> (i % 64) & 1 == 1)
-                .collect()
+            UserLabels::collect(
+                union
+                    .iter()
+                    .map(|&i| bits[i as usize / 64] >> (i % 64) & 1 == 1),
+            )
         })
         .collect();
     Labelling {
@@ -110,7 +147,7 @@ mod tests {
             assert_eq!(k.is_ok(), inside.iter().any(|&b| b), "point {id}");
             if let Ok(k) = k {
                 for (u, &want) in inside.iter().enumerate() {
-                    assert_eq!(l.labels[u][k], want);
+                    assert_eq!(l.labels[u].get(k), want);
                 }
             }
         }

@@ -301,7 +301,7 @@ pub fn labels(schema: &Arc<Schema>, user: &str, labelling: &Labelling, u: usize)
         vec![
             strings(std::iter::repeat_n(user, labelling.union.len())),
             Arc::new(UInt32Array::from(labelling.union.clone())),
-            bools(labelling.labels[u].iter().copied()),
+            bools(labelling.labels[u].iter()),
         ],
     )
 }

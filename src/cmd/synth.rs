@@ -10,7 +10,7 @@ pub struct Args {
     /// Directory to create; must not exist or be empty.
     out: PathBuf,
     /// Participants to generate (each recorded under every condition).
-    #[arg(long, default_value_t = 11, value_parser = clap::value_parser!(u16).range(1..=999))]
+    #[arg(long, default_value_t = 11, value_parser = clap::value_parser!(u16).range(1..=9999))]
     participants: u16,
     /// Length of each take in seconds, in (0, 3600].
     #[arg(long, default_value_t = 60.0)]

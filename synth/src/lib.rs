@@ -91,9 +91,9 @@ pub fn synthesize(options: &SynthOptions, out: &Path) -> Result<SynthSummary, Sy
 
 fn check_options(o: &SynthOptions) -> Result<(), SynthError> {
     let refuse = |reason: String| Err(SynthError::BadOption(reason));
-    if o.participants == 0 || o.participants > 999 {
+    if o.participants == 0 || o.participants > 9999 {
         return refuse(format!(
-            "--participants {} must be between 1 and 999",
+            "--participants {} must be between 1 and 9999",
             o.participants
         ));
     }

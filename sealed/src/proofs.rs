@@ -4,6 +4,7 @@
 
 use crate::read::{read_table, string_column, u32_column};
 use crate::splits::{leakage_problems, Assignment, Role, Scheme};
+use arrow_array::RecordBatch;
 use schema::manifest::Manifest;
 use schema::{ConditionId, ParticipantId, UserId};
 use std::collections::{BTreeMap, BTreeSet};
@@ -11,9 +12,8 @@ use std::path::Path;
 
 /// Users as listed in a table's participant and condition columns, checked against its
 /// `user_id` column.
-fn users_of(dir: &Path, table: &str) -> Result<Vec<UserId>, String> {
-    let batches = read_table(&dir.join(table)).map_err(|e| e.to_string())?;
-    let column = |name| string_column(&batches, name).map_err(|e| format!("{table}: {e}"));
+fn users_of(batches: &[RecordBatch], table: &str) -> Result<Vec<UserId>, String> {
+    let column = |name| string_column(batches, name).map_err(|e| format!("{table}: {e}"));
     let (ids, participants, conditions) = (
         column("user_id")?,
         column("participant_id")?,
@@ -38,9 +38,8 @@ fn users_of(dir: &Path, table: &str) -> Result<Vec<UserId>, String> {
 
 /// Users whose takes have the same SHA-256 in `takes.parquet` and whose sessions do not
 /// declare the duplicate: one recording under two users leaks whatever the splits say.
-fn shared_digests(dir: &Path) -> Result<Vec<String>, String> {
-    let batches = read_table(&dir.join("takes.parquet")).map_err(|e| e.to_string())?;
-    let column = |name| string_column(&batches, name).map_err(|e| format!("takes.parquet: {e}"));
+fn shared_digests(takes: &[RecordBatch], dir: &Path) -> Result<Vec<String>, String> {
+    let column = |name| string_column(takes, name).map_err(|e| format!("takes.parquet: {e}"));
     let (users, digests) = (column("user_id")?, column("sha256")?);
     let declared = declared_duplicates(dir)?;
     let mut first: BTreeMap<&str, &str> = BTreeMap::new();
@@ -84,9 +83,10 @@ fn declared_duplicates(dir: &Path) -> Result<BTreeSet<(String, String)>, String>
 /// shared between users.
 pub fn split_problems(dir: &Path) -> Vec<String> {
     let run = || -> Result<Vec<String>, String> {
-        let users = users_of(dir, "takes.parquet")?;
-        let split_users = users_of(dir, "splits.parquet")?;
-        let batches = read_table(&dir.join("splits.parquet")).map_err(|e| e.to_string())?;
+        let read = |table: &str| read_table(&dir.join(table)).map_err(|e| e.to_string());
+        let (takes, batches) = (read("takes.parquet")?, read("splits.parquet")?);
+        let users = users_of(&takes, "takes.parquet")?;
+        let split_users = users_of(&batches, "splits.parquet")?;
         let text = |name| string_column(&batches, name).map_err(|e| format!("splits.parquet: {e}"));
         let number = |name| u32_column(&batches, name).map_err(|e| format!("splits.parquet: {e}"));
         let (schemes, roles, seeds, folds) = (
@@ -120,7 +120,7 @@ pub fn split_problems(dir: &Path) -> Vec<String> {
                 .into_iter()
                 .map(|p| format!("splits.parquet: {p}")),
         );
-        problems.extend(shared_digests(dir)?);
+        problems.extend(shared_digests(&takes, dir)?);
         Ok(problems)
     };
     run().unwrap_or_else(|e| vec![e])

@@ -180,14 +180,9 @@ impl Release {
     }
 }
 
+/// Every batch of a Parquet file, read at once (for the small tables).
 pub fn read_table(path: &Path) -> Result<Vec<RecordBatch>, SealedError> {
-    let file = std::fs::File::open(path).map_err(|e| SealedError::io(path, e))?;
-    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-        .and_then(|b| b.build())
-        .map_err(|e| refuse(path, format!("not a readable Parquet table: {e}")))?;
-    reader
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| refuse(path, format!("not a readable Parquet table: {e}")))
+    crate::scan::all_batches(path)?.collect()
 }
 
 /// Column `name` of every batch as an array of type `A`.

@@ -3,13 +3,10 @@
 
 mod common;
 
-use common::{datagrace, stderr, stdout};
-use std::path::{Path, PathBuf};
+use common::{datagrace, fixed_study, stderr, stdout, EPOCH};
+use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
-
-/// 2026-12-13T00:00:00Z, the date every test release carries.
-const EPOCH: &str = "1797120000";
 
 fn release_command(raw: &Path, version: &str, out: &Path) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_datagrace"));
@@ -23,23 +20,6 @@ fn release_command(raw: &Path, version: &str, out: &Path) -> Command {
     .arg(out)
     .env("SOURCE_DATE_EPOCH", EPOCH);
     c
-}
-
-/// The fixed small study of the golden list: 3 participants, 3 s takes, seed 0.
-fn fixed_study(tmp: &Path) -> PathBuf {
-    let raw = tmp.join("raw");
-    let o = datagrace(&[
-        "synth",
-        raw.to_str().unwrap(),
-        "--participants",
-        "3",
-        "--seconds",
-        "3",
-        "--seed",
-        "0",
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    raw
 }
 
 fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
@@ -88,11 +68,10 @@ fn the_fixed_small_release_matches_the_golden_sums() {
             "tables differ with the thread count"
         );
     }
-    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/release-1.0.0.sha256");
     if std::env::var_os("DATAGRACE_BLESS").is_some() {
-        std::fs::write(&golden, &sums).unwrap();
+        std::fs::write(common::golden_sums_path(), &sums).unwrap();
     }
-    let expected = std::fs::read_to_string(&golden).unwrap_or_default();
+    let expected = common::golden_sums();
     let differing: Vec<&str> = sums
         .lines()
         .filter(|l| !expected.lines().any(|e| e == *l))

@@ -5,6 +5,7 @@
 use crate::study::Study;
 use crate::take::{is_present, MarkerKind, MarkerTrack, Take};
 use serde::Serialize;
+use std::borrow::Cow;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -25,14 +26,15 @@ impl Severity {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Finding {
     pub severity: Severity,
-    /// Machine-readable check name (`gap`, `coverage`, `swap`, …; docs/qc.md).
-    pub check: &'static str,
+    /// Machine-readable check name (`gap`, `coverage`, `swap`, …; docs/qc.md). Owned when
+    /// read back from a release shard.
+    pub check: Cow<'static, str>,
     pub marker: Option<String>,
     pub first_frame: Option<i64>,
     pub last_frame: Option<i64>,
     pub value: f64,
     pub threshold: f64,
-    pub unit: &'static str,
+    pub unit: Cow<'static, str>,
     pub message: String,
 }
 
@@ -81,13 +83,13 @@ fn finding(
 ) -> Finding {
     Finding {
         severity,
-        check,
+        check: check.into(),
         marker: None,
         first_frame: None,
         last_frame: None,
         value,
         threshold,
-        unit,
+        unit: unit.into(),
         message,
     }
 }
@@ -705,8 +707,8 @@ mod tests {
         m.position[rows].fill([f64::NAN; 3]);
     }
 
-    fn checks(qc: &TakeQc) -> Vec<&'static str> {
-        qc.findings.iter().map(|f| f.check).collect()
+    fn checks(qc: &TakeQc) -> Vec<&str> {
+        qc.findings.iter().map(|f| f.check.as_ref()).collect()
     }
 
     fn the<'a>(qc: &'a TakeQc, check: &str) -> &'a Finding {

@@ -29,6 +29,8 @@ mod inspect;
 #[cfg(feature = "full")]
 mod kappa;
 #[cfg(feature = "full")]
+mod merge;
+#[cfg(feature = "full")]
 mod plot;
 #[cfg(feature = "full")]
 mod release;
@@ -67,6 +69,8 @@ pub enum Command {
     From(from::Command),
     #[cfg(feature = "full")]
     Release(release::Args),
+    #[cfg(feature = "full")]
+    Merge(merge::Args),
     #[cfg(feature = "verify")]
     Verify(verify::Args),
     #[cfg(feature = "full")]
@@ -102,6 +106,8 @@ impl Command {
             Command::From(c) => c.run(),
             #[cfg(feature = "full")]
             Command::Release(a) => release::run(a),
+            #[cfg(feature = "full")]
+            Command::Merge(a) => merge::run(a),
             #[cfg(feature = "verify")]
             Command::Verify(a) => verify::run(a),
             #[cfg(feature = "full")]

@@ -1,7 +1,9 @@
-//! `datagrace release RAW --version X.Y.Z --out DIR`: a versioned release.
+//! `datagrace release RAW --version X.Y.Z --out DIR`: a versioned release; with
+//! `--shard K/N`, one shard of it for `merge`.
 
 use super::Outcome;
 use crate::progress::Bars;
+use datasets::release::shard::{build_shard, ShardSpec};
 use datasets::release::{self, ReleaseOptions, ReleaseSummary, Version};
 use std::path::PathBuf;
 
@@ -14,9 +16,15 @@ pub struct Args {
     /// Semantic version X.Y.Z of the release.
     #[arg(long)]
     version: Version,
-    /// Directory that holds releases; the release is OUT/datagrace-X.Y.Z.
+    /// Directory that holds releases; the release is OUT/datagrace-X.Y.Z. With --shard,
+    /// the directory of the shards; the shard is OUT/shard-K-of-N.
     #[arg(long)]
     out: PathBuf,
+    /// Compute only shard K of N (K from 0): the users whose position in the sorted user
+    /// list is ≡ K (mod N). `datagrace merge` seals the N shards into the release
+    /// (docs/scaling.md).
+    #[arg(long, value_name = "K/N", conflicts_with_all = ["previous", "strict"])]
+    shard: Option<ShardSpec>,
     /// The release this one follows: the version bump is checked against the
     /// difference and the CHANGELOG continues.
     #[arg(long)]
@@ -28,6 +36,16 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Outcome {
+    if let Some(spec) = a.shard {
+        let s = build_shard(&a.raw, a.version, spec, &a.out, &Bars::new())?;
+        println!(
+            "wrote {}: shard {spec}, {} users, {} frames",
+            s.dir.display(),
+            s.users,
+            s.frames
+        );
+        return Ok(());
+    }
     let options = ReleaseOptions {
         version: a.version,
         out: &a.out,

@@ -29,6 +29,26 @@ pub fn synth_study_with(dir: &Path, options: &[&str]) -> PathBuf {
     raw
 }
 
+/// 2026-12-13T00:00:00Z, the date every test release carries.
+pub const EPOCH: &str = "1797120000";
+
+/// The fixed small study of the golden list: 3 participants, 3 s takes, seed 0.
+pub fn fixed_study(tmp: &Path) -> PathBuf {
+    synth_study_with(
+        tmp,
+        &["--participants", "3", "--seconds", "3", "--seed", "0"],
+    )
+}
+
+/// tests/golden/release-1.0.0.sha256: the SHA256SUMS of the fixed study's release 1.0.0.
+pub fn golden_sums_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/release-1.0.0.sha256")
+}
+
+pub fn golden_sums() -> String {
+    std::fs::read_to_string(golden_sums_path()).unwrap_or_default()
+}
+
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }

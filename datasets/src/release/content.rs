@@ -12,7 +12,7 @@ use crate::splits::{build_splits, leakage_problems, Assignment};
 use crate::DatasetsError;
 use ingest::angles::{take_angles, AngleSeries};
 use ingest::duplicates::TakePrint;
-use ingest::qc::{check_take, Severity, TakeQc};
+use ingest::qc::{check_take, Finding, Severity};
 use ingest::scores::kappa::{agreement_table, Scope, ScopeAgreement};
 use ingest::scores::report::study_scores;
 use ingest::scores::{score_vectors, ScoreSet, ScoreVector};
@@ -20,17 +20,20 @@ use ingest::take::{read_recording, Recording};
 use ingest::RawStudy;
 use rayon::prelude::*;
 use schema::digest::{file_sha256, text_sha256};
+use schema::raw::Session;
 use schema::UserId;
 use std::path::Path;
 
-/// A usable session's take as the release uses it.
+/// A usable session's take as the release publishes it.
+#[derive(Debug, Clone, PartialEq)]
 pub struct RecordedTake {
     pub user: UserId,
     pub take_file: String,
     pub sha256: String,
     pub format: String,
     pub rate_hz: f64,
-    pub qc: TakeQc,
+    /// QC findings, none of them errors.
+    pub findings: Vec<Finding>,
     pub series: AngleSeries,
 }
 
@@ -92,7 +95,32 @@ impl Content {
     }
 }
 
+/// A release's score sheets, read, checked and agreed: what the global steps need of them.
+pub struct Scored {
+    pub scores: ScoreSet,
+    pub agreement: Vec<ScopeAgreement>,
+    pub vectors: Vec<ScoreVector>,
+}
+
+/// What one user contributes to a release: the take as published and its fROM model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UserPart {
+    pub take: RecordedTake,
+    pub model: OneClassSvm,
+}
+
 pub fn compute(raw: RawStudy, progress: &dyn Progress) -> Result<Content, DatasetsError> {
+    let scored = check_study(&raw)?;
+    let sessions: Vec<_> = raw.usable_sessions().collect();
+    let takes = record_takes(&raw, &sessions, progress)?;
+    refuse_shared_takes(&raw, &takes)?;
+    let models = fit_models(&takes, progress)?;
+    assemble(raw, scored, takes, models, progress)
+}
+
+/// The checks of the study tables and score sheets, which refuse a release (or a shard of
+/// one) before any take is read.
+pub fn check_study(raw: &RawStudy) -> Result<Scored, DatasetsError> {
     let problems = raw.consistency();
     if let Some(first) = problems.first() {
         return Err(refuse(
@@ -103,9 +131,7 @@ pub fn compute(raw: RawStudy, progress: &dyn Progress) -> Result<Content, Datase
             ),
         ));
     }
-    let takes = record_takes(&raw, progress)?;
-    refuse_shared_takes(&raw, &takes)?;
-    let scores = study_scores(&raw)?;
+    let scores = study_scores(raw)?;
     if let Some(first) = scores
         .findings
         .iter()
@@ -127,15 +153,55 @@ pub fn compute(raw: RawStudy, progress: &dyn Progress) -> Result<Content, Datase
         ));
     }
     let vectors = score_vectors(&raw.study, &scores);
-    let models = fit_models(&takes, progress)?;
+    Ok(Scored {
+        scores,
+        agreement,
+        vectors,
+    })
+}
+
+/// The user parts of `sessions`, computed in parallel, in their order.
+pub fn user_parts(
+    raw: &RawStudy,
+    sessions: &[&Session],
+    progress: &dyn Progress,
+) -> Result<Vec<UserPart>, DatasetsError> {
+    let params = SvmParams::default();
+    sessions
+        .par_iter()
+        .map(|s| {
+            let take = record_take(raw, &s.take_file, s.user())?;
+            let model = fit(&take.usable(), &params)
+                .map_err(|e| refuse(Path::new(&take.take_file), e.to_string()))?;
+            progress.advance(1);
+            Ok(UserPart { take, model })
+        })
+        .collect()
+}
+
+/// The global steps over every user's part: Θ_bound, its labels, the splits and the
+/// source digest. The takes are in session order, `models[i]` fitted on `takes[i]`.
+pub fn assemble(
+    raw: RawStudy,
+    scored: Scored,
+    takes: Vec<RecordedTake>,
+    models: Vec<OneClassSvm>,
+    progress: &dyn Progress,
+) -> Result<Content, DatasetsError> {
     let frames: Vec<Vec<[f64; 4]>> = takes.iter().map(RecordedTake::usable).collect();
     let mesh = theta_bound(frames.iter().map(Vec::as_slice), GRID_STEPS)
         .ok_or_else(|| refuse(&raw.dir, "no usable frames"))?;
+    drop(frames);
     progress.start("labelling Θ_bound", 1);
     let labelling = label_users(&models, &mesh);
     progress.finish();
     let splits = release_splits(&raw, &takes)?;
     let source_digest = source_digest(&raw, &takes)?;
+    let Scored {
+        scores,
+        agreement,
+        vectors,
+    } = scored;
     Ok(Content {
         raw,
         takes,
@@ -198,21 +264,14 @@ fn release_splits(
 /// Reads, checks and computes the angles of every usable take; any error refuses.
 fn record_takes(
     raw: &RawStudy,
+    sessions: &[&Session],
     progress: &dyn Progress,
 ) -> Result<Vec<RecordedTake>, DatasetsError> {
-    let sessions: Vec<_> = raw.usable_sessions().collect();
     progress.start("reading takes", sessions.len() as u64);
     let takes = sessions
         .par_iter()
         .map(|s| {
-            let take = record_take(
-                raw,
-                &s.take_file,
-                UserId {
-                    participant: s.participant_id.clone(),
-                    condition: s.condition_id.clone(),
-                },
-            );
+            let take = record_take(raw, &s.take_file, s.user());
             progress.advance(1);
             take
         })
@@ -245,13 +304,13 @@ fn record_take(
         sha256,
         format: take.format.describe(),
         rate_hz: take.rate_hz,
-        qc,
+        findings: qc.findings,
         series,
     })
 }
 
 /// Two users holding one recording would put a test user's frames in training: refused.
-fn refuse_shared_takes(raw: &RawStudy, takes: &[RecordedTake]) -> Result<(), DatasetsError> {
+pub fn refuse_shared_takes(raw: &RawStudy, takes: &[RecordedTake]) -> Result<(), DatasetsError> {
     let prints: Vec<TakePrint> = takes
         .iter()
         .map(|t| TakePrint::new(&t.take_file, t.user.clone(), t.sha256.clone(), &t.series))
@@ -274,6 +333,29 @@ fn refuse_shared_takes(raw: &RawStudy, takes: &[RecordedTake]) -> Result<(), Dat
 
 /// SHA-256 over the sorted (path, SHA-256) of the raw files the release reads.
 fn source_digest(raw: &RawStudy, takes: &[RecordedTake]) -> Result<String, DatasetsError> {
+    let mut entries = study_files(raw)?;
+    entries.extend(
+        takes
+            .iter()
+            .map(|t| (t.take_file.clone(), t.sha256.clone())),
+    );
+    Ok(digest_of(entries))
+}
+
+/// SHA-256 over the sorted (path, SHA-256) of the raw files besides the takes: what tells
+/// the shards of one raw study from those of another.
+pub fn study_digest(raw: &RawStudy) -> Result<String, DatasetsError> {
+    Ok(digest_of(study_files(raw)?))
+}
+
+fn digest_of(mut entries: Vec<(String, String)>) -> String {
+    entries.sort();
+    let text: String = entries.iter().map(|(p, h)| format!("{h}  {p}\n")).collect();
+    text_sha256(&text)
+}
+
+/// (path, SHA-256) of study.toml, participants.csv, sessions.csv and the score sheets.
+fn study_files(raw: &RawStudy) -> Result<Vec<(String, String)>, DatasetsError> {
     let hash = |path: &Path| {
         file_sha256(path)
             .map(|(h, _)| h)
@@ -295,12 +377,5 @@ fn source_digest(raw: &RawStudy, takes: &[RecordedTake]) -> Result<String, Datas
             .replace('\\', "/");
         entries.push((rel, hash(sheet)?));
     }
-    entries.extend(
-        takes
-            .iter()
-            .map(|t| (t.take_file.clone(), t.sha256.clone())),
-    );
-    entries.sort();
-    let text: String = entries.iter().map(|(p, h)| format!("{h}  {p}\n")).collect();
-    Ok(text_sha256(&text))
+    Ok(entries)
 }

@@ -214,7 +214,7 @@ fn collection(c: &Content) -> String {
     let _ = writeln!(
         s,
         "\nMarker QC ({} findings):\n",
-        c.takes.iter().map(|t| t.qc.findings.len()).sum::<usize>()
+        c.takes.iter().map(|t| t.findings.len()).sum::<usize>()
     );
     for ((check, severity), n) in qc_summary(c) {
         let _ = writeln!(s, "- {check} ({severity}): {n}");
@@ -246,15 +246,15 @@ pub fn raters(c: &Content) -> Vec<String> {
     ids.into_iter().collect()
 }
 
-fn qc_summary(c: &Content) -> BTreeMap<(&'static str, &'static str), usize> {
+fn qc_summary(c: &Content) -> BTreeMap<(&str, &'static str), usize> {
     let mut m = BTreeMap::new();
-    for f in c.takes.iter().flat_map(|t| &t.qc.findings) {
+    for f in c.takes.iter().flat_map(|t| &t.findings) {
         let severity = if f.severity == Severity::Error {
             "error"
         } else {
             "warning"
         };
-        *m.entry((f.check, severity)).or_default() += 1;
+        *m.entry((f.check.as_ref(), severity)).or_default() += 1;
     }
     m
 }

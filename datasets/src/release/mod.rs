@@ -13,12 +13,13 @@ mod date;
 pub mod diff;
 mod hf_card;
 pub mod progress;
+pub mod shard;
 mod tables;
 
 use crate::parquet_out::{write_parquet, ROWS_PER_GROUP};
 use crate::DatasetsError;
 pub use changelog::required_bump;
-pub use content::{Content, RecordedTake};
+pub use content::{Content, RecordedTake, UserPart};
 use ingest::angles::dof_columns;
 use ingest::RawStudy;
 use progress::Progress;
@@ -91,29 +92,72 @@ pub fn build_release(
     options: &ReleaseOptions,
     progress: &dyn Progress,
 ) -> Result<ReleaseSummary, DatasetsError> {
-    let version = options.version;
-    let name = format!("datagrace-{version}");
-    let target = options.out.join(&name);
-    if target.exists() {
-        return Err(refuse(
-            &target,
-            "this version exists; a published version is never overwritten — bump --version",
-        ));
-    }
-    let previous = options
-        .previous
-        .map(sealed::read::Release::open_verified)
-        .transpose()?;
-    let raw = RawStudy::open(raw_dir)?;
-    let warnings = statement_warnings(&raw, options.source_date_epoch);
-    if options.strict && !warnings.is_empty() {
-        return Err(refuse(
-            &raw_dir.join(schema::raw::STUDY_FILE),
-            format!("--strict: {}", warnings.join("; ")),
-        ));
-    }
-    let content = content::compute(raw, progress)?;
+    let plan = Plan::new(RawStudy::open(raw_dir)?, options)?;
+    let content = content::compute(plan.raw, progress)?;
+    seal(content, plan.sealing, options, progress)
+}
 
+/// A release about to be computed: the raw study, and what sealing it needs, checked
+/// before any take is read.
+pub(crate) struct Plan {
+    pub raw: RawStudy,
+    pub sealing: Sealing,
+}
+
+/// What sealing a computed release needs besides its content.
+pub(crate) struct Sealing {
+    target: PathBuf,
+    previous: Option<sealed::read::Release>,
+    warnings: Vec<String>,
+}
+
+impl Plan {
+    /// Refuses an existing version, an unverified `--previous` and, with `--strict`, a
+    /// study that leaves out what the datasheet needs.
+    pub fn new(raw: RawStudy, options: &ReleaseOptions) -> Result<Plan, DatasetsError> {
+        let target = options.out.join(format!("datagrace-{}", options.version));
+        if target.exists() {
+            return Err(refuse(
+                &target,
+                "this version exists; a published version is never overwritten — bump --version",
+            ));
+        }
+        let previous = options
+            .previous
+            .map(sealed::read::Release::open_verified)
+            .transpose()?;
+        let warnings = statement_warnings(&raw, options.source_date_epoch);
+        if options.strict && !warnings.is_empty() {
+            return Err(refuse(
+                &raw.dir.join(schema::raw::STUDY_FILE),
+                format!("--strict: {}", warnings.join("; ")),
+            ));
+        }
+        Ok(Plan {
+            raw,
+            sealing: Sealing {
+                target,
+                previous,
+                warnings,
+            },
+        })
+    }
+}
+
+/// Writes the tables and documents of `content` in a hidden directory, seals them with
+/// manifest.json and SHA256SUMS and renames the directory into place.
+pub(crate) fn seal(
+    content: Content,
+    sealing: Sealing,
+    options: &ReleaseOptions,
+    progress: &dyn Progress,
+) -> Result<ReleaseSummary, DatasetsError> {
+    let Sealing {
+        target,
+        previous,
+        warnings,
+    } = sealing;
+    let version = options.version;
     std::fs::create_dir_all(options.out).map_err(|e| DatasetsError::io(options.out, e))?;
     let staging = StagedDir::beside(&target)?;
     let dir = staging.path();

@@ -139,11 +139,11 @@ pub fn takes(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
 
 pub fn marker_qc(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
     let all: Vec<&RecordedTake> = takes.iter().collect();
-    let findings: Vec<_> = takes.iter().flat_map(|t| &t.qc.findings).collect();
-    let mut columns = user_columns(&all, |t| t.qc.findings.len());
+    let findings: Vec<_> = takes.iter().flat_map(|t| &t.findings).collect();
+    let mut columns = user_columns(&all, |t| t.findings.len());
     columns.extend([
         strings(findings.iter().map(|f| f.severity.name())),
-        strings(findings.iter().map(|f| f.check)),
+        strings(findings.iter().map(|f| f.check.as_ref())),
         Arc::new(StringArray::from_iter(
             findings.iter().map(|f| f.marker.clone()),
         )) as ArrayRef,
@@ -153,7 +153,7 @@ pub fn marker_qc(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
         Arc::new(Int64Array::from_iter(findings.iter().map(|f| f.last_frame))),
         f64s(findings.iter().map(|f| f.value)),
         f64s(findings.iter().map(|f| f.threshold)),
-        strings(findings.iter().map(|f| f.unit)),
+        strings(findings.iter().map(|f| f.unit.as_ref())),
         strings(findings.iter().map(|f| f.message.clone())),
     ]);
     batch(schema, columns)

@@ -1,0 +1,194 @@
+//! Sharded releases (docs/scaling.md). `release --shard K/N` computes the per-user parts —
+//! take, QC, angles, fROM fit — of the users whose position in the sorted user list is
+//! ≡ K (mod N) and writes them as `SHARDS/shard-K-of-N/`: Parquet parts and shard.json.
+//! `merge` checks that the N shards are whole and of one study, tool and format, does the
+//! global steps and seals a release byte-identical to the one-machine release.
+
+mod merge;
+mod part;
+
+use super::content::{check_study, study_digest, user_parts};
+use super::progress::Progress;
+use super::{refuse, Version};
+use crate::DatasetsError;
+use ingest::angles::dof_columns;
+use ingest::RawStudy;
+pub use merge::merge_shards;
+use schema::manifest::{FileEntry, FORMAT_VERSION};
+use schema::output::StagedDir;
+use schema::raw::Session;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// What shard.json's `format` says.
+pub const SHARD_FORMAT: &str = "datagrace-shard-1";
+pub const SHARD_MANIFEST: &str = "shard.json";
+const PARTS_DIR: &str = "parts";
+
+/// Shard K of N (`K/N` on the command line, K from 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ShardSpec {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl std::str::FromStr for ShardSpec {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<ShardSpec, String> {
+        let usage = || format!("`{s}` is not K/N with 0 ≤ K < N (e.g. 0/4)");
+        let (k, n) = s.split_once('/').ok_or_else(usage)?;
+        let (index, count) = (
+            k.parse().map_err(|_| usage())?,
+            n.parse().map_err(|_| usage())?,
+        );
+        if index >= count {
+            return Err(usage());
+        }
+        Ok(ShardSpec { index, count })
+    }
+}
+
+impl std::fmt::Display for ShardSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl ShardSpec {
+    /// `shard-K-of-N`.
+    pub fn dir_name(self) -> String {
+        format!("shard-{}-of-{}", self.index, self.count)
+    }
+
+    fn from_dir_name(name: &str) -> Option<ShardSpec> {
+        let (k, n) = name.strip_prefix("shard-")?.split_once("-of-")?;
+        let spec = ShardSpec {
+            index: k.parse().ok()?,
+            count: n.parse().ok()?,
+        };
+        (spec.index < spec.count && spec.dir_name() == name).then_some(spec)
+    }
+
+    /// The usable sessions of this shard: those whose user's position in the sorted user
+    /// list is ≡ K (mod N), in user order.
+    pub fn sessions(self, raw: &RawStudy) -> Vec<&Session> {
+        let mut sessions: Vec<&Session> = raw.usable_sessions().collect();
+        sessions.sort_by_key(|s| s.user());
+        sessions
+            .into_iter()
+            .skip(self.index)
+            .step_by(self.count)
+            .collect()
+    }
+}
+
+/// shard.json: what a shard covers and what it was cut from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShardManifest {
+    pub format: String,
+    pub dataset_id: String,
+    /// The release version the shard was cut for.
+    pub version: String,
+    pub tool_version: String,
+    pub format_version: u32,
+    /// Where the shard read the raw study: what `merge` reads unless given `--raw`.
+    pub raw_dir: String,
+    /// SHA-256 over the raw study's files besides the takes (study.toml, participants,
+    /// sessions, score sheets).
+    pub study_digest: String,
+    pub shard: usize,
+    pub shards: usize,
+    /// The users covered, in user order.
+    pub users: Vec<String>,
+    /// Every part file, with its SHA-256, relative to the shard directory.
+    pub parts: Vec<FileEntry>,
+}
+
+#[derive(Debug, Clone)]
+pub struct ShardSummary {
+    pub dir: PathBuf,
+    pub users: usize,
+    pub frames: usize,
+}
+
+/// Computes shard `spec` of the release of `raw_dir` into `out/shard-K-of-N/`, one chunk of
+/// users (as many as threads) in memory at a time. An existing shard is never overwritten.
+pub fn build_shard(
+    raw_dir: &Path,
+    version: Version,
+    spec: ShardSpec,
+    out: &Path,
+    progress: &dyn Progress,
+) -> Result<ShardSummary, DatasetsError> {
+    let target = out.join(spec.dir_name());
+    if target.exists() {
+        return Err(refuse(
+            &target,
+            "this shard exists; a shard is never overwritten — remove it to compute it again",
+        ));
+    }
+    let raw = RawStudy::open(raw_dir)?;
+    check_study(&raw)?;
+    let sessions = spec.sessions(&raw);
+    let dofs = dof_columns(raw.study.kinematics.convention);
+    std::fs::create_dir_all(out).map_err(|e| DatasetsError::io(out, e))?;
+    let staging = StagedDir::beside(&target)?;
+    let dir = staging.path();
+    let (mut parts, mut frames) = (Vec::new(), 0);
+    progress.start("computing user parts", sessions.len() as u64);
+    for chunk in sessions.chunks(rayon::current_num_threads().max(1)) {
+        for part in user_parts(&raw, chunk, progress)? {
+            let user_dir = dir.join(PARTS_DIR).join(part.take.user.to_string());
+            parts.extend(part::write_part(&user_dir, dir, &part, &dofs)?);
+            frames += part.take.series.frames.len();
+        }
+    }
+    progress.finish();
+    let manifest = ShardManifest {
+        format: SHARD_FORMAT.to_string(),
+        dataset_id: raw.study.study.dataset_id.clone(),
+        version: version.to_string(),
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+        format_version: FORMAT_VERSION,
+        raw_dir: std::path::absolute(raw_dir)
+            .unwrap_or_else(|_| raw_dir.to_path_buf())
+            .to_string_lossy()
+            .into_owned(),
+        study_digest: study_digest(&raw)?,
+        shard: spec.index,
+        shards: spec.count,
+        users: sessions.iter().map(|s| s.user().to_string()).collect(),
+        parts,
+    };
+    let text = serde_json::to_string_pretty(&manifest)
+        .map_err(|e| DatasetsError::io(dir, std::io::Error::other(e)))?
+        + "\n";
+    let path = dir.join(SHARD_MANIFEST);
+    std::fs::write(&path, text).map_err(|e| DatasetsError::io(&path, e))?;
+    staging.publish()?;
+    Ok(ShardSummary {
+        dir: target,
+        users: sessions.len(),
+        frames,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_shard_spec_reads_as_k_of_n_and_names_its_directory() {
+        let spec: ShardSpec = "2/7".parse().unwrap();
+        assert_eq!(spec, ShardSpec { index: 2, count: 7 });
+        assert_eq!(spec.dir_name(), "shard-2-of-7");
+        assert_eq!(ShardSpec::from_dir_name("shard-2-of-7"), Some(spec));
+        for bad in ["7/7", "2", "2/", "/7", "x/7", "0/0"] {
+            assert!(bad.parse::<ShardSpec>().is_err(), "{bad}");
+        }
+        for bad in ["shard-7-of-7", "shard-02-of-7", "shard-2-of-7x", "shard-2"] {
+            assert_eq!(ShardSpec::from_dir_name(bad), None, "{bad}");
+        }
+    }
+}

@@ -1,0 +1,259 @@
+//! A user's part of a sharded release: the rows of the takes, marker_qc, frames and
+//! from_models tables that are that user's, written with the release's own table writers
+//! and read back into exactly the [`UserPart`] they were written from (Parquet keeps every
+//! f64 bit; a NaN angle is null in the table and NaN again when read).
+
+use crate::from::svm::OneClassSvm;
+use crate::parquet_out::write_parquet;
+use crate::release::tables;
+use crate::release::{RecordedTake, UserPart};
+use crate::DatasetsError;
+use arrow_array::{
+    Array, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt32Array,
+    UInt64Array,
+};
+use ingest::angles::{AngleSeries, FrameFlags};
+use ingest::qc::{Finding, Severity};
+use ingest::study::Convention;
+use schema::digest::{file_sha256, schema_fingerprint};
+use schema::manifest::FileEntry;
+use schema::{Table, UserId};
+use sealed::scan::{all_batches, column, nullable_column};
+use std::path::Path;
+use std::sync::Arc;
+
+/// The release tables a user part holds rows of.
+pub const PART_TABLES: [Table; 4] = [
+    Table::Takes,
+    Table::MarkerQc,
+    Table::Frames,
+    Table::FromModels,
+];
+
+/// Writes `part` as one Parquet file per table under `dir` (created), and lists them with
+/// paths relative to `base`.
+pub fn write_part(
+    dir: &Path,
+    base: &Path,
+    part: &UserPart,
+    dofs: &[&str; 4],
+) -> Result<Vec<FileEntry>, DatasetsError> {
+    std::fs::create_dir_all(dir).map_err(|e| DatasetsError::io(dir, e))?;
+    let take = std::slice::from_ref(&part.take);
+    let mut files = Vec::new();
+    for table in PART_TABLES {
+        let schema = Arc::new(table.schema(dofs));
+        let batch = match table {
+            Table::Takes => tables::takes(&schema, take),
+            Table::MarkerQc => tables::marker_qc(&schema, take),
+            Table::Frames => tables::frames(&schema, &part.take),
+            _ => tables::from_models(&schema, take, std::slice::from_ref(&part.model)),
+        }
+        .map_err(|e| DatasetsError::io(dir, std::io::Error::other(e)))?;
+        let rows = batch.num_rows() as u64;
+        let path = dir.join(table.file_name());
+        let mut once = Some(Ok(batch));
+        write_parquet(&path, schema.clone(), table.unique_columns(), || {
+            once.take()
+        })?;
+        let (sha256, bytes) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
+        let relative = path.strip_prefix(base).unwrap_or(&path);
+        files.push(FileEntry {
+            path: relative.to_string_lossy().replace('\\', "/"),
+            sha256,
+            bytes,
+            rows: Some(rows),
+            schema_fingerprint: Some(schema_fingerprint(&schema)),
+        });
+    }
+    Ok(files)
+}
+
+/// Reads back the part of `user` that [`write_part`] wrote under `dir`.
+pub fn read_part(
+    dir: &Path,
+    user: &UserId,
+    convention: Convention,
+    dofs: &[&str; 4],
+) -> Result<UserPart, DatasetsError> {
+    let batches = |table: Table| -> Result<_, DatasetsError> {
+        let path = dir.join(table.file_name());
+        let batches: Result<Vec<RecordBatch>, _> = all_batches(&path)?.collect();
+        Ok((path, batches?))
+    };
+    let (path, b) = batches(Table::Takes)?;
+    let (mut take, stated) = read_take(&path, &b, user, convention)?;
+    let (path, b) = batches(Table::MarkerQc)?;
+    take.findings = read_findings(&path, &b)?;
+    let (path, b) = batches(Table::Frames)?;
+    take.series = read_series(&path, &b, convention, dofs)?;
+    let series = &take.series;
+    if stated != (series.frames.len() as u64, series.usable_frames() as u64) {
+        return Err(wrong(
+            &path,
+            "its frames disagree with the counts of the takes part",
+        ));
+    }
+    let (path, b) = batches(Table::FromModels)?;
+    let model = read_model(&path, &b, dofs)?;
+    Ok(UserPart { take, model })
+}
+
+fn wrong(path: &Path, what: &str) -> DatasetsError {
+    DatasetsError::refused(path, format!("not a user part datagrace wrote: {what}"))
+}
+
+fn read_take(
+    path: &Path,
+    batches: &[RecordBatch],
+    user: &UserId,
+    convention: Convention,
+) -> Result<(RecordedTake, (u64, u64)), DatasetsError> {
+    let [b] = batches else {
+        return Err(wrong(path, "a takes part has one row"));
+    };
+    let text = |name| column::<StringArray>(path, b, name);
+    if b.num_rows() != 1 || text("user_id")?.value(0) != user.to_string() {
+        return Err(wrong(path, &format!("it is not the take of {user} alone")));
+    }
+    let count = |name| column::<UInt64Array>(path, b, name).map(|c| c.value(0));
+    let stated = (count("frames")?, count("usable_frames")?);
+    let take = RecordedTake {
+        user: user.clone(),
+        take_file: text("take_file")?.value(0).to_string(),
+        sha256: text("sha256")?.value(0).to_string(),
+        format: text("format")?.value(0).to_string(),
+        rate_hz: column::<Float64Array>(path, b, "rate_hz")?.value(0),
+        findings: vec![],
+        series: AngleSeries {
+            convention,
+            frames: vec![],
+            times: vec![],
+            values: vec![],
+            flags: vec![],
+        },
+    };
+    Ok((take, stated))
+}
+
+fn read_findings(path: &Path, batches: &[RecordBatch]) -> Result<Vec<Finding>, DatasetsError> {
+    let mut out = Vec::new();
+    for b in batches {
+        let text = |name| column::<StringArray>(path, b, name);
+        let (severity, check, unit, message) = (
+            text("severity")?,
+            text("check")?,
+            text("unit")?,
+            text("message")?,
+        );
+        let marker = nullable_column::<StringArray>(path, b, "marker")?;
+        let first = nullable_column::<Int64Array>(path, b, "first_frame")?;
+        let last = nullable_column::<Int64Array>(path, b, "last_frame")?;
+        let value = column::<Float64Array>(path, b, "value")?;
+        let threshold = column::<Float64Array>(path, b, "threshold")?;
+        for r in 0..b.num_rows() {
+            let severity = match severity.value(r) {
+                "error" => Severity::Error,
+                "warning" => Severity::Warning,
+                other => return Err(wrong(path, &format!("severity `{other}`"))),
+            };
+            let cell = |a: &Int64Array| a.is_valid(r).then(|| a.value(r));
+            out.push(Finding {
+                severity,
+                check: check.value(r).to_string().into(),
+                marker: marker.is_valid(r).then(|| marker.value(r).to_string()),
+                first_frame: cell(first),
+                last_frame: cell(last),
+                value: value.value(r),
+                threshold: threshold.value(r),
+                unit: unit.value(r).to_string().into(),
+                message: message.value(r).to_string(),
+            });
+        }
+    }
+    Ok(out)
+}
+
+fn read_series(
+    path: &Path,
+    batches: &[RecordBatch],
+    convention: Convention,
+    dofs: &[&str; 4],
+) -> Result<AngleSeries, DatasetsError> {
+    let mut s = AngleSeries {
+        convention,
+        frames: vec![],
+        times: vec![],
+        values: vec![],
+        flags: vec![],
+    };
+    for b in batches {
+        let flag = |name| column::<BooleanArray>(path, b, name);
+        let (missing, gimbal, implausible) =
+            (flag("missing")?, flag("gimbal_lock")?, flag("implausible")?);
+        let angles: Vec<&Float64Array> = dofs
+            .iter()
+            .map(|d| nullable_column::<Float64Array>(path, b, d))
+            .collect::<Result<_, _>>()?;
+        s.frames
+            .extend(column::<Int64Array>(path, b, "frame")?.values().iter());
+        s.times
+            .extend(column::<Float64Array>(path, b, "time_s")?.values().iter());
+        for r in 0..b.num_rows() {
+            s.values.push(std::array::from_fn(|d| {
+                let a = angles[d];
+                if a.is_valid(r) {
+                    a.value(r)
+                } else {
+                    f64::NAN
+                }
+            }));
+            s.flags.push(FrameFlags {
+                missing: missing.value(r),
+                gimbal_lock: gimbal.value(r),
+                implausible: implausible.value(r),
+            });
+        }
+    }
+    Ok(s)
+}
+
+/// The model as the release publishes it; what it does not publish (the fit's support
+/// indices, iteration count and cache use) is not in a part and reads as zero.
+fn read_model(
+    path: &Path,
+    batches: &[RecordBatch],
+    dofs: &[&str; 4],
+) -> Result<OneClassSvm, DatasetsError> {
+    let mut model = OneClassSvm {
+        gamma: 0.0,
+        nu: 0.0,
+        rho: 0.0,
+        support: vec![],
+        coef: vec![],
+        support_index: vec![],
+        n_train: 0,
+        iterations: 0,
+        cache_peak_bytes: 0,
+    };
+    for b in batches {
+        let f = |name| column::<Float64Array>(path, b, name);
+        let axes: Vec<&Float64Array> = dofs.iter().map(|d| f(d)).collect::<Result<_, _>>()?;
+        let (alpha, rho, gamma, nu) = (f("alpha")?, f("rho")?, f("gamma")?, f("nu")?);
+        let index = column::<UInt32Array>(path, b, "support_index")?;
+        for r in 0..b.num_rows() {
+            if index.value(r) as usize != model.support.len() {
+                return Err(wrong(path, "support_index is not 0, 1, 2, …"));
+            }
+            model
+                .support
+                .push(std::array::from_fn(|d| axes[d].value(r)));
+            model.coef.push(alpha.value(r));
+            (model.rho, model.gamma, model.nu) = (rho.value(r), gamma.value(r), nu.value(r));
+        }
+    }
+    if model.support.is_empty() {
+        return Err(wrong(path, "a model has at least one support vector"));
+    }
+    Ok(model)
+}

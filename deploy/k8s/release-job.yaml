@@ -1,0 +1,118 @@
+# A sharded datagrace release on Kubernetes (docs/scaling.md): an Indexed Job of N shard
+# pods, then a merge Job, both on one ReadWriteMany volume holding raw/, shards/ and
+# releases/. Apply the shards, wait for them, then apply the merge:
+#
+#   kubectl apply -f deploy/k8s/release-job.yaml -l step=storage
+#   kubectl apply -f deploy/k8s/release-job.yaml -l step=shards
+#   kubectl wait --for=condition=complete --timeout=24h job/datagrace-shards
+#   kubectl apply -f deploy/k8s/release-job.yaml -l step=merge
+#
+# N is `completions` (= `parallelism` or less) and DATAGRACE_SHARDS: change all three
+# together. VERSION and SOURCE_DATE_EPOCH must be the same in both Jobs.
+apiVersion: v1
+kind: PersistentVolumeClaim
+metadata:
+  name: datagrace-data
+  labels:
+    app: datagrace
+    step: storage
+spec:
+  accessModes: [ReadWriteMany]
+  resources:
+    requests:
+      storage: 500Gi
+---
+apiVersion: batch/v1
+kind: Job
+metadata:
+  name: datagrace-shards
+  labels:
+    app: datagrace
+    step: shards
+spec:
+  completionMode: Indexed
+  completions: 100
+  parallelism: 100
+  backoffLimitPerIndex: 2
+  maxFailedIndexes: 0
+  template:
+    metadata:
+      labels:
+        app: datagrace
+        step: shards
+    spec:
+      restartPolicy: Never
+      containers:
+        - name: shard
+          image: ghcr.io/datagrace/datagrace:0.1.0
+          command: ["/bin/sh", "-c"]
+          args:
+            - >-
+              exec datagrace release /data/raw --version "$VERSION"
+              --shard "$JOB_COMPLETION_INDEX/$DATAGRACE_SHARDS" --out /data/shards
+          env:
+            - name: DATAGRACE_SHARDS
+              value: "100"
+            - name: VERSION
+              value: "1.0.0"
+            - name: SOURCE_DATE_EPOCH
+              value: "1797120000"
+            - name: RAYON_NUM_THREADS
+              value: "2"
+          resources:
+            requests:
+              cpu: "2"
+              memory: 2Gi
+            limits:
+              memory: 2Gi
+          volumeMounts:
+            - name: data
+              mountPath: /data
+      volumes:
+        - name: data
+          persistentVolumeClaim:
+            claimName: datagrace-data
+---
+apiVersion: batch/v1
+kind: Job
+metadata:
+  name: datagrace-merge
+  labels:
+    app: datagrace
+    step: merge
+spec:
+  completions: 1
+  backoffLimit: 0
+  template:
+    metadata:
+      labels:
+        app: datagrace
+        step: merge
+    spec:
+      restartPolicy: Never
+      containers:
+        - name: merge
+          image: ghcr.io/datagrace/datagrace:0.1.0
+          command: ["/bin/sh", "-c"]
+          args:
+            - >-
+              exec datagrace merge /data/shards --version "$VERSION"
+              --out /data/releases --raw /data/raw
+          env:
+            - name: VERSION
+              value: "1.0.0"
+            - name: SOURCE_DATE_EPOCH
+              value: "1797120000"
+          resources:
+            requests:
+              cpu: "2"
+              memory: 8Gi
+            limits:
+              memory: 8Gi
+          volumeMounts:
+            - name: data
+              mountPath: /data
+      volumes:
+        - name: data
+          persistentVolumeClaim:
+            claimName: datagrace-data

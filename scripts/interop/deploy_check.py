@@ -1,0 +1,169 @@
+#!/usr/bin/env python3
+"""The deploy files, checked and run (docs/scaling.md).
+
+deploy/k8s/release-job.yaml: every field of every object is checked against the
+Kubernetes API's own types (the `kubernetes` client's models, generated from the
+OpenAPI spec: an unknown or misspelt field, a list where an object belongs, fails),
+then its structure (an Indexed Job with N = completions = DATAGRACE_SHARDS, a merge Job,
+one shared volume, the same VERSION and SOURCE_DATE_EPOCH). Then both Jobs' shell commands
+run here: N background processes with JOB_COMPLETION_INDEX = 0..N-1, then the merge,
+on /data mapped to a temporary directory.
+
+deploy/slurm/release.sbatch: its logic runs here as Slurm would run it: N background
+tasks with SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT, then the merge.
+
+Both releases must equal tests/golden/release-1.0.0.sha256 byte for byte.
+
+usage: deploy_check.py DATAGRACE_BINARY
+"""
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import kubernetes.client as k8s
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+GOLDEN = (ROOT / "tests/golden/release-1.0.0.sha256").read_text()
+SHARDS = 3
+failures = []
+
+
+def check(ok, what):
+    print(("ok   " if ok else "FAIL ") + what)
+    if not ok:
+        failures.append(what)
+
+
+def model_of(kind):
+    return getattr(k8s, f"V1{kind}")
+
+
+def check_fields(value, type_name, where):
+    """Every key of `value` is a field of the Kubernetes type `type_name`, recursively."""
+    if type_name.lower().startswith("list["):
+        check(isinstance(value, list), f"{where} is a list")
+        for i, item in enumerate(value or []):
+            check_fields(item, type_name[5:-1], f"{where}[{i}]")
+        return
+    if type_name.lower().startswith("dict"):
+        check(isinstance(value, dict), f"{where} is a map")
+        for key, item in (value or {}).items():
+            check(isinstance(key, str) and isinstance(item, str), f"{where}.{key} is text")
+        return
+    primitive = {"str": str, "int": int, "bool": bool, "float": (int, float), "object": object}
+    if type_name in primitive:
+        check(isinstance(value, primitive[type_name]), f"{where} is {type_name}")
+        return
+    model = getattr(k8s, type_name)
+    fields = {json: attr for attr, json in model.attribute_map.items()}
+    if not isinstance(value, dict):
+        check(False, f"{where} is an object ({type_name})")
+        return
+    for key, item in value.items():
+        if key not in fields:
+            check(False, f"{where}.{key} is a field of {type_name}")
+            continue
+        check_fields(item, model.openapi_types[fields[key]], f"{where}.{key}")
+
+
+def container_env(job):
+    container = job["spec"]["template"]["spec"]["containers"][0]
+    return {e["name"]: e["value"] for e in container.get("env", [])}, container
+
+
+def check_manifest(docs):
+    by_kind = {}
+    for doc in docs:
+        name = doc["metadata"]["name"]
+        check_fields(doc, f"V1{doc['kind']}", f"{doc['kind']}/{name}")
+        by_kind.setdefault(doc["kind"], []).append(doc)
+    (pvc,) = by_kind["PersistentVolumeClaim"]
+    shards, merge = sorted(by_kind["Job"], key=lambda j: j["metadata"]["name"] != "datagrace-shards")
+    check("ReadWriteMany" in pvc["spec"]["accessModes"], "the shared volume is ReadWriteMany")
+    spec = shards["spec"]
+    env, container = container_env(shards)
+    check(spec.get("completionMode") == "Indexed", "the shard Job is an Indexed Job")
+    n = spec["completions"]
+    check(int(env["DATAGRACE_SHARDS"]) == n, "DATAGRACE_SHARDS = completions")
+    check(spec["parallelism"] <= n, "parallelism ≤ completions")
+    check("$JOB_COMPLETION_INDEX" in container["args"][0], "the shard index is JOB_COMPLETION_INDEX")
+    merge_env, _ = container_env(merge)
+    for key in ["VERSION", "SOURCE_DATE_EPOCH"]:
+        check(env[key] == merge_env[key], f"{key} is the same in both Jobs")
+    for job in (shards, merge):
+        pod = job["spec"]["template"]["spec"]
+        check(pod["restartPolicy"] == "Never", f"{job['metadata']['name']} does not restart in place")
+        claims = [v["persistentVolumeClaim"]["claimName"] for v in pod["volumes"]]
+        check(claims == [pvc["metadata"]["name"]], f"{job['metadata']['name']} mounts the shared volume")
+    return shards, merge
+
+
+def run_all(commands):
+    """Starts every (args, env) at once, as an array job does; all must exit 0."""
+    procs = [subprocess.Popen(a, env=e, stdout=subprocess.PIPE, stderr=subprocess.PIPE) for a, e in commands]
+    for p in procs:
+        out, err = p.communicate()
+        check(p.returncode == 0, f"{' '.join(map(str, p.args))[:90]}… exits 0 {err.decode()[-300:]}")
+
+
+def released_sums(out):
+    path = Path(out) / "datagrace-1.0.0/SHA256SUMS"
+    return path.read_text() if path.exists() else ""
+
+
+def run_kubernetes(binary, shards, merge, tmp):
+    data = Path(tmp) / "k8s"
+    shutil.copytree(Path(tmp) / "raw", data / "raw")
+    base = dict(os.environ, PATH=f"{Path(binary).parent}:{os.environ['PATH']}")
+
+    def command(job, extra):
+        env, container = container_env(job)
+        script = container["args"][0].replace("/data", str(data))
+        return container["command"] + [script], {**base, **env, **extra}
+
+    run_all([command(shards, {"JOB_COMPLETION_INDEX": str(k), "DATAGRACE_SHARDS": str(SHARDS)}) for k in range(SHARDS)])
+    run_all([command(merge, {})])
+    check(released_sums(data / "releases") == GOLDEN, "the Kubernetes release equals the golden release")
+
+
+def run_slurm(binary, tmp):
+    script = ROOT / "deploy/slurm/release.sbatch"
+    check(subprocess.run(["bash", "-n", script]).returncode == 0, "release.sbatch is valid bash")
+    directives = [l for l in script.read_text().splitlines() if l.startswith("#SBATCH")]
+    check(all(re.fullmatch(r"#SBATCH --[a-z-]+=\S+", l) for l in directives), "every #SBATCH line is --option=value")
+    env = dict(
+        os.environ,
+        DATAGRACE=str(Path(binary).resolve()),
+        RAW=str(Path(tmp) / "raw"),
+        SHARDS=str(Path(tmp) / "slurm/shards"),
+        OUT=str(Path(tmp) / "slurm/releases"),
+        VERSION="1.0.0",
+        SOURCE_DATE_EPOCH="1797120000",
+        SLURM_CPUS_PER_TASK="1",
+    )
+    tasks = [dict(env, SLURM_ARRAY_TASK_ID=str(k), SLURM_ARRAY_TASK_COUNT=str(SHARDS)) for k in range(SHARDS)]
+    run_all([(["bash", script], e) for e in tasks])
+    run_all([(["bash", script], env)])
+    check(released_sums(Path(tmp) / "slurm/releases") == GOLDEN, "the Slurm release equals the golden release")
+
+
+def main():
+    binary = sys.argv[1]
+    docs = list(yaml.safe_load_all((ROOT / "deploy/k8s/release-job.yaml").read_text()))
+    shards, merge = check_manifest(docs)
+    with tempfile.TemporaryDirectory() as tmp:
+        synth = [binary, "synth", f"{tmp}/raw", "--participants", "3", "--seconds", "3", "--seed", "0"]
+        subprocess.run(synth, check=True, stdout=subprocess.DEVNULL)
+        run_kubernetes(binary, shards, merge, tmp)
+        run_slurm(binary, tmp)
+    print(f"{len(failures)} failure(s)")
+    sys.exit(1 if failures else 0)
+
+
+if __name__ == "__main__":
+    main()

@@ -12,9 +12,21 @@ mod cmd;
 mod progress;
 
 fn main() -> ExitCode {
+    restore_sigpipe();
     let cli = cmd::Cli::parse();
     match cli.command.run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(failure) => failure.report(),
+    }
+}
+
+/// Rust ignores SIGPIPE, so output into a closed pipe (`datagrace inspect … | head`) would
+/// panic inside `println!`; with the default action the process ends quietly, as every
+/// Unix tool does.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called first in main, before any thread exists; SIG_DFL is a valid action.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

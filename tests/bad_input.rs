@@ -1539,3 +1539,111 @@ fn two_sessions_may_name_one_take_when_they_declare_it() {
     let o = datagrace(&["validate", raw.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", common::stdout(&o));
 }
+
+/// The C3D template: a corpus trial (c3d.org Sample02, Intel float) in a directory of its own.
+const C3D_TAKE: &str = "trial.c3d";
+
+fn inspect_c3d(dir: &Path, _: &Path) -> Vec<OsString> {
+    args(&["inspect".as_ref(), dir.join(C3D_TAKE).as_os_str()])
+}
+
+/// Sets the little-endian u16 at `at` of the C3D header.
+fn set_header_word(dir: &Path, at: usize, value: u16) {
+    let path = dir.join(C3D_TAKE);
+    let mut bytes = std::fs::read(&path).unwrap();
+    bytes[at..at + 2].copy_from_slice(&value.to_le_bytes());
+    std::fs::write(path, bytes).unwrap();
+}
+
+/// Replaces the first occurrence of the bytes `from` with `to` (of the same length).
+fn replace_bytes(dir: &Path, from: &[u8], to: &[u8]) {
+    let path = dir.join(C3D_TAKE);
+    let mut bytes = std::fs::read(&path).unwrap();
+    let at = bytes.windows(from.len()).position(|w| w == from).unwrap();
+    bytes[at..at + to.len()].copy_from_slice(to);
+    std::fs::write(path, bytes).unwrap();
+}
+
+#[test]
+fn c3d_defects_are_refused_naming_the_file_and_the_rule() {
+    let tmp = tempfile::tempdir().unwrap();
+    let corpus = std::env::var("DATAGRACE_CORPUS")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/corpus").to_string());
+    let dir = tmp.path().join("c3d");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(
+        Path::new(&corpus).join("c3d/pc_real.c3d"),
+        dir.join(C3D_TAKE),
+    )
+    .unwrap();
+    const T: &str = C3D_TAKE;
+    assert_all_refused(
+        &dir,
+        inspect_c3d,
+        &[
+            defect(
+                "an empty file",
+                |d| write(d, T, b""),
+                &["trial.c3d", "the file is empty"],
+            ),
+            defect(
+                "a header without the C3D key",
+                |d| flip_byte(d, T, 1),
+                &["trial.c3d", "the header's second byte must be 0x50"],
+            ),
+            defect(
+                "the file cut in half",
+                |d| keep_bytes(d, T, 40_000),
+                &[
+                    "trial.c3d",
+                    "the header promises 89 frames",
+                    "truncated or corrupt",
+                ],
+            ),
+            defect(
+                "a parameter section past the end",
+                |d| {
+                    let path = d.join(T);
+                    let mut bytes = std::fs::read(&path).unwrap();
+                    bytes[0] = 250;
+                    std::fs::write(path, bytes).unwrap();
+                },
+                &["trial.c3d", "names no processor"],
+            ),
+            defect(
+                "a last frame before the first",
+                |d| set_header_word(d, 8, 0),
+                &["trial.c3d", "last frame 0 is before its first 1"],
+            ),
+            defect(
+                "more points than the data section holds",
+                |d| set_header_word(d, 2, 400),
+                &["trial.c3d", "frames of 400 points", "truncated or corrupt"],
+            ),
+            defect(
+                "a data section past the end",
+                |d| set_header_word(d, 16, 60_000),
+                &["trial.c3d", "truncated or corrupt"],
+            ),
+            defect(
+                "units that are not a length",
+                // POINT:UNITS, a 4-character value: `mm  `.
+                |d| replace_bytes(d, b"\x04mm  ", b"\x04kg  "),
+                &["trial.c3d", "POINT:UNITS is `kg`"],
+            ),
+            defect(
+                "a point rate of zero",
+                |d| {
+                    let path = d.join(T);
+                    let mut bytes = std::fs::read(&path).unwrap();
+                    bytes[20..24].copy_from_slice(&0f32.to_le_bytes());
+                    std::fs::write(path, bytes).unwrap();
+                },
+                &[
+                    "trial.c3d",
+                    "point rate 0 Hz disagrees with POINT:RATE 50 Hz",
+                ],
+            ),
+        ],
+    );
+}

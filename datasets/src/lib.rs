@@ -9,5 +9,6 @@ pub mod parquet_out;
 pub mod release;
 pub mod rng;
 pub mod splits;
+pub mod take_parquet;
 
 pub use error::DatasetsError;

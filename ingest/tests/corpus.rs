@@ -242,3 +242,177 @@ fn qc_of_the_real_trc_finds_the_conventional_upper_markers_it_has() {
         qc.findings
     );
 }
+
+/// The corpus take's Baseline markers on the full-body skeleton's bones (legs, feet, toes).
+fn full_body_study() -> Study {
+    let recipe = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../ingest/recipes/datagrace/study.toml"
+    ))
+    .unwrap();
+    let start = recipe.find("[markers]").unwrap();
+    let end = recipe[start..]
+        .match_indices("\n[")
+        .map(|(i, _)| start + i)
+        .find(|&i| !recipe[i..].starts_with("\n[markers"))
+        .unwrap();
+    let segments = [
+        ("Head", "HeadFront HeadSide HeadTop"),
+        ("Chest", "BackLeft BackRight BackTop Chest"),
+        ("Hip", "WaistLBack WaistLFront WaistRBack WaistRFront"),
+        ("LShoulder", "LShoulderBack LShoulderTop"),
+        ("LUArm", "LUArmHigh LElbowOut"),
+        ("LFArm", "LWristIn LWristOut"),
+        ("LHand", "LHandOut"),
+        ("RShoulder", "RShoulderBack RShoulderTop"),
+        ("RUArm", "RUArmHigh RElbowOut"),
+        ("RFArm", "RWristIn RWristOut"),
+        ("RHand", "RHandOut"),
+        ("LThigh", "LThigh LKneeOut"),
+        ("LShin", "LShin LAnkleOut"),
+        ("LFoot", "LHeel LToeIn LToeOut"),
+        ("LToe", "LToeTip"),
+        ("RThigh", "RThigh RKneeOut"),
+        ("RShin", "RShin RAnkleOut"),
+        ("RFoot", "RHeel RToeIn RToeOut"),
+        ("RToe", "RToeTip"),
+    ];
+    let quoted = |labels: &str| -> String {
+        let q: Vec<String> = labels.split(' ').map(|l| format!("\"{l}\"")).collect();
+        q.join(", ")
+    };
+    let all: Vec<&str> = segments.iter().map(|(_, l)| *l).collect();
+    let mut markers = format!(
+        "[markers]\nset = \"Motive Baseline (41)\"\nlabels = [{}]\n\n[markers.segments]\n",
+        quoted(&all.join(" "))
+    );
+    for (bone, labels) in segments {
+        markers.push_str(&format!("{bone} = [{}]\n", quoted(labels)));
+    }
+    let text = format!("{}{markers}{}", &recipe[..start], &recipe[end..]).replace(
+        r#"required_markers = ["C7", "T10", "CLAV", "STRN", "RSHO", "RUPA", "RELB", "RFRM", "RWRB", "RWRA", "RFIN"]"#,
+        r#"required_markers = ["BackTop", "RShoulderTop", "RUArmHigh", "RElbowOut", "RWristOut"]"#,
+    );
+    Study::from_toml(&text, Path::new("full-body/study.toml")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn a_study_on_the_full_body_skeleton_is_accepted_and_checks_the_corpus_take() {
+    let study = full_body_study();
+    assert_eq!(study.segment_of("LToeTip"), Some("LToe".parse().unwrap()));
+    let take = take("motive124_skeleton_full.csv");
+    let qc = ingest::qc::check_take(&take, &study);
+    let unknown: Vec<_> = qc
+        .findings
+        .iter()
+        .filter(|f| f.message.contains("unknown") || f.message.contains("not in the take"))
+        .collect();
+    assert!(unknown.is_empty(), "{unknown:?}");
+    let series = take_angles(&take, &study, Convention::Isb).unwrap();
+    assert_eq!(series.frames.len(), 633);
+}
+
+/// Labelled marker positions by label.
+fn marker_positions(t: &Take) -> std::collections::BTreeMap<String, Vec<[f64; 3]>> {
+    t.markers
+        .iter()
+        .filter(|m| m.kind == MarkerKind::Labeled)
+        .map(|m| (m.label.clone(), m.position.clone()))
+        .collect()
+}
+
+#[test]
+fn motives_c3d_export_holds_the_markers_of_its_csv_in_mm_with_z_up() {
+    let c3d = take("motive124_skeleton_full.c3d");
+    let csv = take("motive124_skeleton_full.csv");
+    assert_eq!(c3d.format, TakeFormat::C3d);
+    assert_eq!(c3d.declared_unit, LengthUnit::Meters);
+    assert_eq!((c3d.rate_hz, c3d.frame_count()), (120.0, 633));
+    let (a, b) = (marker_positions(&c3d), marker_positions(&csv));
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    // Motive exports C3D Z-up: its (x, y, z) is the CSV's Y-up (x, -z, y).
+    let z_up = |q: &[f64; 3]| [q[0], -q[2], q[1]];
+    let (mut worst, mut sum, mut n) = (0.0f64, 0.0, 0);
+    for (label, positions) in &a {
+        for (p, q) in positions.iter().zip(b[label].iter().map(z_up)) {
+            for d in 0..3 {
+                assert_eq!(p[d].is_nan(), q[d].is_nan(), "{label}");
+                if !p[d].is_nan() {
+                    worst = worst.max((p[d] - q[d]).abs());
+                    sum += (p[d] - q[d]).abs();
+                    n += 1;
+                }
+            }
+        }
+    }
+    // Not the same numbers: Motive's two exports of the take differ by up to 1.02 mm, by
+    // 0.02 mm in the mean and 0.0007 mm in the median (ezc3d reads the C3D the same way:
+    // scripts/interop/c3d_vs_ezc3d.py).
+    let mean = sum / n as f64;
+    assert!(
+        worst < 1.05 && mean < 0.05,
+        "largest difference {worst} mm, mean {mean} mm"
+    );
+}
+
+#[test]
+fn one_c3d_trial_written_by_four_processors_and_formats_reads_the_same() {
+    let read = |name: &str| take(&format!("c3d/{name}"));
+    let reference = read("pc_real.c3d");
+    assert_eq!((reference.rate_hz, reference.frame_count()), (50.0, 89));
+    assert_eq!(reference.frames[0], 1);
+    let positions = marker_positions(&reference);
+    // The integer file stores multiples of its POINT:SCALE, 0.2812 mm.
+    for (name, tolerance) in [
+        ("dec_real.c3d", 1e-3),
+        ("sgi_real.c3d", 1e-3),
+        ("pc_int.c3d", 0.2812),
+    ] {
+        let other = read(name);
+        let theirs = marker_positions(&other);
+        assert_eq!(
+            theirs.keys().collect::<Vec<_>>(),
+            positions.keys().collect::<Vec<_>>(),
+            "{name}"
+        );
+        for (label, track) in &positions {
+            for (p, q) in track.iter().zip(&theirs[label]) {
+                assert_eq!(p[0].is_nan(), q[0].is_nan(), "{name} {label}");
+                if !p[0].is_nan() {
+                    for d in 0..3 {
+                        assert!(
+                            (p[d] - q[d]).abs() <= tolerance,
+                            "{name} {label}: {p:?} vs {q:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn other_vendors_c3d_reads_in_mm_with_invalid_samples_missing() {
+    let walk = take("c3d/motionanalysis_walk1.c3d");
+    assert_eq!(
+        (walk.rate_hz, walk.frame_count(), walk.markers.len()),
+        (60.0, 151, 49)
+    );
+    assert!(walk.markers.iter().any(|m| m.coverage() < 1.0));
+    let nexgen = take("c3d/nexgen_upperbody_m_128hz.c3d");
+    assert_eq!(nexgen.declared_unit, LengthUnit::Meters);
+    let c7 = nexgen.labeled_marker("C7").unwrap();
+    // Metres became mm: a C7 marker is a metre or more above the floor.
+    assert!(c7
+        .position
+        .iter()
+        .all(|p| p[2].abs() > 500.0 || p[1].abs() > 500.0));
+}
+
+#[test]
+fn a_c3d_with_a_broken_parameter_section_is_an_error_naming_the_file() {
+    let err = read_recording(&corpus().join("c3d/bad_parameter_section.c3d")).unwrap_err();
+    let text = err.to_string();
+    assert!(text.contains("bad_parameter_section.c3d"), "{text}");
+    assert!(text.contains("C3D"), "{text}");
+}

@@ -1,24 +1,94 @@
 use std::fmt;
 use std::str::FromStr;
 
-/// The upper-body bones of a Motive skeleton asset, in the order Motive exports them.
-/// `Hip` is the root; Motive names it after the asset (`Skeleton 001:Skeleton 001`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Deserialize)]
-#[serde(try_from = "String")]
-pub enum Bone {
-    Hip,
-    Ab,
-    Chest,
-    Neck,
-    Head,
-    LShoulder,
-    LUArm,
-    LFArm,
-    LHand,
-    RShoulder,
-    RUArm,
-    RFArm,
-    RHand,
+/// Declares `Bone` from (bone, parent) rows: the variants, `ALL` in row order, the Motive
+/// names (the variant's name) and the parents.
+macro_rules! bones {
+    ($($bone:ident => $parent:expr,)*) => {
+        /// The bones of Motive's skeleton assets (upper body, legs and feet, fingers), in the
+        /// order Motive exports them. `Hip` is the root; Motive names it after the asset
+        /// (`Skeleton 001:Skeleton 001`).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Deserialize)]
+        #[serde(try_from = "String")]
+        pub enum Bone {
+            $($bone,)*
+        }
+
+        impl Bone {
+            /// Every bone of every Motive skeleton.
+            pub const ALL: [Bone; [$(Bone::$bone),*].len()] = [$(Bone::$bone),*];
+
+            /// The name Motive gives the bone (the root takes the asset's name instead).
+            pub fn motive_name(self) -> &'static str {
+                match self {
+                    $(Bone::$bone => stringify!($bone),)*
+                }
+            }
+
+            /// The bone this one hangs from; `None` for the root.
+            pub fn parent(self) -> Option<Bone> {
+                #[allow(unused_imports)]
+                use Bone::*;
+                match self {
+                    $(Bone::$bone => $parent,)*
+                }
+            }
+        }
+    };
+}
+
+bones! {
+    Hip => None,
+    Ab => Some(Hip),
+    Chest => Some(Ab),
+    Neck => Some(Chest),
+    Head => Some(Neck),
+    LShoulder => Some(Chest),
+    LUArm => Some(LShoulder),
+    LFArm => Some(LUArm),
+    LHand => Some(LFArm),
+    RShoulder => Some(Chest),
+    RUArm => Some(RShoulder),
+    RFArm => Some(RUArm),
+    RHand => Some(RFArm),
+    LThigh => Some(Hip),
+    LShin => Some(LThigh),
+    LFoot => Some(LShin),
+    LToe => Some(LFoot),
+    RThigh => Some(Hip),
+    RShin => Some(RThigh),
+    RFoot => Some(RShin),
+    RToe => Some(RFoot),
+    LThumb1 => Some(LHand),
+    LThumb2 => Some(LThumb1),
+    LThumb3 => Some(LThumb2),
+    LIndex1 => Some(LHand),
+    LIndex2 => Some(LIndex1),
+    LIndex3 => Some(LIndex2),
+    LMiddle1 => Some(LHand),
+    LMiddle2 => Some(LMiddle1),
+    LMiddle3 => Some(LMiddle2),
+    LRing1 => Some(LHand),
+    LRing2 => Some(LRing1),
+    LRing3 => Some(LRing2),
+    LPinky1 => Some(LHand),
+    LPinky2 => Some(LPinky1),
+    LPinky3 => Some(LPinky2),
+    RThumb1 => Some(RHand),
+    RThumb2 => Some(RThumb1),
+    RThumb3 => Some(RThumb2),
+    RIndex1 => Some(RHand),
+    RIndex2 => Some(RIndex1),
+    RIndex3 => Some(RIndex2),
+    RMiddle1 => Some(RHand),
+    RMiddle2 => Some(RMiddle1),
+    RMiddle3 => Some(RMiddle2),
+    RRing1 => Some(RHand),
+    RRing2 => Some(RRing1),
+    RRing3 => Some(RRing2),
+    RPinky1 => Some(RHand),
+    RPinky2 => Some(RPinky1),
+    RPinky3 => Some(RPinky2),
 }
 
 /// Body side of a limb.
@@ -30,7 +100,8 @@ pub enum Side {
 }
 
 impl Bone {
-    pub const ALL: [Bone; 13] = [
+    /// The bones of Motive's Conventional Upper skeleton, which synth writes.
+    pub const UPPER_BODY: [Bone; 13] = [
         Bone::Hip,
         Bone::Ab,
         Bone::Chest,
@@ -46,49 +117,10 @@ impl Bone {
         Bone::RHand,
     ];
 
-    /// The bone this one hangs from; `None` for the root.
-    pub fn parent(self) -> Option<Bone> {
-        use Bone::*;
-        match self {
-            Hip => None,
-            Ab => Some(Hip),
-            Chest => Some(Ab),
-            Neck | LShoulder | RShoulder => Some(Chest),
-            Head => Some(Neck),
-            LUArm => Some(LShoulder),
-            LFArm => Some(LUArm),
-            LHand => Some(LFArm),
-            RUArm => Some(RShoulder),
-            RFArm => Some(RUArm),
-            RHand => Some(RFArm),
-        }
-    }
-
-    /// The name Motive gives the bone (the root takes the asset's name instead).
-    pub fn motive_name(self) -> &'static str {
-        use Bone::*;
-        match self {
-            Hip => "Hip",
-            Ab => "Ab",
-            Chest => "Chest",
-            Neck => "Neck",
-            Head => "Head",
-            LShoulder => "LShoulder",
-            LUArm => "LUArm",
-            LFArm => "LFArm",
-            LHand => "LHand",
-            RShoulder => "RShoulder",
-            RUArm => "RUArm",
-            RFArm => "RFArm",
-            RHand => "RHand",
-        }
-    }
-
     pub fn side(self) -> Option<Side> {
-        use Bone::*;
-        match self {
-            LShoulder | LUArm | LFArm | LHand => Some(Side::Left),
-            RShoulder | RUArm | RFArm | RHand => Some(Side::Right),
+        match self.motive_name().as_bytes()[0] {
+            b'L' => Some(Side::Left),
+            b'R' => Some(Side::Right),
             _ => None,
         }
     }
@@ -144,5 +176,24 @@ mod tests {
             assert_eq!(bone.motive_name().parse::<Bone>().unwrap(), bone);
         }
         assert!("Pelvis".parse::<Bone>().unwrap_err().contains("Pelvis"));
+    }
+
+    #[test]
+    fn every_bone_of_a_full_body_motive_skeleton_is_known_with_its_side() {
+        assert_eq!(Bone::ALL.len(), 51);
+        for (name, side) in [
+            ("LFoot", Some(Side::Left)),
+            ("RToe", Some(Side::Right)),
+            ("RPinky3", Some(Side::Right)),
+            ("Head", None),
+        ] {
+            assert_eq!(name.parse::<Bone>().unwrap().side(), side, "{name}");
+        }
+        assert_eq!("LThigh".parse::<Bone>().unwrap().parent(), Some(Bone::Hip));
+        assert_eq!(
+            "RIndex1".parse::<Bone>().unwrap().parent(),
+            Some(Bone::RHand)
+        );
+        assert!(Bone::UPPER_BODY.iter().all(|b| Bone::ALL.contains(b)));
     }
 }

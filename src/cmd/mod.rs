@@ -13,6 +13,8 @@ mod args;
 #[cfg(feature = "full")]
 mod baseline;
 #[cfg(feature = "full")]
+mod convert;
+#[cfg(feature = "full")]
 mod demo;
 #[cfg(feature = "full")]
 mod diff;
@@ -63,6 +65,8 @@ pub enum Command {
     #[cfg(feature = "full")]
     Angles(angles::Args),
     #[cfg(feature = "full")]
+    Convert(convert::Args),
+    #[cfg(feature = "full")]
     Kappa(kappa::Args),
     #[cfg(feature = "full")]
     #[command(subcommand)]
@@ -100,6 +104,8 @@ impl Command {
             Command::Inspect(a) => inspect::run(a),
             #[cfg(feature = "full")]
             Command::Angles(a) => angles::run(a),
+            #[cfg(feature = "full")]
+            Command::Convert(a) => convert::run(a),
             #[cfg(feature = "full")]
             Command::Kappa(a) => kappa::run(a),
             #[cfg(feature = "full")]

@@ -13,7 +13,8 @@ use schema::Bone;
 /// Height of the reference body the offsets below come from (a real Motive 1.24 take).
 const REFERENCE_HEIGHT_MM: f64 = 1780.0;
 
-/// Offset of each bone's origin in its parent's frame at reference height, in mm.
+/// Offset of each bone's origin in its parent's frame at reference height, in mm, for the
+/// bones of `Bone::UPPER_BODY`.
 fn reference_offset(bone: Bone) -> Vector3<f64> {
     use Bone::*;
     let v = Vector3::new;
@@ -31,6 +32,7 @@ fn reference_offset(bone: Bone) -> Vector3<f64> {
         RFArm => v(-356.0, 0.0, 0.0),
         LHand => v(250.3, 0.0, 0.0),
         RHand => v(-250.3, 0.0, 0.0),
+        other => unreachable!("synth writes the Conventional Upper bones only, not {other}"),
     }
 }
 
@@ -89,7 +91,7 @@ pub struct Body {
     humerus_axes: Matrix3<f64>,
 }
 
-/// Bone orientations and origins in the world frame for one frame, in `Bone::ALL` order.
+/// Bone orientations and origins in the world frame for one frame, in `Bone::UPPER_BODY` order.
 #[derive(Debug, Clone)]
 pub struct Pose {
     pub rotation: [UnitQuaternion<f64>; 13],
@@ -117,7 +119,7 @@ impl Body {
         let scale = height_cm * 10.0 / REFERENCE_HEIGHT_MM;
         let arm = rng.uniform(0.96, 1.04);
         let forearm = rng.uniform(0.96, 1.04);
-        let offsets = Bone::ALL.map(|bone| {
+        let offsets = Bone::UPPER_BODY.map(|bone| {
             let limb = match bone {
                 Bone::LFArm | Bone::RFArm => arm,
                 Bone::LHand | Bone::RHand => forearm,
@@ -175,7 +177,7 @@ impl Body {
 
         let mut rotation = [UnitQuaternion::identity(); 13];
         let mut position = [Vector3::zeros(); 13];
-        for bone in Bone::ALL {
+        for bone in Bone::UPPER_BODY {
             let i = index(bone);
             match bone.parent() {
                 None => {

@@ -94,7 +94,7 @@ impl<W: Write> MotiveWriter<W> {
                 });
             }
         };
-        for bone in Bone::ALL {
+        for bone in Bone::UPPER_BODY {
             let name = bone_name(&take.asset, bone);
             add(
                 "Bone",

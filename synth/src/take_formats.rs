@@ -186,7 +186,7 @@ impl<W: Write + Seek> McapTakeWriter<W> {
                 metadata,
             })
             .map_err(mcap_error)?;
-        let bone_names = Bone::ALL
+        let bone_names = Bone::UPPER_BODY
             .iter()
             .map(|b| match b {
                 Bone::Hip => format!("{0}:{0}", s.asset),

@@ -3,18 +3,21 @@
 //! occluded marker, an empty cell) is NaN in every component.
 
 mod angle_table;
+mod c3d;
 mod lines;
 mod mcap;
 pub mod mcap_out;
 mod mcap_records;
 mod motive;
 mod number;
+pub mod table;
 mod trc;
 
 use crate::IngestError;
 use std::path::{Path, PathBuf};
 
 pub use angle_table::{read_angle_table, AngleTable, ISB_COLUMNS, KEYVANIAN_COLUMNS};
+pub use c3d::{parse_c3d, read_c3d};
 pub use mcap::read_mcap;
 pub use motive::read_motive_csv;
 pub use number::push_fixed6;
@@ -49,6 +52,7 @@ pub enum TakeFormat {
     MotiveCsv { version: String },
     Trc,
     Mcap,
+    C3d,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -132,6 +136,7 @@ impl TakeFormat {
             TakeFormat::MotiveCsv { version } => format!("Motive CSV {version}"),
             TakeFormat::Trc => "TRC".into(),
             TakeFormat::Mcap => "MCAP".into(),
+            TakeFormat::C3d => "C3D".into(),
         }
     }
 }
@@ -205,6 +210,8 @@ pub fn read_recording(path: &Path) -> Result<Recording, IngestError> {
         read_trc(path).map(Recording::Take)
     } else if head.starts_with(b"\x89MCAP") {
         read_mcap(path).map(Recording::Take)
+    } else if is_c3d_name(path) {
+        read_c3d(path).map(Recording::Take)
     } else if path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
@@ -215,9 +222,15 @@ pub fn read_recording(path: &Path) -> Result<Recording, IngestError> {
             path,
             crate::Location::File,
             "not a take this version reads: expected a Motive CSV export (first cell `Format Version`), \
-             a TRC file (`PathFileType`), an MCAP file, or a solved-angle CSV table",
+             a TRC file (`PathFileType`), an MCAP file, a C3D file (`.c3d`) or a solved-angle CSV table",
         ))
     }
+}
+
+/// C3D has no magic number but its second byte (0x50): its name says `.c3d`.
+fn is_c3d_name(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("c3d"))
 }
 
 fn read_head(path: &Path) -> Result<Vec<u8>, IngestError> {

@@ -1,0 +1,60 @@
+//! `datagrace convert TAKE --out FILE`: any take to a table (Parquet, CSV) or a TRC.
+
+use super::{output_extension, Outcome};
+use ingest::take::table::{write_table_csv, write_trc, TakeTable};
+use ingest::take::{read_recording, Recording};
+use std::path::PathBuf;
+
+/// Convert a take (Motive CSV, C3D, TRC, MCAP) to one row per frame — frame, time_s,
+/// then every marker's x, y, z in mm and every bone's quaternion and position — as
+/// Parquet or CSV, or its markers to a TRC file for OpenSim. Lab axes are the file's.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The take.
+    take: PathBuf,
+    /// Output file: .parquet, .csv or .trc. An existing file is never overwritten.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(a: Args) -> Outcome {
+    let extension = output_extension(&a.out, &["parquet", "csv", "trc"])?;
+    if a.out.exists() {
+        return Err(super::Failure::Data(
+            format!(
+                "{}: exists; convert never overwrites — remove it or choose another --out",
+                a.out.display()
+            )
+            .into(),
+        ));
+    }
+    let Recording::Take(take) = read_recording(&a.take)? else {
+        return Err(super::Failure::Data(
+            format!(
+                "{}: a solved-angle table is a table already; convert reads motion capture takes",
+                a.take.display()
+            )
+            .into(),
+        ));
+    };
+    let table = TakeTable::new(&take)?;
+    let mut note = String::new();
+    match extension {
+        "parquet" => datasets::take_parquet::write_take_parquet(&table, &a.out)?,
+        "csv" => write_table_csv(&table, &a.out)?,
+        _ => {
+            let left_out = write_trc(&table, &a.out)?;
+            if left_out > 0 {
+                note = format!("; {left_out} bones and rigid bodies left out (TRC holds markers)");
+            }
+        }
+    }
+    println!(
+        "wrote {}: {} frames, {} markers, {} bones and rigid bodies{note}",
+        a.out.display(),
+        table.rows(),
+        table.marker_columns / 3,
+        (table.columns.len() - table.marker_columns) / 7
+    );
+    Ok(())
+}

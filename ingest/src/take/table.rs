@@ -110,27 +110,37 @@ impl<'a> TakeTable<'a> {
     }
 }
 
-/// The table as CSV, every number in the shortest form that reads back to the same f64.
+/// The table as CSV.
 pub fn write_table_csv(table: &TakeTable, path: &Path) -> Result<(), IngestError> {
     schema::output::write_atomically(path, |w| {
         let names: Vec<&str> = table.columns.iter().map(|c| c.name.as_str()).collect();
         writeln!(w, "frame,time_s,{}", names.join(","))?;
-        let mut line = String::with_capacity(64 * names.len());
         for row in 0..table.rows() {
-            line.clear();
-            line.push_str(&format!("{row},{}", table.take.times[row]));
-            for c in &table.columns {
-                line.push(',');
-                if let Some(v) = c.value(row) {
-                    line.push_str(&v.to_string());
-                }
-            }
-            line.push('\n');
-            w.write_all(line.as_bytes())?;
+            write_row(w, (row, row), table.take.times[row], &table.columns, ',')?;
         }
         Ok(())
     })?;
     Ok(())
+}
+
+/// Row `row`'s line: the frame number it is written as, its time, then each column's value
+/// (empty where missing), every number in the shortest form that reads back to the same f64.
+fn write_row(
+    w: &mut impl Write,
+    (row, numbered): (usize, usize),
+    time: f64,
+    columns: &[TakeColumn],
+    separator: char,
+) -> std::io::Result<()> {
+    let mut line = format!("{numbered}{separator}{time}");
+    for c in columns {
+        line.push(separator);
+        if let Some(v) = c.value(row) {
+            line.push_str(&v.to_string());
+        }
+    }
+    line.push('\n');
+    w.write_all(line.as_bytes())
 }
 
 /// The measured markers as a TRC file in the layout OpenSim writes: the two settings lines,
@@ -162,15 +172,8 @@ pub fn write_trc(table: &TakeTable, path: &Path) -> Result<usize, IngestError> {
         writeln!(w, "\t\t{}", axes.join("\t"))?;
         writeln!(w)?;
         for row in 0..frames {
-            let mut line = format!("{}\t{}", row + 1, take.times[row]);
-            for c in &table.columns[..table.marker_columns] {
-                line.push('\t');
-                if let Some(v) = c.value(row) {
-                    line.push_str(&v.to_string());
-                }
-            }
-            line.push('\n');
-            w.write_all(line.as_bytes())?;
+            let markers = &table.columns[..table.marker_columns];
+            write_row(w, (row, row + 1), take.times[row], markers, '\t')?;
         }
         Ok(())
     })?;

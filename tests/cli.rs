@@ -512,3 +512,53 @@ fn a_version_that_is_not_semantic_is_a_usage_error() {
     );
     assert!(!out.exists());
 }
+
+#[test]
+fn angles_from_markers_add_the_joint_centres_and_name_what_is_missing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("a.csv");
+    let params = [
+        "--shoulder-offset-mm",
+        "40",
+        "--elbow-width-mm",
+        "70",
+        "--wrist-width-mm",
+        "55",
+    ];
+    let run = |take: &str, extra: &[&str]| {
+        let mut args = vec![
+            "angles",
+            take,
+            "--from-markers",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        datagrace(&args)
+    };
+    let nexgen = corpus("c3d/nexgen_upperbody_m_128hz.c3d");
+    let o = run(&nexgen, &params);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let header = text.lines().next().unwrap();
+    assert!(
+        header.ends_with(
+            "usable,gh_x_mm,gh_y_mm,gh_z_mm,ejc_x_mm,ejc_y_mm,ejc_z_mm,wjc_x_mm,wjc_y_mm,wjc_z_mm"
+        ),
+        "{header}"
+    );
+    assert_eq!(text.lines().count(), 1 + 721);
+    // Without the subject's parameters, or in the keyvanian convention: usage errors.
+    assert_eq!(run(&nexgen, &params[..2]).status.code(), Some(2));
+    let mut keyvanian = params.to_vec();
+    keyvanian.extend(["--convention", "keyvanian"]);
+    assert_eq!(run(&nexgen, &keyvanian).status.code(), Some(2));
+    // Motive's Baseline marker set has none of the Plug-in Gait landmarks.
+    let o = run(&corpus("motive124_skeleton_full.csv"), &params);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("the take has no CLAV, STRN"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -2,11 +2,12 @@
 //! of the release's `frames` table after its user columns (`schema::tables::frame_columns`),
 //! typed, with units; the release's frames batches are built here too.
 
-use crate::parquet_out::{write_parquet, ROWS_PER_GROUP};
+use crate::parquet_out::{field, write_parquet, ROWS_PER_GROUP};
 use crate::DatasetsError;
 use arrow_array::{ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch};
-use arrow_schema::Schema;
+use arrow_schema::{DataType, Schema};
 use ingest::angles::{dof_columns, AngleSeries, FrameFlags};
+use ingest::marker_model::CENTRE_COLUMNS;
 use schema::tables::{frame_columns, Table};
 use std::ops::Range;
 use std::path::Path;
@@ -41,16 +42,40 @@ pub fn frame_arrays(series: &AngleSeries, rows: Range<usize>) -> Vec<ArrayRef> {
     columns
 }
 
-pub fn write_angles_parquet(series: &AngleSeries, path: &Path) -> Result<(), DatasetsError> {
-    let schema = Arc::new(angles_schema(series));
+/// Writes the series' frame columns and, for angles from markers, the joint centres of
+/// each frame (`marker_model::CENTRE_COLUMNS`, mm, null where a landmark is missing).
+pub fn write_angles_parquet(
+    series: &AngleSeries,
+    centres: Option<&[[[f64; 3]; 3]]>,
+    path: &Path,
+) -> Result<(), DatasetsError> {
+    let mut fields: Vec<_> = angles_schema(series).fields().iter().cloned().collect();
+    if centres.is_some() {
+        fields.extend(CENTRE_COLUMNS.iter().map(|name| {
+            Arc::new(field(
+                name,
+                DataType::Float64,
+                true,
+                "mm",
+                "joint centre, lab axes (Plug-in Gait)",
+            ))
+        }));
+    }
+    let schema = Arc::new(Schema::new(fields));
     let n = series.frames.len();
     let mut starts = (0..n).step_by(ROWS_PER_GROUP);
     write_parquet(path, schema.clone(), Table::Frames.unique_columns(), || {
         let start = starts.next()?;
         let rows = start..(start + ROWS_PER_GROUP).min(n);
-        Some(RecordBatch::try_new(
-            schema.clone(),
-            frame_arrays(series, rows),
-        ))
+        let mut columns = frame_arrays(series, rows.clone());
+        if let Some(centres) = centres {
+            columns.extend((0..9).map(|k| {
+                let values = centres[rows.clone()].iter().map(|c| c[k / 3][k % 3]);
+                Arc::new(Float64Array::from_iter(
+                    values.map(|v| (!v.is_nan()).then_some(v)),
+                )) as ArrayRef
+            }));
+        }
+        Some(RecordBatch::try_new(schema.clone(), columns))
     })
 }

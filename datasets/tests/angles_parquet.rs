@@ -27,7 +27,7 @@ fn frames_units_and_missing_angles_survive_the_round_trip() {
     };
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("angles.parquet");
-    write_angles_parquet(&series, &path).unwrap();
+    write_angles_parquet(&series, None, &path).unwrap();
     let reader =
         ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap()).unwrap();
     let schema = reader.schema().clone();

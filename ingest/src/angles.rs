@@ -226,7 +226,7 @@ pub fn take_angles(
 
 /// Plausible ranges are given for the ISB DOFs; keyvanian angles are only checked for
 /// presence.
-fn implausible(study: &Study, convention: Convention, v: &[f64; 4]) -> bool {
+pub(crate) fn implausible(study: &Study, convention: Convention, v: &[f64; 4]) -> bool {
     convention == Convention::Isb
         && schema::Dof::ALL.iter().zip(v).any(|(dof, x)| {
             let [lo, hi] = study.release.plausible_ranges.range(*dof);
@@ -274,15 +274,24 @@ pub fn table_angles(
 }
 
 /// Writes the series as CSV: `frame, time_s`, the four DOFs in degrees (empty when
-/// missing), then the flags `missing, gimbal_lock, implausible, usable`.
-pub fn write_angles_csv(series: &AngleSeries, path: &std::path::Path) -> Result<(), IngestError> {
+/// missing), then the flags `missing, gimbal_lock, implausible, usable`, then — for angles
+/// from markers — the joint centres of each frame (`marker_model::CENTRE_COLUMNS`, mm).
+pub fn write_angles_csv(
+    series: &AngleSeries,
+    centres: Option<&[[[f64; 3]; 3]]>,
+    path: &std::path::Path,
+) -> Result<(), IngestError> {
     use crate::take::push_fixed6;
     schema::output::write_atomically(path, |w| {
         use std::io::Write;
         let dofs = dof_columns(series.convention).join(",");
+        let extra = match centres {
+            Some(_) => format!(",{}", crate::marker_model::CENTRE_COLUMNS.join(",")),
+            None => String::new(),
+        };
         writeln!(
             w,
-            "frame,time_s,{dofs},missing,gimbal_lock,implausible,usable"
+            "frame,time_s,{dofs},missing,gimbal_lock,implausible,usable{extra}"
         )?;
         let mut line = Vec::with_capacity(160);
         for i in 0..series.frames.len() {
@@ -299,6 +308,12 @@ pub fn write_angles_csv(series: &AngleSeries, path: &std::path::Path) -> Result<
             let f = series.flags[i];
             for flag in [f.missing, f.gimbal_lock, f.implausible, f.usable()] {
                 line.extend_from_slice(if flag { b",true" } else { b",false" });
+            }
+            for v in centres.iter().flat_map(|c| c[i].iter().flatten()) {
+                line.push(b',');
+                if !v.is_nan() {
+                    push_fixed6(&mut line, *v);
+                }
             }
             line.push(b'\n');
             w.write_all(&line)?;

@@ -8,6 +8,7 @@ pub mod duplicates;
 mod error;
 pub mod inspect;
 pub mod kinematics;
+pub mod marker_model;
 pub mod pii;
 pub mod qc;
 mod raw_study;

@@ -1,13 +1,18 @@
 //! `datagrace angles TAKE --out FILE`: joint angles per frame of one take.
 
-use super::{by_name, load_study, output_extension, Outcome};
+use super::{by_name, load_study, output_extension, Failure, Outcome};
+use ingest::angles::AngleSeries;
+use ingest::marker_model::{marker_angles, ArmParameters, Landmarks};
 use ingest::study::Convention;
+use ingest::take::Recording;
 use std::path::PathBuf;
 
-/// Joint angles per frame of one take, with flags, to CSV or Parquet.
+/// Joint angles per frame of one take, with flags, to CSV or Parquet: from the skeleton's
+/// bones, or with --from-markers from the Plug-in Gait landmarks (docs/kinematics.md).
 #[derive(clap::Args)]
 pub struct Args {
-    /// The take (Motive CSV with bones, or MCAP) or solved-angle table.
+    /// The take (Motive CSV with bones, or MCAP; any take with --from-markers) or a
+    /// solved-angle table.
     take: PathBuf,
     /// Angle convention of the output.
     #[arg(long, value_parser = by_name::<Convention>(), default_value = "isb")]
@@ -18,17 +23,35 @@ pub struct Args {
     /// Study definition for the bone alignment and plausible ranges (default: DataGRACE's).
     #[arg(long)]
     study: Option<PathBuf>,
+    /// Right-arm ISB angles from the markers (CLAV STRN C7 T10 RSHO RELB RWRA RWRB) with
+    /// Plug-in Gait joint centres, added as gh_/ejc_/wjc_ x, y, z columns in mm.
+    #[arg(long, requires_all = ["shoulder_offset_mm", "elbow_width_mm", "wrist_width_mm"])]
+    from_markers: bool,
+    /// Acromion marker to shoulder joint centre, mm (Plug-in Gait ShoulderOffset).
+    #[arg(long, requires = "from_markers")]
+    shoulder_offset_mm: Option<f64>,
+    /// Elbow width at the epicondyles, mm.
+    #[arg(long, requires = "from_markers")]
+    elbow_width_mm: Option<f64>,
+    /// Wrist width at the styloids, mm.
+    #[arg(long, requires = "from_markers")]
+    wrist_width_mm: Option<f64>,
 }
 
 pub fn run(a: Args) -> Outcome {
     let extension = output_extension(&a.out, &["csv", "parquet"])?;
     let study = load_study(a.study.as_deref())?;
     let recording = ingest::take::read_recording(&a.take)?;
-    let series = ingest::angles::recording_angles(&recording, &study, a.convention)?;
-    if extension == "parquet" {
-        datasets::angles_parquet::write_angles_parquet(&series, &a.out)?;
+    let (series, centres) = if a.from_markers {
+        from_markers(&a, &recording, &study)?
     } else {
-        ingest::angles::write_angles_csv(&series, &a.out)?;
+        let series = ingest::angles::recording_angles(&recording, &study, a.convention)?;
+        (series, None)
+    };
+    if extension == "parquet" {
+        datasets::angles_parquet::write_angles_parquet(&series, centres.as_deref(), &a.out)?;
+    } else {
+        ingest::angles::write_angles_csv(&series, centres.as_deref(), &a.out)?;
     }
     println!(
         "wrote {}: {} frames, {} usable ({} missing, {} implausible, {} at gimbal lock)",
@@ -40,4 +63,31 @@ pub fn run(a: Args) -> Outcome {
         series.count(|f| f.gimbal_lock)
     );
     Ok(())
+}
+
+type Centres = Option<Vec<[[f64; 3]; 3]>>;
+
+fn from_markers(
+    a: &Args,
+    recording: &Recording,
+    study: &ingest::study::Study,
+) -> Result<(AngleSeries, Centres), Failure> {
+    if a.convention != Convention::Isb {
+        return Err(Failure::Usage(
+            "--from-markers gives ISB angles (SPEC §3b): leave --convention at isb".into(),
+        ));
+    }
+    let Recording::Take(take) = recording else {
+        return Err(Failure::Usage(format!(
+            "{}: --from-markers needs a take with markers, not a solved-angle table",
+            a.take.display()
+        )));
+    };
+    let parameters = ArmParameters {
+        shoulder_offset_mm: a.shoulder_offset_mm.unwrap_or_default(),
+        elbow_width_mm: a.elbow_width_mm.unwrap_or_default(),
+        wrist_width_mm: a.wrist_width_mm.unwrap_or_default(),
+    };
+    let m = marker_angles(take, &Landmarks::default(), &parameters, study)?;
+    Ok((m.series, Some(m.centres)))
 }

@@ -1567,15 +1567,9 @@ fn replace_bytes(dir: &Path, from: &[u8], to: &[u8]) {
 #[test]
 fn c3d_defects_are_refused_naming_the_file_and_the_rule() {
     let tmp = tempfile::tempdir().unwrap();
-    let corpus = std::env::var("DATAGRACE_CORPUS")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/corpus").to_string());
     let dir = tmp.path().join("c3d");
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::copy(
-        Path::new(&corpus).join("c3d/pc_real.c3d"),
-        dir.join(C3D_TAKE),
-    )
-    .unwrap();
+    std::fs::copy(common::corpus("c3d/pc_real.c3d"), dir.join(C3D_TAKE)).unwrap();
     const T: &str = C3D_TAKE;
     assert_all_refused(
         &dir,

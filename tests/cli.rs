@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{datagrace, stderr, stdout, synth_study};
+use common::{corpus_arg, datagrace, stderr, stdout, synth_study};
 use std::path::Path;
 
 #[test]
@@ -90,22 +90,20 @@ fn usage_errors_exit_with_2() {
     assert_eq!(datagrace(&["frobnicate"]).status.code(), Some(2));
 }
 
-fn corpus(name: &str) -> String {
-    let dir = std::env::var("DATAGRACE_CORPUS")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/corpus").to_string());
-    format!("{dir}/{name}")
-}
-
 #[test]
 fn inspect_reports_a_real_take_as_text_and_json() {
-    let o = datagrace(&["inspect", &corpus("trc_rightarm_240hz_1.trc")]);
+    let o = datagrace(&["inspect", &corpus_arg("trc_rightarm_240hz_1.trc")]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(
         stdout(&o).contains("rate          240 Hz") && stdout(&o).contains("frames        830"),
         "{}",
         stdout(&o)
     );
-    let o = datagrace(&["inspect", &corpus("motive124_skeleton_full.csv"), "--json"]);
+    let o = datagrace(&[
+        "inspect",
+        &corpus_arg("motive124_skeleton_full.csv"),
+        "--json",
+    ]);
     let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(json["frames"], 633);
     assert_eq!(json["skeletons"][0]["name"], "Skeleton 001");
@@ -118,7 +116,7 @@ fn angles_writes_a_csv_for_a_skeleton_take() {
     let out = tmp.path().join("angles.csv");
     let o = datagrace(&[
         "angles",
-        &corpus("motive124_skeleton_full.csv"),
+        &corpus_arg("motive124_skeleton_full.csv"),
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -144,7 +142,7 @@ fn angles_of_a_take_without_a_skeleton_fail_and_write_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     for take in ["motive121_rigidbody.csv", "motive123_unlabeled_360hz.csv"] {
         let out = tmp.path().join("angles.csv");
-        let o = datagrace(&["angles", &corpus(take), "--out", out.to_str().unwrap()]);
+        let o = datagrace(&["angles", &corpus_arg(take), "--out", out.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(1));
         assert!(stderr(&o).contains("no skeleton bones"), "{}", stderr(&o));
         assert!(!out.exists());
@@ -259,7 +257,7 @@ fn kappa_reports_agreement_per_instrument_and_participant() {
 fn from_fit_and_grid_write_a_model_and_a_parquet_grid() {
     let tmp = tempfile::tempdir().unwrap();
     let model = tmp.path().join("model.json");
-    let angles = corpus("solved-angles/ROM_Subject1_impairedR_Active.csv");
+    let angles = corpus_arg("solved-angles/ROM_Subject1_impairedR_Active.csv");
     let o = datagrace(&["from", "fit", &angles, "--out", model.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let json: serde_json::Value =
@@ -370,7 +368,7 @@ fn from_fit_of_a_take_without_a_skeleton_fails_cleanly() {
     let o = datagrace(&[
         "from",
         "fit",
-        &corpus("motive121_rigidbody.csv"),
+        &corpus_arg("motive121_rigidbody.csv"),
         "--out",
         model.to_str().unwrap(),
     ]);
@@ -386,7 +384,7 @@ fn angles_write_parquet_with_the_same_rows_and_byte_identical_reruns() {
     for out in [&a, &b] {
         let o = datagrace(&[
             "angles",
-            &corpus("motive124_skeleton_full.csv"),
+            &corpus_arg("motive124_skeleton_full.csv"),
             "--out",
             out.to_str().unwrap(),
         ]);
@@ -397,7 +395,7 @@ fn angles_write_parquet_with_the_same_rows_and_byte_identical_reruns() {
     assert_eq!(bytes, std::fs::read(&b).unwrap(), "same input, same bytes");
     let o = datagrace(&[
         "angles",
-        &corpus("motive124_skeleton_full.csv"),
+        &corpus_arg("motive124_skeleton_full.csv"),
         "--out",
         "angles.json",
     ]);
@@ -536,7 +534,7 @@ fn angles_from_markers_add_the_joint_centres_and_name_what_is_missing() {
         args.extend(extra);
         datagrace(&args)
     };
-    let nexgen = corpus("c3d/nexgen_upperbody_m_128hz.c3d");
+    let nexgen = corpus_arg("c3d/nexgen_upperbody_m_128hz.c3d");
     let o = run(&nexgen, &params);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
@@ -554,7 +552,7 @@ fn angles_from_markers_add_the_joint_centres_and_name_what_is_missing() {
     keyvanian.extend(["--convention", "keyvanian"]);
     assert_eq!(run(&nexgen, &keyvanian).status.code(), Some(2));
     // Motive's Baseline marker set has none of the Plug-in Gait landmarks.
-    let o = run(&corpus("motive124_skeleton_full.csv"), &params);
+    let o = run(&corpus_arg("motive124_skeleton_full.csv"), &params);
     assert_eq!(o.status.code(), Some(1));
     assert!(
         stderr(&o).contains("the take has no CLAV, STRN"),

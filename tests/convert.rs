@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{datagrace, stderr, synth_study};
+use common::{corpus, datagrace, stderr, synth_study};
 use std::path::Path;
 
 fn convert(take: &Path, out: &Path) -> std::process::Output {
@@ -12,12 +12,6 @@ fn convert(take: &Path, out: &Path) -> std::process::Output {
         "--out",
         out.to_str().unwrap(),
     ])
-}
-
-fn corpus(name: &str) -> std::path::PathBuf {
-    let dir = std::env::var("DATAGRACE_CORPUS")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/corpus").to_string());
-    Path::new(&dir).join(name)
 }
 
 /// The marker columns of a converted CSV: header names after `frame,time_s` that end in

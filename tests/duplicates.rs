@@ -3,19 +3,16 @@
 //! finds no pair; a trimmed copy of each real recording is found. These counts are the
 //! false-positive rate docs/qc.md gives.
 
+mod common;
+
+use common::corpus;
 use ingest::angles::{recording_angles, AngleSeries};
 use ingest::duplicates::{shared_takes, TakePrint};
 use ingest::take::read_recording;
 use ingest::RawStudy;
 use schema::{ConditionId, ParticipantId, UserId};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use synth::{synthesize, SynthOptions};
-
-fn corpus(name: &str) -> PathBuf {
-    let dir = std::env::var("DATAGRACE_CORPUS")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/corpus").to_string());
-    Path::new(&dir).join(name)
-}
 
 const REAL: [&str; 5] = [
     "motive124_skeleton_full.csv",

@@ -29,6 +29,18 @@ pub fn synth_study_with(dir: &Path, options: &[&str]) -> PathBuf {
     raw
 }
 
+/// A file of the shared real-world corpus (`DATAGRACE_CORPUS`, else `../shared/corpus`).
+pub fn corpus(name: &str) -> PathBuf {
+    let dir = std::env::var("DATAGRACE_CORPUS")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/corpus").to_string());
+    Path::new(&dir).join(name)
+}
+
+/// A corpus file's path as a command-line argument.
+pub fn corpus_arg(name: &str) -> String {
+    corpus(name).to_string_lossy().into_owned()
+}
+
 /// 2026-12-13T00:00:00Z, the date every test release carries.
 pub const EPOCH: &str = "1797120000";
 

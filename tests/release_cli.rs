@@ -187,3 +187,59 @@ fn previous_refuses_a_wrong_bump_and_diff_names_the_change() {
     assert_eq!(json["diff"]["source_changed"], true);
     assert_eq!(json["content"]["grid_comparable"], true);
 }
+
+/// synth's TRC takes have markers only: its study takes the angles from them (Plug-in Gait
+/// joint centres), with the subject parameters in participants.csv, never published.
+#[test]
+fn a_marker_only_study_validates_releases_and_verifies() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = common::synth_study_with(
+        tmp.path(),
+        &[
+            "--participants",
+            "3",
+            "--seconds",
+            "3",
+            "--take-format",
+            "trc",
+        ],
+    );
+    assert!(common::stdout(&datagrace(&["validate", raw.to_str().unwrap()])).contains("passed"));
+    let out = tmp.path().join("releases");
+    let o = release_command(&raw, "1.0.0", &out).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let release = out.join("datagrace-1.0.0");
+    assert_eq!(
+        datagrace(&["verify", release.to_str().unwrap()])
+            .status
+            .code(),
+        Some(0)
+    );
+    let sheet = std::fs::read_to_string(release.join("datasheet.md")).unwrap();
+    assert!(
+        sheet.contains("from the markers (Plug-in Gait joint centres"),
+        "{sheet}"
+    );
+    let participants = std::fs::read(release.join("participants.parquet")).unwrap();
+    assert!(
+        !participants.windows(9).any(|w| w == b"elbow_wid"),
+        "subject parameters published"
+    );
+
+    // Without them the study is refused, naming the columns, and nothing is written.
+    let csv = raw.join("participants.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let trimmed: String = text
+        .lines()
+        .map(|l| l.split(',').take(5).collect::<Vec<_>>().join(",") + "\n")
+        .collect();
+    std::fs::write(&csv, trimmed).unwrap();
+    let o = release_command(&raw, "1.0.1", &out).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("no shoulder_offset_mm, elbow_width_mm and wrist_width_mm"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.join("datagrace-1.0.1").exists());
+}

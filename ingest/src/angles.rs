@@ -58,6 +58,44 @@ impl AngleSeries {
     }
 }
 
+/// The angles a study takes from one of its takes: from the skeleton's bones, or with
+/// `[kinematics] source = "markers"` from the markers (ISB, right arm), with the subject
+/// parameters participants.csv gives `participant`.
+pub fn study_take_angles(
+    take: &Take,
+    study: &Study,
+    participant: Option<&schema::raw::Participant>,
+) -> Result<AngleSeries, IngestError> {
+    use crate::study::KinematicsSource;
+    let k = &study.kinematics;
+    if k.source == KinematicsSource::Bones {
+        return take_angles(take, study, k.convention);
+    }
+    let refuse = |rule: String| IngestError::invalid(&take.path, Location::File, rule);
+    if k.convention != Convention::Isb {
+        return Err(refuse(
+            "kinematics from markers give ISB angles: study.toml's [kinematics] convention must be \"isb\"".into(),
+        ));
+    }
+    let measures = participant.map(|p| (p.shoulder_offset_mm, p.elbow_width_mm, p.wrist_width_mm));
+    let Some((Some(shoulder_offset_mm), Some(elbow_width_mm), Some(wrist_width_mm))) = measures
+    else {
+        return Err(refuse(format!(
+            "study.toml takes the angles from markers, and participants.csv gives {} no \
+             shoulder_offset_mm, elbow_width_mm and wrist_width_mm (mm; docs/kinematics.md)",
+            participant.map_or("this take's participant".to_string(), |p| p
+                .participant_id
+                .to_string())
+        )));
+    };
+    let parameters = crate::marker_model::ArmParameters {
+        shoulder_offset_mm,
+        elbow_width_mm,
+        wrist_width_mm,
+    };
+    crate::marker_model::marker_angles(take, &k.landmarks, &parameters, study).map(|m| m.series)
+}
+
 /// Angles of any recording in the requested convention.
 pub fn recording_angles(
     rec: &Recording,

@@ -3,7 +3,8 @@
 use crate::csv_text::CsvText;
 use crate::{IngestError, Location};
 use schema::raw::{
-    Participant, Session, PARTICIPANT_COLUMNS, SESSION_COLUMNS, SESSION_OPTIONAL_COLUMNS,
+    Participant, Session, PARTICIPANT_COLUMNS, PARTICIPANT_OPTIONAL_COLUMNS, SESSION_COLUMNS,
+    SESSION_OPTIONAL_COLUMNS,
 };
 use serde::de::DeserializeOwned;
 use std::path::Path;
@@ -11,7 +12,12 @@ use std::path::Path;
 /// Reads participants.csv. A column outside the allow-list is refused by name, because
 /// it may carry personal data (names, birth dates, record numbers); so is an exact age.
 pub fn read_participants(path: &Path) -> Result<Vec<Participant>, IngestError> {
-    read_table(path, &PARTICIPANT_COLUMNS, &[], check_participant)
+    read_table(
+        path,
+        &PARTICIPANT_COLUMNS,
+        &PARTICIPANT_OPTIONAL_COLUMNS,
+        check_participant,
+    )
 }
 
 pub fn read_sessions(path: &Path) -> Result<Vec<Session>, IngestError> {
@@ -90,6 +96,16 @@ fn check_participant(p: &Participant) -> Result<(), RowProblem> {
                 PLAUSIBLE_HEIGHT_CM.end()
             ),
         ));
+    }
+    let measures = [
+        ("shoulder_offset_mm", p.shoulder_offset_mm),
+        ("elbow_width_mm", p.elbow_width_mm),
+        ("wrist_width_mm", p.wrist_width_mm),
+    ];
+    for (column, value) in measures {
+        if let Some(v) = value.filter(|v| !crate::marker_model::PLAUSIBLE_ARM_MM.contains(v)) {
+            return Err((column, crate::marker_model::implausible_arm_length(v)));
+        }
     }
     if !is_age_band(&p.age_band) {
         return Err((
@@ -259,10 +275,14 @@ mod tests {
             age_band: "20-24".into(),
             height_cm: 170.0,
             handedness: schema::raw::Handedness::Right,
+            shoulder_offset_mm: Some(38.5),
+            elbow_width_mm: Some(70.0),
+            wrist_width_mm: Some(55.0),
         })
         .unwrap();
         let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
-        assert_eq!(text.lines().next().unwrap(), PARTICIPANT_COLUMNS.join(","));
+        let columns = [&PARTICIPANT_COLUMNS[..], &PARTICIPANT_OPTIONAL_COLUMNS[..]].concat();
+        assert_eq!(text.lines().next().unwrap(), columns.join(","));
     }
 
     #[test]
@@ -273,6 +293,23 @@ mod tests {
         let err = read_participants(f.path()).unwrap_err().to_string();
         assert!(err.contains("row 1, column `full_name`"), "{err}");
         assert!(err.contains("allow-list"), "{err}");
+    }
+
+    #[test]
+    fn the_arm_measures_are_optional_columns_and_must_be_lengths_in_mm() {
+        let header = "participant_id,sex,age_band,height_cm,handedness,shoulder_offset_mm,elbow_width_mm,wrist_width_mm\n";
+        let f = file_with(&format!("{header}P01,female,20-24,170,right,38.5,70,55\n"));
+        let p = &read_participants(f.path()).unwrap()[0];
+        assert_eq!(
+            (p.shoulder_offset_mm, p.elbow_width_mm, p.wrist_width_mm),
+            (Some(38.5), Some(70.0), Some(55.0))
+        );
+        let f = file_with(&format!(
+            "{header}P01,female,20-24,170,right,38.5,0.07,55\n"
+        ));
+        let err = read_participants(f.path()).unwrap_err().to_string();
+        assert!(err.contains("row 2, column `elbow_width_mm`"), "{err}");
+        assert!(err.contains("0.07 is not a length in mm"), "{err}");
     }
 
     #[test]

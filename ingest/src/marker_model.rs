@@ -33,8 +33,9 @@ pub struct ArmParameters {
 }
 
 /// The landmark labels of the right arm model (SPEC §3b's defaults: the Conventional /
-/// Plug-in Gait names).
-#[derive(Debug, Clone, PartialEq)]
+/// Plug-in Gait names); study.toml's `[kinematics.landmarks]` may rename any.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Landmarks {
     /// Incisura jugularis (IJ).
     pub clav: String,
@@ -250,17 +251,27 @@ fn check_parameters(take: &Take, p: &ArmParameters) -> Result<(), IngestError> {
         ("--elbow-width-mm", p.elbow_width_mm),
         ("--wrist-width-mm", p.wrist_width_mm),
     ];
-    match named
-        .iter()
-        .find(|(_, v)| !(v.is_finite() && *v > 0.0 && *v < 500.0))
-    {
+    match named.iter().find(|(_, v)| !PLAUSIBLE_ARM_MM.contains(v)) {
         Some((name, v)) => Err(IngestError::invalid(
             &take.path,
             Location::File,
-            format!("{name} {v} is not a length in mm between 0 and 500"),
+            format!("{name}: {}", implausible_arm_length(*v)),
         )),
         None => Ok(()),
     }
+}
+
+/// Subject parameters outside this range (mm) are typing errors (a length in cm or m).
+pub const PLAUSIBLE_ARM_MM: std::ops::RangeInclusive<f64> = 5.0..=300.0;
+
+/// Why `v` is refused as an arm measure.
+pub fn implausible_arm_length(v: f64) -> String {
+    format!(
+        "{v} is not a length in mm between {} and {} (a Plug-in Gait subject parameter); \
+         is it in cm or m?",
+        PLAUSIBLE_ARM_MM.start(),
+        PLAUSIBLE_ARM_MM.end()
+    )
 }
 
 /// The eight landmark tracks, in `Frame` order; a missing one is an error naming them all.

@@ -2,7 +2,7 @@
 //! tables, its score sheets, and, for every usable session, that the take reads, its marker QC, and how many
 //! of its frames give usable angles. Problems are collected, not stopped at.
 
-use crate::angles::take_angles;
+use crate::angles::study_take_angles;
 use crate::duplicates::TakePrint;
 use crate::qc::{check_take, Finding, Severity};
 use crate::scores::report::study_scores;
@@ -148,7 +148,11 @@ fn check_one(raw: &RawStudy, take_file: &str, user: UserId) -> TakeReport {
     report.errors = qc.errors();
     report.warnings = qc.warnings();
     report.findings = qc.findings;
-    match take_angles(&take, &raw.study, raw.study.kinematics.convention) {
+    let participant = raw
+        .participants
+        .iter()
+        .find(|p| p.participant_id == user.participant);
+    match study_take_angles(&take, &raw.study, participant) {
         Ok(series) => {
             match schema::digest::file_sha256(path) {
                 Ok((sha256, _)) => {

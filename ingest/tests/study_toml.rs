@@ -183,3 +183,25 @@ fn a_toml_syntax_error_gives_its_line() {
     assert!(err.starts_with("study.toml: "), "{err}");
     assert!(err.contains("line 1"), "{err}");
 }
+
+#[test]
+fn kinematics_from_markers_with_renamed_landmarks_parse_and_unknown_ones_are_refused() {
+    use ingest::study::KinematicsSource;
+    assert_eq!(
+        parse(DATAGRACE).unwrap().kinematics.source,
+        KinematicsSource::Bones
+    );
+    let markers = DATAGRACE.replace(
+        "[kinematics]\nconvention = \"isb\"\n",
+        "[kinematics]\nconvention = \"isb\"\nsource = \"markers\"\n\n[kinematics.landmarks]\nsho = \"RACR\"\n",
+    );
+    let study = parse(&markers).unwrap();
+    assert_eq!(study.kinematics.source, KinematicsSource::Markers);
+    assert_eq!(study.kinematics.landmarks.sho, "RACR");
+    assert_eq!(
+        study.kinematics.landmarks.elb, "RELB",
+        "the others keep their defaults"
+    );
+    let err = error_of(&markers.replace("sho = \"RACR\"", "acromion = \"RACR\""));
+    assert!(err.contains("acromion"), "{err}");
+}

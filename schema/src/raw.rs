@@ -22,7 +22,19 @@ pub struct Participant {
     pub age_band: String,
     pub height_cm: f64,
     pub handedness: Handedness,
+    /// The measured arm's Plug-in Gait subject parameters, mm, for kinematics from
+    /// markers (SPEC §3b): optional columns, never published.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shoulder_offset_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elbow_width_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wrist_width_mm: Option<f64>,
 }
+
+/// The optional participants.csv columns: the arm's subject parameters.
+pub const PARTICIPANT_OPTIONAL_COLUMNS: [&str; 3] =
+    ["shoulder_offset_mm", "elbow_width_mm", "wrist_width_mm"];
 
 pub const PARTICIPANT_COLUMNS: [&str; 5] = [
     "participant_id",

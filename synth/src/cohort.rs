@@ -20,6 +20,17 @@ pub struct SynthParticipant {
     pub band_sensitivity: f64,
 }
 
+/// Writes the participant's Plug-in Gait subject parameters, from where synth's body puts
+/// RSHO, RELB and the wrist bar relative to the joints at reference height (38.5, 70 and
+/// 32.6 mm), scaled with height as the body is. For takes whose angles come from markers.
+pub fn measure_arm(p: &mut SynthParticipant) {
+    let scale = p.row.height_cm / 178.0;
+    let mm = |v: f64| Some((v * scale * 10.0).round() / 10.0);
+    p.row.shoulder_offset_mm = mm(38.5);
+    p.row.elbow_width_mm = mm(70.0);
+    p.row.wrist_width_mm = mm(32.6);
+}
+
 /// A session as planned: its sessions.csv row, when it was captured, and its stream id.
 #[derive(Debug, Clone)]
 pub struct PlannedSession {
@@ -61,6 +72,9 @@ pub fn participants(rng: &mut Rng, count: usize) -> Vec<SynthParticipant> {
                     age_band: age_band.into(),
                     height_cm,
                     handedness: Handedness::Right,
+                    shoulder_offset_mm: None,
+                    elbow_width_mm: None,
+                    wrist_width_mm: None,
                 },
                 index,
                 band_sensitivity: rng.uniform(0.7, 1.3),

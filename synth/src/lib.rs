@@ -132,8 +132,9 @@ fn staging_dir(out: &Path) -> Result<StagedDir, SynthError> {
 
 /// The DataGRACE recipe with its `[dataset]` statement replaced by the generator's own: the
 /// study says it is synthetic, made by which version with which seed, and claims nothing
-/// the GRACE paper says about its participants.
-pub fn synthetic_study_toml(seed: u64) -> String {
+/// the GRACE paper says about its participants. Takes without bones (TRC) get their angles
+/// from the markers (`[kinematics] source = "markers"`).
+pub fn synthetic_study_toml(seed: u64, take_format: TakeFileFormat) -> String {
     let recipe = DATAGRACE_STUDY_TOML;
     let start = recipe
         .find("\n[dataset]\n")
@@ -172,7 +173,15 @@ maintenance = "Regenerated on demand: the same generator version and seed give t
 contact = "The datagrace project's issue tracker."
 "#
     );
-    format!("{}{statement}{}", &recipe[..start], &recipe[end..])
+    let text = format!("{}{statement}{}", &recipe[..start], &recipe[end..]);
+    match take_format {
+        TakeFileFormat::Trc => text.replacen(
+            "[kinematics]\nconvention = \"isb\"\n",
+            "[kinematics]\nconvention = \"isb\"\n# TRC takes have no bones: Plug-in Gait joint centres from the markers.\nsource = \"markers\"\n",
+            1,
+        ),
+        _ => text,
+    }
 }
 
 fn write_study(study: &Study, o: &SynthOptions, dir: &Path) -> Result<SynthSummary, SynthError> {
@@ -182,12 +191,15 @@ fn write_study(study: &Study, o: &SynthOptions, dir: &Path) -> Result<SynthSumma
     }
     write_file(
         &dir.join(STUDY_FILE),
-        synthetic_study_toml(o.seed).as_bytes(),
+        synthetic_study_toml(o.seed, o.take_format).as_bytes(),
     )?;
 
     let root = datasets::rng::Rng::new(o.seed);
     let mut cohort_rng = root.fork(COHORT_STREAM);
-    let people = cohort::participants(&mut cohort_rng, o.participants);
+    let mut people = cohort::participants(&mut cohort_rng, o.participants);
+    if o.take_format == TakeFileFormat::Trc {
+        people.iter_mut().for_each(cohort::measure_arm);
+    }
     let condition_ids: Vec<_> = study.conditions.iter().map(|c| c.id.clone()).collect();
     let planned = cohort::sessions(
         &mut cohort_rng,

@@ -10,7 +10,7 @@ use crate::from::labels::{label_users, theta_bound, Labelling};
 use crate::from::svm::{fit, OneClassSvm, SvmParams};
 use crate::splits::{build_splits, leakage_problems, Assignment};
 use crate::DatasetsError;
-use ingest::angles::{take_angles, AngleSeries};
+use ingest::angles::{study_take_angles, AngleSeries};
 use ingest::duplicates::TakePrint;
 use ingest::qc::{check_take, Finding, Severity};
 use ingest::scores::kappa::{agreement_table, Scope, ScopeAgreement};
@@ -296,7 +296,11 @@ fn record_take(
     if let Some(e) = qc.findings.iter().find(|f| f.severity == Severity::Error) {
         return Err(refuse(&path, format!("QC error: {}", e.message)));
     }
-    let series = take_angles(&take, &raw.study, raw.study.kinematics.convention)?;
+    let participant = raw
+        .participants
+        .iter()
+        .find(|p| p.participant_id == user.participant);
+    let series = study_take_angles(&take, &raw.study, participant)?;
     let (sha256, _) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
     Ok(RecordedTake {
         user,

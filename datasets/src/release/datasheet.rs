@@ -7,6 +7,7 @@ use crate::splits::Scheme;
 use ingest::qc::Severity;
 use ingest::scores::kappa::{Scope, ScopeAgreement};
 use ingest::study::DatasetStatement;
+use ingest::study::KinematicsSource;
 use schema::raw::SessionStatus;
 use schema::serde_name;
 use std::collections::BTreeMap;
@@ -284,10 +285,19 @@ fn preprocessing(c: &Content) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "- Angles: convention `{}` (docs/kinematics.md), degrees; frames with a missing \
-         bone, at gimbal lock or outside the plausible ranges of study.toml are flagged and \
+        "- Angles: convention `{}` (docs/kinematics.md), degrees, {}; frames with a missing \
+         {}, at gimbal lock or outside the plausible ranges of study.toml are flagged and \
          not used for fitting.",
-        serde_name(&study.kinematics.convention)
+        serde_name(&study.kinematics.convention),
+        match study.kinematics.source {
+            KinematicsSource::Bones => "from the skeleton solve's bones",
+            KinematicsSource::Markers =>
+                "from the markers (Plug-in Gait joint centres and ISB frames, SPEC §3b)",
+        },
+        match study.kinematics.source {
+            KinematicsSource::Bones => "bone",
+            KinematicsSource::Markers => "landmark",
+        }
     );
     let _ = writeln!(
         s,

@@ -243,6 +243,21 @@ pub struct MarkerSet {
 pub struct Kinematics {
     pub convention: Convention,
     pub alignment: Alignment,
+    /// Where the angles come from: the skeleton's bones (default) or the markers, with
+    /// Plug-in Gait joint centres (SPEC §3b).
+    #[serde(default)]
+    pub source: KinematicsSource,
+    /// The landmark labels of the marker model; defaults are the Plug-in Gait names.
+    #[serde(default)]
+    pub landmarks: crate::marker_model::Landmarks,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KinematicsSource {
+    #[default]
+    Bones,
+    Markers,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]

@@ -4,7 +4,7 @@ use super::Outcome;
 use crate::cmd::release::print_summary;
 use crate::progress::Bars;
 use datasets::release::shard::merge_shards;
-use datasets::release::{self, ReleaseOptions, Version};
+use datasets::release::{ReleaseOptions, Version};
 use std::path::PathBuf;
 
 /// Seal the shards of `release --shard K/N` into the release: checks that all N are
@@ -32,13 +32,8 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Outcome {
-    let options = ReleaseOptions {
-        version: a.version,
-        out: &a.out,
-        previous: a.previous.as_deref(),
-        source_date_epoch: release::source_date_epoch()?,
-        strict: a.strict,
-    };
+    let options =
+        ReleaseOptions::with_epoch_from_env(a.version, &a.out, a.previous.as_deref(), a.strict)?;
     let summary = merge_shards(&a.shards, a.raw.as_deref(), &options, &Bars::new())?;
     print_summary(&summary);
     Ok(())

@@ -46,13 +46,8 @@ pub fn run(a: Args) -> Outcome {
         );
         return Ok(());
     }
-    let options = ReleaseOptions {
-        version: a.version,
-        out: &a.out,
-        previous: a.previous.as_deref(),
-        source_date_epoch: release::source_date_epoch()?,
-        strict: a.strict,
-    };
+    let options =
+        ReleaseOptions::with_epoch_from_env(a.version, &a.out, a.previous.as_deref(), a.strict)?;
     print_summary(&release::build_release(&a.raw, &options, &Bars::new())?);
     Ok(())
 }

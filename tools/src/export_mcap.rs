@@ -85,17 +85,7 @@ impl UserTake {
             times: vec![],
             angles: vec![],
             usable: vec![],
-            model: OneClassSvm {
-                gamma: 0.0,
-                nu: 0.0,
-                rho: 0.0,
-                support: vec![],
-                coef: vec![],
-                support_index: vec![],
-                n_train: 0,
-                iterations: 0,
-                cache_peak_bytes: 0,
-            },
+            model: OneClassSvm::default(),
         }
     }
 }

@@ -36,8 +36,9 @@ impl Default for SvmParams {
     }
 }
 
-/// A fitted one-class SVM.
-#[derive(Debug, Clone, PartialEq)]
+/// A fitted one-class SVM. The default has no support vectors: what a reader of a published
+/// model fills in (the fit's diagnostics are not published and stay zero).
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct OneClassSvm {
     pub gamma: f64,
     pub nu: f64,

@@ -74,6 +74,24 @@ fn refuse(path: &Path, message: impl Into<String>) -> DatasetsError {
     DatasetsError::refused(path, message)
 }
 
+impl<'a> ReleaseOptions<'a> {
+    /// The options of `release` and `merge`, the date from SOURCE_DATE_EPOCH.
+    pub fn with_epoch_from_env(
+        version: Version,
+        out: &'a Path,
+        previous: Option<&'a Path>,
+        strict: bool,
+    ) -> Result<ReleaseOptions<'a>, DatasetsError> {
+        Ok(ReleaseOptions {
+            version,
+            out,
+            previous,
+            source_date_epoch: source_date_epoch()?,
+            strict,
+        })
+    }
+}
+
 /// SOURCE_DATE_EPOCH from the environment: absent is `None`, malformed is an error.
 pub fn source_date_epoch() -> Result<Option<i64>, DatasetsError> {
     match std::env::var("SOURCE_DATE_EPOCH") {

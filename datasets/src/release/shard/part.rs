@@ -218,24 +218,13 @@ fn read_series(
     Ok(s)
 }
 
-/// The model as the release publishes it; what it does not publish (the fit's support
-/// indices, iteration count and cache use) is not in a part and reads as zero.
+/// The model as the release publishes it (see `OneClassSvm::default`).
 fn read_model(
     path: &Path,
     batches: &[RecordBatch],
     dofs: &[&str; 4],
 ) -> Result<OneClassSvm, DatasetsError> {
-    let mut model = OneClassSvm {
-        gamma: 0.0,
-        nu: 0.0,
-        rho: 0.0,
-        support: vec![],
-        coef: vec![],
-        support_index: vec![],
-        n_train: 0,
-        iterations: 0,
-        cache_peak_bytes: 0,
-    };
+    let mut model = OneClassSvm::default();
     for b in batches {
         let f = |name| column::<Float64Array>(path, b, name);
         let axes: Vec<&Float64Array> = dofs.iter().map(|d| f(d)).collect::<Result<_, _>>()?;

@@ -51,6 +51,69 @@ fn a_take_through_trc_keeps_every_marker_value_exactly() {
     assert_eq!(marker_cells(&back), (names, rows));
 }
 
+/// Every cell of the table a take converts to, as numbers (empty = missing), by column.
+fn table(csv: &Path) -> Vec<(String, Vec<Option<f64>>)> {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let mut columns: Vec<(String, Vec<Option<f64>>)> =
+        header.into_iter().map(|h| (h, Vec::new())).collect();
+    for l in lines {
+        for (cell, column) in l.split(',').zip(&mut columns) {
+            column.1.push(cell.parse().ok());
+        }
+    }
+    columns
+}
+
+/// The corpus Motive take to C3D and MCAP and back: C3D keeps every marker to its float
+/// precision and every gap, MCAP keeps markers and bones; the frames and times stay.
+#[test]
+fn a_take_through_c3d_and_mcap_keeps_its_markers_and_bones() {
+    let tmp = tempfile::tempdir().unwrap();
+    let take = corpus("motive124_skeleton_full.csv");
+    let direct = tmp.path().join("direct.csv");
+    assert_eq!(convert(&take, &direct).status.code(), Some(0));
+    let original = table(&direct);
+    for (format, marker_error, keeps_bones) in [("c3d", 1e-3, false), ("mcap", 1e-9, true)] {
+        let (via, back) = (
+            tmp.path().join(format!("t.{format}")),
+            tmp.path().join(format!("back-{format}.csv")),
+        );
+        let o = convert(&take, &via);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert_eq!(convert(&via, &back).status.code(), Some(0));
+        let got: std::collections::BTreeMap<String, Vec<Option<f64>>> =
+            table(&back).into_iter().collect();
+        let mut compared = 0;
+        for (name, want) in &original {
+            let is_bone = name.contains(':');
+            let Some(values) = got.get(name) else {
+                assert!(is_bone && !keeps_bones, "{format}: lost {name}");
+                continue;
+            };
+            // Motive writes times to six decimals; C3D gives them as frame / rate.
+            let tolerance = match name.as_str() {
+                "frame" => 0.0,
+                "time_s" => 5e-7,
+                _ => marker_error,
+            };
+            for (row, (a, b)) in want.iter().zip(values).enumerate() {
+                match (a, b) {
+                    (Some(a), Some(b)) => assert!(
+                        (a - b).abs() <= tolerance,
+                        "{format} {name} row {row}: {a} vs {b}"
+                    ),
+                    (None, None) => {}
+                    _ => panic!("{format} {name} row {row}: {a:?} vs {b:?}"),
+                }
+            }
+            compared += 1;
+        }
+        assert!(compared > 120, "{format}: {compared} columns compared");
+    }
+}
+
 #[test]
 fn the_trc_written_has_opensims_layout_and_the_corpus_trcs_settings_line() {
     let tmp = tempfile::tempdir().unwrap();

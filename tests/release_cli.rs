@@ -4,7 +4,7 @@
 mod common;
 
 use common::{datagrace, fixed_study, stderr, stdout, EPOCH};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
@@ -188,26 +188,24 @@ fn previous_refuses_a_wrong_bump_and_diff_names_the_change() {
     assert_eq!(json["content"]["grid_comparable"], true);
 }
 
-/// synth's TRC takes have markers only: its study takes the angles from them (Plug-in Gait
-/// joint centres), with the subject parameters in participants.csv, never published.
-#[test]
-fn a_marker_only_study_validates_releases_and_verifies() {
-    let tmp = tempfile::tempdir().unwrap();
-    let raw = common::synth_study_with(
-        tmp.path(),
-        &[
-            "--participants",
-            "3",
-            "--seconds",
-            "3",
-            "--take-format",
-            "trc",
-        ],
-    );
-    assert!(common::stdout(&datagrace(&["validate", raw.to_str().unwrap()])).contains("passed"));
-    let out = tmp.path().join("releases");
+/// A synth study of `format` takes (markers only) validates, releases from the markers
+/// and verifies; the subject parameters are never published. Returns the study and the
+/// releases' directory.
+fn marker_only_study_releases(tmp: &Path, format: &str) -> (PathBuf, PathBuf) {
+    let args = [
+        "--participants",
+        "3",
+        "--seconds",
+        "3",
+        "--take-format",
+        format,
+    ];
+    let raw = common::synth_study_with(tmp, &args);
+    let o = datagrace(&["validate", raw.to_str().unwrap()]);
+    assert!(common::stdout(&o).contains("passed"), "{}", stderr(&o));
+    let out = tmp.join("releases");
     let o = release_command(&raw, "1.0.0", &out).output().unwrap();
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(0), "{format}: {}", stderr(&o));
     let release = out.join("datagrace-1.0.0");
     assert_eq!(
         datagrace(&["verify", release.to_str().unwrap()])
@@ -225,7 +223,34 @@ fn a_marker_only_study_validates_releases_and_verifies() {
         !participants.windows(9).any(|w| w == b"elbow_wid"),
         "subject parameters published"
     );
+    (raw, out)
+}
 
+/// synth's C3D takes are Plug-in Gait trials as Vicon Nexus writes them: markers only,
+/// the subject's arm measures in each file's PROCESSING group and not in participants.csv.
+#[test]
+fn a_c3d_study_takes_the_arm_measures_from_its_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (raw, _) = marker_only_study_releases(tmp.path(), "c3d");
+    let participants = std::fs::read_to_string(raw.join("participants.csv")).unwrap();
+    assert!(!participants.contains("elbow_width_mm"), "{participants}");
+}
+
+/// Motive exports of takes with no skeleton solved: markers only, measures in participants.csv.
+#[test]
+fn a_study_of_marker_only_motive_exports_releases() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (raw, _) = marker_only_study_releases(tmp.path(), "motive-markers");
+    let take = std::fs::read_to_string(raw.join("takes/P01_C1.csv")).unwrap();
+    assert!(!take.contains(",Bone,"), "no bone columns");
+}
+
+/// synth's TRC takes have markers only: its study takes the angles from them (Plug-in Gait
+/// joint centres), with the subject parameters in participants.csv, never published.
+#[test]
+fn a_marker_only_study_validates_releases_and_verifies() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (raw, out) = marker_only_study_releases(tmp.path(), "trc");
     // Without them the study is refused, naming the columns, and nothing is written.
     let csv = raw.join("participants.csv");
     let text = std::fs::read_to_string(&csv).unwrap();
@@ -237,7 +262,7 @@ fn a_marker_only_study_validates_releases_and_verifies() {
     let o = release_command(&raw, "1.0.1", &out).output().unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(
-        stderr(&o).contains("no shoulder_offset_mm, elbow_width_mm and wrist_width_mm"),
+        stderr(&o).contains("shoulder_offset_mm, elbow_width_mm and wrist_width_mm"),
         "{}",
         stderr(&o)
     );

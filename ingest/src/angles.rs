@@ -60,7 +60,7 @@ impl AngleSeries {
 
 /// The angles a study takes from one of its takes: from the skeleton's bones, or with
 /// `[kinematics] source = "markers"` from the markers (ISB, right arm), with the subject
-/// parameters participants.csv gives `participant`.
+/// parameters participants.csv gives `participant`, else those the take carries.
 pub fn study_take_angles(
     take: &Take,
     study: &Study,
@@ -77,21 +77,22 @@ pub fn study_take_angles(
             "kinematics from markers give ISB angles: study.toml's [kinematics] convention must be \"isb\"".into(),
         ));
     }
-    let measures = participant.map(|p| (p.shoulder_offset_mm, p.elbow_width_mm, p.wrist_width_mm));
-    let Some((Some(shoulder_offset_mm), Some(elbow_width_mm), Some(wrist_width_mm))) = measures
-    else {
+    let listed = participant.and_then(|p| {
+        Some(crate::marker_model::ArmParameters {
+            shoulder_offset_mm: p.shoulder_offset_mm?,
+            elbow_width_mm: p.elbow_width_mm?,
+            wrist_width_mm: p.wrist_width_mm?,
+        })
+    });
+    let Some(parameters) = listed.or(take.subject_arms.right) else {
         return Err(refuse(format!(
-            "study.toml takes the angles from markers, and participants.csv gives {} no \
-             shoulder_offset_mm, elbow_width_mm and wrist_width_mm (mm; docs/kinematics.md)",
+            "study.toml takes the angles from markers, and neither participants.csv gives {} \
+             shoulder_offset_mm, elbow_width_mm and wrist_width_mm (mm; docs/kinematics.md) \
+             nor does the take (a C3D's PROCESSING RShoulderOffset, RElbowWidth, RWristWidth)",
             participant.map_or("this take's participant".to_string(), |p| p
                 .participant_id
                 .to_string())
         )));
-    };
-    let parameters = crate::marker_model::ArmParameters {
-        shoulder_offset_mm,
-        elbow_width_mm,
-        wrist_width_mm,
     };
     crate::marker_model::marker_angles(take, &k.landmarks, &parameters, study).map(|m| m.series)
 }

@@ -19,7 +19,7 @@ use crate::{IngestError, Location};
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 
 /// Plug-in Gait's marker radius, mm (14 mm markers).
-const MARKER_RADIUS_MM: f64 = 7.0;
+pub const MARKER_RADIUS_MM: f64 = 7.0;
 
 /// The measured subject parameters of the arm, mm.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,6 +30,15 @@ pub struct ArmParameters {
     pub elbow_width_mm: f64,
     /// Across the wrist at the styloids.
     pub wrist_width_mm: f64,
+}
+
+/// The arm measurements a take itself carries (a C3D's PROCESSING group: Vicon's
+/// RShoulderOffset, RElbowWidth, RWristWidth and the L… twins), where all three of a side
+/// are there.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SubjectArms {
+    pub right: Option<ArmParameters>,
+    pub left: Option<ArmParameters>,
 }
 
 /// The landmark labels of the right arm model (SPEC §3b's defaults: the Conventional /
@@ -70,6 +79,15 @@ impl Default for Landmarks {
     }
 }
 
+impl Landmarks {
+    /// The labels in field order (CLAV, STRN, C7, T10, SHO, ELB, WRA, WRB).
+    pub fn in_order(&self) -> [&String; 8] {
+        [
+            &self.clav, &self.strn, &self.c7, &self.t10, &self.sho, &self.elb, &self.wra, &self.wrb,
+        ]
+    }
+}
+
 /// The joint centres of one frame, lab axes, mm.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointCentres {
@@ -88,6 +106,49 @@ struct Frame {
     elb: Vector3<f64>,
     wra: Vector3<f64>,
     wrb: Vector3<f64>,
+}
+
+impl Frame {
+    /// From positions in `Landmarks` field order.
+    fn new(p: [Vector3<f64>; 8]) -> Frame {
+        let [clav, strn, c7, t10, sho, elb, wra, wrb] = p;
+        Frame {
+            clav,
+            strn,
+            c7,
+            t10,
+            sho,
+            elb,
+            wra,
+            wrb,
+        }
+    }
+}
+
+/// The Plug-in Gait joint centres of one frame's landmark positions, given in `Landmarks`
+/// field order (CLAV, STRN, C7, T10, SHO, ELB, WRA, WRB).
+pub fn landmark_centres(p: [Vector3<f64>; 8], parameters: &ArmParameters) -> JointCentres {
+    joint_centres(&Frame::new(p), parameters)
+}
+
+/// The ISB shoulder angles and elbow flexion (degrees, DOF order) of one frame's landmark
+/// positions, given in `Landmarks` field order; whether the shoulder is at gimbal lock;
+/// and the joint centres.
+pub fn landmark_angles(
+    p: [Vector3<f64>; 8],
+    parameters: &ArmParameters,
+) -> ([f64; 4], bool, JointCentres) {
+    let frame = Frame::new(p);
+    let c = joint_centres(&frame, parameters);
+    let r = isb_thorax(&frame).transpose() * isb_humerus(&c, &frame.elb);
+    let (sh, locked) = ShoulderAngles::from_rotation(&r);
+    let v = [
+        sh.plane_of_elevation,
+        sh.elevation,
+        sh.axial_rotation,
+        elbow_flexion(c.gh, c.ejc, c.wjc),
+    ];
+    (v, locked, c)
 }
 
 fn unit(v: Vector3<f64>) -> Vector3<f64> {
@@ -207,26 +268,7 @@ pub fn marker_angles(
             centres.push([[f64::NAN; 3]; 3]);
             continue;
         }
-        let [clav, strn, c7, t10, sho, elb, wra, wrb] = p.map(Vector3::from);
-        let frame = Frame {
-            clav,
-            strn,
-            c7,
-            t10,
-            sho,
-            elb,
-            wra,
-            wrb,
-        };
-        let c = joint_centres(&frame, parameters);
-        let r = isb_thorax(&frame).transpose() * isb_humerus(&c, &elb);
-        let (sh, locked) = ShoulderAngles::from_rotation(&r);
-        let v = [
-            sh.plane_of_elevation,
-            sh.elevation,
-            sh.axial_rotation,
-            elbow_flexion(c.gh, c.ejc, c.wjc),
-        ];
+        let (v, locked, c) = landmark_angles(p.map(Vector3::from), parameters);
         values.push(v);
         flags.push(FrameFlags {
             missing: false,
@@ -276,9 +318,7 @@ pub fn implausible_arm_length(v: f64) -> String {
 
 /// The eight landmark tracks, in `Frame` order; a missing one is an error naming them all.
 fn landmark_tracks<'a>(take: &'a Take, l: &Landmarks) -> Result<[&'a MarkerTrack; 8], IngestError> {
-    let labels = [
-        &l.clav, &l.strn, &l.c7, &l.t10, &l.sho, &l.elb, &l.wra, &l.wrb,
-    ];
+    let labels = l.in_order();
     let found = labels.map(|label| take.labeled_marker(label));
     let missing: Vec<&str> = labels
         .iter()

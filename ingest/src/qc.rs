@@ -698,6 +698,7 @@ mod tests {
             rigid_bodies: vec![],
             markers,
             quality_columns: 0,
+            subject_arms: Default::default(),
         }
     }
 

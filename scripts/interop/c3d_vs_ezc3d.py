@@ -5,6 +5,11 @@ the same missing samples (negative residual), and each marker's coverage, for ev
 file of the shared corpus. datagrace's side is `inspect --json` and `convert --out
 FILE.parquet`; the reference's is read in the file's units and taken to mm here.
 
+Then datagrace's C3D writer: the corpus Motive take converted to C3D (`convert --out
+FILE.c3d`) and a synth C3D take, read by ezc3d and the `c3d` package, against datagrace's
+own table of the source take (every position within 1e-3 mm, the same gaps) and, for the
+synth take, its PROCESSING subject measures against the ones synth drew.
+
 usage: c3d_vs_ezc3d.py DATAGRACE_BIN CORPUS_DIR
 """
 import json
@@ -103,6 +108,34 @@ def compare(binary, path, tmp):
     check(np.allclose(ours, coverage, atol=1e-12), f"{name} coverage of every marker")
 
 
+def written(binary, corpus, tmp):
+    """C3D files datagrace writes, read back by both references."""
+    source = corpus / "motive124_skeleton_full.csv"
+    out = Path(tmp) / "motive_take.c3d"
+    subprocess.run([binary, "convert", str(source), "--out", str(out)], check=True, capture_output=True)
+    info, labels, xyz = with_datagrace(binary, source, tmp)
+    for reader, ref in [("ezc3d", with_ezc3d(out)), ("c3d", with_c3d_package(out))]:
+        name = f"written {out.name} read by {reader}:"
+        check(ref["labels"] == labels, f"{name} {len(labels)} labels")
+        check(abs(ref["rate"] - info["rate_hz"]) < 1e-9, f"{name} rate")
+        if ref["xyz"].shape != xyz.shape:
+            check(False, f"{name} shape {ref['xyz'].shape} vs {xyz.shape}")
+            continue
+        check(np.array_equal(np.isnan(ref["xyz"]), np.isnan(xyz)), f"{name} the same gaps")
+        diff = np.nanmax(np.abs(ref["xyz"] - xyz))
+        check(diff <= 1e-3, f"{name} every position within 1e-3 mm (largest {diff:.2e} mm)")
+    raw = Path(tmp) / "synth"
+    subprocess.run([binary, "synth", str(raw), "--participants", "1", "--seconds", "2",
+                    "--take-format", "c3d"], check=True, capture_output=True)
+    take = sorted((raw / "takes").glob("*.c3d"))[0]
+    processing = ezc3d.c3d(str(take))["parameters"]["PROCESSING"]
+    height = float(open(raw / "participants.csv").read().splitlines()[1].split(",")[3])
+    for key, at_178 in [("RSHOULDEROFFSET", 38.5), ("RELBOWWIDTH", 70.0), ("RWRISTWIDTH", 32.6)]:
+        want = round(at_178 * height / 178.0 * 10) / 10
+        got = float(processing[key]["value"][0])
+        check(abs(got - want) < 1e-4, f"synth {take.name} PROCESSING:{key} {got:.1f} mm")
+
+
 def main():
     binary, corpus = sys.argv[1], Path(sys.argv[2])
     files = sorted((corpus / "c3d").glob("*.c3d")) + [corpus / "motive124_skeleton_full.c3d"]
@@ -114,6 +147,7 @@ def main():
                       f"{path.name}: refused with exit 1, naming the file ({r.stderr.strip()})")
                 continue
             compare(binary, path, tmp)
+        written(binary, corpus, tmp)
     print(f"{len(failures)} failure(s)")
     sys.exit(1 if failures else 0)
 

@@ -2,7 +2,7 @@
 
 use super::{by_name, load_study, output_extension, Failure, Outcome};
 use ingest::angles::AngleSeries;
-use ingest::marker_model::{marker_angles, ArmParameters, Landmarks};
+use ingest::marker_model::{marker_angles, ArmParameters};
 use ingest::study::Convention;
 use ingest::take::Recording;
 use std::path::PathBuf;
@@ -23,9 +23,11 @@ pub struct Args {
     /// Study definition for the bone alignment and plausible ranges (default: DataGRACE's).
     #[arg(long)]
     study: Option<PathBuf>,
-    /// Right-arm ISB angles from the markers (CLAV STRN C7 T10 RSHO RELB RWRA RWRB) with
-    /// Plug-in Gait joint centres, added as gh_/ejc_/wjc_ x, y, z columns in mm.
-    #[arg(long, requires_all = ["shoulder_offset_mm", "elbow_width_mm", "wrist_width_mm"])]
+    /// Right-arm ISB angles from the markers (CLAV STRN C7 T10 RSHO RELB RWRA RWRB, or the
+    /// study's [kinematics.landmarks]) with Plug-in Gait joint centres, added as gh_/ejc_/wjc_
+    /// x, y, z columns in mm. The subject's measures come from the three options below (all
+    /// three), else from the take (a C3D's PROCESSING group).
+    #[arg(long)]
     from_markers: bool,
     /// Acromion marker to shoulder joint centre, mm (Plug-in Gait ShoulderOffset).
     #[arg(long, requires = "from_markers")]
@@ -83,11 +85,29 @@ fn from_markers(
             a.take.display()
         )));
     };
-    let parameters = ArmParameters {
-        shoulder_offset_mm: a.shoulder_offset_mm.unwrap_or_default(),
-        elbow_width_mm: a.elbow_width_mm.unwrap_or_default(),
-        wrist_width_mm: a.wrist_width_mm.unwrap_or_default(),
+    let given =
+        match (a.shoulder_offset_mm, a.elbow_width_mm, a.wrist_width_mm) {
+            (Some(shoulder_offset_mm), Some(elbow_width_mm), Some(wrist_width_mm)) => {
+                Some(ArmParameters {
+                    shoulder_offset_mm,
+                    elbow_width_mm,
+                    wrist_width_mm,
+                })
+            }
+            (None, None, None) => None,
+            _ => return Err(Failure::Usage(
+                "give all three of --shoulder-offset-mm, --elbow-width-mm and --wrist-width-mm, \
+                 or none to use the take's own"
+                    .into(),
+            )),
+        };
+    let Some(parameters) = given.or(take.subject_arms.right) else {
+        return Err(Failure::Usage(format!(
+            "{}: --from-markers needs the subject's --shoulder-offset-mm, --elbow-width-mm and \
+             --wrist-width-mm (mm), and the take does not carry them (a C3D's PROCESSING group)",
+            a.take.display()
+        )));
     };
-    let m = marker_angles(take, &Landmarks::default(), &parameters, study)?;
+    let m = marker_angles(take, &study.kinematics.landmarks, &parameters, study)?;
     Ok((m.series, Some(m.centres)))
 }

@@ -1,24 +1,26 @@
 //! `datagrace convert TAKE --out FILE`: any take to a table (Parquet, CSV) or a TRC.
 
 use super::{output_extension, Outcome};
-use ingest::take::table::{write_table_csv, write_trc, TakeTable};
+use ingest::take::mcap_out::write_take_mcap;
+use ingest::take::table::{write_c3d, write_table_csv, write_trc, TakeTable};
 use ingest::take::{read_recording, Recording};
 use std::path::PathBuf;
 
 /// Convert a take (Motive CSV, C3D, TRC, MCAP) to one row per frame — frame, time_s,
 /// then every marker's x, y, z in mm and every bone's quaternion and position — as
-/// Parquet or CSV, or its markers to a TRC file for OpenSim. Lab axes are the file's.
+/// Parquet or CSV; its markers to a TRC file for OpenSim or a C3D file (with the take's
+/// subject measures); or all of it but rigid bodies to an MCAP take. Lab axes are the file's.
 #[derive(clap::Args)]
 pub struct Args {
     /// The take.
     take: PathBuf,
-    /// Output file: .parquet, .csv or .trc. An existing file is never overwritten.
+    /// Output file: .parquet, .csv, .trc, .c3d or .mcap. An existing file is never overwritten.
     #[arg(long)]
     out: PathBuf,
 }
 
 pub fn run(a: Args) -> Outcome {
-    let extension = output_extension(&a.out, &["parquet", "csv", "trc"])?;
+    let extension = output_extension(&a.out, &["parquet", "csv", "trc", "c3d", "mcap"])?;
     if a.out.exists() {
         return Err(super::Failure::Data(
             format!(
@@ -39,22 +41,35 @@ pub fn run(a: Args) -> Outcome {
     };
     let table = TakeTable::new(&take)?;
     let mut note = String::new();
-    match extension {
-        "parquet" => datasets::take_parquet::write_take_parquet(&table, &a.out)?,
-        "csv" => write_table_csv(&table, &a.out)?,
-        _ => {
-            let left_out = write_trc(&table, &a.out)?;
-            if left_out > 0 {
-                note = format!("; {left_out} bones and rigid bodies left out (TRC holds markers)");
-            }
+    let left_out = match extension {
+        "parquet" => {
+            datasets::take_parquet::write_take_parquet(&table, &a.out)?;
+            0
         }
+        "csv" => {
+            write_table_csv(&table, &a.out)?;
+            0
+        }
+        "trc" => write_trc(&table, &a.out)?,
+        "c3d" => write_c3d(&table, &a.out)?,
+        _ => {
+            let rigid = write_take_mcap(&take, &a.out)?;
+            if rigid > 0 {
+                note =
+                    format!("; {rigid} rigid bodies left out (MCAP takes hold bones and markers)");
+            }
+            0
+        }
+    };
+    if left_out > 0 {
+        note = format!("; {left_out} bones and rigid bodies left out ({extension} holds markers)");
     }
     println!(
         "wrote {}: {} frames, {} markers, {} bones and rigid bodies{note}",
         a.out.display(),
         table.rows(),
         table.marker_columns / 3,
-        (table.columns.len() - table.marker_columns) / 7
+        table.bones_and_rigid_bodies()
     );
     Ok(())
 }

@@ -6,6 +6,7 @@
 use super::motion::ArmPose;
 use datasets::rng::Rng;
 use ingest::kinematics::ShoulderAngles;
+use ingest::marker_model::{landmark_centres, ArmParameters, MARKER_RADIUS_MM};
 use ingest::study::Study;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use schema::Bone;
@@ -37,7 +38,11 @@ fn reference_offset(bone: Bone) -> Vector3<f64> {
 }
 
 /// Where a Conventional Upper marker sits on its bone at reference height, in mm, for the
-/// right side and the midline; left-side markers mirror their right twin across X.
+/// right side and the midline; left-side markers mirror their right twin across X. The
+/// four thorax landmarks lie in the chest's midline with the front pair (CLAV, STRN) and
+/// the back pair (C7, T10) centred at one depth, so the ISB thorax they define is the
+/// chest bone's; RSHO, RELB and the wrist bar start here and are then moved onto their
+/// joints (`Body::place_arm_landmarks`).
 fn reference_marker(label: &str) -> Option<(Bone, Vector3<f64>)> {
     use Bone::*;
     let v = Vector3::new;
@@ -46,7 +51,7 @@ fn reference_marker(label: &str) -> Option<(Bone, Vector3<f64>)> {
         "T10" => (Chest, v(0.0, 40.0, -125.0)),
         "RBAK" => (Chest, v(-80.0, 200.0, -120.0)),
         "CLAV" => (Chest, v(0.0, 270.0, 95.0)),
-        "STRN" => (Chest, v(0.0, 140.0, 135.0)),
+        "STRN" => (Chest, v(0.0, 140.0, 125.0)),
         "RFHD" => (Head, v(-55.0, 105.0, 85.0)),
         "RBHD" => (Head, v(-55.0, 95.0, -85.0)),
         "RASI" => (Hip, v(-120.0, 50.0, 110.0)),
@@ -115,7 +120,12 @@ fn rot(axis: Vector3<f64>, deg: f64) -> UnitQuaternion<f64> {
 }
 
 impl Body {
-    pub fn new(study: &Study, height_cm: f64, rng: &mut Rng) -> Result<Body, String> {
+    pub fn new(
+        study: &Study,
+        height_cm: f64,
+        arm_measures: &ArmParameters,
+        rng: &mut Rng,
+    ) -> Result<Body, String> {
         let scale = height_cm * 10.0 / REFERENCE_HEIGHT_MM;
         let arm = rng.uniform(0.96, 1.04);
         let forearm = rng.uniform(0.96, 1.04);
@@ -127,6 +137,7 @@ impl Body {
             };
             reference_offset(bone) * scale * limb
         });
+        let landmarks = study.kinematics.landmarks.in_order();
         let markers = study
             .markers
             .labels
@@ -140,6 +151,11 @@ impl Body {
                     ));
                 }
                 let jitter = Vector3::from_fn(|_, _| rng.uniform(-5.0, 5.0));
+                let jitter = if landmarks.contains(&label) {
+                    Vector3::zeros()
+                } else {
+                    jitter
+                };
                 Ok(MarkerPlacement {
                     label: label.clone(),
                     bone,
@@ -148,12 +164,72 @@ impl Body {
             })
             .collect::<Result<_, _>>()?;
         let alignment = &study.kinematics.alignment;
-        Ok(Body {
+        let mut body = Body {
             offsets,
             markers,
             thorax_axes: alignment.thorax.axes.matrix(),
             humerus_axes: alignment.humerus.axes.matrix(),
-        })
+        };
+        let found = landmarks.map(|l| body.markers.iter().position(|m| &m.label == l));
+        if let Some(landmarks) = found.iter().copied().collect::<Option<Vec<usize>>>() {
+            body.place_arm_landmarks(&landmarks, arm_measures);
+        }
+        Ok(body)
+    }
+
+    /// Puts the lateral epicondyle marker on the elbow's flexion axis and the wrist bar on
+    /// the back of the wrist, then shifts RSHO, RELB and the bar until Plug-in Gait, given
+    /// `measures`, finds its shoulder, elbow and wrist centres on the skeleton's joints (the
+    /// RUArm, RFArm and RHand origins) in a reference pose. Plug-in Gait cannot have both
+    /// its elbow centre on the joint and RELB on the flexion axis (its elbow plane passes
+    /// through RELB, not the joint), so RELB ends a little off the axis; in other poses
+    /// the centres drift from the joints. docs/kinematics.md gives the differences.
+    fn place_arm_landmarks(&mut self, landmarks: &[usize], measures: &ArmParameters) {
+        let [_, _, _, _, sho, elb, wra, wrb] = landmarks.try_into().expect("eight landmarks");
+        let lateral = self.humerus_axes.column(2).into_owned();
+        let elbow_marker = measures.elbow_width_mm / 2.0 + MARKER_RADIUS_MM;
+        self.markers[elb].offset = self.offsets[index(Bone::RFArm)] + lateral * elbow_marker;
+        let (dorsal, radial) = (Vector3::y(), Vector3::z());
+        let bar = self.offsets[index(Bone::RHand)]
+            + dorsal * (measures.wrist_width_mm / 2.0 + MARKER_RADIUS_MM);
+        self.markers[wra].offset = bar + radial * measures.wrist_width_mm / 2.0;
+        self.markers[wrb].offset = bar - radial * measures.wrist_width_mm / 2.0;
+
+        let reference = ArmPose {
+            plane_of_elevation: 45.0,
+            elevation: 80.0,
+            axial_rotation: 0.0,
+            elbow_flexion: 90.0,
+            forearm_rotation: 0.0,
+        };
+        let stance = Stance {
+            origin: Vector3::zeros(),
+            yaw_deg: 0.0,
+            phases: [0.0; 6],
+        };
+        let pose = self.pose(&stance, 0.0, &reference);
+        let joint = |b: Bone| pose.position[index(b)];
+        for _ in 0..100 {
+            let world: Vec<Vector3<f64>> = landmarks
+                .iter()
+                .map(|&m| self.marker_position(&pose, &self.markers[m], Vector3::zeros()))
+                .collect();
+            let c = landmark_centres(world.clone().try_into().expect("eight"), measures);
+            let shifts = [
+                (sho, 4, joint(Bone::RUArm) - c.gh),
+                (elb, 5, joint(Bone::RFArm) - c.ejc),
+                (wra, 6, joint(Bone::RHand) - c.wjc),
+                (wrb, 7, joint(Bone::RHand) - c.wjc),
+            ];
+            if shifts.iter().all(|(_, _, d)| d.norm() < 1e-10) {
+                break;
+            }
+            for (marker, at, shift) in shifts {
+                let bone = index(self.markers[marker].bone);
+                self.markers[marker].offset =
+                    pose.rotation[bone].inverse() * (world[at] + shift - pose.position[bone]);
+            }
+        }
     }
 
     /// The skeleton's pose for the right arm in `arm` at time `t` of a session.
@@ -256,6 +332,11 @@ impl Stance {
 mod tests {
     use super::*;
     use ingest::kinematics::elbow_flexion;
+    use ingest::marker_model::landmark_angles;
+
+    fn measures(height_cm: f64) -> ArmParameters {
+        crate::cohort::arm_measures(height_cm)
+    }
 
     fn arm(pe: f64, e: f64, ar: f64, flex: f64) -> ArmPose {
         ArmPose {
@@ -271,7 +352,7 @@ mod tests {
     fn the_pose_encodes_the_requested_isb_angles() {
         let study = ingest::recipes::datagrace().unwrap();
         let mut rng = Rng::new(5);
-        let body = Body::new(&study, 172.0, &mut rng).unwrap();
+        let body = Body::new(&study, 172.0, &measures(172.0), &mut rng).unwrap();
         let stance = Stance::new(172.0, &mut rng);
         for (k, want) in [
             arm(0.0, 90.0, 0.0, 0.0),
@@ -307,7 +388,7 @@ mod tests {
     fn the_t_pose_is_identity_with_the_right_elbow_on_the_upper_arm_minus_x_axis() {
         let study = ingest::recipes::datagrace().unwrap();
         let mut rng = Rng::new(6);
-        let body = Body::new(&study, 178.0, &mut rng).unwrap();
+        let body = Body::new(&study, 178.0, &measures(178.0), &mut rng).unwrap();
         let pose = body.pose(
             &Stance::new(178.0, &mut rng),
             0.0,
@@ -327,10 +408,86 @@ mod tests {
         );
     }
 
+    /// Marker minus bone angles over a sweep of arm poses, noise-free: the RMS per DOF
+    /// and the largest GH, EJC, WJC distance from the joints.
+    fn marker_model_error(pose_of: impl Fn(usize) -> ArmPose) -> ([f64; 4], f64) {
+        let study = ingest::recipes::datagrace().unwrap();
+        let measures = measures(170.0);
+        let body = Body::new(&study, 170.0, &measures, &mut Rng::new(9)).unwrap();
+        let stance = Stance::new(170.0, &mut Rng::new(10));
+        let landmarks = study
+            .kinematics
+            .landmarks
+            .in_order()
+            .map(|l| body.markers.iter().find(|m| &m.label == l).unwrap());
+        let (mut sq, mut worst, mut n) = ([0.0; 4], 0.0f64, 0);
+        for k in 0..500 {
+            let arm = pose_of(k);
+            let pose = body.pose(&stance, k as f64 * 0.37, &arm);
+            let world = landmarks.map(|m| body.marker_position(&pose, m, Vector3::zeros()));
+            let (got, _, c) = landmark_angles(world, &measures);
+            let want = [
+                arm.plane_of_elevation,
+                arm.elevation,
+                arm.axial_rotation,
+                arm.elbow_flexion,
+            ];
+            for d in 0..4 {
+                let e = (got[d] - want[d] + 540.0) % 360.0 - 180.0;
+                sq[d] += e * e;
+            }
+            let joint = |b: Bone| pose.position[index(b)];
+            for (centre, b) in [
+                (c.gh, Bone::RUArm),
+                (c.ejc, Bone::RFArm),
+                (c.wjc, Bone::RHand),
+            ] {
+                worst = worst.max((centre - joint(b)).norm());
+            }
+            n += 1;
+        }
+        (sq.map(|s| (s / n as f64).sqrt()), worst)
+    }
+
+    #[test]
+    fn plug_in_gait_on_synth_markers_finds_the_joints_of_the_reference_pose() {
+        let (rms, worst) = marker_model_error(|_| ArmPose {
+            plane_of_elevation: 45.0,
+            elevation: 80.0,
+            axial_rotation: 0.0,
+            elbow_flexion: 90.0,
+            forearm_rotation: 0.0,
+        });
+        assert!(worst < 1e-6, "centres {worst} mm from the joints");
+        assert!(rms[0] < 1e-6 && rms[1] < 1e-6 && rms[3] < 1e-6, "{rms:?}");
+        // RELB off the flexion axis, so that EJC is on the joint, turns the humerus.
+        assert!((rms[2] - 4.4).abs() < 0.1, "axial rotation {}", rms[2]);
+    }
+
+    /// The bound docs/kinematics.md quotes: Plug-in Gait on synth's markers against the
+    /// bones' ISB angles over the range of motion synth draws from (no noise).
+    #[test]
+    fn plug_in_gait_on_synth_markers_stays_near_the_bones_over_the_range_of_motion() {
+        let mut rng = Rng::new(3);
+        let poses: Vec<ArmPose> = (0..500)
+            .map(|_| ArmPose {
+                plane_of_elevation: rng.uniform(-20.0, 120.0),
+                elevation: rng.uniform(30.0, 150.0),
+                axial_rotation: rng.uniform(-60.0, 60.0),
+                elbow_flexion: rng.uniform(10.0, 140.0),
+                forearm_rotation: rng.uniform(-40.0, 40.0),
+            })
+            .collect();
+        let (rms, worst) = marker_model_error(|k| poses[k]);
+        let bound = [2.0, 1.0, 16.0, 3.5];
+        assert!(rms.iter().zip(bound).all(|(e, b)| *e < b), "RMS {rms:?}");
+        assert!(worst < 40.0, "centres up to {worst} mm from the joints");
+    }
+
     #[test]
     fn every_conventional_upper_marker_has_a_place() {
         let study = ingest::recipes::datagrace().unwrap();
-        let body = Body::new(&study, 165.0, &mut Rng::new(1)).unwrap();
+        let body = Body::new(&study, 165.0, &measures(165.0), &mut Rng::new(1)).unwrap();
         assert_eq!(body.markers.len(), 27);
         let lelb = body.markers.iter().find(|m| m.label == "LELB").unwrap();
         assert_eq!(lelb.bone, Bone::LUArm);

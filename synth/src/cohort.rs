@@ -2,6 +2,7 @@
 //! randomised condition order per participant, one excluded session, capture times.
 
 use datasets::rng::Rng;
+use ingest::marker_model::ArmParameters;
 use schema::raw::{Handedness, Participant, Session, SessionStatus, Sex};
 use schema::{ConditionId, ParticipantId};
 
@@ -20,15 +21,27 @@ pub struct SynthParticipant {
     pub band_sensitivity: f64,
 }
 
-/// Writes the participant's Plug-in Gait subject parameters, from where synth's body puts
-/// RSHO, RELB and the wrist bar relative to the joints at reference height (38.5, 70 and
-/// 32.6 mm), scaled with height as the body is. For takes whose angles come from markers.
+/// A participant's Plug-in Gait subject parameters (shoulder offset, elbow width, wrist
+/// width): 38.5, 70 and 32.6 mm at the body's reference height of 178 cm, scaled with
+/// height as the body is, to 0.1 mm as a caliper reads. The body places RSHO, RELB and the
+/// wrist bar so that Plug-in Gait with these finds its joints (body.rs).
+pub fn arm_measures(height_cm: f64) -> ArmParameters {
+    let scale = height_cm / 178.0;
+    let mm = |v: f64| (v * scale * 10.0).round() / 10.0;
+    ArmParameters {
+        shoulder_offset_mm: mm(38.5),
+        elbow_width_mm: mm(70.0),
+        wrist_width_mm: mm(32.6),
+    }
+}
+
+/// Writes the participant's arm measures into participants.csv, for takes whose angles
+/// come from markers and that do not carry them themselves.
 pub fn measure_arm(p: &mut SynthParticipant) {
-    let scale = p.row.height_cm / 178.0;
-    let mm = |v: f64| Some((v * scale * 10.0).round() / 10.0);
-    p.row.shoulder_offset_mm = mm(38.5);
-    p.row.elbow_width_mm = mm(70.0);
-    p.row.wrist_width_mm = mm(32.6);
+    let a = arm_measures(p.row.height_cm);
+    p.row.shoulder_offset_mm = Some(a.shoulder_offset_mm);
+    p.row.elbow_width_mm = Some(a.elbow_width_mm);
+    p.row.wrist_width_mm = Some(a.wrist_width_mm);
 }
 
 /// A session as planned: its sessions.csv row, when it was captured, and its stream id.

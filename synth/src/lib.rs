@@ -132,8 +132,8 @@ fn staging_dir(out: &Path) -> Result<StagedDir, SynthError> {
 
 /// The DataGRACE recipe with its `[dataset]` statement replaced by the generator's own: the
 /// study says it is synthetic, made by which version with which seed, and claims nothing
-/// the GRACE paper says about its participants. Takes without bones (TRC) get their angles
-/// from the markers (`[kinematics] source = "markers"`).
+/// the GRACE paper says about its participants. Takes without bones (TRC, C3D, Motive
+/// markers only) get their angles from the markers (`[kinematics] source = "markers"`).
 pub fn synthetic_study_toml(seed: u64, take_format: TakeFileFormat) -> String {
     let recipe = DATAGRACE_STUDY_TOML;
     let start = recipe
@@ -174,14 +174,14 @@ contact = "The datagrace project's issue tracker."
 "#
     );
     let text = format!("{}{statement}{}", &recipe[..start], &recipe[end..]);
-    match take_format {
-        TakeFileFormat::Trc => text.replacen(
-            "[kinematics]\nconvention = \"isb\"\n",
-            "[kinematics]\nconvention = \"isb\"\n# TRC takes have no bones: Plug-in Gait joint centres from the markers.\nsource = \"markers\"\n",
-            1,
-        ),
-        _ => text,
+    if take_format.has_bones() {
+        return text;
     }
+    text.replacen(
+        "[kinematics]\nconvention = \"isb\"\n",
+        "[kinematics]\nconvention = \"isb\"\n# The takes have no bones: Plug-in Gait joint centres from the markers.\nsource = \"markers\"\n",
+        1,
+    )
 }
 
 fn write_study(study: &Study, o: &SynthOptions, dir: &Path) -> Result<SynthSummary, SynthError> {
@@ -197,7 +197,7 @@ fn write_study(study: &Study, o: &SynthOptions, dir: &Path) -> Result<SynthSumma
     let root = datasets::rng::Rng::new(o.seed);
     let mut cohort_rng = root.fork(COHORT_STREAM);
     let mut people = cohort::participants(&mut cohort_rng, o.participants);
-    if o.take_format == TakeFileFormat::Trc {
+    if !o.take_format.has_bones() && !o.take_format.carries_arm_measures() {
         people.iter_mut().for_each(cohort::measure_arm);
     }
     let condition_ids: Vec<_> = study.conditions.iter().map(|c| c.id.clone()).collect();

@@ -33,6 +33,8 @@ pub struct MotiveWriter<W: Write> {
     bone_marker_order: Vec<usize>,
     /// Marker indices in the order of the Marker columns (alphabetical by label).
     marker_order: Vec<usize>,
+    /// Whether the export has the skeleton's Bone and Bone Marker columns.
+    with_bones: bool,
 }
 
 /// One column of the header rows after Frame and Time.
@@ -55,7 +57,14 @@ fn bone_name(asset: &str, bone: Bone) -> String {
 }
 
 impl<W: Write> MotiveWriter<W> {
-    pub fn new(mut out: W, take: &TakeSettings, markers: &[MarkerPlacement]) -> io::Result<Self> {
+    /// A writer of a skeleton export (bones, bone markers, markers), or with `with_bones`
+    /// false of a marker-only export (a take with no skeleton solved).
+    pub fn new(
+        mut out: W,
+        take: &TakeSettings,
+        markers: &[MarkerPlacement],
+        with_bones: bool,
+    ) -> io::Result<Self> {
         let mut bone_marker_order: Vec<usize> = (0..markers.len()).collect();
         bone_marker_order.sort_by_key(|&i| markers[i].bone);
         let mut marker_order: Vec<usize> = (0..markers.len()).collect();
@@ -94,7 +103,8 @@ impl<W: Write> MotiveWriter<W> {
                 });
             }
         };
-        for bone in Bone::UPPER_BODY {
+        let bones: &[Bone] = if with_bones { &Bone::UPPER_BODY } else { &[] };
+        for &bone in bones {
             let name = bone_name(&take.asset, bone);
             add(
                 "Bone",
@@ -110,6 +120,9 @@ impl<W: Write> MotiveWriter<W> {
                 "Position",
                 &["X", "Y", "Z"],
             );
+        }
+        if !with_bones {
+            bone_marker_order.clear();
         }
         for (n, &m) in bone_marker_order.iter().enumerate() {
             let name = format!("{}:{}", take.asset, markers[m].label);
@@ -147,6 +160,7 @@ impl<W: Write> MotiveWriter<W> {
             line: Vec::with_capacity(8192),
             bone_marker_order,
             marker_order,
+            with_bones,
         })
     }
 
@@ -165,12 +179,14 @@ impl<W: Write> MotiveWriter<W> {
         line.extend_from_slice(frame.to_string().as_bytes());
         line.push(b',');
         push_fixed6(line, time_s);
-        for (q, p) in pose.rotation.iter().zip(&pose.position) {
-            for v in quaternion_xyzw(q) {
-                line.push(b',');
-                push_fixed6(line, v);
+        if self.with_bones {
+            for (q, p) in pose.rotation.iter().zip(&pose.position) {
+                for v in quaternion_xyzw(q) {
+                    line.push(b',');
+                    push_fixed6(line, v);
+                }
+                push_point(line, Some(p));
             }
-            push_point(line, Some(p));
         }
         for &m in &self.bone_marker_order {
             push_point(line, Some(&expected[m]));
@@ -189,7 +205,7 @@ impl<W: Write> MotiveWriter<W> {
 }
 
 /// Scalar-last quaternion with w ≥ 0, as Motive writes it.
-fn quaternion_xyzw(q: &UnitQuaternion<f64>) -> [f64; 4] {
+pub fn quaternion_xyzw(q: &UnitQuaternion<f64>) -> [f64; 4] {
     let c = q.coords;
     let s = if c.w < 0.0 { -1.0 } else { 1.0 };
     [s * c.x, s * c.y, s * c.z, s * c.w]

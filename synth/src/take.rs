@@ -12,6 +12,7 @@ use super::take_formats::{open_sink, FrameRecord, TakeFileFormat};
 use super::{scores, SynthOptions};
 use crate::SynthError;
 use datasets::rng::Rng;
+use ingest::marker_model::ArmParameters;
 use ingest::study::Study;
 use ingest::take::push_fixed6;
 use nalgebra::Vector3;
@@ -35,6 +36,7 @@ pub struct DefectRow {
 pub struct Subject {
     pub participant: SynthParticipant,
     body: Body,
+    arm_measures: ArmParameters,
     baseline: JointLimits,
     skeleton_id: String,
     marker_ids: Vec<String>,
@@ -55,7 +57,8 @@ pub struct RecordedSession {
 
 impl Subject {
     pub fn new(study: &Study, p: &SynthParticipant, mut rng: Rng) -> Result<Subject, String> {
-        let body = Body::new(study, p.row.height_cm, &mut rng)?;
+        let arm_measures = super::cohort::arm_measures(p.row.height_cm);
+        let body = Body::new(study, p.row.height_cm, &arm_measures, &mut rng)?;
         let baseline = JointLimits::unimpaired(&mut rng);
         let skeleton_id = format!("E000{:06X}", rng.below(1 << 24));
         let base = rng.next_u64() as u32 & 0xFFFF_0000;
@@ -66,6 +69,7 @@ impl Subject {
         Ok(Subject {
             participant: p.clone(),
             body,
+            arm_measures,
             baseline,
             skeleton_id,
             marker_ids,
@@ -151,7 +155,7 @@ fn stream_take(
     };
     let body = &subject.body;
     let file = std::fs::File::create(take_path).map_err(|e| SynthError::io(take_path, e))?;
-    let mut take = open_sink(format, file, settings, &body.markers)
+    let mut take = open_sink(format, file, settings, &body.markers, &subject.arm_measures)
         .map_err(|e| SynthError::io(take_path, e))?;
     let mut truth = create(truth_path)?;
     let header: Vec<String> = Dof::ALL.iter().map(|d| d.column()).collect();
@@ -189,7 +193,7 @@ fn stream_take(
             .map_err(|e| SynthError::io(take_path, e))?;
 
         line.clear();
-        line.extend_from_slice(frame.to_string().as_bytes());
+        line.extend_from_slice((frame + format.first_frame()).to_string().as_bytes());
         for v in [
             t,
             arm.plane_of_elevation,

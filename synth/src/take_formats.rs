@@ -1,16 +1,18 @@
 //! The take file formats synth can write: Motive CSV 1.24 (the default, as DataGRACE
-//! recorded), TRC (markers only, as Motive's OpenSim export), and MCAP with datagrace's
-//! channels (schema::mcap). All stream frame by frame.
+//! recorded), the same without the skeleton (markers only), TRC (markers only, as
+//! Motive's OpenSim export), C3D (markers only, the subject's arm measures in its
+//! PROCESSING group, as Vicon Nexus writes), and MCAP with datagrace's channels
+//! (schema::mcap). All stream frame by frame.
 
 use super::body::{MarkerPlacement, Pose};
-use super::motive_csv::{MotiveWriter, TakeSettings};
-use ingest::take::mcap_out::{mcap_error, nanoseconds, time_json};
+use super::motive_csv::{quaternion_xyzw, MotiveWriter, TakeSettings};
+use ingest::marker_model::{ArmParameters, SubjectArms};
+use ingest::take::c3d_out::{C3dLayout, C3dWriter};
+use ingest::take::mcap_out::{McapTakeLayout, McapTakeWriter};
 use ingest::take::push_fixed6;
+use ingest::take::table::processing_parameters;
+use ingest::take::MarkerKind;
 use nalgebra::Vector3;
-use schema::mcap::{
-    BONES_SCHEMA, BONES_TOPIC, FRAME_TRANSFORMS_JSON_SCHEMA, LABELED_MARKERS_JSON_SCHEMA,
-    MARKERS_SCHEMA, MARKERS_TOPIC, TAKE_METADATA,
-};
 use schema::Bone;
 use std::collections::BTreeMap;
 use std::io::{self, BufWriter, Seek, Write};
@@ -19,14 +21,18 @@ use std::io::{self, BufWriter, Seek, Write};
 pub enum TakeFileFormat {
     #[default]
     MotiveCsv,
+    MotiveMarkers,
     Trc,
+    C3d,
     Mcap,
 }
 
 impl TakeFileFormat {
-    pub const ALL: [TakeFileFormat; 3] = [
+    pub const ALL: [TakeFileFormat; 5] = [
         TakeFileFormat::MotiveCsv,
+        TakeFileFormat::MotiveMarkers,
         TakeFileFormat::Trc,
+        TakeFileFormat::C3d,
         TakeFileFormat::Mcap,
     ];
 
@@ -34,17 +40,37 @@ impl TakeFileFormat {
     pub fn name(self) -> &'static str {
         match self {
             TakeFileFormat::MotiveCsv => "motive-csv",
+            TakeFileFormat::MotiveMarkers => "motive-markers",
             TakeFileFormat::Trc => "trc",
+            TakeFileFormat::C3d => "c3d",
             TakeFileFormat::Mcap => "mcap",
         }
     }
 
     pub fn extension(self) -> &'static str {
         match self {
-            TakeFileFormat::MotiveCsv => "csv",
+            TakeFileFormat::MotiveCsv | TakeFileFormat::MotiveMarkers => "csv",
             TakeFileFormat::Trc => "trc",
+            TakeFileFormat::C3d => "c3d",
             TakeFileFormat::Mcap => "mcap",
         }
+    }
+
+    /// Whether the takes carry the skeleton's bones; without them a study takes its
+    /// angles from the markers.
+    pub fn has_bones(self) -> bool {
+        matches!(self, TakeFileFormat::MotiveCsv | TakeFileFormat::Mcap)
+    }
+
+    /// Whether the takes carry the subject's arm measures themselves (C3D's PROCESSING
+    /// group), so participants.csv need not.
+    pub fn carries_arm_measures(self) -> bool {
+        self == TakeFileFormat::C3d
+    }
+
+    /// The number the file gives the generator's frame 0: C3D counts from 1.
+    pub fn first_frame(self) -> u32 {
+        u32::from(self == TakeFileFormat::C3d)
     }
 }
 
@@ -69,12 +95,19 @@ pub fn open_sink(
     file: std::fs::File,
     settings: &TakeSettings,
     markers: &[MarkerPlacement],
+    measures: &ArmParameters,
 ) -> io::Result<Box<dyn TakeSink + Send>> {
     let out = BufWriter::with_capacity(1 << 20, file);
     Ok(match format {
-        TakeFileFormat::MotiveCsv => Box::new(MotiveWriter::new(out, settings, markers)?),
+        TakeFileFormat::MotiveCsv | TakeFileFormat::MotiveMarkers => Box::new(MotiveWriter::new(
+            out,
+            settings,
+            markers,
+            format.has_bones(),
+        )?),
         TakeFileFormat::Trc => Box::new(TrcWriter::new(out, settings, markers)?),
-        TakeFileFormat::Mcap => Box::new(McapTakeWriter::new(out, settings, markers)?),
+        TakeFileFormat::C3d => Box::new(C3dSink::new(out, settings, markers, measures)?),
+        TakeFileFormat::Mcap => Box::new(McapSink::new(out, settings, markers)?),
     })
 }
 
@@ -138,133 +171,133 @@ impl<W: Write + Send> TakeSink for TrcWriter<W> {
     }
 }
 
-/// MCAP with one bones message and one markers message per frame (docs/mcap.md).
-struct McapTakeWriter<W: Write + Seek> {
-    writer: mcap::Writer<W>,
-    bones_channel: u16,
-    markers_channel: u16,
-    bone_names: Vec<String>,
-    marker_names: Vec<String>,
+/// C3D as Vicon Nexus writes a labelled trial: the measured markers, every frame of the
+/// take (a dropped frame as all markers missing), the arm measures in PROCESSING.
+struct C3dSink<W: Write> {
+    writer: C3dWriter<W>,
+    next_frame: u32,
+    total: u32,
+    points: Vec<Option<[f64; 3]>>,
 }
 
-impl<W: Write + Seek> McapTakeWriter<W> {
+impl<W: Write> C3dSink<W> {
+    fn new(
+        out: W,
+        s: &TakeSettings,
+        markers: &[MarkerPlacement],
+        measures: &ArmParameters,
+    ) -> io::Result<Self> {
+        let labels: Vec<String> = markers.iter().map(|m| m.label.clone()).collect();
+        let processing = processing_parameters(&SubjectArms {
+            right: Some(*measures),
+            left: None,
+        });
+        let processing: Vec<(&str, f64)> =
+            processing.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+        let layout = C3dLayout {
+            labels: &labels,
+            rate_hz: s.rate,
+            frames: s.total_frames as usize,
+            processing: &processing,
+        };
+        Ok(C3dSink {
+            writer: C3dWriter::new(out, &layout)?,
+            next_frame: 0,
+            total: s.total_frames,
+            points: vec![None; markers.len()],
+        })
+    }
+
+    fn fill_to(&mut self, frame: u32) -> io::Result<()> {
+        let missing = vec![None; self.points.len()];
+        while self.next_frame < frame {
+            self.writer.frame(&missing)?;
+            self.next_frame += 1;
+        }
+        Ok(())
+    }
+}
+
+impl<W: Write + Send> TakeSink for C3dSink<W> {
+    fn frame(&mut self, f: &FrameRecord) -> io::Result<()> {
+        self.fill_to(f.frame)?;
+        for (slot, m) in self.points.iter_mut().zip(f.measured) {
+            *slot = m.map(|p| [p.x, p.y, p.z]);
+        }
+        self.writer.frame(&self.points)?;
+        self.next_frame += 1;
+        Ok(())
+    }
+
+    fn finish(mut self: Box<Self>) -> io::Result<()> {
+        self.fill_to(self.total)?;
+        self.writer.finish()?.flush()
+    }
+}
+
+/// MCAP with one bones message and one markers message per frame (docs/mcap.md): the
+/// measured markers (labelled) and where the solver expects them (bone markers).
+struct McapSink<W: Write + Seek> {
+    writer: McapTakeWriter<W>,
+    bones: Vec<Option<([f64; 4], [f64; 3])>>,
+    markers: Vec<Option<[f64; 3]>>,
+}
+
+impl<W: Write + Seek> McapSink<W> {
     fn new(out: W, s: &TakeSettings, markers: &[MarkerPlacement]) -> io::Result<Self> {
-        let mut writer = mcap::WriteOptions::new()
-            .compression(None)
-            .create(out)
-            .map_err(mcap_error)?;
-        let none = BTreeMap::new();
-        let bones_schema = writer
-            .add_schema(
-                BONES_SCHEMA,
-                "jsonschema",
-                FRAME_TRANSFORMS_JSON_SCHEMA.as_bytes(),
-            )
-            .map_err(mcap_error)?;
-        let markers_schema = writer
-            .add_schema(
-                MARKERS_SCHEMA,
-                "jsonschema",
-                LABELED_MARKERS_JSON_SCHEMA.as_bytes(),
-            )
-            .map_err(mcap_error)?;
-        let bones_channel = writer
-            .add_channel(bones_schema, BONES_TOPIC, "json", &none)
-            .map_err(mcap_error)?;
-        let markers_channel = writer
-            .add_channel(markers_schema, MARKERS_TOPIC, "json", &none)
-            .map_err(mcap_error)?;
         let metadata = BTreeMap::from([
-            ("rate_hz".to_string(), s.rate.to_string()),
             ("take_name".to_string(), s.take_name.clone()),
             ("start_time".to_string(), s.start_time.clone()),
             ("declared_frames".to_string(), s.total_frames.to_string()),
         ]);
-        writer
-            .write_metadata(&mcap::records::Metadata {
-                name: TAKE_METADATA.into(),
-                metadata,
-            })
-            .map_err(mcap_error)?;
-        let bone_names = Bone::UPPER_BODY
+        let bones = Bone::UPPER_BODY
             .iter()
             .map(|b| match b {
                 Bone::Hip => format!("{0}:{0}", s.asset),
                 other => format!("{}:{}", s.asset, other.motive_name()),
             })
             .collect();
-        let marker_names = markers
-            .iter()
-            .map(|m| format!("{}:{}", s.asset, m.label))
-            .collect();
-        Ok(McapTakeWriter {
-            writer,
-            bones_channel,
-            markers_channel,
-            bone_names,
-            marker_names,
+        let named = |kind| {
+            markers
+                .iter()
+                .map(move |m| (format!("{}:{}", s.asset, m.label), kind))
+        };
+        let layout = McapTakeLayout {
+            rate_hz: s.rate,
+            metadata,
+            bones,
+            markers: named(MarkerKind::Labeled)
+                .chain(named(MarkerKind::BoneMarker))
+                .collect(),
+        };
+        Ok(McapSink {
+            writer: McapTakeWriter::new(out, layout)?,
+            bones: Vec::with_capacity(Bone::UPPER_BODY.len()),
+            markers: Vec::with_capacity(2 * markers.len()),
         })
     }
 }
 
-fn metres(p: &Vector3<f64>) -> serde_json::Value {
-    serde_json::json!({"x": p.x / 1000.0, "y": p.y / 1000.0, "z": p.z / 1000.0})
-}
-
-impl<W: Write + Seek + Send> TakeSink for McapTakeWriter<W> {
+impl<W: Write + Seek + Send> TakeSink for McapSink<W> {
     fn frame(&mut self, f: &FrameRecord) -> io::Result<()> {
-        let stamp = time_json(f.time_s);
-        let transforms: Vec<serde_json::Value> = f
-            .pose
-            .rotation
-            .iter()
-            .zip(&f.pose.position)
-            .zip(&self.bone_names)
-            .map(|((q, p), name)| {
-                let c = q.coords;
-                let s = if c.w < 0.0 { -1.0 } else { 1.0 };
-                serde_json::json!({
-                    "timestamp": stamp, "parent_frame_id": "world", "child_frame_id": name,
-                    "translation": metres(p),
-                    "rotation": {"x": s * c.x, "y": s * c.y, "z": s * c.z, "w": s * c.w},
-                })
-            })
-            .collect();
-        let mut markers: Vec<serde_json::Value> = Vec::with_capacity(2 * f.measured.len());
-        for (name, m) in self.marker_names.iter().zip(f.measured) {
-            markers.push(serde_json::json!({"label": name, "kind": "labeled", "position": m.as_ref().map(metres)}));
-        }
-        for (name, e) in self.marker_names.iter().zip(f.expected) {
-            markers.push(
-                serde_json::json!({"label": name, "kind": "bone_marker", "position": metres(e)}),
-            );
-        }
-        let ns = nanoseconds(f.time_s);
-        for (channel_id, body) in [
-            (
-                self.bones_channel,
-                serde_json::json!({"transforms": transforms}),
-            ),
-            (
-                self.markers_channel,
-                serde_json::json!({"timestamp": stamp, "markers": markers}),
-            ),
-        ] {
-            let header = mcap::records::MessageHeader {
-                channel_id,
-                sequence: f.frame,
-                log_time: ns,
-                publish_time: ns,
-            };
-            let bytes = serde_json::to_vec(&body).map_err(io::Error::other)?;
-            self.writer
-                .write_to_known_channel(&header, &bytes)
-                .map_err(mcap_error)?;
-        }
-        Ok(())
+        let xyz = |p: &Vector3<f64>| [p.x, p.y, p.z];
+        self.bones.clear();
+        self.bones.extend(
+            f.pose
+                .rotation
+                .iter()
+                .zip(&f.pose.position)
+                .map(|(q, p)| Some((quaternion_xyzw(q), xyz(p)))),
+        );
+        self.markers.clear();
+        self.markers
+            .extend(f.measured.iter().map(|m| m.as_ref().map(xyz)));
+        self.markers.extend(f.expected.iter().map(|e| Some(xyz(e))));
+        self.writer
+            .frame(f.frame, f.time_s, &self.bones, &self.markers)
     }
 
-    fn finish(mut self: Box<Self>) -> io::Result<()> {
-        self.writer.finish().map_err(mcap_error).map(drop)
+    fn finish(self: Box<Self>) -> io::Result<()> {
+        self.writer.finish()
     }
 }

@@ -11,6 +11,7 @@
 //! labels (an EVaRT trial has two `RKNE`, knee and medial knee): the second is `RKNE#2`.
 
 use super::{LengthUnit, MarkerKind, MarkerTrack, Take, TakeFormat};
+use crate::marker_model::{ArmParameters, SubjectArms};
 use crate::{IngestError, Location};
 use c3dio::C3d;
 use std::path::Path;
@@ -121,6 +122,7 @@ pub fn parse_c3d(path: &Path, bytes: &[u8]) -> Result<Take, IngestError> {
         rigid_bodies: vec![],
         markers,
         quality_columns: 0,
+        subject_arms: subject_arms(&c3d),
     })
 }
 
@@ -241,4 +243,29 @@ fn guarded<T>(parse: impl FnOnce() -> T) -> Option<T> {
     let result = catch_unwind(AssertUnwindSafe(parse)).ok();
     QUIET.with(|q| q.set(false));
     result
+}
+
+/// Vicon's subject measurements in the PROCESSING group (RShoulderOffset, RElbowWidth,
+/// RWristWidth, and the L… twins), mm: the arm measures of marker kinematics (SPEC §3b).
+fn subject_arms(c3d: &C3d) -> SubjectArms {
+    let value = |name: String| {
+        let p = c3d
+            .parameters
+            .get("PROCESSING", &name.to_ascii_uppercase())?;
+        f32::try_from(p)
+            .map(f64::from)
+            .ok()
+            .or_else(|| i16::try_from(p).ok().map(f64::from))
+    };
+    let side = |s: char| {
+        Some(ArmParameters {
+            shoulder_offset_mm: value(format!("{s}ShoulderOffset"))?,
+            elbow_width_mm: value(format!("{s}ElbowWidth"))?,
+            wrist_width_mm: value(format!("{s}WristWidth"))?,
+        })
+    };
+    SubjectArms {
+        right: side('R'),
+        left: side('L'),
+    }
 }

@@ -140,6 +140,7 @@ fn assemble(
         rigid_bodies: Vec::new(),
         markers: Vec::new(),
         quality_columns: 0,
+        subject_arms: Default::default(),
     };
     let mm = |p: Xyz| [p.x * 1000.0, p.y * 1000.0, p.z * 1000.0];
     for (i, (frame, data)) in frames.into_iter().enumerate() {
@@ -190,18 +191,15 @@ fn assemble(
             bones[k].position.push(mm(t.translation));
         }
         for m in data.markers.unwrap_or_default() {
-            let kind = match m.kind.as_str() {
-                "labeled" => MarkerKind::Labeled,
-                "bone_marker" => MarkerKind::BoneMarker,
-                "rigid_body_marker" => MarkerKind::RigidBodyMarker,
-                "unlabeled" => MarkerKind::Unlabeled,
-                other => {
-                    return Err(IngestError::invalid(
-                        path,
-                        Location::Frame(u64::from(frame)),
-                        format!("unknown marker kind `{other}`"),
-                    ))
-                }
+            let Some(kind) = MarkerKind::ALL
+                .into_iter()
+                .find(|k| k.mcap_name() == m.kind)
+            else {
+                return Err(IngestError::invalid(
+                    path,
+                    Location::Frame(u64::from(frame)),
+                    format!("unknown marker kind `{}`", m.kind),
+                ));
             };
             let (asset, label) = match m.label.split_once(':') {
                 Some((a, l)) if kind != MarkerKind::Unlabeled => {

@@ -4,6 +4,7 @@
 
 mod angle_table;
 mod c3d;
+pub mod c3d_out;
 mod lines;
 mod mcap;
 pub mod mcap_out;
@@ -45,6 +46,8 @@ pub struct Take {
     /// Per-frame quality columns (Mean Marker Error, Error Per Marker, Marker Quality), read
     /// and counted but not used.
     pub quality_columns: usize,
+    /// The subject's arm measurements, where the file records them (C3D).
+    pub subject_arms: crate::marker_model::SubjectArms,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -85,6 +88,25 @@ pub enum MarkerKind {
     RigidBodyMarker,
     /// A measured marker nobody labelled (`Unlabeled 1036`).
     Unlabeled,
+}
+
+impl MarkerKind {
+    pub const ALL: [MarkerKind; 4] = [
+        MarkerKind::Labeled,
+        MarkerKind::BoneMarker,
+        MarkerKind::RigidBodyMarker,
+        MarkerKind::Unlabeled,
+    ];
+
+    /// The `kind` of a marker in an MCAP take (docs/mcap.md).
+    pub fn mcap_name(self) -> &'static str {
+        match self {
+            MarkerKind::Labeled => "labeled",
+            MarkerKind::BoneMarker => "bone_marker",
+            MarkerKind::RigidBodyMarker => "rigid_body_marker",
+            MarkerKind::Unlabeled => "unlabeled",
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]

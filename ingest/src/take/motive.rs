@@ -119,6 +119,7 @@ pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
         rigid_bodies: Vec::new(),
         markers: Vec::new(),
         quality_columns: 0,
+        subject_arms: Default::default(),
     };
     let channels = header.channels(path, &mut take)?;
     let width = header.axes.len();

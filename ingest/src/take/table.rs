@@ -3,9 +3,10 @@
 //! (labelled, then unlabeled, in file order; empty where missing), then for every bone and
 //! rigid body `<name>_qx`, `_qy`, `_qz`, `_qw` and `<name>_x_mm`, `_y_mm`, `_z_mm` — all in
 //! the file's lab axes and mm. A bone's name is Motive's, with its asset
-//! (`Skeleton 001:Chest`): full-body skeletons have a `Chest` marker too. Written here as CSV and TRC; datasets writes it as Parquet.
+//! (`Skeleton 001:Chest`): full-body skeletons have a `Chest` marker too. Written here as CSV, TRC and C3D; datasets writes it as Parquet.
 
-use super::{MarkerKind, RigidTrack, Take};
+use super::{c3d_out, MarkerKind, RigidTrack, Take};
+use crate::marker_model::SubjectArms;
 use crate::{IngestError, Location};
 use std::collections::BTreeSet;
 use std::io::Write;
@@ -108,6 +109,11 @@ impl<'a> TakeTable<'a> {
     pub fn rows(&self) -> usize {
         self.take.frames.len()
     }
+
+    /// Bones and rigid bodies (seven columns each).
+    pub fn bones_and_rigid_bodies(&self) -> usize {
+        (self.columns.len() - self.marker_columns) / 7
+    }
 }
 
 /// The table as CSV.
@@ -177,5 +183,59 @@ pub fn write_trc(table: &TakeTable, path: &Path) -> Result<usize, IngestError> {
         }
         Ok(())
     })?;
-    Ok((table.columns.len() - table.marker_columns) / 7)
+    Ok(table.bones_and_rigid_bodies())
+}
+
+/// The measured markers as a C3D file (Intel, float, mm; see `c3d_out`), with the take's
+/// own subject measurements as the PROCESSING group. Returns the count of bones and rigid
+/// bodies left out, which C3D has no place for.
+pub fn write_c3d(table: &TakeTable, path: &Path) -> Result<usize, IngestError> {
+    let take = table.take;
+    let markers = &table.columns[..table.marker_columns];
+    let labels: Vec<String> = markers
+        .chunks(3)
+        .map(|m| m[0].name.trim_end_matches("_x_mm").to_string())
+        .collect();
+    let processing = processing_parameters(&take.subject_arms);
+    let processing: Vec<(&str, f64)> = processing.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+    let layout = c3d_out::C3dLayout {
+        labels: &labels,
+        rate_hz: take.rate_hz,
+        frames: table.rows(),
+        processing: &processing,
+    };
+    if let Some(why) = layout.refusal() {
+        return Err(IngestError::invalid(&take.path, Location::File, why));
+    }
+    schema::output::write_atomically(path, |w| {
+        let mut c3d = c3d_out::C3dWriter::new(w, &layout)?;
+        let mut frame = vec![None; labels.len()];
+        for row in 0..table.rows() {
+            for (slot, m) in frame.iter_mut().zip(markers.chunks(3)) {
+                *slot = match [0, 1, 2].map(|k| m[k].value(row)) {
+                    [Some(x), Some(y), Some(z)] => Some([x, y, z]),
+                    _ => None,
+                };
+            }
+            c3d.frame(&frame)?;
+        }
+        c3d.finish().map(drop)
+    })?;
+    Ok(table.bones_and_rigid_bodies())
+}
+
+/// Vicon's PROCESSING names for the arm measures a take carries.
+pub fn processing_parameters(arms: &SubjectArms) -> Vec<(String, f64)> {
+    [('R', arms.right), ('L', arms.left)]
+        .into_iter()
+        .filter_map(|(side, arm)| Some((side, arm?)))
+        .flat_map(|(side, a)| {
+            [
+                ("ShoulderOffset", a.shoulder_offset_mm),
+                ("ElbowWidth", a.elbow_width_mm),
+                ("WristWidth", a.wrist_width_mm),
+            ]
+            .map(|(name, mm)| (format!("{side}{name}"), mm))
+        })
+        .collect()
 }

@@ -59,7 +59,7 @@ impl AngleSeries {
 }
 
 /// The angles a study takes from one of its takes: from the skeleton's bones, or with
-/// `[kinematics] source = "markers"` from the markers (ISB, right arm), with the subject
+/// `[kinematics] source = "markers"` from the markers (ISB, the study's arm), with the subject
 /// parameters participants.csv gives `participant`, else those the take carries.
 pub fn study_take_angles(
     take: &Take,
@@ -84,14 +84,20 @@ pub fn study_take_angles(
             wrist_width_mm: p.wrist_width_mm?,
         })
     });
-    let Some(parameters) = listed.or(take.subject_arms.right) else {
+    let Some(parameters) = listed.or(take.subject_arms.of(study.study.arm)) else {
         return Err(refuse(format!(
             "study.toml takes the angles from markers, and neither participants.csv gives {} \
              shoulder_offset_mm, elbow_width_mm and wrist_width_mm (mm; docs/kinematics.md) \
-             nor does the take (a C3D's PROCESSING RShoulderOffset, RElbowWidth, RWristWidth)",
+             nor does the take (a C3D's PROCESSING {side}ShoulderOffset, {side}ElbowWidth, \
+             {side}WristWidth)",
             participant.map_or("this take's participant".to_string(), |p| p
                 .participant_id
-                .to_string())
+                .to_string()),
+            side = if study.study.arm == schema::Side::Left {
+                'L'
+            } else {
+                'R'
+            },
         )));
     };
     crate::marker_model::marker_angles(take, &k.landmarks, &parameters, study).map(|m| m.series)

@@ -2,7 +2,8 @@
 //! CSV without bones): the Plug-in Gait upper-body joint centres — shoulder (GH), elbow
 //! (EJC) and wrist (WJC) — from the Conventional / Plug-in Gait landmarks and the subject's
 //! shoulder offset, elbow width and wrist width, then the ISB thorax and humerus frames
-//! (Wu et al. 2005) and the shoulder angles and elbow flexion of §3. Right arm.
+//! (Wu et al. 2005) and the shoulder angles and elbow flexion of §3, for the study's arm
+//! (the left one as the mirror image of a right).
 //!
 //! The joint centres follow the Plug-in Gait reference (Vicon): the PiG thorax (origin
 //! CLAV set back by the marker radius), the clavicle wand, and the chord function of Davis
@@ -17,6 +18,7 @@ use crate::study::{Convention, Study};
 use crate::take::{is_present, MarkerTrack, Take};
 use crate::{IngestError, Location};
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
+use schema::Side;
 
 /// Plug-in Gait's marker radius, mm (14 mm markers).
 pub const MARKER_RADIUS_MM: f64 = 7.0;
@@ -41,8 +43,17 @@ pub struct SubjectArms {
     pub left: Option<ArmParameters>,
 }
 
-/// The landmark labels of the right arm model (SPEC §3b's defaults: the Conventional /
-/// Plug-in Gait names); study.toml's `[kinematics.landmarks]` may rename any.
+impl SubjectArms {
+    pub fn of(&self, arm: Side) -> Option<ArmParameters> {
+        match arm {
+            Side::Right => self.right,
+            Side::Left => self.left,
+        }
+    }
+}
+
+/// The landmark labels of the arm model (SPEC §3b's defaults: the Conventional / Plug-in
+/// Gait names, the arm's side prefixed); study.toml's `[kinematics.landmarks]` may rename any.
 #[derive(Debug, Clone, PartialEq, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Landmarks {
@@ -53,14 +64,14 @@ pub struct Landmarks {
     pub c7: String,
     /// The T8 stand-in.
     pub t10: String,
-    /// Acromion.
-    pub sho: String,
-    /// Lateral epicondyle (EL).
-    pub elb: String,
-    /// Wrist bar, radial side.
-    pub wra: String,
-    /// Wrist bar, ulnar side.
-    pub wrb: String,
+    /// Acromion (default RSHO, or LSHO for the left arm).
+    pub sho: Option<String>,
+    /// Lateral epicondyle, EL (RELB / LELB).
+    pub elb: Option<String>,
+    /// Wrist bar, radial side (RWRA / LWRA).
+    pub wra: Option<String>,
+    /// Wrist bar, ulnar side (RWRB / LWRB).
+    pub wrb: Option<String>,
 }
 
 impl Default for Landmarks {
@@ -71,19 +82,30 @@ impl Default for Landmarks {
             strn: s("STRN"),
             c7: s("C7"),
             t10: s("T10"),
-            sho: s("RSHO"),
-            elb: s("RELB"),
-            wra: s("RWRA"),
-            wrb: s("RWRB"),
+            sho: None,
+            elb: None,
+            wra: None,
+            wrb: None,
         }
     }
 }
 
 impl Landmarks {
-    /// The labels in field order (CLAV, STRN, C7, T10, SHO, ELB, WRA, WRB).
-    pub fn in_order(&self) -> [&String; 8] {
+    /// The labels for `arm`, in field order (CLAV, STRN, C7, T10, SHO, ELB, WRA, WRB).
+    pub fn labels(&self, arm: Side) -> [String; 8] {
+        let prefix = if arm == Side::Left { 'L' } else { 'R' };
+        let or_default = |given: &Option<String>, name: &str| {
+            given.clone().unwrap_or_else(|| format!("{prefix}{name}"))
+        };
         [
-            &self.clav, &self.strn, &self.c7, &self.t10, &self.sho, &self.elb, &self.wra, &self.wrb,
+            self.clav.clone(),
+            self.strn.clone(),
+            self.c7.clone(),
+            self.t10.clone(),
+            or_default(&self.sho, "SHO"),
+            or_default(&self.elb, "ELB"),
+            or_default(&self.wra, "WRA"),
+            or_default(&self.wrb, "WRB"),
         ]
     }
 }
@@ -242,7 +264,7 @@ pub struct MarkerAngles {
     pub centres: Vec<[[f64; 3]; 3]>,
 }
 
-/// ISB shoulder angles and elbow flexion of the right arm from `take`'s markers.
+/// ISB shoulder angles and elbow flexion of the study's arm from `take`'s markers.
 pub fn marker_angles(
     take: &Take,
     landmarks: &Landmarks,
@@ -250,7 +272,13 @@ pub fn marker_angles(
     study: &Study,
 ) -> Result<MarkerAngles, IngestError> {
     check_parameters(take, parameters)?;
-    let tracks = landmark_tracks(take, landmarks)?;
+    let tracks = landmark_tracks(take, &landmarks.labels(study.study.arm))?;
+    // The left arm is the right arm of the body mirrored through the lab's X = 0 plane:
+    // the angles are those of the mirror image, the centres mirrored back.
+    let mirror = |p: Vector3<f64>| match study.study.arm {
+        Side::Left => Vector3::new(-p.x, p.y, p.z),
+        Side::Right => p,
+    };
     let n = take.frame_count();
     let (mut values, mut flags, mut centres) = (
         Vec::with_capacity(n),
@@ -268,14 +296,14 @@ pub fn marker_angles(
             centres.push([[f64::NAN; 3]; 3]);
             continue;
         }
-        let (v, locked, c) = landmark_angles(p.map(Vector3::from), parameters);
+        let (v, locked, c) = landmark_angles(p.map(|p| mirror(Vector3::from(p))), parameters);
         values.push(v);
         flags.push(FrameFlags {
             missing: false,
             gimbal_lock: locked,
             implausible: crate::angles::implausible(study, Convention::Isb, &v),
         });
-        centres.push([c.gh, c.ejc, c.wjc].map(|v| [v.x, v.y, v.z]));
+        centres.push([c.gh, c.ejc, c.wjc].map(|v| mirror(v).into()));
     }
     let series = AngleSeries {
         convention: Convention::Isb,
@@ -317,9 +345,11 @@ pub fn implausible_arm_length(v: f64) -> String {
 }
 
 /// The eight landmark tracks, in `Frame` order; a missing one is an error naming them all.
-fn landmark_tracks<'a>(take: &'a Take, l: &Landmarks) -> Result<[&'a MarkerTrack; 8], IngestError> {
-    let labels = l.in_order();
-    let found = labels.map(|label| take.labeled_marker(label));
+fn landmark_tracks<'a>(
+    take: &'a Take,
+    labels: &[String; 8],
+) -> Result<[&'a MarkerTrack; 8], IngestError> {
+    let found = labels.each_ref().map(|label| take.labeled_marker(label));
     let missing: Vec<&str> = labels
         .iter()
         .zip(&found)
@@ -332,7 +362,7 @@ fn landmark_tracks<'a>(take: &'a Take, l: &Landmarks) -> Result<[&'a MarkerTrack
             Location::File,
             format!(
                 "marker kinematics need the landmarks {}; the take has no {}",
-                labels.map(|l| l.as_str()).join(", "),
+                labels.join(", "),
                 missing.join(", ")
             ),
         ));
@@ -417,5 +447,86 @@ mod tests {
         assert!(sh.elevation < 15.0, "{sh:?}");
         let flexion = elbow_flexion(c.gh, c.ejc, c.wjc);
         assert!((flexion - 90.0).abs() < 12.0, "{flexion}");
+    }
+
+    /// A one-frame marker-only take with these labelled positions.
+    fn take_of(markers: &[(&str, Vector3<f64>)]) -> Take {
+        use crate::take::{LengthUnit, MarkerKind, TakeFormat};
+        Take {
+            path: "t.c3d".into(),
+            format: TakeFormat::C3d,
+            rate_hz: 100.0,
+            declared_frames: None,
+            declared_unit: LengthUnit::Millimeters,
+            start_time: None,
+            frames: vec![1],
+            times: vec![0.0],
+            bones: vec![],
+            rigid_bodies: vec![],
+            markers: markers
+                .iter()
+                .map(|(label, p)| MarkerTrack {
+                    asset: None,
+                    label: label.to_string(),
+                    kind: MarkerKind::Labeled,
+                    position: vec![[p.x, p.y, p.z]],
+                })
+                .collect(),
+            quality_columns: 0,
+            subject_arms: SubjectArms::default(),
+        }
+    }
+
+    #[test]
+    fn the_left_arm_is_the_mirror_image_of_the_right() {
+        let f = static_pose();
+        let p = ArmParameters {
+            shoulder_offset_mm: 40.0,
+            elbow_width_mm: 70.0,
+            wrist_width_mm: 50.0,
+        };
+        // The left arm: the right one mirrored through the sagittal plane (lab Z = 0).
+        let sagittal = |v: Vector3<f64>| Vector3::new(v.x, v.y, -v.z);
+        let trunk = [
+            ("CLAV", f.clav),
+            ("STRN", f.strn),
+            ("C7", f.c7),
+            ("T10", f.t10),
+        ];
+        let arm = |side: &str, m: &dyn Fn(Vector3<f64>) -> Vector3<f64>| {
+            [
+                ("SHO", f.sho),
+                ("ELB", f.elb),
+                ("WRA", f.wra),
+                ("WRB", f.wrb),
+            ]
+            .map(|(name, v)| (format!("{side}{name}"), m(v)))
+        };
+        let right_arm = arm("R", &|v| v);
+        let left_arm = arm("L", &sagittal);
+        let mut labelled: Vec<(&str, Vector3<f64>)> = trunk.to_vec();
+        labelled.extend(
+            right_arm
+                .iter()
+                .chain(&left_arm)
+                .map(|(l, v)| (l.as_str(), *v)),
+        );
+        let take = take_of(&labelled);
+        let mut study = crate::recipes::datagrace().unwrap();
+        let right = marker_angles(&take, &Landmarks::default(), &p, &study).unwrap();
+        study.study.arm = Side::Left;
+        let left = marker_angles(&take, &Landmarks::default(), &p, &study).unwrap();
+        for (a, b) in right.series.values[0].iter().zip(&left.series.values[0]) {
+            assert!(
+                (a - b).abs() < 1e-9,
+                "{:?} vs {:?}",
+                right.series.values,
+                left.series.values
+            );
+        }
+        for (r, l) in right.centres[0].iter().zip(&left.centres[0]) {
+            let mirrored = sagittal(Vector3::from(*r));
+            assert!((mirrored - Vector3::from(*l)).norm() < 1e-9, "{r:?} {l:?}");
+        }
     }
 }

@@ -197,10 +197,14 @@ fn kinematics_from_markers_with_renamed_landmarks_parse_and_unknown_ones_are_ref
     );
     let study = parse(&markers).unwrap();
     assert_eq!(study.kinematics.source, KinematicsSource::Markers);
-    assert_eq!(study.kinematics.landmarks.sho, "RACR");
+    let labels = study.kinematics.landmarks.labels(schema::Side::Right);
+    assert_eq!(labels[4], "RACR");
+    assert_eq!(labels[5], "RELB", "the others keep their defaults");
+    let left = study.kinematics.landmarks.labels(schema::Side::Left);
     assert_eq!(
-        study.kinematics.landmarks.elb, "RELB",
-        "the others keep their defaults"
+        left[4..],
+        ["RACR", "LELB", "LWRA", "LWRB"],
+        "the left arm's defaults"
     );
     let err = error_of(&markers.replace("sho = \"RACR\"", "acromion = \"RACR\""));
     assert!(err.contains("acromion"), "{err}");

@@ -23,8 +23,8 @@ pub struct Args {
     /// Study definition for the bone alignment and plausible ranges (default: DataGRACE's).
     #[arg(long)]
     study: Option<PathBuf>,
-    /// Right-arm ISB angles from the markers (CLAV STRN C7 T10 RSHO RELB RWRA RWRB, or the
-    /// study's [kinematics.landmarks]) with Plug-in Gait joint centres, added as gh_/ejc_/wjc_
+    /// ISB angles of the study's arm from the markers (CLAV STRN C7 T10 RSHO RELB RWRA RWRB,
+    /// L… for the left arm, or the study's [kinematics.landmarks]) with Plug-in Gait joint centres, added as gh_/ejc_/wjc_
     /// x, y, z columns in mm. The subject's measures come from the three options below (all
     /// three), else from the take (a C3D's PROCESSING group).
     #[arg(long)]
@@ -101,7 +101,7 @@ fn from_markers(
                     .into(),
             )),
         };
-    let Some(parameters) = given.or(take.subject_arms.right) else {
+    let Some(parameters) = given.or(take.subject_arms.of(study.study.arm)) else {
         return Err(Failure::Usage(format!(
             "{}: --from-markers needs the subject's --shoulder-offset-mm, --elbow-width-mm and \
              --wrist-width-mm (mm), and the take does not carry them (a C3D's PROCESSING group)",

@@ -137,7 +137,7 @@ impl Body {
             };
             reference_offset(bone) * scale * limb
         });
-        let landmarks = study.kinematics.landmarks.in_order();
+        let landmarks = study.kinematics.landmarks.labels(schema::Side::Right);
         let markers = study
             .markers
             .labels
@@ -151,7 +151,7 @@ impl Body {
                     ));
                 }
                 let jitter = Vector3::from_fn(|_, _| rng.uniform(-5.0, 5.0));
-                let jitter = if landmarks.contains(&label) {
+                let jitter = if landmarks.contains(label) {
                     Vector3::zeros()
                 } else {
                     jitter
@@ -170,7 +170,9 @@ impl Body {
             thorax_axes: alignment.thorax.axes.matrix(),
             humerus_axes: alignment.humerus.axes.matrix(),
         };
-        let found = landmarks.map(|l| body.markers.iter().position(|m| &m.label == l));
+        let found = landmarks
+            .each_ref()
+            .map(|l| body.markers.iter().position(|m| &m.label == l));
         if let Some(landmarks) = found.iter().copied().collect::<Option<Vec<usize>>>() {
             body.place_arm_landmarks(&landmarks, arm_measures);
         }
@@ -418,8 +420,8 @@ mod tests {
         let landmarks = study
             .kinematics
             .landmarks
-            .in_order()
-            .map(|l| body.markers.iter().find(|m| &m.label == l).unwrap());
+            .labels(schema::Side::Right)
+            .map(|l| body.markers.iter().find(|m| m.label == l).unwrap());
         let (mut sq, mut worst, mut n) = ([0.0; 4], 0.0f64, 0);
         for k in 0..500 {
             let arm = pose_of(k);

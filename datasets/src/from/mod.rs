@@ -3,6 +3,7 @@
 
 pub mod grid;
 pub mod grid_parquet;
+mod kernel;
 pub mod labels;
 pub mod model;
 pub mod study;

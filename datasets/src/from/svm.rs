@@ -8,6 +8,8 @@
 //! the next at the remainder; kernel values are cached as f32; the loop stops when the
 //! maximal violating pair's gap is below `tol`; ρ is the mean gradient over free alphas.
 
+use super::kernel::KernelColumns;
+use std::collections::BTreeMap;
 use std::sync::Arc;
 
 /// Four joint angles, degrees.
@@ -83,68 +85,60 @@ enum Bound {
 }
 
 /// LRU cache of full kernel columns.
-struct ColumnCache<'a> {
-    x: &'a [Point],
-    gamma: f64,
-    columns: Vec<Option<(Arc<[f32]>, u64)>>,
+struct ColumnCache {
+    kernel: KernelColumns,
+    /// Each held column with when it was last used.
+    columns: Vec<Option<(Arc<Vec<f32>>, u64)>>,
+    /// Held columns by last use, oldest first: eviction without a scan.
+    recency: BTreeMap<u64, usize>,
     capacity: usize,
-    held: usize,
     clock: u64,
     peak_bytes: usize,
 }
 
-impl<'a> ColumnCache<'a> {
-    fn new(x: &'a [Point], gamma: f64, cache_mb: f64) -> Self {
+impl ColumnCache {
+    fn new(x: &[Point], gamma: f64, cache_mb: f64) -> Self {
         let column_bytes = 4 * x.len();
         // At least two columns: each SMO step needs the pair.
         let capacity = ((cache_mb * 1048576.0) as usize / column_bytes.max(1)).max(2);
         ColumnCache {
-            x,
-            gamma,
+            kernel: KernelColumns::new(x, gamma),
             columns: vec![None; x.len()],
+            recency: BTreeMap::new(),
             capacity,
-            held: 0,
             clock: 0,
             peak_bytes: 0,
         }
     }
 
-    fn get(&mut self, i: usize) -> Arc<[f32]> {
+    fn get(&mut self, i: usize) -> Arc<Vec<f32>> {
         self.clock += 1;
         if let Some((col, used)) = &mut self.columns[i] {
+            self.recency.remove(used);
             *used = self.clock;
+            self.recency.insert(self.clock, i);
             return col.clone();
         }
-        if self.held >= self.capacity {
-            let victim = (0..self.columns.len())
-                .filter(|&k| self.columns[k].is_some())
-                .min_by_key(|&k| self.columns[k].as_ref().map(|c| c.1))
-                .unwrap();
-            self.columns[victim] = None;
-            self.held -= 1;
+        self.insert(i, Arc::new(self.kernel.column(i)))
+    }
+
+    /// Holds column `i` (not held yet), evicting the least recently used one when full.
+    fn insert(&mut self, i: usize, col: Arc<Vec<f32>>) -> Arc<Vec<f32>> {
+        if self.recency.len() >= self.capacity {
+            if let Some((_, victim)) = self.recency.pop_first() {
+                self.columns[victim] = None;
+            }
         }
-        let xi = self.x[i];
-        let col: Arc<[f32]> = compute_column(self.x, &xi, self.gamma).into();
+        self.clock += 1;
         self.columns[i] = Some((col.clone(), self.clock));
-        self.held += 1;
-        self.peak_bytes = self.peak_bytes.max(self.held * 4 * self.x.len());
+        self.recency.insert(self.clock, i);
+        let held = self.recency.len() * 4 * self.kernel.len();
+        self.peak_bytes = self.peak_bytes.max(held);
         col
     }
 }
 
-fn compute_column(x: &[Point], xi: &Point, gamma: f64) -> Vec<f32> {
-    use rayon::prelude::*;
-    if x.len() >= 4096 {
-        x.par_iter()
-            .with_min_len(2048)
-            .map(|xj| rbf(gamma, xi, xj) as f32)
-            .collect()
-    } else {
-        x.iter().map(|xj| rbf(gamma, xi, xj) as f32).collect()
-    }
-}
-
-struct Solver<'a> {
+struct Solver {
     alpha: Vec<f64>,
     grad: Vec<f64>,
     /// Gradient contribution of the alphas at their upper bound (for unshrinking).
@@ -153,7 +147,7 @@ struct Solver<'a> {
     active: Vec<usize>,
     unshrink: bool,
     tol: f64,
-    cache: ColumnCache<'a>,
+    cache: ColumnCache,
 }
 
 pub fn fit(x: &[Point], p: &SvmParams) -> Result<OneClassSvm, SvmError> {
@@ -217,21 +211,26 @@ fn bound_of(a: f64) -> Bound {
     }
 }
 
-impl Solver<'_> {
+impl Solver {
+    /// The gradient of the starting alphas: their columns computed a batch at a time on all
+    /// threads, summed in index order (the same sums as one column at a time).
     fn init_gradient(&mut self) {
-        let l = self.alpha.len();
-        for i in 0..l {
-            if self.bound[i] != Bound::Lower {
-                let q = self.cache.get(i);
+        let nonzero: Vec<usize> = (0..self.alpha.len())
+            .filter(|&i| self.bound[i] != Bound::Lower)
+            .collect();
+        for batch in nonzero.chunks(64) {
+            let columns = self.cache.kernel.columns(batch);
+            for (&i, q) in batch.iter().zip(columns) {
                 let a = self.alpha[i];
-                for j in 0..l {
-                    self.grad[j] += a * f64::from(q[j]);
+                for (g, &qj) in self.grad.iter_mut().zip(&q) {
+                    *g += a * f64::from(qj);
                 }
                 if self.bound[i] == Bound::Upper {
-                    for j in 0..l {
-                        self.grad_bar[j] += f64::from(q[j]);
+                    for (g, &qj) in self.grad_bar.iter_mut().zip(&q) {
+                        *g += f64::from(qj);
                     }
                 }
+                self.cache.insert(i, Arc::new(q));
             }
         }
     }
@@ -343,8 +342,16 @@ impl Solver<'_> {
         self.alpha[i] = ai;
         self.alpha[j] = aj;
         let (di, dj) = (ai - old_i, aj - old_j);
-        for &k in &self.active {
-            self.grad[k] += f64::from(qi[k]) * di + f64::from(qj[k]) * dj;
+        let update = |g: &mut f64, a: f32, b: f32| *g += f64::from(a) * di + f64::from(b) * dj;
+        if self.active.len() == self.grad.len() {
+            // Nothing shrunk yet: one contiguous pass the compiler vectorises.
+            for ((g, &a), &b) in self.grad.iter_mut().zip(qi.iter()).zip(qj.iter()) {
+                update(g, a, b);
+            }
+        } else {
+            for &k in &self.active {
+                update(&mut self.grad[k], qi[k], qj[k]);
+            }
         }
         for (t, q) in [(i, &qi), (j, &qj)] {
             let was_upper = self.bound[t] == Bound::Upper;

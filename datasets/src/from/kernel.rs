@@ -1,0 +1,165 @@
+//! RBF kernel columns for the SVM's training: k(xᵢ, xⱼ) = exp(−γ‖xᵢ − xⱼ‖²) for one i and
+//! every j, stored as f32 as libsvm stores them. The points are held by coordinate and the
+//! exponential is a branch-free polynomial, so the compiler vectorises the column loop
+//! (libm's `exp` is a scalar call per element, most of a fit's time). Only IEEE add,
+//! multiply and integer bit operations: the same bits on every x86-64 and ARM machine,
+//! where libm's `exp` may differ in the last bit between its FMA and plain variants.
+
+use super::svm::Point;
+use rayon::prelude::*;
+
+/// Elements filled per call, so the coordinate slices stay in cache.
+const CHUNK: usize = 8192;
+
+/// The training points by coordinate.
+pub struct KernelColumns {
+    coords: [Vec<f64>; 4],
+    gamma: f64,
+}
+
+impl KernelColumns {
+    pub fn new(x: &[Point], gamma: f64) -> Self {
+        KernelColumns {
+            coords: std::array::from_fn(|k| x.iter().map(|p| p[k]).collect()),
+            gamma,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.coords[0].len()
+    }
+
+    /// Column `i`: k(xᵢ, xⱼ) for every j. One thread: a column of 30 k points takes
+    /// tens of microseconds, less than waking a second thread costs; the fit runs columns
+    /// on several threads where it needs many at once.
+    pub fn column(&self, i: usize) -> Vec<f32> {
+        let xi = self.coords.each_ref().map(|c| c[i]);
+        let mut out = vec![0f32; self.len()];
+        for (c, chunk) in out.chunks_mut(CHUNK).enumerate() {
+            self.fill(c * CHUNK, &xi, chunk);
+        }
+        out
+    }
+
+    /// The columns of `indices`, computed on all threads, in `indices` order.
+    pub fn columns(&self, indices: &[usize]) -> Vec<Vec<f32>> {
+        indices.par_iter().map(|&i| self.column(i)).collect()
+    }
+
+    /// k(xᵢ, xⱼ) for j from `start` on, into `out`.
+    fn fill(&self, start: usize, xi: &[f64; 4], out: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above. Without FMA the wider
+            // registers compute exactly what the baseline path does.
+            return unsafe { self.fill_avx2(start, xi, out) };
+        }
+        self.fill_baseline(start, xi, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn fill_avx2(&self, start: usize, xi: &[f64; 4], out: &mut [f32]) {
+        self.fill_baseline(start, xi, out)
+    }
+
+    /// An indexed loop, inlined into each caller, so it is compiled (and vectorised)
+    /// with the caller's target features; an iterator chain would call out of them.
+    #[inline(always)]
+    fn fill_baseline(&self, start: usize, xi: &[f64; 4], out: &mut [f32]) {
+        let end = start + out.len();
+        let [a, b, c, d] = self.coords.each_ref().map(|v| &v[start..end]);
+        let g = -self.gamma;
+        for (k, o) in out.iter_mut().enumerate() {
+            let (d0, d1, d2, d3) = (a[k] - xi[0], b[k] - xi[1], c[k] - xi[2], d[k] - xi[3]);
+            let distance = d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3;
+            *o = exp_nonpositive(g * distance) as f32;
+        }
+    }
+}
+
+/// eˣ for x ≤ 0 to within 4e-16 relative (below −708, e⁻⁷⁰⁸ ≈ 3e−308, 0 as f32):
+/// x = k·ln2 + r with |r| ≤ ln2/2,
+/// eʳ by its Taylor polynomial of degree 13, 2ᵏ put into the exponent bits.
+#[inline(always)]
+pub fn exp_nonpositive(x: f64) -> f64 {
+    const LOG2_E: f64 = std::f64::consts::LOG2_E;
+    // ln 2 split as fdlibm does, so that k·LN2_HI is exact for |k| < 2¹¹.
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    // Adding 1.5·2⁵² rounds to an integer, held in the low mantissa bits.
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    let x = x.max(-708.0);
+    let shifted = x * LOG2_E + ROUND;
+    let k = shifted - ROUND;
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let mut p = 1.0 / 6_227_020_800.0;
+    for f in [
+        479_001_600.0,
+        39_916_800.0,
+        3_628_800.0,
+        362_880.0,
+        40_320.0,
+        5_040.0,
+        720.0,
+        120.0,
+        24.0,
+        6.0,
+        2.0,
+        1.0,
+        1.0,
+    ] {
+        p = p * r + 1.0 / f;
+    }
+    let k_bits = shifted.to_bits().wrapping_sub(ROUND.to_bits());
+    let scale = f64::from_bits(k_bits.wrapping_add(1023).wrapping_shl(52));
+    p * scale
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_polynomial_exponential_agrees_with_libm_to_the_last_bits() {
+        let mut worst = 0.0f64;
+        let mut f32_differs = 0;
+        let n = 2_000_000;
+        for i in 0..=n {
+            let x = -708.0 * (i as f64 / n as f64).powi(3);
+            let (want, got) = (x.exp(), exp_nonpositive(x));
+            worst = worst.max(((got - want) / want).abs());
+            f32_differs += usize::from(got as f32 != want as f32);
+        }
+        assert!(worst < 4e-16, "largest relative error {worst:e}");
+        assert!(f32_differs < 5, "{f32_differs} of {n} differ as f32");
+        assert_eq!(exp_nonpositive(0.0), 1.0);
+        assert_eq!(exp_nonpositive(-1e6) as f32, 0.0);
+    }
+
+    #[test]
+    fn a_column_is_the_rbf_kernel_of_each_point() {
+        let x: Vec<Point> = (0..20_000)
+            .map(|i| {
+                let t = i as f64;
+                [
+                    t.sin() * 90.0,
+                    t.cos() * 60.0,
+                    (t * 0.37).sin() * 120.0,
+                    t % 140.0,
+                ]
+            })
+            .collect();
+        let columns = KernelColumns::new(&x, 0.0003);
+        for i in [0, 7, 19_999] {
+            let column = columns.column(i);
+            for (j, v) in column.iter().enumerate() {
+                let want = super::super::svm::rbf(0.0003, &x[i], &x[j]) as f32;
+                assert!(
+                    (v - want).abs() <= f32::EPSILON * want,
+                    "{i},{j}: {v} vs {want}"
+                );
+            }
+        }
+    }
+}

@@ -33,17 +33,28 @@ impl KernelColumns {
     /// tens of microseconds, less than waking a second thread costs; the fit runs columns
     /// on several threads where it needs many at once.
     pub fn column(&self, i: usize) -> Vec<f32> {
-        let xi = self.coords.each_ref().map(|c| c[i]);
         let mut out = vec![0f32; self.len()];
-        for (c, chunk) in out.chunks_mut(CHUNK).enumerate() {
-            self.fill(c * CHUNK, &xi, chunk);
-        }
+        self.fill_column(i, &mut out);
         out
     }
 
-    /// The columns of `indices`, computed on all threads, in `indices` order.
+    /// The columns of `indices`, computed on all threads, in `indices` order. Their memory
+    /// is allocated here, on the calling thread: columns allocated on rayon's workers land
+    /// in the workers' malloc arenas, which the calling thread's later columns cannot
+    /// reuse once the cache evicts them (a 88 k-frame fit's peak RSS doubled that way).
     pub fn columns(&self, indices: &[usize]) -> Vec<Vec<f32>> {
-        indices.par_iter().map(|&i| self.column(i)).collect()
+        let mut out: Vec<Vec<f32>> = indices.iter().map(|_| vec![0f32; self.len()]).collect();
+        out.par_iter_mut()
+            .zip(indices)
+            .for_each(|(column, &i)| self.fill_column(i, column));
+        out
+    }
+
+    fn fill_column(&self, i: usize, out: &mut [f32]) {
+        let xi = self.coords.each_ref().map(|c| c[i]);
+        for (c, chunk) in out.chunks_mut(CHUNK).enumerate() {
+            self.fill(c * CHUNK, &xi, chunk);
+        }
     }
 
     /// k(xᵢ, xⱼ) for j from `start` on, into `out`.

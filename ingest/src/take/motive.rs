@@ -64,6 +64,11 @@ enum Target {
 }
 
 pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
+    read_motive(path, true)
+}
+
+/// `single_pass` false sends every row through `parse_row`: the tests compare the two.
+fn read_motive(path: &Path, single_pass: bool) -> Result<Take, IngestError> {
     let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
     let mut lines = DelimitedLines::new(std::io::BufReader::with_capacity(1 << 20, file), b',');
     let advance = |lines: &mut DelimitedLines<_>| lines.advance().map_err(|e| e.at(path));
@@ -125,7 +130,8 @@ pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
     let width = header.axes.len();
     let scale = settings.unit.to_mm();
 
-    let layout = RowLayout::new(&channels, width, scale);
+    let mut layout = RowLayout::new(&channels, width, scale);
+    layout.in_order &= single_pass;
     let first_line = lines.line() + 1;
     read_rows(
         path,
@@ -199,12 +205,12 @@ fn read_rows<R: Read>(
             }
             let lines = memchr::memchr_iter(b'\n', &block).count() as u64
                 + u64::from(!block.ends_with(b"\n"));
-            blocks.push((next_line, block));
+            blocks.push((next_line, lines as usize, block));
             next_line += lines;
         }
         let parsed: Vec<Result<Rows, IngestError>> = blocks
             .par_iter()
-            .map(|(first, block)| parse_rows(path, block, *first, layout, header))
+            .map(|(first, lines, block)| parse_rows(path, block, (*first, *lines), layout, header))
             .collect();
         for rows in parsed {
             append(rows?);
@@ -219,6 +225,9 @@ struct RowLayout {
     /// (first column, number of values) per channel.
     spans: Vec<(usize, usize)>,
     scale: f64,
+    /// The spans follow each other left to right after Frame and Time, as Motive writes
+    /// them: rows can then be read in one pass (`fast_row`).
+    in_order: bool,
 }
 
 /// Parsed frame rows of one block: frame numbers, times, and each channel's values
@@ -239,10 +248,17 @@ impl RowLayout {
     fn new(channels: &[Channel], width: usize, scale: f64) -> RowLayout {
         let spans: Vec<(usize, usize)> =
             channels.iter().map(|c| (c.first, c.kind.width())).collect();
+        let ends = spans.iter().map(|&(first, n)| (first, first + n));
+        let in_order = ends
+            .clone()
+            .zip(std::iter::once((0, 2)).chain(ends.clone()))
+            .all(|((first, _), (_, previous_end))| first >= previous_end)
+            && ends.clone().next_back().is_none_or(|(_, end)| end <= width);
         RowLayout {
             width,
             spans,
             scale,
+            in_order,
         }
     }
 
@@ -307,14 +323,14 @@ impl Cells<'_> {
     }
 }
 
+/// The frame rows of `block`, whose `lines.1` lines are numbered from `lines.0`.
 fn parse_rows(
     path: &Path,
     block: &[u8],
-    first_line: u64,
+    (first_line, estimate): (u64, usize),
     layout: &RowLayout,
     header: &Header,
 ) -> Result<Rows, IngestError> {
-    let estimate = memchr::memchr_iter(b'\n', block).count() + 1;
     let mut rows = Rows {
         frames: Vec::with_capacity(estimate),
         times: Vec::with_capacity(estimate),
@@ -329,6 +345,7 @@ fn parse_rows(
             .collect(),
     };
     let mut cuts: Vec<usize> = Vec::with_capacity(layout.width + 1);
+    let mut scratch = Vec::with_capacity(layout.spans.len());
     let mut quoted: Vec<String>;
     let mut start = 0;
     let ends =
@@ -342,6 +359,9 @@ fn parse_rows(
         if !starts_with_data && line.iter().all(|&b| b == b',' || b.is_ascii_whitespace()) {
             continue;
         }
+        if layout.in_order && fast_row(line, layout, &mut rows, &mut scratch) {
+            continue;
+        }
         let cells = if memchr::memchr(b'"', line).is_some() {
             quoted = super::lines::split_quoted(&String::from_utf8_lossy(line), b',');
             Cells::Quoted(&quoted)
@@ -353,6 +373,173 @@ fn parse_rows(
         parse_row(path, &cells, line_no, layout, header, &mut rows)?;
     }
     Ok(rows)
+}
+
+/// A frame row as Motive writes it — unquoted, every cell read a plain decimal or empty, no
+/// more cells than the header's and no fewer — parsed in one pass over its bytes and
+/// appended to `rows`. Anything else returns false having stored nothing, and the row goes
+/// to `parse_row`, which checks every rule and names the one broken; on a row both accept
+/// they store the same values.
+fn fast_row(line: &[u8], layout: &RowLayout, rows: &mut Rows, row: &mut Vec<[f64; 4]>) -> bool {
+    let mut cells = RowCursor {
+        line,
+        at: 0,
+        column: 0,
+        ended: false,
+    };
+    let Some(frame) = cells.integer() else {
+        return false;
+    };
+    let Some(Some(time)) = cells.number() else {
+        return false;
+    };
+    row.clear();
+    row.resize(layout.spans.len(), [f64::NAN; 4]);
+    if !cells.values(layout, row) {
+        return false;
+    }
+    store_row(rows, layout, frame, time, row);
+    true
+}
+
+fn store_row(rows: &mut Rows, layout: &RowLayout, frame: i64, time: f64, row: &[[f64; 4]]) {
+    for (values, v) in rows.channels.iter_mut().zip(row) {
+        match values {
+            Values::Quaternions(q) => q.push(*v),
+            Values::Points(p) => p.push([
+                v[0] * layout.scale,
+                v[1] * layout.scale,
+                v[2] * layout.scale,
+            ]),
+            Values::Unused => {}
+        }
+    }
+    rows.frames.push(frame);
+    rows.times.push(time);
+}
+
+/// Reads the cells of an unquoted row left to right; every method returns `None` (or
+/// false) for what only `parse_row` should judge.
+struct RowCursor<'a> {
+    line: &'a [u8],
+    /// Where the cell at `column` starts.
+    at: usize,
+    column: usize,
+    /// The line ended with the cell before `column`.
+    ended: bool,
+}
+
+impl RowCursor<'_> {
+    /// Moves past a cell of `len` bytes from `at`.
+    fn advance(&mut self, len: usize) {
+        self.column += 1;
+        if self.at + len < self.line.len() {
+            self.at += len + 1;
+        } else {
+            self.ended = true;
+        }
+    }
+
+    fn skip(&mut self) -> Option<()> {
+        if self.ended {
+            return None;
+        }
+        let rest = &self.line[self.at..];
+        let len = memchr::memchr(b',', rest).unwrap_or(rest.len());
+        self.advance(len);
+        Some(())
+    }
+
+    /// A frame number: digits, optionally after a minus.
+    fn integer(&mut self) -> Option<i64> {
+        if self.ended {
+            return None;
+        }
+        let rest = &self.line[self.at..];
+        let negative = rest.first() == Some(&b'-');
+        let mut value: i64 = 0;
+        let mut len = usize::from(negative);
+        for &c in &rest[len..] {
+            match c {
+                b'0'..=b'9' if len < 18 => value = value * 10 + i64::from(c - b'0'),
+                b',' => break,
+                _ => return None,
+            }
+            len += 1;
+        }
+        if len == usize::from(negative) {
+            return None;
+        }
+        self.advance(len);
+        Some(if negative { -value } else { value })
+    }
+
+    /// A cell that `number::parse_plain_decimal` reads (`Some(None)` if empty).
+    fn number(&mut self) -> Option<Option<f64>> {
+        if self.ended {
+            return None;
+        }
+        let rest = &self.line[self.at..];
+        let sign = usize::from(matches!(rest.first(), Some(b'-' | b'+')));
+        let (mut mantissa, mut digits, mut point) = (0u64, 0usize, None);
+        let mut len = sign;
+        for &c in &rest[sign..] {
+            match c {
+                b'0'..=b'9' if digits < 15 => {
+                    mantissa = mantissa * 10 + u64::from(c - b'0');
+                    digits += 1;
+                }
+                b'.' if point.is_none() => point = Some(len),
+                b',' => break,
+                _ => return None,
+            }
+            len += 1;
+        }
+        self.advance(len);
+        if len == 0 {
+            return Some(None);
+        }
+        if digits == 0 {
+            return None;
+        }
+        let decimals = point.map_or(0, |p| len - p - 1);
+        let v = mantissa as f64 / super::number::POWERS_OF_TEN[decimals];
+        Some(Some(if rest[0] == b'-' { -v } else { v }))
+    }
+
+    /// Every span's values into `row`; then no cell may follow the header's last but empty ones.
+    fn values(&mut self, layout: &RowLayout, row: &mut [[f64; 4]]) -> bool {
+        for (&(first, n), out) in layout.spans.iter().zip(row.iter_mut()) {
+            while self.column < first {
+                if self.skip().is_none() {
+                    return false;
+                }
+            }
+            let mut present = 0;
+            for slot in out.iter_mut().take(n) {
+                match self.number() {
+                    Some(Some(v)) => {
+                        *slot = v;
+                        present += 1;
+                    }
+                    Some(None) => *slot = f64::NAN,
+                    None => return false,
+                }
+            }
+            if present != 0 && present != n {
+                return false;
+            }
+            if present == 0 {
+                *out = [f64::NAN; 4];
+            }
+        }
+        while self.column < layout.width {
+            if self.skip().is_none() {
+                return false;
+            }
+        }
+        self.ended || self.line[self.at..].iter().all(|&c| c == b',')
+    }
 }
 
 fn parse_row(
@@ -419,19 +606,7 @@ fn parse_row(
         }
         row.push(if present == 0 { [f64::NAN; 4] } else { parsed });
     }
-    for (values, v) in rows.channels.iter_mut().zip(row) {
-        match values {
-            Values::Quaternions(q) => q.push(v),
-            Values::Points(p) => p.push([
-                v[0] * layout.scale,
-                v[1] * layout.scale,
-                v[2] * layout.scale,
-            ]),
-            Values::Unused => {}
-        }
-    }
-    rows.frames.push(frame);
-    rows.times.push(time);
+    store_row(rows, layout, frame, time, &row);
     Ok(())
 }
 
@@ -782,5 +957,92 @@ impl Header {
             position: Vec::new(),
         });
         Ok(Target::Marker(take.markers.len() - 1))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    fn corpus() -> PathBuf {
+        std::env::var_os("DATAGRACE_CORPUS")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/corpus"))
+    }
+
+    /// Both ways of reading a file, as text (Debug shows NaN as NaN, errors in full).
+    fn both(path: &Path) -> (String, String) {
+        (
+            format!("{:?}", read_motive(path, true)),
+            format!("{:?}", read_motive(path, false)),
+        )
+    }
+
+    #[test]
+    fn the_one_pass_row_reader_reads_what_the_checked_one_reads() {
+        let mut exports: Vec<PathBuf> = std::fs::read_dir(corpus())
+            .expect("the corpus (DATAGRACE_CORPUS)")
+            .map(|e| e.unwrap().path())
+            .filter(|p| {
+                let name = p.file_name().unwrap().to_string_lossy();
+                name.starts_with("motive") && name.ends_with(".csv")
+            })
+            .collect();
+        exports.sort();
+        assert!(exports.len() >= 3, "{exports:?}");
+        for path in &exports {
+            let (fast, checked) = both(path);
+            assert!(fast.starts_with("Ok("), "{}: {fast:.300}", path.display());
+            assert_eq!(fast, checked, "{}", path.display());
+        }
+    }
+
+    /// Rows Motive does not write, each in a copy of a real export: the one-pass reader
+    /// hands them to the checked one, so values and errors are the same.
+    #[test]
+    fn unusual_rows_read_and_fail_as_the_checked_reader_says() {
+        let source = corpus().join("motive121_rigidbody.csv");
+        let text = std::fs::read_to_string(&source).expect("the corpus (DATAGRACE_CORPUS)");
+        let lines: Vec<&str> = text.lines().collect();
+        let first_row = lines.iter().position(|l| l.starts_with("Frame,")).unwrap() + 1;
+        type RowEdit = fn(&str) -> String;
+        let edits: [(&str, RowEdit); 10] = [
+            ("spaces", |l| l.replacen(',', ", ", 3)),
+            ("plus sign", |l| l.replacen(",0.", ",+0.", 2)),
+            ("exponent", |l| l.replacen(",0.", ",5e-1", 1)),
+            ("quotes", |l| {
+                l.replacen(",0.", ",\"0.", 1).replacen(',', "\",", 3)
+            }),
+            ("sixteen digits", |l| {
+                l.replacen(",0.", ",0.1234567890123456", 1)
+            }),
+            ("trailing empty cells", |l| format!("{l},,")),
+            ("trailing value", |l| format!("{l},7")),
+            ("truncated", |l| l.rsplit_once(',').unwrap().0.to_string()),
+            ("half a value", |l| {
+                let cells: Vec<&str> = l.split(',').collect();
+                let mut cells: Vec<String> = cells.iter().map(|c| c.to_string()).collect();
+                cells[3].clear();
+                cells.join(",")
+            }),
+            ("frame with a sign", |l| format!("+{l}")),
+        ];
+        let dir = std::env::temp_dir().join(format!("datagrace-rows-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, edit) in edits {
+            let mut edited: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+            edited[first_row + 5] = edit(lines[first_row + 5]);
+            assert_ne!(
+                edited[first_row + 5],
+                lines[first_row + 5],
+                "{name} edits the row"
+            );
+            let path = dir.join(format!("{}.csv", name.replace(' ', "_")));
+            std::fs::write(&path, edited.join("\n")).unwrap();
+            let (fast, checked) = both(&path);
+            assert_eq!(fast, checked, "{name}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

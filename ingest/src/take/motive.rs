@@ -70,6 +70,7 @@ pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
 /// `single_pass` false sends every row through `parse_row`: the tests compare the two.
 fn read_motive(path: &Path, single_pass: bool) -> Result<Take, IngestError> {
     let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
+    let file_bytes = file.metadata().map_err(|e| IngestError::io(path, e))?.len();
     let mut lines = DelimitedLines::new(std::io::BufReader::with_capacity(1 << 20, file), b',');
     let advance = |lines: &mut DelimitedLines<_>| lines.advance().map_err(|e| e.at(path));
 
@@ -129,13 +130,22 @@ fn read_motive(path: &Path, single_pass: bool) -> Result<Take, IngestError> {
     let channels = header.channels(path, &mut take)?;
     let width = header.axes.len();
     let scale = settings.unit.to_mm();
+    // A row takes at least `width` bytes, so a header's frame count cannot reserve more
+    // memory than the file's size warrants.
+    let expected_frames = settings
+        .declared_frames
+        .unwrap_or(0)
+        .min(file_bytes / width.max(1) as u64);
+    reserve_frames(&mut take, expected_frames as usize);
 
-    let mut layout = RowLayout::new(&channels, width, scale);
-    layout.in_order &= single_pass;
+    let layout = RowLayout::new(&channels, width, scale, single_pass);
     let first_line = lines.line() + 1;
+    // Frame rows are read straight into blocks, past the header reader's buffer.
+    let buffered = lines.into_inner();
+    let carry = buffered.buffer().to_vec();
     read_rows(
         path,
-        lines.into_inner(),
+        (carry, buffered.into_inner()),
         first_line,
         &layout,
         &header,
@@ -152,6 +162,19 @@ fn read_motive(path: &Path, single_pass: bool) -> Result<Take, IngestError> {
     Ok(take)
 }
 
+/// Room for the frames the header declares, so that appending blocks never moves a track.
+fn reserve_frames(take: &mut Take, frames: usize) {
+    take.frames.reserve_exact(frames);
+    take.times.reserve_exact(frames);
+    for t in take.bones.iter_mut().chain(take.rigid_bodies.iter_mut()) {
+        t.rotation.reserve_exact(frames);
+        t.position.reserve_exact(frames);
+    }
+    for m in &mut take.markers {
+        m.position.reserve_exact(frames);
+    }
+}
+
 /// A bone or rigid body exported without rotation (or position) columns still gets one
 /// NaN per frame, so every track has one value per frame.
 fn fill_missing_channels(take: &mut Take) {
@@ -162,61 +185,123 @@ fn fill_missing_channels(take: &mut Take) {
     }
 }
 
-/// Frame rows are read in blocks of whole lines and parsed in parallel; blocks are
+/// Frame rows are read in blocks of whole lines. Each batch of blocks is parsed in
+/// parallel while the next batch is read and the previous one appended; blocks are
 /// appended in file order, so the take is the same whatever the thread count, and the
 /// first error in the file is the one reported.
-const BLOCK_BYTES: usize = 4 << 20;
-
-fn read_rows<R: Read>(
+fn read_rows<R: Read + Send>(
     path: &Path,
-    mut reader: R,
-    mut next_line: u64,
+    (carry, reader): (Vec<u8>, R),
+    first_line: u64,
     layout: &RowLayout,
     header: &Header,
-    mut append: impl FnMut(Rows),
+    mut append: impl FnMut(Rows) + Send,
 ) -> Result<(), IngestError> {
-    let batch = 2 * rayon::current_num_threads().max(1);
-    let mut carry = Vec::new();
-    let mut eof = false;
-    // Blocks grow from 64 KiB so that small takes stay cheap.
-    let mut block_bytes = 64 << 10;
-    while !eof {
+    let mut blocks = Blocks::new(path, carry, reader);
+    let mut batch = blocks.next_batch()?;
+    let mut parsed: Vec<Rows> = Vec::new();
+    let mut next_line = first_line;
+    while !batch.is_empty() {
+        let (results, next) = rayon::join(
+            || {
+                let parse = |block: &Vec<u8>| parse_rows(path, block, layout, header);
+                batch.par_iter().map(parse).collect::<Vec<_>>()
+            },
+            || {
+                parsed.drain(..).for_each(&mut append);
+                blocks.next_batch()
+            },
+        );
+        for result in results {
+            let rows = result.map_err(|e| shift_rows(e, next_line - 1))?;
+            next_line += rows.lines;
+            parsed.push(rows);
+        }
+        batch = next?;
+    }
+    parsed.into_iter().for_each(append);
+    Ok(())
+}
+
+/// `e`, found in a block whose lines were numbered from 1, at its row in the file: the
+/// block's first line is only known once the blocks before it are parsed.
+fn shift_rows(e: IngestError, lines_before: u64) -> IngestError {
+    let IngestError::Invalid {
+        file,
+        location,
+        rule,
+    } = e
+    else {
+        return e;
+    };
+    let location = match location {
+        Location::Row(row) => Location::Row(row + lines_before),
+        Location::Cell { row, column } => Location::Cell {
+            row: row + lines_before,
+            column,
+        },
+        other => other,
+    };
+    IngestError::Invalid {
+        file,
+        location,
+        rule,
+    }
+}
+
+/// The frame rows' bytes in blocks that end at a line end.
+struct Blocks<'p, R> {
+    path: &'p Path,
+    reader: R,
+    /// The start of a line that the last block cut.
+    carry: Vec<u8>,
+    /// Blocks grow from 64 KiB to `BLOCK_BYTES`, so that small takes stay cheap.
+    block_bytes: usize,
+    eof: bool,
+}
+
+const BLOCK_BYTES: usize = 256 << 10;
+
+impl<'p, R: Read> Blocks<'p, R> {
+    /// The blocks of `carry`, bytes already read from `reader`, then of `reader`.
+    fn new(path: &'p Path, carry: Vec<u8>, reader: R) -> Self {
+        Blocks {
+            path,
+            reader,
+            carry,
+            block_bytes: 64 << 10,
+            eof: false,
+        }
+    }
+
+    /// Two blocks per thread, or fewer at the end of the file (none after it).
+    fn next_batch(&mut self) -> Result<Vec<Vec<u8>>, IngestError> {
+        let batch = 2 * rayon::current_num_threads().max(1);
         let mut blocks = Vec::with_capacity(batch);
-        while blocks.len() < batch && !eof {
-            let mut block = std::mem::take(&mut carry);
-            block.reserve(block_bytes);
-            let n = (&mut reader)
-                .take(block_bytes as u64)
+        while blocks.len() < batch && !self.eof {
+            let mut block = std::mem::take(&mut self.carry);
+            block.reserve(self.block_bytes);
+            let n = (&mut self.reader)
+                .take(self.block_bytes as u64)
                 .read_to_end(&mut block)
-                .map_err(|e| IngestError::io(path, e))?;
-            block_bytes = (2 * block_bytes).min(BLOCK_BYTES);
-            eof = n == 0;
-            if !eof {
+                .map_err(|e| IngestError::io(self.path, e))?;
+            self.block_bytes = (2 * self.block_bytes).min(BLOCK_BYTES);
+            self.eof = n == 0;
+            if !self.eof {
                 match memchr::memrchr(b'\n', &block) {
-                    Some(i) => carry = block.split_off(i + 1),
+                    Some(i) => self.carry = block.split_off(i + 1),
                     None => {
-                        carry = block; // a line longer than a block: read on
+                        self.carry = block; // a line longer than a block: read on
                         continue;
                     }
                 }
             }
-            if block.is_empty() {
-                continue;
+            if !block.is_empty() {
+                blocks.push(block);
             }
-            let lines = memchr::memchr_iter(b'\n', &block).count() as u64
-                + u64::from(!block.ends_with(b"\n"));
-            blocks.push((next_line, lines as usize, block));
-            next_line += lines;
         }
-        let parsed: Vec<Result<Rows, IngestError>> = blocks
-            .par_iter()
-            .map(|(first, lines, block)| parse_rows(path, block, (*first, *lines), layout, header))
-            .collect();
-        for rows in parsed {
-            append(rows?);
-        }
+        Ok(blocks)
     }
-    Ok(())
 }
 
 /// Which cells of a frame row hold values, in channel order.
@@ -225,14 +310,15 @@ struct RowLayout {
     /// (first column, number of values) per channel.
     spans: Vec<(usize, usize)>,
     scale: f64,
-    /// The spans follow each other left to right after Frame and Time, as Motive writes
-    /// them: rows can then be read in one pass (`fast_row`).
-    in_order: bool,
+    /// Rows may be read by `fast_row` (the tests turn it off to compare the two readers).
+    fast_rows: bool,
 }
 
 /// Parsed frame rows of one block: frame numbers, times, and each channel's values
 /// (NaN where missing; positions already in mm).
 struct Rows {
+    /// The block's lines, blank ones included.
+    lines: u64,
     frames: Vec<i64>,
     times: Vec<f64>,
     channels: Vec<Values>,
@@ -244,21 +330,33 @@ enum Values {
     Unused,
 }
 
+impl Rows {
+    /// Forgets every row after the first `n`, and the values of a row stored in part.
+    fn truncate(&mut self, n: usize) {
+        self.frames.truncate(n);
+        self.times.truncate(n);
+        for values in &mut self.channels {
+            match values {
+                Values::Quaternions(q) => q.truncate(n),
+                Values::Points(p) => p.truncate(n),
+                Values::Unused => {}
+            }
+        }
+    }
+}
+
 impl RowLayout {
-    fn new(channels: &[Channel], width: usize, scale: f64) -> RowLayout {
+    fn new(channels: &[Channel], width: usize, scale: f64, fast_rows: bool) -> RowLayout {
         let spans: Vec<(usize, usize)> =
             channels.iter().map(|c| (c.first, c.kind.width())).collect();
-        let ends = spans.iter().map(|&(first, n)| (first, first + n));
-        let in_order = ends
-            .clone()
-            .zip(std::iter::once((0, 2)).chain(ends.clone()))
-            .all(|((first, _), (_, previous_end))| first >= previous_end)
-            && ends.clone().next_back().is_none_or(|(_, end)| end <= width);
+        let within = spans
+            .iter()
+            .all(|&(first, n)| first >= 2 && first + n <= width);
         RowLayout {
             width,
             spans,
             scale,
-            in_order,
+            fast_rows: fast_rows && within,
         }
     }
 
@@ -323,15 +421,17 @@ impl Cells<'_> {
     }
 }
 
-/// The frame rows of `block`, whose `lines.1` lines are numbered from `lines.0`.
+/// The frame rows of `block`, its lines numbered from 1.
 fn parse_rows(
     path: &Path,
     block: &[u8],
-    (first_line, estimate): (u64, usize),
     layout: &RowLayout,
     header: &Header,
 ) -> Result<Rows, IngestError> {
+    let first_line_len = memchr::memchr(b'\n', block).unwrap_or(block.len()) + 1;
+    let estimate = block.len() / first_line_len + 1;
     let mut rows = Rows {
+        lines: 0,
         frames: Vec::with_capacity(estimate),
         times: Vec::with_capacity(estimate),
         channels: layout
@@ -345,13 +445,13 @@ fn parse_rows(
             .collect(),
     };
     let mut cuts: Vec<usize> = Vec::with_capacity(layout.width + 1);
-    let mut scratch = Vec::with_capacity(layout.spans.len());
     let mut quoted: Vec<String>;
     let mut start = 0;
     let ends =
         memchr::memchr_iter(b'\n', block).chain((!block.ends_with(b"\n")).then_some(block.len()));
-    for (k, end) in ends.enumerate() {
-        let line_no = first_line + k as u64;
+    for end in ends {
+        rows.lines += 1;
+        let line_no = rows.lines;
         let raw_line = &block[start..end];
         start = end + 1;
         let line = raw_line.strip_suffix(b"\r").unwrap_or(raw_line);
@@ -359,15 +459,13 @@ fn parse_rows(
         if !starts_with_data && line.iter().all(|&b| b == b',' || b.is_ascii_whitespace()) {
             continue;
         }
-        if layout.in_order && fast_row(line, layout, &mut rows, &mut scratch) {
-            continue;
-        }
-        let cells = if memchr::memchr(b'"', line).is_some() {
+        let cells = if find_commas(line, &mut cuts) {
             quoted = super::lines::split_quoted(&String::from_utf8_lossy(line), b',');
             Cells::Quoted(&quoted)
         } else {
-            cuts.clear();
-            cuts.extend(memchr::memchr_iter(b',', line));
+            if layout.fast_rows && fast_row(line, &cuts, layout, &mut rows) {
+                continue;
+            }
             Cells::Plain { line, cuts: &cuts }
         };
         parse_row(path, &cells, line_no, layout, header, &mut rows)?;
@@ -375,31 +473,135 @@ fn parse_rows(
     Ok(rows)
 }
 
-/// A frame row as Motive writes it — unquoted, every cell read a plain decimal or empty, no
-/// more cells than the header's and no fewer — parsed in one pass over its bytes and
-/// appended to `rows`. Anything else returns false having stored nothing, and the row goes
-/// to `parse_row`, which checks every rule and names the one broken; on a row both accept
-/// they store the same values.
-fn fast_row(line: &[u8], layout: &RowLayout, rows: &mut Rows, row: &mut Vec<[f64; 4]>) -> bool {
-    let mut cells = RowCursor {
-        line,
-        at: 0,
-        column: 0,
-        ended: false,
-    };
-    let Some(frame) = cells.integer() else {
-        return false;
-    };
-    let Some(Some(time)) = cells.number() else {
-        return false;
-    };
-    row.clear();
-    row.resize(layout.spans.len(), [f64::NAN; 4]);
-    if !cells.values(layout, row) {
+/// The positions of the commas in `line`, into `cuts`, and whether the line holds a quote
+/// (then the commas do not all separate cells). Sixteen bytes are compared at a time into
+/// bit masks whose set bits are then read off: much cheaper than a search per comma when
+/// cells are a few bytes long.
+fn find_commas(line: &[u8], cuts: &mut Vec<usize>) -> bool {
+    cuts.clear();
+    let mut quotes = 0;
+    let mut chunks = line.chunks_exact(16);
+    for (k, chunk) in (&mut chunks).enumerate() {
+        let chunk: &[u8; 16] = chunk.try_into().expect("16 bytes");
+        let mut commas = byte_mask(chunk, b',');
+        quotes |= byte_mask(chunk, b'"');
+        while commas != 0 {
+            cuts.push(16 * k + commas.trailing_zeros() as usize);
+            commas &= commas - 1;
+        }
+    }
+    let base = line.len() - chunks.remainder().len();
+    for (i, &b) in chunks.remainder().iter().enumerate() {
+        match b {
+            b',' => cuts.push(base + i),
+            b'"' => quotes = 1,
+            _ => {}
+        }
+    }
+    quotes != 0
+}
+
+/// Bit i set where `chunk[i]` is `byte` (the compiler makes it one vector compare).
+#[inline(always)]
+fn byte_mask(chunk: &[u8; 16], byte: u8) -> u32 {
+    let mut mask = 0u32;
+    for (i, &b) in chunk.iter().enumerate() {
+        mask |= u32::from(b == byte) << i;
+    }
+    mask
+}
+
+/// An unquoted frame row as Motive writes it — every cell a plain decimal or empty, no
+/// more cells than the header's and no fewer — appended to `rows`. Anything else returns
+/// false having stored nothing, and the row goes to `parse_row`, which checks every rule
+/// and names the one broken; on a row both accept they store the same values. The cells
+/// are found first (`cuts`, the commas) so that each is read independently of the others.
+fn fast_row(line: &[u8], cuts: &[usize], layout: &RowLayout, rows: &mut Rows) -> bool {
+    let width = layout.width;
+    if cuts.len() + 1 < width
+        || cuts.len() >= width && line[cuts[width - 1]..].iter().any(|&c| c != b',')
+    {
         return false;
     }
-    store_row(rows, layout, frame, time, row);
+    // Cell j, as the rest of the line from its start, and its length.
+    let cell = |j: usize| {
+        let start = if j == 0 { 0 } else { cuts[j - 1] + 1 };
+        let end = cuts.get(j).copied().unwrap_or(line.len());
+        (&line[start..], end - start)
+    };
+    let (Some(frame), Some(Some(time))) = (frame_number(cell(0)), fast_number(cell(1))) else {
+        return false;
+    };
+    let done = rows.frames.len();
+    let stored = layout
+        .spans
+        .iter()
+        .zip(rows.channels.iter_mut())
+        .try_for_each(|(&(first, n), values)| {
+            match values {
+                Values::Quaternions(q) => q.push(fast_values::<4>(&cell, first)?),
+                Values::Points(p) => {
+                    let [x, y, z] = fast_values::<3>(&cell, first)?;
+                    p.push([x * layout.scale, y * layout.scale, z * layout.scale]);
+                }
+                Values::Unused => {
+                    (first..first + n).try_for_each(|j| fast_number(cell(j)).map(drop))?;
+                }
+            }
+            Some(())
+        });
+    if stored.is_none() {
+        rows.truncate(done);
+        return false;
+    }
+    rows.frames.push(frame);
+    rows.times.push(time);
     true
+}
+
+/// The `N` values from cell `first` on, all present or all missing (NaN); `None` when
+/// only `parse_row` can judge them.
+fn fast_values<'a, const N: usize>(
+    cell: &impl Fn(usize) -> (&'a [u8], usize),
+    first: usize,
+) -> Option<[f64; N]> {
+    let mut values = [f64::NAN; N];
+    let mut present = 0;
+    for (k, slot) in values.iter_mut().enumerate() {
+        if let Some(v) = fast_number(cell(first + k))? {
+            *slot = v;
+            present += 1;
+        }
+    }
+    (present == 0 || present == N).then_some(values)
+}
+
+/// A frame number as Motive writes it: digits, optionally after a minus.
+fn frame_number((from, len): (&[u8], usize)) -> Option<i64> {
+    let cell = &from[..len];
+    let digits = cell.strip_prefix(b"-").unwrap_or(cell);
+    if digits.is_empty() || digits.len() > 18 || !digits.iter().all(u8::is_ascii_digit) {
+        return None;
+    }
+    let value = digits
+        .iter()
+        .fold(0i64, |v, &c| v * 10 + i64::from(c - b'0'));
+    Some(if digits.len() < cell.len() {
+        -value
+    } else {
+        value
+    })
+}
+
+/// A cell that `number::parse_plain_decimal` reads (`Some(None)` if empty).
+#[inline(always)]
+fn fast_number((from, len): (&[u8], usize)) -> Option<Option<f64>> {
+    if len == 0 {
+        return Some(None);
+    }
+    super::number::motive_cell(from, len)
+        .or_else(|| super::number::parse_plain_decimal(&from[..len]))
+        .map(Some)
 }
 
 fn store_row(rows: &mut Rows, layout: &RowLayout, frame: i64, time: f64, row: &[[f64; 4]]) {
@@ -416,130 +618,6 @@ fn store_row(rows: &mut Rows, layout: &RowLayout, frame: i64, time: f64, row: &[
     }
     rows.frames.push(frame);
     rows.times.push(time);
-}
-
-/// Reads the cells of an unquoted row left to right; every method returns `None` (or
-/// false) for what only `parse_row` should judge.
-struct RowCursor<'a> {
-    line: &'a [u8],
-    /// Where the cell at `column` starts.
-    at: usize,
-    column: usize,
-    /// The line ended with the cell before `column`.
-    ended: bool,
-}
-
-impl RowCursor<'_> {
-    /// Moves past a cell of `len` bytes from `at`.
-    fn advance(&mut self, len: usize) {
-        self.column += 1;
-        if self.at + len < self.line.len() {
-            self.at += len + 1;
-        } else {
-            self.ended = true;
-        }
-    }
-
-    fn skip(&mut self) -> Option<()> {
-        if self.ended {
-            return None;
-        }
-        let rest = &self.line[self.at..];
-        let len = memchr::memchr(b',', rest).unwrap_or(rest.len());
-        self.advance(len);
-        Some(())
-    }
-
-    /// A frame number: digits, optionally after a minus.
-    fn integer(&mut self) -> Option<i64> {
-        if self.ended {
-            return None;
-        }
-        let rest = &self.line[self.at..];
-        let negative = rest.first() == Some(&b'-');
-        let mut value: i64 = 0;
-        let mut len = usize::from(negative);
-        for &c in &rest[len..] {
-            match c {
-                b'0'..=b'9' if len < 18 => value = value * 10 + i64::from(c - b'0'),
-                b',' => break,
-                _ => return None,
-            }
-            len += 1;
-        }
-        if len == usize::from(negative) {
-            return None;
-        }
-        self.advance(len);
-        Some(if negative { -value } else { value })
-    }
-
-    /// A cell that `number::parse_plain_decimal` reads (`Some(None)` if empty).
-    fn number(&mut self) -> Option<Option<f64>> {
-        if self.ended {
-            return None;
-        }
-        let rest = &self.line[self.at..];
-        let sign = usize::from(matches!(rest.first(), Some(b'-' | b'+')));
-        let (mut mantissa, mut digits, mut point) = (0u64, 0usize, None);
-        let mut len = sign;
-        for &c in &rest[sign..] {
-            match c {
-                b'0'..=b'9' if digits < 15 => {
-                    mantissa = mantissa * 10 + u64::from(c - b'0');
-                    digits += 1;
-                }
-                b'.' if point.is_none() => point = Some(len),
-                b',' => break,
-                _ => return None,
-            }
-            len += 1;
-        }
-        self.advance(len);
-        if len == 0 {
-            return Some(None);
-        }
-        if digits == 0 {
-            return None;
-        }
-        let decimals = point.map_or(0, |p| len - p - 1);
-        let v = mantissa as f64 / super::number::POWERS_OF_TEN[decimals];
-        Some(Some(if rest[0] == b'-' { -v } else { v }))
-    }
-
-    /// Every span's values into `row`; then no cell may follow the header's last but empty ones.
-    fn values(&mut self, layout: &RowLayout, row: &mut [[f64; 4]]) -> bool {
-        for (&(first, n), out) in layout.spans.iter().zip(row.iter_mut()) {
-            while self.column < first {
-                if self.skip().is_none() {
-                    return false;
-                }
-            }
-            let mut present = 0;
-            for slot in out.iter_mut().take(n) {
-                match self.number() {
-                    Some(Some(v)) => {
-                        *slot = v;
-                        present += 1;
-                    }
-                    Some(None) => *slot = f64::NAN,
-                    None => return false,
-                }
-            }
-            if present != 0 && present != n {
-                return false;
-            }
-            if present == 0 {
-                *out = [f64::NAN; 4];
-            }
-        }
-        while self.column < layout.width {
-            if self.skip().is_none() {
-                return false;
-            }
-        }
-        self.ended || self.line[self.at..].iter().all(|&c| c == b',')
-    }
 }
 
 fn parse_row(
@@ -996,6 +1074,31 @@ mod tests {
             assert!(fast.starts_with("Ok("), "{}: {fast:.300}", path.display());
             assert_eq!(fast, checked, "{}", path.display());
         }
+    }
+
+    /// Blocks are parsed in parallel before the lines of those ahead of them are counted;
+    /// an error deep in a take still names its row of the file.
+    #[test]
+    fn an_error_in_a_later_block_names_its_row_in_the_file() {
+        let source = corpus().join("motive124_skeleton_full.csv");
+        let text = std::fs::read_to_string(&source).expect("the corpus (DATAGRACE_CORPUS)");
+        let lines: Vec<&str> = text.lines().collect();
+        assert!(text.len() > 8 * BLOCK_BYTES, "{} bytes", text.len());
+        let dir = std::env::temp_dir().join(format!("datagrace-late-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for k in [lines.len() / 2, lines.len() - 1] {
+            let mut edited: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+            edited[k] = edited[k].replacen(",0.", ",x0.", 1);
+            let path = dir.join(format!("row{k}.csv"));
+            std::fs::write(&path, edited.join("\n")).unwrap();
+            let error = read_motive_csv(&path).unwrap_err().to_string();
+            assert!(
+                error.contains(&format!(": row {}, column", k + 1)),
+                "{error}"
+            );
+            assert!(error.contains("`x0."), "{error}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     /// Rows Motive does not write, each in a copy of a real export: the one-pass reader

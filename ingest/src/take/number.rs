@@ -84,7 +84,7 @@ pub(crate) const POWERS_OF_TEN: [f64; 16] = [
 /// Fast path for the plain decimals take files are made of (`-368.189453`): at most 15
 /// digits, no exponent. The digits form an integer below 2⁵³ and 10^k is exact, so one
 /// IEEE division gives the correctly rounded value — the same as `str::parse`.
-fn parse_plain_decimal(b: &[u8]) -> Option<f64> {
+pub(crate) fn parse_plain_decimal(b: &[u8]) -> Option<f64> {
     let (negative, digits) = match b.first()? {
         b'-' => (true, &b[1..]),
         b'+' => (false, &b[1..]),
@@ -109,6 +109,91 @@ fn parse_plain_decimal(b: &[u8]) -> Option<f64> {
     let frac = decimals.map_or(0, |i| digits.len() - i - 1);
     let v = mantissa as f64 / POWERS_OF_TEN[frac];
     Some(if negative { -v } else { v })
+}
+
+/// The value of a cell as Motive writes it, `[-+]?d{1,7}(.d{1,7})?`: the `len` bytes that
+/// open `from`. Eight bytes are classified and converted at a time (SWAR). `None` for any
+/// other cell, which `parse_plain_decimal` then reads. The mantissa and the division are
+/// `parse_plain_decimal`'s, so the value is the same to the bit.
+#[inline]
+pub(crate) fn motive_cell(from: &[u8], len: usize) -> Option<f64> {
+    match from.get(..17) {
+        Some(from) => motive_cell_in(from.try_into().expect("17 bytes"), len),
+        None => motive_cell_padded(from, len),
+    }
+}
+
+/// The last cells of a row: read from a copy padded with non-digits.
+#[cold]
+fn motive_cell_padded(from: &[u8], len: usize) -> Option<f64> {
+    let mut padded = [0u8; 17];
+    padded[..len.min(17)].copy_from_slice(&from[..len.min(17)]);
+    motive_cell_in(&padded, len)
+}
+
+#[inline(always)]
+fn motive_cell_in(from: &[u8; 17], len: usize) -> Option<f64> {
+    let negative = from[0] == b'-';
+    let sign = usize::from(negative || from[0] == b'+');
+    if len > sign + 15 {
+        return None;
+    }
+    let body = &from[sign..sign + 16];
+    let whole = leading_digits(word(&body[..8]))?;
+    let (mantissa, decimals) = if sign + whole.count == len {
+        (whole.value, 0)
+    } else if body[whole.count] == b'.' {
+        let fraction = leading_digits(word(&body[whole.count + 1..whole.count + 9]))?;
+        if sign + whole.count + 1 + fraction.count != len {
+            return None;
+        }
+        let mantissa = whole.value * POWER_OF_TEN_U64[fraction.count] + fraction.value;
+        (mantissa, fraction.count)
+    } else {
+        return None;
+    };
+    // Below 10^14, so the signed conversion (one instruction) is exact.
+    let v = mantissa as i64 as f64 / POWERS_OF_TEN[decimals];
+    Some(if negative { -v } else { v })
+}
+
+const POWER_OF_TEN_U64: [u64; 8] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000];
+
+#[inline(always)]
+fn word(eight: &[u8]) -> u64 {
+    let mut w = [0u8; 8];
+    w.copy_from_slice(eight);
+    u64::from_le_bytes(w)
+}
+
+struct Digits {
+    value: u64,
+    count: usize,
+}
+
+/// The 1 to 7 ASCII digits that open `w` (first byte lowest), if a non-digit follows them.
+#[inline(always)]
+fn leading_digits(w: u64) -> Option<Digits> {
+    const ZEROS: u64 = 0x3030_3030_3030_3030;
+    // A byte's high bit is set where it is not a digit; bytes below the first such byte
+    // neither carry nor borrow, so the lowest flag is exact.
+    let non_digit =
+        (w.wrapping_add(0x4646_4646_4646_4646) | w.wrapping_sub(ZEROS)) & 0x8080_8080_8080_8080;
+    let count = (non_digit.trailing_zeros() / 8) as usize;
+    if count == 0 || count == 8 {
+        return None;
+    }
+    // Digits to values, then shifted up so the 8 - count missing leading digits are zeros.
+    let v = w.wrapping_sub(ZEROS) << (8 * (8 - count));
+    let v = v.wrapping_mul(10).wrapping_add(v >> 8);
+    let v = ((v & 0x0000_00FF_0000_00FF)
+        .wrapping_mul(100 + (1_000_000 << 32))
+        .wrapping_add(((v >> 16) & 0x0000_00FF_0000_00FF).wrapping_mul(1 + (10_000 << 32))))
+        >> 32;
+    Some(Digits {
+        value: v & 0xFFFF_FFFF,
+        count,
+    })
 }
 
 #[cfg(test)]
@@ -181,5 +266,59 @@ mod tests {
         assert!(
             parse_cell("-").is_err() && parse_cell(".").is_err() && parse_cell("1.2.3").is_err()
         );
+    }
+
+    #[test]
+    fn eight_bytes_at_a_time_read_what_the_plain_reader_reads() {
+        let mut x = 0.5772_f64;
+        let mut cells = vec![
+            "0.000000".to_string(),
+            "-0.5".into(),
+            "+2.25".into(),
+            "1234567.1234567".into(),
+            "7".into(),
+            "-0000001.0000001".into(),
+        ];
+        for _ in 0..20_000 {
+            x = (x * 7919.0 + 0.17).fract();
+            let digits = (x * 1e6) as usize % 8;
+            cells.push(format!(
+                "{:.*}",
+                digits,
+                (x - 0.4) * 10f64.powi((x * 1e3) as i32 % 8)
+            ));
+        }
+        let mut read = 0;
+        for cell in &cells {
+            let text = format!("{cell},0.000000,0.000000,0.000000");
+            let plain = parse_plain_decimal(cell.as_bytes()).unwrap();
+            for from in [text.as_bytes(), cell.as_bytes()] {
+                if let Some(v) = motive_cell(from, cell.len()) {
+                    assert_eq!(v.to_bits(), plain.to_bits(), "{cell}");
+                    read += 1;
+                }
+            }
+        }
+        assert!(
+            read > cells.len() * 18 / 10,
+            "{read} of {}",
+            2 * cells.len()
+        );
+        for other in [
+            "12345678.5",
+            "1.12345678",
+            ".5",
+            "5.",
+            "-",
+            "1e3",
+            "1.5 ",
+            "1.2.3",
+            "\u{e9}1.5",
+            "--1.5",
+        ] {
+            let text = format!("{other},0.000000,0.000000,0.000000");
+            assert_eq!(motive_cell(text.as_bytes(), other.len()), None, "{other}");
+            assert_eq!(motive_cell(other.as_bytes(), other.len()), None, "{other}");
+        }
     }
 }

@@ -8,7 +8,8 @@ For each table: fit both (RBF, gamma 0.0003, nu 0.01, the given tol) on the
 same frames, compare support-vector count and rho, and the sign of the decision on a
 steps^4 grid over the file's bounding box (points with |f| < 1e-3 excluded); with
 --tight also refit both at tol 1e-7 and compare decision values. Prints fit time, grid
-time and peak memory of each, and their ratios.
+time and peak memory of each, and their ratios. Fit times are the best of --fit-runs
+(default 3) on both sides: this machine's speed drifts from one second to the next.
 
 Targets (docs/from.md): SV count within 1%, rho within 1e-3 relative, sign agreement
 >= 99.99%, at tol 1e-7 decision values within 1e-6. Exits 1 if a target is missed.
@@ -41,12 +42,14 @@ def training_frames(path):
     return table[cols].to_numpy()
 
 
-def sklearn_worker(path, tol, lo, hi, steps):
+def sklearn_worker(path, tol, lo, hi, steps, fit_runs):
     """Runs in a child process so that its peak memory is its own."""
     x = training_frames(path)
-    t0 = time.perf_counter()
-    ref = OneClassSVM(kernel="rbf", gamma=0.0003, nu=0.01, tol=tol).fit(x)
-    fit_s = time.perf_counter() - t0
+    fit_s = float("inf")
+    for _ in range(fit_runs):
+        t0 = time.perf_counter()
+        ref = OneClassSVM(kernel="rbf", gamma=0.0003, nu=0.01, tol=tol).fit(x)
+        fit_s = min(fit_s, time.perf_counter() - t0)
     grid = mesh(lo, hi, steps)
     t0 = time.perf_counter()
     dec = ref.decision_function(grid)
@@ -75,15 +78,21 @@ def grid_eval_seconds(grid_eval, model, lo, hi, steps, corner):
     return json.loads(out)["seconds"]
 
 
-def compare(binary, path, steps, tol, tmp, grid_eval=None):
+def compare(binary, path, steps, tol, tmp, grid_eval=None, fit_runs=1):
     x = training_frames(path)
     model = os.path.join(tmp, "model.json")
-    dg_fit, dg_mem = run([binary, "from", "fit", path, "--out", model, "--tol", str(tol)])
+    fits = []
+    for _ in range(fit_runs):
+        if os.path.exists(model):
+            os.remove(model)
+        fits.append(run([binary, "from", "fit", path, "--out", model, "--tol", str(tol)]))
+    dg_fit, dg_mem = min(f[0] for f in fits), fits[0][1]
     ours = json.load(open(model))
     lo, hi = ours["bounds"]["min"], ours["bounds"]["max"]
     # scikit-learn in a child process, measured like datagrace: wall time and peak RSS.
     result = os.path.join(tmp, "sklearn.npz")
-    _, sk_mem = run([sys.executable, __file__, "--worker", path, str(tol), json.dumps([lo, hi, steps]), result])
+    _, sk_mem = run([sys.executable, __file__, "--worker", path, str(tol), json.dumps([lo, hi, steps]), result,
+                     str(fit_runs)])
     saved = np.load(result)
     sk_fit, sk_grid, sk_dec = float(saved["fit_s"]), float(saved["grid_s"]), saved["decision"]
     n_sk_sv, sk_rho = int(saved["n_sv"]), float(saved["rho"])
@@ -103,9 +112,9 @@ def compare(binary, path, steps, tol, tmp, grid_eval=None):
 
 
 def worker(argv):
-    path, tol, box, result = argv
+    path, tol, box, result, fit_runs = argv
     lo, hi, steps = json.loads(box)
-    ref, dec, fit_s, grid_s = sklearn_worker(path, float(tol), lo, hi, steps)
+    ref, dec, fit_s, grid_s = sklearn_worker(path, float(tol), lo, hi, steps, int(fit_runs))
     np.savez(result, decision=dec, fit_s=fit_s, grid_s=grid_s, n_sv=len(ref.support_), rho=ref.offset_[0])
 
 
@@ -142,6 +151,7 @@ def main():
     ap.add_argument("files", nargs="*")
     ap.add_argument("--synth", action="store_true", help="also a full-scale synthetic take (180 s)")
     ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--fit-runs", type=int, default=3, help="fit times are the best of this many runs")
     ap.add_argument("--tight", action="store_true")
     ap.add_argument("--json")
     ap.add_argument("--grid-eval", help="datasets' grid_eval example: also time the evaluation alone")
@@ -153,7 +163,7 @@ def main():
               f"{'grid dg/sk s':>14} {'grid x':>7} {'peak MB dg/sk':>14}")
         files = list(args.files) + ([synth_angles(args.binary, tmp)] if args.synth else [])
         for path in files:
-            r = compare(args.binary, path, args.steps, 1e-3, tmp, args.grid_eval)
+            r = compare(args.binary, path, args.steps, 1e-3, tmp, args.grid_eval, args.fit_runs)
             sv_ok = abs(r["sv"][0] - r["sv"][1]) <= 0.01 * r["sv"][1]
             good = sv_ok and r["rho_rel"] < 1e-3 and r["agree"] >= 0.9999
             ok &= good

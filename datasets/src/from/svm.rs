@@ -138,6 +138,50 @@ impl ColumnCache {
     }
 }
 
+/// libsvm's second-order working-set selection (WSS 3) over `candidates`, in their order:
+/// ties go to the last, as in libsvm, so the same pair is chosen.
+fn select_pair(
+    candidates: impl Iterator<Item = usize> + Clone,
+    grad: &[f64],
+    bound: &[Bound],
+    cache: &mut ColumnCache,
+    tol: f64,
+) -> Option<(usize, usize)> {
+    let mut gmax = f64::NEG_INFINITY;
+    let mut i = usize::MAX;
+    for t in candidates.clone() {
+        if bound[t] != Bound::Upper && -grad[t] >= gmax {
+            gmax = -grad[t];
+            i = t;
+        }
+    }
+    if i == usize::MAX {
+        return None;
+    }
+    let qi = cache.get(i);
+    let mut gmax2 = f64::NEG_INFINITY;
+    let mut j = usize::MAX;
+    let mut best = f64::INFINITY;
+    for t in candidates {
+        if bound[t] == Bound::Lower {
+            continue;
+        }
+        let grad_diff = gmax + grad[t];
+        if grad[t] >= gmax2 {
+            gmax2 = grad[t];
+        }
+        if grad_diff > 0.0 {
+            let quad = 2.0 - 2.0 * f64::from(qi[t]);
+            let obj = -(grad_diff * grad_diff) / if quad > 0.0 { quad } else { TAU };
+            if obj <= best {
+                best = obj;
+                j = t;
+            }
+        }
+    }
+    (gmax + gmax2 >= tol && j != usize::MAX).then_some((i, j))
+}
+
 struct Solver {
     alpha: Vec<f64>,
     grad: Vec<f64>,
@@ -275,39 +319,20 @@ impl Solver {
 
     /// Maximal violating pair with second-order selection of j. `None` at optimality.
     fn select_working_set(&mut self) -> Option<(usize, usize)> {
-        let mut gmax = f64::NEG_INFINITY;
-        let mut i = usize::MAX;
-        for &t in &self.active {
-            if self.bound[t] != Bound::Upper && -self.grad[t] >= gmax {
-                gmax = -self.grad[t];
-                i = t;
-            }
+        let Solver {
+            active,
+            grad,
+            bound,
+            cache,
+            tol,
+            ..
+        } = self;
+        if active.len() == grad.len() {
+            // Nothing shrunk: the active set is 0..l, and a range needs no index loads.
+            select_pair(0..grad.len(), grad, bound, cache, *tol)
+        } else {
+            select_pair(active.iter().copied(), grad, bound, cache, *tol)
         }
-        if i == usize::MAX {
-            return None;
-        }
-        let qi = self.cache.get(i);
-        let mut gmax2 = f64::NEG_INFINITY;
-        let mut j = usize::MAX;
-        let mut best = f64::INFINITY;
-        for &t in &self.active {
-            if self.bound[t] == Bound::Lower {
-                continue;
-            }
-            let grad_diff = gmax + self.grad[t];
-            if self.grad[t] >= gmax2 {
-                gmax2 = self.grad[t];
-            }
-            if grad_diff > 0.0 {
-                let quad = 2.0 - 2.0 * f64::from(qi[t]);
-                let obj = -(grad_diff * grad_diff) / if quad > 0.0 { quad } else { TAU };
-                if obj <= best {
-                    best = obj;
-                    j = t;
-                }
-            }
-        }
-        (gmax + gmax2 >= self.tol && j != usize::MAX).then_some((i, j))
     }
 
     fn step(&mut self, (i, j): (usize, usize)) {

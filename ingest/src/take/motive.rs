@@ -67,8 +67,8 @@ pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
     read_motive(path, true)
 }
 
-/// `single_pass` false sends every row through `parse_row`: the tests compare the two.
-fn read_motive(path: &Path, single_pass: bool) -> Result<Take, IngestError> {
+/// `fast_rows` false sends every row through `parse_row`: the tests compare the two.
+fn read_motive(path: &Path, fast_rows: bool) -> Result<Take, IngestError> {
     let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
     let file_bytes = file.metadata().map_err(|e| IngestError::io(path, e))?.len();
     let mut lines = DelimitedLines::new(std::io::BufReader::with_capacity(1 << 20, file), b',');
@@ -138,7 +138,7 @@ fn read_motive(path: &Path, single_pass: bool) -> Result<Take, IngestError> {
         .min(file_bytes / width.max(1) as u64);
     reserve_frames(&mut take, expected_frames as usize);
 
-    let layout = RowLayout::new(&channels, width, scale, single_pass);
+    let layout = RowLayout::new(&channels, width, scale, fast_rows);
     let first_line = lines.line() + 1;
     // Frame rows are read straight into blocks, past the header reader's buffer.
     let buffered = lines.into_inner();
@@ -1058,7 +1058,7 @@ mod tests {
     }
 
     #[test]
-    fn the_one_pass_row_reader_reads_what_the_checked_one_reads() {
+    fn the_fast_row_reader_reads_what_the_checked_one_reads() {
         let mut exports: Vec<PathBuf> = std::fs::read_dir(corpus())
             .expect("the corpus (DATAGRACE_CORPUS)")
             .map(|e| e.unwrap().path())
@@ -1101,7 +1101,7 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
-    /// Rows Motive does not write, each in a copy of a real export: the one-pass reader
+    /// Rows Motive does not write, each in a copy of a real export: the fast row reader
     /// hands them to the checked one, so values and errors are the same.
     #[test]
     fn unusual_rows_read_and_fail_as_the_checked_reader_says() {

@@ -316,7 +316,7 @@ fn record_take(
 /// Two users holding one recording would put a test user's frames in training: refused.
 pub fn refuse_shared_takes(raw: &RawStudy, takes: &[RecordedTake]) -> Result<(), DatasetsError> {
     let prints: Vec<TakePrint> = takes
-        .iter()
+        .par_iter()
         .map(|t| TakePrint::new(&t.take_file, t.user.clone(), t.sha256.clone(), &t.series))
         .collect();
     let shared = raw.undeclared_shared_takes(&prints);

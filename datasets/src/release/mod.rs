@@ -23,6 +23,7 @@ pub use content::{Content, RecordedTake, UserPart};
 use ingest::angles::dof_columns;
 use ingest::RawStudy;
 use progress::Progress;
+use rayon::prelude::*;
 use schema::digest::{file_sha256, schema_fingerprint, text_sha256};
 use schema::manifest::{
     FileEntry, Manifest, CHANGELOG, CROISSANT, DATASHEET, FORMAT_VERSION, MANIFEST, README,
@@ -287,42 +288,56 @@ fn write_document(dir: &Path, file: &str, text: &str) -> Result<FileEntry, Datas
     })
 }
 
+/// Every table, written on all cores (each file is one stream; the largest, labels, sets
+/// the pace), listed in `Table::ALL` order; the first failure in that order is reported.
 fn write_tables(
     dir: &Path,
     content: &Content,
     progress: &dyn Progress,
 ) -> Result<Vec<FileEntry>, DatasetsError> {
     let dofs = dof_columns(content.raw.study.kinematics.convention);
-    let mut files = Vec::new();
     progress.start("writing tables", Table::ALL.len() as u64);
-    for table in Table::ALL {
-        let schema = Arc::new(
-            table
-                .schema(&dofs)
-                .with_metadata(table_metadata(content, table)),
-        );
-        let path = dir.join(table.file_name());
-        let mut rows = 0u64;
-        let mut batches = table_batches(table, &schema, content);
-        write_parquet(&path, schema.clone(), table.unique_columns(), || {
-            let batch = batches.next()?;
-            if let Ok(b) = &batch {
-                rows += b.num_rows() as u64;
-            }
-            Some(batch)
-        })?;
-        let (sha256, bytes) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
-        files.push(FileEntry {
-            path: table.file_name(),
-            sha256,
-            bytes,
-            rows: Some(rows),
-            schema_fingerprint: Some(schema_fingerprint(&schema)),
-        });
-        progress.advance(1);
-    }
+    let written: Vec<Result<FileEntry, DatasetsError>> = Table::ALL
+        .par_iter()
+        .map(|&table| {
+            let entry = write_table(dir, content, table, &dofs);
+            progress.advance(1);
+            entry
+        })
+        .collect();
     progress.finish();
-    Ok(files)
+    written.into_iter().collect()
+}
+
+fn write_table(
+    dir: &Path,
+    content: &Content,
+    table: Table,
+    dofs: &[&str; 4],
+) -> Result<FileEntry, DatasetsError> {
+    let schema = Arc::new(
+        table
+            .schema(dofs)
+            .with_metadata(table_metadata(content, table)),
+    );
+    let path = dir.join(table.file_name());
+    let mut rows = 0u64;
+    let mut batches = table_batches(table, &schema, content);
+    write_parquet(&path, schema.clone(), table.unique_columns(), || {
+        let batch = batches.next()?;
+        if let Ok(b) = &batch {
+            rows += b.num_rows() as u64;
+        }
+        Some(batch)
+    })?;
+    let (sha256, bytes) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
+    Ok(FileEntry {
+        path: table.file_name(),
+        sha256,
+        bytes,
+        rows: Some(rows),
+        schema_fingerprint: Some(schema_fingerprint(&schema)),
+    })
 }
 
 /// File-level metadata of every table. The release version is deliberately not in it: a

@@ -380,6 +380,12 @@ impl RowLayout {
     }
 }
 
+/// The byte range of cell `j` (at most `cuts.len()`) of a line whose commas are at `cuts`.
+fn cell_bounds(line: &[u8], cuts: &[usize], j: usize) -> (usize, usize) {
+    let start = if j == 0 { 0 } else { cuts[j - 1] + 1 };
+    (start, cuts.get(j).copied().unwrap_or(line.len()))
+}
+
 fn trim_ascii(b: &[u8]) -> &[u8] {
     match (b.first(), b.last()) {
         (Some(f), Some(l)) if f.is_ascii_whitespace() || l.is_ascii_whitespace() => b.trim_ascii(),
@@ -409,8 +415,7 @@ impl Cells<'_> {
                 if j > cuts.len() {
                     return &[];
                 }
-                let start = if j == 0 { 0 } else { cuts[j - 1] + 1 };
-                let end = if j < cuts.len() { cuts[j] } else { line.len() };
+                let (start, end) = cell_bounds(line, cuts, j);
                 trim_ascii(&line[start..end])
             }
         }
@@ -525,8 +530,7 @@ fn fast_row(line: &[u8], cuts: &[usize], layout: &RowLayout, rows: &mut Rows) ->
     }
     // Cell j, as the rest of the line from its start, and its length.
     let cell = |j: usize| {
-        let start = if j == 0 { 0 } else { cuts[j - 1] + 1 };
-        let end = cuts.get(j).copied().unwrap_or(line.len());
+        let (start, end) = cell_bounds(line, cuts, j);
         (&line[start..], end - start)
     };
     let (Some(frame), Some(Some(time))) = (frame_number(cell(0)), fast_number(cell(1))) else {

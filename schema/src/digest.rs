@@ -3,6 +3,7 @@
 
 use arrow_schema::Schema;
 use sha2::{Digest, Sha256};
+use std::fs::File;
 use std::io::Read;
 use std::path::Path;
 
@@ -10,20 +11,30 @@ pub fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// SHA-256 and size of a file, read in 1 MiB chunks.
+/// Files up to this size are read through one buffer; larger ones are mapped.
+const READ_UP_TO: u64 = 1 << 20;
+
+/// SHA-256 and size of a file. One file's SHA-256 is one sequential stream, so a large
+/// file is hashed straight from the page cache through a read-only map rather than
+/// copied out with `read` first: the copy is on that stream's path (docs/performance.md,
+/// "Verify").
 pub fn file_sha256(path: &Path) -> std::io::Result<(String, u64)> {
-    let mut file = std::fs::File::open(path)?;
+    let mut file = File::open(path)?;
     let mut hasher = Sha256::new();
-    let mut buf = vec![0u8; 1 << 20];
-    let mut bytes = 0u64;
-    loop {
-        let n = file.read(&mut buf)?;
-        if n == 0 {
-            break;
-        }
-        hasher.update(&buf[..n]);
-        bytes += n as u64;
-    }
+    let bytes = if file.metadata()?.len() <= READ_UP_TO {
+        let mut buf = Vec::new();
+        file.read_to_end(&mut buf)?;
+        hasher.update(&buf);
+        buf.len() as u64
+    } else {
+        // SAFETY: the map is only read, by this function, and dropped before it returns.
+        // Another process truncating the file meanwhile would fault the read (SIGBUS); a
+        // release or a take being hashed is not being written — the risk b3sum and
+        // ripgrep take for the same gain.
+        let map = unsafe { memmap2::Mmap::map(&file)? };
+        hasher.update(&map[..]);
+        map.len() as u64
+    };
     Ok((hex(&hasher.finalize()), bytes))
 }
 
@@ -47,4 +58,31 @@ pub fn schema_fingerprint(schema: &Schema) -> String {
         hasher.update(line.as_bytes());
     }
     hex(&hasher.finalize())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_hashes_the_same_read_or_mapped() {
+        let dir = std::env::temp_dir().join(format!("datagrace-digest-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // Empty, and on both sides of where mapping starts.
+        let mapped = READ_UP_TO as usize;
+        for len in [0, 1, mapped, mapped + 1, 3 * mapped + 12_345] {
+            let content: Vec<u8> = (0..len).map(|i| (i * 31 % 251) as u8).collect();
+            let path = dir.join(format!("{len}.bin"));
+            std::fs::write(&path, &content).unwrap();
+            let (sha256, bytes) = file_sha256(&path).unwrap();
+            assert_eq!(bytes, len as u64);
+            assert_eq!(sha256, hex(&Sha256::digest(&content)), "{len} bytes");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_missing_file_is_an_error_not_a_digest() {
+        assert!(file_sha256(Path::new("/nonexistent/datagrace/file")).is_err());
+    }
 }

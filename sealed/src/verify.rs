@@ -8,11 +8,14 @@ use crate::proofs;
 use crate::SealedError;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use schema::digest::{file_sha256, schema_fingerprint};
-use schema::manifest::{format_problem, safe_path, seal_problem, Manifest, MANIFEST, SHA256SUMS};
+use schema::manifest::{format_problem, safe_path, seal_problem, FileEntry, Manifest};
 use schema::manifest::{CHANGELOG, CROISSANT, DATASHEET, README};
+use schema::manifest::{MANIFEST, SHA256SUMS};
 use serde::Serialize;
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Condvar, Mutex, MutexGuard, PoisonError};
 
 #[derive(Debug, Clone, Serialize)]
 pub struct VerifyReport {
@@ -121,8 +124,8 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
     report.version = Some(manifest.version.clone());
     report.problems.extend(format_problem(&manifest));
     let mut listed = vec![MANIFEST.to_string(), SHA256SUMS.to_string()];
-    let digests = hash_all(dir, &manifest);
-    for (entry, digest) in manifest.files.iter().zip(digests) {
+    let (checks, proofs) = check_all(dir, &manifest);
+    for (entry, check) in manifest.files.iter().zip(checks) {
         if !safe_path(&entry.path) {
             report.problems.push(format!(
                 "{MANIFEST}: path `{}` escapes the release directory",
@@ -131,38 +134,11 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
             continue;
         }
         listed.push(entry.path.clone());
-        let path = dir.join(&entry.path);
-        let Some(Ok((sha256, bytes))) = digest else {
-            report.problems.push(format!(
-                "{}: listed in the manifest but missing",
-                entry.path
-            ));
-            continue;
-        };
-        report.files_checked += 1;
-        report.bytes_checked += bytes;
-        if bytes != entry.bytes {
-            report.problems.push(format!(
-                "{}: {bytes} bytes, the manifest says {}",
-                entry.path, entry.bytes
-            ));
+        if let Some(bytes) = check.bytes {
+            report.files_checked += 1;
+            report.bytes_checked += bytes;
         }
-        if sha256 != entry.sha256 {
-            report.problems.push(format!(
-                "{}: SHA-256 {sha256} differs from the manifest's {}",
-                entry.path, entry.sha256
-            ));
-            continue;
-        }
-        if entry.rows.is_some() || entry.schema_fingerprint.is_some() {
-            check_table(
-                &path,
-                &entry.path,
-                entry.rows,
-                entry.schema_fingerprint.as_deref(),
-                &mut report.problems,
-            );
-        }
+        report.problems.extend(check.problems);
     }
     report.problems.extend(seal_problem(dir, &manifest, &text));
     let required = schema::Table::ALL
@@ -176,17 +152,14 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
             ));
         }
     }
-    // Content proofs only run on files whose bytes are the manifest's.
+    // Content proofs count only on files whose bytes are the manifest's.
     let intact = |file: &str, problems: &[String]| {
         listed.iter().any(|l| l == file) && !problems.iter().any(|p| p.starts_with(file))
     };
-    if intact("takes.parquet", &report.problems) && intact("splits.parquet", &report.problems) {
-        report.problems.extend(proofs::split_problems(dir));
-    }
-    if intact(CROISSANT, &report.problems) {
-        report
-            .problems
-            .extend(proofs::croissant_problems(dir, &manifest, CROISSANT));
+    for (proof, found) in Proof::ALL.into_iter().zip(proofs) {
+        if proof.inputs().iter().all(|f| intact(f, &report.problems)) {
+            report.problems.extend(found.unwrap_or_default());
+        }
     }
     for extra in unlisted(dir, &listed) {
         report
@@ -197,40 +170,179 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
     Ok(report)
 }
 
-/// SHA-256 and size of every file the manifest lists (`None` for a path that escapes),
-/// hashed on all cores: one file's hash is sequential, but a release has several large
-/// ones. Results come back in manifest order, whatever finishes first.
-fn hash_all(dir: &Path, manifest: &Manifest) -> Vec<Option<std::io::Result<(String, u64)>>> {
+/// A content proof over some of the release's files.
+#[derive(Clone, Copy)]
+enum Proof {
+    /// The splits are free of leakage against the release's users and takes.
+    Splits,
+    /// croissant.json describes exactly the manifest's files.
+    Croissant,
+}
+
+impl Proof {
+    const ALL: [Proof; 2] = [Proof::Splits, Proof::Croissant];
+
+    /// The files whose bytes must be the manifest's for the proof to mean anything.
+    fn inputs(self) -> &'static [&'static str] {
+        match self {
+            Proof::Splits => &["takes.parquet", "splits.parquet"],
+            Proof::Croissant => &[CROISSANT],
+        }
+    }
+
+    fn run(self, dir: &Path, manifest: &Manifest) -> Vec<String> {
+        match self {
+            Proof::Splits => proofs::split_problems(dir),
+            Proof::Croissant => proofs::croissant_problems(dir, manifest, CROISSANT),
+        }
+    }
+}
+
+/// What checking one listed file found.
+#[derive(Default)]
+struct FileCheck {
+    /// Its size, if it could be read.
+    bytes: Option<u64>,
+    problems: Vec<String>,
+}
+
+/// One unit of `check_all`'s work.
+enum Job {
+    File(usize),
+    Proof(Proof),
+}
+
+/// Every listed file checked, in manifest order, and each proof's problems (`None` where
+/// its inputs are not intact), on all cores. One file's SHA-256 is one sequential stream
+/// and the largest file is most of a release, so files go largest first and the proofs
+/// run while it is still hashing, each once the files it reads have been checked.
+fn check_all(dir: &Path, manifest: &Manifest) -> (Vec<FileCheck>, Vec<Option<Vec<String>>>) {
     let files = &manifest.files;
+    let mut by_size: Vec<usize> = (0..files.len()).collect();
+    by_size.sort_by_key(|&k| std::cmp::Reverse(files[k].bytes));
+    let jobs: Vec<Job> = by_size
+        .into_iter()
+        .map(Job::File)
+        .chain(Proof::ALL.map(Job::Proof))
+        .collect();
+    let checks = Mutex::new((0..files.len()).map(|_| None).collect::<Vec<_>>());
+    let checked = Condvar::new();
+    let proofs = Mutex::new(vec![None; Proof::ALL.len()]);
     let next = AtomicUsize::new(0);
     let threads = std::thread::available_parallelism().map_or(1, usize::from);
-    let found: Vec<(usize, std::io::Result<(String, u64)>)> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..threads.min(files.len()))
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut mine = Vec::new();
-                    loop {
-                        let k = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(entry) = files.get(k) else {
-                            return mine;
+    let work = || {
+        while let Some(job) = jobs.get(next.fetch_add(1, Ordering::Relaxed)) {
+            match *job {
+                Job::File(k) => {
+                    // A proof may be waiting on this file: its slot is filled even if the
+                    // check panics, and the panic goes on after.
+                    let (check, panic) =
+                        match catch_unwind(AssertUnwindSafe(|| check_file(dir, &files[k]))) {
+                            Ok(check) => (check, None),
+                            Err(panic) => (FileCheck::default(), Some(panic)),
                         };
-                        if safe_path(&entry.path) {
-                            mine.push((k, file_sha256(&dir.join(&entry.path))));
-                        }
+                    lock(&checks)[k] = Some(check);
+                    checked.notify_all();
+                    if let Some(panic) = panic {
+                        resume_unwind(panic);
                     }
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            .flat_map(|w| w.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
-            .collect()
+                }
+                Job::Proof(proof) => {
+                    let found = inputs_intact(proof, files, &checks, &checked)
+                        .then(|| proof.run(dir, manifest));
+                    lock(&proofs)[proof as usize] = found;
+                }
+            }
+        }
+    };
+    std::thread::scope(|scope| {
+        for _ in 0..threads.min(jobs.len()) {
+            scope.spawn(work);
+        }
     });
-    let mut out: Vec<Option<_>> = (0..files.len()).map(|_| None).collect();
-    for (k, digest) in found {
-        out[k] = Some(digest);
+    let checks = checks.into_inner().unwrap_or_else(PoisonError::into_inner);
+    let checks = checks.into_iter().map(Option::unwrap_or_default).collect();
+    (
+        checks,
+        proofs.into_inner().unwrap_or_else(PoisonError::into_inner),
+    )
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Waits until the proof's input files are checked; whether each is listed and intact.
+/// Cannot wait forever: every file job was taken before any proof job, by a worker that
+/// does not wait.
+fn inputs_intact(
+    proof: Proof,
+    files: &[FileEntry],
+    checks: &Mutex<Vec<Option<FileCheck>>>,
+    checked: &Condvar,
+) -> bool {
+    let Some(inputs) = proof
+        .inputs()
+        .iter()
+        .map(|name| files.iter().position(|f| f.path == *name))
+        .collect::<Option<Vec<usize>>>()
+    else {
+        return false;
+    };
+    let mut held = lock(checks);
+    loop {
+        if inputs.iter().all(|&k| held[k].is_some()) {
+            return inputs.iter().all(|&k| {
+                held[k]
+                    .as_ref()
+                    .is_some_and(|c| c.bytes.is_some() && c.problems.is_empty())
+            });
+        }
+        held = checked.wait(held).unwrap_or_else(PoisonError::into_inner);
     }
-    out
+}
+
+/// One listed file against its manifest entry: present, its size and SHA-256, and for a
+/// table its footer's row count and schema.
+fn check_file(dir: &Path, entry: &FileEntry) -> FileCheck {
+    if !safe_path(&entry.path) {
+        return FileCheck::default();
+    }
+    let path = dir.join(&entry.path);
+    let Ok((sha256, bytes)) = file_sha256(&path) else {
+        return FileCheck {
+            bytes: None,
+            problems: vec![format!(
+                "{}: listed in the manifest but missing",
+                entry.path
+            )],
+        };
+    };
+    let mut problems = Vec::new();
+    if bytes != entry.bytes {
+        problems.push(format!(
+            "{}: {bytes} bytes, the manifest says {}",
+            entry.path, entry.bytes
+        ));
+    }
+    if sha256 != entry.sha256 {
+        problems.push(format!(
+            "{}: SHA-256 {sha256} differs from the manifest's {}",
+            entry.path, entry.sha256
+        ));
+    } else if entry.rows.is_some() || entry.schema_fingerprint.is_some() {
+        check_table(
+            &path,
+            &entry.path,
+            entry.rows,
+            entry.schema_fingerprint.as_deref(),
+            &mut problems,
+        );
+    }
+    FileCheck {
+        bytes: Some(bytes),
+        problems,
+    }
 }
 
 fn check_table(

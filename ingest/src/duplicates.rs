@@ -10,7 +10,6 @@
 use crate::angles::AngleSeries;
 use schema::UserId;
 use std::collections::{BTreeMap, BTreeSet};
-use std::hash::{DefaultHasher, Hash, Hasher};
 
 /// Consecutive frames per run: 0.2 s at 120 Hz.
 pub const WINDOW: usize = 24;
@@ -47,16 +46,46 @@ fn runs(series: &AngleSeries) -> BTreeSet<u64> {
         .filter(|(_, f)| f.usable())
         .map(|(v, _)| v.map(|a| (a * 100.0).round() as i64))
         .collect();
-    frames
-        .windows(WINDOW)
-        .filter(|w| w.iter().any(|f| *f != w[0]))
-        .map(|w| {
-            // A fixed-key hasher: the same run hashes alike in every take of one check.
-            let mut h = DefaultHasher::new();
-            w.hash(&mut h);
-            h.finish()
-        })
-        .collect()
+    // Each run's hash is a polynomial in its frames' hashes, rolled one frame at a time:
+    // one hash per frame rather than one over 24 frames per run.
+    let hashes: Vec<u64> = frames.iter().map(frame_hash).collect();
+    let drop_weight = (1..WINDOW).fold(1u64, |w, _| w.wrapping_mul(RUN_BASE));
+    let (mut rolling, mut repeats) = (0u64, 0usize);
+    let mut out = BTreeSet::new();
+    for (i, frame) in frames.iter().enumerate() {
+        if i >= WINDOW {
+            rolling = rolling.wrapping_sub(hashes[i - WINDOW].wrapping_mul(drop_weight));
+        }
+        rolling = rolling.wrapping_mul(RUN_BASE).wrapping_add(hashes[i]);
+        // Frames in a row equal to the one before: a run of one frame repeated is skipped.
+        repeats = if i > 0 && frames[i - 1] == *frame {
+            repeats + 1
+        } else {
+            0
+        };
+        if i + 1 >= WINDOW && repeats < WINDOW - 1 {
+            out.insert(mix(rolling));
+        }
+    }
+    out
+}
+
+/// An odd multiplier for the runs' polynomial hash (the golden ratio's, as in Fibonacci
+/// hashing).
+const RUN_BASE: u64 = 0x9e37_79b9_7f4a_7c15;
+
+fn frame_hash(frame: &[i64; 4]) -> u64 {
+    frame
+        .iter()
+        .fold(0x243f_6a88_85a3_08d3, |h, &a| mix(h ^ a as u64))
+}
+
+/// SplitMix64's finaliser: every input bit reaches every output bit. Fixed, so that a
+/// run hashes alike in every take and on every machine.
+fn mix(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
 }
 
 /// Two users' takes that hold the same recording.
@@ -180,6 +209,31 @@ mod tests {
         assert_eq!(found.len(), 1);
         assert_eq!(found[0].shared, None);
         assert!(found[0].to_string().contains("same file"), "{}", found[0]);
+    }
+
+    #[test]
+    fn each_run_hashes_as_the_polynomial_of_its_frames_and_a_still_run_is_left_out() {
+        let mut s = series(0, 300, 1.0);
+        // 40 identical frames: 17 runs of one frame repeated, none of them kept.
+        for k in 100..140 {
+            s.values[k] = s.values[100];
+        }
+        let frames: Vec<[i64; 4]> = s
+            .values
+            .iter()
+            .map(|v| v.map(|a| (a * 100.0).round() as i64))
+            .collect();
+        let want: BTreeSet<u64> = frames
+            .windows(WINDOW)
+            .filter(|w| w.iter().any(|f| *f != w[0]))
+            .map(|w| {
+                mix(w.iter().fold(0u64, |h, f| {
+                    h.wrapping_mul(RUN_BASE).wrapping_add(frame_hash(f))
+                }))
+            })
+            .collect();
+        assert_eq!(want.len(), 300 - WINDOW + 1 - 17);
+        assert_eq!(runs(&s), want);
     }
 
     #[test]

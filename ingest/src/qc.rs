@@ -221,12 +221,14 @@ fn check_frames(take: &Take, study: &Study, out: &mut Vec<Finding>) {
     }
 }
 
+/// The value at position n/2 of the sorted values (the upper median), found without
+/// sorting them all: a take's markers ask for it tens of times over every frame.
 fn median(values: &mut [f64]) -> Option<f64> {
     if values.is_empty() {
         return None;
     }
-    values.sort_by(f64::total_cmp);
-    Some(values[values.len() / 2])
+    let middle = values.len() / 2;
+    Some(*values.select_nth_unstable_by(middle, f64::total_cmp).1)
 }
 
 /// Runs of missing frames of a marker, as (first, last) row indices.
@@ -717,6 +719,21 @@ mod tests {
             .iter()
             .find(|f| f.check == check)
             .unwrap_or_else(|| panic!("no `{check}` finding in {:?}", checks(qc)))
+    }
+
+    #[test]
+    fn the_median_is_the_middle_of_the_sorted_values() {
+        for n in [1usize, 2, 3, 10, 1001] {
+            let values: Vec<f64> = (0..n).map(|k| ((k * 7919) % 1013) as f64 - 500.0).collect();
+            let mut sorted = values.clone();
+            sorted.sort_by(f64::total_cmp);
+            assert_eq!(
+                median(&mut values.clone()),
+                Some(sorted[n / 2]),
+                "{n} values"
+            );
+        }
+        assert_eq!(median(&mut []), None);
     }
 
     #[test]

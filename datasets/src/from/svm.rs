@@ -5,8 +5,9 @@
 //!
 //! Problem: min ½ αᵀQα subject to 0 ≤ αᵢ ≤ 1, Σαᵢ = νn, with Qᵢⱼ = exp(−γ‖xᵢ−xⱼ‖²).
 //! Decision: f(x) = Σ αᵢ k(xᵢ, x) − ρ. As in libsvm: the first ⌊νn⌋ alphas start at 1 and
-//! the next at the remainder; kernel values are cached as f32; the loop stops when the
-//! maximal violating pair's gap is below `tol`; ρ is the mean gradient over free alphas.
+//! the next at the remainder; kernel values are cached as f32; shrinking reorders the
+//! variables as libsvm's swaps do; the loop stops when the maximal violating pair's gap is
+//! below `tol`; ρ is the mean gradient over free alphas.
 
 use super::kernel::KernelColumns;
 use std::collections::BTreeMap;
@@ -188,7 +189,14 @@ struct Solver {
     /// Gradient contribution of the alphas at their upper bound (for unshrinking).
     grad_bar: Vec<f64>,
     bound: Vec<Bound>,
-    active: Vec<usize>,
+    /// The variables by position, libsvm's `active_set`: the first `active_size` are the
+    /// active ones. Shrinking swaps a shrunk variable behind them and unshrinking keeps
+    /// the order, which then decides ties in the working-set selection and the order of
+    /// sums, so it is kept exactly as libsvm keeps it.
+    order: Vec<usize>,
+    active_size: usize,
+    /// Whether `order` has changed from 0..l (a range needs no index loads).
+    permuted: bool,
     unshrink: bool,
     tol: f64,
     cache: ColumnCache,
@@ -223,7 +231,9 @@ pub fn fit(x: &[Point], p: &SvmParams) -> Result<OneClassSvm, SvmError> {
         alpha,
         grad: vec![0.0; l],
         grad_bar: vec![0.0; l],
-        active: (0..l).collect(),
+        order: (0..l).collect(),
+        active_size: l,
+        permuted: false,
         unshrink: false,
         tol: p.tol,
         cache: ColumnCache::new(x, p.gamma, p.cache_mb),
@@ -297,7 +307,7 @@ impl Solver {
                 None => {
                     // Optimal on the active set: check the whole problem.
                     self.reconstruct_gradient();
-                    self.active = (0..l).collect();
+                    self.active_size = l;
                     match self.select_working_set() {
                         Some(pair) => {
                             counter = 1;
@@ -310,9 +320,9 @@ impl Solver {
             iter += 1;
             self.step(pair);
         }
-        if self.active.len() < l {
+        if self.active_size < l {
             self.reconstruct_gradient();
-            self.active = (0..l).collect();
+            self.active_size = l;
         }
         iter
     }
@@ -320,18 +330,20 @@ impl Solver {
     /// Maximal violating pair with second-order selection of j. `None` at optimality.
     fn select_working_set(&mut self) -> Option<(usize, usize)> {
         let Solver {
-            active,
+            order,
+            active_size,
+            permuted,
             grad,
             bound,
             cache,
             tol,
             ..
         } = self;
-        if active.len() == grad.len() {
-            // Nothing shrunk: the active set is 0..l, and a range needs no index loads.
-            select_pair(0..grad.len(), grad, bound, cache, *tol)
+        if *permuted {
+            let active = order[..*active_size].iter().copied();
+            select_pair(active, grad, bound, cache, *tol)
         } else {
-            select_pair(active.iter().copied(), grad, bound, cache, *tol)
+            select_pair(0..*active_size, grad, bound, cache, *tol)
         }
     }
 
@@ -368,13 +380,13 @@ impl Solver {
         self.alpha[j] = aj;
         let (di, dj) = (ai - old_i, aj - old_j);
         let update = |g: &mut f64, a: f32, b: f32| *g += f64::from(a) * di + f64::from(b) * dj;
-        if self.active.len() == self.grad.len() {
-            // Nothing shrunk yet: one contiguous pass the compiler vectorises.
+        if self.active_size == self.grad.len() {
+            // Nothing shrunk: one contiguous pass the compiler vectorises.
             for ((g, &a), &b) in self.grad.iter_mut().zip(qi.iter()).zip(qj.iter()) {
                 update(g, a, b);
             }
         } else {
-            for &k in &self.active {
+            for &k in &self.order[..self.active_size] {
                 update(&mut self.grad[k], qi[k], qj[k]);
             }
         }
@@ -401,7 +413,7 @@ impl Solver {
 
     fn shrink(&mut self) {
         let (mut gmax1, mut gmax2) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-        for &t in &self.active {
+        for &t in &self.order[..self.active_size] {
             if self.bound[t] != Bound::Upper {
                 gmax1 = gmax1.max(-self.grad[t]);
             }
@@ -412,34 +424,43 @@ impl Solver {
         if !self.unshrink && gmax1 + gmax2 <= self.tol * 10.0 {
             self.unshrink = true;
             self.reconstruct_gradient();
-            self.active = (0..self.alpha.len()).collect();
+            self.active_size = self.alpha.len();
         }
-        let keep: Vec<usize> = self
-            .active
-            .iter()
-            .copied()
-            .filter(|&t| !self.be_shrunk(t, gmax1, gmax2))
-            .collect();
-        self.active = keep;
+        // libsvm's loop: a shrunk variable changes places with the last active one that
+        // stays.
+        let mut i = 0;
+        while i < self.active_size {
+            if self.be_shrunk(self.order[i], gmax1, gmax2) {
+                self.active_size -= 1;
+                while self.active_size > i {
+                    if !self.be_shrunk(self.order[self.active_size], gmax1, gmax2) {
+                        self.order.swap(i, self.active_size);
+                        self.permuted = true;
+                        break;
+                    }
+                    self.active_size -= 1;
+                }
+            }
+            i += 1;
+        }
     }
 
-    /// Gradient of the shrunk-away alphas from the free ones and `grad_bar`.
+    /// Gradient of the shrunk-away alphas from `grad_bar` and the free ones, summed in
+    /// position order as libsvm sums them.
     fn reconstruct_gradient(&mut self) {
         let l = self.alpha.len();
-        if self.active.len() == l {
+        if self.active_size == l {
             return;
         }
-        let mut is_active = vec![false; l];
-        self.active.iter().for_each(|&t| is_active[t] = true);
-        let inactive: Vec<usize> = (0..l).filter(|&t| !is_active[t]).collect();
-        for &t in &inactive {
+        let (active, inactive) = self.order.split_at(self.active_size);
+        for &t in inactive {
             self.grad[t] = self.grad_bar[t];
         }
-        for i in 0..l {
+        for &i in active {
             if self.bound[i] == Bound::Free {
                 let q = self.cache.get(i);
                 let a = self.alpha[i];
-                for &t in &inactive {
+                for &t in inactive {
                     self.grad[t] += a * f64::from(q[t]);
                 }
             }
@@ -449,7 +470,8 @@ impl Solver {
     fn rho(&self) -> f64 {
         let (mut ub, mut lb) = (f64::INFINITY, f64::NEG_INFINITY);
         let (mut sum_free, mut n_free) = (0.0, 0usize);
-        for (t, &g) in self.grad.iter().enumerate() {
+        for &t in &self.order {
+            let g = self.grad[t];
             match self.bound[t] {
                 Bound::Upper => lb = lb.max(g),
                 Bound::Lower => ub = ub.min(g),

@@ -10,7 +10,8 @@ models, grid and labels tables (zstd) with a SHA256SUMS file.
 
 Both run as child processes on the same raw study; wall time and peak RSS are measured
 the same way for each (wait4 rusage of the child). Then `datagrace verify` is timed on
-the release beside `sha256sum -c SHA256SUMS`, in MB/s.
+the release beside `sha256sum -c SHA256SUMS`, in MB/s: the fastest of five runs of each,
+taken in turns (the first reads the disk, the others the page cache).
 
 usage:
   bench_release.py DATAGRACE_BIN [--participants 11] [--seconds 180] [--raw DIR]
@@ -192,6 +193,15 @@ def measured(cmd, **kw):
     return wall, usage.ru_maxrss / 1024, usage.ru_utime + usage.ru_stime, output.strip()
 
 
+def best_of_alternating(ours, peer, runs=5):
+    """The fastest of `runs` runs of each, taken in turns. The release is written before
+    the Python peer's ten minutes, by which time the machine's proactive reclaim (DAMON)
+    has evicted its pages (`fincore`: 0 of 7 582 pages of frames.parquet resident): the
+    first run reads the disk, the ones after it the page cache."""
+    results = [(ours(), peer()) for _ in range(runs)]
+    return min((r[0] for r in results), key=lambda m: m[0]), min((r[1] for r in results), key=lambda m: m[0])
+
+
 def tree_bytes(d):
     return sum(f.stat().st_size for f in Path(d).rglob("*") if f.is_file())
 
@@ -209,8 +219,9 @@ def bench(args):
         py = measured([sys.executable, __file__, "peer", raw, work / "python"])
         release = work / "rust" / "datagrace-1.0.0"
         mb = tree_bytes(release) / 1e6
-        verify = measured([args.binary, "verify", release])
-        sums = measured(["sha256sum", "--quiet", "-c", "SHA256SUMS"], cwd=release)
+        verify, sums = best_of_alternating(
+            lambda: measured([args.binary, "verify", release]),
+            lambda: measured(["sha256sum", "--quiet", "-c", "SHA256SUMS"], cwd=release))
         print(f"raw study: {raw_mb:.0f} MB ({args.participants} participants, {args.seconds} s takes)")
         print(f"datagrace: {rust[3]}")
         print(f"python:    {py[3]}")

@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 const BATCH_ROWS: usize = 1 << 16;
 
 /// A table read batch by batch; each batch a result, as the file may break mid-way.
-pub type BatchStream = Box<dyn Iterator<Item = Result<RecordBatch, SealedError>>>;
+pub type BatchStream = Box<dyn Iterator<Item = Result<RecordBatch, SealedError>> + Send>;
 
 /// The batches of `columns` of a Parquet file.
 pub fn batches(path: &Path, columns: &[&str]) -> Result<BatchStream, SealedError> {

@@ -49,7 +49,7 @@ pub fn write_user_table(
 }
 
 /// Batches of one exported table, all of one schema.
-trait Batches {
+trait Batches: Send {
     fn schema(&self) -> Arc<Schema>;
     /// The next non-empty batch, or `None` at the end.
     fn next_batch(&mut self) -> Option<Result<RecordBatch, ToolsError>>;

@@ -358,7 +358,7 @@ fn table_metadata(content: &Content, table: Table) -> std::collections::HashMap<
     .collect()
 }
 
-type Batches<'a> = Box<dyn Iterator<Item = tables::Batch> + 'a>;
+type Batches<'a> = Box<dyn Iterator<Item = tables::Batch> + Send + 'a>;
 
 fn table_batches<'a>(
     table: Table,

@@ -479,24 +479,24 @@ fn parse_rows(
 }
 
 /// The positions of the commas in `line`, into `cuts`, and whether the line holds a quote
-/// (then the commas do not all separate cells). Sixteen bytes are compared at a time into
-/// bit masks whose set bits are then read off: much cheaper than a search per comma when
+/// (then the commas do not all separate cells). Eight bytes are compared at a time into
+/// masks whose set bits are then read off: much cheaper than a search per comma when
 /// cells are a few bytes long.
 fn find_commas(line: &[u8], cuts: &mut Vec<usize>) -> bool {
     cuts.clear();
     let mut quotes = 0;
-    let mut chunks = line.chunks_exact(16);
-    for (k, chunk) in (&mut chunks).enumerate() {
-        let chunk: &[u8; 16] = chunk.try_into().expect("16 bytes");
-        let mut commas = byte_mask(chunk, b',');
-        quotes |= byte_mask(chunk, b'"');
+    let mut words = line.chunks_exact(8);
+    for (k, word) in (&mut words).enumerate() {
+        let word = u64::from_le_bytes(word.try_into().expect("8 bytes"));
+        let mut commas = byte_mask(word, b',');
+        quotes |= byte_mask(word, b'"');
         while commas != 0 {
-            cuts.push(16 * k + commas.trailing_zeros() as usize);
+            cuts.push(8 * k + commas.trailing_zeros() as usize / 8);
             commas &= commas - 1;
         }
     }
-    let base = line.len() - chunks.remainder().len();
-    for (i, &b) in chunks.remainder().iter().enumerate() {
+    let base = line.len() - words.remainder().len();
+    for (i, &b) in words.remainder().iter().enumerate() {
         match b {
             b',' => cuts.push(base + i),
             b'"' => quotes = 1,
@@ -506,14 +506,14 @@ fn find_commas(line: &[u8], cuts: &mut Vec<usize>) -> bool {
     quotes != 0
 }
 
-/// Bit i set where `chunk[i]` is `byte` (the compiler makes it one vector compare).
+/// The high bit of each byte of `word` (first byte lowest) set where that byte is `byte`.
+/// Exact for every byte: each is tested on its low seven bits first, so no carry crosses
+/// into the next (the compiler's code for a 16-byte compare loop is far slower).
 #[inline(always)]
-fn byte_mask(chunk: &[u8; 16], byte: u8) -> u32 {
-    let mut mask = 0u32;
-    for (i, &b) in chunk.iter().enumerate() {
-        mask |= u32::from(b == byte) << i;
-    }
-    mask
+fn byte_mask(word: u64, byte: u8) -> u64 {
+    const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
+    let zero_where_equal = word ^ (u64::from(byte) * 0x0101_0101_0101_0101);
+    !(((zero_where_equal & LOW7) + LOW7) | zero_where_equal) & !LOW7
 }
 
 /// An unquoted frame row as Motive writes it — every cell a plain decimal or empty, no
@@ -1077,6 +1077,28 @@ mod tests {
             let (fast, checked) = both(path);
             assert!(fast.starts_with("Ok("), "{}: {fast:.300}", path.display());
             assert_eq!(fast, checked, "{}", path.display());
+        }
+    }
+
+    /// Every byte value at every position of a word and of the remainder, between two
+    /// commas: only `,` is a cut and only `"` a quote (`\xac` shares the comma's low bits,
+    /// `+` and `-` are its neighbours, whose difference would borrow across bytes).
+    #[test]
+    fn commas_are_found_eight_bytes_at_a_time_exactly() {
+        let mut cuts = Vec::new();
+        for len in [1, 7, 8, 9, 16, 23] {
+            for at in 0..len {
+                for byte in 0..=255u8 {
+                    let mut line = vec![b'5'; len];
+                    line[at.saturating_sub(1)] = b',';
+                    line[(at + 1).min(len - 1)] = b',';
+                    line[at] = byte;
+                    let quoted = find_commas(&line, &mut cuts);
+                    let commas: Vec<usize> = (0..len).filter(|&i| line[i] == b',').collect();
+                    assert_eq!(cuts, commas, "{line:?}");
+                    assert_eq!(quoted, line.contains(&b'"'), "{line:?}");
+                }
+            }
         }
     }
 

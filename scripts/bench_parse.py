@@ -2,14 +2,16 @@
 """Parse throughput of a full-scale Motive CSV take: datagrace side by side with
 pandas.read_csv and polars.read_csv, as a user would write them, in one run.
 
-Writes a `--seconds 180` synthetic study (one participant), then times, best of N runs:
+Writes a `--seconds 180` synthetic study (one participant), then times the fastest of N
+runs of each reader, taken in turns (the machine's speed drifts within a minute; in turns,
+every reader sees the same drift):
   datagrace  `datagrace inspect TAKE`   (full parse into typed bone/marker tracks, plus
                                          per-marker coverage; includes process start-up)
   pandas     pd.read_csv(TAKE, skiprows=6)
   polars     pl.read_csv(TAKE, skip_rows=6)  (polars counts the blank line 2 itself)
 and prints MB/s and the ratio to pandas.
 
-usage: bench_parse.py [--bin target/release/datagrace] [--runs 3] [--seconds 180] [--json FILE]
+usage: bench_parse.py [--bin target/release/datagrace] [--runs 7] [--seconds 180] [--json FILE]
 (--json writes the rows scripts/bench puts in its table)
 """
 import argparse
@@ -21,19 +23,21 @@ import tempfile
 import time
 
 
-def best_of(runs, fn):
-    times = []
+def best_in_turns(runs, readers):
+    """(name, fastest seconds) of each (name, fn), the readers run in turns."""
+    best = {name: float("inf") for name, _ in readers}
     for _ in range(runs):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        for name, fn in readers:
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return list(best.items())
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", default="target/release/datagrace")
-    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--runs", type=int, default=7)
     ap.add_argument("--seconds", type=float, default=180)
     ap.add_argument("--json")
     args = ap.parse_args()
@@ -58,9 +62,7 @@ def main():
         def with_polars():
             rows["polars"] = pl.read_csv(take, skip_rows=6).height
 
-        results = [("datagrace", best_of(args.runs, ours)),
-                   ("pandas", best_of(args.runs, with_pandas)),
-                   ("polars", best_of(args.runs, with_polars))]
+        results = best_in_turns(args.runs, [("datagrace", ours), ("pandas", with_pandas), ("polars", with_polars)])
         assert rows["pandas"] == rows["polars"], rows
         print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
               f"pandas {pd.__version__}, polars {pl.__version__}")

@@ -8,6 +8,7 @@ use crate::export::Format;
 use crate::export_normalized::{of_users, with_provenance, ExportedUser, ReleaseSchema, Sigma};
 use crate::labels::Union;
 use crate::ToolsError;
+use arrow_array::builder::{Float64Builder, StringBuilder};
 use arrow_array::{
     Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array,
 };
@@ -186,43 +187,46 @@ impl<'a> WideRows<'a> {
         })
     }
 
+    /// σ and the role are the same on every row of a run of one user's rows (labels are
+    /// stored user by user), so their columns are filled run by run, not cell by cell.
     fn widen(&self, labels: &RecordBatch) -> Result<RecordBatch, ToolsError> {
         let path = &self.source;
         let users = column::<StringArray>(path, labels, "user_id")?;
         let ids = column::<UInt32Array>(path, labels, "grid_id")?;
-        let n = labels.num_rows();
-        let role = |i: usize| self.roles.get(users.value(i)).map_or("", |r| r.name());
+        let missing = vec![None; self.sigma.items.len()];
+        let runs: Vec<UserRun> = user_runs(users)
+            .into_iter()
+            .map(|(user, rows)| UserRun {
+                rows,
+                role: self.roles.get(user).map_or("", |r| r.name()),
+                sigma: self
+                    .sigma
+                    .by_user
+                    .get(user)
+                    .map_or(&missing[..], |v| &v[..]),
+            })
+            .collect();
+        let mut role = StringBuilder::with_capacity(labels.num_rows(), labels.num_rows() * 5);
+        for run in &runs {
+            role.append_value_n(run.role, run.rows);
+        }
         let mut columns: Vec<ArrayRef> = vec![
             labels
                 .column_by_name("user_id")
                 .cloned()
                 .unwrap_or_else(|| Arc::new(users.clone())),
-            Arc::new(StringArray::from_iter_values((0..n).map(role))),
+            Arc::new(role.finish()),
             Arc::new(ids.clone()),
         ];
-        // One σ lookup per run of a user's rows, not per row and item.
-        let missing = vec![None; self.sigma.items.len()];
-        let mut run: Option<(&str, &[Option<f64>])> = None;
-        let row_sigma: Vec<&[Option<f64>]> = (0..n)
-            .map(|i| {
-                let user = users.value(i);
-                match run {
-                    Some((u, v)) if u == user => v,
-                    _ => {
-                        let v = self
-                            .sigma
-                            .by_user
-                            .get(user)
-                            .map_or(&missing[..], |v| &v[..]);
-                        run = Some((user, v));
-                        v
-                    }
-                }
-            })
-            .collect();
         for k in 0..self.sigma.items.len() {
-            let values = row_sigma.iter().map(|v| v[k]);
-            columns.push(Arc::new(Float64Array::from_iter(values)));
+            let mut sigma = Float64Builder::with_capacity(labels.num_rows());
+            for run in &runs {
+                match run.sigma[k] {
+                    Some(v) => sigma.append_value_n(v, run.rows),
+                    None => sigma.append_nulls(run.rows),
+                }
+            }
+            columns.push(Arc::new(sigma.finish()));
         }
         let positions: Vec<usize> = ids
             .values()
@@ -243,6 +247,25 @@ impl<'a> WideRows<'a> {
         RecordBatch::try_new(self.schema.clone(), columns)
             .map_err(|e| ToolsError::refused(path, e.to_string()))
     }
+}
+
+/// Consecutive rows of one user in a batch of labels.
+struct UserRun<'a> {
+    rows: usize,
+    role: &'a str,
+    sigma: &'a [Option<f64>],
+}
+
+/// Each user of `users` in order with the number of consecutive rows it has.
+fn user_runs(users: &StringArray) -> Vec<(&str, usize)> {
+    let mut runs: Vec<(&str, usize)> = Vec::new();
+    for user in (0..users.len()).map(|i| users.value(i)) {
+        match runs.last_mut() {
+            Some((last, rows)) if *last == user => *rows += 1,
+            _ => runs.push((user, 1)),
+        }
+    }
+    runs
 }
 
 impl Batches for WideRows<'_> {

@@ -36,14 +36,13 @@ pub const KEYVANIAN_COLUMNS: [&str; 4] = [
 
 pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
     let text = CsvText::read(path)?;
-    let mut builder = csv::ReaderBuilder::new();
-    builder.trim(csv::Trim::All);
-    let mut reader = text.reader(&builder);
+    // Cells are trimmed as they are read: the csv crate's trimming copies every record.
+    let mut reader = text.reader(&csv::ReaderBuilder::new());
     let header: Vec<String> = reader
         .headers()
         .map_err(|e| IngestError::invalid(path, Location::Row(1), e.to_string()))?
         .iter()
-        .map(str::to_owned)
+        .map(|h| h.trim().to_owned())
         .collect();
     let find = |names: &[&str; 4]| -> Option<[usize; 4]> {
         let idx: Vec<usize> = names
@@ -103,7 +102,7 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
         }
         let row = text.line(record.position());
         let cell = |j: usize| -> Result<Option<f64>, IngestError> {
-            parse_cell(record.get(j).unwrap_or("")).map_err(|rule| {
+            parse_cell(record.get(j).unwrap_or("").trim()).map_err(|rule| {
                 IngestError::invalid(
                     path,
                     Location::Cell {
@@ -119,16 +118,21 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
             v[k] = cell(j)?.unwrap_or(f64::NAN);
         }
         let frame = match frame_col {
-            Some(j) => record.get(j).unwrap_or("").parse::<i64>().map_err(|_| {
-                IngestError::invalid(
-                    path,
-                    Location::Cell {
-                        row,
-                        column: "frame".into(),
-                    },
-                    "not a frame number (an integer)",
-                )
-            })?,
+            Some(j) => record
+                .get(j)
+                .unwrap_or("")
+                .trim()
+                .parse::<i64>()
+                .map_err(|_| {
+                    IngestError::invalid(
+                        path,
+                        Location::Cell {
+                            row,
+                            column: "frame".into(),
+                        },
+                        "not a frame number (an integer)",
+                    )
+                })?,
             None => table.frames.len() as i64,
         };
         if let (Some(times), Some(j)) = (table.times.as_mut(), time_col) {
@@ -145,4 +149,44 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
         ));
     }
     Ok(table)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(name: &str, text: &str) -> Result<AngleTable, IngestError> {
+        let dir = std::env::temp_dir().join(format!("datagrace-angles-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let table = read_angle_table(&path);
+        std::fs::remove_file(&path).unwrap();
+        table.map(|t| AngleTable {
+            path: PathBuf::new(),
+            ..t
+        })
+    }
+
+    #[test]
+    fn whitespace_around_names_and_cells_is_not_part_of_them() {
+        let plain = "frame,time_s,plane_of_elevation_deg,elevation_deg,axial_rotation_deg,\
+                     elbow_flexion_deg\n7,0.5,10.5,-20.25,30,\n8,0.6,11,-21,31,40\n";
+        let padded = " frame , time_s,plane_of_elevation_deg ,\televation_deg,\
+                      axial_rotation_deg,elbow_flexion_deg\n 7 ,0.5 ,\t10.5, -20.25,30\u{a0}, \n\
+                      8,0.6,11,-21,31,40\n";
+        let table = read("plain.csv", plain).unwrap();
+        // Debug, because NaN (the empty cell) is not equal to itself.
+        let padded_table = read("padded.csv", padded).unwrap();
+        assert_eq!(format!("{table:?}"), format!("{padded_table:?}"));
+        assert_eq!(table.frames, [7, 8]);
+        assert_eq!(table.values[0][..3], [10.5, -20.25, 30.0]);
+        assert!(table.values[0][3].is_nan());
+        let bad = read("bad.csv", &padded.replace(" -20.25", " -20.2x")).unwrap_err();
+        assert!(
+            bad.to_string()
+                .contains("row 2, column `elevation_deg`: `-20.2x` is not a number"),
+            "{bad}"
+        );
+    }
 }

@@ -156,13 +156,10 @@ mod tests {
     use super::*;
 
     fn read(name: &str, text: &str) -> Result<AngleTable, IngestError> {
-        let dir = std::env::temp_dir().join(format!("datagrace-angles-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join(name);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(name);
         std::fs::write(&path, text).unwrap();
-        let table = read_angle_table(&path);
-        std::fs::remove_file(&path).unwrap();
-        table.map(|t| AngleTable {
+        read_angle_table(&path).map(|t| AngleTable {
             path: PathBuf::new(),
             ..t
         })

@@ -1620,6 +1620,17 @@ fn c3d_defects_are_refused_naming_the_file_and_the_rule() {
                 &["trial.c3d", "truncated or corrupt"],
             ),
             defect(
+                // 16 channels of 4 samples fill the 64 analog samples of each frame; a
+                // reader trusting 32 260 per channel would set aside 367 MB for 89 frames.
+                "more analog samples per channel than each frame holds",
+                |d| set_header_word(d, 18, 32_260),
+                &[
+                    "trial.c3d",
+                    "ANALOG:USED gives 16 channels of 32260 samples per point frame, \
+                     the header 64 analog samples per frame",
+                ],
+            ),
+            defect(
                 "units that are not a length",
                 // POINT:UNITS, a 4-character value: `mm  `.
                 |d| replace_bytes(d, b"\x04mm  ", b"\x04kg  "),

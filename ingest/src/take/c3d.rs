@@ -167,8 +167,9 @@ fn model_outputs(c3d: &C3d) -> Vec<String> {
 /// The header's pointers and counts checked against the file's length before the parser
 /// trusts them (it would otherwise allocate what a corrupt header claims, or quietly
 /// keep the frames a truncated file still has): byte 1 is the C3D key 0x50, the parameter
-/// section names a known processor, and the data section holds every frame the header
-/// promises. Returns the header's frame count.
+/// section names a known processor, the data section holds every frame the header
+/// promises, and `ANALOG:USED` channels fill the header's analog samples. Returns the
+/// header's frame count.
 fn check_sections(path: &Path, bytes: &[u8]) -> Result<usize, IngestError> {
     if bytes.len() < 512 || bytes[1] != 0x50 {
         return Err(invalid(
@@ -221,7 +222,66 @@ fn check_sections(path: &Path, bytes: &[u8]) -> Result<usize, IngestError> {
             ),
         ));
     }
+    let (channels, per_channel) = (analog_channels(bytes, word(16), big_endian), word(18));
+    if channels * per_channel != analog {
+        return Err(invalid(
+            path,
+            format!(
+                "ANALOG:USED gives {channels} channels of {per_channel} samples per point frame, \
+                 the header {analog} analog samples per frame: they must agree"
+            ),
+        ));
+    }
     Ok(frames)
+}
+
+/// The largest channel count among the parameter section's `ANALOG:USED` records (0 if
+/// none), found by walking the records as c3dio does — from the file's second block, each
+/// record pointing to the next — so that the analog table c3dio sizes from it (frames ×
+/// samples per channel × channels) is checked against the header before it is allocated.
+/// A walk that leaves the section stops; c3dio refuses such a section itself.
+fn analog_channels(bytes: &[u8], data_block: usize, big_endian: bool) -> usize {
+    let section = bytes
+        .get(512..(data_block.max(1) - 1) * 512)
+        .unwrap_or_default();
+    let word = |at: usize| {
+        let pair = [*section.get(at)?, *section.get(at + 1)?];
+        Some(if big_endian {
+            u16::from_be_bytes(pair)
+        } else {
+            u16::from_le_bytes(pair)
+        })
+    };
+    let (mut analog_groups, mut used) = (Vec::new(), Vec::new());
+    let mut at = 4;
+    while let (Some(&length), Some(&id)) = (section.get(at), section.get(at + 1)) {
+        let id = id as i8;
+        let name_end = at + 2 + usize::from((length as i8).unsigned_abs());
+        let (Some(name), Some(offset)) = (section.get(at + 2..name_end), word(name_end)) else {
+            break;
+        };
+        if id == 0 {
+            break;
+        } else if id < 0 && name == b"ANALOG" {
+            analog_groups.push(id.unsigned_abs());
+        } else if id > 0 && name.eq_ignore_ascii_case(b"USED") {
+            used.extend(single_integer(section, name_end + 2, word).map(|v| (id as u8, v)));
+        }
+        at = name_end + usize::from(offset);
+    }
+    used.iter()
+        .filter(|(group, _)| analog_groups.contains(group))
+        .map(|&(_, v)| usize::from(v))
+        .max()
+        .unwrap_or(0)
+}
+
+/// The value of a parameter record's data if it is one 16-bit integer (type 2, one element).
+fn single_integer(section: &[u8], at: usize, word: impl Fn(usize) -> Option<u16>) -> Option<u16> {
+    let (kind, rank) = (*section.get(at)? as i8, usize::from(*section.get(at + 1)?));
+    let dimensions = section.get(at + 2..at + 2 + rank)?;
+    let elements: usize = dimensions.iter().map(|&d| usize::from(d)).product();
+    (kind == 2 && elements == 1).then(|| word(at + 2 + rank))?
 }
 
 /// Runs the parser with its panics caught (a bug of a malformed file's making must be an

@@ -279,9 +279,8 @@ fn analog_channels(bytes: &[u8], data_block: usize, big_endian: bool) -> usize {
 /// The value of a parameter record's data if it is one 16-bit integer (type 2, one element).
 fn single_integer(section: &[u8], at: usize, word: impl Fn(usize) -> Option<u16>) -> Option<u16> {
     let (kind, rank) = (*section.get(at)? as i8, usize::from(*section.get(at + 1)?));
-    let dimensions = section.get(at + 2..at + 2 + rank)?;
-    let elements: usize = dimensions.iter().map(|&d| usize::from(d)).product();
-    (kind == 2 && elements == 1).then(|| word(at + 2 + rank))?
+    let one_element = section.get(at + 2..at + 2 + rank)?.iter().all(|&d| d == 1);
+    (kind == 2 && one_element).then(|| word(at + 2 + rank))?
 }
 
 /// Runs the parser with its panics caught (a bug of a malformed file's making must be an

@@ -328,3 +328,63 @@ fn subject_arms(c3d: &C3d) -> SubjectArms {
         left: side('L'),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::analog_channels;
+
+    /// A parameter record as C3D lays it out: name length, id (negative for a group),
+    /// name, offset to the next record, then a parameter's type, dimensions and data.
+    fn record(id: i8, name: &str, body: &[u8]) -> Vec<u8> {
+        let mut r = vec![name.len() as u8, id as u8];
+        r.extend(name.bytes());
+        r.extend((body.len() as u16 + 3).to_le_bytes());
+        r.extend(body);
+        r.push(0); // no description
+        r
+    }
+
+    /// An integer parameter of the given dimensions, every element `value`.
+    fn integers(group: i8, name: &str, dimensions: &[u8], value: i16) -> Vec<u8> {
+        let elements: usize = dimensions.iter().map(|&d| usize::from(d)).product();
+        let mut body = vec![2, dimensions.len() as u8];
+        body.extend(dimensions);
+        body.extend(value.to_le_bytes().repeat(elements));
+        record(group, name, &body)
+    }
+
+    /// A header block, then a parameter section holding `records`, Intel order.
+    fn file(records: &[Vec<u8>]) -> (Vec<u8>, usize) {
+        let mut bytes = vec![0u8; 512];
+        bytes.extend([1, 0x50, 1, 84]);
+        bytes.extend(records.concat());
+        bytes.resize(bytes.len().div_ceil(512) * 512, 0);
+        let data_block = bytes.len() / 512 + 1;
+        (bytes, data_block)
+    }
+
+    #[test]
+    fn analog_channels_are_the_analog_groups_used_count_and_nothing_else() {
+        let (bytes, data) = file(&[
+            record(-1, "POINT", &[]),
+            record(-2, "ANALOG", &[]),
+            integers(1, "USED", &[], 36),
+            integers(2, "USED", &[], 16),
+        ]);
+        assert_eq!(analog_channels(&bytes, data, false), 16);
+        let (no_analog, data) = file(&[record(-1, "POINT", &[]), integers(1, "USED", &[], 36)]);
+        assert_eq!(analog_channels(&no_analog, data, false), 0);
+    }
+
+    #[test]
+    fn a_fuzzed_input_with_a_used_array_of_nine_255_dimensions_is_no_channel_count() {
+        // The product of its dimensions overflows 64 bits; c3dio refuses a USED that is
+        // not one integer, so it sizes nothing by it.
+        let (bytes, data) = file(&[
+            record(-2, "ANALOG", &[]),
+            integers(2, "USED", &[1, 1], 8),
+            record(2, "USED", &[[2, 9].as_slice(), &[255; 9]].concat()),
+        ]);
+        assert_eq!(analog_channels(&bytes, data, false), 8);
+    }
+}

@@ -189,14 +189,8 @@ fn check_sections(path: &Path, bytes: &[u8]) -> Result<usize, IngestError> {
             )
         })?;
     let big_endian = processor == 3;
-    let word = |at: usize| {
-        let pair = [bytes[at], bytes[at + 1]];
-        usize::from(if big_endian {
-            u16::from_be_bytes(pair)
-        } else {
-            u16::from_le_bytes(pair)
-        })
-    };
+    // The header is 512 bytes long, checked above.
+    let word = |at: usize| usize::from(word_at(bytes, at, big_endian).unwrap_or(0));
     let (points, analog, first, last) = (word(2), word(4), word(6), word(8));
     if last < first {
         return Err(invalid(
@@ -244,14 +238,7 @@ fn analog_channels(bytes: &[u8], data_block: usize, big_endian: bool) -> usize {
     let section = bytes
         .get(512..(data_block.max(1) - 1) * 512)
         .unwrap_or_default();
-    let word = |at: usize| {
-        let pair = [*section.get(at)?, *section.get(at + 1)?];
-        Some(if big_endian {
-            u16::from_be_bytes(pair)
-        } else {
-            u16::from_le_bytes(pair)
-        })
-    };
+    let word = |at: usize| word_at(section, at, big_endian);
     let (mut analog_groups, mut used) = (Vec::new(), Vec::new());
     let mut at = 4;
     while let (Some(&length), Some(&id)) = (section.get(at), section.get(at + 1)) {
@@ -274,6 +261,16 @@ fn analog_channels(bytes: &[u8], data_block: usize, big_endian: bool) -> usize {
         .map(|&(_, v)| usize::from(v))
         .max()
         .unwrap_or(0)
+}
+
+/// The 16-bit word at `at`, in the file's byte order.
+fn word_at(bytes: &[u8], at: usize, big_endian: bool) -> Option<u16> {
+    let pair = [*bytes.get(at)?, *bytes.get(at + 1)?];
+    Some(if big_endian {
+        u16::from_be_bytes(pair)
+    } else {
+        u16::from_le_bytes(pair)
+    })
 }
 
 /// The value of a parameter record's data if it is one 16-bit integer (type 2, one element).

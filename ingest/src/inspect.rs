@@ -1,6 +1,6 @@
 //! What a take holds, as `datagrace inspect` reports it (docs/cli.md has the JSON form).
 
-use crate::take::{MarkerKind, Recording, Take};
+use crate::take::{is_present, MarkerKind, Recording, Take};
 use serde::Serialize;
 use std::fmt;
 
@@ -25,6 +25,8 @@ pub struct TakeSummary {
     pub markers: Vec<MarkerSummary>,
     /// For solved-angle tables: the convention and its DOF columns.
     pub angle_columns: Vec<String>,
+    /// What the reader accepted but a user should know (a C3D without POINT:UNITS).
+    pub warnings: Vec<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -37,6 +39,9 @@ pub struct AssetSummary {
 pub struct MarkerSummary {
     pub label: String,
     pub coverage: f64,
+    /// Frames without a position: samples the file marks invalid (a C3D camera/residual
+    /// word of −1, an empty CSV cell).
+    pub invalid_samples: usize,
 }
 
 pub fn summarize(rec: &Recording) -> TakeSummary {
@@ -63,6 +68,7 @@ pub fn summarize(rec: &Recording) -> TakeSummary {
             angle_columns: crate::angles::dof_columns(table.convention)
                 .map(String::from)
                 .to_vec(),
+            warnings: vec![],
         },
     }
 }
@@ -102,9 +108,11 @@ fn summarize_take(take: &Take) -> TakeSummary {
             .map(|m| MarkerSummary {
                 label: m.label.clone(),
                 coverage: m.coverage(),
+                invalid_samples: m.position.iter().filter(|p| !is_present(p)).count(),
             })
             .collect(),
         angle_columns: vec![],
+        warnings: take.warnings.clone(),
     }
 }
 
@@ -150,8 +158,17 @@ impl fmt::Display for TakeSummary {
         if !self.angle_columns.is_empty() {
             writeln!(f, "  angles        {}", self.angle_columns.join(", "))?;
         }
+        for w in &self.warnings {
+            writeln!(f, "  warning       {w}")?;
+        }
         for m in &self.markers {
-            writeln!(f, "    {:<24} {:6.1}% present", m.label, 100.0 * m.coverage)?;
+            writeln!(
+                f,
+                "    {:<24} {:6.1}% present, {} invalid",
+                m.label,
+                100.0 * m.coverage,
+                m.invalid_samples
+            )?;
         }
         Ok(())
     }

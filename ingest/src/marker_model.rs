@@ -473,6 +473,7 @@ mod tests {
                 })
                 .collect(),
             quality_columns: 0,
+            warnings: vec![],
             subject_arms: SubjectArms::default(),
         }
     }

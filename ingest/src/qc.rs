@@ -700,6 +700,7 @@ mod tests {
             rigid_bodies: vec![],
             markers,
             quality_columns: 0,
+            warnings: vec![],
             subject_arms: Default::default(),
         }
     }

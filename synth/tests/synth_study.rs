@@ -25,11 +25,11 @@ fn short_study(seed: u64) -> (tempfile::TempDir, SynthSummary) {
 fn corpus_file(name: &str) -> PathBuf {
     let dir = std::env::var_os("DATAGRACE_CORPUS")
         .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/corpus"));
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/corpus"));
     let path = dir.join(name);
     assert!(
         path.is_file(),
-        "corpus file {} is missing; set DATAGRACE_CORPUS to the shared corpus folder",
+        "corpus file {} is missing; the corpus lives in tests/corpus (DATAGRACE_CORPUS overrides it)",
         path.display()
     );
     path
@@ -379,7 +379,7 @@ fn mcap_and_trc_takes_carry_the_same_motion_as_motive_csv() {
         |dir: &Path, ext: &str| match read_recording(&dir.join(format!("takes/{stem}.{ext}")))
             .unwrap()
         {
-            Recording::Take(t) => t,
+            Recording::Take(t) => *t,
             other => panic!("{other:?}"),
         };
     let (from_csv, from_mcap, from_trc) =

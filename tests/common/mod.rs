@@ -29,10 +29,10 @@ pub fn synth_study_with(dir: &Path, options: &[&str]) -> PathBuf {
     raw
 }
 
-/// A file of the shared real-world corpus (`DATAGRACE_CORPUS`, else `../shared/corpus`).
+/// A file of the real-world corpus (`DATAGRACE_CORPUS`, else the repository's `tests/corpus`).
 pub fn corpus(name: &str) -> PathBuf {
     let dir = std::env::var("DATAGRACE_CORPUS")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/corpus").to_string());
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/tests/corpus").to_string());
     Path::new(&dir).join(name)
 }
 

@@ -2,7 +2,7 @@
 //! float points in mm, frames numbered from 1, a missing sample as residual −1 — the
 //! layout Vicon Nexus and Motive write. Frames stream out one at a time.
 //!
-//! Written here rather than with c3dio's writer: c3dio lays out the parameter groups in
+//! Written here rather than with the c3dio crate's writer, which lays out the parameter groups in
 //! `HashMap` order (a different file on every run, where synth and convert must give the
 //! same bytes for the same input) and holds the whole take in memory.
 

@@ -140,6 +140,7 @@ fn assemble(
         rigid_bodies: Vec::new(),
         markers: Vec::new(),
         quality_columns: 0,
+        warnings: vec![],
         subject_arms: Default::default(),
     };
     let mm = |p: Xyz| [p.x * 1000.0, p.y * 1000.0, p.z * 1000.0];

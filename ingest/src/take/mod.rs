@@ -48,6 +48,9 @@ pub struct Take {
     pub quality_columns: usize,
     /// The subject's arm measurements, where the file records them (C3D).
     pub subject_arms: crate::marker_model::SubjectArms,
+    /// What the reader accepted but a user should know: a C3D file without POINT:UNITS
+    /// read as mm, a header that disagrees with its parameters.
+    pub warnings: Vec<String>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -121,7 +124,8 @@ pub struct MarkerTrack {
 /// What a take file holds: motion capture, or angles solved elsewhere.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Recording {
-    Take(Take),
+    /// Boxed: a take's header is three times an angle table's.
+    Take(Box<Take>),
     Angles(AngleTable),
 }
 
@@ -227,13 +231,13 @@ pub fn read_recording(path: &Path) -> Result<Recording, IngestError> {
         ));
     }
     if head.starts_with(b"Format Version") {
-        read_motive_csv(path).map(Recording::Take)
+        read_motive_csv(path).map(|take| Recording::Take(Box::new(take)))
     } else if head.starts_with(b"PathFileType") {
-        read_trc(path).map(Recording::Take)
+        read_trc(path).map(|take| Recording::Take(Box::new(take)))
     } else if head.starts_with(b"\x89MCAP") {
-        read_mcap(path).map(Recording::Take)
+        read_mcap(path).map(|take| Recording::Take(Box::new(take)))
     } else if is_c3d_name(path) {
-        read_c3d(path).map(Recording::Take)
+        read_c3d(path).map(|take| Recording::Take(Box::new(take)))
     } else if path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"))

@@ -125,6 +125,7 @@ fn read_motive(path: &Path, fast_rows: bool) -> Result<Take, IngestError> {
         rigid_bodies: Vec::new(),
         markers: Vec::new(),
         quality_columns: 0,
+        warnings: vec![],
         subject_arms: Default::default(),
     };
     let channels = header.channels(path, &mut take)?;
@@ -1050,7 +1051,7 @@ mod tests {
     fn corpus() -> PathBuf {
         std::env::var_os("DATAGRACE_CORPUS")
             .map(PathBuf::from)
-            .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/corpus"))
+            .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/corpus"))
     }
 
     /// Both ways of reading a file, as text (Debug shows NaN as NaN, errors in full).

@@ -137,6 +137,7 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
             })
             .collect(),
         quality_columns: 0,
+        warnings: vec![],
         subject_arms: Default::default(),
     };
     let scale = unit.to_mm();

@@ -1590,8 +1590,8 @@ fn c3d_defects_are_refused_naming_the_file_and_the_rule() {
                 |d| keep_bytes(d, T, 40_000),
                 &[
                     "trial.c3d",
-                    "the header promises 89 frames",
-                    "truncated or corrupt",
+                    "the file promises 89 frames of 36 points",
+                    "but has 40000 bytes: truncated or corrupt",
                 ],
             ),
             defect(
@@ -1605,14 +1605,31 @@ fn c3d_defects_are_refused_naming_the_file_and_the_rule() {
                 &["trial.c3d", "names no processor"],
             ),
             defect(
-                "a last frame before the first",
-                |d| set_header_word(d, 8, 0),
-                &["trial.c3d", "last frame 0 is before its first 1"],
+                "a parameter record that points backwards",
+                // The first record, group POINT, has its 2-byte offset at byte 523.
+                |d| {
+                    let path = d.join(T);
+                    let mut bytes = std::fs::read(&path).unwrap();
+                    bytes[523..525].copy_from_slice(&(-2i16).to_le_bytes());
+                    std::fs::write(path, bytes).unwrap();
+                },
+                &[
+                    "trial.c3d",
+                    "the record at byte 516 points backwards (offset -2)",
+                ],
             ),
             defect(
-                "more points than the data section holds",
-                |d| set_header_word(d, 2, 400),
-                &["trial.c3d", "frames of 400 points", "truncated or corrupt"],
+                "a parameter section of an unknown processor",
+                |d| {
+                    let path = d.join(T);
+                    let mut bytes = std::fs::read(&path).unwrap();
+                    bytes[512 + 3] = 99;
+                    std::fs::write(path, bytes).unwrap();
+                },
+                &[
+                    "trial.c3d",
+                    "its 4th byte must be 84 Intel, 85 DEC or 86 MIPS",
+                ],
             ),
             defect(
                 "a data section past the end",
@@ -1620,35 +1637,265 @@ fn c3d_defects_are_refused_naming_the_file_and_the_rule() {
                 &["trial.c3d", "truncated or corrupt"],
             ),
             defect(
-                // 16 channels of 4 samples fill the 64 analog samples of each frame; a
-                // reader trusting 32 260 per channel would set aside 367 MB for 89 frames.
-                "more analog samples per channel than each frame holds",
-                |d| set_header_word(d, 18, 32_260),
-                &[
-                    "trial.c3d",
-                    "ANALOG:USED gives 16 channels of 32260 samples per point frame, \
-                     the header 64 analog samples per frame",
-                ],
-            ),
-            defect(
                 "units that are not a length",
                 // POINT:UNITS, a 4-character value: `mm  `.
                 |d| replace_bytes(d, b"\x04mm  ", b"\x04kg  "),
                 &["trial.c3d", "POINT:UNITS is `kg`"],
             ),
-            defect(
-                "a point rate of zero",
-                |d| {
-                    let path = d.join(T);
-                    let mut bytes = std::fs::read(&path).unwrap();
-                    bytes[20..24].copy_from_slice(&0f32.to_le_bytes());
-                    std::fs::write(path, bytes).unwrap();
-                },
-                &[
-                    "trial.c3d",
-                    "point rate 0 Hz disagrees with POINT:RATE 50 Hz",
-                ],
-            ),
         ],
+    );
+}
+
+/// Header words the parameters contradict are stale in files from the wild, not defects:
+/// the take is read from the parameters and the disagreement is named.
+#[test]
+fn c3d_header_words_the_parameters_contradict_are_read_with_a_warning() {
+    let tmp = tempfile::tempdir().unwrap();
+    let stale = [
+        defect(
+            // 16 channels of 32 260 samples would be 367 MB for 89 frames; the data holds
+            // the header's 64 analog samples per frame.
+            "analog samples per channel that the frames cannot hold",
+            |d| set_header_word(d, 18, 32_260),
+            &[
+                "ANALOG:USED × samples per channel is 516160, the header says 64: the data \
+               section holds the header's 64, which is read",
+            ],
+        ),
+        defect(
+            "a header rate of zero",
+            |d| {
+                let path = d.join(C3D_TAKE);
+                let mut bytes = std::fs::read(&path).unwrap();
+                bytes[20..24].copy_from_slice(&0f32.to_le_bytes());
+                std::fs::write(path, bytes).unwrap();
+            },
+            &["POINT:RATE is 50 Hz, the header says 0 Hz: POINT:RATE is read"],
+        ),
+        defect(
+            "a header's last frame before its first",
+            |d| set_header_word(d, 8, 0),
+            &["POINT:FRAMES is 89, the header says 1: POINT:FRAMES is read"],
+        ),
+        defect(
+            "a header's point count the data cannot hold",
+            |d| set_header_word(d, 2, 400),
+            &["POINT:USED is 36, the header says 400: POINT:USED is read"],
+        ),
+    ];
+    for (k, case) in stale.iter().enumerate() {
+        let dir = tmp.path().join(k.to_string());
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::copy(common::corpus("c3d/pc_real.c3d"), dir.join(C3D_TAKE)).unwrap();
+        (case.edit)(&dir);
+        let o = datagrace(&["inspect", dir.join(C3D_TAKE).to_str().unwrap()]);
+        let out = common::stdout(&o);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}: {out}{}",
+            case.what,
+            stderr(&o)
+        );
+        assert!(out.contains(case.says[0]), "{}: {out}", case.what);
+        let frames = out.lines().find(|l| l.trim_start().starts_with("frames"));
+        assert!(frames.is_some_and(|l| l.ends_with(" 89")), "{out}");
+    }
+}
+
+// ---- hostile releases: what a CI job may download ----
+
+/// Replaces release file `name` with a symlink to `target`.
+fn symlink_in_place(dir: &Path, name: &str, target: &Path) {
+    let _ = std::fs::remove_file(dir.join(name));
+    std::os::unix::fs::symlink(target, dir.join(name)).unwrap();
+}
+
+fn fifo_in_place(dir: &Path, name: &str) {
+    std::fs::remove_file(dir.join(name)).unwrap();
+    let path =
+        std::ffi::CString::new(dir.join(name).into_os_string().into_encoded_bytes()).unwrap();
+    // SAFETY: a valid NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(path.as_ptr(), 0o644) }, 0);
+}
+
+/// Makes release file `name` `bytes` long without writing them (a sparse file).
+fn grow(dir: &Path, name: &str, bytes: u64) {
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .open(dir.join(name))
+        .unwrap();
+    file.set_len(bytes).unwrap();
+}
+
+/// A file beside the release directory `d`, outside it.
+fn outside(d: &Path) -> PathBuf {
+    d.parent().unwrap().join("outside.parquet")
+}
+
+/// A command's exit code, output and peak resident memory (kB, as GNU time measures it:
+/// the test process's own size would show in a child it forked itself); killed after a
+/// minute.
+fn run_measured(args: &[OsString]) -> (Option<i32>, String, u64, std::time::Duration) {
+    let peak = tempfile::NamedTempFile::new().unwrap();
+    let started = std::time::Instant::now();
+    let o = std::process::Command::new("/usr/bin/time")
+        .args(["-f", "%M", "-o"])
+        .arg(peak.path())
+        .args(["timeout", "60", env!("CARGO_BIN_EXE_datagrace")])
+        .args(args)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("GNU time (Debian package `time`) at /usr/bin/time");
+    let took = started.elapsed();
+    let report = std::fs::read_to_string(peak.path()).unwrap();
+    let peak_kb = report.lines().last().and_then(|l| l.trim().parse().ok());
+    let message = format!("{}{}", common::stdout(&o), stderr(&o));
+    (o.status.code(), message, peak_kb.unwrap_or(u64::MAX), took)
+}
+
+#[test]
+fn hostile_releases_are_refused_by_name_within_a_second_and_64_mb() {
+    let tmp = tempfile::tempdir().unwrap();
+    let template = release(tmp.path());
+    let cases = [
+        defect(
+            "a table that is a symlink out of the release, to its own bytes",
+            |d| {
+                std::fs::copy(d.join("takes.parquet"), outside(d)).unwrap();
+                symlink_in_place(d, "takes.parquet", &outside(d));
+            },
+            &["takes.parquet", "is a symbolic link"],
+        ),
+        defect(
+            "a table that is a symlink to /dev/zero",
+            |d| symlink_in_place(d, "splits.parquet", Path::new("/dev/zero")),
+            &["splits.parquet", "is a symbolic link"],
+        ),
+        defect(
+            "a FIFO where a table belongs",
+            |d| fifo_in_place(d, "splits.parquet"),
+            &["splits.parquet", "is a FIFO"],
+        ),
+        defect(
+            "a directory where a table belongs",
+            |d| {
+                std::fs::remove_file(d.join("takes.parquet")).unwrap();
+                std::fs::create_dir(d.join("takes.parquet")).unwrap();
+            },
+            &["takes.parquet", "is a directory"],
+        ),
+        defect(
+            "manifest.json a symlink to /dev/zero",
+            |d| symlink_in_place(d, "manifest.json", Path::new("/dev/zero")),
+            &["manifest.json", "is a symbolic link"],
+        ),
+        defect(
+            "manifest.json a FIFO",
+            |d| fifo_in_place(d, "manifest.json"),
+            &["manifest.json", "is a FIFO"],
+        ),
+        defect(
+            "a manifest of 4 GiB",
+            |d| grow(d, "manifest.json", 4 << 30),
+            &[
+                "manifest.json",
+                "more than the 8388608 bytes manifest.json may have",
+            ],
+        ),
+        defect(
+            "SHA256SUMS a symlink to /dev/zero",
+            |d| symlink_in_place(d, "SHA256SUMS", Path::new("/dev/zero")),
+            &["SHA256SUMS", "is a symbolic link"],
+        ),
+        defect(
+            "a table grown to 64 GiB",
+            |d| grow(d, "splits.parquet", 64 << 30),
+            &["splits.parquet", "68719476736"],
+        ),
+        defect(
+            "a manifest path that climbs out of the release, re-sealed",
+            |d| {
+                std::fs::copy(d.join("takes.parquet"), outside(d)).unwrap();
+                edit_manifest(d, |m| m["files"][0]["path"] = "../outside.parquet".into());
+                reseal(d);
+            },
+            &["`../outside.parquet` escapes the release directory"],
+        ),
+        defect(
+            "a table behind a symlinked directory, re-sealed",
+            |d| {
+                std::fs::create_dir(d.parent().unwrap().join("elsewhere")).unwrap();
+                std::fs::copy(
+                    d.join("takes.parquet"),
+                    d.parent().unwrap().join("elsewhere/takes.parquet"),
+                )
+                .unwrap();
+                std::os::unix::fs::symlink("../elsewhere", d.join("tables")).unwrap();
+                edit_manifest(d, |m| {
+                    let files = m["files"].as_array_mut().unwrap();
+                    let takes = files.iter_mut().find(|f| f["path"] == "takes.parquet");
+                    takes.unwrap()["path"] = "tables/takes.parquet".into();
+                });
+                reseal(d);
+            },
+            &[
+                "tables",
+                "is a symbolic link, where the release has a directory",
+            ],
+        ),
+    ];
+    let mut failures = Vec::new();
+    for case in &cases {
+        for (name, command) in [("verify", verify as Command), ("export", export_fold)] {
+            let scratch = tempfile::tempdir().unwrap();
+            let input = scratch.path().join("datagrace-1.0.0");
+            copy_dir(&template, &input);
+            (case.edit)(&input);
+            let (code, message, peak_kb, took) = run_measured(&command(&input, scratch.path()));
+            println!(
+                "{name:6} {:>6.3} s {peak_kb:>6} kB  {}",
+                took.as_secs_f64(),
+                case.what
+            );
+            let mut problems = Vec::new();
+            if code != Some(1) {
+                problems.push(format!("exit code {code:?}, not 1"));
+            }
+            problems.extend(
+                case.says
+                    .iter()
+                    .filter(|s| !message.contains(*s))
+                    .map(|s| format!("does not say `{s}`")),
+            );
+            if peak_kb > 64 << 10 {
+                problems.push(format!("peak memory {peak_kb} kB, over 64 MB"));
+            }
+            if scratch.path().join("fold0").exists() {
+                problems.push("wrote fold0".into());
+            }
+            if !problems.is_empty() {
+                failures.push(format!(
+                    "{name}, {}: {}\n{message}",
+                    case.what,
+                    problems.join("; ")
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n\n"));
+}
+
+#[test]
+fn verify_does_not_walk_a_symlink_to_the_root() {
+    let tmp = tempfile::tempdir().unwrap();
+    let release = release(tmp.path());
+    std::os::unix::fs::symlink("/", release.join("root")).unwrap();
+    // Walking `/` would take minutes; the measured run is killed after one.
+    let (code, message, _, _) = run_measured(&verify(&release, tmp.path()));
+    assert_eq!(code, Some(1), "{message}");
+    assert!(
+        message.contains("root: not listed in the manifest"),
+        "{message}"
     );
 }

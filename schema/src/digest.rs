@@ -19,23 +19,29 @@ const READ_UP_TO: u64 = 1 << 20;
 /// copied out with `read` first: the copy is on that stream's path (docs/performance.md,
 /// "Verify").
 pub fn file_sha256(path: &Path) -> std::io::Result<(String, u64)> {
-    let mut file = File::open(path)?;
+    let file = File::open(path)?;
+    let bytes = file.metadata()?.len();
+    Ok((open_file_sha256(&file, bytes)?, bytes))
+}
+
+/// SHA-256 of the first `bytes` bytes of an open file (its size, as `metadata` gives it):
+/// never more is read, whatever the file turns out to hold.
+pub fn open_file_sha256(file: &File, bytes: u64) -> std::io::Result<String> {
     let mut hasher = Sha256::new();
-    let bytes = if file.metadata()?.len() <= READ_UP_TO {
+    if bytes <= READ_UP_TO {
         let mut buf = Vec::new();
-        file.read_to_end(&mut buf)?;
+        file.take(bytes).read_to_end(&mut buf)?;
         hasher.update(&buf);
-        buf.len() as u64
     } else {
+        let len = usize::try_from(bytes).map_err(std::io::Error::other)?;
         // SAFETY: the map is only read, by this function, and dropped before it returns.
         // Another process truncating the file meanwhile would fault the read (SIGBUS); a
         // release or a take being hashed is not being written — the risk b3sum and
         // ripgrep take for the same gain.
-        let map = unsafe { memmap2::Mmap::map(&file)? };
+        let map = unsafe { memmap2::MmapOptions::new().len(len).map(file)? };
         hasher.update(&map[..]);
-        map.len() as u64
-    };
-    Ok((hex(&hasher.finalize()), bytes))
+    }
+    Ok(hex(&hasher.finalize()))
 }
 
 pub fn text_sha256(text: &str) -> String {

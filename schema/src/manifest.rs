@@ -1,7 +1,6 @@
 //! manifest.json and SHA256SUMS: what a release holds, byte for byte.
 
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 
 pub const MANIFEST: &str = "manifest.json";
 pub const SHA256SUMS: &str = "SHA256SUMS";
@@ -69,10 +68,16 @@ pub fn format_problem(manifest: &Manifest) -> Option<String> {
 /// The seal: SHA256SUMS must be exactly the lines the manifest and its own bytes give, so
 /// an edit to either, or to a file's hash in one of them, is caught without hashing the
 /// tables.
-pub fn seal_problem(dir: &Path, manifest: &Manifest, manifest_text: &str) -> Option<String> {
+/// `found` is SHA256SUMS as read, `Err` saying why it could not be.
+pub fn seal_problem(
+    found: Result<String, String>,
+    manifest: &Manifest,
+    manifest_text: &str,
+) -> Option<String> {
     let expected = manifest.sha256sums(&crate::digest::text_sha256(manifest_text));
-    let Ok(found) = std::fs::read_to_string(dir.join(SHA256SUMS)) else {
-        return Some(format!("{SHA256SUMS}: missing"));
+    let found = match found {
+        Ok(found) => found,
+        Err(why) => return Some(format!("{SHA256SUMS}: {why}")),
     };
     if found == expected {
         return None;

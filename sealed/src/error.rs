@@ -21,6 +21,17 @@ impl SealedError {
         }
     }
 
+    /// What went wrong, without the path: for a problem that names the file its own way.
+    pub fn rule(&self) -> String {
+        match self {
+            SealedError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+                "missing".into()
+            }
+            SealedError::Io { source, .. } => source.to_string(),
+            SealedError::Refused { reason, .. } => reason.clone(),
+        }
+    }
+
     pub fn refused(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
         SealedError::Refused {
             path: path.into(),

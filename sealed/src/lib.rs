@@ -1,11 +1,12 @@
 //! A sealed datagrace release, read-only: opening it (a damaged one is refused by name),
 //! streaming its tables, verifying it against its manifest with the leakage proof,
 //! reporting the verdict in a CI's own form, and summarising it (`info`). Light on
-//! purpose — arrow, parquet, sha2, memmap2 and serde — so that a CI job can build a verifier in
+//! purpose — arrow, parquet, sha2, memmap2, serde and libc — so that a CI job can build a verifier in
 //! minutes (`cargo install --no-default-features --features verify`).
 
 pub mod ci_report;
 mod error;
+pub mod files;
 pub mod info;
 mod proofs;
 pub mod read;

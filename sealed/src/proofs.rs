@@ -128,9 +128,14 @@ pub fn split_problems(dir: &Path) -> Vec<String> {
 
 /// How croissant.json disagrees with the manifest.
 pub fn croissant_problems(dir: &Path, manifest: &Manifest, croissant: &str) -> Vec<String> {
-    let text = match std::fs::read_to_string(dir.join(croissant)) {
+    let bytes = manifest
+        .files
+        .iter()
+        .find(|f| f.path == croissant)
+        .map_or(0, |f| f.bytes);
+    let text = match crate::files::read_text(dir, croissant, bytes) {
         Ok(t) => t,
-        Err(e) => return vec![format!("{croissant}: {e}")],
+        Err(e) => return vec![format!("{croissant}: {}", e.rule())],
     };
     let doc: serde_json::Value = match serde_json::from_str(&text) {
         Ok(v) => v,

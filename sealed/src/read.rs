@@ -1,12 +1,12 @@
 //! A release as its readers see it: the manifest, the CHANGELOG, and its tables read back
 //! as Arrow batches.
 
-use crate::refuse;
 use crate::verify::verify_release;
 use crate::SealedError;
+use crate::{files, refuse};
 use arrow_array::{Array, RecordBatch, StringArray, UInt32Array};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use schema::digest::{file_sha256, text_sha256};
+use schema::digest::{open_file_sha256, text_sha256};
 use schema::manifest::CHANGELOG;
 use schema::manifest::{format_problem, seal_problem, FileEntry, Manifest, MANIFEST};
 use schema::Table;
@@ -73,29 +73,40 @@ impl Release {
     /// ([`Release::checked_path`]); `verify` checks everything.
     pub fn open(dir: &Path) -> Result<Release, SealedError> {
         let path = dir.join(MANIFEST);
-        let text = std::fs::read_to_string(&path).map_err(|e| SealedError::io(&path, e))?;
+        let text = files::read_text(dir, MANIFEST, files::MANIFEST_MAX_BYTES)?;
         let manifest: Manifest = serde_json::from_str(&text).map_err(|e| {
             refuse(
                 &path,
                 format!("line {}: not a datagrace manifest: {e}", e.line()),
             )
         })?;
-        if let Some(problem) =
-            format_problem(&manifest).or_else(|| seal_problem(dir, &manifest, &text))
+        if let Some(problem) = format_problem(&manifest)
+            .or_else(|| seal_problem(files::seal_text(dir), &manifest, &text))
         {
             return Err(refuse(
                 dir,
                 format!("{problem}; the release is damaged or was edited; run `datagrace verify`"),
             ));
         }
-        if let Some(missing) = manifest.files.iter().find(|f| !dir.join(&f.path).is_file()) {
-            return Err(refuse(
-                &dir.join(&missing.path),
-                "listed in the manifest but missing: the release is incomplete; run \
-                 `datagrace verify` and fetch it again",
-            ));
+        for entry in &manifest.files {
+            match files::open_in(dir, &entry.path) {
+                Ok(_) => {}
+                Err(e) if e.rule() == "missing" => {
+                    return Err(refuse(
+                        &dir.join(&entry.path),
+                        "listed in the manifest but missing: the release is incomplete; run \
+                         `datagrace verify` and fetch it again",
+                    ))
+                }
+                Err(e) => return Err(e),
+            }
         }
-        let changelog = std::fs::read_to_string(dir.join(CHANGELOG)).unwrap_or_default();
+        let changelog_bytes = manifest
+            .files
+            .iter()
+            .find(|f| f.path == CHANGELOG)
+            .map_or(0, |f| f.bytes);
+        let changelog = files::read_text(dir, CHANGELOG, changelog_bytes).unwrap_or_default();
         let identity = ReleaseIdentity {
             dataset_id: manifest.dataset_id.clone(),
             version: manifest.version.clone(),
@@ -146,7 +157,12 @@ impl Release {
             .iter()
             .find(|f| f.path == file)
             .ok_or_else(|| refuse(&self.dir, format!("the manifest lists no `{file}`")))?;
-        let (sha256, _) = file_sha256(&path).map_err(|e| SealedError::io(&path, e))?;
+        let (file, bytes) = files::open_in(&self.dir, &file)?;
+        let sha256 = if bytes == entry.bytes {
+            open_file_sha256(&file, bytes).map_err(|e| SealedError::io(&path, e))?
+        } else {
+            format!("of a {bytes}-byte file")
+        };
         if sha256 != entry.sha256 {
             return Err(refuse(
                 &path,
@@ -160,7 +176,6 @@ impl Release {
         if entry.rows.is_some() {
             // Only the footer is read: a re-sealed damaged table is refused by name here
             // rather than deep inside a query.
-            let file = std::fs::File::open(&path).map_err(|e| SealedError::io(&path, e))?;
             ParquetRecordBatchReaderBuilder::try_new(file)
                 .map_err(|e| refuse(&path, format!("not a readable Parquet table: {e}")))?;
         }

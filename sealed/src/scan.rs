@@ -45,7 +45,7 @@ fn read(path: &Path, columns: Option<&[&str]>) -> Result<BatchStream, SealedErro
     let unreadable = |e: &dyn std::fmt::Display| {
         SealedError::refused(path, format!("not a readable Parquet table: {e}"))
     };
-    let file = std::fs::File::open(path).map_err(|e| SealedError::io(path, e))?;
+    let (file, _) = crate::files::open_regular(path)?;
     let mut builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| unreadable(&e))?;
     if let Some(columns) = columns {
         let mask = ProjectionMask::columns(builder.parquet_schema(), columns.iter().copied());

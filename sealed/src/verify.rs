@@ -4,10 +4,9 @@
 //! manifest path that escapes the release; then the splits are proven free of leakage
 //! and croissant.json is checked against the manifest.
 
-use crate::proofs;
-use crate::SealedError;
+use crate::{files, proofs, SealedError};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use schema::digest::{file_sha256, schema_fingerprint};
+use schema::digest::{open_file_sha256, schema_fingerprint};
 use schema::manifest::{format_problem, safe_path, seal_problem, FileEntry, Manifest};
 use schema::manifest::{CHANGELOG, CROISSANT, DATASHEET, README};
 use schema::manifest::{MANIFEST, SHA256SUMS};
@@ -99,9 +98,7 @@ impl std::fmt::Display for VerifyReport {
 }
 
 pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
-    let manifest_path = dir.join(MANIFEST);
-    let text =
-        std::fs::read_to_string(&manifest_path).map_err(|e| SealedError::io(&manifest_path, e))?;
+    let text = files::read_text(dir, MANIFEST, files::MANIFEST_MAX_BYTES)?;
     let mut report = VerifyReport {
         release: dir.display().to_string(),
         version: None,
@@ -140,7 +137,9 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
         }
         report.problems.extend(check.problems);
     }
-    report.problems.extend(seal_problem(dir, &manifest, &text));
+    report
+        .problems
+        .extend(seal_problem(files::seal_text(dir), &manifest, &text));
     let required = schema::Table::ALL
         .iter()
         .map(|t| t.file_name())
@@ -185,7 +184,7 @@ impl Proof {
     /// The files whose bytes must be the manifest's for the proof to mean anything.
     fn inputs(self) -> &'static [&'static str] {
         match self {
-            Proof::Splits => &["takes.parquet", "splits.parquet"],
+            Proof::Splits => &["takes.parquet", "splits.parquet", "sessions.parquet"],
             Proof::Croissant => &[CROISSANT],
         }
     }
@@ -302,42 +301,43 @@ fn inputs_intact(
     }
 }
 
-/// One listed file against its manifest entry: present, its size and SHA-256, and for a
-/// table its footer's row count and schema.
+/// One listed file against its manifest entry: a regular file of the release, its size
+/// and SHA-256, and for a table its footer's row count and schema. No more than the
+/// manifest's byte count is read.
 fn check_file(dir: &Path, entry: &FileEntry) -> FileCheck {
-    if !safe_path(&entry.path) {
-        return FileCheck::default();
-    }
-    let path = dir.join(&entry.path);
-    let Ok((sha256, bytes)) = file_sha256(&path) else {
+    let failed = |problem: String| FileCheck {
+        bytes: None,
+        problems: vec![format!("{}: {problem}", entry.path)],
+    };
+    let (file, bytes) = match files::open_in(dir, &entry.path) {
+        Ok(opened) => opened,
+        Err(e) if e.rule() == "missing" => {
+            return failed("listed in the manifest but missing".into())
+        }
+        Err(e) => return failed(e.rule()),
+    };
+    if bytes != entry.bytes {
+        // Not hashed: its SHA-256 cannot be the manifest's, and it may be any size.
         return FileCheck {
-            bytes: None,
+            bytes: Some(0),
             problems: vec![format!(
-                "{}: listed in the manifest but missing",
-                entry.path
+                "{}: {bytes} bytes, the manifest says {}",
+                entry.path, entry.bytes
             )],
         };
+    }
+    let sha256 = match open_file_sha256(&file, bytes) {
+        Ok(sha256) => sha256,
+        Err(e) => return failed(e.to_string()),
     };
     let mut problems = Vec::new();
-    if bytes != entry.bytes {
-        problems.push(format!(
-            "{}: {bytes} bytes, the manifest says {}",
-            entry.path, entry.bytes
-        ));
-    }
     if sha256 != entry.sha256 {
         problems.push(format!(
             "{}: SHA-256 {sha256} differs from the manifest's {}",
             entry.path, entry.sha256
         ));
     } else if entry.rows.is_some() || entry.schema_fingerprint.is_some() {
-        check_table(
-            &path,
-            &entry.path,
-            entry.rows,
-            entry.schema_fingerprint.as_deref(),
-            &mut problems,
-        );
+        check_table(file, entry, &mut problems);
     }
     FileCheck {
         bytes: Some(bytes),
@@ -345,17 +345,9 @@ fn check_file(dir: &Path, entry: &FileEntry) -> FileCheck {
     }
 }
 
-fn check_table(
-    path: &Path,
-    name: &str,
-    rows: Option<u64>,
-    fingerprint: Option<&str>,
-    problems: &mut Vec<String>,
-) {
-    let reader = std::fs::File::open(path)
-        .map_err(|e| e.to_string())
-        .and_then(|f| ParquetRecordBatchReaderBuilder::try_new(f).map_err(|e| e.to_string()));
-    let reader = match reader {
+fn check_table(file: std::fs::File, entry: &FileEntry, problems: &mut Vec<String>) {
+    let name = &entry.path;
+    let reader = match ParquetRecordBatchReaderBuilder::try_new(file) {
         Ok(r) => r,
         Err(e) => {
             problems.push(format!("{name}: not a readable Parquet table: {e}"));
@@ -363,14 +355,17 @@ fn check_table(
         }
     };
     let found_rows = reader.metadata().file_metadata().num_rows() as u64;
-    if rows.is_some_and(|r| r != found_rows) {
+    if let Some(rows) = entry.rows.filter(|&r| r != found_rows) {
         problems.push(format!(
-            "{name}: {found_rows} rows, the manifest says {}",
-            rows.unwrap_or(0)
+            "{name}: {found_rows} rows, the manifest says {rows}"
         ));
     }
     let found = schema_fingerprint(reader.schema());
-    if fingerprint.is_some_and(|f| f != found) {
+    if entry
+        .schema_fingerprint
+        .as_deref()
+        .is_some_and(|f| f != found)
+    {
         problems.push(format!(
             "{name}: its schema differs from the one the manifest fingerprints"
         ));
@@ -387,17 +382,19 @@ fn unlisted(dir: &Path, listed: &[String]) -> Vec<String> {
         };
         for entry in entries.flatten() {
             let path = entry.path();
-            if path.is_dir() {
+            // The entry itself, never what a symlink points to: a link to `/` is not walked.
+            let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+            if is_dir {
                 stack.push(path);
-            } else {
-                let rel = path
-                    .strip_prefix(dir)
-                    .unwrap_or(&path)
-                    .to_string_lossy()
-                    .replace('\\', "/");
-                if !listed.contains(&rel) {
-                    out.push(rel);
-                }
+                continue;
+            }
+            let rel = path
+                .strip_prefix(dir)
+                .unwrap_or(&path)
+                .to_string_lossy()
+                .replace('\\', "/");
+            if !listed.contains(&rel) {
+                out.push(rel);
             }
         }
     }

@@ -299,3 +299,53 @@ fn baselines_score_as_eval_scores_their_files_and_name_their_release() {
         .to_string();
     assert!(e.contains("made for release") && e.contains("1.0.0"), "{e}");
 }
+
+/// parquet-mr and arrow-rs write the LZ4 codec with Hadoop's framing (pyarrow, polars and
+/// duckdb write LZ4_RAW, checked by scripts/interop/predictions_writers.py).
+#[test]
+fn predictions_in_hadoop_framed_lz4_score_as_the_original() {
+    use arrow_array::RecordBatchReader;
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    use parquet::arrow::ArrowWriter;
+    use parquet::basic::Compression;
+    use parquet::file::properties::WriterProperties;
+    let (tmp, built) = shared_release();
+    let original = tmp.path().join("lz4-original.parquet");
+    baseline(&BaselineRequest {
+        release: &built.dir,
+        scheme: Scheme::LeaveOneUserOut,
+        seed: None,
+        method: Method::UserAgnostic,
+        out: &original,
+        force: true,
+    })
+    .unwrap();
+    let reader = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&original).unwrap())
+        .unwrap()
+        .build()
+        .unwrap();
+    let lz4 = tmp.path().join("lz4-hadoop.parquet");
+    let props = WriterProperties::builder()
+        .set_compression(Compression::LZ4)
+        .build();
+    let mut writer = ArrowWriter::try_new(
+        std::fs::File::create(&lz4).unwrap(),
+        reader.schema(),
+        Some(props),
+    )
+    .unwrap();
+    for batch in reader {
+        writer.write(&batch.unwrap()).unwrap();
+    }
+    let footer = writer.close().unwrap();
+    let codec = footer.row_groups()[0].column(0).compression();
+    assert_eq!(codec, Compression::LZ4);
+    let (want, got) = (
+        evaluate(&request(&built.dir, &original)).unwrap(),
+        evaluate(&request(&built.dir, &lz4)).unwrap(),
+    );
+    assert_eq!(got.mean, want.mean);
+    for (a, b) in got.folds.iter().zip(&want.folds) {
+        assert_eq!(a.confusion, b.confusion);
+    }
+}

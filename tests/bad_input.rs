@@ -1703,6 +1703,32 @@ fn c3d_header_words_the_parameters_contradict_are_read_with_a_warning() {
     }
 }
 
+/// The workbook: 1.5 MB on disk, a worksheet of 1.5 GB of blanks inside.
+#[test]
+fn a_zip_bomb_workbook_is_refused_before_it_inflates() {
+    use std::io::Write;
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("P03.xlsx");
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .large_file(true);
+    zip.start_file("xl/worksheets/sheet1.xml", options).unwrap();
+    let blanks = vec![b' '; 1 << 20];
+    for _ in 0..1500 {
+        zip.write_all(&blanks).unwrap();
+    }
+    zip.finish().unwrap();
+    let (code, message, peak_kb, _) = run_measured(&[OsString::from("kappa"), path.into()]);
+    assert_eq!(code, Some(1), "{message}");
+    assert!(message.contains("P03.xlsx"), "{message}");
+    assert!(
+        message.contains("part `xl/worksheets/sheet1.xml` inflates to 1572864000 bytes"),
+        "{message}"
+    );
+    assert!(peak_kb < 64 << 10, "{peak_kb} kB");
+}
+
 // ---- hostile releases: what a CI job may download ----
 
 /// Replaces release file `name` with a symlink to `target`.

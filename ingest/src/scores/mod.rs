@@ -8,6 +8,7 @@ pub mod kappa;
 pub mod report;
 mod sheet;
 mod sigma;
+mod workbook_bounds;
 
 pub use check::{check_sheets, ScoreSet, SessionList};
 pub use sheet::{read_sheet, Sheet, SheetForm};

@@ -127,6 +127,14 @@ type Rows = Vec<(u64, Vec<String>)>;
 fn read_xlsx(path: &Path) -> Result<(Rows, Unreadable), IngestError> {
     let unreadable_book =
         |e: String| IngestError::invalid(path, Location::File, format!("unreadable workbook: {e}"));
+    let is_zip = path.extension().is_some_and(|e| {
+        ["xlsx", "xlsm", "xlam", "xlsb"]
+            .iter()
+            .any(|z| e.eq_ignore_ascii_case(z))
+    });
+    if is_zip {
+        super::workbook_bounds::check_workbook_parts(path)?;
+    }
     let mut workbook =
         calamine::open_workbook_auto(path).map_err(|e| unreadable_book(e.to_string()))?;
     let range = workbook

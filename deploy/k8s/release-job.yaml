@@ -7,6 +7,10 @@
 #   kubectl wait --for=condition=complete --timeout=24h job/datagrace-shards
 #   kubectl apply -f deploy/k8s/release-job.yaml -l step=merge
 #
+# An index that fails past its retries fails the Job; fix the cause, then
+# `kubectl delete job datagrace-shards` and apply the shards again: whole shards are kept,
+# so only the failed index is computed. Then wait and apply the merge as above.
+#
 # N is `completions` (= `parallelism` or less) and DATAGRACE_SHARDS: change all three
 # together. VERSION and SOURCE_DATE_EPOCH must be the same in both Jobs.
 apiVersion: v1
@@ -46,8 +50,12 @@ spec:
         - name: shard
           image: ghcr.io/datagrace/datagrace:0.1.0
           command: ["/bin/sh", "-c"]
+          # A whole shard (its shard.json written last) is kept: re-applying the Job after
+          # a failure computes only the indexes that have none (docs/scaling.md).
           args:
             - >-
+              shard="/data/shards/shard-$JOB_COMPLETION_INDEX-of-$DATAGRACE_SHARDS";
+              if [ -f "$shard/shard.json" ]; then echo "$shard is whole: kept"; exit 0; fi;
               exec datagrace release /data/raw --version "$VERSION"
               --shard "$JOB_COMPLETION_INDEX/$DATAGRACE_SHARDS" --out /data/shards
           env:

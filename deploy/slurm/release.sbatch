@@ -5,19 +5,26 @@
 #   export RAW=/shared/raw SHARDS=/shared/shards OUT=/shared/releases VERSION=1.2.0
 #   N=100
 #   shards=$(sbatch --parsable --array=0-$((N-1)) deploy/slurm/release.sbatch)
-#   sbatch --dependency=afterok:$shards deploy/slurm/release.sbatch
+#   sbatch --dependency=afterok:$shards --job-name=datagrace-merge \
+#     --output=datagrace-merge-%j.log deploy/slurm/release.sbatch
 #
 # RAW, SHARDS and OUT must be on storage every node mounts at the same path (or give the
 # merge RAW_ON_MERGE_NODE). A task computes the users at positions ≡ K (mod N) of the
 # sorted user list; the merge checks all N shards and seals OUT/datagrace-$VERSION,
-# byte-identical to `datagrace release` on one machine. A failed task fails the array,
-# and afterok keeps the merge from running; re-submit the failed index alone
-# (--array=K) and the merge after it: a failed shard leaves nothing behind.
+# byte-identical to `datagrace release` on one machine. N is the array's size when the
+# array is a whole 0…N-1 range; any other array (one index re-run, a sparse list) must
+# say N in DATAGRACE_SHARDS. A failed task fails the array and leaves nothing behind;
+# afterok then holds the merge for ever. Recover (docs/scaling.md, "When a task fails"):
+#
+#   scancel <merge job>
+#   rerun=$(sbatch --parsable --array=K --export=ALL,DATAGRACE_SHARDS=N deploy/slurm/release.sbatch)
+#   sbatch --dependency=afterok:$rerun --job-name=datagrace-merge \
+#     --output=datagrace-merge-%j.log deploy/slurm/release.sbatch
 #SBATCH --job-name=datagrace-release
 #SBATCH --cpus-per-task=2
 #SBATCH --mem=2G
 #SBATCH --time=02:00:00
-#SBATCH --output=datagrace-%A_%a.log
+#SBATCH --output=datagrace-shard-%A_%a.log
 set -euo pipefail
 
 datagrace=${DATAGRACE:-datagrace}
@@ -28,9 +35,27 @@ datagrace=${DATAGRACE:-datagrace}
 export SOURCE_DATE_EPOCH=${SOURCE_DATE_EPOCH:?set SOURCE_DATE_EPOCH (seconds since 1970) for the release date}
 export RAYON_NUM_THREADS=${SLURM_CPUS_PER_TASK:-${RAYON_NUM_THREADS:-2}}
 
+# N: DATAGRACE_SHARDS, or the size of an array that is exactly 0…N-1.
+shard_count() {
+  if [ -n "${DATAGRACE_SHARDS:-}" ]; then
+    echo "$DATAGRACE_SHARDS"
+    return
+  fi
+  local count=${SLURM_ARRAY_TASK_COUNT:?not an array job} min=${SLURM_ARRAY_TASK_MIN:-0}
+  local max=${SLURM_ARRAY_TASK_MAX:-$((count - 1))}
+  if [ "$min" != 0 ] || [ "$count" != $((max + 1)) ]; then
+    echo "error: array job $SLURM_ARRAY_JOB_ID has $count task(s), indices $min…$max: not the whole" \
+      "range 0…N-1, so its size is not the shard count N. Set DATAGRACE_SHARDS=N to re-run" \
+      "shard K of N: sbatch --array=K --export=ALL,DATAGRACE_SHARDS=N deploy/slurm/release.sbatch" >&2
+    exit 1
+  fi
+  echo "$count"
+}
+
 if [ -n "${SLURM_ARRAY_TASK_ID:-}" ]; then
+  n=$(shard_count)
   exec "$datagrace" release "$RAW" --version "$VERSION" \
-    --shard "$SLURM_ARRAY_TASK_ID/${SLURM_ARRAY_TASK_COUNT:?not an array job}" --out "$SHARDS"
+    --shard "$SLURM_ARRAY_TASK_ID/$n" --out "$SHARDS"
 else
   : "${OUT:?set OUT to the directory of releases}"
   exec "$datagrace" merge "$SHARDS" --version "$VERSION" --out "$OUT" \

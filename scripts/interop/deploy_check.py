@@ -126,9 +126,23 @@ def run_kubernetes(binary, shards, merge, tmp):
         script = container["args"][0].replace("/data", str(data))
         return container["command"] + [script], {**base, **env, **extra}
 
-    run_all([command(shards, {"JOB_COMPLETION_INDEX": str(k), "DATAGRACE_SHARDS": str(SHARDS)}) for k in range(SHARDS)])
+    def shard_pods():
+        return [command(shards, {"JOB_COMPLETION_INDEX": str(k), "DATAGRACE_SHARDS": str(SHARDS)})
+                for k in range(SHARDS)]
+
+    run_all(shard_pods())
     run_all([command(merge, {})])
     check(released_sums(data / "releases") == GOLDEN, "the Kubernetes release equals the golden release")
+    # The recovery docs/scaling.md gives: one shard lost, the Job applied again — whole
+    # shards are kept, the lost one is computed, and the merge gives the same release.
+    shutil.rmtree(data / "shards" / f"shard-1-of-{SHARDS}")
+    kept = (data / "shards" / f"shard-0-of-{SHARDS}" / "shard.json").stat().st_mtime_ns
+    shutil.rmtree(data / "releases")
+    run_all(shard_pods())
+    check((data / "shards" / f"shard-0-of-{SHARDS}" / "shard.json").stat().st_mtime_ns == kept,
+          "re-applying the shards Job keeps whole shards")
+    run_all([command(merge, {})])
+    check(released_sums(data / "releases") == GOLDEN, "the recovered Kubernetes release equals the golden release")
 
 
 def run_slurm(binary, tmp):

@@ -12,9 +12,14 @@ on /data mapped to a temporary directory.
 deploy/slurm/release.sbatch: its logic runs here as Slurm would run it: N background
 tasks with SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT, then the merge.
 
-Both releases must equal tests/golden/release-1.0.0.sha256 byte for byte.
+With --image, the Kubernetes Jobs' commands run a second time in that image (built from
+deploy/container/Containerfile), as user 10001 with no network and /data a volume: the
+image the manifest names, doing the manifest's work. PODMAN overrides the podman command
+line (CI: `podman --runtime runc`, as crun cannot run in this machine's cgroups).
 
-usage: deploy_check.py DATAGRACE_BINARY
+Every release must equal tests/golden/release-1.0.0.sha256 byte for byte.
+
+usage: deploy_check.py DATAGRACE_BINARY [--image IMAGE]
 """
 import os
 import re
@@ -145,6 +150,28 @@ def run_kubernetes(binary, shards, merge, tmp):
     check(released_sums(data / "releases") == GOLDEN, "the recovered Kubernetes release equals the golden release")
 
 
+def run_kubernetes_in_image(image, shards, merge, tmp):
+    data = Path(tmp) / "image"
+    shutil.copytree(Path(tmp) / "raw", data / "raw")
+    for d in ("shards", "releases"):
+        (data / d).mkdir()
+        os.chown(data / d, 10001, 10001)
+    podman = os.environ.get("PODMAN", "podman").split()
+
+    def command(job, extra):
+        env, container = container_env(job)
+        settings = [f"--env={k}={v}" for k, v in {**env, **extra}.items()]
+        return podman + ["run", "--rm", "--network=none", f"--volume={data}:/data",
+                         f"--entrypoint={container['command'][0]}", *settings, image,
+                         *container["command"][1:], container["args"][0]], dict(os.environ)
+
+    run_all([command(shards, {"JOB_COMPLETION_INDEX": str(k), "DATAGRACE_SHARDS": str(SHARDS)})
+             for k in range(SHARDS)])
+    run_all([command(merge, {})])
+    check(released_sums(data / "releases") == GOLDEN,
+          f"the Kubernetes Jobs in image {image} give the golden release")
+
+
 def run_slurm(binary, tmp):
     script = ROOT / "deploy/slurm/release.sbatch"
     check(subprocess.run(["bash", "-n", script]).returncode == 0, "release.sbatch is valid bash")
@@ -174,6 +201,8 @@ def main():
         synth = [binary, "synth", f"{tmp}/raw", "--participants", "3", "--seconds", "3", "--seed", "0"]
         subprocess.run(synth, check=True, stdout=subprocess.DEVNULL)
         run_kubernetes(binary, shards, merge, tmp)
+        if "--image" in sys.argv:
+            run_kubernetes_in_image(sys.argv[sys.argv.index("--image") + 1], shards, merge, tmp)
         run_slurm(binary, tmp)
     print(f"{len(failures)} failure(s)")
     sys.exit(1 if failures else 0)

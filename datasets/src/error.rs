@@ -6,7 +6,7 @@ pub enum DatasetsError {
     #[error(transparent)]
     Ingest(#[from] ingest::IngestError),
     #[error(transparent)]
-    Sealed(#[from] sealed::SealedError),
+    Sealed(#[from] release_reader::SealedError),
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,

@@ -26,7 +26,7 @@ pub fn field(name: &str, ty: DataType, nullable: bool, unit: &str, description: 
 /// `unique_columns` hold (nearly) distinct values, where dictionary encoding only costs
 /// time; it stays on for the others. Those of integer type are ids in ascending runs
 /// (`grid_id`, `frame`), which delta encoding stores in a few bits each: labels.parquet
-/// falls from 2.8 to 0.13 bytes per label (docs/performance.md), with the same schema.
+/// falls from 2.8 to 0.13 bytes per label (docs/release.md), with the same schema.
 fn properties(schema: &Schema, unique_columns: &[&str]) -> WriterProperties {
     let level = ZstdLevel::try_new(3).expect("3 is a valid zstd level");
     let mut builder = WriterProperties::builder()

@@ -1,11 +1,11 @@
-//! Train/test splits of a release's users (SPEC §4), built once per release; their types
-//! and leakage proof are [`sealed::splits`], which `verify` runs too.
+//! Train/test splits of a release's users (docs/design.md §8), built once per release; their types
+//! and leakage proof are [`release_reader::splits`], which `verify` runs too.
 
 use crate::rng::Rng;
-use schema::{ParticipantId, UserId};
-pub use sealed::splits::{
+pub use release_reader::splits::{
     conditions, leakage_problems, participants, Assignment, Role, Scheme, SEEDS,
 };
+use schema::{ParticipantId, UserId};
 use std::collections::BTreeSet;
 
 /// Every scheme's folds over `users` (the release's users, in release order).

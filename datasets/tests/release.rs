@@ -6,8 +6,8 @@
 use datasets::release::progress::Quiet;
 use datasets::release::{build_release, Bump, ReleaseOptions, ReleaseSummary, Version};
 use datasets::DatasetsError;
+use release_reader::verify::verify_release;
 use schema::manifest::Manifest;
-use sealed::verify::verify_release;
 use std::path::{Path, PathBuf};
 use synth::{synthesize, SynthOptions};
 
@@ -85,7 +85,7 @@ fn a_fresh_release_verifies_and_two_builds_are_byte_identical() {
     assert_eq!(std::fs::read_dir(tmp.path().join("a")).unwrap().count(), 1);
     // Labels grow as users × Θ_union, so each must cost a fraction of a byte
     // (delta-encoded grid ids, bit-packed labels): 0.13 in the DataGRACE-sized demo
-    // (docs/performance.md), 0.23 here, where Θ_union is sparser in the mesh and so the
+    // (docs/release.md), 0.23 here, where Θ_union is sparser in the mesh and so the
     // gaps between grid ids wider; 2.8 before delta encoding.
     let (labels, bytes) = fa.iter().find(|(n, _)| n == "labels.parquet").unwrap();
     let per_label = bytes.len() as f64 / (a.users * a.union_points) as f64;

@@ -1,4 +1,4 @@
-//! Joint angles per frame from a take's skeleton bones (SPEC §3, docs/kinematics.md), or
+//! Joint angles per frame from a take's skeleton bones (docs/design.md §4, docs/kinematics.md), or
 //! from a solved-angle table, with the per-frame flags that decide which frames the fROM
 //! fit may use.
 

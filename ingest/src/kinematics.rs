@@ -1,4 +1,4 @@
-//! Joint angle conventions (SPEC §3). The ISB shoulder rotation is
+//! Joint angle conventions (docs/design.md §4). The ISB shoulder rotation is
 //! `R = R_thorax^T · R_humerus = Ry(pe) · Rx(−e) · Ry(ar)`, angles in degrees.
 
 use nalgebra::{Matrix3, Rotation3, Vector3};

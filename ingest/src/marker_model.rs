@@ -1,4 +1,4 @@
-//! Kinematics from markers, for takes without a skeleton solve (SPEC §3b; C3D, TRC, Motive
+//! Kinematics from markers, for takes without a skeleton solve (docs/design.md §5; C3D, TRC, Motive
 //! CSV without bones): the Plug-in Gait upper-body joint centres — shoulder (GH), elbow
 //! (EJC) and wrist (WJC) — from the Conventional / Plug-in Gait landmarks and the subject's
 //! shoulder offset, elbow width and wrist width, then the ISB thorax and humerus frames
@@ -52,7 +52,7 @@ impl SubjectArms {
     }
 }
 
-/// The landmark labels of the arm model (SPEC §3b's defaults: the Conventional / Plug-in
+/// The landmark labels of the arm model (docs/design.md §5's defaults: the Conventional / Plug-in
 /// Gait names, the arm's side prefixed); study.toml's `[kinematics.landmarks]` may rename any.
 #[derive(Debug, Clone, PartialEq, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -1,4 +1,4 @@
-//! A raw study directory opened as a whole (SPEC §2): its definition, participants and
+//! A raw study directory opened as a whole (docs/design.md §2): its definition, participants and
 //! sessions, cross-checked so that every session names a known participant and condition
 //! and every usable session has its take on disk.
 

@@ -1,4 +1,4 @@
-//! File names, row types and column names of a raw study directory (SPEC §2,
+//! File names, row types and column names of a raw study directory (docs/design.md §2,
 //! docs/raw-study.md). The row types are the columns: their field names are the headers.
 
 use crate::{ConditionId, ParticipantId, Rater, UserId};
@@ -23,7 +23,7 @@ pub struct Participant {
     pub height_cm: f64,
     pub handedness: Handedness,
     /// The measured arm's Plug-in Gait subject parameters, mm, for kinematics from
-    /// markers (SPEC §3b): optional columns, never published.
+    /// markers (docs/design.md §5): optional columns, never published.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shoulder_offset_mm: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -1,4 +1,4 @@
-//! The release tables (SPEC §5): every column's name, type, nullability, unit and
+//! The release tables (docs/design.md §9): every column's name, type, nullability, unit and
 //! description, defined once. Writers build their batches against these schemas; verify
 //! fingerprints them.
 

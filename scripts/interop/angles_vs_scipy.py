@@ -2,7 +2,7 @@
 """Cross-check `datagrace angles` against an independent computation with scipy.
 
 For each Motive CSV take given: read the bones with pandas, build the ISB thorax and
-humerus frames (SPEC §3 default alignment), and compare
+humerus frames (docs/design.md §4 default alignment), and compare
   * R_thorax^T R_humerus with scipy's intrinsic Y-X-Y composition of datagrace's
     (plane of elevation, -elevation, axial rotation), and
   * elbow flexion from the bone origins,

@@ -50,10 +50,11 @@ def codecs_of(path):
 
 
 def pyarrow_variants(table, out):
-    """(name, path) of the rows written by pyarrow: every codec with dictionary or plain
-    encoding and data page v1 or v2, then each string type in both encodings."""
+    """(name, path) of the rows written by pyarrow: every codec both as pyarrow's default
+    (dictionary, data page v1) and plain on data page v2, then each string type in both
+    encodings."""
     layouts = [(codec, dictionary, page, "string") for codec in CODECS
-               for dictionary in (True, False) for page in ("1.0", "2.0")]
+               for dictionary, page in ((True, "1.0"), (False, "2.0"))]
     layouts += [("snappy", dictionary, "2.0", strings) for dictionary in (True, False)
                 for strings in ("large_string", "string_view")]
     ids = table.column("user_id")

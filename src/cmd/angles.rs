@@ -76,7 +76,7 @@ fn from_markers(
 ) -> Result<(AngleSeries, Centres), Failure> {
     if a.convention != Convention::Isb {
         return Err(Failure::Usage(
-            "--from-markers gives ISB angles (SPEC §3b): leave --convention at isb".into(),
+            "--from-markers gives ISB angles (docs/design.md §5): leave --convention at isb".into(),
         ));
     }
     let Recording::Take(take) = recording else {

@@ -64,8 +64,8 @@ named!(
     datasets::splits::Role,
     ingest::study::Convention,
     ::synth::TakeFileFormat,
-    tools::export::View,
-    tools::export::Format,
-    tools::export::Layout,
-    tools::baseline::Method
+    research::export::View,
+    research::export::Format,
+    research::export::Layout,
+    research::baseline::Method
 );

@@ -2,8 +2,8 @@
 
 use super::{by_name, print_report, Outcome};
 use datasets::splits::Scheme;
+use research::baseline::{baseline, BaselineRequest, Method};
 use std::path::PathBuf;
-use tools::baseline::{baseline, BaselineRequest, Method};
 
 /// The paper's non-personalised baselines as predictions for every fold of a scheme, in
 /// the format eval reads, with their nMCC: the floor a model must beat.

@@ -2,7 +2,7 @@
 
 use super::Outcome;
 use datasets::release;
-use sealed::read::Release;
+use release_reader::read::Release;
 use std::path::PathBuf;
 
 /// What changed between two releases, and the version bump it requires.
@@ -20,7 +20,7 @@ pub struct Args {
 pub fn run(a: Args) -> Outcome {
     let (old, new) = (Release::open(&a.old)?, Release::open(&a.new)?);
     let change = release::diff::diff(&old.facts()?, &new.facts()?);
-    let content = tools::compare::compare(&old, &new)?;
+    let content = research::compare::compare(&old, &new)?;
     let bump = release::required_bump(&change);
     if a.json {
         let value =

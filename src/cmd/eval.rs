@@ -2,8 +2,8 @@
 
 use super::{by_name, print_report, Outcome};
 use datasets::splits::Scheme;
+use research::eval::{evaluate, EvalRequest};
 use std::path::PathBuf;
-use tools::eval::{evaluate, EvalRequest};
 
 /// Score predicted labels per fold of a scheme: nMCC per fold and user, mean ± sd.
 #[derive(clap::Args)]

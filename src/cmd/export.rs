@@ -2,8 +2,8 @@
 
 use super::{by_name, Outcome};
 use datasets::splits::{Role, Scheme};
+use research::export::{human_bytes, plan, ExportRequest, Format, Layout, View};
 use std::path::PathBuf;
-use tools::export::{human_bytes, plan, ExportRequest, Format, Layout, View};
 
 /// One fold of a release: the classification set [σ_u; θ] → label (normalized: users,
 /// points and labels tables; or wide: one table), or the fold's frames or scores.

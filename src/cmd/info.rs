@@ -14,5 +14,5 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Outcome {
-    print_report(&sealed::info::release_info(&a.release)?, a.json)
+    print_report(&release_reader::info::release_info(&a.release)?, a.json)
 }

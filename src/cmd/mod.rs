@@ -175,7 +175,7 @@ macro_rules! data_failures {
     )*};
 }
 data_failures!(
-    sealed::SealedError,
+    release_reader::SealedError,
     schema::output::PathIo,
     serde_json::Error
 );
@@ -183,10 +183,10 @@ data_failures!(
 data_failures!(ingest::IngestError, datasets::DatasetsError);
 
 #[cfg(feature = "full")]
-impl From<tools::ToolsError> for Failure {
-    fn from(e: tools::ToolsError) -> Failure {
+impl From<research::ToolsError> for Failure {
+    fn from(e: research::ToolsError) -> Failure {
         match e {
-            tools::ToolsError::Usage(message) => Failure::Usage(message),
+            research::ToolsError::Usage(message) => Failure::Usage(message),
             other => Failure::Data(Box::new(other)),
         }
     }

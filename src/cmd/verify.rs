@@ -2,10 +2,10 @@
 //! optionally pinned to the release a CI job expects, and reported in a CI's own form.
 
 use super::{print_verdict, Failure, Outcome};
+use release_reader::ci_report::{github_annotations, junit_xml};
+use release_reader::verify::{verify_release, Expected};
 use schema::counted;
 use schema::version::Version;
-use sealed::ci_report::{github_annotations, junit_xml};
-use sealed::verify::{verify_release, Expected};
 use std::path::PathBuf;
 
 /// How the verdict is printed.

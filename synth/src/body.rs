@@ -1,4 +1,4 @@
-//! A forward-kinematic upper body in Motive's skeleton convention (SPEC §3): bones are
+//! A forward-kinematic upper body in Motive's skeleton convention (docs/design.md §4): bones are
 //! ≈ identity in the T-pose, the subject faces +Z, the right arm lies along −X, and each
 //! bone's origin sits at a fixed offset in its parent's frame. Segment lengths scale with
 //! height; markers ride on their bones at per-participant offsets.

@@ -6,7 +6,7 @@ use datasets::release::progress::Progress;
 use datasets::release::{self, ReleaseOptions, ReleaseSummary, Version};
 use ingest::scores::report::{kappa_for, KappaReport};
 use ingest::validate::{validate_study, ValidationReport};
-use sealed::verify::{verify_release, VerifyReport};
+use release_reader::verify::{verify_release, VerifyReport};
 use std::path::Path;
 
 /// Marks a directory as the demo's own, so a later demo may replace it.

@@ -7,7 +7,7 @@ pub enum SynthError {
     #[error(transparent)]
     Datasets(#[from] datasets::DatasetsError),
     #[error(transparent)]
-    Sealed(#[from] sealed::SealedError),
+    Sealed(#[from] release_reader::SealedError),
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,

@@ -1,4 +1,4 @@
-//! `datagrace synth`: a complete raw study shaped like DataGRACE (SPEC §2, docs/synth.md),
+//! `datagrace synth`: a complete raw study shaped like DataGRACE (docs/design.md §2, docs/synth.md),
 //! written through the same file formats a real study uses — study.toml,
 //! participants.csv, sessions.csv, one Motive 1.24 CSV per usable session, score sheets
 //! from both raters (CSV, and XLSX for some participants) — plus ground truth in `truth/`.

@@ -1,4 +1,4 @@
-//! Writes a take as a Motive 1.24 CSV export (SPEC §3), header rows laid out as Motive
+//! Writes a take as a Motive 1.24 CSV export (docs/design.md §3), header rows laid out as Motive
 //! lays them: settings row, empty row, Type, Name, ID (quoted), Rotation/Position and the
 //! axis row; then one row per exported frame. CRLF line ends, six decimals, empty cells
 //! where a marker is occluded.

@@ -92,7 +92,7 @@ fn neighbour(score: u8, scale: &[u8], rng: &mut Rng) -> u8 {
     scale[j]
 }
 
-/// Makes a sheet consistent with Lyle's shortcut (SPEC §3): item 1 at full marks gives the
+/// Makes a sheet consistent with Lyle's shortcut (docs/design.md §6): item 1 at full marks gives the
 /// whole subtest full marks; item 1 below full and item 2 at 0 gives the subtest 0 (for the
 /// single-item variant both rules look at item 1 alone).
 pub fn apply_lyle(study: &Study, scores: &mut [u8]) {

@@ -1,4 +1,4 @@
-//! Θ_bound, Θ_union and the labels (SPEC §3): the mesh spans every user's kept frames;
+//! Θ_bound, Θ_union and the labels (docs/design.md §7): the mesh spans every user's kept frames;
 //! Θ_union is the set of mesh points inside at least one user's fROM; every user gets a
 //! label at every Θ_union point. Users are evaluated in parallel; the result does not
 //! depend on the thread count.

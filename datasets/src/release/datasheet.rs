@@ -292,7 +292,7 @@ fn preprocessing(c: &Content) -> String {
         match study.kinematics.source {
             KinematicsSource::Bones => "from the skeleton solve's bones",
             KinematicsSource::Markers =>
-                "from the markers (Plug-in Gait joint centres and ISB frames, SPEC §3b)",
+                "from the markers (Plug-in Gait joint centres and ISB frames, docs/design.md §5)",
         },
         match study.kinematics.source {
             KinematicsSource::Bones => "bone",

@@ -2,7 +2,7 @@
 //! two releases — tables added, removed or with another schema, tables whose bytes differ,
 //! users added or removed — and the semantic-version bump that change requires.
 
-use sealed::read::Facts;
+use release_reader::read::Facts;
 use serde::Serialize;
 use std::fmt;
 

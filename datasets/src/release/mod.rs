@@ -1,4 +1,4 @@
-//! `datagrace release`: a versioned release directory (SPEC §5) built from a raw study —
+//! `datagrace release`: a versioned release directory (docs/design.md §9) built from a raw study —
 //! checks, angles, scores and kappa, fROM per user, the Θ_bound grid, Θ_union labels and
 //! splits with their leakage proof — written as Parquet tables with units, a datasheet,
 //! croissant.json, CHANGELOG.md, manifest.json and SHA256SUMS. The release is built in a
@@ -126,7 +126,7 @@ pub(crate) struct Plan {
 /// What sealing a computed release needs besides its content.
 pub(crate) struct Sealing {
     target: PathBuf,
-    previous: Option<sealed::read::Release>,
+    previous: Option<release_reader::read::Release>,
     warnings: Vec<String>,
 }
 
@@ -143,7 +143,7 @@ impl Plan {
         }
         let previous = options
             .previous
-            .map(sealed::read::Release::open_verified)
+            .map(release_reader::read::Release::open_verified)
             .transpose()?;
         let warnings = statement_warnings(&raw, options.source_date_epoch);
         if options.strict && !warnings.is_empty() {
@@ -193,7 +193,7 @@ pub(crate) fn seal(
     let date = options.source_date_epoch.map(date::iso_date);
     let (entry, bump) = match &previous {
         Some(prev) => {
-            let staged = sealed::read::Facts::staged(&manifest, &files, content.users());
+            let staged = release_reader::read::Facts::staged(&manifest, &files, content.users());
             let change = diff::diff(&prev.facts()?, &staged);
             let bump = changelog::check_bump(&prev.manifest.version, &version, &change)
                 .map_err(|message| refuse(&target, message))?;

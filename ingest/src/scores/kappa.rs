@@ -1,4 +1,4 @@
-//! Cohen's kappa (SPEC §3): unweighted, linear and quadratic, over an explicit label set
+//! Cohen's kappa (docs/design.md §6): unweighted, linear and quadratic, over an explicit label set
 //! (an instrument's full scale), computed as scikit-learn's `cohen_kappa_score` does —
 //! weights on label indices, κ = 1 − Σ w·O / Σ w·E — so the numbers agree. A kappa whose
 //! expected disagreement is zero (one category everywhere) is undefined: `None`.

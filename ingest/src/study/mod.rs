@@ -1,4 +1,4 @@
-//! The study definition, `study.toml` (SPEC §2, docs/study-toml.md): conditions and their
+//! The study definition, `study.toml` (docs/design.md §2, docs/study-toml.md): conditions and their
 //! resistance bands, the clinical instruments, the marker set, the angle convention, QC
 //! thresholds and the release policy. [`Study::from_toml`] parses and checks it; every
 //! error names the key path.
@@ -210,7 +210,7 @@ pub struct Subtest {
     pub items: Vec<Item>,
 }
 
-/// Lyle's ARAT shortcut (SPEC §3).
+/// Lyle's ARAT shortcut (docs/design.md §6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Shortcut {
@@ -244,7 +244,7 @@ pub struct Kinematics {
     pub convention: Convention,
     pub alignment: Alignment,
     /// Where the angles come from: the skeleton's bones (default) or the markers, with
-    /// Plug-in Gait joint centres (SPEC §3b).
+    /// Plug-in Gait joint centres (docs/design.md §5).
     #[serde(default)]
     pub source: KinematicsSource,
     /// The landmark labels of the marker model; defaults are the Plug-in Gait names.
@@ -330,7 +330,7 @@ pub struct ReleasePolicy {
     pub sigma_rater: Rater,
     pub required_markers: Vec<String>,
     pub plausible_ranges: PlausibleRanges,
-    /// Whole participants the `benchmark` split holds out per seed (SPEC §4).
+    /// Whole participants the `benchmark` split holds out per seed (docs/design.md §8).
     #[serde(default = "default_benchmark_holdout")]
     pub benchmark_holdout_participants: usize,
 }

@@ -1,4 +1,4 @@
-//! Motive CSV exports, format versions 1.21–1.25 (SPEC §3). The file is read row by row;
+//! Motive CSV exports, format versions 1.21–1.25 (docs/design.md §3). The file is read row by row;
 //! columns are keyed by (Type, Name, component, axis) because names collide across types.
 //!
 //! Tolerated as Motive writes them: CRLF or LF, quoted ids, empty cells (occlusion),

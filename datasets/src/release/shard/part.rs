@@ -15,10 +15,10 @@ use arrow_array::{
 use ingest::angles::{AngleSeries, FrameFlags};
 use ingest::qc::{Finding, Severity};
 use ingest::study::Convention;
+use release_reader::scan::{all_batches, column, nullable_column};
 use schema::digest::{file_sha256, schema_fingerprint};
 use schema::manifest::FileEntry;
 use schema::{Table, UserId};
-use sealed::scan::{all_batches, column, nullable_column};
 use std::path::Path;
 use std::sync::Arc;
 

@@ -6,10 +6,12 @@ use crate::export_normalized::ReleaseSchema;
 use crate::labels::{LabelBook, Union};
 use crate::ToolsError;
 use arrow_array::{Array, BooleanArray, Float64Array, RecordBatch, StringArray};
+use release_reader::info::grid_points;
+use release_reader::read::Release;
+use release_reader::scan::{
+    all_batches, cell_text, checked_batches, column, encode_cell, nullable_column,
+};
 use schema::Table;
-use sealed::info::grid_points;
-use sealed::read::Release;
-use sealed::scan::{all_batches, cell_text, checked_batches, column, encode_cell, nullable_column};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::fmt;

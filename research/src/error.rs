@@ -7,7 +7,7 @@ pub enum ToolsError {
     #[error(transparent)]
     Ingest(#[from] ingest::IngestError),
     #[error(transparent)]
-    Sealed(#[from] sealed::SealedError),
+    Sealed(#[from] release_reader::SealedError),
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,

@@ -10,10 +10,10 @@ use crate::folds::scheme_folds;
 use crate::ToolsError;
 use arrow_array::StringArray;
 use datasets::splits::{Role, Scheme};
+use release_reader::read::Release;
+use release_reader::scan::{batches, column};
 use schema::output::StagedDir;
 use schema::Table;
-use sealed::read::Release;
-use sealed::scan::{batches, column};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 

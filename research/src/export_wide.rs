@@ -15,10 +15,10 @@ use arrow_array::{
 use arrow_schema::{DataType, Schema};
 use datasets::parquet_out::{field, write_parquet};
 use datasets::splits::Role;
+use release_reader::read::Release;
+use release_reader::scan::{batches, column, BatchStream};
+use release_reader::SealedError;
 use schema::Table;
-use sealed::read::Release;
-use sealed::scan::{batches, column, BatchStream};
-use sealed::SealedError;
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::Path;

@@ -7,7 +7,7 @@ use crate::folds::{scheme_folds, Fold, FoldUser};
 use crate::labels::{Bits, LabelBook, Union};
 use crate::ToolsError;
 use datasets::splits::Scheme;
-use sealed::read::Release;
+use release_reader::read::Release;
 use serde::Serialize;
 use std::collections::BTreeSet;
 use std::path::PathBuf;

@@ -15,7 +15,7 @@ use arrow_array::{ArrayRef, RecordBatch, StringArray, UInt32Array, UInt8Array};
 use arrow_schema::{DataType, Field, Schema};
 use datasets::parquet_out::write_parquet;
 use datasets::splits::Scheme;
-use sealed::read::{Release, ReleaseIdentity};
+use release_reader::read::{Release, ReleaseIdentity};
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -9,12 +9,12 @@ use common::read::{
 };
 use common::{shared_release, small_release};
 use datasets::splits::{Role, Scheme};
-use sealed::info::release_info;
-use sealed::read::Release;
+use release_reader::info::release_info;
+use release_reader::read::Release;
+use research::compare::compare;
+use research::export::{export, ExportRequest, Format, Layout, View};
 use std::collections::BTreeMap;
 use std::path::Path;
-use tools::compare::compare;
-use tools::export::{export, ExportRequest, Format, Layout, View};
 
 fn request<'a>(release: &'a Path, out: &'a Path, format: Format) -> ExportRequest<'a> {
     ExportRequest {
@@ -273,7 +273,7 @@ impl Iterator for Joined {
 fn requests_no_release_could_satisfy_are_usage_errors() {
     let (tmp, built) = shared_release();
     let usage = |req: &ExportRequest| match export(req) {
-        Err(tools::ToolsError::Usage(m)) => m,
+        Err(research::ToolsError::Usage(m)) => m,
         other => panic!("not a usage error: {:?}", other.map(|s| s.out)),
     };
     let file = tmp.path().join("x.parquet");
@@ -402,8 +402,8 @@ fn an_mcap_export_has_one_take_per_user_with_angles_arm_and_decision() {
 fn plots_are_png_and_svg_the_same_bytes_every_time() {
     let (tmp, built) = shared_release();
     let (a, b) = (tmp.path().join("plots-a"), tmp.path().join("plots-b"));
-    let files = tools::plot::plot_user(&built.dir, "P02-C3", &a).unwrap();
-    tools::plot::plot_user(&built.dir, "P02-C3", &b).unwrap();
+    let files = research::plot::plot_user(&built.dir, "P02-C3", &a).unwrap();
+    research::plot::plot_user(&built.dir, "P02-C3", &b).unwrap();
     assert_eq!(
         files.len(),
         8,
@@ -422,7 +422,7 @@ fn plots_are_png_and_svg_the_same_bytes_every_time() {
             "{name:?} differs"
         );
     }
-    let e = tools::plot::plot_user(&built.dir, "P09-C1", &a).unwrap_err();
+    let e = research::plot::plot_user(&built.dir, "P09-C1", &a).unwrap_err();
     assert!(e.to_string().contains("no user `P09-C1`"), "{e}");
 }
 

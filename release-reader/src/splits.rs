@@ -1,4 +1,4 @@
-//! Train/test splits as a release records them (SPEC §4) and the proof that none leaks:
+//! Train/test splits as a release records them (docs/design.md §8) and the proof that none leaks:
 //! no user (and for participant-level schemes no participant, for the condition-level
 //! scheme no condition) on both sides of a fold, and every user tested exactly once where
 //! the scheme promises it. The proof runs when a release is built and again in `verify`.

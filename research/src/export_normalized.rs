@@ -9,9 +9,9 @@ use arrow_array::{Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, Stri
 use arrow_schema::{DataType, Field, Schema};
 use datasets::parquet_out::{field, write_parquet};
 use datasets::splits::Role;
+use release_reader::read::{read_table, string_column, u32_column, Release};
+use release_reader::scan::{batches, column};
 use schema::Table;
-use sealed::read::{read_table, string_column, u32_column, Release};
-use sealed::scan::{batches, column};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 use std::sync::Arc;

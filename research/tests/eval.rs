@@ -7,9 +7,9 @@ mod common;
 use common::read::Value;
 use common::{shared_release, small_release};
 use datasets::splits::Scheme;
+use research::baseline::{baseline, BaselineRequest, Method};
+use research::eval::{evaluate, EvalRequest};
 use std::path::{Path, PathBuf};
-use tools::baseline::{baseline, BaselineRequest, Method};
-use tools::eval::{evaluate, EvalRequest};
 
 fn request<'a>(release: &'a Path, predictions: &'a Path) -> EvalRequest<'a> {
     EvalRequest {

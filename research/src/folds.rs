@@ -2,8 +2,8 @@
 
 use crate::ToolsError;
 use datasets::splits::{Role, Scheme};
+use release_reader::read::{read_table, string_column, u32_column, Release};
 use schema::Table;
-use sealed::read::{read_table, string_column, u32_column, Release};
 
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Fold {

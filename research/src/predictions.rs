@@ -15,7 +15,7 @@ use arrow_array::types::{
 use arrow_array::{Array, ArrayRef, RecordBatch};
 use arrow_schema::DataType;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use sealed::read::ReleaseIdentity;
+use release_reader::read::ReleaseIdentity;
 use std::collections::HashMap;
 use std::io::BufRead;
 use std::path::Path;

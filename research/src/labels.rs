@@ -4,9 +4,9 @@
 
 use crate::ToolsError;
 use arrow_array::{BooleanArray, StringArray, UInt32Array};
+use release_reader::read::Release;
+use release_reader::scan::{batches, column};
 use schema::Table;
-use sealed::read::Release;
-use sealed::scan::{batches, column};
 use std::collections::HashMap;
 
 /// A fixed-length set of bits, one per Θ_union point.

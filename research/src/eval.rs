@@ -7,7 +7,7 @@ use crate::predictions::{read_predictions, Reading};
 use crate::score::{EvalReport, Scoring};
 use crate::ToolsError;
 use datasets::splits::Scheme;
-use sealed::read::Release;
+use release_reader::read::Release;
 use std::path::Path;
 
 /// Where the predictions come from and how to read them.

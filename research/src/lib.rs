@@ -1,6 +1,6 @@
 //! datagrace researcher tools over a published release: export a fold (or its frames,
 //! scores or per-user MCAP), score predictions (eval), compare two releases row by row
-//! (compare), and plot a user's fROM; `info` is [`sealed::info`]. Each reads a release only after
+//! (compare), and plot a user's fROM; `info` is [`release_reader::info`]. Each reads a release only after
 //! checking it against its manifest.
 
 pub mod baseline;

@@ -6,7 +6,7 @@ use crate::parquet_out::{field, write_parquet, ROWS_PER_GROUP};
 use crate::DatasetsError;
 use arrow_array::{ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch};
 use arrow_schema::{DataType, Schema};
-use ingest::angles::{dof_columns, AngleSeries, FrameFlags};
+use ingest::angle_series::{dof_columns, AngleSeries, FrameFlags};
 use ingest::marker_model::CENTRE_COLUMNS;
 use schema::tables::{frame_columns, Table};
 use std::ops::Range;

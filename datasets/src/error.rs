@@ -6,7 +6,7 @@ pub enum DatasetsError {
     #[error(transparent)]
     Ingest(#[from] ingest::IngestError),
     #[error(transparent)]
-    Sealed(#[from] release_reader::SealedError),
+    Sealed(#[from] release_reader::ReaderError),
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,

@@ -7,7 +7,6 @@ mod error;
 pub mod from;
 pub mod parquet_out;
 pub mod release;
-pub mod rng;
 mod row_groups;
 pub mod splits;
 pub mod take_parquet;

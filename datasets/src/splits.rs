@@ -1,10 +1,10 @@
 //! Train/test splits of a release's users (docs/design.md §8), built once per release; their types
 //! and leakage proof are [`release_reader::splits`], which `verify` runs too.
 
-use crate::rng::Rng;
 pub use release_reader::splits::{
     conditions, leakage_problems, participants, Assignment, Role, Scheme, SEEDS,
 };
+use schema::rng::Rng;
 use schema::{ParticipantId, UserId};
 use std::collections::BTreeSet;
 

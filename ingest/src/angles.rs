@@ -2,61 +2,13 @@
 //! from a solved-angle table, with the per-frame flags that decide which frames the fROM
 //! fit may use.
 
+use crate::angle_series::{dof_columns, implausible, AngleSeries, FrameFlags};
 use crate::kinematics::{elbow_flexion, zyx_euler, ShoulderAngles};
 use crate::study::{Convention, Study};
-use crate::take::{
-    is_present, AngleTable, Recording, RigidTrack, Take, ISB_COLUMNS, KEYVANIAN_COLUMNS,
-};
+use crate::take::{is_present, AngleTable, Recording, RigidTrack, Take};
 use crate::{IngestError, Location};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use schema::Bone;
-
-/// Why a frame is not used for fitting.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct FrameFlags {
-    /// A bone (or angle) the DOFs need is missing in this frame.
-    pub missing: bool,
-    /// Shoulder at gimbal lock (ISB elevation 0 or 180; keyvanian abduction ±90).
-    pub gimbal_lock: bool,
-    /// An angle lies outside the study's plausible range.
-    pub implausible: bool,
-}
-
-impl FrameFlags {
-    /// Frames the fROM fit uses: all DOFs present and plausible. Gimbal-lock frames are
-    /// kept: their angles are well defined by the folding rule.
-    pub fn usable(&self) -> bool {
-        !self.missing && !self.implausible
-    }
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub struct AngleSeries {
-    pub convention: Convention,
-    pub frames: Vec<i64>,
-    pub times: Vec<f64>,
-    /// Degrees, in the convention's DOF order (see [`dof_columns`]).
-    pub values: Vec<[f64; 4]>,
-    pub flags: Vec<FrameFlags>,
-}
-
-/// Column names of the four DOFs of a convention, in release order.
-pub fn dof_columns(convention: Convention) -> [&'static str; 4] {
-    match convention {
-        Convention::Isb => ISB_COLUMNS,
-        Convention::Keyvanian => KEYVANIAN_COLUMNS,
-    }
-}
-
-impl AngleSeries {
-    pub fn usable_frames(&self) -> usize {
-        self.flags.iter().filter(|f| f.usable()).count()
-    }
-
-    pub fn count(&self, pick: fn(&FrameFlags) -> bool) -> usize {
-        self.flags.iter().filter(|f| pick(f)).count()
-    }
-}
 
 /// The angles a study takes from one of its takes: from the skeleton's bones, or with
 /// `[kinematics] source = "markers"` from the markers (ISB, the study's arm), with the subject
@@ -78,7 +30,7 @@ pub fn study_take_angles(
         ));
     }
     let listed = participant.and_then(|p| {
-        Some(crate::marker_model::ArmParameters {
+        Some(crate::arm::ArmParameters {
             shoulder_offset_mm: p.shoulder_offset_mm?,
             elbow_width_mm: p.elbow_width_mm?,
             wrist_width_mm: p.wrist_width_mm?,
@@ -267,16 +219,6 @@ pub fn take_angles(
         values,
         flags,
     })
-}
-
-/// Plausible ranges are given for the ISB DOFs; keyvanian angles are only checked for
-/// presence.
-pub(crate) fn implausible(study: &Study, convention: Convention, v: &[f64; 4]) -> bool {
-    convention == Convention::Isb
-        && schema::Dof::ALL.iter().zip(v).any(|(dof, x)| {
-            let [lo, hi] = study.release.plausible_ranges.range(*dof);
-            !(lo..=hi).contains(x)
-        })
 }
 
 pub fn table_angles(

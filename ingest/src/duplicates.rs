@@ -7,7 +7,7 @@
 //! another when at least [`SHARED`] of its runs occur in the other. A re-export at another
 //! frame rate resamples the frames and is not found (docs/qc.md).
 
-use crate::angles::AngleSeries;
+use crate::angle_series::AngleSeries;
 use schema::UserId;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -162,7 +162,7 @@ pub fn shared_takes(takes: &[TakePrint]) -> Vec<SharedTake> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::angles::FrameFlags;
+    use crate::angle_series::FrameFlags;
     use crate::study::Convention;
     use schema::{ConditionId, ParticipantId};
 

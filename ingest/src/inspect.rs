@@ -65,7 +65,7 @@ pub fn summarize(rec: &Recording) -> TakeSummary {
             rigid_body_markers: 0,
             quality_columns: 0,
             markers: vec![],
-            angle_columns: crate::angles::dof_columns(table.convention)
+            angle_columns: crate::angle_series::dof_columns(table.convention)
                 .map(String::from)
                 .to_vec(),
             warnings: vec![],

@@ -1,7 +1,9 @@
 //! datagrace ingest: read and check the raw material of a study — its definition
 //! (study.toml), its participants and sessions, and (in later stages) takes and score sheets.
 
+pub mod angle_series;
 pub mod angles;
+pub mod arm;
 pub mod cohort;
 mod csv_text;
 pub mod duplicates;

@@ -4,24 +4,9 @@
 
 use crate::study::Study;
 use crate::take::{is_present, MarkerKind, MarkerTrack, Take};
+use schema::Severity;
 use serde::Serialize;
 use std::borrow::Cow;
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Severity {
-    Error,
-    Warning,
-}
-
-impl Severity {
-    pub fn name(self) -> &'static str {
-        match self {
-            Severity::Error => "error",
-            Severity::Warning => "warning",
-        }
-    }
-}
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Finding {

@@ -4,13 +4,14 @@
 
 use crate::angles::study_take_angles;
 use crate::duplicates::TakePrint;
-use crate::qc::{check_take, Finding, Severity};
+use crate::qc::{check_take, Finding};
 use crate::scores::report::study_scores;
 use crate::scores::SheetFinding;
 use crate::take::{read_recording, Recording};
 use crate::{IngestError, RawStudy};
 use rayon::prelude::*;
 use schema::raw::SESSIONS_FILE;
+use schema::Severity;
 use schema::UserId;
 use serde::Serialize;
 use std::fmt;

@@ -9,12 +9,11 @@ use std::fmt::Write;
 pub fn github_annotations(report: &VerifyReport) -> String {
     let mut out = String::new();
     for problem in &report.problems {
-        let file = VerifyReport::file_of(problem);
         let _ = writeln!(
             out,
             "::error file={},title=datagrace verify::{}",
-            escape_property(&format!("{}/{file}", report.release)),
-            escape_data(problem)
+            escape_property(&format!("{}/{}", report.release, problem.file)),
+            escape_data(&problem.to_string())
         );
     }
     let verdict = if report.passed() {
@@ -49,19 +48,13 @@ fn escape_property(text: &str) -> String {
 pub fn junit_xml(report: &VerifyReport) -> String {
     let mut files: Vec<&str> = report.files.iter().map(String::as_str).collect();
     for problem in &report.problems {
-        let file = VerifyReport::file_of(problem);
-        if !files.contains(&file) {
-            files.push(file);
+        if !files.contains(&problem.file.as_str()) {
+            files.push(&problem.file);
         }
     }
     let failing = files
         .iter()
-        .filter(|f| {
-            report
-                .problems
-                .iter()
-                .any(|p| VerifyReport::file_of(p) == **f)
-        })
+        .filter(|f| report.problems.iter().any(|p| p.file == **f))
         .count();
     let mut xml = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let suite = format!("datagrace verify {}", report.release);
@@ -77,10 +70,11 @@ pub fn junit_xml(report: &VerifyReport) -> String {
         files.len()
     );
     for file in files {
-        let problems: Vec<&String> = report
+        let problems: Vec<String> = report
             .problems
             .iter()
-            .filter(|p| VerifyReport::file_of(p) == file)
+            .filter(|p| p.file == file)
+            .map(|p| p.to_string())
             .collect();
         let _ = write!(
             xml,
@@ -93,13 +87,11 @@ pub fn junit_xml(report: &VerifyReport) -> String {
             continue;
         }
         xml.push_str(">\n");
-        let first = problems[0];
-        let all: Vec<&str> = problems.iter().map(|p| p.as_str()).collect();
         let _ = writeln!(
             xml,
             "      <failure message=\"{}\" type=\"verify\">{}</failure>",
-            escape_xml(first),
-            escape_xml(&all.join("\n"))
+            escape_xml(&problems[0]),
+            escape_xml(&problems.join("\n"))
         );
         xml.push_str("    </testcase>\n");
     }
@@ -117,8 +109,9 @@ fn escape_xml(text: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::problem::{Problem, ProblemKind};
 
-    fn report(problems: &[&str]) -> VerifyReport {
+    fn report(problems: &[(ProblemKind, &str)]) -> VerifyReport {
         VerifyReport {
             release: "rel".into(),
             version: Some("1.0.0".into()),
@@ -126,13 +119,19 @@ mod tests {
             files: vec!["manifest.json".into(), "grid.parquet".into()],
             files_checked: 1,
             bytes_checked: 10,
-            problems: problems.iter().map(|p| p.to_string()).collect(),
+            problems: problems
+                .iter()
+                .map(|&(kind, message)| Problem::new("grid.parquet", kind, message))
+                .collect(),
         }
     }
 
     #[test]
     fn each_problem_is_an_annotation_on_its_file() {
-        let text = github_annotations(&report(&["grid.parquet: SHA-256 a differs, 50%\nx"]));
+        let text = github_annotations(&report(&[(
+            ProblemKind::Checksum,
+            "SHA-256 a differs, 50%\nx",
+        )]));
         let first = text.lines().next().unwrap();
         assert_eq!(
             first,
@@ -143,7 +142,10 @@ mod tests {
 
     #[test]
     fn a_file_with_problems_is_a_failing_test_case() {
-        let xml = junit_xml(&report(&["grid.parquet: 3 rows, the manifest says <4>"]));
+        let xml = junit_xml(&report(&[(
+            ProblemKind::Table,
+            "3 rows, the manifest says <4>",
+        )]));
         assert!(xml.contains("tests=\"2\" failures=\"1\""), "{xml}");
         assert!(xml.contains("<testcase classname=\"rel\" name=\"manifest.json\"/>"));
         assert!(xml.contains("message=\"grid.parquet: 3 rows, the manifest says &lt;4&gt;\""));

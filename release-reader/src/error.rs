@@ -2,7 +2,7 @@ use schema::output::PathIo;
 use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
-pub enum SealedError {
+pub enum ReaderError {
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,
@@ -13,35 +13,38 @@ pub enum SealedError {
     Refused { path: PathBuf, reason: String },
 }
 
-impl SealedError {
+impl ReaderError {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        SealedError::Io {
+        ReaderError::Io {
             path: path.into(),
             source,
         }
     }
 
+    /// The file is not there.
+    pub fn is_missing(&self) -> bool {
+        matches!(self, ReaderError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound)
+    }
+
     /// What went wrong, without the path: for a problem that names the file its own way.
     pub fn rule(&self) -> String {
         match self {
-            SealedError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
-                "missing".into()
-            }
-            SealedError::Io { source, .. } => source.to_string(),
-            SealedError::Refused { reason, .. } => reason.clone(),
+            e if e.is_missing() => "missing".into(),
+            ReaderError::Io { source, .. } => source.to_string(),
+            ReaderError::Refused { reason, .. } => reason.clone(),
         }
     }
 
     pub fn refused(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
-        SealedError::Refused {
+        ReaderError::Refused {
             path: path.into(),
             reason: reason.into(),
         }
     }
 }
 
-impl From<PathIo> for SealedError {
+impl From<PathIo> for ReaderError {
     fn from(e: PathIo) -> Self {
-        SealedError::io(e.path, e.source)
+        ReaderError::io(e.path, e.source)
     }
 }

@@ -4,7 +4,7 @@
 //! device or a directory where a file belongs is refused by name before a byte is read
 //! (docs/release.md, "Verify").
 
-use crate::{refuse, SealedError};
+use crate::{refuse, ReaderError};
 use schema::manifest::{safe_path, SHA256SUMS};
 use std::fs::{File, Metadata, OpenOptions};
 use std::io::Read;
@@ -33,7 +33,7 @@ pub fn not_a_file(meta: &Metadata) -> Option<&'static str> {
     }
 }
 
-fn not_regular(path: &Path, what: &str) -> SealedError {
+fn not_regular(path: &Path, what: &str) -> ReaderError {
     refuse(
         path,
         format!(
@@ -45,16 +45,16 @@ fn not_regular(path: &Path, what: &str) -> SealedError {
 
 /// Opens a regular file without following a symlink or waiting on a FIFO; refuses
 /// anything else by name.
-pub fn open_regular(path: &Path) -> Result<(File, u64), SealedError> {
+pub fn open_regular(path: &Path) -> Result<(File, u64), ReaderError> {
     let file = OpenOptions::new()
         .read(true)
         .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
         .open(path)
         .map_err(|e| match e.raw_os_error() {
             Some(libc::ELOOP) => not_regular(path, "a symbolic link"),
-            _ => SealedError::io(path, e),
+            _ => ReaderError::io(path, e),
         })?;
-    let meta = file.metadata().map_err(|e| SealedError::io(path, e))?;
+    let meta = file.metadata().map_err(|e| ReaderError::io(path, e))?;
     if let Some(what) = not_a_file(&meta) {
         return Err(not_regular(path, what));
     }
@@ -63,7 +63,7 @@ pub fn open_regular(path: &Path) -> Result<(File, u64), SealedError> {
 
 /// Opens file `name` of the release at `dir`: a path that stays inside it, through
 /// directories that are not symlinks, to a regular file.
-pub fn open_in(dir: &Path, name: &str) -> Result<(File, u64), SealedError> {
+pub fn open_in(dir: &Path, name: &str) -> Result<(File, u64), ReaderError> {
     if !safe_path(name) {
         return Err(refuse(
             dir,
@@ -74,7 +74,7 @@ pub fn open_in(dir: &Path, name: &str) -> Result<(File, u64), SealedError> {
     let parts: Vec<&str> = name.split('/').collect();
     for part in &parts[..parts.len() - 1] {
         path.push(part);
-        let meta = std::fs::symlink_metadata(&path).map_err(|e| SealedError::io(&path, e))?;
+        let meta = std::fs::symlink_metadata(&path).map_err(|e| ReaderError::io(&path, e))?;
         if !meta.file_type().is_dir() {
             return Err(refuse(
                 &path,
@@ -90,7 +90,7 @@ pub fn open_in(dir: &Path, name: &str) -> Result<(File, u64), SealedError> {
 }
 
 /// The text of a release file of at most `max` bytes; a larger one is refused unread.
-pub fn read_text(dir: &Path, name: &str, max: u64) -> Result<String, SealedError> {
+pub fn read_text(dir: &Path, name: &str, max: u64) -> Result<String, ReaderError> {
     let (file, bytes) = open_in(dir, name)?;
     let path = dir.join(name);
     if bytes > max {
@@ -102,11 +102,11 @@ pub fn read_text(dir: &Path, name: &str, max: u64) -> Result<String, SealedError
     let mut text = String::new();
     file.take(max)
         .read_to_string(&mut text)
-        .map_err(|e| SealedError::io(&path, e))?;
+        .map_err(|e| ReaderError::io(&path, e))?;
     Ok(text)
 }
 
-/// SHA256SUMS as the seal check takes it: its text, or why it could not be read.
-pub fn seal_text(dir: &Path) -> Result<String, String> {
-    read_text(dir, SHA256SUMS, MANIFEST_MAX_BYTES).map_err(|e| e.rule())
+/// SHA256SUMS, read as the seal check takes it.
+pub fn seal_text(dir: &Path) -> Result<String, ReaderError> {
+    read_text(dir, SHA256SUMS, MANIFEST_MAX_BYTES)
 }

@@ -2,9 +2,11 @@
 //! sizes, users by condition, frames, QC and kappa headlines, Θ_union, split schemes.
 
 use crate::read::Release;
-use crate::scan::{checked_batches, column, nullable_column};
-use crate::SealedError;
+use crate::scan::{column, nullable_column};
+use crate::splits::Scheme;
+use crate::{refuse, ReaderError};
 use arrow_array::{Array, BooleanArray, Float64Array, StringArray, UInt32Array, UInt64Array};
+use schema::agreement::{Scope, Severity};
 use schema::Table;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
@@ -28,12 +30,12 @@ pub struct ReleaseInfo {
     pub frames: u64,
     pub usable_frames: u64,
     /// QC findings by severity.
-    pub qc: BTreeMap<String, u64>,
+    pub qc: BTreeMap<Severity, u64>,
     pub kappa: Vec<KappaHeadline>,
     pub mesh_points: u64,
     pub union_points: u64,
     /// Folds per split scheme (seeds × folds for seeded schemes).
-    pub splits: BTreeMap<String, u64>,
+    pub splits: BTreeMap<Scheme, u64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -45,13 +47,15 @@ pub struct TableInfo {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct KappaHeadline {
-    pub scope: String,
+    /// Overall or one instrument's.
+    #[serde(serialize_with = "scope_label")]
+    pub scope: Scope,
     pub kappa: Option<f64>,
     pub band: Option<String>,
     pub n: u64,
 }
 
-pub fn release_info(dir: &Path) -> Result<ReleaseInfo, SealedError> {
+pub fn release_info(dir: &Path) -> Result<ReleaseInfo, ReaderError> {
     let release = Release::open(dir)?;
     let m = &release.manifest;
     let takes = TakeTotals::read(&release)?;
@@ -97,10 +101,10 @@ struct TakeTotals {
 }
 
 impl TakeTotals {
-    fn read(release: &Release) -> Result<TakeTotals, SealedError> {
+    fn read(release: &Release) -> Result<TakeTotals, ReaderError> {
         let columns = ["condition_id", "participant_id", "frames", "usable_frames"];
         let mut t = TakeTotals::default();
-        let (path, batches) = checked_batches(release, Table::Takes, &columns)?;
+        let (path, batches) = release.checked_batches(Table::Takes, &columns)?;
         for batch in batches {
             let batch = batch?;
             let conditions = column::<StringArray>(&path, &batch, "condition_id")?;
@@ -121,25 +125,33 @@ impl TakeTotals {
     }
 }
 
-fn qc_by_severity(release: &Release) -> Result<BTreeMap<String, u64>, SealedError> {
+fn qc_by_severity(release: &Release) -> Result<BTreeMap<Severity, u64>, ReaderError> {
     let mut out = BTreeMap::new();
-    let (path, batches) = checked_batches(release, Table::MarkerQc, &["severity"])?;
+    let (path, batches) = release.checked_batches(Table::MarkerQc, &["severity"])?;
+    let mut row = 0;
     for batch in batches {
         let batch = batch?;
-        for s in column::<StringArray>(&path, &batch, "severity")?
+        for name in column::<StringArray>(&path, &batch, "severity")?
             .iter()
             .flatten()
         {
-            *out.entry(s.to_string()).or_default() += 1;
+            let severity = Severity::parse(name).ok_or_else(|| {
+                refuse(
+                    &path,
+                    format!("row {row}: severity `{name}` is not a QC severity"),
+                )
+            })?;
+            *out.entry(severity).or_default() += 1;
+            row += 1;
         }
     }
     Ok(out)
 }
 
 /// Points of the Θ_bound mesh and of Θ_union.
-pub fn grid_points(release: &Release) -> Result<(u64, u64), SealedError> {
+pub fn grid_points(release: &Release) -> Result<(u64, u64), ReaderError> {
     let (mut mesh, mut union) = (0, 0);
-    let (path, batches) = checked_batches(release, Table::Grid, &["in_union"])?;
+    let (path, batches) = release.checked_batches(Table::Grid, &["in_union"])?;
     for batch in batches {
         let batch = batch?;
         mesh += batch.num_rows() as u64;
@@ -149,18 +161,28 @@ pub fn grid_points(release: &Release) -> Result<(u64, u64), SealedError> {
 }
 
 /// Distinct (seed, fold) pairs per split scheme.
-fn folds_by_scheme(release: &Release) -> Result<BTreeMap<String, u64>, SealedError> {
+fn folds_by_scheme(release: &Release) -> Result<BTreeMap<Scheme, u64>, ReaderError> {
     let mut folds = BTreeSet::new();
-    let (path, batches) = checked_batches(release, Table::Splits, &["scheme", "seed", "fold"])?;
+    let (path, batches) = release.checked_batches(Table::Splits, &["scheme", "seed", "fold"])?;
+    let mut row = 0;
     for batch in batches {
         let batch = batch?;
         let schemes = column::<StringArray>(&path, &batch, "scheme")?;
         let seeds = nullable_column::<UInt32Array>(&path, &batch, "seed")?;
         let fold = column::<UInt32Array>(&path, &batch, "fold")?;
         for k in 0..batch.num_rows() {
+            let name = schemes.value(k);
+            let scheme = Scheme::parse(name).ok_or_else(|| {
+                let row = row + k;
+                refuse(
+                    &path,
+                    format!("row {row}: scheme `{name}` is not a split scheme"),
+                )
+            })?;
             let seed = seeds.is_valid(k).then(|| seeds.value(k));
-            folds.insert((schemes.value(k).to_string(), seed, fold.value(k)));
+            folds.insert((scheme, seed, fold.value(k)));
         }
+        row += batch.num_rows();
     }
     let mut out = BTreeMap::new();
     for (scheme, _, _) in folds {
@@ -171,10 +193,10 @@ fn folds_by_scheme(release: &Release) -> Result<BTreeMap<String, u64>, SealedErr
 
 /// The agreement rows a summary shows, in the table's order: over all items and per
 /// instrument.
-fn kappa_headlines(release: &Release) -> Result<Vec<KappaHeadline>, SealedError> {
+fn kappa_headlines(release: &Release) -> Result<Vec<KappaHeadline>, ReaderError> {
     let mut out = Vec::new();
     let columns = ["scope", "id", "kappa", "band", "n"];
-    let (path, batches) = checked_batches(release, Table::Agreement, &columns)?;
+    let (path, batches) = release.checked_batches(Table::Agreement, &columns)?;
     for batch in batches {
         let batch = batch?;
         let scope = column::<StringArray>(&path, &batch, "scope")?;
@@ -183,9 +205,8 @@ fn kappa_headlines(release: &Release) -> Result<Vec<KappaHeadline>, SealedError>
         let band = nullable_column::<StringArray>(&path, &batch, "band")?;
         let n = column::<UInt64Array>(&path, &batch, "n")?;
         for k in 0..batch.num_rows() {
-            let scope = match scope.value(k) {
-                "overall" => "all items".to_string(),
-                "instrument" => id.value(k).to_string(),
+            let scope = match Scope::parse(scope.value(k), id.value(k)) {
+                Some(s @ (Scope::Overall | Scope::Instrument(_))) => s,
                 _ => continue,
             };
             out.push(KappaHeadline {
@@ -197,6 +218,11 @@ fn kappa_headlines(release: &Release) -> Result<Vec<KappaHeadline>, SealedError>
         }
     }
     Ok(out)
+}
+
+/// A headline's scope as a summary names it: `all items`, or the instrument.
+fn scope_label<S: serde::Serializer>(scope: &Scope, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(scope.label())
 }
 
 impl fmt::Display for ReleaseInfo {
@@ -230,7 +256,11 @@ impl fmt::Display for ReleaseInfo {
             self.frames,
             self.usable_frames
         )?;
-        let qc: Vec<String> = self.qc.iter().map(|(s, n)| format!("{n} {s}s")).collect();
+        let qc: Vec<String> = self
+            .qc
+            .iter()
+            .map(|(s, n)| format!("{n} {}s", s.name()))
+            .collect();
         writeln!(
             f,
             "marker QC: {}",
@@ -244,7 +274,7 @@ impl fmt::Display for ReleaseInfo {
             writeln!(
                 f,
                 "kappa {}: {} ({}), n {}",
-                k.scope,
+                k.scope.label(),
                 k.kappa.map_or("undefined".into(), |v| format!("{v:.3}")),
                 k.band.as_deref().unwrap_or("-"),
                 k.n
@@ -258,7 +288,7 @@ impl fmt::Display for ReleaseInfo {
         let splits: Vec<String> = self
             .splits
             .iter()
-            .map(|(s, n)| format!("{s} {n}"))
+            .map(|(s, n)| format!("{} {n}", s.name()))
             .collect();
         writeln!(f, "split folds: {}", splits.join(", "))?;
         writeln!(f, "| table | rows | MB |")?;

@@ -8,14 +8,15 @@ pub mod ci_report;
 mod error;
 pub mod files;
 pub mod info;
+pub mod problem;
 mod proofs;
 pub mod read;
 pub mod scan;
 pub mod splits;
 pub mod verify;
 
-pub use error::SealedError;
+pub use error::ReaderError;
 
-fn refuse(path: &std::path::Path, message: impl Into<String>) -> SealedError {
-    SealedError::refused(path, message)
+fn refuse(path: &std::path::Path, message: impl Into<String>) -> ReaderError {
+    ReaderError::refused(path, message)
 }

@@ -1,14 +1,15 @@
 //! A release as its readers see it: the manifest, the CHANGELOG, and its tables read back
 //! as Arrow batches.
 
+use crate::problem::{format_problem, seal_problem};
+use crate::scan::{batches, BatchStream, WholeTable};
 use crate::verify::verify_release;
-use crate::SealedError;
+use crate::ReaderError;
 use crate::{files, refuse};
-use arrow_array::{Array, RecordBatch, StringArray, UInt32Array};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use schema::digest::{open_file_sha256, text_sha256};
 use schema::manifest::CHANGELOG;
-use schema::manifest::{format_problem, seal_problem, FileEntry, Manifest, MANIFEST};
+use schema::manifest::{FileEntry, Manifest, MANIFEST};
 use schema::Table;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -71,7 +72,7 @@ impl Release {
     /// Opens a sealed release: its manifest parses, its format is one this datagrace
     /// reads, and SHA256SUMS agrees with the manifest. Tables are checked as they are read
     /// ([`Release::checked_path`]); `verify` checks everything.
-    pub fn open(dir: &Path) -> Result<Release, SealedError> {
+    pub fn open(dir: &Path) -> Result<Release, ReaderError> {
         let path = dir.join(MANIFEST);
         let text = files::read_text(dir, MANIFEST, files::MANIFEST_MAX_BYTES)?;
         let manifest: Manifest = serde_json::from_str(&text).map_err(|e| {
@@ -91,7 +92,7 @@ impl Release {
         for entry in &manifest.files {
             match files::open_in(dir, &entry.path) {
                 Ok(_) => {}
-                Err(e) if e.rule() == "missing" => {
+                Err(e) if e.is_missing() => {
                     return Err(refuse(
                         &dir.join(&entry.path),
                         "listed in the manifest but missing: the release is incomplete; run \
@@ -121,7 +122,7 @@ impl Release {
     }
 
     /// Opens a release that must pass `verify` first (one a new release builds on).
-    pub fn open_verified(dir: &Path) -> Result<Release, SealedError> {
+    pub fn open_verified(dir: &Path) -> Result<Release, ReaderError> {
         let report = verify_release(dir)?;
         if let Some(first) = report.problems.first() {
             return Err(refuse(
@@ -135,8 +136,8 @@ impl Release {
         Release::open(dir)
     }
 
-    /// Every batch of a table listed in the manifest.
-    pub fn table(&self, table: Table) -> Result<Vec<RecordBatch>, SealedError> {
+    /// A table listed in the manifest, read whole.
+    pub fn table(&self, table: Table) -> Result<WholeTable, ReaderError> {
         let file = table.file_name();
         if !self.manifest.files.iter().any(|f| f.path == file) {
             return Err(refuse(
@@ -144,11 +145,23 @@ impl Release {
                 format!("the release has no table `{table}`"),
             ));
         }
-        read_table(&self.dir.join(file))
+        WholeTable::read(&self.dir.join(file))
+    }
+
+    /// The table's path and the batches of its `columns`, its bytes checked against the
+    /// manifest; the path is for naming the table in errors.
+    pub fn checked_batches(
+        &self,
+        table: Table,
+        columns: &[&str],
+    ) -> Result<(PathBuf, BatchStream), ReaderError> {
+        let path = self.checked_path(table)?;
+        let batches = batches(&path, columns)?;
+        Ok((path, batches))
     }
 
     /// The path of a table whose bytes are the manifest's; refuses a damaged one.
-    pub fn checked_path(&self, table: Table) -> Result<PathBuf, SealedError> {
+    pub fn checked_path(&self, table: Table) -> Result<PathBuf, ReaderError> {
         let file = table.file_name();
         let path = self.dir.join(&file);
         let entry = self
@@ -159,7 +172,7 @@ impl Release {
             .ok_or_else(|| refuse(&self.dir, format!("the manifest lists no `{file}`")))?;
         let (file, bytes) = files::open_in(&self.dir, &file)?;
         let sha256 = if bytes == entry.bytes {
-            open_file_sha256(&file, bytes).map_err(|e| SealedError::io(&path, e))?
+            open_file_sha256(&file, bytes).map_err(|e| ReaderError::io(&path, e))?
         } else {
             format!("of a {bytes}-byte file")
         };
@@ -182,9 +195,8 @@ impl Release {
         Ok(path)
     }
 
-    pub fn facts(&self) -> Result<Facts, SealedError> {
-        let users = string_column(&self.table(Table::Takes)?, "user_id")
-            .map_err(|m| refuse(&self.dir.join(Table::Takes.file_name()), m))?;
+    pub fn facts(&self) -> Result<Facts, ReaderError> {
+        let users = self.table(Table::Takes)?.strings("user_id")?;
         Ok(Facts {
             version: self.manifest.version.clone(),
             format_version: self.manifest.format_version,
@@ -193,47 +205,6 @@ impl Release {
             users: users.into_iter().collect(),
         })
     }
-}
-
-/// Every batch of a Parquet file, read at once (for the small tables).
-pub fn read_table(path: &Path) -> Result<Vec<RecordBatch>, SealedError> {
-    crate::scan::all_batches(path)?.collect()
-}
-
-/// Column `name` of every batch as an array of type `A`.
-fn typed_columns<'a, A: Array + 'static>(
-    batches: &'a [RecordBatch],
-    name: &str,
-    type_name: &str,
-) -> Result<Vec<&'a A>, String> {
-    batches
-        .iter()
-        .map(|b| {
-            b.column_by_name(name)
-                .ok_or_else(|| format!("no column `{name}`"))?
-                .as_any()
-                .downcast_ref::<A>()
-                .ok_or_else(|| format!("column `{name}` is not {type_name}"))
-        })
-        .collect()
-}
-
-/// A non-null text column across batches.
-pub fn string_column(batches: &[RecordBatch], name: &str) -> Result<Vec<String>, String> {
-    let mut out = Vec::new();
-    for strings in typed_columns::<StringArray>(batches, name, "text")? {
-        if strings.null_count() > 0 {
-            return Err(format!("column `{name}` has nulls"));
-        }
-        out.extend(strings.iter().flatten().map(str::to_string));
-    }
-    Ok(out)
-}
-
-/// A UInt32 column across batches; nulls are `None`.
-pub fn u32_column(batches: &[RecordBatch], name: &str) -> Result<Vec<Option<u32>>, String> {
-    let columns = typed_columns::<UInt32Array>(batches, name, "UInt32")?;
-    Ok(columns.into_iter().flat_map(|c| c.iter()).collect())
 }
 
 /// What a version bump is judged on: the tables and the users they hold.

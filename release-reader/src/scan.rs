@@ -2,48 +2,34 @@
 //! typed access to a batch's columns; and one row's cells as bytes (to compare rows) or as
 //! text (to name them).
 
-use crate::read::Release;
-use crate::SealedError;
+use crate::ReaderError;
 use arrow_array::cast::AsArray;
 use arrow_array::types::{Float64Type, Int64Type, UInt32Type, UInt64Type, UInt8Type};
-use arrow_array::{Array, RecordBatch};
+use arrow_array::{Array, RecordBatch, StringArray, UInt32Array};
 use arrow_schema::DataType;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ProjectionMask;
-use schema::Table;
 use std::path::{Path, PathBuf};
 
 /// Rows per batch: large enough that per-batch work vanishes, small enough to stream.
 const BATCH_ROWS: usize = 1 << 16;
 
 /// A table read batch by batch; each batch a result, as the file may break mid-way.
-pub type BatchStream = Box<dyn Iterator<Item = Result<RecordBatch, SealedError>> + Send>;
+pub type BatchStream = Box<dyn Iterator<Item = Result<RecordBatch, ReaderError>> + Send>;
 
 /// The batches of `columns` of a Parquet file.
-pub fn batches(path: &Path, columns: &[&str]) -> Result<BatchStream, SealedError> {
+pub fn batches(path: &Path, columns: &[&str]) -> Result<BatchStream, ReaderError> {
     read(path, Some(columns))
 }
 
 /// The batches of every column of a Parquet file.
-pub fn all_batches(path: &Path) -> Result<BatchStream, SealedError> {
+pub fn all_batches(path: &Path) -> Result<BatchStream, ReaderError> {
     read(path, None)
 }
 
-/// The table's path and the batches of its `columns`, its bytes checked against the
-/// manifest; the path is for naming the table in errors.
-pub fn checked_batches(
-    release: &Release,
-    table: Table,
-    columns: &[&str],
-) -> Result<(PathBuf, BatchStream), SealedError> {
-    let path = release.checked_path(table)?;
-    let batches = batches(&path, columns)?;
-    Ok((path, batches))
-}
-
-fn read(path: &Path, columns: Option<&[&str]>) -> Result<BatchStream, SealedError> {
+fn read(path: &Path, columns: Option<&[&str]>) -> Result<BatchStream, ReaderError> {
     let unreadable = |e: &dyn std::fmt::Display| {
-        SealedError::refused(path, format!("not a readable Parquet table: {e}"))
+        ReaderError::refused(path, format!("not a readable Parquet table: {e}"))
     };
     let (file, _) = crate::files::open_regular(path)?;
     let mut builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| unreadable(&e))?;
@@ -57,8 +43,47 @@ fn read(path: &Path, columns: Option<&[&str]>) -> Result<BatchStream, SealedErro
         .map_err(|e| unreadable(&e))?;
     let path = path.to_path_buf();
     Ok(Box::new(reader.map(move |b| {
-        b.map_err(|e| SealedError::refused(&path, format!("not a readable Parquet table: {e}")))
+        b.map_err(|e| ReaderError::refused(&path, format!("not a readable Parquet table: {e}")))
     })))
+}
+
+/// A small table read whole, with the path that names it in errors.
+pub struct WholeTable {
+    pub path: PathBuf,
+    pub batches: Vec<RecordBatch>,
+}
+
+impl WholeTable {
+    pub fn read(path: &Path) -> Result<WholeTable, ReaderError> {
+        let batches = all_batches(path)?.collect::<Result<_, _>>()?;
+        let path = path.to_path_buf();
+        Ok(WholeTable { path, batches })
+    }
+
+    /// Whether the table has column `name` (a release from before it was added has not).
+    pub fn has(&self, name: &str) -> bool {
+        let first = self.batches.first();
+        first.and_then(|b| b.column_by_name(name)).is_some()
+    }
+
+    /// A non-null text column across batches.
+    pub fn strings(&self, name: &str) -> Result<Vec<String>, ReaderError> {
+        let mut out = Vec::new();
+        for batch in &self.batches {
+            let strings = column::<StringArray>(&self.path, batch, name)?;
+            out.extend(strings.iter().flatten().map(str::to_string));
+        }
+        Ok(out)
+    }
+
+    /// A UInt32 column across batches; nulls are `None`.
+    pub fn u32s(&self, name: &str) -> Result<Vec<Option<u32>>, ReaderError> {
+        let mut out = Vec::new();
+        for batch in &self.batches {
+            out.extend(nullable_column::<UInt32Array>(&self.path, batch, name)?.iter());
+        }
+        Ok(out)
+    }
 }
 
 /// Column `name` of a release table's batch, of the type its schema gives it, without nulls.
@@ -66,12 +91,12 @@ pub fn column<'a, A: Array + 'static>(
     path: &Path,
     batch: &'a RecordBatch,
     name: &str,
-) -> Result<&'a A, SealedError> {
+) -> Result<&'a A, ReaderError> {
     nullable_column(path, batch, name)
         .ok()
         .filter(|c: &&A| c.null_count() == 0)
         .ok_or_else(|| {
-            SealedError::refused(
+            ReaderError::refused(
                 path,
                 format!("column `{name}` is missing, of another type, or has nulls"),
             )
@@ -83,12 +108,12 @@ pub fn nullable_column<'a, A: Array + 'static>(
     path: &Path,
     batch: &'a RecordBatch,
     name: &str,
-) -> Result<&'a A, SealedError> {
+) -> Result<&'a A, ReaderError> {
     batch
         .column_by_name(name)
         .and_then(|c| c.as_any().downcast_ref::<A>())
         .ok_or_else(|| {
-            SealedError::refused(
+            ReaderError::refused(
                 path,
                 format!("column `{name}` is missing or of another type"),
             )

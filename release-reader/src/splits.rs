@@ -18,6 +18,13 @@ pub enum Scheme {
     Benchmark,
 }
 
+/// As splits.parquet and `--scheme` name it.
+impl serde::Serialize for Scheme {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
 impl Scheme {
     pub const ALL: [Scheme; 5] = [
         Scheme::LeaveOneUserOut,

@@ -4,10 +4,11 @@
 //! manifest path that escapes the release; then the splits are proven free of leakage
 //! and croissant.json is checked against the manifest.
 
-use crate::{files, proofs, SealedError};
+use crate::problem::{format_problem, seal_problem, Problem, ProblemKind};
+use crate::{files, proofs, ReaderError};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use schema::digest::{open_file_sha256, schema_fingerprint};
-use schema::manifest::{format_problem, safe_path, seal_problem, FileEntry, Manifest};
+use schema::manifest::{safe_path, FileEntry, Manifest};
 use schema::manifest::{CHANGELOG, CROISSANT, DATASHEET, README};
 use schema::manifest::{MANIFEST, SHA256SUMS};
 use serde::Serialize;
@@ -26,7 +27,7 @@ pub struct VerifyReport {
     pub files: Vec<String>,
     pub files_checked: usize,
     pub bytes_checked: u64,
-    pub problems: Vec<String>,
+    pub problems: Vec<Problem>,
 }
 
 impl VerifyReport {
@@ -39,11 +40,12 @@ impl VerifyReport {
         let mismatch = |what: &str, found: &Option<String>, want: &Option<String>| {
             let want = want.as_ref()?;
             (found.as_ref() != Some(want)).then(|| {
-                format!(
-                    "{MANIFEST}: {what} is {}, but {want} was expected: this is not the \
-                     release the job pins",
-                    found.as_deref().unwrap_or("unknown")
-                )
+                let found = found.as_deref().unwrap_or("unknown");
+                let message = format!(
+                    "{what} is {found}, but {want} was expected: this is not the release the \
+                     job pins"
+                );
+                Problem::new(MANIFEST, ProblemKind::Pin, message)
             })
         };
         let problems = [
@@ -59,11 +61,6 @@ impl VerifyReport {
             ),
         ];
         self.problems.extend(problems.into_iter().flatten());
-    }
-
-    /// The release file a problem is about: every problem begins `FILE: `.
-    pub fn file_of(problem: &str) -> &str {
-        problem.split_once(": ").map_or(MANIFEST, |(file, _)| file)
     }
 }
 
@@ -97,7 +94,7 @@ impl std::fmt::Display for VerifyReport {
     }
 }
 
-pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
+pub fn verify_release(dir: &Path) -> Result<VerifyReport, ReaderError> {
     let text = files::read_text(dir, MANIFEST, files::MANIFEST_MAX_BYTES)?;
     let mut report = VerifyReport {
         release: dir.display().to_string(),
@@ -111,10 +108,9 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
     let manifest: Manifest = match serde_json::from_str(&text) {
         Ok(m) => m,
         Err(e) => {
-            report.problems.push(format!(
-                "{MANIFEST}: line {}: not a datagrace manifest: {e}",
-                e.line()
-            ));
+            let message = format!("line {}: not a datagrace manifest: {e}", e.line());
+            let problem = Problem::new(MANIFEST, ProblemKind::Manifest, message);
+            report.problems.push(problem);
             return Ok(report);
         }
     };
@@ -124,10 +120,9 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
     let (checks, proofs) = check_all(dir, &manifest);
     for (entry, check) in manifest.files.iter().zip(checks) {
         if !safe_path(&entry.path) {
-            report.problems.push(format!(
-                "{MANIFEST}: path `{}` escapes the release directory",
-                entry.path
-            ));
+            let message = format!("path `{}` escapes the release directory", entry.path);
+            let problem = Problem::new(MANIFEST, ProblemKind::Manifest, message);
+            report.problems.push(problem);
             continue;
         }
         listed.push(entry.path.clone());
@@ -146,14 +141,14 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
         .chain([DATASHEET, CROISSANT, CHANGELOG, README].map(String::from));
     for file in required {
         if !manifest.files.iter().any(|f| f.path == file) {
-            report.problems.push(format!(
-                "{MANIFEST}: does not list `{file}`, which every release has"
-            ));
+            let message = format!("does not list `{file}`, which every release has");
+            let problem = Problem::new(MANIFEST, ProblemKind::Manifest, message);
+            report.problems.push(problem);
         }
     }
     // Content proofs count only on files whose bytes are the manifest's.
-    let intact = |file: &str, problems: &[String]| {
-        listed.iter().any(|l| l == file) && !problems.iter().any(|p| p.starts_with(file))
+    let intact = |file: &str, problems: &[Problem]| {
+        listed.iter().any(|l| l == file) && !problems.iter().any(|p| p.file == file)
     };
     for (proof, found) in Proof::ALL.into_iter().zip(proofs) {
         if proof.inputs().iter().all(|f| intact(f, &report.problems)) {
@@ -161,9 +156,8 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, SealedError> {
         }
     }
     for extra in unlisted(dir, &listed) {
-        report
-            .problems
-            .push(format!("{extra}: not listed in the manifest"));
+        let problem = Problem::new(extra, ProblemKind::Unlisted, "not listed in the manifest");
+        report.problems.push(problem);
     }
     report.files = listed;
     Ok(report)
@@ -189,7 +183,7 @@ impl Proof {
         }
     }
 
-    fn run(self, dir: &Path, manifest: &Manifest) -> Vec<String> {
+    fn run(self, dir: &Path, manifest: &Manifest) -> Vec<Problem> {
         match self {
             Proof::Splits => proofs::split_problems(dir),
             Proof::Croissant => proofs::croissant_problems(dir, manifest, CROISSANT),
@@ -202,7 +196,7 @@ impl Proof {
 struct FileCheck {
     /// Its size, if it could be read.
     bytes: Option<u64>,
-    problems: Vec<String>,
+    problems: Vec<Problem>,
 }
 
 /// One unit of `check_all`'s work.
@@ -215,7 +209,7 @@ enum Job {
 /// its inputs are not intact), on all cores. One file's SHA-256 is one sequential stream
 /// and the largest file is most of a release, so files go largest first and the proofs
 /// run while it is still hashing, each once the files it reads have been checked.
-fn check_all(dir: &Path, manifest: &Manifest) -> (Vec<FileCheck>, Vec<Option<Vec<String>>>) {
+fn check_all(dir: &Path, manifest: &Manifest) -> (Vec<FileCheck>, Vec<Option<Vec<Problem>>>) {
     let files = &manifest.files;
     let mut by_size: Vec<usize> = (0..files.len()).collect();
     by_size.sort_by_key(|&k| std::cmp::Reverse(files[k].bytes));
@@ -305,37 +299,42 @@ fn inputs_intact(
 /// and SHA-256, and for a table its footer's row count and schema. No more than the
 /// manifest's byte count is read.
 fn check_file(dir: &Path, entry: &FileEntry) -> FileCheck {
-    let failed = |problem: String| FileCheck {
+    let failed = |kind: ProblemKind, message: String| FileCheck {
         bytes: None,
-        problems: vec![format!("{}: {problem}", entry.path)],
+        problems: vec![Problem::new(&entry.path, kind, message)],
     };
     let (file, bytes) = match files::open_in(dir, &entry.path) {
         Ok(opened) => opened,
-        Err(e) if e.rule() == "missing" => {
-            return failed("listed in the manifest but missing".into())
+        Err(e) if e.is_missing() => {
+            return failed(
+                ProblemKind::Missing,
+                "listed in the manifest but missing".into(),
+            )
         }
-        Err(e) => return failed(e.rule()),
+        Err(e) => return failed(ProblemKind::Unreadable, e.rule()),
     };
     if bytes != entry.bytes {
         // Not hashed: its SHA-256 cannot be the manifest's, and it may be any size.
         return FileCheck {
             bytes: Some(0),
-            problems: vec![format!(
-                "{}: {bytes} bytes, the manifest says {}",
-                entry.path, entry.bytes
+            problems: vec![Problem::new(
+                &entry.path,
+                ProblemKind::Size,
+                format!("{bytes} bytes, the manifest says {}", entry.bytes),
             )],
         };
     }
     let sha256 = match open_file_sha256(&file, bytes) {
         Ok(sha256) => sha256,
-        Err(e) => return failed(e.to_string()),
+        Err(e) => return failed(ProblemKind::Unreadable, e.to_string()),
     };
     let mut problems = Vec::new();
     if sha256 != entry.sha256 {
-        problems.push(format!(
-            "{}: SHA-256 {sha256} differs from the manifest's {}",
-            entry.path, entry.sha256
-        ));
+        let message = format!(
+            "SHA-256 {sha256} differs from the manifest's {}",
+            entry.sha256
+        );
+        problems.push(Problem::new(&entry.path, ProblemKind::Checksum, message));
     } else if entry.rows.is_some() || entry.schema_fingerprint.is_some() {
         check_table(file, entry, &mut problems);
     }
@@ -345,20 +344,20 @@ fn check_file(dir: &Path, entry: &FileEntry) -> FileCheck {
     }
 }
 
-fn check_table(file: std::fs::File, entry: &FileEntry, problems: &mut Vec<String>) {
-    let name = &entry.path;
+fn check_table(file: std::fs::File, entry: &FileEntry, problems: &mut Vec<Problem>) {
+    let mut problem = |message: String| {
+        problems.push(Problem::new(&entry.path, ProblemKind::Table, message));
+    };
     let reader = match ParquetRecordBatchReaderBuilder::try_new(file) {
         Ok(r) => r,
         Err(e) => {
-            problems.push(format!("{name}: not a readable Parquet table: {e}"));
+            problem(format!("not a readable Parquet table: {e}"));
             return;
         }
     };
     let found_rows = reader.metadata().file_metadata().num_rows() as u64;
     if let Some(rows) = entry.rows.filter(|&r| r != found_rows) {
-        problems.push(format!(
-            "{name}: {found_rows} rows, the manifest says {rows}"
-        ));
+        problem(format!("{found_rows} rows, the manifest says {rows}"));
     }
     let found = schema_fingerprint(reader.schema());
     if entry
@@ -366,9 +365,7 @@ fn check_table(file: std::fs::File, entry: &FileEntry, problems: &mut Vec<String
         .as_deref()
         .is_some_and(|f| f != found)
     {
-        problems.push(format!(
-            "{name}: its schema differs from the one the manifest fingerprints"
-        ));
+        problem("its schema differs from the one the manifest fingerprints".into());
     }
 }
 

@@ -10,7 +10,7 @@
 use crate::labels::Bits;
 use crate::predictions::csv_identity_line;
 use crate::score::{EvalReport, Scoring};
-use crate::ToolsError;
+use crate::ResearchError;
 use arrow_array::{ArrayRef, RecordBatch, StringArray, UInt32Array, UInt8Array};
 use arrow_schema::{DataType, Field, Schema};
 use datasets::parquet_out::write_parquet;
@@ -56,22 +56,22 @@ pub struct BaselineSummary {
     pub report: EvalReport,
 }
 
-pub fn baseline(req: &BaselineRequest) -> Result<BaselineSummary, ToolsError> {
+pub fn baseline(req: &BaselineRequest) -> Result<BaselineSummary, ResearchError> {
     if let Some(problem) = req.seed.and_then(|_| req.scheme.seed_problem(req.seed)) {
-        return Err(ToolsError::Usage(problem));
+        return Err(ResearchError::Usage(problem));
     }
     let csv = match req.out.extension().and_then(|e| e.to_str()) {
         Some("parquet") => false,
         Some("csv") => true,
         _ => {
-            return Err(ToolsError::Usage(format!(
+            return Err(ResearchError::Usage(format!(
                 "--out {}: the file must end in .parquet or .csv",
                 req.out.display()
             )))
         }
     };
     if req.out.exists() && !req.force {
-        return Err(ToolsError::refused(
+        return Err(ResearchError::refused(
             req.out,
             "exists; give another --out, or --force to replace it",
         ));
@@ -194,7 +194,7 @@ fn write_predictions_parquet(
     id: &ReleaseIdentity,
     scoring: &Scoring,
     predicted: &[Vec<Bits>],
-) -> Result<u64, ToolsError> {
+) -> Result<u64, ResearchError> {
     let schema = Arc::new(predictions_schema(req, id));
     let mut pairs =
         (0..scoring.folds.len()).flat_map(|k| (0..scoring.test[k].len()).map(move |j| (k, j)));
@@ -224,7 +224,7 @@ fn write_csv(
     id: &ReleaseIdentity,
     scoring: &Scoring,
     predicted: &[Vec<Bits>],
-) -> Result<u64, ToolsError> {
+) -> Result<u64, ResearchError> {
     let mut rows = 0u64;
     schema::output::write_atomically(req.out, |w| {
         w.write_all(csv_identity_line(id).as_bytes())?;

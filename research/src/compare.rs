@@ -2,15 +2,14 @@
 //! matched on each table's key (`schema::tables::key`); label flips per user; and the
 //! drift of the angle statistics, Θ_union and kappa between two releases.
 
-use crate::export_normalized::ReleaseSchema;
+use crate::export::normalized::ReleaseSchema;
 use crate::labels::{LabelBook, Union};
-use crate::ToolsError;
+use crate::ResearchError;
 use arrow_array::{Array, BooleanArray, Float64Array, RecordBatch, StringArray};
 use release_reader::info::grid_points;
 use release_reader::read::Release;
-use release_reader::scan::{
-    all_batches, cell_text, checked_batches, column, encode_cell, nullable_column,
-};
+use release_reader::scan::{all_batches, cell_text, column, encode_cell, nullable_column};
+use schema::agreement::Scope;
 use schema::Table;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
@@ -57,7 +56,7 @@ pub struct Drift {
 }
 
 /// Compares the tables both releases have with the same schema.
-pub fn compare(old: &Release, new: &Release) -> Result<ContentDiff, ToolsError> {
+pub fn compare(old: &Release, new: &Release) -> Result<ContentDiff, ResearchError> {
     let mut tables = Vec::new();
     for table in Table::ALL {
         let file = table.file_name();
@@ -107,7 +106,7 @@ fn same_file(old: &Release, new: &Release, table: Table) -> bool {
     sha(old).is_some() && sha(old) == sha(new)
 }
 
-fn row_changes(old: &Release, new: &Release, table: Table) -> Result<RowChanges, ToolsError> {
+fn row_changes(old: &Release, new: &Release, table: Table) -> Result<RowChanges, ResearchError> {
     let (old_path, new_path) = (old.checked_path(table)?, new.checked_path(table)?);
     let (a, b) = (digests(&old_path, table)?, digests(&new_path, table)?);
     // Built in key order, so it stays sorted for the binary searches of `examples_of`.
@@ -193,8 +192,8 @@ fn digest(bytes: &[u8]) -> u128 {
 fn each_row(
     path: &Path,
     table: Table,
-    mut visit: impl FnMut(RowDigest, &RecordBatch, &[usize], usize) -> Result<bool, ToolsError>,
-) -> Result<(), ToolsError> {
+    mut visit: impl FnMut(RowDigest, &RecordBatch, &[usize], usize) -> Result<bool, ResearchError>,
+) -> Result<(), ResearchError> {
     let (mut key, mut values) = (Vec::new(), Vec::new());
     for batch in all_batches(path)? {
         let batch = batch?;
@@ -205,7 +204,7 @@ fn each_row(
                 batch
                     .schema()
                     .index_of(k)
-                    .map_err(|_| ToolsError::refused(path, format!("no key column `{k}`")))
+                    .map_err(|_| ResearchError::refused(path, format!("no key column `{k}`")))
             })
             .collect::<Result<_, _>>()?;
         for row in 0..batch.num_rows() {
@@ -219,7 +218,7 @@ fn each_row(
                 };
                 encode_cell(array, row, out).ok_or_else(|| {
                     let name = batch.schema().field(c).name().clone();
-                    ToolsError::refused(
+                    ResearchError::refused(
                         path,
                         format!("column `{name}` has a type no release table has"),
                     )
@@ -238,7 +237,7 @@ fn each_row(
 }
 
 /// Every row's digests, sorted by key; refuses a table whose key repeats.
-fn digests(path: &Path, table: Table) -> Result<Vec<RowDigest>, ToolsError> {
+fn digests(path: &Path, table: Table) -> Result<Vec<RowDigest>, ResearchError> {
     let mut rows = Vec::new();
     each_row(path, table, |d, _, _, _| {
         rows.push(d);
@@ -253,7 +252,7 @@ fn digests(path: &Path, table: Table) -> Result<Vec<RowDigest>, ToolsError> {
             }
             Ok(named.is_empty())
         })?;
-        return Err(ToolsError::refused(
+        return Err(ResearchError::refused(
             path,
             format!(
                 "two rows have the key {named}: a table's key ({}) is unique",
@@ -270,7 +269,7 @@ fn examples_of(
     table: Table,
     touched: &[(u128, Status)],
     wanted: &[Status],
-) -> Result<Vec<String>, ToolsError> {
+) -> Result<Vec<String>, ResearchError> {
     let mut out = Vec::new();
     if !touched.iter().any(|(_, s)| wanted.contains(s)) {
         return Ok(out);
@@ -309,7 +308,7 @@ fn describe_key(batch: &RecordBatch, keys: &[usize], row: usize) -> String {
 
 /// Label flips per user in both releases, from the releases' label bitsets; only called
 /// when both have the same grid, so Θ_union positions name the same points.
-fn label_flips(old: &Release, new: &Release) -> Result<Vec<LabelFlips>, ToolsError> {
+fn label_flips(old: &Release, new: &Release) -> Result<Vec<LabelFlips>, ResearchError> {
     let union = Union::read(old)?;
     let (a, b) = (LabelBook::read(old, &union)?, LabelBook::read(new, &union)?);
     let mut flips: Vec<LabelFlips> = a
@@ -331,12 +330,12 @@ fn label_flips(old: &Release, new: &Release) -> Result<Vec<LabelFlips>, ToolsErr
 }
 
 /// Mean and standard deviation of every angle over usable frames, Θ_union size, kappa.
-fn statistics(r: &Release) -> Result<Vec<(String, Option<f64>)>, ToolsError> {
+fn statistics(r: &Release) -> Result<Vec<(String, Option<f64>)>, ResearchError> {
     let dofs = ReleaseSchema::read(r)?.dofs;
     let mut moments = vec![Moments::default(); dofs.len()];
     let mut columns = vec!["usable"];
     columns.extend(dofs.iter().map(String::as_str));
-    let (path, batches) = checked_batches(r, Table::Frames, &columns)?;
+    let (path, batches) = r.checked_batches(Table::Frames, &columns)?;
     for batch in batches {
         let batch = batch?;
         let usable = column::<BooleanArray>(&path, &batch, "usable")?;
@@ -384,20 +383,20 @@ impl Moments {
     }
 }
 
-fn overall_kappa(r: &Release) -> Result<Option<f64>, ToolsError> {
-    let (path, batches) = checked_batches(r, Table::Agreement, &["scope", "kappa"])?;
+fn overall_kappa(r: &Release) -> Result<Option<f64>, ResearchError> {
+    let (path, batches) = r.checked_batches(Table::Agreement, &["scope", "kappa"])?;
     for batch in batches {
         let batch = batch?;
         let scope = column::<StringArray>(&path, &batch, "scope")?;
         let kappa = nullable_column::<Float64Array>(&path, &batch, "kappa")?;
-        if let Some(k) = (0..batch.num_rows()).find(|k| scope.value(*k) == "overall") {
+        if let Some(k) = (0..batch.num_rows()).find(|k| scope.value(*k) == Scope::Overall.kind()) {
             return Ok(kappa.is_valid(k).then(|| kappa.value(k)));
         }
     }
     Ok(None)
 }
 
-fn drift(old: &Release, new: &Release) -> Result<Vec<Drift>, ToolsError> {
+fn drift(old: &Release, new: &Release) -> Result<Vec<Drift>, ResearchError> {
     let (a, b) = (statistics(old)?, statistics(new)?);
     let mut out: Vec<Drift> = a
         .iter()

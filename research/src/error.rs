@@ -1,13 +1,13 @@
 use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
-pub enum ToolsError {
+pub enum ResearchError {
     #[error(transparent)]
     Datasets(#[from] datasets::DatasetsError),
     #[error(transparent)]
     Ingest(#[from] ingest::IngestError),
     #[error(transparent)]
-    Sealed(#[from] release_reader::SealedError),
+    Reader(#[from] release_reader::ReaderError),
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,
@@ -23,24 +23,24 @@ pub enum ToolsError {
     Refused { path: PathBuf, reason: String },
 }
 
-impl ToolsError {
+impl ResearchError {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        ToolsError::Io {
+        ResearchError::Io {
             path: path.into(),
             source,
         }
     }
 
     pub fn refused(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
-        ToolsError::Refused {
+        ResearchError::Refused {
             path: path.into(),
             reason: reason.into(),
         }
     }
 }
 
-impl From<schema::output::PathIo> for ToolsError {
+impl From<schema::output::PathIo> for ResearchError {
     fn from(e: schema::output::PathIo) -> Self {
-        ToolsError::io(e.path, e.source)
+        ResearchError::io(e.path, e.source)
     }
 }

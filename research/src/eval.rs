@@ -5,7 +5,7 @@
 
 use crate::predictions::{read_predictions, Reading};
 use crate::score::{EvalReport, Scoring};
-use crate::ToolsError;
+use crate::ResearchError;
 use datasets::splits::Scheme;
 use release_reader::read::Release;
 use std::path::Path;
@@ -25,13 +25,13 @@ pub struct EvalRequest<'a> {
     pub threshold: f64,
 }
 
-pub fn evaluate(req: &EvalRequest) -> Result<EvalReport, ToolsError> {
+pub fn evaluate(req: &EvalRequest) -> Result<EvalReport, ResearchError> {
     // Without a seed a seeded scheme is scored over all its seeds.
     if let Some(problem) = req.seed.and_then(|_| req.scheme.seed_problem(req.seed)) {
-        return Err(ToolsError::Usage(problem));
+        return Err(ResearchError::Usage(problem));
     }
     if !(0.0..=1.0).contains(&req.threshold) {
-        return Err(ToolsError::Usage(format!(
+        return Err(ResearchError::Usage(format!(
             "--threshold {} is not in [0, 1]",
             req.threshold
         )));

@@ -1,8 +1,9 @@
 //! The folds of a split scheme, read from splits.parquet: each fold's train and test users.
 
-use crate::ToolsError;
+use crate::ResearchError;
 use datasets::splits::{Role, Scheme};
-use release_reader::read::{read_table, string_column, u32_column, Release};
+use release_reader::read::Release;
+use release_reader::scan::WholeTable;
 use schema::Table;
 
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -35,17 +36,15 @@ pub fn scheme_folds(
     release: &Release,
     scheme: Scheme,
     seed: Option<u32>,
-) -> Result<Vec<Fold>, ToolsError> {
+) -> Result<Vec<Fold>, ResearchError> {
     let path = release.checked_path(Table::Splits)?;
-    let batches = read_table(&path)?;
-    let bad = |m: String| ToolsError::refused(&path, m);
-    let schemes = string_column(&batches, "scheme").map_err(bad)?;
-    let seeds = u32_column(&batches, "seed").map_err(bad)?;
-    let numbers = u32_column(&batches, "fold").map_err(bad)?;
-    let users = string_column(&batches, "user_id").map_err(bad)?;
-    let participants = string_column(&batches, "participant_id").map_err(bad)?;
-    let conditions = string_column(&batches, "condition_id").map_err(bad)?;
-    let roles = string_column(&batches, "role").map_err(bad)?;
+    let splits = WholeTable::read(&path)?;
+    let bad = |m: String| ResearchError::refused(&path, m);
+    let (schemes, roles) = (splits.strings("scheme")?, splits.strings("role")?);
+    let (seeds, numbers) = (splits.u32s("seed")?, splits.u32s("fold")?);
+    let users = splits.strings("user_id")?;
+    let participants = splits.strings("participant_id")?;
+    let conditions = splits.strings("condition_id")?;
     let mut folds: Vec<Fold> = Vec::new();
     for k in 0..schemes.len() {
         if schemes[k] != scheme.name() || seed.is_some_and(|s| seeds[k] != Some(s)) {

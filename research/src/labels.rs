@@ -2,7 +2,7 @@
 //! 42 M labels of a full-scale release take 5 MB and a fold is scored with popcounts. The
 //! tables are read batch by batch, only the columns needed.
 
-use crate::ToolsError;
+use crate::ResearchError;
 use arrow_array::{BooleanArray, StringArray, UInt32Array};
 use release_reader::read::Release;
 use release_reader::scan::{batches, column};
@@ -80,7 +80,7 @@ pub struct Union {
 const NOT_IN_UNION: u32 = u32::MAX;
 
 impl Union {
-    pub fn read(release: &Release) -> Result<Union, ToolsError> {
+    pub fn read(release: &Release) -> Result<Union, ResearchError> {
         let path = release.checked_path(Table::Grid)?;
         let mut grid_ids = Vec::new();
         let mut position = Vec::new();
@@ -125,7 +125,7 @@ pub struct LabelBook {
 }
 
 impl LabelBook {
-    pub fn read(release: &Release, union: &Union) -> Result<LabelBook, ToolsError> {
+    pub fn read(release: &Release, union: &Union) -> Result<LabelBook, ResearchError> {
         let path = release.checked_path(Table::Labels)?;
         let mut book = LabelBook {
             users: Vec::new(),
@@ -146,7 +146,7 @@ impl LabelBook {
                 };
                 current = Some((user, u));
                 let Some(p) = union.position(u64::from(ids.value(row))) else {
-                    return Err(ToolsError::refused(
+                    return Err(ResearchError::refused(
                         &path,
                         format!("grid_id {} is not in Θ_union", ids.value(row)),
                     ));

@@ -8,13 +8,10 @@ pub mod compare;
 mod error;
 pub mod eval;
 pub mod export;
-mod export_mcap;
-pub mod export_normalized;
-mod export_wide;
 pub mod folds;
 pub mod labels;
 pub mod plot;
 pub mod predictions;
 pub mod score;
 
-pub use error::ToolsError;
+pub use error::ResearchError;

@@ -4,14 +4,15 @@
 //! shade changes, and the frames on top — and the QC findings of the user's take; for the
 //! release, the inter-rater agreement.
 
-use crate::export_mcap::{read_takes, UserTake};
-use crate::ToolsError;
+use crate::export::mcap::{read_takes, UserTake};
+use crate::ResearchError;
 use arrow_array::{Array, Float64Array, StringArray};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use release_reader::read::Release;
-use release_reader::scan::{checked_batches, column, nullable_column};
+use release_reader::scan::{column, nullable_column};
+use schema::agreement::{Scope, Severity};
 use schema::output::StagedFile;
 use schema::Table;
 use std::collections::BTreeMap;
@@ -33,8 +34,8 @@ fn register_font() {
     });
 }
 
-fn failed(path: &Path, e: impl std::fmt::Display) -> ToolsError {
-    ToolsError::Plot {
+fn failed(path: &Path, e: impl std::fmt::Display) -> ResearchError {
+    ResearchError::Plot {
         path: path.to_path_buf(),
         reason: e.to_string(),
     }
@@ -44,13 +45,17 @@ fn failed(path: &Path, e: impl std::fmt::Display) -> ToolsError {
 const SLICES: [(usize, usize); 2] = [(1, 3), (0, 1)];
 
 /// Writes every plot of `user` (and the kappa figure) into `out`; returns the files.
-pub fn plot_user(release_dir: &Path, user: &str, out: &Path) -> Result<Vec<PathBuf>, ToolsError> {
+pub fn plot_user(
+    release_dir: &Path,
+    user: &str,
+    out: &Path,
+) -> Result<Vec<PathBuf>, ResearchError> {
     register_font();
     let release = Release::open(release_dir)?;
     let take = read_takes(&release, &[user])?.remove(0);
     let dofs = take.dofs.clone();
     let bounds = theta_bound(&release, &dofs)?;
-    std::fs::create_dir_all(out).map_err(|e| ToolsError::io(out, e))?;
+    std::fs::create_dir_all(out).map_err(|e| ResearchError::io(out, e))?;
     let mut written = Vec::new();
     for (a, b) in SLICES {
         let name = format!("{user}_from_{}_{}", short(&dofs[a]), short(&dofs[b]));
@@ -116,7 +121,7 @@ const SERIES_COLOURS: [RGBColor; 3] = [
     RGBColor(0, 158, 115),
 ];
 
-const SEVERITIES: [&str; 2] = ["warning", "error"];
+const SEVERITIES: [&str; 2] = [Severity::Warning.name(), Severity::Error.name()];
 
 /// Agreement columns, the legend's name for each, and the suffix of a bar's label.
 const WEIGHTINGS: [(&str, &str, &str); 3] = [
@@ -138,7 +143,7 @@ fn short(dof: &str) -> &str {
 }
 
 /// Draws one figure with both backends: `name.svg` and `name.png`.
-fn both_formats(dir: &Path, name: &str, figure: &Figure) -> Result<Vec<PathBuf>, ToolsError> {
+fn both_formats(dir: &Path, name: &str, figure: &Figure) -> Result<Vec<PathBuf>, ResearchError> {
     let svg = dir.join(format!("{name}.svg"));
     let png = dir.join(format!("{name}.png"));
     {
@@ -161,10 +166,10 @@ fn both_formats(dir: &Path, name: &str, figure: &Figure) -> Result<Vec<PathBuf>,
 }
 
 /// Per-DOF [min, max] of the release's Θ_bound mesh.
-fn theta_bound(release: &Release, dofs: &[String]) -> Result<Vec<(f64, f64)>, ToolsError> {
+fn theta_bound(release: &Release, dofs: &[String]) -> Result<Vec<(f64, f64)>, ResearchError> {
     let columns: Vec<&str> = dofs.iter().map(String::as_str).collect();
     let mut bounds = vec![(f64::INFINITY, f64::NEG_INFINITY); dofs.len()];
-    let (path, batches) = checked_batches(release, Table::Grid, &columns)?;
+    let (path, batches) = release.checked_batches(Table::Grid, &columns)?;
     for batch in batches {
         let batch = batch?;
         for (d, name) in dofs.iter().enumerate() {
@@ -174,7 +179,7 @@ fn theta_bound(release: &Release, dofs: &[String]) -> Result<Vec<(f64, f64)>, To
         }
     }
     if bounds.iter().any(|(lo, hi)| lo > hi) {
-        return Err(ToolsError::refused(&path, "the grid table is empty"));
+        return Err(ResearchError::refused(&path, "the grid table is empty"));
     }
     Ok(bounds)
 }
@@ -380,18 +385,26 @@ fn draw_bars<DB: DrawingBackend>(
 }
 
 /// The user's QC findings per (check, severity), sorted.
-fn qc_counts(release: &Release, user: &str) -> Result<Vec<Bar>, ToolsError> {
-    let mut counts: BTreeMap<(String, String), u64> = BTreeMap::new();
+fn qc_counts(release: &Release, user: &str) -> Result<Vec<Bar>, ResearchError> {
+    let mut counts: BTreeMap<(String, Severity), u64> = BTreeMap::new();
     let columns = ["user_id", "check", "severity"];
-    let (path, batches) = checked_batches(release, Table::MarkerQc, &columns)?;
+    let (path, batches) = release.checked_batches(Table::MarkerQc, &columns)?;
     for batch in batches {
         let batch = batch?;
         let users = column::<StringArray>(&path, &batch, "user_id")?;
         let check = column::<StringArray>(&path, &batch, "check")?;
         let severity = column::<StringArray>(&path, &batch, "severity")?;
         for k in (0..batch.num_rows()).filter(|k| users.value(*k) == user) {
-            let key = (check.value(k).to_string(), severity.value(k).to_string());
-            *counts.entry(key).or_default() += 1;
+            let severity = Severity::parse(severity.value(k)).ok_or_else(|| {
+                let found = severity.value(k);
+                ResearchError::refused(
+                    &path,
+                    format!("row {k}: severity `{found}` is not a QC severity"),
+                )
+            })?;
+            *counts
+                .entry((check.value(k).to_string(), severity))
+                .or_default() += 1;
         }
     }
     Ok(counts
@@ -399,18 +412,18 @@ fn qc_counts(release: &Release, user: &str) -> Result<Vec<Bar>, ToolsError> {
         .map(|((check, severity), n)| Bar {
             label: check.replace('_', " "),
             value: n as f64,
-            series: SEVERITIES.iter().position(|s| *s == severity).unwrap_or(0),
+            series: usize::from(severity == Severity::Error),
         })
         .collect())
 }
 
 /// Every defined kappa over all items and per instrument, each scope's weightings
 /// together.
-fn kappa_rows(release: &Release) -> Result<Vec<Bar>, ToolsError> {
+fn kappa_rows(release: &Release) -> Result<Vec<Bar>, ResearchError> {
     let mut columns = vec!["scope", "id"];
     columns.extend(WEIGHTINGS.iter().map(|(c, _, _)| *c));
     let mut rows = Vec::new();
-    let (path, batches) = checked_batches(release, Table::Agreement, &columns)?;
+    let (path, batches) = release.checked_batches(Table::Agreement, &columns)?;
     for batch in batches {
         let batch = batch?;
         let scope = column::<StringArray>(&path, &batch, "scope")?;
@@ -420,9 +433,8 @@ fn kappa_rows(release: &Release) -> Result<Vec<Bar>, ToolsError> {
             .map(|(name, _, _)| nullable_column::<Float64Array>(&path, &batch, name))
             .collect::<Result<Vec<_>, _>>()?;
         for k in 0..batch.num_rows() {
-            let label = match scope.value(k) {
-                "overall" => "all items",
-                "instrument" => id.value(k),
+            let label = match Scope::parse(scope.value(k), id.value(k)) {
+                Some(s @ (Scope::Overall | Scope::Instrument(_))) => s.label().to_string(),
                 _ => continue,
             };
             for (w, (_, _, suffix)) in WEIGHTINGS.iter().enumerate() {

@@ -6,7 +6,7 @@
 
 use crate::labels::Bits;
 use crate::score::Scoring;
-use crate::ToolsError;
+use crate::ResearchError;
 use arrow_array::cast::AsArray;
 use arrow_array::types::{
     Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type, UInt32Type,
@@ -103,21 +103,24 @@ pub struct Reading<'a> {
 }
 
 /// Reads the file into slots; warnings say what was noticed but not refused.
-pub fn read_predictions(r: &Reading) -> Result<(Slots, Vec<String>), ToolsError> {
+pub fn read_predictions(r: &Reading) -> Result<(Slots, Vec<String>), ResearchError> {
     match r.path.extension().and_then(|e| e.to_str()) {
         Some(e) if e.eq_ignore_ascii_case("parquet") => read_parquet(r),
         Some(e) if e.eq_ignore_ascii_case("csv") => read_csv(r),
-        _ => Err(ToolsError::Usage(format!(
+        _ => Err(ResearchError::Usage(format!(
             "--predictions {}: the file must end in .parquet or .csv",
             r.path.display()
         ))),
     }
 }
 
-fn check_identity(r: &Reading, found: Option<ReleaseIdentity>) -> Result<Vec<String>, ToolsError> {
+fn check_identity(
+    r: &Reading,
+    found: Option<ReleaseIdentity>,
+) -> Result<Vec<String>, ResearchError> {
     match found {
         Some(id) if id == *r.release => Ok(vec![]),
-        Some(id) => Err(ToolsError::refused(
+        Some(id) => Err(ResearchError::refused(
             r.path,
             format!(
                 "these predictions were made for release {id}, not {}; grid ids and users \
@@ -151,9 +154,9 @@ impl<'a> Collector<'a> {
     }
 
     /// `where_` names the row ("row 12" or "line 13") for errors.
-    fn accept(&mut self, where_: &dyn Fn() -> String, row: Row) -> Result<(), ToolsError> {
+    fn accept(&mut self, where_: &dyn Fn() -> String, row: Row) -> Result<(), ResearchError> {
         let refuse = |column: &str, rule: String| {
-            ToolsError::refused(
+            ResearchError::refused(
                 self.r.path,
                 format!("{}, column `{column}`: {rule}", where_()),
             )
@@ -223,14 +226,14 @@ impl<'a> Collector<'a> {
         Ok(())
     }
 
-    fn finish(self, mut warnings: Vec<String>) -> Result<(Slots, Vec<String>), ToolsError> {
+    fn finish(self, mut warnings: Vec<String>) -> Result<(Slots, Vec<String>), ResearchError> {
         let slots = self.slots;
         for (s, seen) in slots.seen.iter().enumerate() {
             let missing = seen.len() as u64 - seen.count();
             if let Some(first) = seen.first_clear() {
                 let (k, u) = slots.owners[s];
                 let fold = &self.r.scoring.folds[k];
-                return Err(ToolsError::refused(
+                return Err(ResearchError::refused(
                     self.r.path,
                     format!(
                         "no prediction for {missing} Θ_union points of test user {} ({}fold {}), \
@@ -254,11 +257,11 @@ impl<'a> Collector<'a> {
     }
 }
 
-fn read_parquet(r: &Reading) -> Result<(Slots, Vec<String>), ToolsError> {
+fn read_parquet(r: &Reading) -> Result<(Slots, Vec<String>), ResearchError> {
     let unreadable = |e: &dyn std::fmt::Display| {
-        ToolsError::refused(r.path, format!("not a readable Parquet file: {e}"))
+        ResearchError::refused(r.path, format!("not a readable Parquet file: {e}"))
     };
-    let file = std::fs::File::open(r.path).map_err(|e| ToolsError::io(r.path, e))?;
+    let file = std::fs::File::open(r.path).map_err(|e| ResearchError::io(r.path, e))?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| unreadable(&e))?;
     // Arrow schema metadata: what arrow-rs, pyarrow and polars write as file metadata.
     let metadata = builder.schema().metadata().clone();
@@ -296,15 +299,16 @@ struct Layout {
 }
 
 impl Layout {
-    fn of(path: &Path, names: &[String]) -> Result<Layout, ToolsError> {
+    fn of(path: &Path, names: &[String]) -> Result<Layout, ResearchError> {
         let find = |n: &str| names.iter().position(|c| c == n);
-        let need =
-            |n: &str| find(n).ok_or_else(|| ToolsError::refused(path, format!("no `{n}` column")));
+        let need = |n: &str| {
+            find(n).ok_or_else(|| ResearchError::refused(path, format!("no `{n}` column")))
+        };
         let value = match (find("label"), find("probability")) {
             (Some(l), _) => (l, false),
             (None, Some(p)) => (p, true),
             (None, None) => {
-                return Err(ToolsError::refused(
+                return Err(ResearchError::refused(
                     path,
                     "needs a `label` (0/1) or a `probability` column",
                 ))
@@ -325,11 +329,11 @@ fn read_batch(
     layout: &Layout,
     batch: &RecordBatch,
     first_row: u64,
-) -> Result<(), ToolsError> {
+) -> Result<(), ResearchError> {
     let path = c.r.path;
     let col = |i: usize| batch.column(i);
     let wrong = |name: &str, kind: &str| {
-        ToolsError::refused(path, format!("column `{name}` is not {kind}"))
+        ResearchError::refused(path, format!("column `{name}` is not {kind}"))
     };
     let users = texts(col(layout.user_id)).ok_or_else(|| wrong("user_id", "text"))?;
     let grid_ids = ints(col(layout.grid_id)).ok_or_else(|| wrong("grid_id", "an integer"))?;
@@ -353,7 +357,7 @@ fn read_batch(
     for row in 0..batch.num_rows() {
         let at = first_row + row as u64 + 1;
         let empty =
-            |name: &str| ToolsError::refused(path, format!("row {at}, column `{name}`: empty"));
+            |name: &str| ResearchError::refused(path, format!("row {at}, column `{name}`: empty"));
         let fold = match &folds {
             Some(f) => Some(f(row).ok_or_else(|| empty("fold"))?),
             None => None,
@@ -447,8 +451,8 @@ pub fn csv_identity_line(id: &ReleaseIdentity) -> String {
     format!("{CSV_IDENTITY_PREFIX}{}\n", pairs.join(", "))
 }
 
-fn read_csv(r: &Reading) -> Result<(Slots, Vec<String>), ToolsError> {
-    let io = |e| ToolsError::io(r.path, e);
+fn read_csv(r: &Reading) -> Result<(Slots, Vec<String>), ResearchError> {
+    let io = |e| ResearchError::io(r.path, e);
     let mut first = String::new();
     std::io::BufReader::new(std::fs::File::open(r.path).map_err(io)?)
         .read_line(&mut first)
@@ -471,10 +475,10 @@ fn read_csv(r: &Reading) -> Result<(Slots, Vec<String>), ToolsError> {
         .comment(Some(b'#'))
         .trim(csv::Trim::All)
         .from_path(r.path)
-        .map_err(|e| ToolsError::refused(r.path, format!("unreadable CSV: {e}")))?;
+        .map_err(|e| ResearchError::refused(r.path, format!("unreadable CSV: {e}")))?;
     let names: Vec<String> = reader
         .headers()
-        .map_err(|e| ToolsError::refused(r.path, format!("unreadable CSV header: {e}")))?
+        .map_err(|e| ResearchError::refused(r.path, format!("unreadable CSV header: {e}")))?
         .iter()
         .map(str::to_string)
         .collect();
@@ -484,7 +488,7 @@ fn read_csv(r: &Reading) -> Result<(Slots, Vec<String>), ToolsError> {
     loop {
         let more = reader
             .read_record(&mut record)
-            .map_err(|e| ToolsError::refused(r.path, format!("unreadable CSV: {e}")))?;
+            .map_err(|e| ResearchError::refused(r.path, format!("unreadable CSV: {e}")))?;
         if !more {
             break;
         }
@@ -492,12 +496,12 @@ fn read_csv(r: &Reading) -> Result<(Slots, Vec<String>), ToolsError> {
         let where_ = || format!("line {line}");
         let cell = |i: usize| record.get(i).unwrap_or("");
         let bad = |name: &str, text: &str| {
-            ToolsError::refused(
+            ResearchError::refused(
                 r.path,
                 format!("line {line}, column `{name}`: `{text}` is not a number"),
             )
         };
-        let int = |i: usize, name: &str| -> Result<i128, ToolsError> {
+        let int = |i: usize, name: &str| -> Result<i128, ResearchError> {
             match cell(i) {
                 "true" | "True" => Ok(1),
                 "false" | "False" => Ok(0),

@@ -5,7 +5,7 @@
 
 use crate::folds::{scheme_folds, Fold, FoldUser};
 use crate::labels::{Bits, LabelBook, Union};
-use crate::ToolsError;
+use crate::ResearchError;
 use datasets::splits::Scheme;
 use release_reader::read::Release;
 use serde::Serialize;
@@ -133,17 +133,17 @@ impl Scoring {
         scheme: Scheme,
         seed: Option<u32>,
         only: &[u32],
-    ) -> Result<Scoring, ToolsError> {
+    ) -> Result<Scoring, ResearchError> {
         let all = scheme_folds(release, scheme, seed)?;
         if all.is_empty() {
-            return Err(ToolsError::refused(
+            return Err(ResearchError::refused(
                 &release.dir,
                 format!("the release has no folds of {}", scheme.name()),
             ));
         }
         if let Some(k) = only.iter().find(|k| !all.iter().any(|f| f.fold == **k)) {
             let numbers: BTreeSet<u32> = all.iter().map(|f| f.fold).collect();
-            return Err(ToolsError::Usage(format!(
+            return Err(ResearchError::Usage(format!(
                 "{} has no fold {k} (folds {}–{})",
                 scheme.name(),
                 numbers.first().unwrap_or(&0),
@@ -156,12 +156,12 @@ impl Scoring {
             .collect();
         let union = Union::read(release)?;
         let book = LabelBook::read(release, &union)?;
-        let resolve = |users: &[FoldUser]| -> Result<Vec<usize>, ToolsError> {
+        let resolve = |users: &[FoldUser]| -> Result<Vec<usize>, ResearchError> {
             users
                 .iter()
                 .map(|u| {
                     book.user(&u.user_id).ok_or_else(|| {
-                        ToolsError::refused(
+                        ResearchError::refused(
                             &release.dir,
                             format!("splits name user {} but labels has none", u.user_id),
                         )

@@ -42,6 +42,10 @@ impl Rater {
             Rater::Video => "video",
         }
     }
+
+    pub fn parse(name: &str) -> Option<Rater> {
+        Rater::ALL.into_iter().find(|r| r.as_str() == name)
+    }
 }
 
 impl fmt::Display for ParticipantId {

@@ -1,7 +1,9 @@
 //! The datagrace data model that every stage shares: identifiers, the skeleton's bones,
-//! the four joint degrees of freedom, raters, the column names of the raw study files, a
-//! release's manifest and the SHA-256 digests it records, and publishing outputs atomically.
+//! the four joint degrees of freedom, raters, agreement scopes and severities, the column
+//! names of the raw study files, a release's manifest and the SHA-256 digests it records,
+//! publishing outputs atomically, and the seeded generator that splits and synth draw from.
 
+pub mod agreement;
 mod bones;
 pub mod digest;
 mod dof;
@@ -10,9 +12,11 @@ pub mod manifest;
 pub mod mcap;
 pub mod output;
 pub mod raw;
+pub mod rng;
 pub mod tables;
 pub mod version;
 
+pub use agreement::Severity;
 pub use bones::{Bone, Side};
 pub use dof::Dof;
 pub use ids::{ConditionId, ParticipantId, Rater, UserId};

@@ -54,58 +54,6 @@ impl Manifest {
     }
 }
 
-/// The manifest's format must be one this datagrace reads.
-pub fn format_problem(manifest: &Manifest) -> Option<String> {
-    (manifest.format_version != FORMAT_VERSION).then(|| {
-        format!(
-            "{MANIFEST}: key `format_version`: {} is not a release format this datagrace \
-             reads (it reads {FORMAT_VERSION}); use the datagrace that wrote the release",
-            manifest.format_version
-        )
-    })
-}
-
-/// The seal: SHA256SUMS must be exactly the lines the manifest and its own bytes give, so
-/// an edit to either, or to a file's hash in one of them, is caught without hashing the
-/// tables.
-/// `found` is SHA256SUMS as read, `Err` saying why it could not be.
-pub fn seal_problem(
-    found: Result<String, String>,
-    manifest: &Manifest,
-    manifest_text: &str,
-) -> Option<String> {
-    let expected = manifest.sha256sums(&crate::digest::text_sha256(manifest_text));
-    let found = match found {
-        Ok(found) => found,
-        Err(why) => return Some(format!("{SHA256SUMS}: {why}")),
-    };
-    if found == expected {
-        return None;
-    }
-    let mut found_lines = found.lines();
-    for (n, want) in expected.lines().enumerate() {
-        match found_lines.next() {
-            Some(line) if line == want => {}
-            Some(line) => {
-                return Some(format!(
-                    "{SHA256SUMS}: line {}: `{line}` where the manifest gives `{want}`",
-                    n + 1
-                ))
-            }
-            None => {
-                return Some(format!(
-                    "{SHA256SUMS}: line {}: missing; the manifest gives `{want}`",
-                    n + 1
-                ))
-            }
-        }
-    }
-    let n = expected.lines().count() + 1;
-    Some(format!(
-        "{SHA256SUMS}: line {n}: not in the manifest (or the file does not end in one newline)"
-    ))
-}
-
 /// A manifest path must stay inside the release: relative, no `..`, no backslashes.
 pub fn safe_path(path: &str) -> bool {
     !path.is_empty()

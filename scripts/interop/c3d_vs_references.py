@@ -4,7 +4,7 @@ every C3D file of the corpus (tests/corpus/c3d, vendors/ included): frame count,
 marker labels, every position within 1e-3 mm, the same invalid samples (datagrace's
 `invalid_samples` per marker in `inspect --json` equal to the reference's count), for each
 reference that reads the file. Where a reference misreads a file, DISAGREEMENTS gives the
-reason (decided by the C3D format's rules; ingest/tests/corpus.rs tests each decision) and
+reason (decided by the C3D format's rules; ingest/tests/it/corpus.rs tests each decision) and
 that reference's comparison is skipped; a file neither reference reads must be refused
 with exit 1, naming the file. datagrace's side is `inspect --json` and `convert --out
 FILE.parquet`; the references' are read in the file's units and taken to mm here.
@@ -202,7 +202,7 @@ def main():
                 refused(binary, path)
                 continue
             if not compare(binary, path, tmp):
-                print(f"--   {path.name}: read by datagrace, by no reference (the decision is tested in ingest/tests/corpus.rs)")
+                print(f"--   {path.name}: read by datagrace, by no reference (the decision is tested in ingest/tests/it/corpus.rs)")
         written(binary, corpus, tmp)
     print(f"{len(failures)} failure(s)")
     sys.exit(1 if failures else 0)

@@ -1,8 +1,9 @@
 //! `datagrace angles TAKE --out FILE`: joint angles per frame of one take.
 
 use super::{by_name, load_study, output_extension, Failure, Outcome};
-use ingest::angles::AngleSeries;
-use ingest::marker_model::{marker_angles, ArmParameters};
+use ingest::angle_series::AngleSeries;
+use ingest::arm::ArmParameters;
+use ingest::marker_model::marker_angles;
 use ingest::study::Convention;
 use ingest::take::Recording;
 use std::path::PathBuf;

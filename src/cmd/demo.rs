@@ -3,7 +3,7 @@
 use super::Outcome;
 use crate::progress::Bars;
 use ::synth::demo::{run_demo, DemoStep};
-use ingest::scores::kappa::Scope;
+use schema::agreement::Scope;
 use schema::counted;
 use std::path::PathBuf;
 

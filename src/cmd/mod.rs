@@ -175,7 +175,7 @@ macro_rules! data_failures {
     )*};
 }
 data_failures!(
-    release_reader::SealedError,
+    release_reader::ReaderError,
     schema::output::PathIo,
     serde_json::Error
 );
@@ -183,10 +183,10 @@ data_failures!(
 data_failures!(ingest::IngestError, datasets::DatasetsError);
 
 #[cfg(feature = "full")]
-impl From<research::ToolsError> for Failure {
-    fn from(e: research::ToolsError) -> Failure {
+impl From<research::ResearchError> for Failure {
+    fn from(e: research::ResearchError) -> Failure {
         match e {
-            research::ToolsError::Usage(message) => Failure::Usage(message),
+            research::ResearchError::Usage(message) => Failure::Usage(message),
             other => Failure::Data(Box::new(other)),
         }
     }

@@ -4,11 +4,12 @@
 //! height; markers ride on their bones at per-participant offsets.
 
 use super::motion::ArmPose;
-use datasets::rng::Rng;
+use ingest::arm::ArmParameters;
 use ingest::kinematics::ShoulderAngles;
-use ingest::marker_model::{landmark_centres, ArmParameters, MARKER_RADIUS_MM};
+use ingest::marker_model::{landmark_centres, MARKER_RADIUS_MM};
 use ingest::study::Study;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use schema::rng::Rng;
 use schema::Bone;
 
 /// Height of the reference body the offsets below come from (a real Motive 1.24 take).

@@ -1,9 +1,9 @@
 //! Synthetic participants and their sessions: pseudonymous ids, demographics, a
 //! randomised condition order per participant, one excluded session, capture times.
 
-use datasets::rng::Rng;
-use ingest::marker_model::ArmParameters;
+use ingest::arm::ArmParameters;
 use schema::raw::{Handedness, Participant, Session, SessionStatus, Sex};
+use schema::rng::Rng;
 use schema::{ConditionId, ParticipantId};
 
 /// Why the one excluded session was dropped (DataGRACE lost one participant-condition to

@@ -4,8 +4,8 @@
 //! dropped frames (rows missing from the export).
 
 use super::body::MarkerPlacement;
-use datasets::rng::Rng;
 use nalgebra::Vector3;
+use schema::rng::Rng;
 use schema::Bone;
 
 /// Frame ranges are inclusive capture-frame indices.

@@ -7,7 +7,7 @@ pub enum SynthError {
     #[error(transparent)]
     Datasets(#[from] datasets::DatasetsError),
     #[error(transparent)]
-    Sealed(#[from] release_reader::SealedError),
+    Sealed(#[from] release_reader::ReaderError),
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,

@@ -194,7 +194,7 @@ fn write_study(study: &Study, o: &SynthOptions, dir: &Path) -> Result<SynthSumma
         synthetic_study_toml(o.seed, o.take_format).as_bytes(),
     )?;
 
-    let root = datasets::rng::Rng::new(o.seed);
+    let root = schema::rng::Rng::new(o.seed);
     let mut cohort_rng = root.fork(COHORT_STREAM);
     let mut people = cohort::participants(&mut cohort_rng, o.participants);
     if !o.take_format.has_bones() && !o.take_format.carries_arm_measures() {

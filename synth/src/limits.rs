@@ -2,8 +2,8 @@
 //! participant, narrowed by the condition's restrictions (study.toml) in proportion to
 //! how strongly the bands act on that participant.
 
-use datasets::rng::Rng;
 use ingest::study::{Condition, Effect, Motion};
+use schema::rng::Rng;
 
 /// Reachable joint ranges in degrees (ISB shoulder angles, elbow flexion, forearm
 /// rotation). Axial rotation is positive internal.

@@ -4,7 +4,7 @@
 //! minimum-jerk moves between waypoints, kept inside the session's joint limits.
 
 use super::limits::{JointLimits, MIN_ELEVATION};
-use datasets::rng::Rng;
+use schema::rng::Rng;
 
 /// Arm configuration in degrees: ISB shoulder angles, elbow flexion, and forearm rotation
 /// (positive supination; not one of the release's DOFs).

@@ -4,8 +4,8 @@
 //! a few, as two trained OTs do (κ ≈ 0.9). Lyle's ARAT shortcut holds on every sheet.
 
 use super::limits::JointLimits;
-use datasets::rng::Rng;
 use ingest::study::{Shortcut, Study};
+use schema::rng::Rng;
 
 /// Chance that the video rater scores an item one step away from the live rater.
 pub const VIDEO_DISAGREEMENT: f64 = 0.025;

@@ -6,7 +6,7 @@
 
 use super::body::{MarkerPlacement, Pose};
 use super::motive_csv::{quaternion_xyzw, MotiveWriter, TakeSettings};
-use ingest::marker_model::{ArmParameters, SubjectArms};
+use ingest::arm::{ArmParameters, SubjectArms};
 use ingest::take::c3d_out::{C3dLayout, C3dWriter};
 use ingest::take::mcap_out::{McapTakeLayout, McapTakeWriter};
 use ingest::take::push_fixed6;

@@ -5,8 +5,16 @@
 //! multiply and integer bit operations: the same bits on every x86-64 and ARM machine,
 //! where libm's `exp` may differ in the last bit between its FMA and plain variants.
 
-use super::svm::Point;
 use rayon::prelude::*;
+
+/// Four joint angles, degrees.
+pub type Point = [f64; 4];
+
+/// k(a, b) = exp(−γ‖a − b‖²) in f64 with libm's `exp`: the decision function's kernel.
+pub fn rbf(gamma: f64, a: &Point, b: &Point) -> f64 {
+    let d: f64 = (0..4).map(|k| (a[k] - b[k]) * (a[k] - b[k])).sum();
+    (-gamma * d).exp()
+}
 
 /// Elements filled per call, so the coordinate slices stay in cache.
 const CHUNK: usize = 8192;
@@ -165,7 +173,7 @@ mod tests {
         for i in [0, 7, 19_999] {
             let column = columns.column(i);
             for (j, v) in column.iter().enumerate() {
-                let want = super::super::svm::rbf(0.0003, &x[i], &x[j]) as f32;
+                let want = rbf(0.0003, &x[i], &x[j]) as f32;
                 assert!(
                     (v - want).abs() <= f32::EPSILON * want,
                     "{i},{j}: {v} vs {want}"

@@ -4,7 +4,8 @@
 use super::grid::{decision_on_mesh, Mesh};
 use super::svm::{fit, OneClassSvm, Point, SvmParams};
 use crate::DatasetsError;
-use ingest::angles::{dof_columns, recording_angles};
+use ingest::angle_series::dof_columns;
+use ingest::angles::recording_angles;
 use ingest::study::{Convention, Study};
 use ingest::take::{read_recording, Recording};
 use serde::{Deserialize, Serialize};

@@ -10,11 +10,9 @@
 //! below `tol`; ρ is the mean gradient over free alphas.
 
 use super::kernel::KernelColumns;
+pub use super::kernel::{rbf, Point};
 use std::collections::BTreeMap;
 use std::sync::Arc;
-
-/// Four joint angles, degrees.
-pub type Point = [f64; 4];
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SvmParams {
@@ -72,11 +70,6 @@ pub enum SvmError {
 }
 
 const TAU: f64 = 1e-12;
-
-pub fn rbf(gamma: f64, a: &Point, b: &Point) -> f64 {
-    let d: f64 = (0..4).map(|k| (a[k] - b[k]) * (a[k] - b[k])).sum();
-    (-gamma * d).exp()
-}
 
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Bound {

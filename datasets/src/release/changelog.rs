@@ -24,27 +24,54 @@ pub fn required_bump(diff: &ReleaseDiff) -> Option<Bump> {
     }
 }
 
+/// Why a release's version is not the one its change since the previous release requires.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum BumpError {
+    #[error("the previous release's version `{0}` is not X.Y.Z")]
+    PreviousNotSemver(String),
+    #[error("nothing changed since {0}: same tables, users and sources; no release needed")]
+    NothingChanged(Version),
+    #[error(
+        "--version {version} is the wrong bump: the change since {previous} is {} ({change}), \
+         so the version must be {expected}",
+        bump_name(*.bump)
+    )]
+    Wrong {
+        version: Version,
+        previous: Version,
+        bump: Bump,
+        expected: Version,
+        /// What changed, in words.
+        change: String,
+    },
+}
+
+fn bump_name(bump: Bump) -> &'static str {
+    match bump {
+        Bump::Major => "major",
+        Bump::Minor => "minor",
+        Bump::Patch => "patch",
+    }
+}
+
 /// The bump from `previous` to `version`, or why it is the wrong one.
-pub fn check_bump(previous: &str, version: &Version, diff: &ReleaseDiff) -> Result<Bump, String> {
+pub fn check_bump(
+    previous: &str,
+    version: &Version,
+    diff: &ReleaseDiff,
+) -> Result<Bump, BumpError> {
     let prev = Version::parse(previous)
-        .ok_or_else(|| format!("the previous release's version `{previous}` is not X.Y.Z"))?;
-    let Some(bump) = required_bump(diff) else {
-        return Err(format!(
-            "nothing changed since {prev}: same tables, users and sources; no release needed"
-        ));
-    };
+        .ok_or_else(|| BumpError::PreviousNotSemver(previous.to_string()))?;
+    let bump = required_bump(diff).ok_or(BumpError::NothingChanged(prev))?;
     let expected = prev.next(bump);
     if *version != expected {
-        return Err(format!(
-            "--version {version} is the wrong bump: the change since {prev} is {} ({}), so \
-             the version must be {expected}",
-            match bump {
-                Bump::Major => "major",
-                Bump::Minor => "minor",
-                Bump::Patch => "patch",
-            },
-            summary(diff)
-        ));
+        return Err(BumpError::Wrong {
+            version: *version,
+            previous: prev,
+            bump,
+            expected,
+            change: summary(diff),
+        });
     }
     Ok(bump)
 }
@@ -150,7 +177,8 @@ mod tests {
         assert_eq!(required_bump(&d), Some(Bump::Major));
         assert_eq!(check_bump("1.2.3", &v("2.0.0"), &d), Ok(Bump::Major));
         let wrong = check_bump("1.2.3", &v("1.3.0"), &d).unwrap_err();
-        assert!(wrong.contains("must be 2.0.0"), "{wrong}");
+        assert!(matches!(wrong, BumpError::Wrong { expected, .. } if expected == v("2.0.0")));
+        assert!(wrong.to_string().contains("must be 2.0.0"), "{wrong}");
     }
 
     #[test]
@@ -168,7 +196,11 @@ mod tests {
     #[test]
     fn no_change_is_no_release() {
         let e = check_bump("1.2.3", &v("1.2.4"), &no_change()).unwrap_err();
-        assert!(e.starts_with("nothing changed since 1.2.3"), "{e}");
+        assert_eq!(e, BumpError::NothingChanged(v("1.2.3")));
+        assert!(
+            e.to_string().starts_with("nothing changed since 1.2.3"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -2,11 +2,10 @@
 //! extension — a FileObject with SHA-256 per file, a RecordSet per table with typed,
 //! unit-carrying fields, and the responsible-AI fields, inter-rater agreement as numbers.
 
-use super::datasheet::{agreement_line, personal_information, raters, scope_name, synthetic_line};
+use super::datasheet::{agreement_line, personal_information, raters, synthetic_line};
 use super::Content;
 use arrow_schema::DataType;
-use ingest::angles::dof_columns;
-use ingest::scores::kappa::Scope;
+use ingest::angle_series::dof_columns;
 use schema::manifest::FileEntry;
 use serde_json::{json, Map, Value};
 
@@ -192,7 +191,7 @@ fn rai(c: &Content) -> Vec<(&'static str, String)> {
     let instruments: Vec<&str> = study.instruments.iter().map(|i| i.name.as_str()).collect();
     let agreement: Vec<String> = c
         .headline_agreement()
-        .map(|a| format!("{}: {}", scope_name(&a.scope), agreement_line(a)))
+        .map(|a| format!("{}: {}", a.scope.label(), agreement_line(a)))
         .collect();
     let formats: std::collections::BTreeSet<&str> =
         c.takes.iter().map(|t| t.format.as_str()).collect();
@@ -277,10 +276,7 @@ fn agreement(c: &Content) -> Value {
     Value::Array(
         c.headline_agreement()
             .map(|a| {
-                let (scope, id) = match &a.scope {
-                    Scope::Overall => ("overall", String::new()),
-                    other => ("instrument", scope_name(other)),
-                };
+                let (scope, id) = (a.scope.kind(), a.scope.id());
                 json!({
                     "scope": scope,
                     "id": id,

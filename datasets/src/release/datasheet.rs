@@ -4,8 +4,7 @@
 use super::tables::band_text;
 use super::Content;
 use crate::splits::Scheme;
-use ingest::qc::Severity;
-use ingest::scores::kappa::{Scope, ScopeAgreement};
+use ingest::scores::kappa::ScopeAgreement;
 use ingest::study::DatasetStatement;
 use ingest::study::KinematicsSource;
 use schema::raw::SessionStatus;
@@ -250,12 +249,7 @@ pub fn raters(c: &Content) -> Vec<String> {
 fn qc_summary(c: &Content) -> BTreeMap<(&str, &'static str), usize> {
     let mut m = BTreeMap::new();
     for f in c.takes.iter().flat_map(|t| &t.findings) {
-        let severity = if f.severity == Severity::Error {
-            "error"
-        } else {
-            "warning"
-        };
-        *m.entry((f.check.as_ref(), severity)).or_default() += 1;
+        *m.entry((f.check.as_ref(), f.severity.name())).or_default() += 1;
     }
     m
 }
@@ -271,13 +265,6 @@ pub fn agreement_line(a: &ScopeAgreement) -> String {
         num(a.kappa.kappa_quadratic),
         a.kappa.n
     )
-}
-
-pub fn scope_name(scope: &Scope) -> String {
-    match scope {
-        Scope::Overall => "all items".to_string(),
-        Scope::Instrument(i) | Scope::Participant(i) | Scope::Item(i) => i.clone(),
-    }
 }
 
 fn preprocessing(c: &Content) -> String {
@@ -321,7 +308,7 @@ fn preprocessing(c: &Content) -> String {
         "\nInter-rater agreement (Cohen's kappa, live vs video):\n"
     );
     for a in c.headline_agreement() {
-        let _ = writeln!(s, "- {}: {}", scope_name(&a.scope), agreement_line(a));
+        let _ = writeln!(s, "- {}: {}", a.scope.label(), agreement_line(a));
     }
     s
 }

@@ -20,7 +20,7 @@ use crate::parquet_out::{write_parquet, ROWS_PER_GROUP};
 use crate::DatasetsError;
 pub use changelog::required_bump;
 pub use content::{Content, RecordedTake, UserPart};
-use ingest::angles::dof_columns;
+use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
 use progress::Progress;
 use rayon::prelude::*;
@@ -196,7 +196,7 @@ pub(crate) fn seal(
             let staged = release_reader::read::Facts::staged(&manifest, &files, content.users());
             let change = diff::diff(&prev.facts()?, &staged);
             let bump = changelog::check_bump(&prev.manifest.version, &version, &change)
-                .map_err(|message| refuse(&target, message))?;
+                .map_err(|e| refuse(&target, e.to_string()))?;
             (
                 changelog::entry(&version, date.as_deref(), Some(&change)),
                 Some(bump),

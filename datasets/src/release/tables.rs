@@ -10,7 +10,7 @@ use arrow_array::{
     UInt64Array, UInt8Array,
 };
 use arrow_schema::{ArrowError, Schema};
-use ingest::scores::kappa::{Scope, ScopeAgreement};
+use ingest::scores::kappa::ScopeAgreement;
 use ingest::scores::{ScoreSet, ScoreVector};
 use ingest::study::Study;
 use ingest::RawStudy;
@@ -220,17 +220,11 @@ pub fn score_vectors(schema: &Arc<Schema>, vectors: &[ScoreVector]) -> Batch {
 }
 
 pub fn agreement(schema: &Arc<Schema>, rows: &[ScopeAgreement]) -> Batch {
-    let scope = |s: &Scope| match s {
-        Scope::Overall => ("overall", String::new()),
-        Scope::Instrument(i) => ("instrument", i.clone()),
-        Scope::Participant(p) => ("participant", p.clone()),
-        Scope::Item(i) => ("item", i.clone()),
-    };
     batch(
         schema,
         vec![
-            strings(rows.iter().map(|r| scope(&r.scope).0)),
-            strings(rows.iter().map(|r| scope(&r.scope).1)),
+            strings(rows.iter().map(|r| r.scope.kind())),
+            strings(rows.iter().map(|r| r.scope.id())),
             Arc::new(UInt64Array::from_iter_values(
                 rows.iter().map(|r| r.kappa.n as u64),
             )),

@@ -4,11 +4,11 @@
 use super::sheet::{Sheet, SheetForm};
 use super::{CellRef, ItemScore, SheetFinding};
 use crate::pii::scan_free_text;
-use crate::qc::Severity;
 use crate::study::{Shortcut, Study};
 use schema::raw::{
     Session, SessionStatus, SCORE_LONG_COLUMNS, SCORE_WIDE_KEY_COLUMNS, SCORE_WIDE_NOTES_COLUMN,
 };
+use schema::Severity;
 use schema::{ConditionId, ParticipantId, Rater};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -333,10 +333,10 @@ fn row_key<'a>(
         );
         return None;
     }
-    let rater = match text(r) {
-        "live" => Rater::Live,
-        "video" => Rater::Video,
-        other => {
+    let rater = match Rater::parse(text(r)) {
+        Some(rater) => rater,
+        None => {
+            let other = text(r);
             error(
                 findings,
                 "unknown_rater",

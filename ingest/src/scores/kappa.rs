@@ -4,9 +4,10 @@
 //! expected disagreement is zero (one category everywhere) is undefined: `None`.
 
 use super::ScoreSet;
-use crate::qc::Severity;
 use crate::study::Study;
+use schema::agreement::Scope;
 use schema::Rater;
+use schema::Severity;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -110,15 +111,6 @@ pub fn landis_koch(kappa: f64) -> &'static str {
         k if k <= 0.80 => "substantial",
         _ => "almost perfect",
     }
-}
-
-#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(tag = "scope", content = "id", rename_all = "snake_case")]
-pub enum Scope {
-    Overall,
-    Instrument(String),
-    Participant(String),
-    Item(String),
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]

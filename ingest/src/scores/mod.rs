@@ -14,7 +14,7 @@ pub use check::{check_sheets, ScoreSet, SessionList};
 pub use sheet::{read_sheet, Sheet, SheetForm};
 pub use sigma::{score_vectors, ScoreVector};
 
-use crate::qc::Severity;
+use schema::Severity;
 use schema::{ConditionId, ParticipantId, Rater};
 use serde::Serialize;
 use std::path::PathBuf;

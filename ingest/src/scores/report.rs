@@ -1,11 +1,13 @@
 //! `datagrace kappa`: read score sheets (a raw study's, or files given), check them, and
 //! report live–video agreement at every scope (docs/scores.md has the JSON form).
 
-use super::kappa::{agreement_table, Scope, ScopeAgreement};
+use super::kappa::{agreement_table, ScopeAgreement};
+
 use super::{check_sheets, read_sheet, score_vectors, ScoreSet, SessionList, SheetFinding};
-use crate::qc::Severity;
 use crate::study::Study;
 use crate::{IngestError, RawStudy};
+use schema::agreement::Scope;
+use schema::Severity;
 use serde::Serialize;
 use std::fmt;
 use std::path::PathBuf;
@@ -113,15 +115,11 @@ impl fmt::Display for KappaReport {
         )?;
         let mut undefined_items = 0;
         for a in &self.agreement {
-            let (scope, id) = match &a.scope {
-                Scope::Overall => ("overall", String::new()),
-                Scope::Instrument(i) => ("instrument", i.clone()),
-                Scope::Participant(p) => ("participant", p.clone()),
-                Scope::Item(_) => {
-                    undefined_items += usize::from(a.kappa.kappa.is_none());
-                    continue;
-                }
-            };
+            if let Scope::Item(_) = a.scope {
+                undefined_items += usize::from(a.kappa.kappa.is_none());
+                continue;
+            }
+            let (scope, id) = (a.scope.kind(), a.scope.id());
             let gate = match a.gate {
                 Some(s) => format!("  ({} by the release policy)", s.name()),
                 None => String::new(),

@@ -237,7 +237,7 @@ mod tests {
         );
     }
 
-    /// Formulas are covered by the bad-input matrix (tests/bad_input.rs), which can strip
+    /// Formulas are covered by the bad-input matrix (tests/it/bad_input.rs), which can strip
     /// the saved value rust_xlsxwriter always writes.
     #[test]
     fn workbook_dates_are_named() {

@@ -249,7 +249,7 @@ pub struct Kinematics {
     pub source: KinematicsSource,
     /// The landmark labels of the marker model; defaults are the Plug-in Gait names.
     #[serde(default)]
-    pub landmarks: crate::marker_model::Landmarks,
+    pub landmarks: crate::arm::Landmarks,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]

@@ -47,7 +47,7 @@ pub struct Take {
     /// and counted but not used.
     pub quality_columns: usize,
     /// The subject's arm measurements, where the file records them (C3D).
-    pub subject_arms: crate::marker_model::SubjectArms,
+    pub subject_arms: crate::arm::SubjectArms,
     /// What the reader accepted but a user should know: a C3D file without POINT:UNITS
     /// read as mm, a header that disagrees with its parameters.
     pub warnings: Vec<String>,

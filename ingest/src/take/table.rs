@@ -6,7 +6,7 @@
 //! (`Skeleton 001:Chest`): full-body skeletons have a `Chest` marker too. Written here as CSV, TRC and C3D; datasets writes it as Parquet.
 
 use super::{c3d_out, MarkerKind, RigidTrack, Take};
-use crate::marker_model::SubjectArms;
+use crate::arm::SubjectArms;
 use crate::{IngestError, Location};
 use std::collections::BTreeSet;
 use std::io::Write;

@@ -8,7 +8,7 @@ use crate::release::content::{assemble, check_study, refuse_shared_takes, study_
 use crate::release::progress::Progress;
 use crate::release::{refuse, seal, Plan, ReleaseOptions, ReleaseSummary, UserPart};
 use crate::DatasetsError;
-use ingest::angles::dof_columns;
+use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
 use rayon::prelude::*;
 use schema::digest::file_sha256;

@@ -11,7 +11,7 @@ use super::content::{check_study, study_digest, user_parts};
 use super::progress::Progress;
 use super::{refuse, Version};
 use crate::DatasetsError;
-use ingest::angles::dof_columns;
+use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
 pub use merge::merge_shards;
 use schema::manifest::{FileEntry, FORMAT_VERSION};

@@ -12,12 +12,13 @@ use arrow_array::{
     Array, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt32Array,
     UInt64Array,
 };
-use ingest::angles::{AngleSeries, FrameFlags};
-use ingest::qc::{Finding, Severity};
+use ingest::angle_series::{AngleSeries, FrameFlags};
+use ingest::qc::Finding;
 use ingest::study::Convention;
 use release_reader::scan::{all_batches, column, nullable_column};
 use schema::digest::{file_sha256, schema_fingerprint};
 use schema::manifest::FileEntry;
+use schema::Severity;
 use schema::{Table, UserId};
 use std::path::Path;
 use std::sync::Arc;
@@ -152,10 +153,12 @@ fn read_findings(path: &Path, batches: &[RecordBatch]) -> Result<Vec<Finding>, D
         let value = column::<Float64Array>(path, b, "value")?;
         let threshold = column::<Float64Array>(path, b, "threshold")?;
         for r in 0..b.num_rows() {
-            let severity = match severity.value(r) {
-                "error" => Severity::Error,
-                "warning" => Severity::Warning,
-                other => return Err(wrong(path, &format!("severity `{other}`"))),
+            let severity = match Severity::parse(severity.value(r)) {
+                Some(severity) => severity,
+                None => {
+                    let other = severity.value(r);
+                    return Err(wrong(path, &format!("severity `{other}`")));
+                }
             };
             let cell = |a: &Int64Array| a.is_valid(r).then(|| a.value(r));
             out.push(Finding {

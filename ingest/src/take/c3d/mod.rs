@@ -15,7 +15,7 @@
 mod format;
 
 use super::{LengthUnit, MarkerKind, MarkerTrack, Take, TakeFormat};
-use crate::marker_model::{ArmParameters, SubjectArms};
+use crate::arm::{ArmParameters, SubjectArms};
 use crate::{IngestError, Location};
 use format::{Bytes, Header, Layout, Parameters};
 use std::path::Path;

@@ -1,7 +1,7 @@
 //! Releases through the command line: the golden SHA-256 list of a fixed small release,
 //! a build killed with SIGKILL at any point, and `--previous` with `diff`.
 
-mod common;
+use crate::common;
 
 use common::{datagrace, fixed_study, stderr, stdout, EPOCH};
 use std::path::{Path, PathBuf};
@@ -103,9 +103,11 @@ fn a_build_killed_at_any_point_leaves_no_release_and_earlier_ones_intact() {
             .spawn()
             .unwrap();
         std::thread::sleep(Duration::from_millis(delay_ms));
-        let finished = child.try_wait().unwrap().is_some_and(|s| s.success());
         child.kill().unwrap(); // SIGKILL
-        child.wait().unwrap();
+        let status = child.wait().unwrap();
+        // The rename into place is the commit: a build killed after it (on its way out)
+        // has published a whole release, which must verify.
+        let finished = status.success() || target.exists();
         if finished {
             let o = datagrace(&["verify", target.to_str().unwrap()]);
             assert_eq!(o.status.code(), Some(0), "a finished build verifies");

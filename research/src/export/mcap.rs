@@ -5,14 +5,14 @@
 //! line. The four angles and the user's SVM decision f(θ) along the trajectory are a
 //! plottable channel.
 
-use crate::export_normalized::ReleaseSchema;
-use crate::ToolsError;
+use super::normalized::ReleaseSchema;
+use crate::ResearchError;
 use arrow_array::{Array, BooleanArray, Float64Array, Int64Array, StringArray};
 use datasets::from::svm::OneClassSvm;
 use ingest::take::mcap_out::{mcap_error, nanoseconds, time_json};
 use nalgebra::{UnitQuaternion, Vector3};
 use release_reader::read::Release;
-use release_reader::scan::{checked_batches, column, nullable_column};
+use release_reader::scan::{column, nullable_column};
 use schema::Table;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -57,7 +57,7 @@ pub struct UserTake {
 
 /// The takes and fROM models of `users`, in that order, from one pass over the release's
 /// frames and one over its models; a user the release does not hold is refused.
-pub fn read_takes(release: &Release, users: &[&str]) -> Result<Vec<UserTake>, ToolsError> {
+pub fn read_takes(release: &Release, users: &[&str]) -> Result<Vec<UserTake>, ResearchError> {
     let dofs = ReleaseSchema::read(release)?.dofs;
     let mut takes: BTreeMap<&str, UserTake> = users
         .iter()
@@ -70,7 +70,7 @@ pub fn read_takes(release: &Release, users: &[&str]) -> Result<Vec<UserTake>, To
         .map(|u| {
             let take = takes.remove(u).filter(|t| !t.frames.is_empty());
             take.ok_or_else(|| {
-                ToolsError::refused(&release.dir, format!("the release has no user `{u}`"))
+                ResearchError::refused(&release.dir, format!("the release has no user `{u}`"))
             })
         })
         .collect()
@@ -94,10 +94,10 @@ fn read_frames(
     release: &Release,
     dofs: &[String],
     takes: &mut BTreeMap<&str, UserTake>,
-) -> Result<(), ToolsError> {
+) -> Result<(), ResearchError> {
     let mut columns = vec!["user_id", "frame", "time_s", "usable"];
     columns.extend(dofs.iter().map(String::as_str));
-    let (path, batches) = checked_batches(release, Table::Frames, &columns)?;
+    let (path, batches) = release.checked_batches(Table::Frames, &columns)?;
     for batch in batches {
         let batch = batch?;
         let users = column::<StringArray>(&path, &batch, "user_id")?;
@@ -127,10 +127,10 @@ fn read_models(
     release: &Release,
     dofs: &[String],
     takes: &mut BTreeMap<&str, UserTake>,
-) -> Result<(), ToolsError> {
+) -> Result<(), ResearchError> {
     let mut columns = vec!["user_id", "alpha", "rho", "gamma", "nu"];
     columns.extend(dofs.iter().map(String::as_str));
-    let (path, batches) = checked_batches(release, Table::FromModels, &columns)?;
+    let (path, batches) = release.checked_batches(Table::FromModels, &columns)?;
     for batch in batches {
         let batch = batch?;
         let users = column::<StringArray>(&path, &batch, "user_id")?;

@@ -6,6 +6,7 @@
 use datasets::release::progress::Quiet;
 use datasets::release::{build_release, Bump, ReleaseOptions, ReleaseSummary, Version};
 use datasets::DatasetsError;
+use release_reader::problem::{Problem, ProblemKind};
 use release_reader::verify::verify_release;
 use schema::manifest::Manifest;
 use std::path::{Path, PathBuf};
@@ -122,24 +123,22 @@ fn verify_catches_every_kind_of_damage() {
     let dir = copy("deleted");
     std::fs::remove_file(dir.join("labels.parquet")).unwrap();
     let report = verify_release(&dir).unwrap();
-    assert!(
-        report
-            .problems
-            .iter()
-            .any(|p| p.contains("labels.parquet: listed in the manifest but missing")),
-        "{report}"
+    let missing = Problem::new(
+        "labels.parquet",
+        ProblemKind::Missing,
+        "listed in the manifest but missing",
     );
+    assert!(report.problems.contains(&missing), "{report}");
 
     let dir = copy("added");
     std::fs::write(dir.join("notes.txt"), "extra").unwrap();
     let report = verify_release(&dir).unwrap();
-    assert!(
-        report
-            .problems
-            .iter()
-            .any(|p| p.contains("notes.txt: not listed in the manifest")),
-        "{report}"
+    let unlisted = Problem::new(
+        "notes.txt",
+        ProblemKind::Unlisted,
+        "not listed in the manifest",
     );
+    assert!(report.problems.contains(&unlisted), "{report}");
 
     let dir = copy("escaping");
     let manifest = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
@@ -149,13 +148,12 @@ fn verify_catches_every_kind_of_damage() {
     )
     .unwrap();
     let report = verify_release(&dir).unwrap();
-    assert!(
-        report
-            .problems
-            .iter()
-            .any(|p| p.contains("`../grid.parquet` escapes the release directory")),
-        "{report}"
+    let escaping = Problem::new(
+        "manifest.json",
+        ProblemKind::Manifest,
+        "path `../grid.parquet` escapes the release directory",
     );
+    assert!(report.problems.contains(&escaping), "{report}");
 }
 
 #[test]
@@ -234,16 +232,17 @@ fn verify_proves_the_splits_free_of_leakage_and_croissant_consistent() {
     reseal(dir, "splits.parquet", &bytes);
     let report = verify_release(dir).unwrap();
     assert!(
-        report.problems.iter().any(|p| p.starts_with(
-            "splits.parquet: leave-one-user-out fold 0: needs both train and test users"
-        )),
+        report.problems.iter().any(|p| p.file == "splits.parquet"
+            && p.kind == ProblemKind::Leakage
+            && p.message
+                .starts_with("leave-one-user-out fold 0: needs both train and test users")),
         "{report}"
     );
     assert!(
         report
             .problems
             .iter()
-            .any(|p| p.contains("is tested 0 times, expected once")),
+            .any(|p| p.message.contains("is tested 0 times, expected once")),
         "{report}"
     );
 
@@ -263,9 +262,11 @@ fn verify_proves_the_splits_free_of_leakage_and_croissant_consistent() {
     reseal(dir, "croissant.json", forged.as_bytes());
     let report = verify_release(dir).unwrap();
     assert!(
-        report.problems.contains(
-            &"croissant.json: sha256 of `grid.parquet` differs from the manifest's".into()
-        ),
+        report.problems.contains(&Problem::new(
+            "croissant.json",
+            ProblemKind::Croissant,
+            "sha256 of `grid.parquet` differs from the manifest's"
+        )),
         "{report}"
     );
 }

@@ -4,10 +4,10 @@
 //! the fold. Parquet and Arrow IPC keep the release's field metadata and the export's
 //! provenance; CSV and JSONL hold the same values as text.
 
-use crate::export::Format;
-use crate::export_normalized::{of_users, with_provenance, ExportedUser, ReleaseSchema, Sigma};
+use super::format::Format;
+use super::normalized::{of_users, with_provenance, ExportedUser, ReleaseSchema, Sigma};
 use crate::labels::Union;
-use crate::ToolsError;
+use crate::ResearchError;
 use arrow_array::builder::{Float64Builder, StringBuilder};
 use arrow_array::{
     Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array,
@@ -17,7 +17,7 @@ use datasets::parquet_out::{field, write_parquet};
 use datasets::splits::Role;
 use release_reader::read::Release;
 use release_reader::scan::{batches, column, BatchStream};
-use release_reader::SealedError;
+use release_reader::ReaderError;
 use schema::Table;
 use std::collections::HashMap;
 use std::io::Write;
@@ -31,7 +31,7 @@ pub fn write_wide(
     provenance: &[(String, String)],
     format: Format,
     out: &Path,
-) -> Result<u64, ToolsError> {
+) -> Result<u64, ResearchError> {
     let mut rows = WideRows::new(release, users, provenance)?;
     write_batches(&mut rows, &["grid_id"], format, out)
 }
@@ -44,7 +44,7 @@ pub fn write_user_table(
     provenance: &[(String, String)],
     format: Format,
     out: &Path,
-) -> Result<u64, ToolsError> {
+) -> Result<u64, ResearchError> {
     let mut rows = UserRows::new(release, table, users, provenance)?;
     write_batches(&mut rows, table.unique_columns(), format, out)
 }
@@ -53,7 +53,7 @@ pub fn write_user_table(
 trait Batches: Send {
     fn schema(&self) -> Arc<Schema>;
     /// The next non-empty batch, or `None` at the end.
-    fn next_batch(&mut self) -> Option<Result<RecordBatch, ToolsError>>;
+    fn next_batch(&mut self) -> Option<Result<RecordBatch, ResearchError>>;
 }
 
 fn write_batches(
@@ -61,12 +61,12 @@ fn write_batches(
     unique_columns: &[&str],
     format: Format,
     out: &Path,
-) -> Result<u64, ToolsError> {
+) -> Result<u64, ResearchError> {
     match format {
         Format::Parquet => into_parquet(rows, unique_columns, out),
         Format::Arrow => into_ipc(rows, out),
         Format::Csv | Format::Jsonl => into_text(rows, out, format == Format::Jsonl),
-        Format::Mcap => Err(ToolsError::Usage(
+        Format::Mcap => Err(ResearchError::Usage(
             "only --view frames can be written as MCAP".into(),
         )),
     }
@@ -86,7 +86,7 @@ impl<'a> UserRows<'a> {
         table: Table,
         users: &'a [ExportedUser],
         provenance: &[(String, String)],
-    ) -> Result<UserRows<'a>, ToolsError> {
+    ) -> Result<UserRows<'a>, ResearchError> {
         let source = release.checked_path(table)?;
         // The release's own fields, with their units and descriptions, then the role.
         let mut fields: Vec<arrow_schema::Field> = ReleaseSchema::read(release)?
@@ -113,14 +113,14 @@ impl<'a> UserRows<'a> {
         })
     }
 
-    fn with_role(&self, kept: RecordBatch) -> Result<RecordBatch, ToolsError> {
+    fn with_role(&self, kept: RecordBatch) -> Result<RecordBatch, ResearchError> {
         let users = column::<StringArray>(&self.source, &kept, "user_id")?;
         let roles =
             (0..users.len()).map(|i| self.roles.get(users.value(i)).map_or("", |r| r.name()));
         let mut columns = kept.columns().to_vec();
         columns.push(Arc::new(StringArray::from_iter_values(roles)));
         RecordBatch::try_new(self.schema.clone(), columns)
-            .map_err(|e| ToolsError::refused(&self.source, e.to_string()))
+            .map_err(|e| ResearchError::refused(&self.source, e.to_string()))
     }
 }
 
@@ -129,7 +129,7 @@ impl Batches for UserRows<'_> {
         self.schema.clone()
     }
 
-    fn next_batch(&mut self) -> Option<Result<RecordBatch, ToolsError>> {
+    fn next_batch(&mut self) -> Option<Result<RecordBatch, ResearchError>> {
         let kept = next_of_users(self.input.as_mut(), &self.source, &self.roles)?;
         Some(kept.and_then(|b| self.with_role(b)))
     }
@@ -152,7 +152,7 @@ impl<'a> WideRows<'a> {
         release: &Release,
         users: &'a [ExportedUser],
         provenance: &[(String, String)],
-    ) -> Result<WideRows<'a>, ToolsError> {
+    ) -> Result<WideRows<'a>, ResearchError> {
         let sigma = Sigma::read(release)?;
         let union = Union::read(release)?;
         let schema = ReleaseSchema::read(release)?;
@@ -189,7 +189,7 @@ impl<'a> WideRows<'a> {
 
     /// σ and the role are the same on every row of a run of one user's rows (labels are
     /// stored user by user), so their columns are filled run by run, not cell by cell.
-    fn widen(&self, labels: &RecordBatch) -> Result<RecordBatch, ToolsError> {
+    fn widen(&self, labels: &RecordBatch) -> Result<RecordBatch, ResearchError> {
         let path = &self.source;
         let users = column::<StringArray>(path, labels, "user_id")?;
         let ids = column::<UInt32Array>(path, labels, "grid_id")?;
@@ -233,7 +233,7 @@ impl<'a> WideRows<'a> {
             .iter()
             .map(|&g| {
                 self.union.position(u64::from(g)).ok_or_else(|| {
-                    ToolsError::refused(path, format!("grid_id {g} is not in Θ_union"))
+                    ResearchError::refused(path, format!("grid_id {g} is not in Θ_union"))
                 })
             })
             .collect::<Result<_, _>>()?;
@@ -245,7 +245,7 @@ impl<'a> WideRows<'a> {
             column::<BooleanArray>(path, labels, "label")?.clone(),
         ));
         RecordBatch::try_new(self.schema.clone(), columns)
-            .map_err(|e| ToolsError::refused(path, e.to_string()))
+            .map_err(|e| ResearchError::refused(path, e.to_string()))
     }
 }
 
@@ -273,7 +273,7 @@ impl Batches for WideRows<'_> {
         self.schema.clone()
     }
 
-    fn next_batch(&mut self) -> Option<Result<RecordBatch, ToolsError>> {
+    fn next_batch(&mut self) -> Option<Result<RecordBatch, ResearchError>> {
         let kept = next_of_users(self.input.as_mut(), &self.source, &self.roles)?;
         Some(kept.and_then(|b| self.widen(&b)))
     }
@@ -281,10 +281,10 @@ impl Batches for WideRows<'_> {
 
 /// The rows of `roles`' users in the next batch of `input` that has any; `None` at the end.
 fn next_of_users(
-    input: &mut dyn Iterator<Item = Result<RecordBatch, SealedError>>,
+    input: &mut dyn Iterator<Item = Result<RecordBatch, ReaderError>>,
     source: &Path,
     roles: &HashMap<&str, Role>,
-) -> Option<Result<RecordBatch, ToolsError>> {
+) -> Option<Result<RecordBatch, ResearchError>> {
     loop {
         let batch = match input.next()? {
             Ok(b) => b,
@@ -302,7 +302,7 @@ fn into_parquet(
     input: &mut dyn Batches,
     unique_columns: &[&str],
     out: &Path,
-) -> Result<u64, ToolsError> {
+) -> Result<u64, ResearchError> {
     let (schema, mut rows, mut failure) = (input.schema(), 0u64, None);
     write_parquet(out, schema, unique_columns, || {
         match input.next_batch()? {
@@ -319,7 +319,7 @@ fn into_parquet(
     failure.map_or(Ok(rows), Err)
 }
 
-fn into_ipc(input: &mut dyn Batches, out: &Path) -> Result<u64, ToolsError> {
+fn into_ipc(input: &mut dyn Batches, out: &Path) -> Result<u64, ResearchError> {
     let mut rows = 0u64;
     let mut failure = None;
     let schema = input.schema();
@@ -340,11 +340,11 @@ fn into_ipc(input: &mut dyn Batches, out: &Path) -> Result<u64, ToolsError> {
         }
         writer.finish().map_err(std::io::Error::other)
     })
-    .map_err(|e| failure.take().map_or(ToolsError::from(e), |f| f))?;
+    .map_err(|e| failure.take().map_or(ResearchError::from(e), |f| f))?;
     Ok(rows)
 }
 
-fn into_text(input: &mut dyn Batches, out: &Path, jsonl: bool) -> Result<u64, ToolsError> {
+fn into_text(input: &mut dyn Batches, out: &Path, jsonl: bool) -> Result<u64, ResearchError> {
     let names: Vec<String> = input
         .schema()
         .fields()
@@ -370,7 +370,7 @@ fn into_text(input: &mut dyn Batches, out: &Path, jsonl: bool) -> Result<u64, To
         }
         Ok(())
     })
-    .map_err(|e| failure.take().map_or(ToolsError::from(e), |f| f))?;
+    .map_err(|e| failure.take().map_or(ResearchError::from(e), |f| f))?;
     Ok(rows)
 }
 
@@ -379,7 +379,7 @@ fn read_theta(
     release: &Release,
     union: &Union,
     dofs: &[String],
-) -> Result<[Vec<f64>; 4], ToolsError> {
+) -> Result<[Vec<f64>; 4], ResearchError> {
     let source = release.checked_path(Table::Grid)?;
     let mut theta: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0.0; union.len()]);
     let mut names: Vec<&str> = vec!["grid_id"];

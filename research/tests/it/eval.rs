@@ -2,7 +2,7 @@
 //! and column, a file made for another release is refused, a subset of folds can be
 //! scored, and the paper's baselines score as eval scores the files they write.
 
-mod common;
+use crate::common;
 
 use common::read::Value;
 use common::{shared_release, small_release};

@@ -3,10 +3,11 @@
 //! finds no pair; a trimmed copy of each real recording is found. These counts are the
 //! false-positive rate docs/qc.md gives.
 
-mod common;
+use crate::common;
 
 use common::corpus;
-use ingest::angles::{recording_angles, AngleSeries};
+use ingest::angle_series::AngleSeries;
+use ingest::angles::recording_angles;
 use ingest::duplicates::{shared_takes, TakePrint};
 use ingest::take::read_recording;
 use ingest::RawStudy;

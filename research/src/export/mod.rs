@@ -1,83 +1,33 @@
 //! `datagrace export`: one fold of a release in the format a researcher's code reads. The
 //! classification set is streamed batch by batch from the labels with arrow-rs, normalized
-//! ([`crate::export_normalized`]) or wide ([`crate::export_wide`]), and so are the frames
+//! ([`normalized`]) or wide (`wide.rs`), and so are the frames
 //! and scores views. Every file read is first checked against the manifest's SHA-256; the
 //! output appears only when complete.
 
-use crate::export_normalized::{write_normalized, ExportedUser};
-use crate::export_wide::{write_user_table, write_wide};
+mod format;
+pub(crate) mod mcap;
+pub mod normalized;
+mod wide;
+
 use crate::folds::scheme_folds;
-use crate::ToolsError;
+use crate::ResearchError;
 use arrow_array::StringArray;
 use datasets::splits::{Role, Scheme};
+pub use format::{Format, View};
+use normalized::{write_normalized, ExportedUser};
 use release_reader::read::Release;
 use release_reader::scan::{batches, column};
 use schema::output::StagedDir;
 use schema::Table;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-
-/// What rows an export holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum View {
-    /// The paper's classification set: `user_id, role, sigma_<item>…, θ…, label` for
-    /// every user of the fold × every Θ_union point.
-    Classification,
-    /// The fold's users' frames (angles and flags) with their role.
-    Frames,
-    /// The fold's users' item-level scores (both raters) with their role.
-    Scores,
-}
-
-impl View {
-    pub const ALL: [View; 3] = [View::Classification, View::Frames, View::Scores];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            View::Classification => "classification",
-            View::Frames => "frames",
-            View::Scores => "scores",
-        }
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Format {
-    Parquet,
-    Csv,
-    /// Arrow IPC file.
-    Arrow,
-    /// Newline-delimited JSON.
-    Jsonl,
-    /// A directory with one MCAP file per user (docs/mcap.md), whatever the view.
-    Mcap,
-}
-
-impl Format {
-    pub const ALL: [Format; 5] = [
-        Format::Parquet,
-        Format::Csv,
-        Format::Arrow,
-        Format::Jsonl,
-        Format::Mcap,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Format::Parquet => "parquet",
-            Format::Csv => "csv",
-            Format::Arrow => "arrow",
-            Format::Jsonl => "jsonl",
-            Format::Mcap => "mcap",
-        }
-    }
-}
+use wide::{write_user_table, write_wide};
 
 /// How the classification view is laid out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Layout {
     /// A directory of users.parquet, points.parquet and labels.parquet (see
-    /// [`crate::export_normalized`]): σ and θ once, not on every row.
+    /// [`normalized`]): σ and θ once, not on every row.
     Normalized,
     /// One table, `user_id, role, grid_id, sigma_<item>…, θ…, label`.
     Wide,
@@ -132,7 +82,7 @@ pub struct ExportPlan<'a> {
 
 /// Checks the request and the release, counts the rows and estimates the size; refuses
 /// an export the disk has no room for.
-pub fn plan<'a>(req: &'a ExportRequest<'a>) -> Result<ExportPlan<'a>, ToolsError> {
+pub fn plan<'a>(req: &'a ExportRequest<'a>) -> Result<ExportPlan<'a>, ResearchError> {
     check_request(req)?;
     let release = Release::open(req.release)?;
     for table in needed_tables(req) {
@@ -143,9 +93,9 @@ pub fn plan<'a>(req: &'a ExportRequest<'a>) -> Result<ExportPlan<'a>, ToolsError
     let rows = count_rows(&release, main_table(req.view), &pairs)?;
     let estimated_bytes = rows.saturating_mul(bytes_per_row(req));
     let parent = schema::output::existing_parent(req.out)?;
-    let free = fs4::available_space(parent).map_err(|e| ToolsError::io(parent, e))?;
+    let free = fs4::available_space(parent).map_err(|e| ResearchError::io(parent, e))?;
     if estimated_bytes > free {
-        return Err(ToolsError::refused(
+        return Err(ResearchError::refused(
             req.out,
             format!(
                 "the export needs about {} and the disk has {} free; choose another \
@@ -164,12 +114,12 @@ pub fn plan<'a>(req: &'a ExportRequest<'a>) -> Result<ExportPlan<'a>, ToolsError
     })
 }
 
-pub fn export(req: &ExportRequest) -> Result<ExportSummary, ToolsError> {
+pub fn export(req: &ExportRequest) -> Result<ExportSummary, ResearchError> {
     plan(req)?.write()
 }
 
 impl ExportPlan<'_> {
-    pub fn write(self) -> Result<ExportSummary, ToolsError> {
+    pub fn write(self) -> Result<ExportSummary, ResearchError> {
         let (req, release) = (self.req, &self.release);
         let pairs = roles(&self.users);
         if req.format == Format::Mcap {
@@ -206,12 +156,12 @@ impl ExportPlan<'_> {
 }
 
 /// Requests that no release could satisfy: usage errors.
-fn check_request(req: &ExportRequest) -> Result<(), ToolsError> {
+fn check_request(req: &ExportRequest) -> Result<(), ResearchError> {
     if let Some(problem) = req.scheme.seed_problem(req.seed) {
-        return Err(ToolsError::Usage(problem));
+        return Err(ResearchError::Usage(problem));
     }
     let out = req.out.display();
-    let usage = |m: String| Err(ToolsError::Usage(m));
+    let usage = |m: String| Err(ResearchError::Usage(m));
     match (req.format, req.view) {
         (Format::Mcap, View::Frames) => {}
         (Format::Mcap, view) => {
@@ -267,7 +217,7 @@ fn check_request(req: &ExportRequest) -> Result<(), ToolsError> {
         }
     }
     if req.out.exists() && !req.force {
-        return Err(ToolsError::refused(
+        return Err(ResearchError::refused(
             req.out,
             "exists; give another --out, or --force to replace it",
         ));
@@ -346,7 +296,7 @@ fn provenance(req: &ExportRequest, release: &Release) -> Vec<(String, String)> {
 }
 
 /// Publishes a directory export, replacing an existing one only with --force.
-fn publish_dir(staging: StagedDir, req: &ExportRequest) -> Result<(), ToolsError> {
+fn publish_dir(staging: StagedDir, req: &ExportRequest) -> Result<(), ResearchError> {
     if req.force && req.out.exists() {
         Ok(staging.publish_replacing()?)
     } else {
@@ -359,11 +309,11 @@ fn roles(users: &[ExportedUser]) -> Vec<(String, Role)> {
 }
 
 /// The users of the requested fold and side, train users first.
-fn fold_users(release: &Release, req: &ExportRequest) -> Result<Vec<ExportedUser>, ToolsError> {
+fn fold_users(release: &Release, req: &ExportRequest) -> Result<Vec<ExportedUser>, ResearchError> {
     let folds = scheme_folds(release, req.scheme, req.seed)?;
     let Some(fold) = folds.iter().find(|f| f.fold == req.fold) else {
         let last = folds.iter().map(|f| f.fold).max();
-        return Err(ToolsError::Usage(match last {
+        return Err(ResearchError::Usage(match last {
             Some(last) => format!(
                 "{} has no fold {} (folds 0–{last})",
                 req.scheme.name(),
@@ -394,7 +344,7 @@ fn count_rows(
     release: &Release,
     table: Table,
     users: &[(String, Role)],
-) -> Result<u64, ToolsError> {
+) -> Result<u64, ResearchError> {
     if table == Table::Labels {
         // Every user has one label per Θ_union point: the manifest's row counts suffice,
         // and scanning 42 M labels to count them would cost more than the export.
@@ -430,13 +380,13 @@ fn export_mcap(
     release: &Release,
     req: &ExportRequest,
     users: &[(String, Role)],
-) -> Result<(), ToolsError> {
+) -> Result<(), ResearchError> {
     let staging = StagedDir::beside(req.out)?;
     let ids: Vec<&str> = users.iter().map(|(u, _)| u.as_str()).collect();
-    for take in crate::export_mcap::read_takes(release, &ids)? {
+    for take in mcap::read_takes(release, &ids)? {
         let path = staging.path().join(format!("{}.mcap", take.user_id));
-        let file = std::fs::File::create(&path).map_err(|e| ToolsError::io(&path, e))?;
-        crate::export_mcap::write_user_mcap(&take, file).map_err(|e| ToolsError::io(&path, e))?;
+        let file = std::fs::File::create(&path).map_err(|e| ResearchError::io(&path, e))?;
+        mcap::write_user_mcap(&take, file).map_err(|e| ResearchError::io(&path, e))?;
     }
     publish_dir(staging, req)
 }

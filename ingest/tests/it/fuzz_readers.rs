@@ -4,8 +4,8 @@
 use ingest::take::read_recording;
 use proptest::prelude::*;
 
-const MOTIVE: &str = include_str!("fixtures/tiny_motive.csv");
-const TRC: &str = include_str!("fixtures/tiny.trc");
+const MOTIVE: &str = include_str!("../fixtures/tiny_motive.csv");
+const TRC: &str = include_str!("../fixtures/tiny.trc");
 
 /// A valid file with a few bytes replaced, deleted or inserted.
 fn mutated(base: &'static str) -> impl Strategy<Value = Vec<u8>> {

@@ -1,7 +1,7 @@
 //! Angles written as Parquet carry every frame, their units, and nulls for missing angles.
 
 use datasets::angles_parquet::write_angles_parquet;
-use ingest::angles::{AngleSeries, FrameFlags};
+use ingest::angle_series::{AngleSeries, FrameFlags};
 use ingest::study::Convention;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 

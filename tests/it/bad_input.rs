@@ -4,7 +4,7 @@
 //! input. Every defect must end in exit code 1 with a message that names the file and the
 //! place in it, and leave every file as it was: no release, no export, nothing changed.
 
-mod common;
+use crate::common;
 
 use common::{datagrace, stderr, synth_study_with};
 use sha2::{Digest, Sha256};

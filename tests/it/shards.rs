@@ -2,7 +2,7 @@
 //! for byte for any N, and a merge refuses shards that are missing, damaged, duplicated,
 //! renamed, of another N, of another study or cut for another version.
 
-mod common;
+use crate::common;
 
 use common::{datagrace, fixed_study, stderr, EPOCH};
 use std::path::{Path, PathBuf};

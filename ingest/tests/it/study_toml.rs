@@ -4,7 +4,7 @@
 use ingest::study::{Effect, Motion, Study};
 use std::path::Path;
 
-const DATAGRACE: &str = include_str!("../../ingest/recipes/datagrace/study.toml");
+const DATAGRACE: &str = include_str!("../../../ingest/recipes/datagrace/study.toml");
 
 fn parse(text: &str) -> Result<Study, String> {
     Study::from_toml(text, Path::new("study.toml")).map_err(|e| e.to_string())

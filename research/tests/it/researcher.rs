@@ -2,7 +2,7 @@
 //! each), refuse a damaged release, see what a release holds and what changed between two.
 //! Scoring predictions is in eval.rs.
 
-mod common;
+use crate::common;
 
 use common::read::{
     arrow_rows, csv_rows, index, jsonl_rows, parquet_rows, parquet_schema, Row, RowIter, Value,
@@ -273,7 +273,7 @@ impl Iterator for Joined {
 fn requests_no_release_could_satisfy_are_usage_errors() {
     let (tmp, built) = shared_release();
     let usage = |req: &ExportRequest| match export(req) {
-        Err(research::ToolsError::Usage(m)) => m,
+        Err(research::ResearchError::Usage(m)) => m,
         other => panic!("not a usage error: {:?}", other.map(|s| s.out)),
     };
     let file = tmp.path().join("x.parquet");
@@ -336,8 +336,8 @@ fn info_and_compare_agree_with_the_build() {
     assert_eq!(info.participants, 3);
     assert_eq!(info.frames, built.frames as u64);
     assert_eq!(info.union_points, built.union_points as u64);
-    assert_eq!(info.splits["leave-one-user-out"], 11);
-    assert_eq!(info.splits["benchmark"], 5);
+    assert_eq!(info.splits[&Scheme::LeaveOneUserOut], 11);
+    assert_eq!(info.splits[&Scheme::Benchmark], 5);
     assert_eq!(info.users_by_condition.values().sum::<u64>(), 11);
     assert_eq!(info.kappa[0].kappa, built.kappa);
 

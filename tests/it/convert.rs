@@ -1,6 +1,6 @@
 //! `datagrace convert`: any take to a table (Parquet, CSV) or a TRC, round-tripping.
 
-mod common;
+use crate::common;
 
 use common::{corpus, datagrace, stderr, synth_study};
 use std::path::Path;

@@ -4,12 +4,13 @@
 //! they join on `user_id` and `grid_id` (README.md in the directory says how). Tables are
 //! streamed batch by batch from the release, so memory does not grow with the fold.
 
-use crate::ToolsError;
+use crate::ResearchError;
 use arrow_array::{Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray};
 use arrow_schema::{DataType, Field, Schema};
 use datasets::parquet_out::{field, write_parquet};
 use datasets::splits::Role;
-use release_reader::read::{read_table, string_column, u32_column, Release};
+use release_reader::read::Release;
+use release_reader::scan::WholeTable;
 use release_reader::scan::{batches, column};
 use schema::Table;
 use std::collections::{BTreeMap, HashMap};
@@ -36,13 +37,13 @@ pub fn write_normalized(
     users: &[ExportedUser],
     provenance: &[(String, String)],
     dir: &Path,
-) -> Result<u64, ToolsError> {
+) -> Result<u64, ResearchError> {
     let schema = ReleaseSchema::read(release)?;
     let items = write_users(release, &schema, users, provenance, &dir.join(USERS))?;
     let points = write_points(release, &schema, provenance, &dir.join(POINTS))?;
     let rows = write_labels(release, &schema, users, provenance, &dir.join(LABELS))?;
     let readme = readme(users, &items, points, rows, provenance);
-    std::fs::write(dir.join(README), readme).map_err(|e| ToolsError::io(dir.join(README), e))?;
+    std::fs::write(dir.join(README), readme).map_err(|e| ResearchError::io(dir.join(README), e))?;
     Ok(rows)
 }
 
@@ -60,12 +61,12 @@ pub(crate) struct ReleaseSchema {
 }
 
 impl ReleaseSchema {
-    pub fn read(release: &Release) -> Result<ReleaseSchema, ToolsError> {
+    pub fn read(release: &Release) -> Result<ReleaseSchema, ResearchError> {
         let path = release.dir.join(Table::Grid.file_name());
-        let file = std::fs::File::open(&path).map_err(|e| ToolsError::io(&path, e))?;
+        let file = std::fs::File::open(&path).map_err(|e| ResearchError::io(&path, e))?;
         let builder = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
             .map_err(|e| {
-                ToolsError::refused(&path, format!("not a readable Parquet table: {e}"))
+                ResearchError::refused(&path, format!("not a readable Parquet table: {e}"))
             })?;
         let dofs: Vec<String> = builder
             .schema()
@@ -75,7 +76,7 @@ impl ReleaseSchema {
             .filter(|n| n.ends_with("_deg"))
             .collect();
         if dofs.len() != 4 {
-            return Err(ToolsError::refused(
+            return Err(ResearchError::refused(
                 &path,
                 "the grid does not have four `_deg` columns",
             ));
@@ -92,11 +93,13 @@ impl ReleaseSchema {
     }
 
     /// The release field `name` of `table`.
-    pub fn field(&self, table: Table, name: &str) -> Result<Field, ToolsError> {
+    pub fn field(&self, table: Table, name: &str) -> Result<Field, ResearchError> {
         self.table(table)
             .field_with_name(name)
             .cloned()
-            .map_err(|_| ToolsError::refused(&self.dir, format!("{table} has no column `{name}`")))
+            .map_err(|_| {
+                ResearchError::refused(&self.dir, format!("{table} has no column `{name}`"))
+            })
     }
 }
 
@@ -107,14 +110,14 @@ pub(crate) struct Sigma {
 }
 
 impl Sigma {
-    pub fn read(release: &Release) -> Result<Sigma, ToolsError> {
+    pub fn read(release: &Release) -> Result<Sigma, ResearchError> {
         let source = release.checked_path(Table::ScoreVectors)?;
-        let batches = read_table(&source)?;
-        let bad = |m: String| ToolsError::refused(&source, m);
-        let ids = string_column(&batches, "user_id").map_err(bad)?;
-        let items = string_column(&batches, "item_id").map_err(bad)?;
-        let positions = u32_column(&batches, "position").map_err(bad)?;
-        let sigma: Vec<f64> = batches
+        let table = WholeTable::read(&source)?;
+        let bad = |m: String| ResearchError::refused(&source, m);
+        let (ids, items) = (table.strings("user_id")?, table.strings("item_id")?);
+        let positions = table.u32s("position")?;
+        let sigma: Vec<f64> = table
+            .batches
             .iter()
             .map(|b| column::<Float64Array>(&source, b, "sigma").map(|c| c.values().to_vec()))
             .collect::<Result<Vec<_>, _>>()?
@@ -169,7 +172,7 @@ fn write_users(
     users: &[ExportedUser],
     provenance: &[(String, String)],
     path: &Path,
-) -> Result<Vec<String>, ToolsError> {
+) -> Result<Vec<String>, ResearchError> {
     let sigma = Sigma::read(release)?;
     let text = |name: &str, description: &str| field(name, DataType::Utf8, false, "", description);
     let mut fields = vec![
@@ -209,7 +212,7 @@ fn write_points(
     schema: &ReleaseSchema,
     provenance: &[(String, String)],
     path: &Path,
-) -> Result<u64, ToolsError> {
+) -> Result<u64, ResearchError> {
     let source = release.checked_path(Table::Grid)?;
     let mut names: Vec<&str> = vec!["grid_id"];
     names.extend(schema.dofs.iter().map(String::as_str));
@@ -224,7 +227,7 @@ fn write_points(
     write_parquet(path, schema.clone(), &["grid_id"], || {
         let batch = match input
             .next()?
-            .map_err(ToolsError::from)
+            .map_err(ResearchError::from)
             .and_then(|b| inside_union(&source, &b, &names))
         {
             Ok(b) => b,
@@ -247,17 +250,17 @@ fn inside_union(
     source: &Path,
     batch: &RecordBatch,
     names: &[&str],
-) -> Result<RecordBatch, ToolsError> {
+) -> Result<RecordBatch, ResearchError> {
     let inside = column::<BooleanArray>(source, batch, "in_union")?;
     let kept = arrow_select::filter::filter_record_batch(batch, inside)
-        .map_err(|e| ToolsError::refused(source, e.to_string()))?;
+        .map_err(|e| ResearchError::refused(source, e.to_string()))?;
     let indices: Vec<usize> = names
         .iter()
         .map(|n| kept.schema().index_of(n))
         .collect::<Result<_, _>>()
-        .map_err(|e| ToolsError::refused(source, e.to_string()))?;
+        .map_err(|e| ResearchError::refused(source, e.to_string()))?;
     kept.project(&indices)
-        .map_err(|e| ToolsError::refused(source, e.to_string()))
+        .map_err(|e| ResearchError::refused(source, e.to_string()))
 }
 
 /// labels.parquet: the release's label rows of the fold's users.
@@ -267,7 +270,7 @@ fn write_labels(
     users: &[ExportedUser],
     provenance: &[(String, String)],
     path: &Path,
-) -> Result<u64, ToolsError> {
+) -> Result<u64, ResearchError> {
     let source = release.checked_path(Table::Labels)?;
     let names = ["user_id", "grid_id", "label"];
     let mut fields = Vec::new();
@@ -282,7 +285,7 @@ fn write_labels(
     write_parquet(path, schema.clone(), &["grid_id"], || loop {
         let batch = match input
             .next()?
-            .map_err(ToolsError::from)
+            .map_err(ResearchError::from)
             .and_then(|b| of_users(&source, &b, &wanted))
         {
             Ok(b) => b,
@@ -308,7 +311,7 @@ pub(crate) fn of_users(
     source: &Path,
     batch: &RecordBatch,
     wanted: &HashMap<&str, Role>,
-) -> Result<RecordBatch, ToolsError> {
+) -> Result<RecordBatch, ResearchError> {
     let users = column::<StringArray>(source, batch, "user_id")?;
     let mut last: Option<(&str, bool)> = None;
     let keep = BooleanArray::from_iter((0..users.len()).map(|i| {
@@ -321,7 +324,7 @@ pub(crate) fn of_users(
         Some(keep)
     }));
     arrow_select::filter::filter_record_batch(batch, &keep)
-        .map_err(|e| ToolsError::refused(source, e.to_string()))
+        .map_err(|e| ResearchError::refused(source, e.to_string()))
 }
 
 fn readme(

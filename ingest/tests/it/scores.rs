@@ -1,10 +1,10 @@
 //! Score sheets: both forms and both file types read to the same scores; each broken rule
 //! is reported with its file, row and column; Lyle's shortcut fills what an OT leaves out.
 
-use ingest::qc::Severity;
 use ingest::scores::{check_sheets, read_sheet, score_vectors, ScoreSet, SessionList};
 use ingest::study::Study;
 use schema::raw::{Session, SessionStatus};
+use schema::Severity;
 use schema::{ConditionId, ParticipantId, Rater};
 use std::path::{Path, PathBuf};
 

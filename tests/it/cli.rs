@@ -1,6 +1,6 @@
 //! The `datagrace` binary: exit codes and messages as a user sees them.
 
-mod common;
+use crate::common;
 
 use common::{corpus_arg, datagrace, stderr, stdout, synth_study};
 use std::path::Path;
@@ -444,7 +444,14 @@ fn release_then_verify_and_a_tampered_release_fails() {
     let o = datagrace(&["verify", release.to_str().unwrap(), "--json"]);
     assert_eq!(o.status.code(), Some(1));
     let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
-    assert_eq!(json["problems"][0], "stray.csv: not listed in the manifest");
+    assert_eq!(
+        json["problems"][0],
+        serde_json::json!({
+            "file": "stray.csv",
+            "kind": "unlisted",
+            "message": "not listed in the manifest"
+        })
+    );
 }
 
 /// Requests no release could satisfy are usage errors (exit 2) that say what is wrong;

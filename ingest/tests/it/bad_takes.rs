@@ -254,7 +254,7 @@ fn millimetres_declared_as_meters_fail_unit_sanity() {
         .iter()
         .find(|f| f.check == "unit_sanity")
         .expect("unit sanity finding");
-    assert_eq!(unit.severity, ingest::qc::Severity::Error);
+    assert_eq!(unit.severity, schema::Severity::Error);
     assert!(
         unit.message.contains("measures 320.0000 Meters"),
         "{}",

@@ -1,0 +1,5 @@
+//! datasets' integration tests, one module per area, linked as one binary.
+
+mod angles_parquet;
+mod release;
+mod svm;

@@ -1,0 +1,5 @@
+//! research's integration tests, one module per area, linked as one binary.
+
+mod common;
+mod eval;
+mod researcher;

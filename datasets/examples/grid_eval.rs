@@ -5,8 +5,8 @@
 //!
 //! usage: grid_eval MODEL.json MIN,..(4) MAX,..(4) STEPS REPEAT
 
-use datasets::from::grid::Mesh;
-use datasets::from::model::FromModel;
+use datasets::fits::model::FromModel;
+use from::grid::Mesh;
 use std::path::Path;
 use std::time::Instant;
 

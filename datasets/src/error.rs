@@ -1,4 +1,4 @@
-use crate::from::svm::SvmError;
+use from::svm::SvmError;
 use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]

@@ -1,10 +1,10 @@
-//! datagrace datasets, the release core: fROM completion (one-class SVM, the Θ_bound grid,
-//! Θ_union labels), train/test splits with their leakage proof, and releases — written,
-//! read back and verified.
+//! datagrace datasets, the release core: the fROM fitted to recordings and studies (the
+//! maths are the `from` crate), train/test splits, and releases written — on one machine
+//! or as shards merged into the same bytes.
 
 pub mod angles_parquet;
 mod error;
-pub mod from;
+pub mod fits;
 pub mod parquet_out;
 pub mod release;
 mod row_groups;

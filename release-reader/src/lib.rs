@@ -5,6 +5,7 @@
 //! minutes (`cargo install --no-default-features --features verify`).
 
 pub mod ci_report;
+pub mod diff;
 mod error;
 pub mod files;
 pub mod info;

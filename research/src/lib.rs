@@ -1,10 +1,10 @@
 //! datagrace researcher tools over a published release: export a fold (or its frames,
-//! scores or per-user MCAP), score predictions (eval), compare two releases row by row
-//! (compare), and plot a user's fROM; `info` is [`release_reader::info`]. Each reads a release only after
+//! scores or per-user MCAP), score predictions (eval), say what changed between two
+//! releases (diff: tables and the bump they need, then row by row), and plot a user's fROM; `info` is [`release_reader::info`]. Each reads a release only after
 //! checking it against its manifest.
 
 pub mod baseline;
-pub mod compare;
+pub mod diff;
 mod error;
 pub mod eval;
 pub mod export;

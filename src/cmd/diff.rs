@@ -1,7 +1,6 @@
 //! `datagrace diff OLD NEW`: what changed between two releases.
 
 use super::Outcome;
-use datasets::release;
 use release_reader::read::Release;
 use std::path::PathBuf;
 
@@ -19,20 +18,11 @@ pub struct Args {
 
 pub fn run(a: Args) -> Outcome {
     let (old, new) = (Release::open(&a.old)?, Release::open(&a.new)?);
-    let change = release::diff::diff(&old.facts()?, &new.facts()?);
-    let content = research::compare::compare(&old, &new)?;
-    let bump = release::required_bump(&change);
+    let diff = research::diff::diff(&old, &new)?;
     if a.json {
-        let value =
-            serde_json::json!({ "diff": change, "content": content, "required_bump": bump });
-        println!("{}", serde_json::to_string_pretty(&value)?);
+        println!("{}", serde_json::to_string_pretty(&diff)?);
     } else {
-        println!("{}", change.to_string().trim_end());
-        let bump = bump.map_or("none".to_string(), |b| b.to_string());
-        println!(
-            "required bump: {bump}\n\n{}",
-            content.to_string().trim_end()
-        );
+        println!("{diff}");
     }
     Ok(())
 }

@@ -1,10 +1,10 @@
 //! `datagrace from fit|grid`: one recording's fROM, and a model on a mesh.
 
 use super::{load_study, output_extension, Failure, Outcome};
-use datasets::from::grid::Mesh;
-use datasets::from::grid_parquet::write_grid;
-use datasets::from::model::FromModel;
-use datasets::from::svm::SvmParams;
+use datasets::fits::grid_parquet::write_grid;
+use datasets::fits::model::FromModel;
+use from::grid::Mesh;
+use from::svm::SvmParams;
 use std::path::PathBuf;
 
 /// fROM completion: fit a one-class SVM to a recording, evaluate it on a grid.

@@ -4,25 +4,8 @@
 //! added); **patch** — the same tables and users with corrected values or sources. The
 //! version given must be exactly the next one of the required kind.
 
-use super::diff::ReleaseDiff;
+use release_reader::diff::{required_bump, ReleaseDiff};
 use schema::version::{Bump, Version};
-
-/// The bump `diff` requires; `None` when nothing changed.
-pub fn required_bump(diff: &ReleaseDiff) -> Option<Bump> {
-    if diff.format_changed
-        || !diff.tables_removed.is_empty()
-        || !diff.schema_changed.is_empty()
-        || !diff.users_removed.is_empty()
-    {
-        Some(Bump::Major)
-    } else if !diff.tables_added.is_empty() || !diff.users_added.is_empty() {
-        Some(Bump::Minor)
-    } else if diff.is_empty() {
-        None
-    } else {
-        Some(Bump::Patch)
-    }
-}
 
 /// Why a release's version is not the one its change since the previous release requires.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

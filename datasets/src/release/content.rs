@@ -5,11 +5,11 @@
 
 use super::progress::Progress;
 use super::{refuse, GRID_STEPS};
-use crate::from::grid::Mesh;
-use crate::from::labels::{label_users, theta_bound, Labelling};
-use crate::from::svm::{fit, OneClassSvm, SvmParams};
 use crate::splits::{build_splits, leakage_problems, Assignment};
 use crate::DatasetsError;
+use from::grid::Mesh;
+use from::labels::{label_users, theta_bound, Labelling};
+use from::svm::{fit, OneClassSvm, SvmParams};
 use ingest::angle_series::AngleSeries;
 use ingest::angles::study_take_angles;
 use ingest::duplicates::TakePrint;

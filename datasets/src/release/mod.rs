@@ -10,7 +10,6 @@ mod content;
 mod croissant;
 mod datasheet;
 mod date;
-pub mod diff;
 mod hf_card;
 pub mod progress;
 pub mod shard;
@@ -18,7 +17,6 @@ mod tables;
 
 use crate::parquet_out::{write_parquet, ROWS_PER_GROUP};
 use crate::DatasetsError;
-pub use changelog::required_bump;
 pub use content::{Content, RecordedTake, UserPart};
 use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
@@ -194,7 +192,7 @@ pub(crate) fn seal(
     let (entry, bump) = match &previous {
         Some(prev) => {
             let staged = release_reader::read::Facts::staged(&manifest, &files, content.users());
-            let change = diff::diff(&prev.facts()?, &staged);
+            let change = release_reader::diff::diff(&prev.facts()?, &staged);
             let bump = changelog::check_bump(&prev.manifest.version, &version, &change)
                 .map_err(|e| refuse(&target, e.to_string()))?;
             (

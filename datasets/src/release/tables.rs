@@ -1,15 +1,15 @@
 //! The release tables as Arrow record batches, against the schemas of `schema::tables`.
 
 use super::RecordedTake;
-use crate::from::grid::Mesh;
-use crate::from::labels::Labelling;
-use crate::from::svm::OneClassSvm;
 use crate::splits::Assignment;
 use arrow_array::{
     ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt32Array,
     UInt64Array, UInt8Array,
 };
 use arrow_schema::{ArrowError, Schema};
+use from::grid::Mesh;
+use from::labels::Labelling;
+use from::svm::OneClassSvm;
 use ingest::scores::kappa::ScopeAgreement;
 use ingest::scores::{ScoreSet, ScoreVector};
 use ingest::study::Study;

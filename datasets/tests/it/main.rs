@@ -2,4 +2,3 @@
 
 mod angles_parquet;
 mod release;
-mod svm;

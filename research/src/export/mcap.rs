@@ -8,7 +8,7 @@
 use super::normalized::ReleaseSchema;
 use crate::ResearchError;
 use arrow_array::{Array, BooleanArray, Float64Array, Int64Array, StringArray};
-use datasets::from::svm::OneClassSvm;
+use from::svm::OneClassSvm;
 use ingest::take::mcap_out::{mcap_error, nanoseconds, time_json};
 use nalgebra::{UnitQuaternion, Vector3};
 use release_reader::read::Release;

@@ -11,7 +11,7 @@ use common::{shared_release, small_release};
 use datasets::splits::{Role, Scheme};
 use release_reader::info::release_info;
 use release_reader::read::Release;
-use research::compare::compare;
+use research::diff::compare;
 use research::export::{export, ExportRequest, Format, Layout, View};
 use std::collections::BTreeMap;
 use std::path::Path;

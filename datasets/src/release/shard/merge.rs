@@ -243,7 +243,7 @@ fn read_parts(
 ) -> Result<
     (
         Vec<crate::release::RecordedTake>,
-        Vec<crate::from::svm::OneClassSvm>,
+        Vec<from::svm::OneClassSvm>,
     ),
     DatasetsError,
 > {

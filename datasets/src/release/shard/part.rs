@@ -3,7 +3,6 @@
 //! and read back into exactly the [`UserPart`] they were written from (Parquet keeps every
 //! f64 bit; a NaN angle is null in the table and NaN again when read).
 
-use crate::from::svm::OneClassSvm;
 use crate::parquet_out::write_parquet;
 use crate::release::tables;
 use crate::release::{RecordedTake, UserPart};
@@ -12,6 +11,7 @@ use arrow_array::{
     Array, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt32Array,
     UInt64Array,
 };
+use from::svm::OneClassSvm;
 use ingest::angle_series::{AngleSeries, FrameFlags};
 use ingest::qc::Finding;
 use ingest::study::Convention;

@@ -9,8 +9,8 @@
 //! variables as libsvm's swaps do; the loop stops when the maximal violating pair's gap is
 //! below `tol`; ρ is the mean gradient over free alphas.
 
-use super::kernel::KernelColumns;
-pub use super::kernel::{rbf, Point};
+use crate::kernel::KernelColumns;
+pub use crate::kernel::{rbf, Point};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 

@@ -3,8 +3,8 @@
 //! label at every Θ_union point. Users are evaluated in parallel; the result does not
 //! depend on the thread count.
 
-use super::grid::{decision_on_mesh, Mesh};
-use super::svm::{OneClassSvm, Point};
+use crate::grid::{decision_on_mesh, Mesh};
+use crate::svm::{OneClassSvm, Point};
 use rayon::prelude::*;
 
 /// Per-DOF min/max over all users' frames, meshed with `steps` points per DOF.
@@ -110,7 +110,7 @@ pub fn label_users(models: &[OneClassSvm], mesh: &Mesh) -> Labelling {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::from::svm::{fit, SvmParams};
+    use crate::svm::{fit, SvmParams};
 
     fn user(shift: f64, n: usize) -> Vec<Point> {
         (0..n)

@@ -2,7 +2,7 @@
 //! support vectors, dual coefficients and ρ as scikit-learn 1.9 computed them (RBF,
 //! γ 0.0003, ν 0.1), the KKT conditions, Σα = νn, and the cache bound.
 
-use datasets::from::svm::{fit, rbf, SvmError, SvmParams};
+use from::svm::{fit, rbf, SvmError, SvmParams};
 
 const X: [[f64; 4]; 60] = [
     [40.03, 86.09, 2.68, 54.56],

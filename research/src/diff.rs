@@ -1,20 +1,57 @@
-//! The content half of `datagrace diff`: rows added, removed and changed per table,
-//! matched on each table's key (`schema::tables::key`); label flips per user; and the
-//! drift of the angle statistics, Θ_union and kappa between two releases.
+//! `datagrace diff`: what changed between two releases. The tables and users by their
+//! manifests, with the version bump that requires ([`release_reader::diff`]); then the
+//! content: rows added, removed and changed per table, matched on each table's key
+//! (`schema::tables::key`); label flips per user; and the drift of the angle statistics,
+//! Θ_union and kappa.
 
 use crate::export::normalized::ReleaseSchema;
 use crate::labels::{LabelBook, Union};
 use crate::ResearchError;
 use arrow_array::{Array, BooleanArray, Float64Array, RecordBatch, StringArray};
+use release_reader::diff::{required_bump, ReleaseDiff};
 use release_reader::info::grid_points;
 use release_reader::read::Release;
 use release_reader::scan::{all_batches, cell_text, column, encode_cell, nullable_column};
 use schema::agreement::Scope;
+use schema::version::Bump;
 use schema::Table;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::fmt;
 use std::path::Path;
+
+/// Everything `datagrace diff` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct Diff {
+    pub content: ContentDiff,
+    /// By the manifests: tables, schemas, users, sources.
+    pub diff: ReleaseDiff,
+    pub required_bump: Option<Bump>,
+}
+
+/// The difference from `old` to `new`, by their manifests and by their rows.
+pub fn diff(old: &Release, new: &Release) -> Result<Diff, ResearchError> {
+    let tables = release_reader::diff::diff(&old.facts()?, &new.facts()?);
+    Ok(Diff {
+        content: compare(old, new)?,
+        required_bump: required_bump(&tables),
+        diff: tables,
+    })
+}
+
+impl fmt::Display for Diff {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let bump = self
+            .required_bump
+            .map_or("none".to_string(), |b| b.to_string());
+        writeln!(f, "{}", self.diff.to_string().trim_end())?;
+        write!(
+            f,
+            "required bump: {bump}\n\n{}",
+            self.content.to_string().trim_end()
+        )
+    }
+}
 
 #[derive(Debug, Clone, Serialize)]
 pub struct ContentDiff {

@@ -2,8 +2,8 @@
 //! its one-class SVM, in sessions.csv order (fits run in parallel).
 
 use super::model::training_frames;
-use super::svm::{fit, OneClassSvm, Point, SvmParams};
 use crate::DatasetsError;
+use from::svm::{fit, OneClassSvm, Point, SvmParams};
 use ingest::RawStudy;
 use rayon::prelude::*;
 use schema::UserId;

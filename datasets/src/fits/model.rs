@@ -1,9 +1,9 @@
 //! `datagrace from fit` and `from grid`: fit one recording's fROM and write the model as
 //! JSON; evaluate a model on a mesh and write the grid as Parquet (docs/from.md).
 
-use super::grid::{decision_on_mesh, Mesh};
-use super::svm::{fit, OneClassSvm, Point, SvmParams};
 use crate::DatasetsError;
+use from::grid::{decision_on_mesh, Mesh};
+use from::svm::{fit, OneClassSvm, Point, SvmParams};
 use ingest::angle_series::dof_columns;
 use ingest::angles::recording_angles;
 use ingest::study::{Convention, Study};

@@ -3,7 +3,7 @@
 //! exp(−γ Σ_d (x_d − s_d)²) = Π_d exp(−γ (x_d − s_d)²) — so the decision over the whole
 //! mesh is one matrix product of per-DOF tables, not steps⁴ × n_SV kernel evaluations.
 
-use super::svm::{OneClassSvm, Point};
+use crate::svm::{OneClassSvm, Point};
 use nalgebra::DMatrix;
 
 /// A regular mesh over four DOFs. Point ids run with the last DOF fastest:
@@ -80,7 +80,7 @@ pub fn decision_on_mesh(model: &OneClassSvm, mesh: &Mesh) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::from::svm::{fit, SvmParams};
+    use crate::svm::{fit, SvmParams};
 
     fn cloud(n: usize, seed: u64) -> Vec<Point> {
         let mut state = seed;

@@ -1,8 +1,10 @@
-//! `datagrace diff` and the version check of `release --previous`: what changed between
-//! two releases — tables added, removed or with another schema, tables whose bytes differ,
-//! users added or removed — and the semantic-version bump that change requires.
+//! What changed between two releases by their manifests — tables added, removed or with
+//! another schema, tables whose bytes differ, users added or removed — and the
+//! semantic-version bump that change requires: the table half of `datagrace diff` (the
+//! rows are `research::diff`) and what `release --previous` checks a version against.
 
-use release_reader::read::Facts;
+use crate::read::Facts;
+use schema::version::Bump;
 use serde::Serialize;
 use std::fmt;
 
@@ -69,6 +71,23 @@ pub fn diff(old: &Facts, new: &Facts) -> ReleaseDiff {
         .map(|n| table_name(&n.path))
         .collect();
     d
+}
+
+/// The bump `diff` requires; `None` when nothing changed.
+pub fn required_bump(diff: &ReleaseDiff) -> Option<Bump> {
+    if diff.format_changed
+        || !diff.tables_removed.is_empty()
+        || !diff.schema_changed.is_empty()
+        || !diff.users_removed.is_empty()
+    {
+        Some(Bump::Major)
+    } else if !diff.tables_added.is_empty() || !diff.users_added.is_empty() {
+        Some(Bump::Minor)
+    } else if diff.is_empty() {
+        None
+    } else {
+        Some(Bump::Patch)
+    }
 }
 
 impl ReleaseDiff {

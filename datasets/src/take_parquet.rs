@@ -1,4 +1,4 @@
-//! A take's table (`ingest::take::table`) as Parquet (`datagrace convert --out FILE.parquet`):
+//! A take's table (`takes::table`) as Parquet (`datagrace convert --out FILE.parquet`):
 //! `frame` and `time_s`, then one nullable f64 column per marker axis and bone component,
 //! each with its unit; the file's metadata says the frame rate and the source format.
 
@@ -6,10 +6,10 @@ use crate::parquet_out::{field, write_parquet, ROWS_PER_GROUP};
 use crate::DatasetsError;
 use arrow_array::{ArrayRef, Float64Array, Int64Array, RecordBatch};
 use arrow_schema::{DataType, Schema};
-use ingest::take::table::TakeTable;
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
+use takes::table::TakeTable;
 
 pub fn write_take_parquet(table: &TakeTable, path: &Path) -> Result<(), DatasetsError> {
     let take = table.take;

@@ -4,7 +4,7 @@
 use datagrace_fuzz::{as_file, study};
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    if let Ok(table) = ingest::take::read_angle_table(&as_file("angles.csv", data)) {
-        let _ = ingest::angles::table_angles(&table, study(), ingest::study::Convention::Isb);
+    if let Ok(table) = takes::read_angle_table(&as_file("angles.csv", data)) {
+        let _ = ingest::angles::table_angles(&table, study(), schema::Convention::Isb);
     }
 });

@@ -3,5 +3,5 @@
 #![no_main]
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    datagrace_fuzz::take("take.c3d", data, ingest::take::read_c3d);
+    datagrace_fuzz::take("take.c3d", data, takes::read_c3d);
 });

@@ -3,5 +3,5 @@
 #![no_main]
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    datagrace_fuzz::take("take.mcap", data, ingest::take::read_mcap);
+    datagrace_fuzz::take("take.mcap", data, takes::read_mcap);
 });

@@ -3,5 +3,5 @@
 #![no_main]
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    datagrace_fuzz::take("take.csv", data, ingest::take::read_motive_csv);
+    datagrace_fuzz::take("take.csv", data, takes::read_motive_csv);
 });

@@ -3,5 +3,5 @@
 #![no_main]
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    datagrace_fuzz::take("take.trc", data, ingest::take::read_trc);
+    datagrace_fuzz::take("take.trc", data, takes::read_trc);
 });

@@ -3,8 +3,10 @@
 //! and reserved-but-untouched memory never shows in RSS), a way to hand an input to the
 //! readers, which take paths, and the study QC and the checks run against.
 
-use ingest::study::{Convention, Study};
-use ingest::take::Take;
+use ingest::study::Study;
+
+use schema::Convention;
+use takes::Take;
 use ingest::IngestError;
 
 use std::alloc::{GlobalAlloc, Layout, System};

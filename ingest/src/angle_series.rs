@@ -1,8 +1,10 @@
 //! A recording's joint angles frame by frame, in a convention's four DOFs, with the flags
 //! that decide which frames the fROM fit may use (docs/design.md §4).
 
-use crate::study::{Convention, Study};
-use crate::take::{ISB_COLUMNS, KEYVANIAN_COLUMNS};
+use crate::study::Study;
+
+use schema::Convention;
+use takes::{ISB_COLUMNS, KEYVANIAN_COLUMNS};
 
 /// Why a frame is not used for fitting.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]

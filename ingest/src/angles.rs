@@ -4,11 +4,12 @@
 
 use crate::angle_series::{dof_columns, implausible, AngleSeries, FrameFlags};
 use crate::kinematics::{elbow_flexion, zyx_euler, ShoulderAngles};
-use crate::study::{Convention, Study};
-use crate::take::{is_present, AngleTable, Recording, RigidTrack, Take};
+use crate::study::Study;
 use crate::{IngestError, Location};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use schema::Bone;
+use schema::Convention;
+use takes::{is_present, AngleTable, Recording, RigidTrack, Take};
 
 /// The angles a study takes from one of its takes: from the skeleton's bones, or with
 /// `[kinematics] source = "markers"` from the markers (ISB, the study's arm), with the subject
@@ -30,7 +31,7 @@ pub fn study_take_angles(
         ));
     }
     let listed = participant.and_then(|p| {
-        Some(crate::arm::ArmParameters {
+        Some(takes::arm::ArmParameters {
             shoulder_offset_mm: p.shoulder_offset_mm?,
             elbow_width_mm: p.elbow_width_mm?,
             wrist_width_mm: p.wrist_width_mm?,
@@ -93,8 +94,8 @@ fn arm_bones<'a>(take: &'a Take, study: &Study) -> Result<ArmBones<'a>, IngestEr
                 "no skeleton bones in this take ({} rigid bodies, {} labelled and {} unlabeled markers); \
                  joint angles need a Motive skeleton export with bones",
                 take.rigid_bodies.len(),
-                count(crate::take::MarkerKind::Labeled),
-                count(crate::take::MarkerKind::Unlabeled)
+                count(takes::MarkerKind::Labeled),
+                count(takes::MarkerKind::Unlabeled)
             ),
         ));
     }
@@ -268,7 +269,7 @@ pub fn write_angles_csv(
     centres: Option<&[[[f64; 3]; 3]]>,
     path: &std::path::Path,
 ) -> Result<(), IngestError> {
-    use crate::take::push_fixed6;
+    use takes::push_fixed6;
     schema::output::write_atomically(path, |w| {
         use std::io::Write;
         let dofs = dof_columns(series.convention).join(",");

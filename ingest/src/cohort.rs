@@ -1,6 +1,5 @@
 //! participants.csv and sessions.csv: who took part and which sessions were recorded.
 
-use crate::csv_text::CsvText;
 use crate::{IngestError, Location};
 use schema::raw::{
     Participant, Session, PARTICIPANT_COLUMNS, PARTICIPANT_OPTIONAL_COLUMNS, SESSION_COLUMNS,
@@ -8,6 +7,7 @@ use schema::raw::{
 };
 use serde::de::DeserializeOwned;
 use std::path::Path;
+use takes::csv_text::CsvText;
 
 /// Reads participants.csv. A column outside the allow-list is refused by name, because
 /// it may carry personal data (names, birth dates, record numbers); so is an exact age.

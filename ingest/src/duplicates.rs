@@ -163,7 +163,7 @@ pub fn shared_takes(takes: &[TakePrint]) -> Vec<SharedTake> {
 mod tests {
     use super::*;
     use crate::angle_series::FrameFlags;
-    use crate::study::Convention;
+    use schema::Convention;
     use schema::{ConditionId, ParticipantId};
 
     fn user(p: &str) -> UserId {

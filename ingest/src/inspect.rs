@@ -1,8 +1,8 @@
 //! What a take holds, as `datagrace inspect` reports it (docs/cli.md has the JSON form).
 
-use crate::take::{is_present, MarkerKind, Recording, Take};
 use serde::Serialize;
 use std::fmt;
+use takes::{is_present, MarkerKind, Recording, Take};
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TakeSummary {

@@ -1,13 +1,11 @@
-//! datagrace ingest: read and check the raw material of a study — its definition
-//! (study.toml), its participants and sessions, and (in later stages) takes and score sheets.
+//! datagrace ingest: the raw material of a study read and checked — its definition
+//! (study.toml), participants and sessions, marker QC, joint angles (from bones or from
+//! markers), score sheets and kappa — over the takes the `takes` crate reads.
 
 pub mod angle_series;
 pub mod angles;
-pub mod arm;
 pub mod cohort;
-mod csv_text;
 pub mod duplicates;
-mod error;
 pub mod inspect;
 pub mod kinematics;
 pub mod marker_model;
@@ -17,8 +15,7 @@ mod raw_study;
 pub mod recipes;
 pub mod scores;
 pub mod study;
-pub mod take;
 pub mod validate;
 
-pub use error::{IngestError, Location};
 pub use raw_study::RawStudy;
+pub use takes::{IngestError, Location};

@@ -13,13 +13,14 @@
 //! (scripts/interop/markers_vs_pycgm.py); docs/kinematics.md gives the differences measured.
 
 use crate::angle_series::{implausible, AngleSeries, FrameFlags};
-use crate::arm::{ArmParameters, Landmarks};
 use crate::kinematics::{elbow_flexion, ShoulderAngles};
-use crate::study::{Convention, Study};
-use crate::take::{is_present, MarkerTrack, Take};
+use crate::study::Study;
 use crate::{IngestError, Location};
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
+use schema::Convention;
 use schema::Side;
+use takes::arm::{ArmParameters, Landmarks};
+use takes::{is_present, MarkerTrack, Take};
 
 /// Plug-in Gait's marker radius, mm (14 mm markers).
 pub const MARKER_RADIUS_MM: f64 = 7.0;
@@ -287,7 +288,7 @@ fn landmark_tracks<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::arm::SubjectArms;
+    use takes::arm::SubjectArms;
 
     #[test]
     fn the_chord_puts_the_centre_at_delta_from_the_marker_with_a_right_angle() {
@@ -366,7 +367,7 @@ mod tests {
 
     /// A one-frame marker-only take with these labelled positions.
     fn take_of(markers: &[(&str, Vector3<f64>)]) -> Take {
-        use crate::take::{LengthUnit, MarkerKind, TakeFormat};
+        use takes::{LengthUnit, MarkerKind, TakeFormat};
         Take {
             path: "t.c3d".into(),
             format: TakeFormat::C3d,

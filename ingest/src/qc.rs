@@ -3,10 +3,10 @@
 //! frame range it concerns, the measured value and the threshold it broke.
 
 use crate::study::Study;
-use crate::take::{is_present, MarkerKind, MarkerTrack, Take};
 use schema::Severity;
 use serde::Serialize;
 use std::borrow::Cow;
+use takes::{is_present, MarkerKind, MarkerTrack, Take};
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Finding {
@@ -643,7 +643,7 @@ fn check_quaternions(take: &Take, study: &Study, out: &mut Vec<Finding>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::take::{LengthUnit, TakeFormat};
+    use takes::{LengthUnit, TakeFormat};
 
     const RATE: f64 = 120.0;
 

@@ -7,7 +7,6 @@ use crate::duplicates::TakePrint;
 use crate::qc::{check_take, Finding};
 use crate::scores::report::study_scores;
 use crate::scores::SheetFinding;
-use crate::take::{read_recording, Recording};
 use crate::{IngestError, RawStudy};
 use rayon::prelude::*;
 use schema::raw::SESSIONS_FILE;
@@ -16,6 +15,7 @@ use schema::UserId;
 use serde::Serialize;
 use std::fmt;
 use std::path::Path;
+use takes::{read_recording, Recording};
 
 #[derive(Debug, Clone, Serialize)]
 pub struct ValidationReport {

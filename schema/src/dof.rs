@@ -39,3 +39,25 @@ impl fmt::Display for Dof {
         f.write_str(self.key())
     }
 }
+
+/// How the four DOFs are defined: study.toml's `kinematics.convention`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Convention {
+    /// ISB shoulder Y-X-Y and elbow flexion (Wu et al. 2005).
+    Isb,
+    /// ZYX Euler angles of the prior learning-rom work.
+    Keyvanian,
+}
+
+impl Convention {
+    pub const ALL: [Convention; 2] = [Convention::Isb, Convention::Keyvanian];
+
+    /// The name study.toml and `--convention` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Convention::Isb => "isb",
+            Convention::Keyvanian => "keyvanian",
+        }
+    }
+}

@@ -18,7 +18,7 @@ pub mod version;
 
 pub use agreement::Severity;
 pub use bones::{Bone, Side};
-pub use dof::Dof;
+pub use dof::{Convention, Dof};
 pub use ids::{ConditionId, ParticipantId, Rater, UserId};
 pub use tables::Table;
 

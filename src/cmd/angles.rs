@@ -2,11 +2,11 @@
 
 use super::{by_name, load_study, output_extension, Failure, Outcome};
 use ingest::angle_series::AngleSeries;
-use ingest::arm::ArmParameters;
 use ingest::marker_model::marker_angles;
-use ingest::study::Convention;
-use ingest::take::Recording;
+use schema::Convention;
 use std::path::PathBuf;
+use takes::arm::ArmParameters;
+use takes::Recording;
 
 /// Joint angles per frame of one take, with flags, to CSV or Parquet: from the skeleton's
 /// bones, or with --from-markers from the Plug-in Gait landmarks (docs/kinematics.md).
@@ -44,7 +44,7 @@ pub struct Args {
 pub fn run(a: Args) -> Outcome {
     let extension = output_extension(&a.out, &["csv", "parquet"])?;
     let study = load_study(a.study.as_deref())?;
-    let recording = ingest::take::read_recording(&a.take)?;
+    let recording = takes::read_recording(&a.take)?;
     let (series, centres) = if a.from_markers {
         from_markers(&a, &recording, &study)?
     } else {

@@ -62,7 +62,7 @@ macro_rules! named {
 named!(
     datasets::splits::Scheme,
     datasets::splits::Role,
-    ingest::study::Convention,
+    schema::Convention,
     ::synth::TakeFileFormat,
     research::export::View,
     research::export::Format,

@@ -1,10 +1,10 @@
 //! `datagrace convert TAKE --out FILE`: any take to a table (Parquet, CSV) or a TRC.
 
 use super::{output_extension, Outcome};
-use ingest::take::mcap_out::write_take_mcap;
-use ingest::take::table::{write_c3d, write_table_csv, write_trc, TakeTable};
-use ingest::take::{read_recording, Recording};
 use std::path::PathBuf;
+use takes::mcap_out::write_take_mcap;
+use takes::table::{write_c3d, write_table_csv, write_trc, TakeTable};
+use takes::{read_recording, Recording};
 
 /// Convert a take (Motive CSV, C3D, TRC, MCAP) to one row per frame — frame, time_s,
 /// then every marker's x, y, z in mm and every bone's quaternion and position — as

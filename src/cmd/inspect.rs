@@ -14,6 +14,6 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Outcome {
-    let summary = ingest::inspect::summarize(&ingest::take::read_recording(&a.take)?);
+    let summary = ingest::inspect::summarize(&takes::read_recording(&a.take)?);
     print_report(&summary, a.json)
 }

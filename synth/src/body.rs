@@ -4,13 +4,13 @@
 //! height; markers ride on their bones at per-participant offsets.
 
 use super::motion::ArmPose;
-use ingest::arm::ArmParameters;
 use ingest::kinematics::ShoulderAngles;
 use ingest::marker_model::{landmark_centres, MARKER_RADIUS_MM};
 use ingest::study::Study;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use schema::rng::Rng;
 use schema::Bone;
+use takes::arm::ArmParameters;
 
 /// Height of the reference body the offsets below come from (a real Motive 1.24 take).
 const REFERENCE_HEIGHT_MM: f64 = 1780.0;

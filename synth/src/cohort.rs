@@ -1,10 +1,10 @@
 //! Synthetic participants and their sessions: pseudonymous ids, demographics, a
 //! randomised condition order per participant, one excluded session, capture times.
 
-use ingest::arm::ArmParameters;
 use schema::raw::{Handedness, Participant, Session, SessionStatus, Sex};
 use schema::rng::Rng;
 use schema::{ConditionId, ParticipantId};
+use takes::arm::ArmParameters;
 
 /// Why the one excluded session was dropped (DataGRACE lost one participant-condition to
 /// a technical error).

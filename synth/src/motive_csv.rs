@@ -4,10 +4,10 @@
 //! where a marker is occluded.
 
 use super::body::{MarkerPlacement, Pose};
-use ingest::take::push_fixed6;
 use nalgebra::{UnitQuaternion, Vector3};
 use schema::Bone;
 use std::io::{self, Write};
+use takes::push_fixed6;
 
 /// Take-level settings written in the first header row.
 #[derive(Debug, Clone)]

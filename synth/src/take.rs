@@ -11,15 +11,15 @@ use super::motive_csv::TakeSettings;
 use super::take_formats::{open_sink, FrameRecord, TakeFileFormat};
 use super::{scores, SynthOptions};
 use crate::SynthError;
-use ingest::arm::ArmParameters;
 use ingest::study::Study;
-use ingest::take::push_fixed6;
 use nalgebra::Vector3;
 use schema::raw::{Session, TRUTH_DIR};
 use schema::rng::Rng;
 use schema::Dof;
 use std::io::{BufWriter, Write};
 use std::path::Path;
+use takes::arm::ArmParameters;
+use takes::push_fixed6;
 
 /// One row of truth/defects.csv: a planned defect with its marker labels resolved.
 pub struct DefectRow {

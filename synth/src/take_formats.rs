@@ -6,16 +6,16 @@
 
 use super::body::{MarkerPlacement, Pose};
 use super::motive_csv::{quaternion_xyzw, MotiveWriter, TakeSettings};
-use ingest::arm::{ArmParameters, SubjectArms};
-use ingest::take::c3d_out::{C3dLayout, C3dWriter};
-use ingest::take::mcap_out::{McapTakeLayout, McapTakeWriter};
-use ingest::take::push_fixed6;
-use ingest::take::table::processing_parameters;
-use ingest::take::MarkerKind;
 use nalgebra::Vector3;
 use schema::Bone;
 use std::collections::BTreeMap;
 use std::io::{self, BufWriter, Seek, Write};
+use takes::arm::{ArmParameters, SubjectArms};
+use takes::c3d_out::{C3dLayout, C3dWriter};
+use takes::mcap_out::{McapTakeLayout, McapTakeWriter};
+use takes::push_fixed6;
+use takes::table::processing_parameters;
+use takes::MarkerKind;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum TakeFileFormat {

@@ -9,11 +9,11 @@ use common::corpus;
 use ingest::angle_series::AngleSeries;
 use ingest::angles::recording_angles;
 use ingest::duplicates::{shared_takes, TakePrint};
-use ingest::take::read_recording;
 use ingest::RawStudy;
 use schema::{ConditionId, ParticipantId, UserId};
 use std::path::Path;
 use synth::{synthesize, SynthOptions};
+use takes::read_recording;
 
 const REAL: [&str; 5] = [
     "motive124_skeleton_full.csv",
@@ -34,8 +34,8 @@ fn series_of(path: &Path) -> AngleSeries {
     let study = ingest::recipes::datagrace().unwrap();
     let recording = read_recording(path).unwrap();
     let convention = match &recording {
-        ingest::take::Recording::Angles(t) => t.convention,
-        ingest::take::Recording::Take(_) => study.kinematics.convention,
+        takes::Recording::Angles(t) => t.convention,
+        takes::Recording::Take(_) => study.kinematics.convention,
     };
     recording_angles(&recording, &study, convention).unwrap()
 }

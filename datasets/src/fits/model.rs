@@ -6,10 +6,11 @@ use from::grid::{decision_on_mesh, Mesh};
 use from::svm::{fit, OneClassSvm, Point, SvmParams};
 use ingest::angle_series::dof_columns;
 use ingest::angles::recording_angles;
-use ingest::study::{Convention, Study};
-use ingest::take::{read_recording, Recording};
+use ingest::study::Study;
+use schema::Convention;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use takes::{read_recording, Recording};
 
 /// A fitted fROM model as stored in MODEL.json.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -17,7 +17,6 @@ use ingest::qc::{check_take, Finding};
 use ingest::scores::kappa::{agreement_table, ScopeAgreement};
 use ingest::scores::report::study_scores;
 use ingest::scores::{score_vectors, ScoreSet, ScoreVector};
-use ingest::take::{read_recording, Recording};
 use ingest::RawStudy;
 use rayon::prelude::*;
 use schema::agreement::Scope;
@@ -26,6 +25,7 @@ use schema::raw::Session;
 use schema::Severity;
 use schema::UserId;
 use std::path::Path;
+use takes::{read_recording, Recording};
 
 /// A usable session's take as the release publishes it.
 #[derive(Debug, Clone, PartialEq)]

@@ -2,8 +2,8 @@
 
 use datasets::angles_parquet::write_angles_parquet;
 use ingest::angle_series::{AngleSeries, FrameFlags};
-use ingest::study::Convention;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use schema::Convention;
 
 #[test]
 fn frames_units_and_missing_angles_survive_the_round_trip() {

@@ -1,12 +1,12 @@
 //! Reading a score sheet into a plain table of text cells, from CSV or from the first
 //! worksheet of an XLSX workbook, and recognising its form from the header.
 
-use crate::csv_text::CsvText;
 use crate::{IngestError, Location};
 use calamine::{Data, Reader};
 use schema::raw::{SCORE_LONG_COLUMNS, SCORE_WIDE_KEY_COLUMNS};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use takes::csv_text::CsvText;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SheetForm {

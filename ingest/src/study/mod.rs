@@ -7,7 +7,7 @@ mod axes;
 mod validate;
 
 use crate::{IngestError, Location};
-use schema::{Bone, ConditionId, Dof, Rater, Side};
+use schema::{Bone, ConditionId, Convention, Dof, Rater, Side};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -249,7 +249,7 @@ pub struct Kinematics {
     pub source: KinematicsSource,
     /// The landmark labels of the marker model; defaults are the Plug-in Gait names.
     #[serde(default)]
-    pub landmarks: crate::arm::Landmarks,
+    pub landmarks: takes::arm::Landmarks,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
@@ -258,27 +258,6 @@ pub enum KinematicsSource {
     #[default]
     Bones,
     Markers,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Convention {
-    /// ISB shoulder Y-X-Y and elbow flexion (Wu et al. 2005).
-    Isb,
-    /// ZYX Euler angles of the prior learning-rom work.
-    Keyvanian,
-}
-
-impl Convention {
-    pub const ALL: [Convention; 2] = [Convention::Isb, Convention::Keyvanian];
-
-    /// The name study.toml and `--convention` use.
-    pub fn name(self) -> &'static str {
-        match self {
-            Convention::Isb => "isb",
-            Convention::Keyvanian => "keyvanian",
-        }
-    }
 }
 
 /// How ISB segment frames are read off Motive bones.

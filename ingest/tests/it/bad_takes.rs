@@ -1,8 +1,8 @@
 //! Bad input to the take readers: every case is a clear error naming the file, the place
 //! and the rule broken — never a panic, never a silently wrong take.
 
-use ingest::take::{read_recording, Recording};
 use std::path::PathBuf;
+use takes::{read_recording, Recording};
 
 const GOOD: &str = "Format Version,1.24,Take Name,t,Take Notes,,Capture Frame Rate,120.000000,Export Frame Rate,120.000000,\
 Capture Start Time,2024-04-17 01.15.47.407 PM,Capture Start Frame,1,Total Frames in Take,3,Total Exported Frames,3,\

@@ -3,10 +3,11 @@
 
 use ingest::angles::take_angles;
 use ingest::inspect::summarize;
-use ingest::study::{Convention, Study};
-use ingest::take::{read_recording, LengthUnit, MarkerKind, Recording, Take, TakeFormat};
+use ingest::study::Study;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use schema::Convention;
 use std::path::{Path, PathBuf};
+use takes::{read_recording, LengthUnit, MarkerKind, Recording, Take, TakeFormat};
 
 fn corpus() -> PathBuf {
     let dir = std::env::var_os("DATAGRACE_CORPUS")

@@ -1,8 +1,8 @@
 //! Property-based fuzzing of the take readers: any mutation of a valid Motive CSV or TRC,
 //! and arbitrary bytes, give a take or an error — never a panic.
 
-use ingest::take::read_recording;
 use proptest::prelude::*;
+use takes::read_recording;
 
 const MOTIVE: &str = include_str!("../fixtures/tiny_motive.csv");
 const TRC: &str = include_str!("../fixtures/tiny.trc");

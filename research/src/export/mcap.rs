@@ -9,7 +9,6 @@ use super::normalized::ReleaseSchema;
 use crate::ResearchError;
 use arrow_array::{Array, BooleanArray, Float64Array, Int64Array, StringArray};
 use from::svm::OneClassSvm;
-use ingest::take::mcap_out::{mcap_error, nanoseconds, time_json};
 use nalgebra::{UnitQuaternion, Vector3};
 use release_reader::read::Release;
 use release_reader::scan::{column, nullable_column};
@@ -17,6 +16,7 @@ use schema::Table;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Write};
+use takes::mcap_out::{mcap_error, nanoseconds, time_json};
 
 pub const ANGLES_TOPIC: &str = "/datagrace/joint_angles";
 pub const ANGLES_SCHEMA: &str = "datagrace.JointAngles";

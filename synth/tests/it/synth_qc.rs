@@ -4,9 +4,9 @@
 
 use ingest::qc::{check_take, Finding};
 use ingest::study::Study;
-use ingest::take::read_motive_csv;
 use std::collections::BTreeMap;
 use synth::{synthesize, SynthOptions};
+use takes::read_motive_csv;
 
 struct Injected {
     kind: String,

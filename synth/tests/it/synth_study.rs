@@ -3,12 +3,13 @@
 //! takes really encode. The same seed gives the same bytes.
 
 use ingest::angles::take_angles;
-use ingest::study::{Convention, Study};
-use ingest::take::{read_motive_csv, read_recording, Recording};
+use ingest::study::Study;
 use ingest::RawStudy;
+use schema::Convention;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use synth::{synthesize, SynthOptions, SynthSummary, TakeFileFormat};
+use takes::{read_motive_csv, read_recording, Recording};
 
 /// A full cohort (11 participants, 44 sessions) with short takes, to keep tests fast.
 fn short_study(seed: u64) -> (tempfile::TempDir, SynthSummary) {

@@ -14,10 +14,10 @@ use arrow_array::{
 use from::svm::OneClassSvm;
 use ingest::angle_series::{AngleSeries, FrameFlags};
 use ingest::qc::Finding;
-use ingest::study::Convention;
 use release_reader::scan::{all_batches, column, nullable_column};
 use schema::digest::{file_sha256, schema_fingerprint};
 use schema::manifest::FileEntry;
+use schema::Convention;
 use schema::Severity;
 use schema::{Table, UserId};
 use std::path::Path;

@@ -8,7 +8,7 @@
 use crate::IngestError;
 use std::path::Path;
 
-pub(crate) struct CsvText {
+pub struct CsvText {
     bytes: Vec<u8>,
     /// Byte offsets of every `\n`, in order.
     newlines: Vec<usize>,

@@ -278,7 +278,8 @@ mod tests {
     #[test]
     fn a_string_longer_than_its_record_is_refused_before_anything_is_reserved() {
         // The fuzzed 41-byte file: a Header whose profile claims 1.3 GB.
-        let bytes = include_bytes!("../../tests/fixtures/fuzz/mcap_string_longer_than_record.mcap");
+        let bytes =
+            include_bytes!("../../ingest/tests/fixtures/fuzz/mcap_string_longer_than_record.mcap");
         let (byte, rule) = record_problem(bytes).unwrap();
         assert_eq!(byte, 8);
         assert!(rule.contains("declares 1297237586 bytes"), "{rule}");

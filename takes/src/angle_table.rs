@@ -6,8 +6,8 @@
 
 use super::number::parse_cell;
 use crate::csv_text::CsvText;
-use crate::study::Convention;
 use crate::{IngestError, Location};
+use schema::Convention;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Clone, PartialEq)]

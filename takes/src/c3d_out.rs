@@ -221,7 +221,7 @@ fn parameter_section(layout: &C3dLayout, data_start: usize) -> Vec<u8> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::take::c3d::parse_c3d;
+    use crate::c3d::parse_c3d;
     use std::path::Path;
 
     fn write(labels: &[String], frames: &[Vec<Option<[f64; 3]>>]) -> Vec<u8> {

@@ -1,10 +1,15 @@
-//! Takes: one recorded session, read from any supported format into one in-memory model.
-//! Positions are held in millimetres whatever the file declared; a missing value (an
-//! occluded marker, an empty cell) is NaN in every component.
+//! Takes: one recorded session, read from any supported format (Motive CSV, C3D, TRC,
+//! MCAP, solved-angle tables; docs/design.md §3, docs/takes.md) into one in-memory model,
+//! and written back out (C3D, MCAP, CSV/TRC tables). Positions are held in millimetres
+//! whatever the file declared; a missing value (an occluded marker, an empty cell) is NaN
+//! in every component. Errors name the file and the place (`Location`).
 
 mod angle_table;
+pub mod arm;
 mod c3d;
 pub mod c3d_out;
+pub mod csv_text;
+mod error;
 mod lines;
 mod mcap;
 pub mod mcap_out;
@@ -14,7 +19,7 @@ mod number;
 pub mod table;
 mod trc;
 
-use crate::IngestError;
+pub use error::{IngestError, Location};
 use std::path::{Path, PathBuf};
 
 pub use angle_table::{read_angle_table, AngleTable, ISB_COLUMNS, KEYVANIAN_COLUMNS};

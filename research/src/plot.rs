@@ -121,7 +121,9 @@ const SERIES_COLOURS: [RGBColor; 3] = [
     RGBColor(0, 158, 115),
 ];
 
-const SEVERITIES: [&str; 2] = [Severity::Warning.name(), Severity::Error.name()];
+/// The QC bars' series, in legend order; a finding's series is its severity's place here.
+const SEVERITY_SERIES: [Severity; 2] = [Severity::Warning, Severity::Error];
+const SEVERITIES: [&str; 2] = [SEVERITY_SERIES[0].name(), SEVERITY_SERIES[1].name()];
 
 /// Agreement columns, the legend's name for each, and the suffix of a bar's label.
 const WEIGHTINGS: [(&str, &str, &str); 3] = [
@@ -412,7 +414,10 @@ fn qc_counts(release: &Release, user: &str) -> Result<Vec<Bar>, ResearchError> {
         .map(|((check, severity), n)| Bar {
             label: check.replace('_', " "),
             value: n as f64,
-            series: usize::from(severity == Severity::Error),
+            series: SEVERITY_SERIES
+                .iter()
+                .take_while(|s| **s != severity)
+                .count(),
         })
         .collect())
 }

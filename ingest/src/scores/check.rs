@@ -14,7 +14,8 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Checked scores: every item of every (session, rater) sheet, in study item order.
+/// Checked scores: every item of every (session, rater) sheet, sorted by participant,
+/// condition and rater, then in study item order (what [`ScoreSet::score`] looks up by).
 #[derive(Debug, Clone, Serialize)]
 pub struct ScoreSet {
     pub scores: Vec<ItemScore>,
@@ -38,14 +39,16 @@ impl ScoreSet {
         rater: Rater,
         item: &str,
     ) -> Option<u8> {
-        self.scores
+        // The scores are sorted by session and rater: find the sheet's block, then the item.
+        fn sheet(s: &ItemScore) -> (&ParticipantId, &ConditionId, Rater) {
+            (&s.participant, &s.condition, s.rater)
+        }
+        let wanted = (participant, condition, rater);
+        let start = self.scores.partition_point(|s| sheet(s) < wanted);
+        self.scores[start..]
             .iter()
-            .find(|s| {
-                &s.participant == participant
-                    && &s.condition == condition
-                    && s.rater == rater
-                    && s.item == item
-            })
+            .take_while(|s| sheet(s) == wanted)
+            .find(|s| s.item == item)
             .map(|s| s.score)
     }
 }

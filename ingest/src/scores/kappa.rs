@@ -174,7 +174,9 @@ pub fn agreement_table(study: &Study, set: &ScoreSet) -> Vec<ScopeAgreement> {
             }
         })
     };
+    type Pair<'k> = (&'k (String, String, String), u8, u8);
     let scope_row = |scope: Scope,
+                     pairs: &[Pair],
                      keep: &dyn Fn(&(String, String, String)) -> bool,
                      labels: &[u8],
                      gated: bool| {
@@ -193,7 +195,13 @@ pub fn agreement_table(study: &Study, set: &ScoreSet) -> Vec<ScopeAgreement> {
     };
     let mut table = Vec::new();
     let all_labels = union(&mut instrument_of.values().map(|(_, s)| s));
-    table.push(scope_row(Scope::Overall, &|_| true, &all_labels, true));
+    table.push(scope_row(
+        Scope::Overall,
+        &pairs,
+        &|_| true,
+        &all_labels,
+        true,
+    ));
     for inst in &study.instruments {
         let labels = union(
             &mut instrument_of
@@ -204,6 +212,7 @@ pub fn agreement_table(study: &Study, set: &ScoreSet) -> Vec<ScopeAgreement> {
         let id = inst.id.as_str();
         table.push(scope_row(
             Scope::Instrument(inst.id.clone()),
+            &pairs,
             &|k| {
                 instrument_of
                     .get(k.2.as_str())
@@ -213,12 +222,12 @@ pub fn agreement_table(study: &Study, set: &ScoreSet) -> Vec<ScopeAgreement> {
             true,
         ));
     }
-    let mut participants: Vec<&String> = pairs.iter().map(|(k, _, _)| &k.0).collect();
-    participants.dedup();
-    for p in participants {
+    // The pairs are in (participant, condition, item) order: one run per participant.
+    for run in pairs.chunk_by(|x, y| x.0 .0 == y.0 .0) {
         table.push(scope_row(
-            Scope::Participant(p.clone()),
-            &|k| &k.0 == p,
+            Scope::Participant(run[0].0 .0.clone()),
+            run,
+            &|_| true,
             &all_labels,
             true,
         ));
@@ -227,6 +236,7 @@ pub fn agreement_table(study: &Study, set: &ScoreSet) -> Vec<ScopeAgreement> {
         let labels = &instrument_of[item.id.as_str()].1;
         table.push(scope_row(
             Scope::Item(item.id.clone()),
+            &pairs,
             &|k| k.2 == item.id,
             labels,
             false,

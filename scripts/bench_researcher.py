@@ -40,8 +40,9 @@ def measured(cmd):
 def train_users(release):
     import pyarrow.parquet as pq
     s = pq.read_table(release / "splits.parquet").to_pandas()
-    s = s[(s.scheme == "leave-one-user-out") & (s.fold == 0) & (s.role == "train")]
-    return sorted(s.user_id)
+    test = set(s[(s.scheme == "leave-one-user-out") & (s.fold == 0)].user_id)
+    users = pq.read_table(release / "takes.parquet", columns=["user_id"]).column(0).to_pylist()
+    return sorted(u for u in users if u not in test)
 
 
 def peer_export(release, out):

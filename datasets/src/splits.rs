@@ -2,74 +2,70 @@
 //! and leakage proof are [`release_reader::splits`], which `verify` runs too.
 
 pub use release_reader::splits::{
-    conditions, leakage_problems, participants, Assignment, Role, Scheme, SEEDS,
+    conditions, leakage_problems, participants, train_users, Assignment, Pool, Role, Scheme, SEEDS,
 };
 use schema::rng::Rng;
 use schema::{ParticipantId, UserId};
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 
-/// Every scheme's folds over `users` (the release's users, in release order).
-/// `holdout` is the number of whole participants the benchmark split holds out.
+/// Every scheme's folds over `users` (the release's users, in release order): each fold's
+/// test users, in release order. Grows as users × log(users).
 pub fn build_splits(users: &[UserId], holdout: usize) -> Vec<Assignment> {
     let mut out = Vec::new();
-    let mut push_folds = |scheme: Scheme, seed: Option<u32>, folds: Vec<Vec<(&UserId, Role)>>| {
-        for (fold, members) in folds.into_iter().enumerate() {
-            out.extend(members.into_iter().map(|(user, role)| Assignment {
+    let mut push_folds = |scheme: Scheme, seed: Option<u32>, folds: Vec<Vec<&UserId>>| {
+        for (fold, tested) in folds.into_iter().enumerate() {
+            out.extend(tested.into_iter().map(|user| Assignment {
                 scheme,
                 seed,
                 fold: fold as u32,
                 user: user.clone(),
-                role,
             }));
         }
     };
-    let split_by = |test: &dyn Fn(&UserId) -> bool, within: &dyn Fn(&UserId) -> bool| {
-        users
-            .iter()
-            .filter(|u| within(u))
-            .map(|u| (u, if test(u) { Role::Test } else { Role::Train }))
-            .collect::<Vec<_>>()
-    };
-    let everyone = |_: &UserId| true;
     push_folds(
         Scheme::LeaveOneUserOut,
         None,
-        users
-            .iter()
-            .map(|t| split_by(&|u| u == t, &everyone))
-            .collect(),
+        users.iter().map(|u| vec![u]).collect(),
     );
     push_folds(
         Scheme::HeldOutParticipant,
         None,
-        participants(users)
-            .iter()
-            .map(|p| split_by(&|u| &u.participant == p, &everyone))
-            .collect(),
+        group_by(users, |u| &u.participant).into_values().collect(),
     );
+    let by_condition = group_by(users, |u| &u.condition);
     push_folds(
         Scheme::HeldOutCondition,
         None,
-        conditions(users)
-            .iter()
-            .map(|c| split_by(&|u| &u.condition == c, &everyone))
-            .collect(),
+        by_condition.values().cloned().collect(),
     );
-    let mut within = Vec::new();
-    for c in conditions(users) {
-        for t in users.iter().filter(|u| u.condition == c) {
-            within.push(split_by(&|u| u == t, &|u| u.condition == c));
-        }
-    }
-    push_folds(Scheme::WithinCondition, None, within);
+    push_folds(
+        Scheme::WithinCondition,
+        None,
+        by_condition.values().flatten().map(|u| vec![*u]).collect(),
+    );
     for (seed, held) in SEEDS.into_iter().zip(benchmark_holdouts(users, holdout)) {
         push_folds(
             Scheme::Benchmark,
             Some(seed),
-            vec![split_by(&|u| held.contains(&u.participant), &everyone)],
+            vec![users
+                .iter()
+                .filter(|u| held.contains(&u.participant))
+                .collect()],
         );
     }
     out
+}
+
+/// `users` grouped by `key`, keys sorted, users in their order.
+fn group_by<'a, K: Ord>(
+    users: &'a [UserId],
+    key: impl Fn(&'a UserId) -> K,
+) -> BTreeMap<K, Vec<&'a UserId>> {
+    let mut groups: BTreeMap<K, Vec<&UserId>> = BTreeMap::new();
+    for u in users {
+        groups.entry(key(u)).or_default().push(u);
+    }
+    groups
 }
 
 /// The benchmark's held-out participants, per seed of [`SEEDS`]: one seeded order of the
@@ -80,11 +76,10 @@ pub fn build_splits(users: &[UserId], holdout: usize) -> Vec<Assignment> {
 /// are complete.
 fn benchmark_holdouts(users: &[UserId], holdout: usize) -> Vec<BTreeSet<ParticipantId>> {
     let all_conditions = conditions(users).len();
+    let per_participant = group_by(users, |u| &u.participant);
     let mut order = participants(users);
     Rng::new(0).fork(BENCHMARK_STREAM).shuffle(&mut order);
-    let complete =
-        |p: &ParticipantId| users.iter().filter(|u| &u.participant == p).count() == all_conditions;
-    order.sort_by_key(|p| !complete(p));
+    order.sort_by_key(|p| per_participant[p].len() != all_conditions);
     let holdout = holdout.min(order.len());
     (0..SEEDS.len())
         .map(|s| {
@@ -138,8 +133,9 @@ mod tests {
         assert_eq!(folds(&splits, Scheme::HeldOutCondition).len(), 4);
         assert_eq!(folds(&splits, Scheme::WithinCondition).len(), 43);
         assert_eq!(folds(&splits, Scheme::Benchmark).len(), 5);
-        // 43² + 11·43 + 4·43 + (3·11² + 10²) + 5·43
-        assert_eq!(splits.len(), 1849 + 473 + 172 + 463 + 215);
+        // One row per test user: 43 per scheme that tests each user once, and five seeds
+        // of two complete participants × four conditions.
+        assert_eq!(splits.len(), 4 * 43 + 5 * 8);
         assert_eq!(leakage_problems(&users, &splits), Vec::<String>::new());
     }
 
@@ -151,9 +147,7 @@ mod tests {
         for seed in SEEDS {
             let test: Vec<&UserId> = splits
                 .iter()
-                .filter(|a| {
-                    a.scheme == Scheme::Benchmark && a.seed == Some(seed) && a.role == Role::Test
-                })
+                .filter(|a| a.scheme == Scheme::Benchmark && a.seed == Some(seed))
                 .map(|a| &a.user)
                 .collect();
             assert_eq!(test.len(), 8, "two participants × four conditions");
@@ -217,17 +211,13 @@ mod tests {
         let users = datagrace_users();
         let mut splits = build_splits(&users, 2);
         // Seed 1 made a copy of seed 0's draw.
-        let seed0: BTreeMap<UserId, Role> = splits
+        let seed0: Vec<Assignment> = splits
             .iter()
             .filter(|a| a.scheme == Scheme::Benchmark && a.seed == Some(0))
-            .map(|a| (a.user.clone(), a.role))
+            .cloned()
             .collect();
-        for a in splits
-            .iter_mut()
-            .filter(|a| a.scheme == Scheme::Benchmark && a.seed == Some(1))
-        {
-            a.role = seed0[&a.user];
-        }
+        splits.retain(|a| !(a.scheme == Scheme::Benchmark && a.seed == Some(1)));
+        splits.extend(seed0.into_iter().map(|a| Assignment { seed: Some(1), ..a }));
         let problems = leakage_problems(&users, &splits);
         assert_eq!(problems.len(), 1, "{problems:?}");
         assert!(
@@ -238,21 +228,19 @@ mod tests {
     }
 
     #[test]
-    fn a_user_on_both_sides_is_leakage() {
+    fn a_leave_one_user_out_fold_that_tests_two_users_is_reported() {
         let users = datagrace_users();
         let mut splits = build_splits(&users, 2);
-        let row = splits
-            .iter()
-            .position(|a| a.scheme == Scheme::LeaveOneUserOut && a.role == Role::Train)
-            .unwrap();
-        let mut copy = splits[row].clone();
-        copy.role = Role::Test;
-        splits.push(copy);
+        let mut second = splits[1].clone();
+        second.fold = 0;
+        splits.push(second);
         let problems = leakage_problems(&users, &splits);
         assert!(
-            problems
-                .iter()
-                .any(|p| p.contains("in both train and test")),
+            problems.contains(&"leave-one-user-out fold 0: tests 2 users, expected one".into()),
+            "{problems:?}"
+        );
+        assert!(
+            problems.iter().any(|p| p.contains("is tested 2 times")),
             "{problems:?}"
         );
     }
@@ -261,20 +249,45 @@ mod tests {
     fn a_participant_split_across_sides_is_leakage() {
         let users = datagrace_users();
         let mut splits = build_splits(&users, 2);
-        let a = splits
-            .iter_mut()
-            .find(|a| a.scheme == Scheme::HeldOutParticipant && a.role == Role::Test)
+        let held = splits
+            .iter()
+            .position(|a| a.scheme == Scheme::HeldOutParticipant)
             .unwrap();
-        a.role = Role::Train;
+        let trained = splits.remove(held).user;
         let problems = leakage_problems(&users, &splits);
         assert!(
-            problems
-                .iter()
-                .any(|p| p.starts_with("held-out-participant fold 0: participants in both")),
+            problems.contains(&format!(
+                "held-out-participant fold 0: participants in both train and test: {}",
+                trained.participant
+            )),
             "{problems:?}"
         );
         assert!(
             problems.iter().any(|p| p.contains("is tested 0 times")),
+            "{problems:?}"
+        );
+    }
+
+    #[test]
+    fn a_fold_that_tests_its_whole_pool_trains_on_nothing() {
+        let users = datagrace_users();
+        let mut splits = build_splits(&users, 2);
+        let c1: Vec<Assignment> = splits
+            .iter()
+            .filter(|a| a.scheme == Scheme::WithinCondition && a.user.condition.0 == "C1")
+            .map(|a| Assignment {
+                fold: 0,
+                ..a.clone()
+            })
+            .collect();
+        splits.retain(|a| !(a.scheme == Scheme::WithinCondition && a.fold == 0));
+        splits.extend(c1);
+        let problems = leakage_problems(&users, &splits);
+        assert!(
+            problems.contains(
+                &"within-condition fold 0: tests every user of its pool and trains on none"
+                    .to_string()
+            ),
             "{problems:?}"
         );
     }
@@ -287,9 +300,27 @@ mod tests {
         splits[0].user.participant = ParticipantId("P99".into());
         let problems = leakage_problems(&users, &splits);
         assert!(problems.iter().any(|p| p.contains("P99-C1 is not a user")));
-        assert!(problems
+        assert!(
+            problems.contains(
+                &"held-out-condition fold 0: conditions in both train and test: C1".to_string()
+            ),
+            "{problems:?}"
+        );
+    }
+
+    #[test]
+    fn train_users_are_the_rest_of_the_pool() {
+        let users = datagrace_users();
+        let test = [users[0].clone()];
+        assert_eq!(
+            train_users(Scheme::LeaveOneUserOut, &test, &users).len(),
+            42
+        );
+        let within = train_users(Scheme::WithinCondition, &test, &users);
+        assert_eq!(within.len(), 10);
+        assert!(within
             .iter()
-            .any(|p| p.contains("held-out-condition fold 0: users in neither")));
+            .all(|u| u.condition == users[0].condition && **u != users[0]));
     }
 
     #[test]

@@ -57,24 +57,37 @@ fn factors(model: &OneClassSvm, axis: &[f64], d: usize) -> DMatrix<f64> {
     })
 }
 
-/// Decision values at every mesh point, in point-id order.
-pub fn decision_on_mesh(model: &OneClassSvm, mesh: &Mesh) -> Vec<f64> {
+/// Σ_sv α·K(sv, x) at every mesh point x, in point-id order. R[(sv, c·s+d)] =
+/// E₂[sv,c]·E₃[sv,d] and P[(sv, a·s+b)] = α·E₀[sv,a]·E₁[sv,b]; Rᵀ·P is column-major, so its
+/// storage runs with (c, d) fastest: point-id order, read without a transpose.
+fn kernel_sums(model: &OneClassSvm, mesh: &Mesh) -> DMatrix<f64> {
     let s = mesh.steps;
     let e: Vec<DMatrix<f64>> = (0..4).map(|d| factors(model, &mesh.axis(d), d)).collect();
     let n = model.support.len();
-    // P[(sv, a·s+b)] = α·E₀[sv,a]·E₁[sv,b]; R[(sv, c·s+d)] = E₂[sv,c]·E₃[sv,d].
     let p = DMatrix::from_fn(n, s * s, |sv, ab| {
         model.coef[sv] * e[0][(sv, ab / s)] * e[1][(sv, ab % s)]
     });
     let r = DMatrix::from_fn(n, s * s, |sv, cd| e[2][(sv, cd / s)] * e[3][(sv, cd % s)]);
-    let f = p.transpose() * r;
-    let mut out = Vec::with_capacity(mesh.len());
-    for ab in 0..s * s {
-        for cd in 0..s * s {
-            out.push(f[(ab, cd)] - model.rho);
+    r.transpose() * p
+}
+
+/// Decision values at every mesh point, in point-id order.
+pub fn decision_on_mesh(model: &OneClassSvm, mesh: &Mesh) -> Vec<f64> {
+    let sums = kernel_sums(model, mesh);
+    sums.as_slice().iter().map(|f| f - model.rho).collect()
+}
+
+/// One bit per mesh point, in point-id order: whether the decision value is positive
+/// (Σ α·K > ρ, which for finite doubles is Σ α·K − ρ > 0).
+pub fn inside_on_mesh(model: &OneClassSvm, mesh: &Mesh) -> Vec<u64> {
+    let sums = kernel_sums(model, mesh);
+    let mut bits = vec![0u64; mesh.len().div_ceil(64)];
+    for (word, chunk) in bits.iter_mut().zip(sums.as_slice().chunks(64)) {
+        for (k, f) in chunk.iter().enumerate() {
+            *word |= u64::from(*f > model.rho) << k;
         }
     }
-    out
+    bits
 }
 
 #[cfg(test)]
@@ -121,6 +134,14 @@ mod tests {
             };
             let fast = decision_on_mesh(&model, &mesh);
             assert_eq!(fast.len(), mesh.len());
+            let inside = inside_on_mesh(&model, &mesh);
+            for (id, f) in fast.iter().enumerate() {
+                assert_eq!(
+                    inside[id / 64] >> (id % 64) & 1 == 1,
+                    *f > 0.0,
+                    "point {id}"
+                );
+            }
             for (id, f) in fast.iter().enumerate() {
                 let naive = model.decision(&mesh.point(id));
                 assert!(

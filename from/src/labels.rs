@@ -3,7 +3,7 @@
 //! label at every Θ_union point. Users are evaluated in parallel; the result does not
 //! depend on the thread count.
 
-use crate::grid::{decision_on_mesh, Mesh};
+use crate::grid::{inside_on_mesh, Mesh};
 use crate::svm::{OneClassSvm, Point};
 use rayon::prelude::*;
 
@@ -23,18 +23,17 @@ pub fn theta_bound<'a>(
     min[0].is_finite().then_some(Mesh { min, max, steps })
 }
 
-/// Which mesh points lie inside each user's fROM, and where any does.
+/// Θ_union: the mesh points inside at least one user's fROM. A user's labels over it are
+/// computed when asked for ([`Labelling::user_labels`]), so a release holds the union and
+/// a few users' labels at a time, never users × Θ_union.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Labelling {
     pub mesh: Mesh,
     /// Mesh point ids inside at least one user's fROM, ascending.
     pub union: Vec<u32>,
-    /// Per user (input order), the label at each Θ_union point.
-    pub labels: Vec<UserLabels>,
 }
 
-/// One user's labels at the Θ_union points, in union order, one bit each: users × Θ_union
-/// labels are the largest thing a release holds in memory (466 M at 10× DataGRACE).
+/// One user's labels at the Θ_union points, in union order, one bit each.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UserLabels {
     bits: Vec<u64>,
@@ -69,41 +68,43 @@ impl UserLabels {
     }
 }
 
-fn inside_bits(model: &OneClassSvm, mesh: &Mesh) -> Vec<u64> {
-    let decision = decision_on_mesh(model, mesh);
-    let mut bits = vec![0u64; decision.len().div_ceil(64)];
-    for (i, f) in decision.iter().enumerate() {
-        if *f > 0.0 {
-            bits[i / 64] |= 1 << (i % 64);
+impl Labelling {
+    /// Θ_union of `models` over `mesh`. Each model is evaluated once and only the union of
+    /// their insides is kept; OR does not depend on the order, so neither does the result
+    /// on the thread count.
+    pub fn new(models: &[OneClassSvm], mesh: &Mesh) -> Labelling {
+        let words = mesh.len().div_ceil(64);
+        let or = |mut acc: Vec<u64>, bits: Vec<u64>| {
+            acc.iter_mut().zip(bits).for_each(|(a, b)| *a |= b);
+            acc
+        };
+        let any = models
+            .par_iter()
+            .map(|m| inside_on_mesh(m, mesh))
+            .reduce(|| vec![0u64; words], or);
+        let union = (0..mesh.len())
+            .filter(|&i| any[i / 64] >> (i % 64) & 1 == 1)
+            .map(|i| i as u32)
+            .collect();
+        Labelling {
+            mesh: mesh.clone(),
+            union,
         }
     }
-    bits
-}
 
-pub fn label_users(models: &[OneClassSvm], mesh: &Mesh) -> Labelling {
-    let inside: Vec<Vec<u64>> = models.par_iter().map(|m| inside_bits(m, mesh)).collect();
-    let words = mesh.len().div_ceil(64);
-    let any: Vec<u64> = (0..words)
-        .map(|w| inside.iter().fold(0, |acc, bits| acc | bits[w]))
-        .collect();
-    let union: Vec<u32> = (0..mesh.len())
-        .filter(|&i| any[i / 64] >> (i % 64) & 1 == 1)
-        .map(|i| i as u32)
-        .collect();
-    let labels = inside
-        .par_iter()
-        .map(|bits| {
-            UserLabels::collect(
-                union
-                    .iter()
-                    .map(|&i| bits[i as usize / 64] >> (i % 64) & 1 == 1),
-            )
-        })
-        .collect();
-    Labelling {
-        mesh: mesh.clone(),
-        union,
-        labels,
+    /// Whether mesh point `id` is in Θ_union.
+    pub fn contains(&self, id: u32) -> bool {
+        self.union.binary_search(&id).is_ok()
+    }
+
+    /// `model`'s labels at the Θ_union points (the model evaluated on the mesh again).
+    pub fn user_labels(&self, model: &OneClassSvm) -> UserLabels {
+        let bits = inside_on_mesh(model, &self.mesh);
+        UserLabels::collect(
+            self.union
+                .iter()
+                .map(|&i| bits[i as usize / 64] >> (i % 64) & 1 == 1),
+        )
     }
 }
 
@@ -137,7 +138,8 @@ mod tests {
         let mesh = theta_bound(users.iter().map(Vec::as_slice), 6).unwrap();
         assert_eq!(mesh.min[0], -30.0);
         assert_eq!(mesh.max[0], 90.0);
-        let l = label_users(&models, &mesh);
+        let l = Labelling::new(&models, &mesh);
+        let labels: Vec<UserLabels> = models.iter().map(|m| l.user_labels(m)).collect();
         for id in 0..mesh.len() {
             let inside: Vec<bool> = models
                 .iter()
@@ -147,7 +149,7 @@ mod tests {
             assert_eq!(k.is_ok(), inside.iter().any(|&b| b), "point {id}");
             if let Ok(k) = k {
                 for (u, &want) in inside.iter().enumerate() {
-                    assert_eq!(l.labels[u].get(k), want);
+                    assert_eq!(labels[u].get(k), want);
                 }
             }
         }
@@ -156,6 +158,6 @@ mod tests {
             .num_threads(1)
             .build()
             .unwrap();
-        assert_eq!(one_thread.install(|| label_users(&models, &mesh)), l);
+        assert_eq!(one_thread.install(|| Labelling::new(&models, &mesh)), l);
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::problem::{Problem, ProblemKind};
 use crate::scan::WholeTable;
-use crate::splits::{leakage_problems, Assignment, Role, Scheme};
+use crate::splits::{leakage_problems, Assignment, Scheme};
 use schema::manifest::Manifest;
 use schema::{ConditionId, ParticipantId, UserId};
 use std::collections::{BTreeMap, BTreeSet};
@@ -117,18 +117,13 @@ pub fn split_problems(dir: &Path) -> Vec<Problem> {
         let takes = ProofTable::read(dir, TAKES)?;
         let splits = ProofTable::read(dir, SPLITS)?;
         let (users, split_users) = (takes.users()?, splits.users()?);
-        let (schemes, roles) = (splits.text("scheme")?, splits.text("role")?);
+        let schemes = splits.text("scheme")?;
         let (seeds, folds) = (splits.number("seed")?, splits.number("fold")?);
         let mut rows = Vec::with_capacity(schemes.len());
         let mut problems = Vec::new();
         for (k, user) in split_users.into_iter().enumerate() {
-            let (Some(scheme), Some(role), Some(fold)) =
-                (Scheme::parse(&schemes[k]), Role::parse(&roles[k]), folds[k])
-            else {
-                let message = format!(
-                    "row {k}: unknown scheme `{}` or role `{}`, or no fold",
-                    schemes[k], roles[k]
-                );
+            let (Some(scheme), Some(fold)) = (Scheme::parse(&schemes[k]), folds[k]) else {
+                let message = format!("row {k}: unknown scheme `{}`, or no fold", schemes[k]);
                 problems.push(leak(SPLITS, message));
                 continue;
             };
@@ -137,7 +132,6 @@ pub fn split_problems(dir: &Path) -> Vec<Problem> {
                 seed: seeds[k],
                 fold,
                 user,
-                role,
             });
         }
         let leaks = leakage_problems(&users, &rows);

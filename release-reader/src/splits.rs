@@ -1,7 +1,8 @@
 //! Train/test splits as a release records them (docs/design.md §8) and the proof that none leaks:
-//! no user (and for participant-level schemes no participant, for the condition-level
-//! scheme no condition) on both sides of a fold, and every user tested exactly once where
-//! the scheme promises it. The proof runs when a release is built and again in `verify`.
+//! a release lists each fold's test users, the fold trains on the rest of its pool; for
+//! participant-level schemes no participant, for the condition-level scheme no condition,
+//! on both sides of a fold, and every user tested exactly once where the scheme promises it.
+//! The proof runs when a release is built and again in `verify`.
 
 use schema::{ConditionId, ParticipantId, UserId};
 use std::collections::{BTreeMap, BTreeSet};
@@ -74,6 +75,14 @@ impl Scheme {
         matches!(self, Scheme::HeldOutParticipant | Scheme::Benchmark)
     }
 
+    /// The users a fold draws its train users from.
+    pub fn pool(self) -> Pool {
+        match self {
+            Scheme::WithinCondition => Pool::SameCondition,
+            _ => Pool::Everyone,
+        }
+    }
+
     /// Schemes whose folds together test every user exactly once.
     fn tests_each_user_once(self) -> bool {
         self != Scheme::Benchmark
@@ -101,7 +110,9 @@ impl Role {
     }
 }
 
-/// One row of `splits.parquet`: a user's role in one fold of one scheme.
+/// One row of `splits.parquet`: a user tested in one fold of one scheme. The fold trains
+/// on the rest of its pool ([`Scheme::pool`]), so the table grows with users, not with
+/// users × folds.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Assignment {
     pub scheme: Scheme,
@@ -109,7 +120,25 @@ pub struct Assignment {
     pub seed: Option<u32>,
     pub fold: u32,
     pub user: UserId,
-    pub role: Role,
+}
+
+/// The users a fold of `scheme` draws from, given the users it tests: every user of the
+/// release, or for `within-condition` the users of the tested users' condition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pool {
+    Everyone,
+    SameCondition,
+}
+
+/// A fold's train users: the users of its pool it does not test, in `users` order.
+pub fn train_users<'a>(scheme: Scheme, test: &[UserId], users: &'a [UserId]) -> Vec<&'a UserId> {
+    let tested: BTreeSet<&UserId> = test.iter().collect();
+    let conditions: BTreeSet<&ConditionId> = test.iter().map(|u| &u.condition).collect();
+    users
+        .iter()
+        .filter(|u| !tested.contains(u))
+        .filter(|u| scheme.pool() == Pool::Everyone || conditions.contains(&u.condition))
+        .collect()
 }
 
 /// The users' participants, sorted and once each.
@@ -124,14 +153,38 @@ pub fn conditions(users: &[UserId]) -> Vec<ConditionId> {
     set.into_iter().collect()
 }
 
+/// How many users of the release each participant and each condition has.
+struct Census<'a> {
+    users: BTreeSet<&'a UserId>,
+    per_participant: BTreeMap<&'a ParticipantId, usize>,
+    per_condition: BTreeMap<&'a ConditionId, usize>,
+}
+
+impl<'a> Census<'a> {
+    fn new(users: &'a [UserId]) -> Census<'a> {
+        let mut census = Census {
+            users: BTreeSet::new(),
+            per_participant: BTreeMap::new(),
+            per_condition: BTreeMap::new(),
+        };
+        for u in users {
+            census.users.insert(u);
+            *census.per_participant.entry(&u.participant).or_default() += 1;
+            *census.per_condition.entry(&u.condition).or_default() += 1;
+        }
+        census
+    }
+}
+
 /// What is wrong with `splits` as splits of `users`; empty when there is no leakage and
-/// every scheme is complete.
+/// every scheme is complete. Its cost grows as rows × log(rows): each fold is checked
+/// against counts of the release's users, never against the users one by one.
 pub fn leakage_problems(users: &[UserId], splits: &[Assignment]) -> Vec<String> {
+    let census = Census::new(users);
     let mut problems = Vec::new();
-    let known: BTreeSet<&UserId> = users.iter().collect();
     let mut folds: Folds = BTreeMap::new();
     for a in splits {
-        if !known.contains(&a.user) {
+        if !census.users.contains(&a.user) {
             problems.push(format!(
                 "{} fold {}: user {} is not a user of the release",
                 a.scheme.name(),
@@ -141,9 +194,9 @@ pub fn leakage_problems(users: &[UserId], splits: &[Assignment]) -> Vec<String> 
         }
         folds.entry((a.scheme, a.seed, a.fold)).or_default().push(a);
     }
-    for ((scheme, seed, fold), members) in &folds {
+    for ((scheme, seed, fold), tested) in &folds {
         let label = fold_label(*scheme, *seed, *fold);
-        problems.extend(fold_problems(&label, *scheme, members, users));
+        problems.extend(fold_problems(&label, *scheme, tested, &census));
     }
     for scheme in Scheme::ALL {
         problems.extend(scheme_problems(scheme, &folds, users));
@@ -158,35 +211,56 @@ fn fold_label(scheme: Scheme, seed: Option<u32>, fold: u32) -> String {
     }
 }
 
-fn side<'a, T: Ord>(
-    members: &[&'a Assignment],
-    role: Role,
+/// How many of a fold's test users each key (participant, condition) has.
+fn tally<'a, T: Ord>(
+    tested: &[&'a Assignment],
     key: impl Fn(&'a UserId) -> T,
-) -> BTreeSet<T> {
-    members
-        .iter()
-        .filter(|a| a.role == role)
-        .map(|a| key(&a.user))
+) -> BTreeMap<T, usize> {
+    let mut out = BTreeMap::new();
+    for a in tested {
+        *out.entry(key(&a.user)).or_default() += 1;
+    }
+    out
+}
+
+/// The keys of `tested` (participants or conditions) that also have users in the fold's
+/// training side: fewer test users than the release has.
+fn straddling<T: Ord + ToString>(
+    tested: BTreeMap<&T, usize>,
+    release: &BTreeMap<&T, usize>,
+) -> Vec<String> {
+    tested
+        .into_iter()
+        .filter(|(k, n)| release.get(k).is_some_and(|all| all > n))
+        .map(|(k, _)| k.to_string())
         .collect()
 }
 
 fn fold_problems(
     label: &str,
     scheme: Scheme,
-    members: &[&Assignment],
-    users: &[UserId],
+    tested: &[&Assignment],
+    census: &Census,
 ) -> Vec<String> {
     let mut problems = Vec::new();
     let mut seen = BTreeSet::new();
-    for a in members {
+    for a in tested {
         if !seen.insert(&a.user) {
             problems.push(format!("{label}: user {} is listed twice", a.user));
         }
     }
-    let train = side(members, Role::Train, |u| u);
-    let test = side(members, Role::Test, |u| u);
-    if test.is_empty() || train.is_empty() {
-        problems.push(format!("{label}: needs both train and test users"));
+    let conditions = tally(tested, |u| &u.condition);
+    let pool = match scheme.pool() {
+        Pool::Everyone => census.users.len(),
+        Pool::SameCondition => conditions
+            .keys()
+            .map(|c| census.per_condition.get(c).copied().unwrap_or(0))
+            .sum(),
+    };
+    if pool <= seen.len() {
+        problems.push(format!(
+            "{label}: tests every user of its pool and trains on none"
+        ));
     }
     let mut overlap = |what: &str, both: Vec<String>| {
         if !both.is_empty() {
@@ -196,53 +270,29 @@ fn fold_problems(
             ));
         }
     };
-    overlap(
-        "users",
-        train.intersection(&test).map(|u| u.to_string()).collect(),
-    );
     if scheme.participant_level() {
-        let (tr, te) = (
-            side(members, Role::Train, |u| &u.participant),
-            side(members, Role::Test, |u| &u.participant),
-        );
+        let participants = tally(tested, |u| &u.participant);
         overlap(
             "participants",
-            tr.intersection(&te).map(|p| p.to_string()).collect(),
+            straddling(participants, &census.per_participant),
         );
     }
     if scheme == Scheme::HeldOutCondition {
-        let (tr, te) = (
-            side(members, Role::Train, |u| &u.condition),
-            side(members, Role::Test, |u| &u.condition),
-        );
         overlap(
             "conditions",
-            tr.intersection(&te).map(|c| c.to_string()).collect(),
+            straddling(conditions.clone(), &census.per_condition),
         );
     }
-    let expected: Vec<&UserId> = match scheme {
-        Scheme::WithinCondition => {
-            let conditions: BTreeSet<_> = members.iter().map(|a| &a.user.condition).collect();
-            if conditions.len() > 1 {
-                problems.push(format!("{label}: mixes users of several conditions"));
-            }
-            users
-                .iter()
-                .filter(|u| conditions.contains(&u.condition))
-                .collect()
+    let one = match scheme {
+        Scheme::LeaveOneUserOut | Scheme::WithinCondition => Some(("users", seen.len())),
+        Scheme::HeldOutParticipant => {
+            Some(("participants", tally(tested, |u| &u.participant).len()))
         }
-        _ => users.iter().collect(),
+        Scheme::HeldOutCondition => Some(("conditions", conditions.len())),
+        Scheme::Benchmark => None,
     };
-    let missing: Vec<String> = expected
-        .iter()
-        .filter(|u| !seen.contains(*u))
-        .map(|u| u.to_string())
-        .collect();
-    if !missing.is_empty() {
-        problems.push(format!(
-            "{label}: users in neither train nor test: {}",
-            missing.join(", ")
-        ));
+    if let Some((what, n)) = one.filter(|(_, n)| *n != 1) {
+        problems.push(format!("{label}: tests {n} {what}, expected one"));
     }
     problems
 }
@@ -285,7 +335,7 @@ fn scheme_problems(scheme: Scheme, folds: &Folds, users: &[UserId]) -> Vec<Strin
     if scheme.tests_each_user_once() {
         let mut tested: BTreeMap<&UserId, usize> = BTreeMap::new();
         for (_, members) in &of_scheme {
-            for a in members.iter().filter(|a| a.role == Role::Test) {
+            for a in members.iter() {
                 *tested.entry(&a.user).or_default() += 1;
             }
         }
@@ -312,7 +362,7 @@ fn uneven_holdouts(
     let mut held: BTreeMap<&ParticipantId, usize> =
         users.iter().map(|u| (&u.participant, 0)).collect();
     for (_, members) in of_scheme {
-        for p in side(members, Role::Test, |u| &u.participant) {
+        for p in tally(members, |u| &u.participant).into_keys() {
             *held.entry(p).or_default() += 1;
         }
     }

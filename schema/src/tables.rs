@@ -151,7 +151,8 @@ impl Table {
             Table::Grid => "The Θ_bound mesh: grid_id → joint angles, with Θ_union membership.",
             Table::Labels => "fROM membership of every user at every Θ_union point.",
             Table::Splits => {
-                "Train/test assignment of users for every split scheme, seed and fold."
+                "The test users of every fold of every split scheme and seed; a fold trains on every \
+                 other user (within-condition: of the test user's condition)."
             }
         }
     }
@@ -450,7 +451,6 @@ fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
                 ),
             ];
             f.extend(user_columns());
-            f.push(text("role", "train or test"));
             f
         }
     }

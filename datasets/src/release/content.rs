@@ -8,7 +8,7 @@ use super::{refuse, GRID_STEPS};
 use crate::splits::{build_splits, leakage_problems, Assignment};
 use crate::DatasetsError;
 use from::grid::Mesh;
-use from::labels::{label_users, theta_bound, Labelling};
+use from::labels::{theta_bound, Labelling};
 use from::svm::{fit, OneClassSvm, SvmParams};
 use ingest::angle_series::AngleSeries;
 use ingest::angles::study_take_angles;
@@ -195,8 +195,8 @@ pub fn assemble(
     let mesh = theta_bound(frames.iter().map(Vec::as_slice), GRID_STEPS)
         .ok_or_else(|| refuse(&raw.dir, "no usable frames"))?;
     drop(frames);
-    progress.start("labelling Θ_bound", 1);
-    let labelling = label_users(&models, &mesh);
+    progress.start("finding Θ_union", 1);
+    let labelling = Labelling::new(&models, &mesh);
     progress.finish();
     let splits = release_splits(&raw, &takes)?;
     let source_digest = source_digest(&raw, &takes)?;

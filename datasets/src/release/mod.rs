@@ -356,6 +356,10 @@ fn table_metadata(content: &Content, table: Table) -> std::collections::HashMap<
     .collect()
 }
 
+/// Users whose labels are computed at once, on all cores, while the labels table is
+/// written: a few users' labels in memory, never the study's.
+const LABELLED_TOGETHER: usize = 8;
+
 type Batches<'a> = Box<dyn Iterator<Item = tables::Batch> + Send + 'a>;
 
 fn table_batches<'a>(
@@ -386,9 +390,17 @@ fn table_batches<'a>(
         })),
         Table::Labels => Box::new(
             takes
-                .iter()
-                .enumerate()
-                .map(move |(u, t)| tables::labels(schema, &t.user.to_string(), labelling, u)),
+                .chunks(LABELLED_TOGETHER)
+                .zip(c.models.chunks(LABELLED_TOGETHER))
+                .flat_map(move |(takes, models)| {
+                    let labels: Vec<_> = models
+                        .par_iter()
+                        .map(|m| labelling.user_labels(m))
+                        .collect();
+                    takes.iter().zip(labels).map(move |(t, l)| {
+                        tables::labels(schema, &t.user.to_string(), &labelling.union, &l)
+                    })
+                }),
         ),
         Table::Splits => one(tables::splits(schema, &c.splits)),
     }

@@ -8,7 +8,7 @@ use arrow_array::{
 };
 use arrow_schema::{ArrowError, Schema};
 use from::grid::Mesh;
-use from::labels::Labelling;
+use from::labels::{Labelling, UserLabels};
 use from::svm::OneClassSvm;
 use ingest::scores::kappa::ScopeAgreement;
 use ingest::scores::{ScoreSet, ScoreVector};
@@ -282,20 +282,18 @@ pub fn grid(
     for d in 0..4 {
         columns.push(f64s(ids.clone().map(|i| axes[d][i / strides[d] % s])));
     }
-    columns.push(bools(
-        ids.map(|i| labelling.union.binary_search(&(i as u32)).is_ok()),
-    ));
+    columns.push(bools(ids.map(|i| labelling.contains(i as u32))));
     batch(schema, columns)
 }
 
 /// One batch per user: the label at every Θ_union point.
-pub fn labels(schema: &Arc<Schema>, user: &str, labelling: &Labelling, u: usize) -> Batch {
+pub fn labels(schema: &Arc<Schema>, user: &str, union: &[u32], labels: &UserLabels) -> Batch {
     batch(
         schema,
         vec![
-            strings(std::iter::repeat_n(user, labelling.union.len())),
-            Arc::new(UInt32Array::from(labelling.union.clone())),
-            bools(labelling.labels[u].iter()),
+            strings(std::iter::repeat_n(user, union.len())),
+            Arc::new(UInt32Array::from(union.to_vec())),
+            bools(labels.iter()),
         ],
     )
 }
@@ -310,7 +308,6 @@ pub fn splits(schema: &Arc<Schema>, rows: &[Assignment]) -> Batch {
             strings(rows.iter().map(|a| a.user.to_string())),
             strings(rows.iter().map(|a| a.user.participant.0.clone())),
             strings(rows.iter().map(|a| a.user.condition.0.clone())),
-            strings(rows.iter().map(|a| a.role.name())),
         ],
     )
 }

@@ -197,7 +197,7 @@ fn reseal(dir: &Path, file: &str, bytes: &[u8]) {
 
 #[test]
 fn verify_proves_the_splits_free_of_leakage_and_croissant_consistent() {
-    use arrow_array::{RecordBatch, StringArray};
+    use arrow_array::{RecordBatch, UInt32Array};
     use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
     use parquet::arrow::ArrowWriter;
     use std::sync::Arc;
@@ -207,23 +207,24 @@ fn verify_proves_the_splits_free_of_leakage_and_croissant_consistent() {
     let built = build(&raw, "1.0.0", &tmp.path().join("out")).unwrap();
     let dir = &built.dir;
 
-    // The first leave-one-user-out fold: its test user also becomes a training user.
+    // The first leave-one-user-out fold's test user moved into the second fold: that fold
+    // now tests two users, and the first fold is gone.
     let file = std::fs::File::open(dir.join("splits.parquet")).unwrap();
     let reader = ParquetRecordBatchReaderBuilder::try_new(file)
         .unwrap()
         .build()
         .unwrap();
     let batch = reader.map(Result::unwrap).next().unwrap();
-    let roles = batch.column_by_name("role").unwrap();
-    let roles = roles.as_any().downcast_ref::<StringArray>().unwrap();
-    let flipped: Vec<&str> = roles
+    let folds = batch.column_by_name("fold").unwrap();
+    let folds = folds.as_any().downcast_ref::<UInt32Array>().unwrap();
+    let moved: UInt32Array = folds
         .iter()
         .enumerate()
-        .map(|(k, r)| if k == 0 { "train" } else { r.unwrap() })
+        .map(|(k, f)| if k == 0 { Some(1) } else { f })
         .collect();
-    let index = batch.schema().index_of("role").unwrap();
+    let index = batch.schema().index_of("fold").unwrap();
     let mut columns = batch.columns().to_vec();
-    columns[index] = Arc::new(StringArray::from(flipped));
+    columns[index] = Arc::new(moved);
     let leaked = RecordBatch::try_new(batch.schema(), columns).unwrap();
     let mut bytes = Vec::new();
     let mut writer = ArrowWriter::try_new(&mut bytes, leaked.schema(), None).unwrap();
@@ -234,15 +235,14 @@ fn verify_proves_the_splits_free_of_leakage_and_croissant_consistent() {
     assert!(
         report.problems.iter().any(|p| p.file == "splits.parquet"
             && p.kind == ProblemKind::Leakage
-            && p.message
-                .starts_with("leave-one-user-out fold 0: needs both train and test users")),
+            && p.message == "leave-one-user-out fold 1: tests 2 users, expected one"),
         "{report}"
     );
     assert!(
         report
             .problems
             .iter()
-            .any(|p| p.message.contains("is tested 0 times, expected once")),
+            .any(|p| p.message == "leave-one-user-out: 10 folds, expected 11"),
         "{report}"
     );
 

@@ -132,29 +132,41 @@ pub fn shared_takes(takes: &[TakePrint]) -> Vec<SharedTake> {
             }
         }
     }
-    let mut out = Vec::new();
-    for (i, a) in takes.iter().enumerate() {
-        for (j, b) in takes.iter().enumerate().skip(i + 1) {
-            if a.user == b.user {
-                continue;
-            }
-            let shorter = a.runs.len().min(b.runs.len());
-            let share = common
-                .get(&(i, j))
-                .map_or(0.0, |n| *n as f64 / shorter.max(1) as f64);
-            let shared = if a.sha256 == b.sha256 {
-                None
-            } else if share >= SHARED {
-                Some(share)
-            } else {
-                continue;
-            };
-            out.push(SharedTake {
-                first: (a.take_file.clone(), a.user.clone()),
-                second: (b.take_file.clone(), b.user.clone()),
-                shared,
-            });
+    // Only pairs that share a run or a file can be reported: comparing every pair would
+    // cost users².
+    let mut candidates: BTreeSet<(usize, usize)> =
+        common.keys().copied().filter(|(i, j)| i < j).collect();
+    let mut by_digest: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+    for (i, t) in takes.iter().enumerate() {
+        by_digest.entry(t.sha256.as_str()).or_default().push(i);
+    }
+    for same in by_digest.values() {
+        for (k, &i) in same.iter().enumerate() {
+            candidates.extend(same[k + 1..].iter().map(|&j| (i, j)));
         }
+    }
+    let mut out = Vec::new();
+    for (i, j) in candidates {
+        let (a, b) = (&takes[i], &takes[j]);
+        if a.user == b.user {
+            continue;
+        }
+        let shorter = a.runs.len().min(b.runs.len());
+        let share = common
+            .get(&(i, j))
+            .map_or(0.0, |n| *n as f64 / shorter.max(1) as f64);
+        let shared = if a.sha256 == b.sha256 {
+            None
+        } else if share >= SHARED {
+            Some(share)
+        } else {
+            continue;
+        };
+        out.push(SharedTake {
+            first: (a.take_file.clone(), a.user.clone()),
+            second: (b.take_file.clone(), b.user.clone()),
+            shared,
+        });
     }
     out
 }

@@ -10,8 +10,8 @@ use schema::raw::{
     Participant, Session, SessionStatus, PARTICIPANTS_FILE, SCORES_DIR, SESSIONS_FILE, STUDY_FILE,
     TAKES_DIR,
 };
-use schema::UserId;
-use std::collections::BTreeSet;
+use schema::{ConditionId, ParticipantId, UserId};
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 use std::path::{Component, Path, PathBuf};
 
@@ -23,6 +23,8 @@ pub struct RawStudy {
     pub sessions: Vec<Session>,
     /// Score sheet files under scores/, sorted by name.
     pub score_sheets: Vec<PathBuf>,
+    /// The first row of `participants` of each participant id.
+    participant_rows: BTreeMap<ParticipantId, usize>,
 }
 
 impl RawStudy {
@@ -38,13 +40,27 @@ impl RawStudy {
             .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("csv" | "xlsx")))
             .collect();
         score_sheets.sort();
+        let mut participant_rows = BTreeMap::new();
+        for (row, p) in participants.iter().enumerate() {
+            participant_rows
+                .entry(p.participant_id.clone())
+                .or_insert(row);
+        }
         Ok(RawStudy {
             dir: dir.to_path_buf(),
             study,
             participants,
             sessions,
             score_sheets,
+            participant_rows,
         })
+    }
+
+    /// The participant of `id` (the first, if participants.csv lists it twice).
+    pub fn participant(&self, id: &ParticipantId) -> Option<&Participant> {
+        self.participant_rows
+            .get(id)
+            .map(|&row| &self.participants[row])
     }
 
     /// Every way participants.csv and sessions.csv disagree with each other, with
@@ -53,11 +69,10 @@ impl RawStudy {
         let participants_path = self.dir.join(PARTICIPANTS_FILE);
         let sessions_path = self.dir.join(SESSIONS_FILE);
         let mut problems = Vec::new();
+        // Each check looks rows up in maps of the rows before it: linear × log, where
+        // scanning the earlier rows made a study of n sessions cost n².
         for (i, p) in self.participants.iter().enumerate() {
-            if self.participants[..i]
-                .iter()
-                .any(|q| q.participant_id == p.participant_id)
-            {
+            if self.participant_rows[&p.participant_id] != i {
                 problems.push(IngestError::invalid(
                     &participants_path,
                     Location::Cell {
@@ -68,6 +83,8 @@ impl RawStudy {
                 ));
             }
         }
+        let mut takes_named: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+        let mut user_rows: BTreeMap<(&ParticipantId, &ConditionId), usize> = BTreeMap::new();
         for (i, s) in self.sessions.iter().enumerate() {
             let row = i as u64 + 2;
             if let Err(e) = check_session(
@@ -76,7 +93,7 @@ impl RawStudy {
                 row,
                 s,
                 &self.study,
-                &self.participants,
+                &self.participant_rows,
             ) {
                 problems.push(e);
             }
@@ -90,12 +107,18 @@ impl RawStudy {
                     rule,
                 ));
             }
-            let same_take = |t: &Session| {
-                !s.take_file.is_empty()
-                    && t.take_file == s.take_file
-                    && !self.declared_duplicate(&s.user(), &t.user())
+            let earlier = if s.take_file.is_empty() {
+                &[][..]
+            } else {
+                let rows = takes_named.entry(s.take_file.as_str()).or_default();
+                rows.push(i);
+                &rows[..rows.len() - 1]
             };
-            if let Some(first) = self.sessions[..i].iter().position(same_take) {
+            let undeclared = earlier
+                .iter()
+                .copied()
+                .find(|&j| !self.declared_duplicate(&s.user(), &self.sessions[j].user()));
+            if let Some(first) = undeclared {
                 problems.push(IngestError::invalid(
                     &sessions_path,
                     Location::Cell {
@@ -111,10 +134,10 @@ impl RawStudy {
                     ),
                 ));
             }
-            let same = |t: &Session| {
-                t.participant_id == s.participant_id && t.condition_id == s.condition_id
-            };
-            if let Some(first) = self.sessions[..i].iter().position(same) {
+            let first = *user_rows
+                .entry((&s.participant_id, &s.condition_id))
+                .or_insert(i);
+            if first != i {
                 problems.push(IngestError::invalid(
                     &sessions_path,
                     Location::Row(row),
@@ -224,16 +247,13 @@ fn check_session(
     row: u64,
     s: &Session,
     study: &Study,
-    participants: &[Participant],
+    participants: &BTreeMap<ParticipantId, usize>,
 ) -> Result<(), IngestError> {
     let cell = |column: &str| Location::Cell {
         row,
         column: column.into(),
     };
-    if !participants
-        .iter()
-        .any(|p| p.participant_id == s.participant_id)
-    {
+    if !participants.contains_key(&s.participant_id) {
         return Err(IngestError::invalid(
             file,
             cell("participant_id"),

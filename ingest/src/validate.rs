@@ -149,10 +149,7 @@ fn check_one(raw: &RawStudy, take_file: &str, user: UserId) -> TakeReport {
     report.errors = qc.errors();
     report.warnings = qc.warnings();
     report.findings = qc.findings;
-    let participant = raw
-        .participants
-        .iter()
-        .find(|p| p.participant_id == user.participant);
+    let participant = raw.participant(&user.participant);
     match study_take_angles(&take, &raw.study, participant) {
         Ok(series) => {
             match schema::digest::file_sha256(path) {

@@ -299,10 +299,7 @@ fn record_take(
     if let Some(e) = qc.findings.iter().find(|f| f.severity == Severity::Error) {
         return Err(refuse(&path, format!("QC error: {}", e.message)));
     }
-    let participant = raw
-        .participants
-        .iter()
-        .find(|p| p.participant_id == user.participant);
+    let participant = raw.participant(&user.participant);
     let series = study_take_angles(&take, &raw.study, participant)?;
     let (sha256, _) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
     Ok(RecordedTake {

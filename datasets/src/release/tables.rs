@@ -104,13 +104,12 @@ pub fn sessions(schema: &Arc<Schema>, raw: &RawStudy) -> Batch {
     )
 }
 
-fn user_columns(takes: &[&RecordedTake], repeat: impl Fn(&RecordedTake) -> usize) -> Vec<ArrayRef> {
+/// user_id, participant_id and condition_id, each user's repeated for its `rows`.
+fn user_columns<'a>(
+    rows: impl Iterator<Item = (&'a RecordedTake, usize)> + Clone,
+) -> Vec<ArrayRef> {
     let expand = |f: &dyn Fn(&RecordedTake) -> String| -> ArrayRef {
-        strings(
-            takes
-                .iter()
-                .flat_map(|t| std::iter::repeat_n(f(t), repeat(t))),
-        )
+        strings(rows.clone().flat_map(|(t, n)| std::iter::repeat_n(f(t), n)))
     };
     vec![
         expand(&|t| t.user.to_string()),
@@ -120,8 +119,7 @@ fn user_columns(takes: &[&RecordedTake], repeat: impl Fn(&RecordedTake) -> usize
 }
 
 pub fn takes(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
-    let all: Vec<&RecordedTake> = takes.iter().collect();
-    let mut columns = user_columns(&all, |_| 1);
+    let mut columns = user_columns(takes.iter().map(|t| (t, 1)));
     columns.extend([
         strings(takes.iter().map(|t| t.take_file.clone())),
         strings(takes.iter().map(|t| t.sha256.clone())),
@@ -138,9 +136,8 @@ pub fn takes(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
 }
 
 pub fn marker_qc(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
-    let all: Vec<&RecordedTake> = takes.iter().collect();
     let findings: Vec<_> = takes.iter().flat_map(|t| &t.findings).collect();
-    let mut columns = user_columns(&all, |t| t.findings.len());
+    let mut columns = user_columns(takes.iter().map(|t| (t, t.findings.len())));
     columns.extend([
         strings(findings.iter().map(|f| f.severity.name())),
         strings(findings.iter().map(|f| f.check.as_ref())),
@@ -162,7 +159,7 @@ pub fn marker_qc(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
 /// One batch per take.
 pub fn frames(schema: &Arc<Schema>, take: &RecordedTake) -> Batch {
     let s = &take.series;
-    let mut columns = user_columns(&[take], |_| s.frames.len());
+    let mut columns = user_columns(std::iter::once((take, s.frames.len())));
     columns.extend(crate::angles_parquet::frame_arrays(s, 0..s.frames.len()));
     batch(schema, columns)
 }
@@ -243,11 +240,7 @@ pub fn agreement(schema: &Arc<Schema>, rows: &[ScopeAgreement]) -> Batch {
 }
 
 pub fn from_models(schema: &Arc<Schema>, takes: &[RecordedTake], models: &[OneClassSvm]) -> Batch {
-    let all: Vec<&RecordedTake> = takes.iter().collect();
-    let sizes: Vec<usize> = models.iter().map(|m| m.support.len()).collect();
-    let mut columns = user_columns(&all, |t| {
-        sizes[takes.iter().position(|x| std::ptr::eq(x, t)).unwrap()]
-    });
+    let mut columns = user_columns(takes.iter().zip(models).map(|(t, m)| (t, m.support.len())));
     let rows: Vec<(&OneClassSvm, usize)> = models
         .iter()
         .flat_map(|m| (0..m.support.len()).map(move |k| (m, k)))

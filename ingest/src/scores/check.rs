@@ -67,6 +67,28 @@ pub struct SessionList<'a> {
 
 type Key = (ParticipantId, ConditionId, Rater);
 
+/// The sessions by participant and condition: each score row looks its session up in
+/// log(sessions), not by a scan of them all (which made checking the sheets quadratic).
+struct SessionIndex<'a> {
+    file: &'a Path,
+    by_key: BTreeMap<(&'a ParticipantId, &'a ConditionId), &'a Session>,
+}
+
+impl<'a> SessionIndex<'a> {
+    fn new(list: &SessionList<'a>) -> SessionIndex<'a> {
+        let mut by_key = BTreeMap::new();
+        for s in list.sessions {
+            by_key
+                .entry((&s.participant_id, &s.condition_id))
+                .or_insert(s);
+        }
+        SessionIndex {
+            file: list.file,
+            by_key,
+        }
+    }
+}
+
 struct Recorded {
     score: Option<u8>,
     cell: CellRef,
@@ -88,12 +110,13 @@ pub fn check_sheets(sheets: &[Sheet], study: &Study, sessions: Option<SessionLis
         .collect();
     let mut findings = Vec::new();
     let mut recorded: BTreeMap<Key, BTreeMap<String, Recorded>> = BTreeMap::new();
+    let index = sessions.as_ref().map(SessionIndex::new);
     for sheet in sheets {
         read_rows(
             sheet,
             study,
             &items,
-            sessions.as_ref(),
+            index.as_ref(),
             &mut recorded,
             &mut findings,
         );
@@ -194,7 +217,7 @@ fn read_rows(
     sheet: &Sheet,
     study: &Study,
     items: &BTreeMap<String, ItemInfo>,
-    sessions: Option<&SessionList>,
+    sessions: Option<&SessionIndex>,
     recorded: &mut BTreeMap<Key, BTreeMap<String, Recorded>>,
     findings: &mut Vec<SheetFinding>,
 ) {
@@ -312,7 +335,7 @@ fn row_key<'a>(
     [p, c, r]: &[Option<usize>; 3],
     text: &dyn Fn(usize) -> &'a str,
     cell: &dyn Fn(usize) -> CellRef,
-    sessions: Option<&SessionList>,
+    sessions: Option<&SessionIndex>,
     findings: &mut Vec<SheetFinding>,
 ) -> Option<Key> {
     let (p, c, r) = (p.unwrap(), c.unwrap(), r.unwrap());
@@ -350,11 +373,7 @@ fn row_key<'a>(
         }
     };
     if let Some(list) = sessions {
-        match list
-            .sessions
-            .iter()
-            .find(|s| s.participant_id == participant && s.condition_id == condition)
-        {
+        match list.by_key.get(&(&participant, &condition)) {
             None => {
                 error(
                     findings,

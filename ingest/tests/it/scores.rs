@@ -308,3 +308,54 @@ fn personal_data_in_notes_is_flagged_where_it_is() {
     );
     assert!(flagged[1].contains("a person's name"));
 }
+
+/// The index every score lookup relies on: `ScoreSet::score` binary-searches the scores,
+/// so they must be sorted by (participant, condition, rater, study item order) however the
+/// sheets list them. Checked on 300 participants whose rows arrive in reverse.
+#[test]
+fn the_scores_of_a_large_study_are_indexed_for_binary_search() {
+    let study = study();
+    let order: std::collections::BTreeMap<String, usize> = item_ids(&study)
+        .into_iter()
+        .enumerate()
+        .map(|(k, id)| (id, k))
+        .collect();
+    let participants: Vec<String> = (1..=300).map(|p| format!("P{p:03}")).collect();
+    let mut rows = Vec::new();
+    let mut sessions = Vec::new();
+    for p in &participants {
+        for c in ["C1", "C2"] {
+            sessions.push(session(p, c, SessionStatus::Ok));
+            for rater in ["live", "video"] {
+                for (item, score) in sheet_scores(&study, rater) {
+                    rows.push(format!("{p},{c},{rater},{item},{score}\n"));
+                }
+            }
+        }
+    }
+    rows.reverse();
+    let text = String::from("participant_id,condition_id,rater,item_id,score\n") + &rows.concat();
+    let f = file("scores.csv", &text);
+    let set = check_sheets(
+        &[read_sheet(&f.path).unwrap()],
+        &study,
+        Some(SessionList {
+            file: Path::new("sessions.csv"),
+            sessions: &sessions,
+        }),
+    );
+    assert!(errors(&set).is_empty(), "{:?}", errors(&set));
+    assert_eq!(set.scores.len(), rows.len());
+    let key = |s: &ingest::scores::ItemScore| {
+        (
+            s.participant.clone(),
+            s.condition.clone(),
+            s.rater,
+            order[&s.item],
+        )
+    };
+    assert!(set.scores.windows(2).all(|w| key(&w[0]) < key(&w[1])));
+    let (p, c) = (ParticipantId("P150".into()), ConditionId("C2".into()));
+    assert_eq!(set.score(&p, &c, Rater::Video, "fma_d_time"), Some(1));
+    assert_eq!(set.score(&p, &c, Rater::Live, "fma_d_time"), Some(2));
+}

@@ -1,0 +1,163 @@
+#!/usr/bin/env python3
+"""The cost curve of every step (docs/scaling.md): studies of 1x, 10x, 30x and 100x
+DataGRACE (11, 110, 330, 1100 participants x 4 conditions, 5-s takes by default) run
+through synth -> validate -> kappa -> release -> verify, and the same study as
+`release --shard K/N` x N plus `merge`, the merged release checked byte-identical to the
+one-machine one. Each step's wall time, CPU time (user + system) and peak RSS come from
+wait4. Per step, the growth exponent k of CPU time ∝ users^k is fitted by least squares
+on log-log over the scales from 10x up (at 1x start-up dominates), and the script fails
+when a k is over --max-exponent (1.15): a superlinear step is a bug, not a figure.
+
+usage: bench_scaling.py DATAGRACE_BIN [--scales 1 10 30 100] [--seconds 5] [--shards 8]
+                        [--work DIR] [--json FILE] [--svg FILE] [--max-exponent 1.15]
+"""
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+EPOCH = "1797120000"
+STEPS = ["synth", "validate", "kappa", "release", "verify", "shard (largest)", "merge"]
+
+
+def measure(cmd, threads=None):
+    """Runs cmd; returns (wall s, cpu s, peak RSS MB)."""
+    env = dict(os.environ, SOURCE_DATE_EPOCH=EPOCH)
+    if threads:
+        env["RAYON_NUM_THREADS"] = str(threads)
+    start = time.perf_counter()
+    proc = subprocess.Popen([str(c) for c in cmd], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - start
+    if os.waitstatus_to_exitcode(status) != 0:
+        sys.exit(f"{' '.join(str(c) for c in cmd)} failed:\n{proc.stderr.read().decode()}")
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
+
+
+def sums(release):
+    return (release / "SHA256SUMS").read_text()
+
+
+def labels_entry(release):
+    manifest = json.loads((release / "manifest.json").read_text())
+    return next(f for f in manifest["files"] if f["path"] == "labels.parquet")
+
+
+def scale_rows(binary, scale, seconds, shards, work):
+    """Every step of one scale: {step: (wall, cpu, rss)} and the facts of its release."""
+    raw, one, parts, merged = (work / f"{name}-{scale}x" for name in ("raw", "one", "shards", "merged"))
+    for d in (raw, one, parts, merged):
+        shutil.rmtree(d, ignore_errors=True)
+    out = {"synth": measure([binary, "synth", raw, "--participants", 11 * scale, "--seconds", seconds])}
+    out["validate"] = measure([binary, "validate", raw])
+    out["kappa"] = measure([binary, "kappa", raw])
+    out["release"] = measure([binary, "release", raw, "--version", "1.0.0", "--out", one])
+    release = one / "datagrace-1.0.0"
+    out["verify"] = measure([binary, "verify", release])
+    runs = [measure([binary, "release", raw, "--version", "1.0.0", "--shard", f"{k}/{shards}", "--out", parts])
+            for k in range(shards)]
+    out["shard (largest)"] = (max(r[0] for r in runs), max(r[1] for r in runs), max(r[2] for r in runs))
+    out["merge"] = measure([binary, "merge", parts, "--version", "1.0.0", "--out", merged])
+    if sums(merged / "datagrace-1.0.0") != sums(release):
+        sys.exit(f"{scale}x: the merge of {shards} shards differs from the one-machine release")
+    users = sum(1 for _ in (raw / "takes").iterdir())
+    labels = labels_entry(release)
+    facts = {"users": users, "labels": labels["rows"], "label_bytes": labels["bytes"],
+             "raw_bytes": sum(f.stat().st_size for f in raw.rglob("*") if f.is_file())}
+    for d in (raw, one, parts, merged):
+        shutil.rmtree(d, ignore_errors=True)
+    return out, facts
+
+
+def exponent(points):
+    """Least-squares slope of log(cost) on log(users)."""
+    xs = [math.log(u) for u, _ in points]
+    ys = [math.log(max(c, 1e-3)) for _, c in points]
+    mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
+    sxx = sum((x - mx) ** 2 for x in xs)
+    return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx else float("nan")
+
+
+def svg(results, path):
+    """Log-log CPU time against users, one polyline per step."""
+    w, h, pad = 720, 420, 60
+    users = [r["facts"]["users"] for r in results]
+    cpus = [r["steps"][s][1] for r in results for s in STEPS]
+    lx = (math.log10(min(users)), math.log10(max(users)))
+    ly = (math.log10(max(min(cpus), 0.01)), math.log10(max(cpus)))
+    px = lambda u: pad + (math.log10(u) - lx[0]) / (lx[1] - lx[0] or 1) * (w - 2 * pad)
+    py = lambda c: h - pad - (math.log10(max(c, 0.01)) - ly[0]) / (ly[1] - ly[0] or 1) * (h - 2 * pad)
+    colours = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d"]
+    parts = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" '
+             f'font-size="12"><title>CPU time of each step against users, log-log</title>'
+             f'<rect width="{w}" height="{h}" fill="white"/>',
+             f'<line x1="{pad}" y1="{h - pad}" x2="{w - pad}" y2="{h - pad}" stroke="black"/>',
+             f'<line x1="{pad}" y1="{pad}" x2="{pad}" y2="{h - pad}" stroke="black"/>',
+             f'<text x="{w / 2}" y="{h - 15}" text-anchor="middle">users (log scale)</text>',
+             f'<text x="15" y="{h / 2}" transform="rotate(-90 15 {h / 2})" text-anchor="middle">'
+             f'CPU time, s (log scale)</text>']
+    for u in users:
+        parts.append(f'<text x="{px(u):.1f}" y="{h - pad + 16}" text-anchor="middle">{u}</text>')
+    for e in range(math.floor(ly[0]), math.ceil(ly[1]) + 1):
+        if ly[0] <= e <= ly[1]:
+            parts.append(f'<text x="{pad - 6}" y="{py(10 ** e) + 4:.1f}" text-anchor="end">{10 ** e:g}</text>')
+    for i, step in enumerate(STEPS):
+        pts = " ".join(f"{px(r['facts']['users']):.1f},{py(r['steps'][step][1]):.1f}" for r in results)
+        parts.append(f'<polyline points="{pts}" fill="none" stroke="{colours[i]}" stroke-width="2"/>')
+        parts.append(f'<text x="{w - pad + 4}" y="{pad + 16 * i}" fill="{colours[i]}">{step}</text>')
+    parts.append("</svg>\n")
+    Path(path).write_text("\n".join(parts))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("binary", type=Path)
+    ap.add_argument("--scales", type=int, nargs="+", default=[1, 10, 30, 100])
+    ap.add_argument("--seconds", type=float, default=5)
+    ap.add_argument("--shards", type=int, default=8)
+    ap.add_argument("--work", type=Path)
+    ap.add_argument("--json", type=Path)
+    ap.add_argument("--svg", type=Path)
+    ap.add_argument("--max-exponent", type=float, default=1.15)
+    a = ap.parse_args()
+    work = a.work or Path(tempfile.mkdtemp(prefix="datagrace-scaling-"))
+    work.mkdir(parents=True, exist_ok=True)
+    results = []
+    for scale in a.scales:
+        steps, facts = scale_rows(a.binary.resolve(), scale, a.seconds, a.shards, work)
+        results.append({"scale": scale, "steps": steps, "facts": facts})
+        print(f"{scale}x done: {facts['users']} users", file=sys.stderr, flush=True)
+    if not a.work:
+        shutil.rmtree(work)
+    header = " | ".join(f"{r['scale']}× ({r['facts']['users']} users)" for r in results)
+    print(f"| step | {header} | k (CPU) | k (RSS) |")
+    print("|---|" + "---|" * len(results) + "---|---|")
+    fitted = [r for r in results if r["scale"] >= 10] or results
+    bad = []
+    for step in STEPS:
+        cells = " | ".join(f"{r['steps'][step][0]:.2f} s, {r['steps'][step][1]:.2f} CPU-s, "
+                           f"{r['steps'][step][2]:.0f} MB" for r in results)
+        k_cpu = exponent([(r["facts"]["users"], r["steps"][step][1]) for r in fitted])
+        k_rss = exponent([(r["facts"]["users"], r["steps"][step][2]) for r in fitted])
+        print(f"| {step} | {cells} | {k_cpu:.2f} | {k_rss:.2f} |")
+        if len(fitted) > 1 and k_cpu > a.max_exponent:
+            bad.append(f"{step}: CPU time grows as users^{k_cpu:.2f}")
+    print("| labels (rows, bytes/label) | " + " | ".join(
+        f"{r['facts']['labels']:,}, {r['facts']['label_bytes'] / r['facts']['labels']:.3f} B" for r in results) + " | | |")
+    print(f"\n{a.shards} shards, each run alone with all threads; every merge byte-identical to the one-machine release.")
+    if a.json:
+        a.json.write_text(json.dumps(results, indent=1) + "\n")
+    if a.svg:
+        svg(results, a.svg)
+    if bad:
+        sys.exit("superlinear: " + "; ".join(bad))
+
+
+if __name__ == "__main__":
+    main()

@@ -4,14 +4,23 @@ DataGRACE (11, 110, 330, 1100 participants x 4 conditions, 5-s takes by default)
 through synth -> validate -> kappa -> release -> verify, and the same study as
 `release --shard K/N` x N plus `merge`, the merged release checked byte-identical to the
 one-machine one. Each step's wall time, CPU time (user + system) and peak RSS come from
-wait4. Per step, the growth exponent k of CPU time ∝ users^k is fitted by least squares
-on log-log over the scales from 10x up (at 1x start-up dominates), and the script fails
-when a k is over --max-exponent (1.15): a superlinear step is a bug, not a figure.
+wait4; the page cache is written back (sync) before each step, so no step pays for the
+previous one's writes. Before each step a fixed job (SHA-256 of 128 MiB) times the host,
+and user CPU time is scaled to the run's fastest host, so a host that slowed down (a busy
+neighbour on a VM) does not pass for a step that grows; the steal time of each step is
+kept too. Per step, the growth exponent k of that CPU time ∝ size^k is fitted by least squares on log-log over the scales from 10x up (at 1x start-up
+dominates). The size is the number of users, except for the steps whose work is the
+labels table (release, merge, verify): users × |Θ_union| labels, which grows faster than
+users because Θ_union does. The script fails when a k is over --max-exponent (1.15): a
+superlinear step is a bug, not a figure.
 
 usage: bench_scaling.py DATAGRACE_BIN [--scales 1 10 30 100] [--seconds 5] [--shards 8]
                         [--work DIR] [--json FILE] [--svg FILE] [--max-exponent 1.15]
+                        [--sharded-only]
+  the 1000x run: --scales 1000 --seconds 1 --sharded-only
 """
 import argparse
+import hashlib
 import json
 import math
 import os
@@ -24,10 +33,30 @@ from pathlib import Path
 
 EPOCH = "1797120000"
 STEPS = ["synth", "validate", "kappa", "release", "verify", "shard (largest)", "merge"]
+LABEL_BOUND = {"release", "verify", "merge"}
+
+
+def steal_seconds():
+    """CPU time the hypervisor gave to others, all cores, from /proc/stat."""
+    fields = open("/proc/stat").readline().split()
+    return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+
+
+def calibration():
+    """Seconds of one fixed single-threaded job (SHA-256 of 128 MiB): how fast this core
+    is just now, to tell a slower host from a slower step."""
+    block = b"\0" * (1 << 20)
+    start = time.perf_counter()
+    h = hashlib.sha256()
+    for _ in range(128):
+        h.update(block)
+    return time.perf_counter() - start
 
 
 def measure(cmd, threads=None):
-    """Runs cmd; returns (wall s, cpu s, peak RSS MB)."""
+    """Runs cmd; returns (wall s, cpu s, peak RSS MB, user cpu s, steal s, calibration s)."""
+    os.sync()
+    calib, steal = calibration(), steal_seconds()
     env = dict(os.environ, SOURCE_DATE_EPOCH=EPOCH)
     if threads:
         env["RAYON_NUM_THREADS"] = str(threads)
@@ -37,7 +66,8 @@ def measure(cmd, threads=None):
     wall = time.perf_counter() - start
     if os.waitstatus_to_exitcode(status) != 0:
         sys.exit(f"{' '.join(str(c) for c in cmd)} failed:\n{proc.stderr.read().decode()}")
-    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
+    return (wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024, usage.ru_utime,
+            steal_seconds() - steal, calib)
 
 
 def sums(release):
@@ -49,27 +79,31 @@ def labels_entry(release):
     return next(f for f in manifest["files"] if f["path"] == "labels.parquet")
 
 
-def scale_rows(binary, scale, seconds, shards, work):
-    """Every step of one scale: {step: (wall, cpu, rss)} and the facts of its release."""
+def scale_rows(binary, scale, seconds, shards, work, sharded_only=False):
+    """Every step of one scale: {step: (wall, cpu, rss, user cpu)} and the facts of its
+    release. With sharded_only the one-machine release is skipped and verify checks the
+    merged release."""
     raw, one, parts, merged = (work / f"{name}-{scale}x" for name in ("raw", "one", "shards", "merged"))
     for d in (raw, one, parts, merged):
         shutil.rmtree(d, ignore_errors=True)
     out = {"synth": measure([binary, "synth", raw, "--participants", 11 * scale, "--seconds", seconds])}
     out["validate"] = measure([binary, "validate", raw])
     out["kappa"] = measure([binary, "kappa", raw])
-    out["release"] = measure([binary, "release", raw, "--version", "1.0.0", "--out", one])
-    release = one / "datagrace-1.0.0"
-    out["verify"] = measure([binary, "verify", release])
+    if not sharded_only:
+        out["release"] = measure([binary, "release", raw, "--version", "1.0.0", "--out", one])
     runs = [measure([binary, "release", raw, "--version", "1.0.0", "--shard", f"{k}/{shards}", "--out", parts])
             for k in range(shards)]
-    out["shard (largest)"] = (max(r[0] for r in runs), max(r[1] for r in runs), max(r[2] for r in runs))
+    out["shard (largest)"] = tuple(max(r[i] for r in runs) for i in range(6))
     out["merge"] = measure([binary, "merge", parts, "--version", "1.0.0", "--out", merged])
-    if sums(merged / "datagrace-1.0.0") != sums(release):
+    release = (merged if sharded_only else one) / "datagrace-1.0.0"
+    out["verify"] = measure([binary, "verify", release])
+    if not sharded_only and sums(merged / "datagrace-1.0.0") != sums(release):
         sys.exit(f"{scale}x: the merge of {shards} shards differs from the one-machine release")
     users = sum(1 for _ in (raw / "takes").iterdir())
     labels = labels_entry(release)
     facts = {"users": users, "labels": labels["rows"], "label_bytes": labels["bytes"],
-             "raw_bytes": sum(f.stat().st_size for f in raw.rglob("*") if f.is_file())}
+             "raw_bytes": sum(f.stat().st_size for f in raw.rglob("*") if f.is_file()),
+             "release_bytes": sum(f.stat().st_size for f in release.iterdir())}
     for d in (raw, one, parts, merged):
         shutil.rmtree(d, ignore_errors=True)
     return out, facts
@@ -87,8 +121,9 @@ def exponent(points):
 def svg(results, path):
     """Log-log CPU time against users, one polyline per step."""
     w, h, pad = 720, 420, 60
+    steps = [s for s in STEPS if all(s in r["steps"] for r in results)]
     users = [r["facts"]["users"] for r in results]
-    cpus = [r["steps"][s][1] for r in results for s in STEPS]
+    cpus = [r["steps"][s][1] for r in results for s in steps]
     lx = (math.log10(min(users)), math.log10(max(users)))
     ly = (math.log10(max(min(cpus), 0.01)), math.log10(max(cpus)))
     px = lambda u: pad + (math.log10(u) - lx[0]) / (lx[1] - lx[0] or 1) * (w - 2 * pad)
@@ -107,7 +142,7 @@ def svg(results, path):
     for e in range(math.floor(ly[0]), math.ceil(ly[1]) + 1):
         if ly[0] <= e <= ly[1]:
             parts.append(f'<text x="{pad - 6}" y="{py(10 ** e) + 4:.1f}" text-anchor="end">{10 ** e:g}</text>')
-    for i, step in enumerate(STEPS):
+    for i, step in enumerate(steps):
         pts = " ".join(f"{px(r['facts']['users']):.1f},{py(r['steps'][step][1]):.1f}" for r in results)
         parts.append(f'<polyline points="{pts}" fill="none" stroke="{colours[i]}" stroke-width="2"/>')
         parts.append(f'<text x="{w - pad + 4}" y="{pad + 16 * i}" fill="{colours[i]}">{step}</text>')
@@ -125,32 +160,44 @@ def main():
     ap.add_argument("--json", type=Path)
     ap.add_argument("--svg", type=Path)
     ap.add_argument("--max-exponent", type=float, default=1.15)
+    ap.add_argument("--sharded-only", action="store_true",
+                    help="no one-machine release (the 1000x run): shards, merge, verify of the merge")
     a = ap.parse_args()
     work = a.work or Path(tempfile.mkdtemp(prefix="datagrace-scaling-"))
     work.mkdir(parents=True, exist_ok=True)
     results = []
     for scale in a.scales:
-        steps, facts = scale_rows(a.binary.resolve(), scale, a.seconds, a.shards, work)
+        steps, facts = scale_rows(a.binary.resolve(), scale, a.seconds, a.shards, work, a.sharded_only)
         results.append({"scale": scale, "steps": steps, "facts": facts})
         print(f"{scale}x done: {facts['users']} users", file=sys.stderr, flush=True)
     if not a.work:
         shutil.rmtree(work)
     header = " | ".join(f"{r['scale']}× ({r['facts']['users']} users)" for r in results)
-    print(f"| step | {header} | k (CPU) | k (RSS) |")
-    print("|---|" + "---|" * len(results) + "---|---|")
+    print(f"| step | {header} | k (users) | k (size) | k (RSS) |")
+    print("|---|" + "---|" * len(results) + "---|---|---|")
     fitted = [r for r in results if r["scale"] >= 10] or results
+    fastest = min(v[5] for r in results for v in r["steps"].values())
     bad = []
-    for step in STEPS:
+    steps = [s for s in STEPS if all(s in r["steps"] for r in results)]
+    for step in steps:
         cells = " | ".join(f"{r['steps'][step][0]:.2f} s, {r['steps'][step][1]:.2f} CPU-s, "
                            f"{r['steps'][step][2]:.0f} MB" for r in results)
-        k_cpu = exponent([(r["facts"]["users"], r["steps"][step][1]) for r in fitted])
+        size = "labels" if step in LABEL_BOUND else "users"
+        # User CPU time at the run's fastest calibration: a host that slowed down between
+        # steps does not pass for a step that grows.
+        work = lambda r: r["steps"][step][3] * fastest / r["steps"][step][5]
+        k_users = exponent([(r["facts"]["users"], work(r)) for r in fitted])
+        k_size = exponent([(r["facts"][size], work(r)) for r in fitted])
         k_rss = exponent([(r["facts"]["users"], r["steps"][step][2]) for r in fitted])
-        print(f"| {step} | {cells} | {k_cpu:.2f} | {k_rss:.2f} |")
-        if len(fitted) > 1 and k_cpu > a.max_exponent:
-            bad.append(f"{step}: CPU time grows as users^{k_cpu:.2f}")
+        print(f"| {step} | {cells} | {k_users:.2f} | {k_size:.2f} ({size}) | {k_rss:.2f} |")
+        if len(fitted) > 1 and k_size > a.max_exponent:
+            bad.append(f"{step}: user CPU time grows as {size}^{k_size:.2f}")
     print("| labels (rows, bytes/label) | " + " | ".join(
-        f"{r['facts']['labels']:,}, {r['facts']['label_bytes'] / r['facts']['labels']:.3f} B" for r in results) + " | | |")
-    print(f"\n{a.shards} shards, each run alone with all threads; every merge byte-identical to the one-machine release.")
+        f"{r['facts']['labels']:,}, {r['facts']['label_bytes'] / r['facts']['labels']:.3f} B" for r in results) + " | | | |")
+    same = "" if a.sharded_only else "; every merge byte-identical to the one-machine release"
+    print(f"\n{a.shards} shards, each run alone with all threads{same}. Host: calibration "
+          f"{fastest:.3f}–{max(v[5] for r in results for v in r['steps'].values()):.3f} s, steal "
+          f"{sum(v[4] for r in results for v in r['steps'].values()):.0f} s in all.")
     if a.json:
         a.json.write_text(json.dumps(results, indent=1) + "\n")
     if a.svg:

@@ -66,6 +66,12 @@ impl UserLabels {
     pub fn iter(&self) -> impl ExactSizeIterator<Item = bool> + '_ {
         (0..self.len).map(|k| self.get(k))
     }
+
+    /// The labels as 64 to a word, the `k`-th in bit `k % 64` of word `k / 64` (Arrow's
+    /// boolean layout); the bits past `len` are 0.
+    pub fn words(&self) -> &[u64] {
+        &self.bits
+    }
 }
 
 impl Labelling {

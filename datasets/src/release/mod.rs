@@ -388,20 +388,24 @@ fn table_batches<'a>(
                 s..(s + ROWS_PER_GROUP).min(mesh.len()),
             )
         })),
-        Table::Labels => Box::new(
-            takes
-                .chunks(LABELLED_TOGETHER)
-                .zip(c.models.chunks(LABELLED_TOGETHER))
-                .flat_map(move |(takes, models)| {
-                    let labels: Vec<_> = models
-                        .par_iter()
-                        .map(|m| labelling.user_labels(m))
-                        .collect();
-                    takes.iter().zip(labels).map(move |(t, l)| {
-                        tables::labels(schema, &t.user.to_string(), &labelling.union, &l)
-                    })
-                }),
-        ),
+        Table::Labels => {
+            let union = arrow_buffer::ScalarBuffer::from(labelling.union.clone());
+            Box::new(
+                takes
+                    .chunks(LABELLED_TOGETHER)
+                    .zip(c.models.chunks(LABELLED_TOGETHER))
+                    .flat_map(move |(takes, models)| {
+                        let labels: Vec<_> = models
+                            .par_iter()
+                            .map(|m| labelling.user_labels(m))
+                            .collect();
+                        let union = union.clone();
+                        takes.iter().zip(labels).map(move |(t, l)| {
+                            tables::labels(schema, &t.user.to_string(), &union, &l)
+                        })
+                    }),
+            )
+        }
         Table::Splits => one(tables::splits(schema, &c.splits)),
     }
 }

@@ -120,21 +120,21 @@ def exponent(points):
 
 def svg(results, path):
     """Log-log CPU time against users, one polyline per step."""
-    w, h, pad = 720, 420, 60
+    w, h, pad, legend = 860, 420, 60, 160
     steps = [s for s in STEPS if all(s in r["steps"] for r in results)]
     users = [r["facts"]["users"] for r in results]
     cpus = [r["steps"][s][1] for r in results for s in steps]
     lx = (math.log10(min(users)), math.log10(max(users)))
     ly = (math.log10(max(min(cpus), 0.01)), math.log10(max(cpus)))
-    px = lambda u: pad + (math.log10(u) - lx[0]) / (lx[1] - lx[0] or 1) * (w - 2 * pad)
+    px = lambda u: pad + (math.log10(u) - lx[0]) / (lx[1] - lx[0] or 1) * (w - 2 * pad - legend)
     py = lambda c: h - pad - (math.log10(max(c, 0.01)) - ly[0]) / (ly[1] - ly[0] or 1) * (h - 2 * pad)
     colours = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d"]
     parts = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" '
-             f'font-size="12"><title>CPU time of each step against users, log-log</title>'
+             f'font-size="12"><title>CPU time of each step against users, log-log</title><desc>One polyline per step: its CPU time in seconds at each scale; the dashed grey line has slope 1, linear growth.</desc>'
              f'<rect width="{w}" height="{h}" fill="white"/>',
-             f'<line x1="{pad}" y1="{h - pad}" x2="{w - pad}" y2="{h - pad}" stroke="black"/>',
+             f'<line x1="{pad}" y1="{h - pad}" x2="{w - pad - legend}" y2="{h - pad}" stroke="black"/>',
              f'<line x1="{pad}" y1="{pad}" x2="{pad}" y2="{h - pad}" stroke="black"/>',
-             f'<text x="{w / 2}" y="{h - 15}" text-anchor="middle">users (log scale)</text>',
+             f'<text x="{(w - legend) / 2}" y="{h - 15}" text-anchor="middle">users (log scale)</text>',
              f'<text x="15" y="{h / 2}" transform="rotate(-90 15 {h / 2})" text-anchor="middle">'
              f'CPU time, s (log scale)</text>']
     for u in users:
@@ -145,7 +145,14 @@ def svg(results, path):
     for i, step in enumerate(steps):
         pts = " ".join(f"{px(r['facts']['users']):.1f},{py(r['steps'][step][1]):.1f}" for r in results)
         parts.append(f'<polyline points="{pts}" fill="none" stroke="{colours[i]}" stroke-width="2"/>')
-        parts.append(f'<text x="{w - pad + 4}" y="{pad + 16 * i}" fill="{colours[i]}">{step}</text>')
+        parts.append(f'<text x="{w - legend - pad + 16}" y="{pad + 16 * i}" fill="{colours[i]}">{step}</text>')
+    # A line of slope 1 through the first step's first point: what linear growth looks like.
+    u0, u1 = min(users), max(users)
+    c0 = results[0]["steps"][steps[0]][1]
+    parts.append(f'<line x1="{px(u0):.1f}" y1="{py(c0):.1f}" x2="{px(u1):.1f}" y2="{py(c0 * u1 / u0):.1f}" '
+                 f'stroke="grey" stroke-dasharray="4 4"/>')
+    parts.append(f'<text x="{w - legend - pad + 16}" y="{pad + 16 * len(steps)}" fill="grey">'
+                 f'slope 1 (linear)</text>')
     parts.append("</svg>\n")
     Path(path).write_text("\n".join(parts))
 

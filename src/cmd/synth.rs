@@ -1,7 +1,7 @@
 //! `datagrace synth OUT`: a synthetic DataGRACE-shaped raw study and its ground truth.
 
 use super::{by_name, Outcome};
-use ::synth::{SynthOptions, SynthSummary, TakeFileFormat};
+use ::synth::{SynthOptions, SynthSummary, TakeFileFormat, MAX_PARTICIPANTS};
 use std::path::PathBuf;
 
 /// Write a synthetic DataGRACE-shaped raw study (and its ground truth) to OUT.
@@ -9,9 +9,9 @@ use std::path::PathBuf;
 pub struct Args {
     /// Directory to create; must not exist or be empty.
     out: PathBuf,
-    /// Participants to generate (each recorded under every condition).
-    #[arg(long, default_value_t = 11, value_parser = clap::value_parser!(u16).range(1..=9999))]
-    participants: u16,
+    /// Participants to generate (each recorded under every condition), 1–99999.
+    #[arg(long, default_value_t = 11, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_PARTICIPANTS)))]
+    participants: u32,
     /// Length of each take in seconds, in (0, 3600].
     #[arg(long, default_value_t = 60.0)]
     seconds: f64,
@@ -28,7 +28,7 @@ pub struct Args {
 
 pub fn run(a: Args) -> Outcome {
     let options = SynthOptions {
-        participants: a.participants.into(),
+        participants: a.participants as usize,
         seconds: a.seconds,
         rate: a.rate,
         seed: a.seed,

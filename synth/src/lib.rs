@@ -70,6 +70,9 @@ pub struct SynthSummary {
 }
 
 /// Stream ids for the generator's independent random streams.
+/// The largest `--participants`: every participant's and session's random stream stays
+/// apart from the others' (participant streams from 2²⁰, session streams from 2³⁰).
+pub const MAX_PARTICIPANTS: u32 = 99_999;
 const COHORT_STREAM: u64 = 1;
 const PARTICIPANT_STREAM: u64 = 1 << 20;
 const SESSION_STREAM: u64 = 1 << 30;
@@ -91,9 +94,9 @@ pub fn synthesize(options: &SynthOptions, out: &Path) -> Result<SynthSummary, Sy
 
 fn check_options(o: &SynthOptions) -> Result<(), SynthError> {
     let refuse = |reason: String| Err(SynthError::BadOption(reason));
-    if o.participants == 0 || o.participants > 9999 {
+    if o.participants == 0 || o.participants > MAX_PARTICIPANTS as usize {
         return refuse(format!(
-            "--participants {} must be between 1 and 9999",
+            "--participants {} must be between 1 and {MAX_PARTICIPANTS}",
             o.participants
         ));
     }

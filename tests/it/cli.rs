@@ -84,6 +84,12 @@ fn usage_errors_exit_with_2() {
         Some(2)
     );
     assert_eq!(
+        datagrace(&["synth", "x", "--participants", "100000"])
+            .status
+            .code(),
+        Some(2)
+    );
+    assert_eq!(
         datagrace(&["synth", "x", "--rate", "fast"]).status.code(),
         Some(2)
     );

@@ -5,6 +5,6 @@ use datagrace_fuzz::{as_file, study};
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     if let Ok(sheet) = ingest::scores::read_sheet(&as_file("scores.xlsx", data)) {
-        let _ = ingest::scores::check_sheets(&[sheet], study(), None);
+        let _ = ingest::scores::check_sheets([Ok(sheet)], study(), None);
     }
 });

@@ -14,9 +14,15 @@ pub fn hex(bytes: &[u8]) -> String {
 /// Files up to this size are read through one buffer; larger ones are mapped.
 const READ_UP_TO: u64 = 1 << 20;
 
+/// A large file is mapped this much at a time: each window is unmapped once hashed, so the
+/// hashed pages stop counting in the process's resident memory (a whole-file map made a
+/// merge at 1000× DataGRACE resident for its 6.7 GB labels table). A multiple of every
+/// page size.
+const MAP_WINDOW: u64 = 64 << 20;
+
 /// SHA-256 and size of a file. One file's SHA-256 is one sequential stream, so a large
-/// file is hashed straight from the page cache through a read-only map rather than
-/// copied out with `read` first: the copy is on that stream's path (docs/performance.md,
+/// file is hashed straight from the page cache through read-only maps rather than copied
+/// out with `read` first: the copy is on that stream's path (docs/performance.md,
 /// "Verify").
 pub fn file_sha256(path: &Path) -> std::io::Result<(String, u64)> {
     let file = File::open(path)?;
@@ -33,15 +39,30 @@ pub fn open_file_sha256(file: &File, bytes: u64) -> std::io::Result<String> {
         file.take(bytes).read_to_end(&mut buf)?;
         hasher.update(&buf);
     } else {
-        let len = usize::try_from(bytes).map_err(std::io::Error::other)?;
-        // SAFETY: the map is only read, by this function, and dropped before it returns.
-        // Another process truncating the file meanwhile would fault the read (SIGBUS); a
-        // release or a take being hashed is not being written — the risk b3sum and
-        // ripgrep take for the same gain.
-        let map = unsafe { memmap2::MmapOptions::new().len(len).map(file)? };
-        hasher.update(&map[..]);
+        hash_mapped(&mut hasher, file, bytes, MAP_WINDOW)?;
     }
     Ok(hex(&hasher.finalize()))
+}
+
+/// Feeds `bytes` bytes of `file` to `hasher` through maps of `window` bytes at most.
+fn hash_mapped(hasher: &mut Sha256, file: &File, bytes: u64, window: u64) -> std::io::Result<()> {
+    let mut offset = 0;
+    while offset < bytes {
+        let len = usize::try_from(window.min(bytes - offset)).map_err(std::io::Error::other)?;
+        // SAFETY: the map is only read, here, and dropped before the next window. Another
+        // process truncating the file meanwhile would fault the read (SIGBUS); a release or
+        // a take being hashed is not being written — the risk b3sum and ripgrep take for the
+        // same gain.
+        let map = unsafe {
+            memmap2::MmapOptions::new()
+                .offset(offset)
+                .len(len)
+                .map(file)?
+        };
+        hasher.update(&map[..]);
+        offset += len as u64;
+    }
+    Ok(())
 }
 
 pub fn text_sha256(text: &str) -> String {
@@ -83,6 +104,26 @@ mod tests {
             let (sha256, bytes) = file_sha256(&path).unwrap();
             assert_eq!(bytes, len as u64);
             assert_eq!(sha256, hex(&Sha256::digest(&content)), "{len} bytes");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_file_mapped_in_windows_hashes_as_a_whole() {
+        let dir = std::env::temp_dir().join(format!("datagrace-windows-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let window = 1 << 16; // a multiple of 4, 16 and 64 KiB pages
+        for len in [window - 1, window, window + 1, 5 * window + 12_345] {
+            let content: Vec<u8> = (0..len).map(|i| (i * 17 % 253) as u8).collect();
+            let path = dir.join(format!("{len}.bin"));
+            std::fs::write(&path, &content).unwrap();
+            let mut hasher = Sha256::new();
+            hash_mapped(&mut hasher, &File::open(&path).unwrap(), len, window).unwrap();
+            assert_eq!(
+                hex(&hasher.finalize()),
+                hex(&Sha256::digest(&content)),
+                "{len} bytes"
+            );
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -5,6 +5,7 @@ use super::sheet::{Sheet, SheetForm};
 use super::{CellRef, ItemScore, SheetFinding};
 use crate::pii::scan_free_text;
 use crate::study::{Shortcut, Study};
+use crate::IngestError;
 use schema::raw::{
     Session, SessionStatus, SCORE_LONG_COLUMNS, SCORE_WIDE_KEY_COLUMNS, SCORE_WIDE_NOTES_COLUMN,
 };
@@ -13,6 +14,7 @@ use schema::{ConditionId, ParticipantId, Rater};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::Arc;
 
 /// Checked scores: every item of every (session, rater) sheet, sorted by participant,
 /// condition and rater, then in study item order (what [`ScoreSet::score`] looks up by).
@@ -94,7 +96,13 @@ struct Recorded {
     cell: CellRef,
 }
 
-pub fn check_sheets(sheets: &[Sheet], study: &Study, sessions: Option<SessionList>) -> ScoreSet {
+/// Checks sheets as `sheets` reads them, one at a time: only the scores found so far are
+/// held, not every sheet's text (a study of 11,000 participants has 88,000 sheets).
+pub fn check_sheets(
+    sheets: impl IntoIterator<Item = Result<Sheet, IngestError>>,
+    study: &Study,
+    sessions: Option<SessionList>,
+) -> Result<ScoreSet, IngestError> {
     let items: BTreeMap<String, ItemInfo> = study
         .items()
         .enumerate()
@@ -113,7 +121,7 @@ pub fn check_sheets(sheets: &[Sheet], study: &Study, sessions: Option<SessionLis
     let index = sessions.as_ref().map(SessionIndex::new);
     for sheet in sheets {
         read_rows(
-            sheet,
+            &sheet?,
             study,
             &items,
             index.as_ref(),
@@ -136,7 +144,7 @@ pub fn check_sheets(sheets: &[Sheet], study: &Study, sessions: Option<SessionLis
             items[&s.item].order,
         )
     });
-    ScoreSet { scores, findings }
+    Ok(ScoreSet { scores, findings })
 }
 
 fn error(findings: &mut Vec<SheetFinding>, check: &'static str, cell: &CellRef, message: String) {
@@ -458,11 +466,10 @@ fn complete(
     scores: &mut Vec<ItemScore>,
     findings: &mut Vec<SheetFinding>,
 ) {
-    let anchor = sheet
-        .values()
-        .next()
-        .map(|r| r.cell.clone())
-        .unwrap_or_default();
+    // A (session, rater) is recorded with its first score, so it has a cell to point at.
+    let Some(anchor) = sheet.values().next().map(|r| r.cell.clone()) else {
+        return;
+    };
     for instrument in &study.instruments {
         for sub in &instrument.subtests {
             let got = |k: usize| sheet.get(&sub.items[k].id).and_then(|r| r.score);
@@ -513,9 +520,6 @@ fn complete(
                         ));
                     }
                 }
-                let source = sheet
-                    .get(&item.id)
-                    .map_or(anchor.clone(), |r| r.cell.clone());
                 scores.push(ItemScore {
                     participant: key.0.clone(),
                     condition: key.1.clone(),
@@ -523,7 +527,6 @@ fn complete(
                     item: item.id.clone(),
                     score,
                     from_shortcut,
-                    source,
                 });
             }
         }
@@ -548,7 +551,7 @@ fn check_raters(
         for rater in Rater::ALL {
             if !recorded.contains_key(&(s.participant_id.clone(), s.condition_id.clone(), rater)) {
                 let cell = CellRef {
-                    file: list.file.to_path_buf(),
+                    file: Arc::from(list.file),
                     row: i as u64 + 2,
                     column: "participant_id".into(),
                 };

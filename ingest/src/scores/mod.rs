@@ -17,7 +17,8 @@ pub use sigma::{score_vectors, ScoreVector};
 use schema::Severity;
 use schema::{ConditionId, ParticipantId, Rater};
 use serde::Serialize;
-use std::path::PathBuf;
+use std::path::Path;
+use std::sync::Arc;
 
 /// One item score, with the cell it came from.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -29,14 +30,13 @@ pub struct ItemScore {
     pub score: u8,
     /// Filled in from Lyle's shortcut rather than recorded.
     pub from_shortcut: bool,
-    #[serde(skip)]
-    pub source: CellRef,
 }
 
-/// Where a value sits: file, 1-based row (header = 1), column name.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
+/// Where a value sits: file, 1-based row (header = 1), column name. The file is shared by
+/// every cell of its sheet: a study's sheets hold millions of cells at scale.
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct CellRef {
-    pub file: PathBuf,
+    pub file: Arc<Path>,
     pub row: u64,
     pub column: String,
 }

@@ -27,29 +27,21 @@ pub struct KappaReport {
 
 /// The score sheets of a raw study, checked against its sessions.
 pub fn study_scores(raw: &RawStudy) -> Result<ScoreSet, IngestError> {
-    let sheets = raw
-        .score_sheets
-        .iter()
-        .map(|p| read_sheet(p))
-        .collect::<Result<Vec<_>, _>>()?;
+    let sheets = raw.score_sheets.iter().map(|p| read_sheet(p));
     let sessions_file = raw.dir.join(schema::raw::SESSIONS_FILE);
-    Ok(check_sheets(
-        &sheets,
+    check_sheets(
+        sheets,
         &raw.study,
         Some(SessionList {
             file: &sessions_file,
             sessions: &raw.sessions,
         }),
-    ))
+    )
 }
 
 /// Score sheet files checked against a study alone (no sessions to check).
 pub fn file_scores(files: &[PathBuf], study: &Study) -> Result<ScoreSet, IngestError> {
-    let sheets = files
-        .iter()
-        .map(|p| read_sheet(p))
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(check_sheets(&sheets, study, None))
+    check_sheets(files.iter().map(|p| read_sheet(p)), study, None)
 }
 
 pub fn kappa_report(study: &Study, set: &ScoreSet, sheets: &[PathBuf]) -> KappaReport {

@@ -5,7 +5,8 @@ use crate::{IngestError, Location};
 use calamine::{Data, Reader};
 use schema::raw::{SCORE_LONG_COLUMNS, SCORE_WIDE_KEY_COLUMNS};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+use std::sync::Arc;
 use takes::csv_text::CsvText;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -19,7 +20,7 @@ pub enum SheetForm {
 /// A sheet as text: header, then rows with their 1-based row numbers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sheet {
-    pub file: PathBuf,
+    pub file: Arc<Path>,
     pub form: SheetForm,
     /// The row the header is on: 1, or below title rows.
     pub header_row: u64,
@@ -78,7 +79,7 @@ pub fn read_sheet(path: &Path) -> Result<Sheet, IngestError> {
     let (header_row, cells) = table.remove(0);
     let header = trimmed(&cells);
     Ok(Sheet {
-        file: path.to_path_buf(),
+        file: Arc::from(path),
         form: form_of(&header).expect("the header row was found by its form"),
         header_row,
         title_rows,

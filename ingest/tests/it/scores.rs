@@ -86,15 +86,15 @@ fn file(name: &str, text: &str) -> Files {
 
 fn check(path: &Path) -> ScoreSet {
     let sessions = sessions();
-    let sheet = read_sheet(path).unwrap();
     check_sheets(
-        &[sheet],
+        [read_sheet(path)],
         &study(),
         Some(SessionList {
             file: Path::new("sessions.csv"),
             sessions: &sessions,
         }),
     )
+    .unwrap()
 }
 
 fn errors(set: &ScoreSet) -> Vec<String> {
@@ -337,13 +337,14 @@ fn the_scores_of_a_large_study_are_indexed_for_binary_search() {
     let text = String::from("participant_id,condition_id,rater,item_id,score\n") + &rows.concat();
     let f = file("scores.csv", &text);
     let set = check_sheets(
-        &[read_sheet(&f.path).unwrap()],
+        [read_sheet(&f.path)],
         &study,
         Some(SessionList {
             file: Path::new("sessions.csv"),
             sessions: &sessions,
         }),
-    );
+    )
+    .unwrap();
     assert!(errors(&set).is_empty(), "{:?}", errors(&set));
     assert_eq!(set.scores.len(), rows.len());
     let key = |s: &ingest::scores::ItemScore| {

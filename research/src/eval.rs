@@ -3,9 +3,10 @@
 //! row by row ([`crate::predictions`]), so a whole leave-one-user-out file (42 M rows at
 //! full scale) is scored in constant memory.
 
-use crate::predictions::{read_predictions, Reading};
+use crate::predictions::{read_prediction_stream, read_predictions, Reading, Slots};
 use crate::score::{EvalReport, Scoring};
 use crate::ResearchError;
+use arrow_array::RecordBatchReader;
 use datasets::splits::Scheme;
 use release_reader::read::Release;
 use std::path::Path;
@@ -26,6 +27,22 @@ pub struct EvalRequest<'a> {
 }
 
 pub fn evaluate(req: &EvalRequest) -> Result<EvalReport, ResearchError> {
+    score_predictions(req, read_predictions)
+}
+
+/// [`evaluate`] of predictions handed over as Arrow record batches rather than a file;
+/// `req.predictions` names the stream in messages.
+pub fn evaluate_stream(
+    req: &EvalRequest,
+    stream: impl RecordBatchReader,
+) -> Result<EvalReport, ResearchError> {
+    score_predictions(req, |reading| read_prediction_stream(reading, stream))
+}
+
+fn score_predictions(
+    req: &EvalRequest,
+    read: impl FnOnce(&Reading) -> Result<(Slots, Vec<String>), ResearchError>,
+) -> Result<EvalReport, ResearchError> {
     // Without a seed a seeded scheme is scored over all its seeds.
     if let Some(problem) = req.seed.and_then(|_| req.scheme.seed_problem(req.seed)) {
         return Err(ResearchError::Usage(problem));
@@ -38,7 +55,7 @@ pub fn evaluate(req: &EvalRequest) -> Result<EvalReport, ResearchError> {
     }
     let release = Release::open(req.release)?;
     let scoring = Scoring::load(&release, req.scheme, req.seed, req.folds)?;
-    let (slots, warnings) = read_predictions(&Reading {
+    let (slots, warnings) = read(&Reading {
         path: req.predictions,
         scoring: &scoring,
         threshold: req.threshold,

@@ -12,8 +12,8 @@ use arrow_array::types::{
     Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type, UInt32Type,
     UInt64Type, UInt8Type,
 };
-use arrow_array::{Array, ArrayRef, RecordBatch};
-use arrow_schema::DataType;
+use arrow_array::{Array, ArrayRef, RecordBatch, RecordBatchReader};
+use arrow_schema::{ArrowError, DataType, Schema};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use release_reader::read::ReleaseIdentity;
 use std::collections::HashMap;
@@ -263,25 +263,43 @@ fn read_parquet(r: &Reading) -> Result<(Slots, Vec<String>), ResearchError> {
     };
     let file = std::fs::File::open(r.path).map_err(|e| ResearchError::io(r.path, e))?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| unreadable(&e))?;
-    // Arrow schema metadata: what arrow-rs, pyarrow and polars write as file metadata.
-    let metadata = builder.schema().metadata().clone();
-    let found = ReleaseIdentity::from_metadata(|key| metadata.get(key).cloned());
-    let warnings = check_identity(r, found)?;
-    let names: Vec<String> = builder
-        .schema()
-        .fields()
-        .iter()
-        .map(|f| f.name().clone())
-        .collect();
-    let layout = Layout::of(r.path, &names)?;
-    let mut collector = Collector::new(r, layout.fold.is_some());
+    // The builder's schema holds the file's key-value metadata; the reader's does not.
+    let schema = builder.schema().clone();
     let reader = builder
         .with_batch_size(1 << 16)
         .build()
         .map_err(|e| unreadable(&e))?;
+    read_batches(r, &schema, reader, "not a readable Parquet file")
+}
+
+/// Reads predictions another program hands over as Arrow record batches (Python's Arrow
+/// PyCapsule stream: pandas, polars, pyarrow, duckdb); `r.path` names the stream in
+/// messages. The schema's metadata is read as a Parquet file's would be.
+pub fn read_prediction_stream(
+    r: &Reading,
+    stream: impl RecordBatchReader,
+) -> Result<(Slots, Vec<String>), ResearchError> {
+    read_batches(r, &stream.schema(), stream, "an unreadable Arrow stream")
+}
+
+/// `schema` is the input's, with its metadata.
+fn read_batches(
+    r: &Reading,
+    schema: &Schema,
+    batches: impl Iterator<Item = Result<RecordBatch, ArrowError>>,
+    unreadable: &str,
+) -> Result<(Slots, Vec<String>), ResearchError> {
+    // Arrow schema metadata: what arrow-rs, pyarrow and polars write as file metadata.
+    let metadata = schema.metadata();
+    let found = ReleaseIdentity::from_metadata(|key| metadata.get(key).cloned());
+    let warnings = check_identity(r, found)?;
+    let names: Vec<String> = schema.fields().iter().map(|f| f.name().clone()).collect();
+    let layout = Layout::of(r.path, &names)?;
+    let mut collector = Collector::new(r, layout.fold.is_some());
     let mut first_row = 0u64;
-    for batch in reader {
-        let batch = batch.map_err(|e| unreadable(&e))?;
+    for batch in batches {
+        let batch =
+            batch.map_err(|e| ResearchError::refused(r.path, format!("{unreadable}: {e}")))?;
         read_batch(&mut collector, &layout, &batch, first_row)?;
         first_row += batch.num_rows() as u64;
     }
@@ -398,11 +416,12 @@ fn texts(array: &ArrayRef) -> Option<Cells<'_, &str>> {
             let a = array.as_string_view();
             Box::new(move |i| valid(i).then(|| a.value(i)))
         }
-        DataType::Dictionary(_, value) if value.as_ref() == &DataType::Utf8 => {
+        // pandas' and polars' categoricals, over any of the three string layouts.
+        DataType::Dictionary(..) => {
             let d = array.as_any_dictionary();
             let keys = d.normalized_keys();
-            let values = d.values().as_string::<i32>();
-            Box::new(move |i| valid(i).then(|| values.value(keys[i])))
+            let values = texts(d.values())?;
+            Box::new(move |i| valid(i).then(|| values(keys[i])).flatten())
         }
         _ => return None,
     })

@@ -4,7 +4,6 @@
 //! `full`, the default, every command.
 
 use clap::{Parser, Subcommand};
-use std::process::ExitCode;
 
 #[cfg(feature = "full")]
 mod angles;
@@ -151,15 +150,16 @@ impl Failure {
         Failure::Data(summary.into())
     }
 
-    pub fn report(self) -> ExitCode {
+    /// Prints the failure and returns its exit code.
+    pub fn report(self) -> u8 {
         match self {
             Failure::Usage(message) => {
                 eprintln!("error: {message}");
-                ExitCode::from(2)
+                2
             }
             Failure::Data(e) => {
                 eprintln!("error: {e}");
-                ExitCode::from(1)
+                1
             }
         }
     }

@@ -1,0 +1,55 @@
+"""Type stubs of datagrace's native core (python/src/lib.rs). Reports cross as the JSON
+the CLI prints with --json; the public API in datagrace/__init__.py parses them."""
+
+from typing import Any, List, Optional
+
+__version__: str
+
+class DatagraceError(Exception):
+    """A release, an input or a request that datagrace refuses; the message is the CLI's."""
+
+class PredictionError(DatagraceError):
+    """Predictions that `datagrace eval` refuses; the message names the row and column."""
+
+def cli(argv: List[str]) -> int:
+    """Runs the `datagrace` command line (argv[0] is the program's name); its exit code."""
+
+def verify(
+    release: str, expect_version: Optional[str] = None, expect_manifest: Optional[str] = None
+) -> str:
+    """`datagrace verify --json`."""
+
+def info(release: str) -> str:
+    """`datagrace info --json`."""
+
+def export_fold(
+    release: str,
+    scheme: str,
+    fold: int,
+    out: str,
+    seed: Optional[int] = None,
+    role: Optional[str] = None,
+    view: str = "classification",
+) -> None:
+    """`datagrace export --layout normalized` of one fold into `out`, which must not exist."""
+
+def evaluate_file(
+    release: str,
+    scheme: str,
+    predictions: str,
+    seed: Optional[int] = None,
+    folds: List[int] = ...,
+    threshold: float = 0.5,
+) -> str:
+    """`datagrace eval --json` of a predictions file."""
+
+def evaluate_arrow(
+    release: str,
+    scheme: str,
+    source: Any,
+    name: str,
+    seed: Optional[int] = None,
+    folds: List[int] = ...,
+    threshold: float = 0.5,
+) -> str:
+    """`datagrace eval --json` of predictions that `source.__arrow_c_stream__()` hands over."""

@@ -1,0 +1,327 @@
+"""Releases and folds: `open`, `verify`, `Release`, `Fold`."""
+
+from __future__ import annotations
+
+import builtins
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Iterator, List, Optional, Tuple, Union
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from . import _native
+from ._native import DatagraceError
+
+if TYPE_CHECKING:  # pragma: no cover
+    import torch.utils.data
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+#: Rows read from labels.parquet at a time by `Fold.to_numpy` and `Fold.batches`.
+_READ_ROWS = 1 << 20
+
+
+class VerifyError(DatagraceError):
+    """The release fails `datagrace verify`: damaged, incomplete, or not the one expected.
+
+    ``problems`` lists ``(file, message)`` pairs, the file relative to the release.
+    """
+
+    def __init__(self, message: str, problems: List[Tuple[str, str]]):
+        super().__init__(message)
+        self.problems = problems
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    """What `datagrace verify --json` reports: ``ok`` when ``problems`` is empty."""
+
+    ok: bool
+    #: ``(file, message)`` per problem, the file relative to the release.
+    problems: List[Tuple[str, str]]
+    version: Optional[str]
+    manifest_sha256: Optional[str]
+    #: The whole report, as `datagrace verify --json` prints it.
+    report: dict
+
+
+def verify(
+    path: PathLike,
+    expect_version: Optional[str] = None,
+    expect_manifest: Optional[str] = None,
+) -> VerifyReport:
+    """Checks a release as `datagrace verify` does: every file against manifest.json
+    (SHA-256, size, rows, schema), no unlisted files, the splits' leakage proof, and, when
+    given, the version and manifest SHA-256 a job pins. Never raises for a bad release: a
+    release whose manifest cannot be read is one problem on manifest.json."""
+    try:
+        report = json.loads(
+            _native.verify(os.fspath(path), expect_version, expect_manifest)
+        )
+    except DatagraceError as e:
+        problem = ("manifest.json", str(e))
+        return VerifyReport(False, [problem], None, None, {"problems": [problem]})
+    problems = [(p["file"], p["message"]) for p in report["problems"]]
+    return VerifyReport(
+        ok=not problems,
+        problems=problems,
+        version=report.get("version"),
+        manifest_sha256=report.get("manifest_sha256"),
+        report=report,
+    )
+
+
+def open(  # noqa: A001 - the API's name, as `datagrace.open`
+    path: PathLike,
+    expect_version: Optional[str] = None,
+    expect_manifest: Optional[str] = None,
+) -> "Release":
+    """Opens a release after verifying it; raises `VerifyError` (with ``.problems``) for a
+    damaged release or one that is not the expected version or manifest."""
+    report = verify(path, expect_version, expect_manifest)
+    if not report.ok:
+        first = report.problems[0]
+        raise VerifyError(
+            f"{os.fspath(path)}: the release fails verify "
+            f"({len(report.problems)} problem(s); first: {first[0]}: {first[1]})",
+            report.problems,
+        )
+    return Release(path, report)
+
+
+class Release:
+    """A verified release. Tables are read from the files verify checked."""
+
+    def __init__(self, path: PathLike, report: VerifyReport):
+        self.path: str = os.fspath(path)
+        #: The release's version, X.Y.Z.
+        self.version: str = report.version or ""
+        #: SHA-256 of manifest.json: names the release exactly.
+        self.manifest_sha256: str = report.manifest_sha256 or ""
+        with builtins.open(os.path.join(self.path, "manifest.json"), "rb") as f:
+            manifest = json.load(f)
+        self._tables = sorted(
+            e["path"][: -len(".parquet")]
+            for e in manifest["files"]
+            if e.get("rows") is not None and e["path"].endswith(".parquet")
+        )
+
+    def __repr__(self) -> str:
+        return f"<datagrace.Release {self.version} at {self.path!r}>"
+
+    @property
+    def tables(self) -> List[str]:
+        """The names of the release's tables (`table` takes them)."""
+        return list(self._tables)
+
+    def info(self) -> dict:
+        """What `datagrace info --json` prints: version, tables, users by condition, QC
+        and kappa headlines."""
+        return json.loads(_native.info(self.path))
+
+    def table(self, name: str) -> pa.Table:
+        """A release table (``"takes"``, ``"frames"``, ``"labels"``, …) as a pyarrow Table,
+        every field's unit and description kept as field metadata."""
+        if name not in self._tables:
+            raise ValueError(
+                f"the release has no table `{name}`; its tables: {', '.join(self._tables)}"
+            )
+        return pq.read_table(os.path.join(self.path, f"{name}.parquet"), memory_map=True)
+
+    def fold(
+        self,
+        scheme: str,
+        fold: int,
+        seed: Optional[int] = None,
+        role: Optional[str] = "train",
+        view: str = "classification",
+    ) -> "Fold":
+        """One fold of a split scheme (docs/splits.md) as `datagrace export --layout
+        normalized` writes it: ``role`` is ``"train"``, ``"test"`` or None for both.
+        Seeded schemes (``benchmark``) need ``seed``."""
+        if view != "classification":
+            raise ValueError(
+                f"view `{view}`: a Fold is the classification set; the frames and scores "
+                "of a fold are `datagrace export --view frames|scores`, or "
+                "Release.table('frames') / Release.table('scores')"
+            )
+        return Fold(self, scheme, fold, seed, role)
+
+
+class Fold:
+    """One fold's classification set [σ_u; θ] → label, normalized as `datagrace export`
+    writes it: ``users`` (role and σ per user), ``points`` (θ per Θ_union point) and
+    ``labels`` (one row per user and point). The export is written by the native core to
+    a private temporary directory, removed with the Fold."""
+
+    def __init__(
+        self,
+        release: Release,
+        scheme: str,
+        fold: int,
+        seed: Optional[int],
+        role: Optional[str],
+    ):
+        self.release = release
+        self.scheme, self.fold, self.seed, self.role = scheme, fold, seed, role
+        self._dir = tempfile.TemporaryDirectory(prefix="datagrace-fold-")
+        self.path = os.path.join(self._dir.name, "fold")
+        _native.export_fold(release.path, scheme, fold, self.path, seed, role)
+        self._users: Optional[pa.Table] = None
+        self._points: Optional[pa.Table] = None
+
+    def __repr__(self) -> str:
+        seed = "" if self.seed is None else f", seed {self.seed}"
+        return f"<datagrace.Fold {self.scheme} {self.fold}{seed}, role {self.role}>"
+
+    def _read(self, name: str) -> pa.Table:
+        return pq.read_table(os.path.join(self.path, name), memory_map=True)
+
+    @property
+    def users(self) -> pa.Table:
+        """users.parquet: user_id, role, participant_id, condition_id, sigma_<item>…"""
+        if self._users is None:
+            self._users = self._read("users.parquet")
+        return self._users
+
+    @property
+    def points(self) -> pa.Table:
+        """points.parquet: grid_id and the four joint angles of each Θ_union point."""
+        if self._points is None:
+            self._points = self._read("points.parquet")
+        return self._points
+
+    @property
+    def labels(self) -> pa.Table:
+        """labels.parquet: user_id, grid_id, label, one row per user and point."""
+        return self._read("labels.parquet")
+
+    def to_numpy(self) -> "FoldArrays":
+        """The fold as numpy arrays (docs/researchers.md): σ per user, θ per point, and per
+        label row the indices of its user and point and the label. Read batch by batch,
+        so the labels table is never held whole."""
+        users, points = self.users, self.points
+        items = [c for c in users.column_names if c.startswith("sigma_")]
+        sigma = np.column_stack(
+            [users[c].to_numpy(zero_copy_only=False) for c in items]
+        ).astype(np.float64)
+        dofs = points.column_names[1:]
+        theta = np.column_stack([points[c].to_numpy() for c in dofs])
+        file = pq.ParquetFile(os.path.join(self.path, "labels.parquet"))
+        rows = file.metadata.num_rows
+        user_index = np.empty(rows, dtype=np.int32)
+        point_index = np.empty(rows, dtype=np.int32)
+        label = np.empty(rows, dtype=np.int8)
+        start = 0
+        for batch in file.iter_batches(batch_size=_READ_ROWS):
+            end = start + batch.num_rows
+            u, p = self._indices(batch)
+            user_index[start:end], point_index[start:end] = u, p
+            label[start:end] = batch.column("label").to_numpy(zero_copy_only=False)
+            start = end
+        return FoldArrays(
+            user_ids=users["user_id"].to_pylist(),
+            is_train=np.array([r == "train" for r in users["role"].to_pylist()]),
+            items=[c[len("sigma_") :] for c in items],
+            sigma=sigma,
+            dofs=dofs,
+            grid_id=points["grid_id"].to_numpy(),
+            theta=theta,
+            user_index=user_index,
+            point_index=point_index,
+            label=label,
+        )
+
+    def _indices(self, batch: pa.RecordBatch) -> Tuple[np.ndarray, np.ndarray]:
+        """Each label row's position in ``users`` and in ``points``."""
+        user = pc.index_in(batch.column("user_id"), value_set=self.users["user_id"])
+        grid = self.points["grid_id"].to_numpy()
+        point = np.searchsorted(grid, batch.column("grid_id").to_numpy())
+        return (
+            user.to_numpy(zero_copy_only=False).astype(np.int32),
+            point.astype(np.int32),
+        )
+
+    def batches(self, size: int = 1 << 16) -> Iterator[pa.RecordBatch]:
+        """The fold's rows as `datagrace export --layout wide` lays them out (user_id,
+        role, grid_id, sigma_<item>…, θ…, label), ``size`` rows at a time: a fold larger
+        than memory streams through."""
+        if size < 1:
+            raise ValueError(f"batch size {size} is not a positive number of rows")
+        users, points = self.users, self.points
+        items = [c for c in users.column_names if c.startswith("sigma_")]
+        sigma = {c: users[c].combine_chunks() for c in items}
+        theta = {c: points[c].combine_chunks() for c in points.column_names[1:]}
+        role = users["role"].combine_chunks()
+        file = pq.ParquetFile(os.path.join(self.path, "labels.parquet"))
+        for batch in file.iter_batches(batch_size=size):
+            u, p = self._indices(batch)
+            u, p = pa.array(u), pa.array(p)
+            columns = {
+                "user_id": batch.column("user_id"),
+                "role": role.take(u),
+                "grid_id": batch.column("grid_id"),
+            }
+            columns.update({c: a.take(u) for c, a in sigma.items()})
+            columns.update({c: a.take(p) for c, a in theta.items()})
+            columns["label"] = batch.column("label")
+            yield pa.RecordBatch.from_pydict(columns)
+
+    def torch(self) -> "torch.utils.data.Dataset":
+        """A ``torch.utils.data.Dataset`` of (x, y): x = [σ_u; θ] as float32, y the label
+        as float32. Needs torch."""
+        try:
+            import torch
+        except ImportError as e:
+            raise ImportError(
+                "Fold.torch() needs PyTorch: pip install torch (or use Fold.to_numpy())"
+            ) from e
+        return _torch_dataset(self.to_numpy(), torch)
+
+
+@dataclass(frozen=True)
+class FoldArrays:
+    """A fold as numpy arrays. Row r of the classification set is user
+    ``user_index[r]`` at point ``point_index[r]``: x = [sigma[user_index[r]];
+    theta[point_index[r]]], y = label[r]."""
+
+    #: The fold's users, in users.parquet order.
+    user_ids: List[str]
+    #: Per user: is it a training user of the fold.
+    is_train: np.ndarray
+    #: The σ item ids, in σ order.
+    items: List[str]
+    #: users × items, float64 (score over item maximum, in [0, 1]; NaN when unscored).
+    sigma: np.ndarray
+    #: The four joint-angle columns, in θ order.
+    dofs: List[str]
+    #: Per Θ_union point, its grid id.
+    grid_id: np.ndarray
+    #: points × 4, float64, degrees.
+    theta: np.ndarray
+    #: Per label row, int32.
+    user_index: np.ndarray
+    #: Per label row, int32.
+    point_index: np.ndarray
+    #: Per label row, int8: 1 inside the user's fROM, 0 outside.
+    label: np.ndarray
+
+
+def _torch_dataset(arrays: FoldArrays, torch: Any) -> Any:
+    """A map-style ``torch.utils.data.Dataset`` over `FoldArrays` (built by `Fold.torch`)."""
+
+    class FoldDataset(torch.utils.data.Dataset):
+        def __len__(self) -> int:
+            return len(arrays.label)
+
+        def __getitem__(self, r: int) -> Tuple[Any, Any]:
+            a = arrays
+            x = np.concatenate([a.sigma[a.user_index[r]], a.theta[a.point_index[r]]])
+            return torch.from_numpy(x.astype(np.float32)), torch.tensor(float(a.label[r]))
+
+    return FoldDataset()

@@ -1,0 +1,244 @@
+//! `datagrace._native`: the Rust core under the `datagrace` Python package
+//! (python/datagrace/). Each function is one library call of the CLI's; reports cross as
+//! the JSON the CLI prints with `--json`, tables as Parquet files that pyarrow maps, and
+//! predictions as an Arrow C stream (the PyCapsule interface), so nothing is converted row
+//! by row. Errors are Python exceptions carrying the CLI's messages; a panic is caught by
+//! pyo3 and raised as `PanicException`, never unwinding into Python.
+
+use arrow_array::ffi_stream::{FFI_ArrowArrayStream, RecordBatchStreamReader};
+use datasets::splits::{Role, Scheme};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyCapsule;
+use release_reader::verify::{verify_release, Expected};
+use research::eval::{evaluate, evaluate_stream, EvalRequest};
+use research::export::{export, ExportRequest, Format, Layout, View};
+use research::ResearchError;
+use std::path::{Path, PathBuf};
+
+create_exception!(
+    _native,
+    DatagraceError,
+    PyException,
+    "A release, an input or a request that datagrace refuses; the message is the CLI's."
+);
+create_exception!(
+    _native,
+    PredictionError,
+    DatagraceError,
+    "Predictions that `datagrace eval` refuses; the message names the row and column."
+);
+
+/// Runs the `datagrace` command line (`argv[0]` is the program's name); returns its exit
+/// code: 0 ok, 1 the data failed a check, 2 usage.
+#[pyfunction]
+fn cli(py: Python<'_>, argv: Vec<String>) -> u8 {
+    datagrace::restore_sigpipe();
+    py.detach(|| datagrace::run(argv))
+}
+
+/// `datagrace verify --json`, pinned to a version and a manifest SHA-256 when given.
+#[pyfunction]
+#[pyo3(signature = (release, expect_version=None, expect_manifest=None))]
+fn verify(
+    py: Python<'_>,
+    release: PathBuf,
+    expect_version: Option<String>,
+    expect_manifest: Option<String>,
+) -> PyResult<String> {
+    py.detach(|| {
+        let mut report = verify_release(&release).map_err(refused)?;
+        report.expect(&Expected {
+            version: expect_version,
+            manifest_sha256: expect_manifest.map(|s| s.to_ascii_lowercase()),
+        });
+        to_json(&report)
+    })
+}
+
+/// `datagrace info --json`.
+#[pyfunction]
+fn info(py: Python<'_>, release: PathBuf) -> PyResult<String> {
+    py.detach(|| to_json(&release_reader::info::release_info(&release).map_err(refused)?))
+}
+
+/// `datagrace export --layout normalized` of one fold into `out` (a directory that must
+/// not exist): users.parquet, points.parquet, labels.parquet and README.md.
+#[pyfunction]
+#[pyo3(signature = (release, scheme, fold, out, seed=None, role=None, view="classification"))]
+#[allow(clippy::too_many_arguments)]
+fn export_fold(
+    py: Python<'_>,
+    release: PathBuf,
+    scheme: &str,
+    fold: u32,
+    out: PathBuf,
+    seed: Option<u32>,
+    role: Option<&str>,
+    view: &str,
+) -> PyResult<()> {
+    let scheme = by_name::<Scheme>(scheme)?;
+    let role = role.map(by_name::<Role>).transpose()?;
+    let view = by_name::<View>(view)?;
+    py.detach(|| {
+        export(&ExportRequest {
+            release: &release,
+            scheme,
+            fold,
+            seed,
+            role,
+            view,
+            layout: Layout::Normalized,
+            format: Format::Parquet,
+            out: &out,
+            force: false,
+        })
+        .map(|_| ())
+        .map_err(|e| research_error(e, None))
+    })
+}
+
+/// `datagrace eval --json` of a predictions file.
+#[pyfunction]
+#[pyo3(signature = (release, scheme, predictions, seed=None, folds=Vec::new(), threshold=0.5))]
+fn evaluate_file(
+    py: Python<'_>,
+    release: PathBuf,
+    scheme: &str,
+    predictions: PathBuf,
+    seed: Option<u32>,
+    folds: Vec<u32>,
+    threshold: f64,
+) -> PyResult<String> {
+    let scheme = by_name::<Scheme>(scheme)?;
+    py.detach(|| {
+        let request = EvalRequest {
+            release: &release,
+            scheme,
+            seed,
+            folds: &folds,
+            predictions: &predictions,
+            threshold,
+        };
+        let report = evaluate(&request).map_err(|e| research_error(e, Some(&predictions)))?;
+        to_json(&report)
+    })
+}
+
+/// `datagrace eval --json` of predictions that `source.__arrow_c_stream__()` hands over;
+/// `name` stands for them in messages. The GIL stays held: a stream another Python object
+/// produces may call back into Python for each batch.
+#[pyfunction]
+#[pyo3(signature = (release, scheme, source, name, seed=None, folds=Vec::new(), threshold=0.5))]
+#[allow(clippy::too_many_arguments)]
+fn evaluate_arrow(
+    release: PathBuf,
+    scheme: &str,
+    source: &Bound<'_, PyAny>,
+    name: &str,
+    seed: Option<u32>,
+    folds: Vec<u32>,
+    threshold: f64,
+) -> PyResult<String> {
+    let scheme = by_name::<Scheme>(scheme)?;
+    let stream = arrow_stream(source)?;
+    let predictions = Path::new(name);
+    let request = EvalRequest {
+        release: &release,
+        scheme,
+        seed,
+        folds: &folds,
+        predictions,
+        threshold,
+    };
+    let report =
+        evaluate_stream(&request, stream).map_err(|e| research_error(e, Some(predictions)))?;
+    to_json(&report)
+}
+
+/// The record batches of an object with `__arrow_c_stream__` (the Arrow PyCapsule
+/// interface), moved out of its capsule: the reader owns the stream from here on.
+fn arrow_stream(source: &Bound<'_, PyAny>) -> PyResult<RecordBatchStreamReader> {
+    let capsule = source.call_method0("__arrow_c_stream__")?;
+    let capsule = capsule.cast::<PyCapsule>()?;
+    let pointer = capsule.pointer_checked(Some(c"arrow_array_stream"))?;
+    // SAFETY: the capsule named `arrow_array_stream` holds an FFI_ArrowArrayStream (the
+    // interface's contract); from_raw moves it out and leaves a released stream behind,
+    // which the capsule's destructor then skips.
+    unsafe { RecordBatchStreamReader::from_raw(pointer.as_ptr().cast::<FFI_ArrowArrayStream>()) }
+        .map_err(|e| {
+            PredictionError::new_err(format!("not an Arrow stream of record batches: {e}"))
+        })
+}
+
+/// The enums the API takes by name, with their names as the CLI spells them.
+trait Named: Copy + 'static {
+    const WHAT: &'static str;
+    const ALL: &'static [Self];
+    fn name(self) -> &'static str;
+}
+
+macro_rules! named {
+    ($($t:ty: $what:literal),*) => {$(
+        impl Named for $t {
+            const WHAT: &'static str = $what;
+            const ALL: &'static [Self] = &<$t>::ALL;
+            fn name(self) -> &'static str {
+                <$t>::name(self)
+            }
+        }
+    )*};
+}
+named!(Scheme: "scheme", Role: "role", View: "view");
+
+fn by_name<T: Named>(name: &str) -> PyResult<T> {
+    T::ALL
+        .iter()
+        .copied()
+        .find(|t| t.name() == name)
+        .ok_or_else(|| {
+            let names: Vec<&str> = T::ALL.iter().map(|t| t.name()).collect();
+            PyValueError::new_err(format!(
+                "{} `{name}` is none of: {}",
+                T::WHAT,
+                names.join(", ")
+            ))
+        })
+}
+
+fn to_json(report: &impl serde::Serialize) -> PyResult<String> {
+    serde_json::to_string(report).map_err(|e| DatagraceError::new_err(e.to_string()))
+}
+
+fn refused(e: release_reader::ReaderError) -> PyErr {
+    DatagraceError::new_err(e.to_string())
+}
+
+/// A usage error is a `ValueError`; a refusal of the predictions (at `predictions`) a
+/// `PredictionError`; everything else a `DatagraceError`.
+fn research_error(e: ResearchError, predictions: Option<&Path>) -> PyErr {
+    match &e {
+        ResearchError::Usage(m) => PyValueError::new_err(m.clone()),
+        ResearchError::Refused { path, .. } | ResearchError::Io { path, .. }
+            if Some(path.as_path()) == predictions =>
+        {
+            PredictionError::new_err(e.to_string())
+        }
+        _ => DatagraceError::new_err(e.to_string()),
+    }
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("DatagraceError", m.py().get_type::<DatagraceError>())?;
+    m.add("PredictionError", m.py().get_type::<PredictionError>())?;
+    m.add_function(wrap_pyfunction!(cli, m)?)?;
+    m.add_function(wrap_pyfunction!(verify, m)?)?;
+    m.add_function(wrap_pyfunction!(info, m)?)?;
+    m.add_function(wrap_pyfunction!(export_fold, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate_file, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate_arrow, m)?)?;
+    Ok(())
+}

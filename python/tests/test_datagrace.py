@@ -214,7 +214,7 @@ def test_evaluate_equals_the_cli_for_every_kind_of_input(release, users, tmp_pat
     pq.write_table(table, path)
     expected = cli_eval(release, path)
     assert 0 < expected["mean"] < 1
-    import pandas as pd
+    import duckdb
     import polars as pl
 
     inputs = {
@@ -225,6 +225,7 @@ def test_evaluate_equals_the_cli_for_every_kind_of_input(release, users, tmp_pat
         "pandas categorical": table.to_pandas().astype({"user_id": "category"}),
         "polars": pl.from_arrow(table),
         "polars categorical": pl.from_arrow(table).with_columns(pl.col("user_id").cast(pl.Categorical)),
+        "duckdb relation": duckdb.connect().from_arrow(table),
     }
     for kind, source in inputs.items():
         got = datagrace.evaluate(datagrace.open(release), SCHEME, source)

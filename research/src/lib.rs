@@ -1,9 +1,10 @@
-//! datagrace researcher tools over a published release: export a fold (or its frames,
+//! datagrace researcher tools over a published release: the release as BIDS motion, export a fold (or its frames,
 //! scores or per-user MCAP), score predictions (eval), say what changed between two
 //! releases (diff: tables and the bump they need, then row by row), and plot a user's fROM; `info` is [`release_reader::info`]. Each reads a release only after
 //! checking it against its manifest.
 
 pub mod baseline;
+pub mod bids;
 pub mod diff;
 mod error;
 pub mod eval;

@@ -12,6 +12,8 @@ mod args;
 #[cfg(feature = "full")]
 mod baseline;
 #[cfg(feature = "full")]
+mod bids;
+#[cfg(feature = "full")]
 mod convert;
 #[cfg(feature = "full")]
 mod demo;
@@ -89,6 +91,8 @@ pub enum Command {
     #[cfg(feature = "full")]
     Plot(plot::Args),
     #[cfg(feature = "full")]
+    Bids(bids::Args),
+    #[cfg(feature = "full")]
     Demo(demo::Args),
 }
 
@@ -127,6 +131,8 @@ impl Command {
             Command::Info(a) => info::run(a),
             #[cfg(feature = "full")]
             Command::Plot(a) => plot::run(a),
+            #[cfg(feature = "full")]
+            Command::Bids(a) => bids::run(a),
             #[cfg(feature = "full")]
             Command::Demo(a) => demo::run(a),
         }

@@ -5,8 +5,13 @@
 //! - `user-agnostic`: at each Θ_union point, 1 iff at least half of the fold's training
 //!   users have label 1 there (a majority vote);
 //! - `condition`: the same vote over the training users with the test user's condition,
-//!   or over all training users when the fold has none (held-out-condition).
+//!   or over all training users when the fold has none (held-out-condition);
+//! - `score-knn`: the same vote over the k training users nearest the test user in σ
+//!   (Euclidean over the items both have scores for; equal distances in user id order):
+//!   the simplest model that uses the functional scores.
 
+use crate::export::normalized::Sigma;
+use crate::folds::FoldUser;
 use crate::labels::Bits;
 use crate::predictions::csv_identity_line;
 use crate::score::{EvalReport, Scoring};
@@ -25,15 +30,17 @@ use std::sync::Arc;
 pub enum Method {
     UserAgnostic,
     Condition,
+    ScoreKnn,
 }
 
 impl Method {
-    pub const ALL: [Method; 2] = [Method::UserAgnostic, Method::Condition];
+    pub const ALL: [Method; 3] = [Method::UserAgnostic, Method::Condition, Method::ScoreKnn];
 
     pub fn name(self) -> &'static str {
         match self {
             Method::UserAgnostic => "user-agnostic",
             Method::Condition => "condition",
+            Method::ScoreKnn => "score-knn",
         }
     }
 }
@@ -44,6 +51,8 @@ pub struct BaselineRequest<'a> {
     /// Only this seed of a seeded scheme; all seeds when `None`.
     pub seed: Option<u32>,
     pub method: Method,
+    /// The neighbours of `score-knn` (at least 1; more than the training users is all).
+    pub neighbours: usize,
     /// `.parquet` or `.csv`.
     pub out: &'a Path,
     /// Replace an existing output.
@@ -76,9 +85,22 @@ pub fn baseline(req: &BaselineRequest) -> Result<BaselineSummary, ResearchError>
             "exists; give another --out, or --force to replace it",
         ));
     }
+    if req.method == Method::ScoreKnn && req.neighbours == 0 {
+        return Err(ResearchError::Usage(
+            "--k 0: score-knn needs at least one neighbour".into(),
+        ));
+    }
     let release = Release::open(req.release)?;
     let scoring = Scoring::load(&release, req.scheme, req.seed, &[])?;
-    let predicted = predict(&scoring, req.method);
+    let sigma = match req.method {
+        Method::ScoreKnn => Some(Sigma::read(&release)?),
+        _ => None,
+    };
+    let predicted = predict(
+        &scoring,
+        req.method,
+        sigma.as_ref().map(|s| (s, req.neighbours)),
+    );
     let rows = if csv {
         write_csv(req, &release.identity, &scoring, &predicted)?
     } else {
@@ -97,8 +119,9 @@ pub fn baseline(req: &BaselineRequest) -> Result<BaselineSummary, ResearchError>
     })
 }
 
-/// The baseline's predictions for the `j`-th test user of fold `k`, as `[k][j]`.
-fn predict(scoring: &Scoring, method: Method) -> Vec<Vec<Bits>> {
+/// The baseline's predictions for the `j`-th test user of fold `k`, as `[k][j]`; `knn` is
+/// every user's σ and the neighbours, for `score-knn`.
+fn predict(scoring: &Scoring, method: Method, knn: Option<(&Sigma, usize)>) -> Vec<Vec<Bits>> {
     let points = scoring.union.len();
     scoring
         .folds
@@ -111,6 +134,10 @@ fn predict(scoring: &Scoring, method: Method) -> Vec<Vec<Bits>> {
             fold.test
                 .iter()
                 .map(|tested| {
+                    if let Some((sigma, k)) = knn {
+                        let voters = nearest(sigma, tested, &fold.train, train, k);
+                        return majority(scoring, &voters, points);
+                    }
                     let c = tested.condition_id.as_str();
                     let voters: Vec<usize> = (0..train.len())
                         .filter(|&t| fold.train[t].condition_id == c)
@@ -127,6 +154,48 @@ fn predict(scoring: &Scoring, method: Method) -> Vec<Vec<Bits>> {
                 .collect()
         })
         .collect()
+}
+
+/// The label-book indices of the `k` training users nearest `tested` in σ; equal
+/// distances in user id order, so the choice never depends on the fold's order.
+fn nearest(
+    sigma: &Sigma,
+    tested: &FoldUser,
+    train: &[FoldUser],
+    book: &[usize],
+    k: usize,
+) -> Vec<usize> {
+    let mut by_distance: Vec<(f64, &str, usize)> = train
+        .iter()
+        .zip(book)
+        .map(|(u, &b)| {
+            (
+                sigma_distance(sigma, &tested.user_id, &u.user_id),
+                u.user_id.as_str(),
+                b,
+            )
+        })
+        .collect();
+    by_distance.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(y.1)));
+    by_distance.into_iter().take(k).map(|(_, _, b)| b).collect()
+}
+
+/// Euclidean distance between two users' σ over the items both have; infinite when they
+/// share none.
+fn sigma_distance(sigma: &Sigma, a: &str, b: &str) -> f64 {
+    let (Some(a), Some(b)) = (sigma.by_user.get(a), sigma.by_user.get(b)) else {
+        return f64::INFINITY;
+    };
+    let both: Vec<f64> = a
+        .iter()
+        .zip(b)
+        .filter_map(|(x, y)| Some((x.as_ref()? - y.as_ref()?).powi(2)))
+        .collect();
+    if both.is_empty() {
+        f64::INFINITY
+    } else {
+        both.iter().sum::<f64>().sqrt()
+    }
 }
 
 /// 1 where at least half of `voters` have label 1.
@@ -155,6 +224,9 @@ fn provenance(req: &BaselineRequest, id: &ReleaseIdentity) -> Vec<(String, Strin
         .map(|(k, v)| (k.to_string(), v))
         .collect();
     m.push(("datagrace.baseline".into(), req.method.name().into()));
+    if req.method == Method::ScoreKnn {
+        m.push(("datagrace.baseline.k".into(), req.neighbours.to_string()));
+    }
     m.push(("datagrace.scheme".into(), req.scheme.name().into()));
     m
 }

@@ -5,6 +5,7 @@
 
 pub mod baseline;
 pub mod bids;
+pub mod compare;
 pub mod diff;
 mod error;
 pub mod eval;
@@ -14,5 +15,6 @@ pub mod labels;
 pub mod plot;
 pub mod predictions;
 pub mod score;
+pub mod stats;
 
 pub use error::ResearchError;

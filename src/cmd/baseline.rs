@@ -1,12 +1,13 @@
-//! `datagrace baseline RELEASE --scheme S --method M --out PRED`: reference predictions.
+//! `datagrace baseline RELEASE --scheme S --method M [--k 5] --out PRED`: reference predictions.
 
 use super::{by_name, print_report, Outcome};
 use datasets::splits::Scheme;
 use research::baseline::{baseline, BaselineRequest, Method};
 use std::path::PathBuf;
 
-/// The paper's non-personalised baselines as predictions for every fold of a scheme, in
-/// the format eval reads, with their nMCC: the floor a model must beat.
+/// The paper's non-personalised baselines, and a k-nearest-neighbours vote in σ, as
+/// predictions for every fold of a scheme, in the format eval reads, with their nMCC: the
+/// floor a model must beat.
 #[derive(clap::Args)]
 pub struct Args {
     /// The release directory.
@@ -18,9 +19,13 @@ pub struct Args {
     #[arg(long)]
     seed: Option<u32>,
     /// user-agnostic: majority vote of the fold's training users at each point;
-    /// condition: the same vote over the training users with the test user's condition.
+    /// condition: the same vote over the training users with the test user's condition;
+    /// score-knn: the same vote over the --k training users nearest in σ.
     #[arg(long, value_parser = by_name::<Method>())]
     method: Method,
+    /// Neighbours of score-knn (Euclidean on the released σ; ties in user id order).
+    #[arg(long = "k", default_value_t = 5)]
+    neighbours: usize,
     /// The predictions file to write, .parquet or .csv.
     #[arg(long)]
     out: PathBuf,
@@ -38,6 +43,7 @@ pub fn run(a: Args) -> Outcome {
         scheme: a.scheme,
         seed: a.seed,
         method: a.method,
+        neighbours: a.neighbours,
         out: &a.out,
         force: a.force,
     })?;

@@ -14,6 +14,8 @@ mod baseline;
 #[cfg(feature = "full")]
 mod bids;
 #[cfg(feature = "full")]
+mod compare;
+#[cfg(feature = "full")]
 mod convert;
 #[cfg(feature = "full")]
 mod demo;
@@ -86,6 +88,8 @@ pub enum Command {
     Eval(eval::Args),
     #[cfg(feature = "full")]
     Baseline(baseline::Args),
+    #[cfg(feature = "full")]
+    Compare(compare::Args),
     #[cfg(feature = "verify")]
     Info(info::Args),
     #[cfg(feature = "full")]
@@ -127,6 +131,8 @@ impl Command {
             Command::Eval(a) => eval::run(a),
             #[cfg(feature = "full")]
             Command::Baseline(a) => baseline::run(a),
+            #[cfg(feature = "full")]
+            Command::Compare(a) => compare::run(a),
             #[cfg(feature = "verify")]
             Command::Info(a) => info::run(a),
             #[cfg(feature = "full")]

@@ -250,6 +250,7 @@ fn baselines_score_as_eval_scores_their_files_and_name_their_release() {
             scheme: Scheme::LeaveOneUserOut,
             seed: None,
             method,
+            neighbours: 5,
             out: &out,
             force: false,
         };
@@ -279,6 +280,7 @@ fn baselines_score_as_eval_scores_their_files_and_name_their_release() {
             scheme: Scheme::HeldOutCondition,
             seed: None,
             method,
+            neighbours: 5,
             out: &tmp.path().join(file),
             force: true,
         })
@@ -316,6 +318,7 @@ fn predictions_in_hadoop_framed_lz4_score_as_the_original() {
         scheme: Scheme::LeaveOneUserOut,
         seed: None,
         method: Method::UserAgnostic,
+        neighbours: 5,
         out: &original,
         force: true,
     })
@@ -348,4 +351,129 @@ fn predictions_in_hadoop_framed_lz4_score_as_the_original() {
     for (a, b) in got.folds.iter().zip(&want.folds) {
         assert_eq!(a.confusion, b.confusion);
     }
+}
+
+#[test]
+fn compare_tests_methods_fold_by_fold_and_refuses_another_schemes_predictions() {
+    use research::compare::{compare, CompareRequest};
+    let (tmp, built) = shared_release();
+    let made = |scheme: Scheme, method: Method, name: &str| {
+        let out = tmp.path().join(name);
+        baseline(&BaselineRequest {
+            release: &built.dir,
+            scheme,
+            seed: None,
+            method,
+            neighbours: 5,
+            out: &out,
+            force: true,
+        })
+        .unwrap();
+        out
+    };
+    let agnostic = made(
+        Scheme::LeaveOneUserOut,
+        Method::UserAgnostic,
+        "cmp-agnostic.parquet",
+    );
+    let condition = made(
+        Scheme::LeaveOneUserOut,
+        Method::Condition,
+        "cmp-condition.parquet",
+    );
+    let files = [agnostic.clone(), condition.clone()];
+    let report = compare(&CompareRequest {
+        release: &built.dir,
+        scheme: Scheme::LeaveOneUserOut,
+        seed: None,
+        predictions: &files,
+        threshold: 0.5,
+    })
+    .unwrap();
+    let eval = evaluate(&request(&built.dir, &agnostic)).unwrap();
+    let folds: Vec<f64> = eval.folds.iter().map(|f| f.nmcc).collect();
+    assert_eq!(report.methods[0].folds, folds);
+    assert_eq!(
+        report.methods[0].users.map(|u| u.n),
+        None,
+        "one test user per fold"
+    );
+    let pair = &report.pairs[0];
+    assert_eq!((pair.n, pair.t_test.df), (11, 10.0));
+    assert!(pair.t_test.p > 0.0 && pair.t_test.p <= 1.0);
+
+    let other = made(
+        Scheme::HeldOutParticipant,
+        Method::Condition,
+        "cmp-hop.parquet",
+    );
+    let mixed = [agnostic, other];
+    let e = compare(&CompareRequest {
+        release: &built.dir,
+        scheme: Scheme::LeaveOneUserOut,
+        seed: None,
+        predictions: &mixed,
+        threshold: 0.5,
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("for scheme held-out-participant, not leave-one-user-out"),
+        "{e}"
+    );
+    let one = [condition];
+    let e = compare(&CompareRequest {
+        release: &built.dir,
+        scheme: Scheme::LeaveOneUserOut,
+        seed: None,
+        predictions: &one,
+        threshold: 0.5,
+    })
+    .unwrap_err();
+    assert!(matches!(e, research::ResearchError::Usage(_)), "{e}");
+}
+
+#[test]
+fn score_knn_votes_with_the_users_nearest_in_sigma() {
+    let (tmp, built) = shared_release();
+    let run = |method, neighbours, name: &str| {
+        let out = tmp.path().join(name);
+        baseline(&BaselineRequest {
+            release: &built.dir,
+            scheme: Scheme::LeaveOneUserOut,
+            seed: None,
+            method,
+            neighbours,
+            out: &out,
+            force: true,
+        })
+        .unwrap()
+    };
+    // Every other user is a neighbour: the vote of all the fold's training users.
+    let all = run(Method::ScoreKnn, 10_000, "knn-all.parquet");
+    let agnostic = run(Method::UserAgnostic, 5, "knn-agnostic.parquet");
+    assert_eq!(all.report.mean, agnostic.report.mean);
+    for (a, b) in all.report.folds.iter().zip(&agnostic.report.folds) {
+        assert_eq!(a.confusion, b.confusion);
+    }
+    // The nearest user alone: scored as eval scores the file, and the same bytes again.
+    let one = run(Method::ScoreKnn, 1, "knn-1.parquet");
+    let scored = evaluate(&request(&built.dir, &one.out)).unwrap();
+    assert_eq!(scored.mean, one.report.mean);
+    assert_ne!(one.report.mean, agnostic.report.mean);
+    let bytes = std::fs::read(&one.out).unwrap();
+    run(Method::ScoreKnn, 1, "knn-1.parquet");
+    assert_eq!(std::fs::read(&one.out).unwrap(), bytes, "deterministic");
+    let e = baseline(&BaselineRequest {
+        release: &built.dir,
+        scheme: Scheme::LeaveOneUserOut,
+        seed: None,
+        method: Method::ScoreKnn,
+        neighbours: 0,
+        out: &tmp.path().join("knn-0.parquet"),
+        force: true,
+    })
+    .err()
+    .unwrap();
+    assert!(matches!(e, research::ResearchError::Usage(_)), "{e}");
 }

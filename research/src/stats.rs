@@ -174,38 +174,49 @@ pub fn incomplete_beta(a: f64, b: f64, x: f64) -> f64 {
 }
 
 fn beta_fraction(a: f64, b: f64, x: f64) -> f64 {
-    const TINY: f64 = 1e-300;
     let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
     let mut c = 1.0;
-    let mut d = 1.0 - qab * x / qap;
-    if d.abs() < TINY {
-        d = TINY;
-    }
-    d = 1.0 / d;
+    let mut d = 1.0 / not_tiny(1.0 - qab * x / qap);
     let mut h = d;
     for m in 1..10_000 {
         let m = m as f64;
         let m2 = 2.0 * m;
-        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
-        d = 1.0 + aa * d;
-        d = if d.abs() < TINY { TINY } else { d };
-        c = 1.0 + aa / c;
-        c = if c.abs() < TINY { TINY } else { c };
-        d = 1.0 / d;
-        h *= d * c;
-        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-        d = 1.0 + aa * d;
-        d = if d.abs() < TINY { TINY } else { d };
-        c = 1.0 + aa / c;
-        c = if c.abs() < TINY { TINY } else { c };
-        d = 1.0 / d;
-        let step = d * c;
+        h *= lentz(
+            &mut c,
+            &mut d,
+            m * (b - m) * x / ((qam + m2) * (a + m2)),
+            1.0,
+        );
+        let step = lentz(
+            &mut c,
+            &mut d,
+            -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2)),
+            1.0,
+        );
         h *= step;
         if (step - 1.0).abs() < 1e-16 {
             break;
         }
     }
     h
+}
+
+/// One step of Lentz's method for the continued fraction's next term a / (b + …): updates
+/// its running C and D and returns the factor its value is multiplied by.
+fn lentz(c: &mut f64, d: &mut f64, a: f64, b: f64) -> f64 {
+    *d = 1.0 / not_tiny(b + a * *d);
+    *c = not_tiny(b + a / *c);
+    *d * *c
+}
+
+/// Keeps a denominator of Lentz's method off zero.
+fn not_tiny(x: f64) -> f64 {
+    const TINY: f64 = 1e-300;
+    if x.abs() < TINY {
+        TINY
+    } else {
+        x
+    }
 }
 
 /// ln Γ(x) for x > 0 (Lanczos, g = 7, n = 9: about 1e-15 relative).
@@ -256,20 +267,13 @@ fn erfc(x: f64) -> f64 {
         1.0 - sum * ln_front.exp()
     } else {
         // Q(a, z) by Lentz's continued fraction.
-        const TINY: f64 = 1e-300;
         let mut b = z + 1.0 - a;
-        let mut c = 1.0 / TINY;
+        let mut c = 1.0 / 1e-300;
         let mut d = 1.0 / b;
         let mut h = d;
         for i in 1..10_000 {
-            let an = -(i as f64) * (i as f64 - a);
             b += 2.0;
-            d = an * d + b;
-            d = if d.abs() < TINY { TINY } else { d };
-            c = b + an / c;
-            c = if c.abs() < TINY { TINY } else { c };
-            d = 1.0 / d;
-            let step = d * c;
+            let step = lentz(&mut c, &mut d, -(i as f64) * (i as f64 - a), b);
             h *= step;
             if (step - 1.0).abs() < 1e-16 {
                 break;

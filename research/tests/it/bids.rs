@@ -121,17 +121,7 @@ fn bids_never_writes_over_a_directory_that_holds_anything() {
 fn bids_refuses_a_damaged_release_and_leaves_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let (_, built) = shared_release();
-    let copy = tmp.path().join("copy");
-    std::fs::create_dir(&copy).unwrap();
-    for entry in std::fs::read_dir(&built.dir).unwrap() {
-        let p = entry.unwrap().path();
-        std::fs::copy(&p, copy.join(p.file_name().unwrap())).unwrap();
-    }
-    let frames = copy.join("frames.parquet");
-    let mut bytes = std::fs::read(&frames).unwrap();
-    let k = bytes.len() / 2;
-    bytes[k] ^= 0x01;
-    std::fs::write(&frames, bytes).unwrap();
+    let copy = crate::common::damaged_copy(&built.dir, tmp.path(), "frames.parquet", 2);
     let out = tmp.path().join("bids");
     let e = write_bids(&copy, &out).unwrap_err().to_string();
     assert!(e.contains("fails verify"), "{e}");

@@ -302,17 +302,7 @@ fn requests_no_release_could_satisfy_are_usage_errors() {
 fn export_refuses_a_damaged_release_and_writes_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let (_, built) = shared_release();
-    let copy = tmp.path().join("copy");
-    std::fs::create_dir(&copy).unwrap();
-    for entry in std::fs::read_dir(&built.dir).unwrap() {
-        let p = entry.unwrap().path();
-        std::fs::copy(&p, copy.join(p.file_name().unwrap())).unwrap();
-    }
-    let labels = copy.join("labels.parquet");
-    let mut bytes = std::fs::read(&labels).unwrap();
-    let k = bytes.len() / 3;
-    bytes[k] ^= 0x10;
-    std::fs::write(&labels, bytes).unwrap();
+    let copy = common::damaged_copy(&built.dir, tmp.path(), "labels.parquet", 3);
     let out = tmp.path().join("fold.parquet");
     let e = export(&request(&copy, &out, Format::Parquet))
         .unwrap_err()

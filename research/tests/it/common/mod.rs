@@ -56,3 +56,20 @@ pub fn small_release(dir: &Path, version: &str) -> ReleaseSummary {
     };
     build_release(&raw, &release, &Quiet).unwrap()
 }
+
+/// A copy of the release at `release` in `dir/copy` with one bit of `file` flipped at
+/// `1/at` of its length: a release damaged in transit.
+pub fn damaged_copy(release: &Path, dir: &Path, file: &str, at: usize) -> PathBuf {
+    let copy = dir.join("copy");
+    std::fs::create_dir(&copy).unwrap();
+    for entry in std::fs::read_dir(release).unwrap() {
+        let p = entry.unwrap().path();
+        std::fs::copy(&p, copy.join(p.file_name().unwrap())).unwrap();
+    }
+    let path = copy.join(file);
+    let mut bytes = std::fs::read(&path).unwrap();
+    let k = bytes.len() / at;
+    bytes[k] ^= 0x10;
+    std::fs::write(&path, bytes).unwrap();
+    copy
+}

@@ -51,12 +51,18 @@ pub fn write_bids(release: &Path, out: &Path) -> Result<BidsSummary, ResearchErr
 }
 
 fn refuse_existing(out: &Path) -> Result<(), ResearchError> {
+    if out.exists() && !out.is_dir() {
+        return Err(ResearchError::refused(
+            out,
+            "--out is a file; a BIDS dataset is a directory — give a new directory",
+        ));
+    }
     let occupied = match std::fs::read_dir(out) {
         Ok(mut entries) => entries.next().is_some(),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => false,
         Err(e) => return Err(ResearchError::io(out, e)),
     };
-    if occupied || out.is_file() {
+    if occupied {
         return Err(ResearchError::refused(
             out,
             "--out exists and is not empty; a BIDS dataset is never written over another \

@@ -8,15 +8,18 @@
 //!   or over all training users when the fold has none (held-out-condition);
 //! - `score-knn`: the same vote over the k training users nearest the test user in σ
 //!   (Euclidean over the items both have scores for; equal distances in user id order):
-//!   the simplest model that uses the functional scores.
+//!   the simplest model that uses the functional scores;
+//! - `grace`: the paper's model ([`crate::grace`]), trained per fold; its predictions are
+//!   probabilities, scored at 0.5.
 
 use crate::export::normalized::Sigma;
 use crate::folds::FoldUser;
+use crate::grace::{self, GraceOptions, Inputs};
 use crate::labels::Bits;
 use crate::predictions::csv_identity_line;
 use crate::score::{EvalReport, Scoring};
 use crate::ResearchError;
-use arrow_array::{ArrayRef, RecordBatch, StringArray, UInt32Array, UInt8Array};
+use arrow_array::{ArrayRef, Float32Array, RecordBatch, StringArray, UInt32Array, UInt8Array};
 use arrow_schema::{DataType, Field, Schema};
 use datasets::parquet_out::write_parquet;
 use datasets::splits::Scheme;
@@ -31,16 +34,23 @@ pub enum Method {
     UserAgnostic,
     Condition,
     ScoreKnn,
+    Grace,
 }
 
 impl Method {
-    pub const ALL: [Method; 3] = [Method::UserAgnostic, Method::Condition, Method::ScoreKnn];
+    pub const ALL: [Method; 4] = [
+        Method::UserAgnostic,
+        Method::Condition,
+        Method::ScoreKnn,
+        Method::Grace,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Method::UserAgnostic => "user-agnostic",
             Method::Condition => "condition",
             Method::ScoreKnn => "score-knn",
+            Method::Grace => "grace",
         }
     }
 }
@@ -53,6 +63,8 @@ pub struct BaselineRequest<'a> {
     pub method: Method,
     /// The neighbours of `score-knn` (at least 1; more than the training users is all).
     pub neighbours: usize,
+    /// The epochs and the seed of `grace`.
+    pub grace: GraceOptions,
     /// `.parquet` or `.csv`.
     pub out: &'a Path,
     /// Replace an existing output.
@@ -96,15 +108,33 @@ pub fn baseline(req: &BaselineRequest) -> Result<BaselineSummary, ResearchError>
         Method::ScoreKnn => Some(Sigma::read(&release)?),
         _ => None,
     };
-    let predicted = predict(
-        &scoring,
-        req.method,
-        sigma.as_ref().map(|s| (s, req.neighbours)),
-    );
-    let rows = if csv {
-        write_csv(req, &release.identity, &scoring, &predicted)?
+    let probabilities = if req.method == Method::Grace {
+        if req.grace.epochs == 0 {
+            return Err(ResearchError::Usage(
+                "--epochs 0: grace trains for at least one epoch".into(),
+            ));
+        }
+        let inputs = Inputs::read(&release, &scoring)?;
+        Some(grace::predict(&scoring, &inputs, req.grace))
     } else {
-        write_predictions_parquet(req, &release.identity, &scoring, &predicted)?
+        None
+    };
+    let predicted = match &probabilities {
+        Some(p) => at_half(p),
+        None => predict(
+            &scoring,
+            req.method,
+            sigma.as_ref().map(|s| (s, req.neighbours)),
+        ),
+    };
+    let values = Values {
+        labels: &predicted,
+        probabilities: probabilities.as_deref(),
+    };
+    let rows = if csv {
+        write_csv(req, &release.identity, &scoring, &values)?
+    } else {
+        write_predictions_parquet(req, &release.identity, &scoring, &values)?
     };
     let report = scoring.score(
         req.release.to_path_buf(),
@@ -150,6 +180,33 @@ fn predict(scoring: &Scoring, method: Method, knn: Option<(&Sigma, usize)>) -> V
                         .entry(c)
                         .or_insert_with(|| majority(scoring, &voters, points))
                         .clone()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// What a baseline predicts: labels, and for a model that gives them, the probabilities
+/// the labels are cut from (the file holds the probabilities then).
+struct Values<'a> {
+    labels: &'a [Vec<Bits>],
+    probabilities: Option<&'a [Vec<Vec<f32>>]>,
+}
+
+/// Inside where the probability is at least 0.5, as eval reads probabilities by default.
+fn at_half(probabilities: &[Vec<Vec<f32>>]) -> Vec<Vec<Bits>> {
+    probabilities
+        .iter()
+        .map(|fold| {
+            fold.iter()
+                .map(|user| {
+                    let mut bits = Bits::new(user.len());
+                    for (p, &v) in user.iter().enumerate() {
+                        if f64::from(v) >= 0.5 {
+                            bits.set(p);
+                        }
+                    }
+                    bits
                 })
                 .collect()
         })
@@ -227,6 +284,13 @@ fn provenance(req: &BaselineRequest, id: &ReleaseIdentity) -> Vec<(String, Strin
     if req.method == Method::ScoreKnn {
         m.push(("datagrace.baseline.k".into(), req.neighbours.to_string()));
     }
+    if req.method == Method::Grace {
+        m.push((
+            "datagrace.baseline.epochs".into(),
+            req.grace.epochs.to_string(),
+        ));
+        m.push(("datagrace.baseline.seed".into(), req.grace.seed.to_string()));
+    }
     m.push(("datagrace.scheme".into(), req.scheme.name().into()));
     m
 }
@@ -250,12 +314,21 @@ fn predictions_schema(req: &BaselineRequest, id: &ReleaseIdentity) -> Schema {
         ),
         f("user_id", DataType::Utf8, false, "the test user"),
         f("grid_id", DataType::UInt32, false, "Θ_union mesh point id"),
-        f(
-            "label",
-            DataType::UInt8,
-            false,
-            "predicted fROM membership, 0 or 1",
-        ),
+        if req.method == Method::Grace {
+            f(
+                "probability",
+                DataType::Float32,
+                false,
+                "predicted probability that the point is in the user's fROM",
+            )
+        } else {
+            f(
+                "label",
+                DataType::UInt8,
+                false,
+                "predicted fROM membership, 0 or 1",
+            )
+        },
     ];
     let metadata: HashMap<String, String> = provenance(req, id).into_iter().collect();
     Schema::new(fields).with_metadata(metadata)
@@ -265,7 +338,7 @@ fn write_predictions_parquet(
     req: &BaselineRequest,
     id: &ReleaseIdentity,
     scoring: &Scoring,
-    predicted: &[Vec<Bits>],
+    values: &Values,
 ) -> Result<u64, ResearchError> {
     let schema = Arc::new(predictions_schema(req, id));
     let mut pairs =
@@ -275,16 +348,20 @@ fn write_predictions_parquet(
         let (k, j) = pairs.next()?;
         let fold = &scoring.folds[k];
         let n = scoring.union.len();
-        let bits = &predicted[k][j];
+        let bits = &values.labels[k][j];
         rows += n as u64;
+        let value: ArrayRef = match values.probabilities {
+            Some(p) => Arc::new(Float32Array::from(p[k][j].clone())),
+            None => Arc::new(UInt8Array::from_iter_values(
+                (0..n).map(|p| u8::from(bits.get(p))),
+            )),
+        };
         let columns: Vec<ArrayRef> = vec![
             Arc::new(UInt32Array::from(vec![fold.seed; n])),
             Arc::new(UInt32Array::from(vec![fold.fold; n])),
             Arc::new(StringArray::from(vec![fold.test[j].user_id.as_str(); n])),
             Arc::new(UInt32Array::from(scoring.union.grid_ids.clone())),
-            Arc::new(UInt8Array::from_iter_values(
-                (0..n).map(|p| u8::from(bits.get(p))),
-            )),
+            value,
         ];
         Some(RecordBatch::try_new(schema.clone(), columns))
     })?;
@@ -295,19 +372,31 @@ fn write_csv(
     req: &BaselineRequest,
     id: &ReleaseIdentity,
     scoring: &Scoring,
-    predicted: &[Vec<Bits>],
+    values: &Values,
 ) -> Result<u64, ResearchError> {
     let mut rows = 0u64;
+    let column = if values.probabilities.is_some() {
+        "probability"
+    } else {
+        "label"
+    };
     schema::output::write_atomically(req.out, |w| {
         w.write_all(csv_identity_line(id).as_bytes())?;
-        writeln!(w, "seed,fold,user_id,grid_id,label")?;
+        writeln!(w, "seed,fold,user_id,grid_id,{column}")?;
         for (k, fold) in scoring.folds.iter().enumerate() {
             let seed = fold.seed.map_or(String::new(), |s| s.to_string());
             for (j, user) in fold.test.iter().enumerate() {
-                let bits = &predicted[k][j];
+                let bits = &values.labels[k][j];
                 for (p, grid_id) in scoring.union.grid_ids.iter().enumerate() {
-                    let label = u8::from(bits.get(p));
-                    writeln!(w, "{seed},{},{},{grid_id},{label}", fold.fold, user.user_id)?;
+                    let (fold, user) = (fold.fold, &user.user_id);
+                    match values.probabilities {
+                        Some(pr) => writeln!(w, "{seed},{fold},{user},{grid_id},{}", pr[k][j][p])?,
+                        None => writeln!(
+                            w,
+                            "{seed},{fold},{user},{grid_id},{}",
+                            u8::from(bits.get(p))
+                        )?,
+                    }
                 }
                 rows += scoring.union.len() as u64;
             }

@@ -11,6 +11,7 @@ mod error;
 pub mod eval;
 pub mod export;
 pub mod folds;
+pub mod grace;
 pub mod labels;
 pub mod plot;
 pub mod predictions;

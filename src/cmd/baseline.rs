@@ -3,6 +3,7 @@
 use super::{by_name, print_report, Outcome};
 use datasets::splits::Scheme;
 use research::baseline::{baseline, BaselineRequest, Method};
+use research::grace::GraceOptions;
 use std::path::PathBuf;
 
 /// The paper's non-personalised baselines, and a k-nearest-neighbours vote in σ, as
@@ -20,12 +21,19 @@ pub struct Args {
     seed: Option<u32>,
     /// user-agnostic: majority vote of the fold's training users at each point;
     /// condition: the same vote over the training users with the test user's condition;
-    /// score-knn: the same vote over the --k training users nearest in σ.
+    /// score-knn: the same vote over the --k training users nearest in σ; grace: the
+    /// paper's model (score autoencoder and classifier), trained per fold.
     #[arg(long, value_parser = by_name::<Method>())]
     method: Method,
     /// Neighbours of score-knn (Euclidean on the released σ; ties in user id order).
     #[arg(long = "k", default_value_t = 5)]
     neighbours: usize,
+    /// Training epochs of grace.
+    #[arg(long, default_value_t = 10)]
+    epochs: usize,
+    /// Seed of grace's initialisation and sampling (--seed is the scheme's).
+    #[arg(long, default_value_t = 0)]
+    model_seed: u64,
     /// The predictions file to write, .parquet or .csv.
     #[arg(long)]
     out: PathBuf,
@@ -44,6 +52,10 @@ pub fn run(a: Args) -> Outcome {
         seed: a.seed,
         method: a.method,
         neighbours: a.neighbours,
+        grace: GraceOptions {
+            epochs: a.epochs,
+            seed: a.model_seed,
+        },
         out: &a.out,
         force: a.force,
     })?;

@@ -9,7 +9,11 @@ use common::{shared_release, small_release};
 use datasets::splits::Scheme;
 use research::baseline::{baseline, BaselineRequest, Method};
 use research::eval::{evaluate, EvalRequest};
+use research::grace::GraceOptions;
 use std::path::{Path, PathBuf};
+
+/// One epoch: what the tests of grace need is its determinism, not its accuracy.
+const GRACE: GraceOptions = GraceOptions { epochs: 1, seed: 0 };
 
 fn request<'a>(release: &'a Path, predictions: &'a Path) -> EvalRequest<'a> {
     EvalRequest {
@@ -251,6 +255,7 @@ fn baselines_score_as_eval_scores_their_files_and_name_their_release() {
             seed: None,
             method,
             neighbours: 5,
+            grace: GRACE,
             out: &out,
             force: false,
         };
@@ -281,6 +286,7 @@ fn baselines_score_as_eval_scores_their_files_and_name_their_release() {
             seed: None,
             method,
             neighbours: 5,
+            grace: GRACE,
             out: &tmp.path().join(file),
             force: true,
         })
@@ -319,6 +325,7 @@ fn predictions_in_hadoop_framed_lz4_score_as_the_original() {
         seed: None,
         method: Method::UserAgnostic,
         neighbours: 5,
+        grace: GRACE,
         out: &original,
         force: true,
     })
@@ -365,6 +372,7 @@ fn compare_tests_methods_fold_by_fold_and_refuses_another_schemes_predictions() 
             seed: None,
             method,
             neighbours: 5,
+            grace: GRACE,
             out: &out,
             force: true,
         })
@@ -444,6 +452,7 @@ fn score_knn_votes_with_the_users_nearest_in_sigma() {
             seed: None,
             method,
             neighbours,
+            grace: GRACE,
             out: &out,
             force: true,
         })
@@ -470,10 +479,48 @@ fn score_knn_votes_with_the_users_nearest_in_sigma() {
         seed: None,
         method: Method::ScoreKnn,
         neighbours: 0,
+        grace: GRACE,
         out: &tmp.path().join("knn-0.parquet"),
         force: true,
     })
     .err()
     .unwrap();
     assert!(matches!(e, research::ResearchError::Usage(_)), "{e}");
+}
+
+#[test]
+fn grace_writes_the_same_probabilities_on_one_thread_or_many_and_eval_scores_them() {
+    let (tmp, built) = shared_release();
+    let run = |name: &str| {
+        let out = tmp.path().join(name);
+        let made = baseline(&BaselineRequest {
+            release: &built.dir,
+            scheme: Scheme::HeldOutParticipant,
+            seed: None,
+            method: Method::Grace,
+            neighbours: 5,
+            grace: GRACE,
+            out: &out,
+            force: true,
+        })
+        .unwrap();
+        (out, made)
+    };
+    let (many, made) = run("grace-many.parquet");
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let (one, _) = one_thread.install(|| run("grace-one.parquet"));
+    assert_eq!(std::fs::read(&many).unwrap(), std::fs::read(&one).unwrap());
+    let scored = evaluate(&EvalRequest {
+        scheme: Scheme::HeldOutParticipant,
+        ..request(&built.dir, &many)
+    })
+    .unwrap();
+    assert!(scored.warnings.is_empty(), "{:?}", scored.warnings);
+    assert_eq!(scored.mean, made.report.mean);
+    let schema = common::read::parquet_schema(&many);
+    assert!(schema.field_with_name("probability").is_ok());
+    assert_eq!(schema.metadata()["datagrace.baseline"], "grace");
 }

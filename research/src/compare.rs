@@ -4,7 +4,7 @@
 //! signed-rank test, two-sided ([`crate::stats`]).
 
 use crate::eval::{evaluate, EvalRequest};
-use crate::score::EvalReport;
+use crate::score::{mean_sd, EvalReport};
 use crate::stats::{paired_t, wilcoxon, TTest, Wilcoxon};
 use crate::ResearchError;
 use datasets::splits::Scheme;
@@ -145,15 +145,12 @@ fn method_score(path: &Path, report: &EvalReport) -> MethodScore {
     }
 }
 
-/// Mean and sample standard deviation.
 fn spread(x: &[f64]) -> Spread {
-    let n = x.len();
-    let mean = x.iter().sum::<f64>() / n as f64;
-    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n as f64 - 1.0);
+    let (mean, sd) = mean_sd(x);
     Spread {
-        n,
+        n: x.len(),
         mean,
-        sd: var.sqrt(),
+        sd,
     }
 }
 

@@ -31,9 +31,13 @@ pub fn paired_t(a: &[f64], b: &[f64]) -> TTest {
     let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
     let n = d.len() as f64;
     let df = n - 1.0;
-    let mean = d.iter().sum::<f64>() / n;
-    let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / df;
-    let t = mean / (var / n).sqrt();
+    let (mean, sd) = crate::score::mean_sd(&d);
+    // mean_sd gives one value an sd of 0; the t statistic of one pair is undefined.
+    let t = if d.len() < 2 {
+        f64::NAN
+    } else {
+        mean / (sd / n.sqrt())
+    };
     let p = if t.is_nan() {
         f64::NAN
     } else {

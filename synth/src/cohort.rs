@@ -63,10 +63,14 @@ pub struct CaptureTime {
     pub millis_of_day: u32,
 }
 
+/// Which of every eleven participants are female: DataGRACE's cohort was 3 female and
+/// 8 male.
+const FEMALE_OF_ELEVEN: [usize; 3] = [1, 4, 8];
+
 pub fn participants(rng: &mut Rng, count: usize) -> Vec<SynthParticipant> {
     (0..count)
         .map(|index| {
-            let sex = if index % 2 == 0 {
+            let sex = if FEMALE_OF_ELEVEN.contains(&(index % 11)) {
                 Sex::Female
             } else {
                 Sex::Male
@@ -238,8 +242,15 @@ mod tests {
             assert_eq!(orders, [1, 2, 3, 4]);
             assert!((160.0..=185.0).contains(&p.row.height_cm));
         }
-        assert!(people.iter().any(|p| p.row.sex == Sex::Male));
-        assert!(people.iter().any(|p| p.row.sex == Sex::Female));
+        let female = people.iter().filter(|p| p.row.sex == Sex::Female).count();
+        assert_eq!(
+            (female, people.len() - female),
+            (3, 8),
+            "the paper's cohort"
+        );
+        for p in &people {
+            assert!(["20-24", "25-30"].contains(&p.row.age_band.as_str()));
+        }
     }
 
     #[test]

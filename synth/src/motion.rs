@@ -1,7 +1,7 @@
 //! The right arm's motion in a take: a guided phase (an OT has the participant sweep
 //! toward each joint's limits, at a natural pace, repeated until the phase is up) followed
-//! by a free phase of reaching. Both are
-//! minimum-jerk moves between waypoints, kept inside the session's joint limits.
+//! by a free phase of reaching. Every move is minimum-jerk and stays inside the session's
+//! joint limits; in the free phase each joint keeps its own timing, so reaches curve.
 
 use super::limits::{JointLimits, MIN_ELEVATION};
 use schema::rng::Rng;
@@ -20,11 +20,72 @@ pub struct ArmPose {
 /// Longest free phase; the guided phase takes the rest of the take.
 pub const FREE_PHASE_S: f64 = 30.0;
 
+/// The arm's path: during the guided phase all five joints move together between shared
+/// waypoints (one sweep at a time); during the free phase each joint follows its own
+/// minimum-jerk moves with its own timing, so reaches curve through the joint space as
+/// real exploration does instead of running straight from one target to the next.
 #[derive(Debug, Clone)]
 pub struct Trajectory {
-    times: Vec<f64>,
-    poses: Vec<[f64; 5]>,
+    guided: [Track; 5],
+    /// Per joint, from `free_from` on. The elevation track holds the fraction of the
+    /// reachable elevation at the current plane of elevation, so the arm stays inside
+    /// its limits without being clamped onto them.
+    free: [Track; 5],
+    free_from: f64,
     limits: JointLimits,
+}
+
+/// One coordinate's minimum-jerk moves between waypoints.
+#[derive(Debug, Clone)]
+struct Track {
+    times: Vec<f64>,
+    values: Vec<f64>,
+}
+
+impl Track {
+    fn starting(t: f64, value: f64) -> Track {
+        Track {
+            times: vec![t],
+            values: vec![value],
+        }
+    }
+
+    fn move_to(&mut self, duration: f64, value: f64) {
+        self.times.push(self.end() + duration);
+        self.values.push(value);
+    }
+
+    fn end(&self) -> f64 {
+        *self.times.last().unwrap()
+    }
+
+    fn end_value(&self) -> f64 {
+        *self.values.last().unwrap()
+    }
+
+    fn at(&self, t: f64) -> f64 {
+        let i = self.times.partition_point(|&x| x <= t);
+        if i == 0 {
+            self.values[0]
+        } else if i == self.times.len() {
+            *self.values.last().unwrap()
+        } else {
+            let (t0, t1) = (self.times[i - 1], self.times[i]);
+            let s = min_jerk((t - t0) / (t1 - t0));
+            let (a, b) = (self.values[i - 1], self.values[i]);
+            a + (b - a) * s
+        }
+    }
+
+    /// Drops every waypoint after `t`, ending the track at its value there.
+    fn cut_at(&mut self, t: f64) {
+        let value = self.at(t);
+        let keep = self.times.partition_point(|&x| x < t);
+        self.times.truncate(keep);
+        self.values.truncate(keep);
+        self.times.push(t);
+        self.values.push(value);
+    }
 }
 
 impl ArmPose {
@@ -44,73 +105,65 @@ fn min_jerk(tau: f64) -> f64 {
     tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)
 }
 
-struct Builder {
-    times: Vec<f64>,
-    poses: Vec<[f64; 5]>,
-}
+/// Guided sweeps: every joint moves to the next pose over the same interval.
+struct Sweeps([Track; 5]);
 
-impl Builder {
+impl Sweeps {
     fn move_to(&mut self, duration: f64, pose: [f64; 5]) {
-        let t = self.times.last().copied().unwrap_or(0.0) + duration;
-        self.times.push(t);
-        self.poses.push(pose);
+        for (track, value) in self.0.iter_mut().zip(pose) {
+            track.move_to(duration, value);
+        }
     }
 
     fn end(&self) -> f64 {
-        *self.times.last().unwrap()
+        self.0[0].end()
     }
 }
 
+/// The joints' places in a pose array.
+const PLANE: usize = 0;
+const ELEVATION: usize = 1;
+const AXIAL_ROTATION: usize = 2;
+const ELBOW_FLEXION: usize = 3;
+
 impl Trajectory {
     pub fn generate(limits: JointLimits, seconds: f64, rng: &mut Rng) -> Trajectory {
-        let free = FREE_PHASE_S.min(seconds / 2.0);
-        let guided = seconds - free;
+        let free_s = FREE_PHASE_S.min(seconds / 2.0);
+        let free_from = seconds - free_s;
         let rest = rest_pose(&limits);
-        let mut b = Builder {
-            times: vec![0.0],
-            poses: vec![rest],
-        };
-        while b.end() < guided {
-            guided_cycle(&mut b, &limits, rest, rng);
+        let mut sweeps = Sweeps(rest.map(|v| Track::starting(0.0, v)));
+        while sweeps.end() < free_from {
+            guided_cycle(&mut sweeps, &limits, rest, rng);
         }
         // The OT stops the demonstration when the guided phase is up, mid-sweep if need be.
-        let cut = b.times.partition_point(|&t| t <= guided);
-        let pose_at_cut = Trajectory {
-            times: b.times.clone(),
-            poses: b.poses.clone(),
-            limits,
-        }
-        .raw(guided);
-        b.times.truncate(cut);
-        b.poses.truncate(cut);
-        if b.end() < guided {
-            b.times.push(guided);
-            b.poses.push(pose_at_cut);
-        }
-        while b.end() < seconds {
-            let pose = reach_target(&limits, rng);
-            b.move_to(rng.uniform(1.0, 2.0), pose);
+        let mut guided = sweeps.0;
+        guided.iter_mut().for_each(|track| track.cut_at(free_from));
+        let mut start: [f64; 5] = std::array::from_fn(|k| guided[k].end_value());
+        start[ELEVATION] = reach_fraction(&limits, start[PLANE], start[ELEVATION]);
+        let mut free = start.map(|v| Track::starting(free_from, v));
+        for (joint, track) in free.iter_mut().enumerate() {
+            while track.end() < seconds {
+                let target = free_target(&limits, joint, rng);
+                track.move_to(rng.uniform(0.8, 2.2), target);
+            }
         }
         Trajectory {
-            times: b.times,
-            poses: b.poses,
+            guided,
+            free,
+            free_from,
             limits,
         }
     }
 
-    /// The interpolated waypoint coordinates at time `t`, before the limits are applied.
+    /// The waypoint coordinates at time `t`, before the limits are applied.
     fn raw(&self, t: f64) -> [f64; 5] {
-        let i = self.times.partition_point(|&x| x <= t);
-        if i == 0 {
-            self.poses[0]
-        } else if i == self.times.len() {
-            *self.poses.last().unwrap()
-        } else {
-            let (t0, t1) = (self.times[i - 1], self.times[i]);
-            let s = min_jerk((t - t0) / (t1 - t0));
-            let (a, b) = (self.poses[i - 1], self.poses[i]);
-            std::array::from_fn(|k| a[k] + (b[k] - a[k]) * s)
+        if t < self.free_from {
+            return self.guided.each_ref().map(|track| track.at(t));
         }
+        let mut pose = self.free.each_ref().map(|track| track.at(t));
+        let ceiling = self.limits.elevation_max(pose[PLANE]);
+        pose[ELEVATION] = MIN_ELEVATION + (ceiling - MIN_ELEVATION) * pose[ELEVATION];
+        pose
     }
 
     /// The arm pose at time `t` seconds.
@@ -131,13 +184,20 @@ impl Trajectory {
     }
 }
 
+/// How far up its reachable elevation, at plane of elevation `plane`, the arm is at
+/// `elevation`: 0 at the lowest elevation the model uses, 1 at the limit.
+fn reach_fraction(l: &JointLimits, plane: f64, elevation: f64) -> f64 {
+    let ceiling = l.elevation_max(plane.clamp(l.plane_min, l.plane_max));
+    ((elevation - MIN_ELEVATION) / (ceiling - MIN_ELEVATION)).clamp(0.0, 1.0)
+}
+
 fn rest_pose(l: &JointLimits) -> [f64; 5] {
     [30.0, 12.0, l.rest_axial_rotation, 15.0, 0.0]
 }
 
 /// One demonstration of every sweep: flexion, abduction, scaption, horizontal
 /// ab/adduction, axial rotation at the side and abducted, elbow flexion, forearm rotation.
-fn guided_cycle(b: &mut Builder, l: &JointLimits, rest: [f64; 5], rng: &mut Rng) {
+fn guided_cycle(b: &mut Sweeps, l: &JointLimits, rest: [f64; 5], rng: &mut Rng) {
     let ar = l.rest_axial_rotation;
     let near = |rng: &mut Rng, x: f64| x * rng.uniform(0.95, 1.0);
     let horizontal = 85.0_f64.min(l.elevation_max(l.plane_max));
@@ -186,20 +246,19 @@ fn guided_cycle(b: &mut Builder, l: &JointLimits, rest: [f64; 5], rng: &mut Rng)
     }
 }
 
-/// A random reach inside the session's limits.
-fn reach_target(l: &JointLimits, rng: &mut Rng) -> [f64; 5] {
-    let plane = rng.uniform(l.plane_min, l.plane_max);
-    let top = l.elevation_max(plane);
-    let elevation = MIN_ELEVATION + (top - MIN_ELEVATION) * rng.unit().powf(0.8);
-    let axial = rng.uniform(-l.external_rotation_max, l.internal_rotation_max);
-    let axial = 0.5 * (axial + l.rest_axial_rotation);
-    [
-        plane,
-        elevation,
-        axial,
-        rng.uniform(5.0, l.elbow_flexion_max),
-        rng.uniform(-l.pronation_max, l.supination_max) * 0.8,
-    ]
+/// The next target of one joint in the free phase, drawn inside the session's limits
+/// (the elevation as a fraction of the reachable elevation, see [`Trajectory`]).
+fn free_target(l: &JointLimits, joint: usize, rng: &mut Rng) -> f64 {
+    match joint {
+        PLANE => rng.uniform(l.plane_min, l.plane_max),
+        ELEVATION => rng.unit().powf(0.8),
+        AXIAL_ROTATION => {
+            let axial = rng.uniform(-l.external_rotation_max, l.internal_rotation_max);
+            0.5 * (axial + l.rest_axial_rotation)
+        }
+        ELBOW_FLEXION => rng.uniform(5.0, l.elbow_flexion_max),
+        _ => rng.uniform(-l.pronation_max, l.supination_max) * 0.8,
+    }
 }
 
 #[cfg(test)]
@@ -233,6 +292,33 @@ mod tests {
         assert!(max_by(|p| p.elevation) > 0.94 * l.flexion_max.max(l.abduction_max));
         assert!(max_by(|p| p.elbow_flexion) > 0.94 * l.elbow_flexion_max);
         assert!(max_by(|p| p.axial_rotation) > 0.94 * l.internal_rotation_max);
+    }
+
+    #[test]
+    fn free_reaches_curve_through_the_joint_space() {
+        let (_, traj) = trajectory(60.0);
+        let dt = 1.0 / 120.0;
+        let at = |k: usize| {
+            let p = traj.at(30.0 + k as f64 * dt);
+            [p.plane_of_elevation, p.elbow_flexion]
+        };
+        let (mut moving, mut turning) = (0, 0);
+        for k in 1..3599 {
+            let (a, b, c) = (at(k - 1), at(k), at(k + 1));
+            let (u, v) = ([b[0] - a[0], b[1] - a[1]], [c[0] - b[0], c[1] - b[1]]);
+            let (nu, nv) = (u[0].hypot(u[1]), v[0].hypot(v[1]));
+            if nu / dt > 5.0 && nv / dt > 5.0 {
+                moving += 1;
+                // A straight stroke has parallel successive steps.
+                let sine = (u[0] * v[1] - u[1] * v[0]) / (nu * nv);
+                turning += usize::from(sine.abs() > 1e-4);
+            }
+        }
+        assert!(moving > 2000, "{moving}");
+        assert!(
+            turning as f64 > 0.9 * moving as f64,
+            "{turning} of {moving}"
+        );
     }
 
     #[test]

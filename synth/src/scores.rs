@@ -189,6 +189,31 @@ mod tests {
     }
 
     #[test]
+    fn one_impairment_narrows_the_range_and_lowers_the_scores() {
+        // take.rs draws a session's severity once and hands the same limits to the motion
+        // and to the raters, so σ carries what the fROM shows.
+        let study = ingest::recipes::datagrace().unwrap();
+        let base = JointLimits::unimpaired(&mut Rng::new(4));
+        for condition in &study.conditions[1..] {
+            let totals: Vec<u32> = [0.7, 1.0, 1.3]
+                .iter()
+                .map(|&severity| {
+                    let limits = base.under(condition, severity);
+                    let [live, _] = rate_session(&study, &limits, &mut Rng::new(5));
+                    live.iter().map(|&s| u32::from(s)).sum()
+                })
+                .collect();
+            assert!(totals[0] > totals[2], "{}: {totals:?}", condition.id);
+            assert!(
+                totals[0] >= totals[1] && totals[1] >= totals[2],
+                "{totals:?}"
+            );
+            let (mild, severe) = (base.under(condition, 0.7), base.under(condition, 1.3));
+            assert!(severe.flexion_max < mild.flexion_max);
+        }
+    }
+
+    #[test]
     fn lyle_shortcut_fills_and_zeroes_subtests() {
         let study = ingest::recipes::datagrace().unwrap();
         let mut sheet: Vec<u8> = study

@@ -625,7 +625,7 @@ fn participants_csv_defects_are_refused_with_the_row_and_column() {
         &[
             defect(
                 "a height that is not a number",
-                |d| replace(d, "participants.csv", "179.6", "abc"),
+                |d| replace(d, "participants.csv", "170.9", "abc"),
                 &[
                     "participants.csv: row 3, column `height_cm`",
                     "invalid float",
@@ -634,14 +634,14 @@ fn participants_csv_defects_are_refused_with_the_row_and_column() {
             defect(
                 "a bad height in a CRLF file with blank lines, on physical line 5",
                 |d| {
-                    replace(d, "participants.csv", "179.6", "abc");
+                    replace(d, "participants.csv", "170.9", "abc");
                     crlf_with_blank_lines(d, "participants.csv", 1);
                 },
                 &["participants.csv: row 5, column `height_cm`"],
             ),
             defect(
                 "a participant listed twice",
-                |d| replace(d, "participants.csv", "P02,male", "P01,male"),
+                |d| replace(d, "participants.csv", "P02,female", "P01,female"),
                 &[
                     "participants.csv: row 3, column `participant_id`",
                     "listed twice",
@@ -649,7 +649,7 @@ fn participants_csv_defects_are_refused_with_the_row_and_column() {
             ),
             defect(
                 "a sex outside the recorded categories",
-                |d| replace(d, "participants.csv", "P02,male", "P02,m"),
+                |d| replace(d, "participants.csv", "P02,female", "P02,m"),
                 &[
                     "participants.csv: row 3, column `sex`",
                     "unknown variant `m`",
@@ -657,7 +657,7 @@ fn participants_csv_defects_are_refused_with_the_row_and_column() {
             ),
             defect(
                 "an age band written as an age",
-                |d| replace(d, "participants.csv", "P02,male,20-24", "P02,male,22"),
+                |d| replace(d, "participants.csv", "P02,female,20-24", "P02,female,22"),
                 &[
                     "participants.csv: row 3, column `age_band`",
                     "exact ages are not kept",
@@ -665,12 +665,12 @@ fn participants_csv_defects_are_refused_with_the_row_and_column() {
             ),
             defect(
                 "an implausible height",
-                |d| replace(d, "participants.csv", "179.6", "1796"),
-                &["participants.csv: row 3, column `height_cm`", "1796 cm"],
+                |d| replace(d, "participants.csv", "170.9", "1709"),
+                &["participants.csv: row 3, column `height_cm`", "1709 cm"],
             ),
             defect(
                 "a participant id that breaks the P01 pattern",
-                |d| replace(d, "participants.csv", "P02,male", "participant 2,male"),
+                |d| replace(d, "participants.csv", "P02,female", "participant 2,female"),
                 &[
                     "participants.csv: row 3, column `participant_id`",
                     "pseudonymous code",
@@ -678,7 +678,7 @@ fn participants_csv_defects_are_refused_with_the_row_and_column() {
             ),
             defect(
                 "a row with a cell too many",
-                |d| replace(d, "participants.csv", "179.6,right", "179.6,right,extra"),
+                |d| replace(d, "participants.csv", "170.9,right", "170.9,right,extra"),
                 &["participants.csv: row 3"],
             ),
             defect(
@@ -695,7 +695,7 @@ fn participants_csv_defects_are_refused_with_the_row_and_column() {
             ),
             defect(
                 "a participant with sessions missing from the table",
-                |d| replace(d, "participants.csv", "P02,male,20-24,179.6,right\n", ""),
+                |d| replace(d, "participants.csv", "P02,female,20-24,170.9,right\n", ""),
                 &["sessions.csv: row 6, column `participant_id`", "P02"],
             ),
             defect(
@@ -705,8 +705,8 @@ fn participants_csv_defects_are_refused_with_the_row_and_column() {
                     replace(
                         d,
                         "participants.csv",
-                        "173.7,right\n",
-                        "173.7,right,Jane Doe\n",
+                        "179.8,right\n",
+                        "179.8,right,Jane Doe\n",
                     );
                 },
                 &["participants.csv: row 1, column `name`", "allow-list"],

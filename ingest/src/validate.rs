@@ -6,7 +6,8 @@ use crate::angles::study_take_angles;
 use crate::duplicates::TakePrint;
 use crate::qc::{check_take, Finding};
 use crate::scores::report::study_scores;
-use crate::scores::SheetFinding;
+use crate::scores::{ItemScore, SheetFinding};
+use crate::study::Study;
 use crate::{IngestError, RawStudy};
 use rayon::prelude::*;
 use schema::raw::SESSIONS_FILE;
@@ -68,6 +69,18 @@ impl ValidationReport {
 }
 
 pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
+    Ok(check_study(dir)?.report)
+}
+
+/// A raw study's validation with what it read to get there: the study and the checked
+/// item scores (for a report of the agreement before release).
+pub struct CheckedStudy {
+    pub report: ValidationReport,
+    pub study: Study,
+    pub scores: Vec<ItemScore>,
+}
+
+pub fn check_study(dir: &Path) -> Result<CheckedStudy, IngestError> {
     let raw = RawStudy::open(dir)?;
     let mut consistency_errors: Vec<String> =
         raw.consistency().iter().map(ToString::to_string).collect();
@@ -99,7 +112,7 @@ pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
         .iter()
         .map(|t| t.errors + usize::from(t.read_error.is_some()))
         .sum();
-    Ok(ValidationReport {
+    let report = ValidationReport {
         study: raw.study.study.name.clone(),
         participants: raw.participants.len(),
         sessions: raw.sessions.len(),
@@ -112,6 +125,11 @@ pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
         orphan_takes,
         score_findings: scores.findings,
         takes,
+    };
+    Ok(CheckedStudy {
+        report,
+        study: raw.study,
+        scores: scores.scores,
     })
 }
 

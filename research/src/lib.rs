@@ -15,6 +15,7 @@ pub mod grace;
 pub mod labels;
 pub mod plot;
 pub mod predictions;
+pub mod report;
 pub mod score;
 pub mod stats;
 

@@ -168,7 +168,10 @@ fn both_formats(dir: &Path, name: &str, figure: &Figure) -> Result<Vec<PathBuf>,
 }
 
 /// Per-DOF [min, max] of the release's Θ_bound mesh.
-fn theta_bound(release: &Release, dofs: &[String]) -> Result<Vec<(f64, f64)>, ResearchError> {
+pub(crate) fn theta_bound(
+    release: &Release,
+    dofs: &[String],
+) -> Result<Vec<(f64, f64)>, ResearchError> {
     let columns: Vec<&str> = dofs.iter().map(String::as_str).collect();
     let mut bounds = vec![(f64::INFINITY, f64::NEG_INFINITY); dofs.len()];
     let (path, batches) = release.checked_batches(Table::Grid, &columns)?;

@@ -40,6 +40,8 @@ mod plot;
 #[cfg(feature = "full")]
 mod release;
 #[cfg(feature = "full")]
+mod report;
+#[cfg(feature = "full")]
 mod synth;
 #[cfg(feature = "full")]
 mod validate;
@@ -95,6 +97,8 @@ pub enum Command {
     #[cfg(feature = "full")]
     Plot(plot::Args),
     #[cfg(feature = "full")]
+    Report(report::Args),
+    #[cfg(feature = "full")]
     Bids(bids::Args),
     #[cfg(feature = "full")]
     Demo(demo::Args),
@@ -137,6 +141,8 @@ impl Command {
             Command::Info(a) => info::run(a),
             #[cfg(feature = "full")]
             Command::Plot(a) => plot::run(a),
+            #[cfg(feature = "full")]
+            Command::Report(a) => report::run(a),
             #[cfg(feature = "full")]
             Command::Bids(a) => bids::run(a),
             #[cfg(feature = "full")]

@@ -13,10 +13,25 @@ pub struct Args {
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
+    /// Also write a self-contained HTML report (docs/report.md): every take's QC
+    /// timeline and the raters' agreement. Written whether or not validation passes.
+    #[arg(long, value_name = "HTML")]
+    report: Option<PathBuf>,
+    /// Replace an existing --report.
+    #[arg(long, requires = "report")]
+    force: bool,
 }
 
 pub fn run(a: Args) -> Outcome {
-    let report = ingest::validate::validate_study(&a.raw)?;
+    if let Some(out) = &a.report {
+        research::report::check_out(out, a.force)?;
+    }
+    let checked = ingest::validate::check_study(&a.raw)?;
+    if let Some(out) = &a.report {
+        research::report::write_report(&research::report::raw_report(&checked), out)?;
+        eprintln!("wrote {}", out.display());
+    }
+    let report = checked.report;
     print_verdict(&report, a.json, report.passed(), || {
         format!(
             "{}: validation failed with {}",

@@ -201,6 +201,25 @@ fn validate_passes_a_synthetic_study_and_fails_a_damaged_one() {
         out.contains("row 11, column `#2 Time`: `oops0.025000` is not a number"),
         "{out}"
     );
+
+    // The HTML report is written for a failing study too: that is when it is needed.
+    let report = tmp.path().join("raw.html");
+    let report_s = report.to_str().unwrap();
+    let o = datagrace(&["validate", raw_s, "--report", report_s]);
+    assert_eq!(o.status.code(), Some(1));
+    let html = std::fs::read_to_string(&report).unwrap();
+    assert!(html.contains("fails validation") && html.contains("is not a number"));
+    // An existing report is kept unless --force says otherwise.
+    std::fs::write(&report, "kept").unwrap();
+    let o = datagrace(&["validate", raw_s, "--report", report_s]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("exists; give another --out, or --force"));
+    assert_eq!(std::fs::read_to_string(&report).unwrap(), "kept");
+    let o = datagrace(&["validate", raw_s, "--report", report_s, "--force"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(std::fs::read_to_string(&report)
+        .unwrap()
+        .starts_with("<!DOCTYPE html>"));
 }
 
 #[test]

@@ -145,7 +145,7 @@ pub fn check_study(raw: &RawStudy) -> Result<Scored, DatasetsError> {
             format!("{} score-sheet error(s), first: {first}", scores.errors()),
         ));
     }
-    let agreement = agreement_table(&raw.study, &scores);
+    let agreement = agreement_table(&raw.study, &scores.scores);
     if let Some(bad) = agreement.iter().find(|a| a.gate == Some(Severity::Error)) {
         return Err(refuse(
             &raw.dir,

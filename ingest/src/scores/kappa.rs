@@ -3,7 +3,7 @@
 //! weights on label indices, κ = 1 − Σ w·O / Σ w·E — so the numbers agree. A kappa whose
 //! expected disagreement is zero (one category everywhere) is undefined: `None`.
 
-use super::ScoreSet;
+use super::ItemScore;
 use crate::study::Study;
 use schema::agreement::Scope;
 use schema::Rater;
@@ -129,10 +129,10 @@ pub struct ScopeAgreement {
 /// Live–video agreement at every scope: overall, per instrument, per participant (all
 /// items and conditions), per item (across users). Labels are the full scale: the item's
 /// for an item, the union of its items' scales for an instrument, all scales overall.
-pub fn agreement_table(study: &Study, set: &ScoreSet) -> Vec<ScopeAgreement> {
+pub fn agreement_table(study: &Study, scores: &[ItemScore]) -> Vec<ScopeAgreement> {
     let mut live: BTreeMap<(String, String, String), u8> = BTreeMap::new();
     let mut video = BTreeMap::new();
-    for s in &set.scores {
+    for s in scores {
         let key = (
             s.participant.0.clone(),
             s.condition.0.clone(),

@@ -3,4 +3,5 @@
 mod bids;
 mod common;
 mod eval;
+mod report;
 mod researcher;

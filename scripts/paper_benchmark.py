@@ -6,7 +6,7 @@ Each method runs as its own child process; its wall time, CPU time and peak RSS 
 wait4. Predictions are kept in WORK (one directory per scheme), so a row can be rerun alone.
 
 usage:
-  paper_benchmark.py DATAGRACE_BIN RELEASE WORK [--scheme S …] [--json OUT]
+  paper_benchmark.py DATAGRACE_BIN RELEASE WORK [--scheme S …] [--points-per-user N] [--json OUT]
 """
 import argparse
 import json
@@ -28,9 +28,11 @@ def output(cmd):
     return proc.stdout
 
 
-def run_method(binary, release, scheme, method, out):
+def run_method(binary, release, scheme, method, out, points):
     cmd = [binary, "baseline", release, "--scheme", scheme, "--method", method,
            "--out", out, "--force"]
+    if method == "grace" and points:
+        cmd += ["--points-per-user", points]
     start = time.perf_counter()
     proc = subprocess.Popen([str(c) for c in cmd], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
@@ -42,13 +44,13 @@ def run_method(binary, release, scheme, method, out):
             "peak_rss_mb": usage.ru_maxrss / 1024}
 
 
-def row(binary, release, work, scheme):
+def row(binary, release, work, scheme, points):
     folder = work / scheme
     folder.mkdir(parents=True, exist_ok=True)
     files = {m: folder / f"{m}.parquet" for m in METHODS}
     costs = {}
     for method in METHODS:
-        costs[method] = run_method(binary, release, scheme, method, files[method])
+        costs[method] = run_method(binary, release, scheme, method, files[method], points)
         print(f"{scheme} {method}: {costs[method]['wall_s']:.1f} s, "
               f"{costs[method]['peak_rss_mb']:.0f} MB", file=sys.stderr)
     cmd = [binary, "compare", release, "--scheme", scheme, "--json"]
@@ -92,8 +94,9 @@ def main():
     ap.add_argument("work", type=Path)
     ap.add_argument("--scheme", action="append", choices=SCHEMES)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--points-per-user", help="grace's points per user and epoch")
     a = ap.parse_args()
-    rows = [row(a.binary, a.release, a.work, s) for s in (a.scheme or SCHEMES)]
+    rows = [row(a.binary, a.release, a.work, s, a.points_per_user) for s in (a.scheme or SCHEMES)]
     if a.json:
         a.json.write_text(json.dumps(rows, indent=2) + "\n")
     print(markdown(rows))

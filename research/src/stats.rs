@@ -57,7 +57,9 @@ pub fn wilcoxon(a: &[f64], b: &[f64]) -> Wilcoxon {
         .zip(&ranks)
         .filter(|(x, _)| **x > 0.0)
         .map(|(_, r)| r)
-        .sum();
+        .sum::<f64>()
+        // An empty f64 sum is −0; W is printed and serialised, and scipy says 0.
+        + 0.0;
     let n = d.len();
     let total = n as f64 * (n as f64 + 1.0) / 2.0;
     let statistic = plus.min(total - plus);
@@ -311,6 +313,7 @@ mod tests {
         assert_eq!(exact(0.0, 3), 0.25);
         let w = wilcoxon(&[1.0, 2.0, 3.0], &[2.0, 4.0, 6.0]);
         assert_eq!((w.statistic, w.p, w.method), (0.0, 0.25, "exact"));
+        assert!(w.statistic.is_sign_positive(), "W prints as 0, not -0");
     }
 
     #[test]

@@ -34,6 +34,9 @@ pub struct Args {
     /// Seed of grace's initialisation and sampling (--seed is the scheme's).
     #[arg(long, default_value_t = 0)]
     model_seed: u64,
+    /// Θ_union points grace draws per training user and epoch (with replacement).
+    #[arg(long, default_value_t = research::grace::POINTS_PER_USER)]
+    points_per_user: usize,
     /// The predictions file to write, .parquet or .csv.
     #[arg(long)]
     out: PathBuf,
@@ -55,6 +58,7 @@ pub fn run(a: Args) -> Outcome {
         grace: GraceOptions {
             epochs: a.epochs,
             seed: a.model_seed,
+            points_per_user: a.points_per_user,
         },
         out: &a.out,
         force: a.force,

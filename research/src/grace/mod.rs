@@ -32,7 +32,7 @@ pub const AUTOENCODER_RATE: f32 = 1e-3;
 /// The classifier: the paper's Adam rate and batch.
 pub const RATE: f32 = 5e-4;
 pub const BATCH: usize = 4096;
-/// Θ_union points drawn (with replacement) per training user and epoch.
+/// Θ_union points drawn (with replacement) per training user and epoch, by default.
 pub const POINTS_PER_USER: usize = 98_304;
 /// Angles enter the classifier in units of 180°.
 const DEGREES: f32 = 180.0;
@@ -41,6 +41,8 @@ const DEGREES: f32 = 180.0;
 pub struct GraceOptions {
     pub epochs: usize,
     pub seed: u64,
+    /// Θ_union points drawn per training user and epoch ([`POINTS_PER_USER`] by default).
+    pub points_per_user: usize,
 }
 
 /// What every fold's model is trained from: each user's σ and each Θ_union point's θ.
@@ -132,7 +134,8 @@ fn predict_fold(
         .iter()
         .map(|&b| &scoring.book.truth[b])
         .collect();
-    let classifier = train_classifier(&z_train, &labels, &inputs.theta, options.epochs, &mut rng);
+    let schedule = (options.epochs, options.points_per_user);
+    let classifier = train_classifier(&z_train, &labels, &inputs.theta, schedule, &mut rng);
     fold.test
         .iter()
         .map(|u| {
@@ -216,19 +219,19 @@ fn features(z: &[f32], theta: &[f32; 4]) -> Vec<f32> {
 }
 
 /// F([z; θ]): three fully connected layers (16, 16, 1) on binary cross-entropy, Adam at
-/// the paper's rate and batch; each epoch draws [`POINTS_PER_USER`] points per user.
+/// the paper's rate and batch; each epoch draws `points` Θ_union points per user.
 fn train_classifier(
     z: &[Vec<f32>],
     labels: &[&crate::labels::Bits],
     theta: &[[f32; 4]],
-    epochs: usize,
+    (epochs, points): (usize, usize),
     rng: &mut Rng,
 ) -> Mlp {
     let mut net = Mlp::new(&[LATENT + 4, HIDDEN, HIDDEN, 1], rng);
     let mut adam = Adam::new(&net, RATE);
     for _ in 0..epochs {
         let mut draws: Vec<(u32, u32)> = (0..z.len())
-            .flat_map(|u| (0..POINTS_PER_USER).map(move |_| u as u32))
+            .flat_map(|u| (0..points).map(move |_| u as u32))
             .map(|u| (u, rng.below(theta.len()) as u32))
             .collect();
         rng.shuffle(&mut draws);

@@ -90,7 +90,9 @@ pub fn section(a: &Agreement) -> String {
         .collect();
     let mut html = String::from(
         "<p class=\"note\">Cohen's κ between the live and the video rater over the same \
-         items; linear and quadratic κ weight near misses. Bands after Landis &amp; Koch.</p>",
+         items; linear and quadratic κ weight near misses. Bands after Landis &amp; Koch. \
+         An item both raters score at full marks almost always has κ near 0 (one \
+         disagreement outweighs chance) or none at all (n/a: chance agreement is 1).</p>",
     );
     html.push_str(&table(
         &[
@@ -136,7 +138,7 @@ fn kappa_bars(a: &Agreement, what: &str, keep: impl Fn(&Scope) -> bool) -> Strin
         .collect();
     let title = format!("κ per {what}");
     let mut fig = Figure::new(
-        470.0,
+        500.0,
         area.1 + area.3 + 40.0,
         &title,
         &format!("Cohen's κ per {what}: {}.", values.join(", ")),
@@ -145,20 +147,23 @@ fn kappa_bars(a: &Agreement, what: &str, keep: impl Fn(&Scope) -> bool) -> Strin
     for (k, r) in rows.iter().enumerate() {
         let y = area.1 + bar * k as f64;
         fig.text(area.0 - 6.0, y + bar * 0.8, "small end", r.scope.label());
-        match r.kappa {
-            Some(v) => {
-                let (x0, x1) = (axes.x.at(0.0), axes.x.at(v));
-                fig.push(&format!(
-                    r##"<rect x="{}" y="{}" width="{}" height="{}" fill="#0b5cad"><title>{}: κ {v:.3}, n {}</title></rect>"##,
-                    px(x0.min(x1)),
-                    px(y + 1.5),
-                    px((x1 - x0).abs().max(0.5)),
-                    px(bar - 3.0),
-                    escape(r.scope.label()),
-                    r.n
-                ));
-            }
-            None => fig.text(axes.x.at(0.0) + 4.0, y + bar * 0.8, "small", "n/a"),
+        fig.text(
+            area.0 + area.2 + 6.0,
+            y + bar * 0.8,
+            "small",
+            &kappa_text(r.kappa),
+        );
+        if let Some(v) = r.kappa {
+            let (x0, x1) = (axes.x.at(0.0), axes.x.at(v));
+            fig.push(&format!(
+                r##"<rect x="{}" y="{}" width="{}" height="{}" fill="#0b5cad"><title>{}: κ {v:.3}, n {}</title></rect>"##,
+                px(x0.min(x1)),
+                px(y + 1.5),
+                px((x1 - x0).abs().max(0.5)),
+                px(bar - 3.0),
+                escape(r.scope.label()),
+                r.n
+            ));
         }
     }
     axes.draw_x(&mut fig, "Cohen's κ");

@@ -13,7 +13,11 @@ use research::grace::GraceOptions;
 use std::path::{Path, PathBuf};
 
 /// One epoch: what the tests of grace need is its determinism, not its accuracy.
-const GRACE: GraceOptions = GraceOptions { epochs: 1, seed: 0 };
+const GRACE: GraceOptions = GraceOptions {
+    epochs: 1,
+    seed: 0,
+    points_per_user: research::grace::POINTS_PER_USER,
+};
 
 fn request<'a>(release: &'a Path, predictions: &'a Path) -> EvalRequest<'a> {
     EvalRequest {

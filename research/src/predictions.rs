@@ -24,7 +24,7 @@ use std::path::Path;
 /// (seed, fold, test user) when the file names folds.
 pub struct Slots {
     by_fold: bool,
-    slot: HashMap<(Option<u32>, u32, usize), usize>,
+    slot: HashMap<SlotKey, usize>,
     /// The slot of the `j`-th test user of fold `k`.
     by_test: Vec<Vec<usize>>,
     predicted: Vec<Bits>,
@@ -64,7 +64,7 @@ impl Slots {
         slots
     }
 
-    fn key(&self, seed: Option<u32>, fold: u32, user: usize) -> (Option<u32>, u32, usize) {
+    fn key(&self, seed: Option<u32>, fold: u32, user: usize) -> SlotKey {
         if self.by_fold {
             (seed, fold, user)
         } else {
@@ -142,7 +142,12 @@ struct Collector<'a> {
     slots: Slots,
     /// The last row's user, to skip the lookup on runs of one user.
     last_user: Option<(String, usize)>,
+    /// The last row's slot key and slot: rows come in runs of one fold and user, and
+    /// hashing the key for each of 40 M rows was a fifth of eval's time.
+    last_slot: Option<(SlotKey, Option<usize>)>,
 }
+
+type SlotKey = (Option<u32>, u32, usize);
 
 impl<'a> Collector<'a> {
     fn new(r: &'a Reading<'a>, by_fold: bool) -> Collector<'a> {
@@ -150,6 +155,7 @@ impl<'a> Collector<'a> {
             r,
             slots: Slots::new(r.scoring, by_fold),
             last_user: None,
+            last_slot: None,
         }
     }
 
@@ -200,7 +206,15 @@ impl<'a> Collector<'a> {
         };
         let (seed, fold) = (number(row.seed, "seed")?, number(row.fold, "fold")?);
         let key = self.slots.key(seed, fold.unwrap_or(0), u);
-        let Some(&s) = self.slots.slot.get(&key) else {
+        let slot = match self.last_slot {
+            Some((last, slot)) if last == key => slot,
+            _ => {
+                let slot = self.slots.slot.get(&key).copied();
+                self.last_slot = Some((key, slot));
+                slot
+            }
+        };
+        let Some(s) = slot else {
             self.slots.ignored += 1;
             return Ok(());
         };

@@ -38,7 +38,11 @@ pub fn release_report(dir: &Path) -> Result<String, ResearchError> {
         "Agreement",
         &agreement::section(&view.agreement),
     );
-    let users: Vec<&str> = view.users.iter().map(|u| u.user_id.as_str()).collect();
+    let users: Vec<(&str, &str)> = view
+        .users
+        .iter()
+        .map(|u| (u.user_id.as_str(), u.condition_id.as_str()))
+        .collect();
     let splits = splits::section(&view.splits, &users, &view.verify);
     page.section("splits", "Splits", &splits);
     Ok(page.finish())

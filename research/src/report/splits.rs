@@ -12,7 +12,12 @@ const TEST: &str = "#d95f02";
 const UNUSED: &str = "#f3f4f6";
 
 /// The splits of a release that passed `verify`, whose report says what it checked.
-pub fn section(schemes: &[(Scheme, Vec<Fold>)], users: &[&str], verify: &VerifyReport) -> String {
+/// `users` are (user, condition) in release order.
+pub fn section(
+    schemes: &[(Scheme, Vec<Fold>)],
+    users: &[(&str, &str)],
+    verify: &VerifyReport,
+) -> String {
     let mut html = format!(
         "<p><span class=\"badge pass\">leakage proof passed</span> No test user, and for \
          participant-held-out schemes no test participant, appears on the training side of \
@@ -21,7 +26,8 @@ pub fn section(schemes: &[(Scheme, Vec<Fold>)], users: &[&str], verify: &VerifyR
         verify.files_checked, verify.bytes_checked
     );
     html.push_str(&format!(
-        "<p class=\"note\">Rows are users in release order, columns folds (seed by seed). \
+        "<p class=\"note\">Rows are users in release order (grouped by condition for the two \
+         condition schemes), columns folds (seed by seed). \
          <span style=\"color:{TEST}\">■</span> test, <span style=\"color:{TRAIN}\">■</span> \
          train, <span style=\"color:#c9ccd1\">■</span> not in the fold.</p><div class=\"grid\">"
     ));
@@ -32,10 +38,11 @@ pub fn section(schemes: &[(Scheme, Vec<Fold>)], users: &[&str], verify: &VerifyR
     html
 }
 
-fn grid(scheme: Scheme, folds: &[Fold], users: &[&str]) -> String {
+fn grid(scheme: Scheme, folds: &[Fold], users: &[(&str, &str)]) -> String {
     if folds.is_empty() {
         return format!("<p class=\"note\">{}: no folds.</p>", scheme.name());
     }
+    let users = row_order(scheme, users);
     let cell = 8.0;
     let (left, top) = (52.0, 40.0);
     let width = left + cell * folds.len() as f64 + 10.0;
@@ -86,6 +93,16 @@ fn grid(scheme: Scheme, folds: &[Fold], users: &[&str]) -> String {
         fig.push(&row);
     }
     figure(&fig.finish(), &escape(&summary))
+}
+
+/// The grid's rows: release order, grouped by condition where the folds are, so that
+/// each condition's folds read as one block.
+fn row_order<'a>(scheme: Scheme, users: &[(&'a str, &'a str)]) -> Vec<&'a str> {
+    let mut rows: Vec<(usize, &(&str, &str))> = users.iter().enumerate().collect();
+    if matches!(scheme, Scheme::HeldOutCondition | Scheme::WithinCondition) {
+        rows.sort_by_key(|&(k, &(_, condition))| (condition, k));
+    }
+    rows.into_iter().map(|(_, &(user, _))| user).collect()
 }
 
 /// `1 user`, `42 users`, `3–4 users`: how many users the folds hold, as a range.

@@ -91,12 +91,7 @@ pub fn baseline(req: &BaselineRequest) -> Result<BaselineSummary, ResearchError>
             )))
         }
     };
-    if req.out.exists() && !req.force {
-        return Err(ResearchError::refused(
-            req.out,
-            "exists; give another --out, or --force to replace it",
-        ));
-    }
+    crate::check_out(req.out, req.force)?;
     if req.method == Method::ScoreKnn && req.neighbours == 0 {
         return Err(ResearchError::Usage(
             "--k 0: score-knn needs at least one neighbour".into(),

@@ -20,3 +20,14 @@ pub mod score;
 pub mod stats;
 
 pub use error::ResearchError;
+
+/// Refuses an existing output file `out` unless `force`, before any work is done.
+pub fn check_out(out: &std::path::Path, force: bool) -> Result<(), ResearchError> {
+    if out.exists() && !force {
+        return Err(ResearchError::refused(
+            out,
+            "exists; give another --out, or --force to replace it",
+        ));
+    }
+    Ok(())
+}

@@ -24,7 +24,7 @@ pub struct Args {
 
 pub fn run(a: Args) -> Outcome {
     if let Some(out) = &a.report {
-        research::report::check_out(out, a.force)?;
+        research::check_out(out, a.force)?;
     }
     let checked = ingest::validate::check_study(&a.raw)?;
     if let Some(out) = &a.report {

@@ -216,13 +216,7 @@ fn check_request(req: &ExportRequest) -> Result<(), ResearchError> {
             ));
         }
     }
-    if req.out.exists() && !req.force {
-        return Err(ResearchError::refused(
-            req.out,
-            "exists; give another --out, or --force to replace it",
-        ));
-    }
-    Ok(())
+    crate::check_out(req.out, req.force)
 }
 
 fn needed_tables(req: &ExportRequest) -> Vec<Table> {

@@ -122,12 +122,10 @@ fn volumes(view: &ReleaseView) -> String {
     let top = (top / 10.0).ceil().max(1.0) * 10.0;
     let area = (70.0, 30.0, 110.0 * by.len().max(1) as f64, 240.0);
     let axes = Axes::new(area, (0.0, by.len() as f64), (0.0, top));
+    let mean = |v: &[(&str, f64)]| v.iter().map(|x| x.1).sum::<f64>() / v.len() as f64;
     let means: Vec<String> = by
         .iter()
-        .map(|(c, v)| {
-            let mean = v.iter().map(|x| x.1).sum::<f64>() / v.len() as f64;
-            format!("{c} mean {mean:.1} % over {} users", v.len())
-        })
+        .map(|(c, v)| format!("{c} mean {:.1} % over {} users", mean(v), v.len()))
         .collect();
     let title = "fROM volume by condition";
     let mut fig = Figure::new(
@@ -142,7 +140,6 @@ fn volumes(view: &ReleaseView) -> String {
     fig.text(area.0, 14.0, "title", title);
     for (k, (condition, values)) in by.iter().enumerate() {
         let centre = axes.x.at(k as f64 + 0.5);
-        let mean = values.iter().map(|x| x.1).sum::<f64>() / values.len() as f64;
         for (j, (user, v)) in values.iter().enumerate() {
             let jitter = (j as f64 / values.len().max(1) as f64 - 0.5) * 40.0;
             fig.push(&format!(
@@ -152,7 +149,7 @@ fn volumes(view: &ReleaseView) -> String {
                 escape(user)
             ));
         }
-        let y = axes.y.at(mean);
+        let y = axes.y.at(mean(values));
         fig.push(&format!(
             r##"<path d="M{} {}h60" stroke="#cf222e" stroke-width="2"/>"##,
             px(centre - 30.0),

@@ -48,17 +48,6 @@ pub fn release_report(dir: &Path) -> Result<String, ResearchError> {
     Ok(page.finish())
 }
 
-/// Refuses an existing `out` unless `force`, before any work is done.
-pub fn check_out(out: &Path, force: bool) -> Result<(), ResearchError> {
-    if out.exists() && !force {
-        return Err(ResearchError::refused(
-            out,
-            "exists; give another --out, or --force to replace it",
-        ));
-    }
-    Ok(())
-}
-
 /// Writes `html` to `out` whole or not at all: staged beside it, then renamed over it.
 pub fn write_report(html: &str, out: &Path) -> Result<(), ResearchError> {
     let staged = StagedFile::beside(out)?;

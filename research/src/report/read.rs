@@ -123,25 +123,20 @@ impl ReleaseView {
         let info = release_info(dir)?;
         let card = Card::read(&release)?;
         let mesh = read_mesh(&release, info.mesh_points)?;
-        let takes = release.table(Table::Takes)?;
-        let (ids, conditions) = (takes.strings("user_id")?, takes.strings("condition_id")?);
+        let takes = read_take_rows(&release)?;
+        let ids: Vec<String> = takes.iter().map(|t| t.user.clone()).collect();
         let names: Vec<&str> = ids.iter().map(String::as_str).collect();
-        let mut froms = read_froms(&release, &mesh, &names)?;
-        let mut qc = read_qc(&release, &takes_qc(&release)?)?;
+        let froms = read_froms(&release, &mesh, &names)?;
+        let qc = read_qc(&release, &takes)?;
         let users = read_takes(&release, &names)?
             .into_iter()
-            .zip(conditions)
-            .enumerate()
-            .map(|(k, (take, condition_id))| UserView {
-                user_id: take.user_id.clone(),
-                condition_id,
-                from: std::mem::replace(&mut froms[k], Projections::new(0)),
-                qc: qc.remove(&take.user_id).unwrap_or_else(|| QcTake {
-                    user: take.user_id.clone(),
-                    frames: take.frames.len() as u64,
-                    rate_hz: None,
-                    marks: vec![],
-                }),
+            .zip(takes)
+            .zip(froms.into_iter().zip(qc))
+            .map(|((take, row), (from, qc))| UserView {
+                user_id: row.user,
+                condition_id: row.condition,
+                from,
+                qc,
                 take,
             })
             .collect();
@@ -265,40 +260,48 @@ fn read_froms(
     Ok(froms)
 }
 
-/// Frames and frame rate of every take, by user.
-fn takes_qc(release: &Release) -> Result<BTreeMap<String, (u64, f64)>, ResearchError> {
-    let (path, batches) =
-        release.checked_batches(Table::Takes, &["user_id", "frames", "rate_hz"])?;
-    let mut out = BTreeMap::new();
+/// A row of takes.parquet, as the report uses it.
+struct TakeRow {
+    user: String,
+    condition: String,
+    frames: u64,
+    rate_hz: f64,
+}
+
+fn read_take_rows(release: &Release) -> Result<Vec<TakeRow>, ResearchError> {
+    let columns = ["user_id", "condition_id", "frames", "rate_hz"];
+    let (path, batches) = release.checked_batches(Table::Takes, &columns)?;
+    let mut rows = Vec::new();
     for batch in batches {
         let batch = batch?;
         let users = column::<StringArray>(&path, &batch, "user_id")?;
+        let conditions = column::<StringArray>(&path, &batch, "condition_id")?;
         let frames = column::<UInt64Array>(&path, &batch, "frames")?;
         let rates = column::<Float64Array>(&path, &batch, "rate_hz")?;
-        for k in 0..batch.num_rows() {
-            out.insert(
-                users.value(k).to_string(),
-                (frames.value(k), rates.value(k)),
-            );
-        }
+        rows.extend((0..batch.num_rows()).map(|k| TakeRow {
+            user: users.value(k).to_string(),
+            condition: conditions.value(k).to_string(),
+            frames: frames.value(k),
+            rate_hz: rates.value(k),
+        }));
     }
-    Ok(out)
+    Ok(rows)
 }
 
-fn read_qc(
-    release: &Release,
-    takes: &BTreeMap<String, (u64, f64)>,
-) -> Result<BTreeMap<String, QcTake>, ResearchError> {
-    let mut out: BTreeMap<String, QcTake> = takes
+/// Every take's QC findings, in takes order.
+fn read_qc(release: &Release, takes: &[TakeRow]) -> Result<Vec<QcTake>, ResearchError> {
+    let at: BTreeMap<&str, usize> = takes
         .iter()
-        .map(|(user, &(frames, rate))| {
-            let take = QcTake {
-                user: user.clone(),
-                frames,
-                rate_hz: Some(rate),
-                marks: vec![],
-            };
-            (user.clone(), take)
+        .enumerate()
+        .map(|(k, t)| (t.user.as_str(), k))
+        .collect();
+    let mut out: Vec<QcTake> = takes
+        .iter()
+        .map(|t| QcTake {
+            user: t.user.clone(),
+            frames: t.frames,
+            rate_hz: Some(t.rate_hz),
+            marks: vec![],
         })
         .collect();
     let columns = [
@@ -329,7 +332,7 @@ fn read_qc(
                     ),
                 )
             })?;
-            let Some(take) = out.get_mut(users.value(k)) else {
+            let Some(take) = at.get(users.value(k)).map(|&t| &mut out[t]) else {
                 return Err(ResearchError::refused(
                     &path,
                     format!("row {}: user `{}` has no take", k + 1, users.value(k)),

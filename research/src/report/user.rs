@@ -17,6 +17,13 @@ const LIGHT: [f64; 3] = [198.0, 219.0, 239.0];
 const DARK: [f64; 3] = [8.0, 48.0, 107.0];
 const WIDE: f64 = 1290.0;
 
+/// The smallest and largest value; (∞, −∞) for none.
+fn extent(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+        (l.min(v), h.max(v))
+    })
+}
+
 /// `plane_of_elevation_deg` → `plane of elevation (°)`.
 pub fn dof_label(dof: &str) -> String {
     match dof.strip_suffix("_deg") {
@@ -137,10 +144,7 @@ fn projection(mesh: &MeshView, u: &UserView, p: usize, a: usize, b: usize) -> St
         .map(|q| (q[a], q[b]))
         .collect();
     let span = |f: fn(&(f64, f64)) -> f64| {
-        let v = frames.iter().map(f);
-        let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
-            (l.min(x), h.max(x))
-        });
+        let (lo, hi) = extent(frames.iter().map(f));
         format!("{lo:.0}…{hi:.0}°")
     };
     let title = format!("{}: {na} × {nb}", u.user_id);
@@ -207,9 +211,7 @@ fn series(mesh: &MeshView, u: &UserView) -> String {
         .iter()
         .flatten()
         .flat_map(|q| q.iter().copied());
-    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
-        (l.min(v), h.max(v))
-    });
+    let (lo, hi) = extent(all);
     let (lo, hi) = if lo <= hi {
         (lo.min(0.0), hi)
     } else {
@@ -219,10 +221,7 @@ fn series(mesh: &MeshView, u: &UserView) -> String {
     let axes = Axes::new(area, (t0, t1.max(t0 + 1e-9)), (lo, hi));
     let ranges: Vec<String> = (0..4)
         .map(|d| {
-            let v = u.take.angles.iter().flatten().map(|q| q[d]);
-            let (l, h) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
-                (l.min(x), h.max(x))
-            });
+            let (l, h) = extent(u.take.angles.iter().flatten().map(|q| q[d]));
             format!("{} {l:.1}…{h:.1}°", dof_name(&mesh.dofs[d]))
         })
         .collect();

@@ -21,6 +21,9 @@ use schema::{Rater, Table};
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// Releases with more users get no split grids (their size grows with users²).
+pub const MAX_GRID_USERS: usize = 400;
+
 /// The six pairs of the four DOFs a 4-D fROM is projected on, as indices into the DOFs.
 pub const PAIRS: [(usize, usize); 6] = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
 
@@ -128,7 +131,7 @@ impl ReleaseView {
         let names: Vec<&str> = ids.iter().map(String::as_str).collect();
         let froms = read_froms(&release, &mesh, &names)?;
         let qc = read_qc(&release, &takes)?;
-        let users = read_takes(&release, &names)?
+        let users: Vec<UserView> = read_takes(&release, &names)?
             .into_iter()
             .zip(takes)
             .zip(froms.into_iter().zip(qc))
@@ -140,10 +143,16 @@ impl ReleaseView {
                 take,
             })
             .collect();
-        let splits = Scheme::ALL
-            .iter()
-            .map(|&s| Ok((s, scheme_folds(&release, s, None)?)))
-            .collect::<Result<Vec<_>, ResearchError>>()?;
+        // A fold lists its train users, so the grids are users × folds: drawn for a
+        // study's cohort, not for thousands of users (docs/report.md).
+        let splits = if users.len() <= MAX_GRID_USERS {
+            Scheme::ALL
+                .iter()
+                .map(|&s| Ok((s, scheme_folds(&release, s, None)?)))
+                .collect::<Result<Vec<_>, ResearchError>>()?
+        } else {
+            Vec::new()
+        };
         Ok(ReleaseView {
             verify,
             agreement: Agreement {

@@ -31,6 +31,14 @@ pub fn section(
          <span style=\"color:{TEST}\">■</span> test, <span style=\"color:{TRAIN}\">■</span> \
          train, <span style=\"color:#c9ccd1\">■</span> not in the fold.</p><div class=\"grid\">"
     ));
+    if schemes.is_empty() {
+        html.push_str(&format!(
+            "<p class=\"note\">The grids are drawn for releases of up to {} users; this \
+             one has {}.</p>",
+            super::read::MAX_GRID_USERS,
+            users.len()
+        ));
+    }
     for (scheme, folds) in schemes {
         html.push_str(&grid(*scheme, folds, users));
     }

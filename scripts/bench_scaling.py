@@ -2,8 +2,11 @@
 """The cost curve of every step (docs/scaling.md): studies of 1x, 10x, 30x and 100x
 DataGRACE (11, 110, 330, 1100 participants x 4 conditions, 5-s takes by default) run
 through synth -> validate -> kappa -> release -> verify, and the same study as
-`release --shard K/N` x N plus `merge`, the merged release checked byte-identical to the
-one-machine one. Each step's wall time, CPU time (user + system) and peak RSS come from
+`release --shard K/N` x N (the fit phase), `release --shard K/N --phase mesh` x N and
+`merge`, the merged release checked byte-identical to the one-machine one. Per scale it
+also prints the sharded speedup, one-machine release CPU / (largest fit shard + largest
+mesh shard + merge CPU), the merge's share of the one-machine release CPU and the release's
+label rows per CPU-second. Each step's wall time, CPU time (user + system) and peak RSS come from
 wait4; the page cache is written back (sync) before each step, so no step pays for the
 previous one's writes. Before each step a fixed job (SHA-256 of 128 MiB) times the host,
 and user CPU time is scaled to the run's fastest host, so a host that slowed down (a busy
@@ -32,7 +35,8 @@ import time
 from pathlib import Path
 
 EPOCH = "1797120000"
-STEPS = ["synth", "validate", "kappa", "release", "verify", "shard (largest)", "merge"]
+STEPS = ["synth", "validate", "kappa", "release", "verify", "fit shard (largest)",
+         "mesh shard (largest)", "merge"]
 LABEL_BOUND = {"release", "verify", "merge"}
 
 
@@ -91,9 +95,10 @@ def scale_rows(binary, scale, seconds, shards, work, sharded_only=False):
     out["kappa"] = measure([binary, "kappa", raw])
     if not sharded_only:
         out["release"] = measure([binary, "release", raw, "--version", "1.0.0", "--out", one])
-    runs = [measure([binary, "release", raw, "--version", "1.0.0", "--shard", f"{k}/{shards}", "--out", parts])
-            for k in range(shards)]
-    out["shard (largest)"] = tuple(max(r[i] for r in runs) for i in range(6))
+    for phase in ("fit", "mesh"):
+        runs = [measure([binary, "release", raw, "--version", "1.0.0", "--shard", f"{k}/{shards}",
+                         "--phase", phase, "--out", parts]) for k in range(shards)]
+        out[f"{phase} shard (largest)"] = tuple(max(r[i] for r in runs) for i in range(6))
     out["merge"] = measure([binary, "merge", parts, "--version", "1.0.0", "--out", merged])
     release = (merged if sharded_only else one) / "datagrace-1.0.0"
     out["verify"] = measure([binary, "verify", release])
@@ -201,6 +206,14 @@ def main():
             bad.append(f"{step}: user CPU time grows as {size}^{k_size:.2f}")
     print("| labels (rows, bytes/label) | " + " | ".join(
         f"{r['facts']['labels']:,}, {r['facts']['label_bytes'] / r['facts']['labels']:.3f} B" for r in results) + " | | | |")
+    if not a.sharded_only:
+        print("\n| scale | sharded speedup | merge / release CPU | release label rows per CPU-s |")
+        print("|---|---|---|---|")
+        for r in results:
+            st = r["steps"]
+            sharded = st["fit shard (largest)"][1] + st["mesh shard (largest)"][1] + st["merge"][1]
+            print(f"| {r['scale']}× | {st['release'][1] / sharded:.2f} | {st['merge'][1] / st['release'][1]:.1%} "
+                  f"| {r['facts']['labels'] / st['release'][1] / 1e6:.0f} M |")
     same = "" if a.sharded_only else "; every merge byte-identical to the one-machine release"
     print(f"\n{a.shards} shards, each run alone with all threads{same}. Host: calibration "
           f"{fastest:.3f}–{max(v[5] for r in results for v in r['steps'].values()):.3f} s, steal "

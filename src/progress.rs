@@ -1,4 +1,6 @@
 //! Progress bars for long work, on standard error when it is a terminal; hidden when piped.
+//! With `DATAGRACE_STAGE_TIMES` set, each stage's wall time is also printed to standard
+//! error as it ends (docs/cli.md), to see where a long release goes.
 
 use datasets::release::progress::Progress;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -6,12 +8,25 @@ use std::sync::Mutex;
 
 pub struct Bars {
     current: Mutex<Option<ProgressBar>>,
+    stage_times: bool,
 }
 
 impl Bars {
     pub fn new() -> Bars {
         Bars {
             current: Mutex::new(None),
+            stage_times: std::env::var_os("DATAGRACE_STAGE_TIMES").is_some(),
+        }
+    }
+
+    fn ended(&self, bar: &ProgressBar) {
+        bar.finish_and_clear();
+        if self.stage_times {
+            eprintln!(
+                "stage {}: {:.3} s",
+                bar.message(),
+                bar.elapsed().as_secs_f64()
+            );
         }
     }
 
@@ -33,7 +48,7 @@ impl Progress for Bars {
         bar.set_message(stage.to_string());
         self.with(|current| {
             if let Some(old) = current.replace(bar) {
-                old.finish_and_clear();
+                self.ended(&old);
             }
         });
     }
@@ -49,7 +64,7 @@ impl Progress for Bars {
     fn finish(&self) {
         self.with(|current| {
             if let Some(bar) = current.take() {
-                bar.finish_and_clear();
+                self.ended(&bar);
             }
         });
     }

@@ -5,6 +5,8 @@
 pub mod angles_parquet;
 mod error;
 pub mod fits;
+pub mod labels_table;
+pub mod membership;
 pub mod parquet_out;
 pub mod release;
 mod row_groups;

@@ -27,7 +27,7 @@ pub fn field(name: &str, ty: DataType, nullable: bool, unit: &str, description: 
 /// time; it stays on for the others. Those of integer type are ids in ascending runs
 /// (`grid_id`, `frame`), which delta encoding stores in a few bits each: labels.parquet
 /// falls from 2.8 to 0.13 bytes per label (docs/release.md), with the same schema.
-fn properties(schema: &Schema, unique_columns: &[&str]) -> WriterProperties {
+pub(crate) fn properties(schema: &Schema, unique_columns: &[&str]) -> WriterProperties {
     let level = ZstdLevel::try_new(3).expect("3 is a valid zstd level");
     let mut builder = WriterProperties::builder()
         .set_compression(Compression::ZSTD(level))

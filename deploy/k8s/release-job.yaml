@@ -1,18 +1,22 @@
-# A sharded datagrace release on Kubernetes (docs/scaling.md): an Indexed Job of N shard
-# pods, then a merge Job, both on one ReadWriteMany volume holding raw/, shards/ and
-# releases/. Apply the shards, wait for them, then apply the merge:
+# A sharded datagrace release on Kubernetes (docs/scaling.md): an Indexed Job of N fit
+# pods (take, QC, angles, fROM fit), an Indexed Job of N mesh pods (each user's fROM on the
+# Θ_bound mesh, which every mesh pod reduces from the N fit shards), then a merge Job
+# (Θ_union, the labels, the seal), all on one ReadWriteMany volume holding raw/, shards/
+# and releases/. Apply each step once the one before is complete:
 #
 #   kubectl apply -f deploy/k8s/release-job.yaml -l step=storage
-#   kubectl apply -f deploy/k8s/release-job.yaml -l step=shards
-#   kubectl wait --for=condition=complete --timeout=24h job/datagrace-shards
+#   kubectl apply -f deploy/k8s/release-job.yaml -l step=fit
+#   kubectl wait --for=condition=complete --timeout=24h job/datagrace-fit
+#   kubectl apply -f deploy/k8s/release-job.yaml -l step=mesh
+#   kubectl wait --for=condition=complete --timeout=24h job/datagrace-mesh
 #   kubectl apply -f deploy/k8s/release-job.yaml -l step=merge
 #
-# An index that fails past its retries fails the Job; fix the cause, then
-# `kubectl delete job datagrace-shards` and apply the shards again: whole shards are kept,
-# so only the failed index is computed. Then wait and apply the merge as above.
+# An index that fails past its retries fails its Job; fix the cause, then
+# `kubectl delete job datagrace-fit` (or datagrace-mesh) and apply that step again: whole
+# shards are kept, so only the failed index is computed. Then go on as above.
 #
-# N is `completions` (= `parallelism` or less) and DATAGRACE_SHARDS: change all three
-# together. VERSION and SOURCE_DATE_EPOCH must be the same in both Jobs.
+# N is `completions` (= `parallelism` or less) and DATAGRACE_SHARDS in both Indexed Jobs:
+# change all of them together. VERSION and SOURCE_DATE_EPOCH must be the same in every Job.
 apiVersion: v1
 kind: PersistentVolumeClaim
 metadata:
@@ -29,10 +33,10 @@ spec:
 apiVersion: batch/v1
 kind: Job
 metadata:
-  name: datagrace-shards
+  name: datagrace-fit
   labels:
     app: datagrace
-    step: shards
+    step: fit
 spec:
   completionMode: Indexed
   completions: 100
@@ -43,11 +47,11 @@ spec:
     metadata:
       labels:
         app: datagrace
-        step: shards
+        step: fit
     spec:
       restartPolicy: Never
       containers:
-        - name: shard
+        - name: fit
           image: ghcr.io/datagrace/datagrace:0.1.0
           command: ["/bin/sh", "-c"]
           # A whole shard (its shard.json written last) is kept: re-applying the Job after
@@ -57,7 +61,62 @@ spec:
               shard="/data/shards/shard-$JOB_COMPLETION_INDEX-of-$DATAGRACE_SHARDS";
               if [ -f "$shard/shard.json" ]; then echo "$shard is whole: kept"; exit 0; fi;
               exec datagrace release /data/raw --version "$VERSION"
-              --shard "$JOB_COMPLETION_INDEX/$DATAGRACE_SHARDS" --out /data/shards
+              --shard "$JOB_COMPLETION_INDEX/$DATAGRACE_SHARDS" --phase fit --out /data/shards
+          env:
+            - name: DATAGRACE_SHARDS
+              value: "100"
+            - name: VERSION
+              value: "1.0.0"
+            - name: SOURCE_DATE_EPOCH
+              value: "1797120000"
+            - name: RAYON_NUM_THREADS
+              value: "2"
+          resources:
+            requests:
+              cpu: "2"
+              memory: 2Gi
+            limits:
+              memory: 2Gi
+          volumeMounts:
+            - name: data
+              mountPath: /data
+      volumes:
+        - name: data
+          persistentVolumeClaim:
+            claimName: datagrace-data
+---
+apiVersion: batch/v1
+kind: Job
+metadata:
+  name: datagrace-mesh
+  labels:
+    app: datagrace
+    step: mesh
+spec:
+  completionMode: Indexed
+  completions: 100
+  parallelism: 100
+  backoffLimitPerIndex: 2
+  maxFailedIndexes: 0
+  template:
+    metadata:
+      labels:
+        app: datagrace
+        step: mesh
+    spec:
+      restartPolicy: Never
+      containers:
+        - name: mesh
+          image: ghcr.io/datagrace/datagrace:0.1.0
+          command: ["/bin/sh", "-c"]
+          # A whole shard (its mesh.json written last) is kept: re-applying the Job after
+          # a failure computes only the indexes that have none (docs/scaling.md).
+          args:
+            - >-
+              shard="/data/shards/mesh-$JOB_COMPLETION_INDEX-of-$DATAGRACE_SHARDS";
+              if [ -f "$shard/mesh.json" ]; then echo "$shard is whole: kept"; exit 0; fi;
+              exec datagrace release /data/raw --version "$VERSION"
+              --shard "$JOB_COMPLETION_INDEX/$DATAGRACE_SHARDS" --phase mesh --out /data/shards
           env:
             - name: DATAGRACE_SHARDS
               value: "100"

@@ -1,11 +1,11 @@
 //! Θ_bound, Θ_union and the labels (docs/design.md §7): the mesh spans every user's kept frames;
 //! Θ_union is the set of mesh points inside at least one user's fROM; every user gets a
-//! label at every Θ_union point. Users are evaluated in parallel; the result does not
-//! depend on the thread count.
+//! label at every Θ_union point. Each user's fROM is evaluated on the mesh once
+//! ([`crate::grid::inside_on_mesh`]); Θ_union is the OR of those bits and a user's labels
+//! are its bits gathered at Θ_union, so neither depends on the order users come in.
 
-use crate::grid::{inside_on_mesh, Mesh};
-use crate::svm::{OneClassSvm, Point};
-use rayon::prelude::*;
+use crate::grid::Mesh;
+use crate::svm::Point;
 
 /// Per-DOF min/max over all users' frames, meshed with `steps` points per DOF.
 pub fn theta_bound<'a>(
@@ -24,13 +24,15 @@ pub fn theta_bound<'a>(
 }
 
 /// Θ_union: the mesh points inside at least one user's fROM. A user's labels over it are
-/// computed when asked for ([`Labelling::user_labels`]), so a release holds the union and
-/// a few users' labels at a time, never users × Θ_union.
+/// gathered from its mesh bits when asked for ([`Labelling::user_labels`]), so a release
+/// holds the union and a few users' labels at a time, never users × Θ_union.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Labelling {
     pub mesh: Mesh,
     /// Mesh point ids inside at least one user's fROM, ascending.
     pub union: Vec<u32>,
+    /// The same as a bit per mesh point (bit `i % 64` of word `i / 64`).
+    mask: Vec<u64>,
 }
 
 /// One user's labels at the Θ_union points, in union order, one bit each.
@@ -41,15 +43,6 @@ pub struct UserLabels {
 }
 
 impl UserLabels {
-    fn collect(labels: impl ExactSizeIterator<Item = bool>) -> UserLabels {
-        let len = labels.len();
-        let mut bits = vec![0u64; len.div_ceil(64)];
-        for (k, inside) in labels.enumerate() {
-            bits[k / 64] |= u64::from(inside) << (k % 64);
-        }
-        UserLabels { bits, len }
-    }
-
     pub fn len(&self) -> usize {
         self.len
     }
@@ -67,6 +60,11 @@ impl UserLabels {
         (0..self.len).map(|k| self.get(k))
     }
 
+    /// How many of the labels are `true`.
+    pub fn count_inside(&self) -> usize {
+        self.bits.iter().map(|w| w.count_ones() as usize).sum()
+    }
+
     /// The labels as 64 to a word, the `k`-th in bit `k % 64` of word `k / 64` (Arrow's
     /// boolean layout); the bits past `len` are 0.
     pub fn words(&self) -> &[u64] {
@@ -75,49 +73,108 @@ impl UserLabels {
 }
 
 impl Labelling {
-    /// Θ_union of `models` over `mesh`. Each model is evaluated once and only the union of
-    /// their insides is kept; OR does not depend on the order, so neither does the result
-    /// on the thread count.
-    pub fn new(models: &[OneClassSvm], mesh: &Mesh) -> Labelling {
-        let words = mesh.len().div_ceil(64);
-        let or = |mut acc: Vec<u64>, bits: Vec<u64>| {
-            acc.iter_mut().zip(bits).for_each(|(a, b)| *a |= b);
-            acc
-        };
-        let any = models
-            .par_iter()
-            .map(|m| inside_on_mesh(m, mesh))
-            .reduce(|| vec![0u64; words], or);
+    /// Θ_union over `mesh` from every user's inside bits on it ([`crate::grid::inside_on_mesh`]),
+    /// OR-ed together (`any`).
+    pub fn from_any(mesh: &Mesh, any: &[u64]) -> Labelling {
+        let mut mask = vec![0u64; mesh.len().div_ceil(64)];
+        mask.iter_mut().zip(any).for_each(|(m, a)| *m = *a);
+        if mesh.len() % 64 != 0 {
+            if let Some(last) = mask.last_mut() {
+                *last &= (1u64 << (mesh.len() % 64)) - 1;
+            }
+        }
         let union = (0..mesh.len())
-            .filter(|&i| any[i / 64] >> (i % 64) & 1 == 1)
+            .filter(|&i| mask[i / 64] >> (i % 64) & 1 == 1)
             .map(|i| i as u32)
             .collect();
         Labelling {
             mesh: mesh.clone(),
             union,
+            mask,
         }
     }
 
     /// Whether mesh point `id` is in Θ_union.
     pub fn contains(&self, id: u32) -> bool {
-        self.union.binary_search(&id).is_ok()
+        let i = id as usize;
+        self.mask
+            .get(i / 64)
+            .is_some_and(|w| w >> (i % 64) & 1 == 1)
     }
 
-    /// `model`'s labels at the Θ_union points (the model evaluated on the mesh again).
-    pub fn user_labels(&self, model: &OneClassSvm) -> UserLabels {
-        let bits = inside_on_mesh(model, &self.mesh);
-        UserLabels::collect(
-            self.union
-                .iter()
-                .map(|&i| bits[i as usize / 64] >> (i % 64) & 1 == 1),
-        )
+    /// A user's labels at the Θ_union points: its inside bits on the mesh
+    /// ([`crate::grid::inside_on_mesh`]) gathered at Θ_union, in union order, a word of
+    /// the mesh at a time.
+    pub fn user_labels(&self, inside: &[u64]) -> UserLabels {
+        let len = self.union.len();
+        let mut bits = vec![0u64; len.div_ceil(64) + 1];
+        let mut at = 0usize;
+        for (w, &mask) in self.mask.iter().enumerate() {
+            if mask == 0 {
+                continue;
+            }
+            let packed = extract(inside.get(w).copied().unwrap_or(0), mask);
+            let (word, shift) = (at / 64, at % 64);
+            bits[word] |= packed << shift;
+            if shift > 0 {
+                bits[word + 1] |= packed >> (64 - shift);
+            }
+            at += mask.count_ones() as usize;
+        }
+        bits.truncate(len.div_ceil(64));
+        UserLabels { bits, len }
     }
+}
+
+/// The bits of `value` where `mask` has a 1, packed into the low bits in order (BMI2's
+/// PEXT, where the processor has it).
+fn extract(value: u64, mask: u64) -> u64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("bmi2") {
+            // SAFETY: the processor has BMI2, checked above.
+            return unsafe { pext(value, mask) };
+        }
+    }
+    let (mut out, mut m, mut k) = (0u64, mask, 0);
+    while m != 0 {
+        let low = m.trailing_zeros();
+        out |= (value >> low & 1) << k;
+        m &= m - 1;
+        k += 1;
+    }
+    out
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "bmi2")]
+unsafe fn pext(value: u64, mask: u64) -> u64 {
+    std::arch::x86_64::_pext_u64(value, mask)
+}
+
+/// Bits OR-ed into `acc`, word by word.
+pub fn or_into(acc: &mut [u64], bits: &[u64]) {
+    acc.iter_mut().zip(bits).for_each(|(a, b)| *a |= b);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::svm::{fit, SvmParams};
+    use crate::grid::inside_on_mesh;
+    use crate::svm::{fit, OneClassSvm, SvmParams};
+
+    #[test]
+    fn extracting_bits_packs_the_masked_ones_in_order() {
+        let cases = [
+            (0b1011_0110u64, 0b1111_0000u64, 0b1011u64),
+            (u64::MAX, 0x8000_0000_0000_0001, 0b11),
+            (0x5555_5555_5555_5555, u64::MAX, 0x5555_5555_5555_5555),
+            (0b0100, 0b0110, 0b10),
+        ];
+        for (value, mask, want) in cases {
+            assert_eq!(extract(value, mask), want, "{value:#x} {mask:#x}");
+        }
+    }
 
     fn user(shift: f64, n: usize) -> Vec<Point> {
         (0..n)
@@ -144,8 +201,11 @@ mod tests {
         let mesh = theta_bound(users.iter().map(Vec::as_slice), 6).unwrap();
         assert_eq!(mesh.min[0], -30.0);
         assert_eq!(mesh.max[0], 90.0);
-        let l = Labelling::new(&models, &mesh);
-        let labels: Vec<UserLabels> = models.iter().map(|m| l.user_labels(m)).collect();
+        let inside: Vec<Vec<u64>> = models.iter().map(|m| inside_on_mesh(m, &mesh)).collect();
+        let mut any = vec![0u64; mesh.len().div_ceil(64)];
+        inside.iter().for_each(|bits| or_into(&mut any, bits));
+        let l = Labelling::from_any(&mesh, &any);
+        let labels: Vec<UserLabels> = inside.iter().map(|bits| l.user_labels(bits)).collect();
         for id in 0..mesh.len() {
             let inside: Vec<bool> = models
                 .iter()
@@ -160,10 +220,11 @@ mod tests {
             }
         }
         assert!(!l.union.is_empty() && l.union.len() < mesh.len());
-        let one_thread = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
-        assert_eq!(one_thread.install(|| Labelling::new(&models, &mesh)), l);
+        for (u, user) in labels.iter().enumerate() {
+            let inside = (0..mesh.len())
+                .filter(|&id| models[u].decision(&mesh.point(id)) > 0.0)
+                .count();
+            assert_eq!(user.count_inside(), inside, "user {u}");
+        }
     }
 }

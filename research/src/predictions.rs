@@ -9,8 +9,8 @@ use crate::score::Scoring;
 use crate::ResearchError;
 use arrow_array::cast::AsArray;
 use arrow_array::types::{
-    Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type, UInt32Type,
-    UInt64Type, UInt8Type,
+    Float16Type, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type,
+    UInt32Type, UInt64Type, UInt8Type,
 };
 use arrow_array::{Array, ArrayRef, RecordBatch, RecordBatchReader};
 use arrow_schema::{ArrowError, DataType, Schema};
@@ -364,22 +364,49 @@ fn read_batch(
 ) -> Result<(), ResearchError> {
     let path = c.r.path;
     let col = |i: usize| batch.column(i);
-    let wrong = |name: &str, kind: &str| {
-        ResearchError::refused(path, format!("column `{name}` is not {kind}"))
+    let wrong = |name: &str, kind: &str, what_to_do: &str| {
+        ResearchError::refused(
+            path,
+            format!(
+                "column `{name}` is {}, not {kind}: {what_to_do}",
+                col_type(batch, name)
+            ),
+        )
     };
-    let users = texts(col(layout.user_id)).ok_or_else(|| wrong("user_id", "text"))?;
-    let grid_ids = ints(col(layout.grid_id)).ok_or_else(|| wrong("grid_id", "an integer"))?;
-    let values: Cells<Value> = if layout.value.1 {
-        let p = floats(col(layout.value.0)).ok_or_else(|| wrong("probability", "a number"))?;
-        Box::new(move |i| p(i).map(Value::Probability))
+    let cast = |name: &str| {
+        format!("cast it to an integer type (pandas: `df[\"{name}\"].astype(\"Int64\")`)")
+    };
+    let users = texts(col(layout.user_id))
+        .ok_or_else(|| wrong("user_id", "text", "write the user ids as strings"))?;
+    let grid_ids = whole_numbers(col(layout.grid_id))
+        .ok_or_else(|| wrong("grid_id", "an integer", &cast("grid_id")))?;
+    let value_name = if layout.value.1 {
+        "probability"
     } else {
-        let l = ints(col(layout.value.0)).ok_or_else(|| wrong("label", "0/1 or boolean"))?;
-        Box::new(move |i| l(i).map(Value::Label))
+        "label"
+    };
+    let values: Cells<Result<Value, f64>> = if layout.value.1 {
+        let p = floats(col(layout.value.0))
+            .ok_or_else(|| wrong("probability", "a number", "write probabilities as numbers"))?;
+        Box::new(move |i| p(i).map(|p| Ok(Value::Probability(p))))
+    } else {
+        let l = whole_numbers(col(layout.value.0)).ok_or_else(|| {
+            wrong(
+                "label",
+                "0/1 or boolean",
+                "write labels as booleans or 0/1 integers",
+            )
+        })?;
+        Box::new(move |i| l(i).map(|l| l.map(Value::Label)))
     };
     let optional = |i: Option<usize>, name: &str| match i {
-        Some(i) => ints(col(i))
-            .map(Some)
-            .ok_or_else(|| wrong(name, "an integer")),
+        Some(i) => whole_numbers(col(i)).map(Some).ok_or_else(|| {
+            wrong(
+                name,
+                "an integer",
+                &format!("drop the column, or {}", cast(name)),
+            )
+        }),
         None => Ok(None),
     };
     let (seeds, folds) = (
@@ -388,22 +415,42 @@ fn read_batch(
     );
     for row in 0..batch.num_rows() {
         let at = first_row + row as u64 + 1;
-        let empty =
-            |name: &str| ResearchError::refused(path, format!("row {at}, column `{name}`: empty"));
+        let empty = |name: &str| {
+            ResearchError::refused(
+                path,
+                format!("row {at}, column `{name}`: empty (null or NaN) where a value is required"),
+            )
+        };
+        let fraction = |name: &str, x: f64| {
+            ResearchError::refused(
+                path,
+                format!(
+                    "row {at}, column `{name}`: {x} is not a whole number; {}",
+                    cast(name)
+                ),
+            )
+        };
+        let whole = |cell: Option<Result<i128, f64>>, name: &str| match cell {
+            None => Err(empty(name)),
+            Some(cell) => cell.map_err(|x| fraction(name, x)),
+        };
         let fold = match &folds {
-            Some(f) => Some(f(row).ok_or_else(|| empty("fold"))?),
+            Some(f) => Some(whole(f(row), "fold")?),
             None => None,
         };
-        let value_name = if layout.value.1 {
-            "probability"
-        } else {
-            "label"
+        let seed = match seeds.as_ref().and_then(|s| s(row)) {
+            Some(seed) => Some(seed.map_err(|x| fraction("seed", x))?),
+            None => None,
+        };
+        let value = match values(row) {
+            None => return Err(empty(value_name)),
+            Some(v) => v.map_err(|x| fraction(value_name, x))?,
         };
         let cells = Row {
             user_id: users(row).ok_or_else(|| empty("user_id"))?,
-            grid_id: grid_ids(row).ok_or_else(|| empty("grid_id"))?,
-            value: values(row).ok_or_else(|| empty(value_name))?,
-            seed: seeds.as_ref().and_then(|s| s(row)),
+            grid_id: whole(grid_ids(row), "grid_id")?,
+            value,
+            seed,
             fold,
         };
         c.accept(&|| format!("row {at}"), cells)?;
@@ -458,6 +505,39 @@ fn ints(array: &ArrayRef) -> Option<Cells<'_, i128>> {
     Some(Box::new(move |i| valid(i).then(|| i128::from(b.value(i)))))
 }
 
+/// A column of whole numbers: integers, booleans as 0/1, or floats whose values are whole
+/// (what pandas makes of a nullable integer column: 3.0 for 3, NaN for null). A cell is
+/// `None` where null or NaN, `Err(x)` where a float is not whole.
+fn whole_numbers(array: &ArrayRef) -> Option<Cells<'_, Result<i128, f64>>> {
+    if let Some(n) = ints(array) {
+        return Some(Box::new(move |i| n(i).map(Ok)));
+    }
+    if !matches!(
+        array.data_type(),
+        DataType::Float64 | DataType::Float32 | DataType::Float16
+    ) {
+        return None;
+    }
+    let f = floats(array)?;
+    Some(Box::new(move |i| {
+        let x = f(i).filter(|x| !x.is_nan())?;
+        // Beyond 2^63 no f64 is a key anyone wrote.
+        Some(if x.fract() == 0.0 && x.abs() < 9.2e18 {
+            Ok(x as i128)
+        } else {
+            Err(x)
+        })
+    }))
+}
+
+/// A column's Arrow type, to name in a refusal.
+fn col_type(batch: &RecordBatch, name: &str) -> String {
+    batch
+        .schema()
+        .field_with_name(name)
+        .map_or_else(|_| "missing".to_string(), |f| f.data_type().to_string())
+}
+
 /// A floating-point (or integer) column, as f64.
 fn floats(array: &ArrayRef) -> Option<Cells<'_, f64>> {
     let valid = move |i: usize| array.is_valid(i);
@@ -465,6 +545,9 @@ fn floats(array: &ArrayRef) -> Option<Cells<'_, f64>> {
         return Some(Box::new(move |i| valid(i).then(|| a.value(i))));
     }
     if let Some(a) = array.as_primitive_opt::<Float32Type>() {
+        return Some(Box::new(move |i| valid(i).then(|| f64::from(a.value(i)))));
+    }
+    if let Some(a) = array.as_primitive_opt::<Float16Type>() {
         return Some(Box::new(move |i| valid(i).then(|| f64::from(a.value(i)))));
     }
     let n = ints(array)?;

@@ -66,7 +66,11 @@ fn hash_mapped(hasher: &mut Sha256, file: &File, bytes: u64, window: u64) -> std
 }
 
 pub fn text_sha256(text: &str) -> String {
-    hex(&Sha256::digest(text.as_bytes()))
+    bytes_sha256(text.as_bytes())
+}
+
+pub fn bytes_sha256(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
 }
 
 /// A schema's identity: every field's name, type, nullability, unit and description.

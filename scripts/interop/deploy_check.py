@@ -4,13 +4,15 @@
 deploy/k8s/release-job.yaml: every field of every object is checked against the
 Kubernetes API's own types (the `kubernetes` client's models, generated from the
 OpenAPI spec: an unknown or misspelt field, a list where an object belongs, fails),
-then its structure (an Indexed Job with N = completions = DATAGRACE_SHARDS, a merge Job,
-one shared volume, the same VERSION and SOURCE_DATE_EPOCH). Then both Jobs' shell commands
-run here: N background processes with JOB_COMPLETION_INDEX = 0..N-1, then the merge,
-on /data mapped to a temporary directory.
+then its structure (two Indexed Jobs, fit and mesh, each with N = completions =
+DATAGRACE_SHARDS, a merge Job, one shared volume, the same VERSION and SOURCE_DATE_EPOCH).
+Then the Jobs' shell commands run here in order: N background processes with
+JOB_COMPLETION_INDEX = 0..N-1 for each Indexed Job, then the merge, on /data mapped to a
+temporary directory.
 
-deploy/slurm/release.sbatch: its logic runs here as Slurm would run it: N background
-tasks with SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT, then the merge.
+deploy/slurm/release.sbatch: its logic runs here as Slurm would run it: N background fit
+tasks with SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT, N mesh tasks
+(DATAGRACE_PHASE=mesh), then the merge.
 
 With --image, the Kubernetes Jobs' commands run a second time in that image (built from
 deploy/container/Containerfile), as user 10001 with no network and /data a volume: the
@@ -88,24 +90,33 @@ def check_manifest(docs):
         check_fields(doc, f"V1{doc['kind']}", f"{doc['kind']}/{name}")
         by_kind.setdefault(doc["kind"], []).append(doc)
     (pvc,) = by_kind["PersistentVolumeClaim"]
-    shards, merge = sorted(by_kind["Job"], key=lambda j: j["metadata"]["name"] != "datagrace-shards")
+    jobs = {j["metadata"]["name"]: j for j in by_kind["Job"]}
+    check(sorted(jobs) == ["datagrace-fit", "datagrace-merge", "datagrace-mesh"],
+          f"the Jobs are fit, mesh and merge: {sorted(jobs)}")
+    phases = [jobs["datagrace-fit"], jobs["datagrace-mesh"]]
+    merge = jobs["datagrace-merge"]
     check("ReadWriteMany" in pvc["spec"]["accessModes"], "the shared volume is ReadWriteMany")
-    spec = shards["spec"]
-    env, container = container_env(shards)
-    check(spec.get("completionMode") == "Indexed", "the shard Job is an Indexed Job")
-    n = spec["completions"]
-    check(int(env["DATAGRACE_SHARDS"]) == n, "DATAGRACE_SHARDS = completions")
-    check(spec["parallelism"] <= n, "parallelism ≤ completions")
-    check("$JOB_COMPLETION_INDEX" in container["args"][0], "the shard index is JOB_COMPLETION_INDEX")
     merge_env, _ = container_env(merge)
-    for key in ["VERSION", "SOURCE_DATE_EPOCH"]:
-        check(env[key] == merge_env[key], f"{key} is the same in both Jobs")
-    for job in (shards, merge):
+    counts = set()
+    for job, phase in zip(phases, ["fit", "mesh"]):
+        name, spec = job["metadata"]["name"], job["spec"]
+        env, container = container_env(job)
+        check(spec.get("completionMode") == "Indexed", f"{name} is an Indexed Job")
+        n = spec["completions"]
+        counts.add(n)
+        check(int(env["DATAGRACE_SHARDS"]) == n, f"{name}: DATAGRACE_SHARDS = completions")
+        check(spec["parallelism"] <= n, f"{name}: parallelism ≤ completions")
+        check("$JOB_COMPLETION_INDEX" in container["args"][0], f"{name}: the shard index is JOB_COMPLETION_INDEX")
+        check(f"--phase {phase}" in container["args"][0], f"{name} computes the {phase} phase")
+        for key in ["VERSION", "SOURCE_DATE_EPOCH"]:
+            check(env[key] == merge_env[key], f"{key} is the same in {name} and the merge")
+    check(len(counts) == 1, f"both Indexed Jobs have one N: {sorted(counts)}")
+    for job in (*phases, merge):
         pod = job["spec"]["template"]["spec"]
         check(pod["restartPolicy"] == "Never", f"{job['metadata']['name']} does not restart in place")
         claims = [v["persistentVolumeClaim"]["claimName"] for v in pod["volumes"]]
         check(claims == [pvc["metadata"]["name"]], f"{job['metadata']['name']} mounts the shared volume")
-    return shards, merge
+    return phases, merge
 
 
 def run_all(commands):
@@ -121,7 +132,7 @@ def released_sums(out):
     return path.read_text() if path.exists() else ""
 
 
-def run_kubernetes(binary, shards, merge, tmp):
+def run_kubernetes(binary, phases, merge, tmp):
     data = Path(tmp) / "k8s"
     shutil.copytree(Path(tmp) / "raw", data / "raw")
     base = dict(os.environ, PATH=f"{Path(binary).parent}:{os.environ['PATH']}")
@@ -131,26 +142,30 @@ def run_kubernetes(binary, shards, merge, tmp):
         script = container["args"][0].replace("/data", str(data))
         return container["command"] + [script], {**base, **env, **extra}
 
-    def shard_pods():
-        return [command(shards, {"JOB_COMPLETION_INDEX": str(k), "DATAGRACE_SHARDS": str(SHARDS)})
+    def pods(job):
+        return [command(job, {"JOB_COMPLETION_INDEX": str(k), "DATAGRACE_SHARDS": str(SHARDS)})
                 for k in range(SHARDS)]
 
-    run_all(shard_pods())
+    for job in phases:
+        run_all(pods(job))
     run_all([command(merge, {})])
     check(released_sums(data / "releases") == GOLDEN, "the Kubernetes release equals the golden release")
-    # The recovery docs/scaling.md gives: one shard lost, the Job applied again — whole
-    # shards are kept, the lost one is computed, and the merge gives the same release.
+    # The recovery docs/scaling.md gives: one shard of each phase lost, each Job applied
+    # again — whole shards are kept, the lost ones are computed, and the merge gives the
+    # same release.
     shutil.rmtree(data / "shards" / f"shard-1-of-{SHARDS}")
-    kept = (data / "shards" / f"shard-0-of-{SHARDS}" / "shard.json").stat().st_mtime_ns
+    shutil.rmtree(data / "shards" / f"mesh-1-of-{SHARDS}")
+    kept = (data / "shards" / f"mesh-0-of-{SHARDS}" / "mesh.json").stat().st_mtime_ns
     shutil.rmtree(data / "releases")
-    run_all(shard_pods())
-    check((data / "shards" / f"shard-0-of-{SHARDS}" / "shard.json").stat().st_mtime_ns == kept,
-          "re-applying the shards Job keeps whole shards")
+    for job in phases:
+        run_all(pods(job))
+    check((data / "shards" / f"mesh-0-of-{SHARDS}" / "mesh.json").stat().st_mtime_ns == kept,
+          "re-applying the Indexed Jobs keeps whole shards")
     run_all([command(merge, {})])
     check(released_sums(data / "releases") == GOLDEN, "the recovered Kubernetes release equals the golden release")
 
 
-def run_kubernetes_in_image(image, shards, merge, tmp):
+def run_kubernetes_in_image(image, phases, merge, tmp):
     data = Path(tmp) / "image"
     shutil.copytree(Path(tmp) / "raw", data / "raw")
     for d in ("shards", "releases"):
@@ -165,8 +180,9 @@ def run_kubernetes_in_image(image, shards, merge, tmp):
                          f"--entrypoint={container['command'][0]}", *settings, image,
                          *container["command"][1:], container["args"][0]], dict(os.environ)
 
-    run_all([command(shards, {"JOB_COMPLETION_INDEX": str(k), "DATAGRACE_SHARDS": str(SHARDS)})
-             for k in range(SHARDS)])
+    for job in phases:
+        run_all([command(job, {"JOB_COMPLETION_INDEX": str(k), "DATAGRACE_SHARDS": str(SHARDS)})
+                 for k in range(SHARDS)])
     run_all([command(merge, {})])
     check(released_sums(data / "releases") == GOLDEN,
           f"the Kubernetes Jobs in image {image} give the golden release")
@@ -187,8 +203,10 @@ def run_slurm(binary, tmp):
         SOURCE_DATE_EPOCH="1797120000",
         SLURM_CPUS_PER_TASK="1",
     )
-    tasks = [dict(env, SLURM_ARRAY_TASK_ID=str(k), SLURM_ARRAY_TASK_COUNT=str(SHARDS)) for k in range(SHARDS)]
-    run_all([(["bash", script], e) for e in tasks])
+    for phase in ["fit", "mesh"]:
+        tasks = [dict(env, SLURM_ARRAY_TASK_ID=str(k), SLURM_ARRAY_TASK_COUNT=str(SHARDS), DATAGRACE_PHASE=phase)
+                 for k in range(SHARDS)]
+        run_all([(["bash", script], e) for e in tasks])
     run_all([(["bash", script], env)])
     check(released_sums(Path(tmp) / "slurm/releases") == GOLDEN, "the Slurm release equals the golden release")
 
@@ -196,13 +214,13 @@ def run_slurm(binary, tmp):
 def main():
     binary = sys.argv[1]
     docs = list(yaml.safe_load_all((ROOT / "deploy/k8s/release-job.yaml").read_text()))
-    shards, merge = check_manifest(docs)
+    phases, merge = check_manifest(docs)
     with tempfile.TemporaryDirectory() as tmp:
         synth = [binary, "synth", f"{tmp}/raw", "--participants", "3", "--seconds", "3", "--seed", "0"]
         subprocess.run(synth, check=True, stdout=subprocess.DEVNULL)
-        run_kubernetes(binary, shards, merge, tmp)
+        run_kubernetes(binary, phases, merge, tmp)
         if "--image" in sys.argv:
-            run_kubernetes_in_image(sys.argv[sys.argv.index("--image") + 1], shards, merge, tmp)
+            run_kubernetes_in_image(sys.argv[sys.argv.index("--image") + 1], phases, merge, tmp)
         run_slurm(binary, tmp)
     print(f"{len(failures)} failure(s)")
     sys.exit(1 if failures else 0)

@@ -3,7 +3,7 @@
 
 use super::Outcome;
 use crate::progress::Bars;
-use datasets::release::shard::{build_shard, ShardSpec};
+use datasets::release::shard::{build_mesh_shard, build_shard, ShardPhase, ShardSpec};
 use datasets::release::{self, ReleaseOptions, ReleaseSummary, Version};
 use std::path::PathBuf;
 
@@ -25,6 +25,15 @@ pub struct Args {
     /// (docs/scaling.md).
     #[arg(long, value_name = "K/N", conflicts_with_all = ["previous", "strict"])]
     shard: Option<ShardSpec>,
+    /// With --shard, the phase to compute: `fit` (take, QC, angles, fROM fit; the default)
+    /// or, once all N fit shards are in OUT, `mesh` (each user's fROM on the Θ_bound mesh).
+    #[arg(
+        long,
+        value_name = "fit|mesh",
+        requires = "shard",
+        default_value = "fit"
+    )]
+    phase: ShardPhase,
     /// The release this one follows: the version bump is checked against the
     /// difference and the CHANGELOG continues.
     #[arg(long)]
@@ -37,13 +46,20 @@ pub struct Args {
 
 pub fn run(a: Args) -> Outcome {
     if let Some(spec) = a.shard {
-        let s = build_shard(&a.raw, a.version, spec, &a.out, &Bars::new())?;
-        println!(
-            "wrote {}: shard {spec}, {} users, {} frames",
-            s.dir.display(),
-            s.users,
-            s.frames
-        );
+        let bars = Bars::new();
+        let (s, what) = match a.phase {
+            ShardPhase::Fit => {
+                let s = build_shard(&a.raw, a.version, spec, &a.out, &bars)?;
+                let frames = format!("fit phase, {} users, {} frames", s.users, s.frames);
+                (s, frames)
+            }
+            ShardPhase::Mesh => {
+                let s = build_mesh_shard(&a.raw, a.version, spec, &a.out, &bars)?;
+                let users = format!("mesh phase, {} users", s.users);
+                (s, users)
+            }
+        };
+        println!("wrote {}: shard {spec}, {what}", s.dir.display());
         return Ok(());
     }
     let options =

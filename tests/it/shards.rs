@@ -1,6 +1,7 @@
-//! Sharded releases: `release --shard K/N` then `merge` gives the one-machine release byte
-//! for byte for any N, and a merge refuses shards that are missing, damaged, duplicated,
-//! renamed, of another N, of another study or cut for another version.
+//! Sharded releases: `release --shard K/N` (the fit phase), `release --shard K/N --phase
+//! mesh`, then `merge` gives the one-machine release byte for byte for any N, and a merge
+//! refuses shards of either phase that are missing, damaged, duplicated, renamed, of
+//! another N, of another study or cut for another version.
 
 use crate::common;
 
@@ -16,20 +17,30 @@ fn run(args: &[&str]) -> Output {
         .unwrap()
 }
 
+/// Shard K/N of `phase` (`fit` or `mesh`).
+fn cut_phase(raw: &Path, version: &str, spec: &str, phase: &str, shards: &Path) -> Output {
+    run(&[
+        "release",
+        raw.to_str().unwrap(),
+        "--version",
+        version,
+        "--shard",
+        spec,
+        "--phase",
+        phase,
+        "--out",
+        shards.to_str().unwrap(),
+    ])
+}
+
+/// All N shards of the fit phase, then all N of the mesh phase.
 fn cut_shards(raw: &Path, version: &str, n: usize, shards: &Path) {
-    for k in 0..n {
-        let spec = format!("{k}/{n}");
-        let o = run(&[
-            "release",
-            raw.to_str().unwrap(),
-            "--version",
-            version,
-            "--shard",
-            &spec,
-            "--out",
-            shards.to_str().unwrap(),
-        ]);
-        assert_eq!(o.status.code(), Some(0), "shard {spec}: {}", stderr(&o));
+    for phase in ["fit", "mesh"] {
+        for k in 0..n {
+            let spec = format!("{k}/{n}");
+            let o = cut_phase(raw, version, &spec, phase, shards);
+            assert_eq!(o.status.code(), Some(0), "{phase} {spec}: {}", stderr(&o));
+        }
     }
 }
 
@@ -196,8 +207,63 @@ fn a_duplicated_shard_is_refused() {
 #[test]
 fn shards_of_two_counts_are_refused() {
     let s = three_shards();
-    cut_shards(&s.raw, "1.0.0", 2, &s.shards);
+    for k in 0..2 {
+        let o = cut_phase(&s.raw, "1.0.0", &format!("{k}/2"), "fit", &s.shards);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
     refused(&s.shards, &s.out, "beside shards of");
+    // The mesh phase refuses them too, before it computes anything.
+    let o = cut_phase(&s.raw, "1.0.0", "0/2", "mesh", &s.shards);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("beside shards of"), "{}", stderr(&o));
+    assert!(!s.shards.join("mesh-0-of-2").exists());
+}
+
+#[test]
+fn the_mesh_phase_waits_for_every_fit_shard() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = fixed_study(tmp.path());
+    let shards = tmp.path().join("shards");
+    let o = cut_phase(&raw, "1.0.0", "0/2", "fit", &shards);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = cut_phase(&raw, "1.0.0", "0/2", "mesh", &shards);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("shard 1 of 2 is missing"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!shards.join("mesh-0-of-2").exists());
+}
+
+#[test]
+fn a_missing_mesh_shard_is_refused_saying_what_to_run() {
+    let s = three_shards();
+    std::fs::remove_dir_all(s.shards.join("mesh-1-of-3")).unwrap();
+    refused(&s.shards, &s.out, "--shard 1/3 --phase mesh");
+}
+
+#[test]
+fn damaged_memberships_are_refused_naming_the_file() {
+    let s = three_shards();
+    let path = s.shards.join("mesh-2-of-3/memberships.bin");
+    let mut bytes = std::fs::read(&path).unwrap();
+    bytes[0] ^= 0x01;
+    std::fs::write(&path, bytes).unwrap();
+    refused(&s.shards, &s.out, "memberships.bin: is damaged");
+}
+
+#[test]
+fn a_mesh_shard_is_never_overwritten() {
+    let s = three_shards();
+    let before = std::fs::read(s.shards.join("mesh-0-of-3/mesh.json")).unwrap();
+    let o = cut_phase(&s.raw, "1.0.0", "0/3", "mesh", &s.shards);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("never overwritten"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(s.shards.join("mesh-0-of-3/mesh.json")).unwrap(),
+        before
+    );
 }
 
 #[test]

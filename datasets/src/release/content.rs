@@ -5,6 +5,7 @@
 
 use super::progress::Progress;
 use super::{refuse, GRID_STEPS};
+use crate::membership::{memberships, union, Membership};
 use crate::splits::{build_splits, leakage_problems, Assignment};
 use crate::DatasetsError;
 use from::grid::Mesh;
@@ -62,6 +63,8 @@ pub struct Content {
     pub vectors: Vec<ScoreVector>,
     /// One per take.
     pub models: Vec<OneClassSvm>,
+    /// One per take: its model on the mesh.
+    pub memberships: Vec<Membership>,
     pub mesh: Mesh,
     pub labelling: Labelling,
     pub splits: Vec<Assignment>,
@@ -113,27 +116,31 @@ pub struct UserPart {
 }
 
 pub fn compute(raw: RawStudy, progress: &dyn Progress) -> Result<Content, DatasetsError> {
+    progress.start("checking the study", 1);
     let scored = check_study(&raw)?;
+    progress.finish();
     let sessions: Vec<_> = raw.usable_sessions().collect();
     let takes = record_takes(&raw, &sessions, progress)?;
     refuse_shared_takes(&raw, &takes)?;
     let models = fit_models(&takes, progress)?;
-    assemble(raw, scored, takes, models, progress)
+    let mesh = release_mesh(&raw, &takes)?;
+    progress.start("evaluating each fROM on the mesh", 1);
+    let memberships = memberships(&models, &mesh);
+    progress.finish();
+    assemble(raw, scored, takes, models, mesh, memberships, progress)
 }
 
-/// The checks of the study tables and score sheets, which refuse a release (or a shard of
-/// one) before any take is read.
+/// Θ_bound over every user's usable frames, meshed with [`GRID_STEPS`] per DOF.
+pub fn release_mesh(raw: &RawStudy, takes: &[RecordedTake]) -> Result<Mesh, DatasetsError> {
+    let frames: Vec<Vec<[f64; 4]>> = takes.iter().map(RecordedTake::usable).collect();
+    theta_bound(frames.iter().map(Vec::as_slice), GRID_STEPS)
+        .ok_or_else(|| refuse(&raw.dir, "no usable frames"))
+}
+
+/// The checks of the study tables and score sheets, which refuse a release (or its
+/// merge) before any take is read.
 pub fn check_study(raw: &RawStudy) -> Result<Scored, DatasetsError> {
-    let problems = raw.consistency();
-    if let Some(first) = problems.first() {
-        return Err(refuse(
-            &raw.dir,
-            format!(
-                "{} problem(s) in the study tables, first: {first}",
-                problems.len()
-            ),
-        ));
-    }
+    check_tables(raw)?;
     let scores = study_scores(raw)?;
     if let Some(first) = scores
         .findings
@@ -163,6 +170,23 @@ pub fn check_study(raw: &RawStudy) -> Result<Scored, DatasetsError> {
     })
 }
 
+/// The checks of the study tables (participants, sessions, their takes), which refuse a
+/// shard before any take is read. The score sheets are the merge's: the whole study's
+/// scores are a global step (kappa), and no shard holds them.
+pub fn check_tables(raw: &RawStudy) -> Result<(), DatasetsError> {
+    let problems = raw.consistency();
+    match problems.first() {
+        Some(first) => Err(refuse(
+            &raw.dir,
+            format!(
+                "{} problem(s) in the study tables, first: {first}",
+                problems.len()
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// The user parts of `sessions`, computed in parallel, in their order.
 pub fn user_parts(
     raw: &RawStudy,
@@ -182,21 +206,20 @@ pub fn user_parts(
         .collect()
 }
 
-/// The global steps over every user's part: Θ_bound, its labels, the splits and the
-/// source digest. The takes are in session order, `models[i]` fitted on `takes[i]`.
+/// The global steps over every user's part: Θ_union, the splits and the source digest.
+/// The takes are in session order, `models[i]` fitted on `takes[i]` and `memberships[i]`
+/// its model on `mesh` ([`release_mesh`]).
 pub fn assemble(
     raw: RawStudy,
     scored: Scored,
     takes: Vec<RecordedTake>,
     models: Vec<OneClassSvm>,
+    mesh: Mesh,
+    memberships: Vec<Membership>,
     progress: &dyn Progress,
 ) -> Result<Content, DatasetsError> {
-    let frames: Vec<Vec<[f64; 4]>> = takes.iter().map(RecordedTake::usable).collect();
-    let mesh = theta_bound(frames.iter().map(Vec::as_slice), GRID_STEPS)
-        .ok_or_else(|| refuse(&raw.dir, "no usable frames"))?;
-    drop(frames);
     progress.start("finding Θ_union", 1);
-    let labelling = Labelling::new(&models, &mesh);
+    let labelling: Labelling = union(&mesh, &memberships, &raw.dir)?;
     progress.finish();
     let splits = release_splits(&raw, &takes)?;
     let source_digest = source_digest(&raw, &takes)?;
@@ -212,6 +235,7 @@ pub fn assemble(
         agreement,
         vectors,
         models,
+        memberships,
         mesh,
         labelling,
         splits,

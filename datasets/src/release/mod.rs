@@ -15,7 +15,9 @@ pub mod progress;
 pub mod shard;
 mod tables;
 
-use crate::parquet_out::{write_parquet, ROWS_PER_GROUP};
+use crate::labels_table::{write_labels as write_labels_table, LabelsLayout};
+use crate::membership::Membership;
+use crate::parquet_out::{properties, write_parquet, ROWS_PER_GROUP};
 use crate::DatasetsError;
 pub use content::{Content, RecordedTake, UserPart};
 use ingest::angle_series::dof_columns;
@@ -319,15 +321,19 @@ fn write_table(
             .with_metadata(table_metadata(content, table)),
     );
     let path = dir.join(table.file_name());
-    let mut rows = 0u64;
-    let mut batches = table_batches(table, &schema, content);
-    write_parquet(&path, schema.clone(), table.unique_columns(), || {
-        let batch = batches.next()?;
-        if let Ok(b) = &batch {
-            rows += b.num_rows() as u64;
-        }
-        Some(batch)
-    })?;
+    let rows = if let Some(mut batches) = table_batches(table, &schema, content) {
+        let mut rows = 0u64;
+        write_parquet(&path, schema.clone(), table.unique_columns(), || {
+            let batch = batches.next()?;
+            if let Ok(b) = &batch {
+                rows += b.num_rows() as u64;
+            }
+            Some(batch)
+        })?;
+        rows
+    } else {
+        write_labels(&path, &schema, content)?
+    };
     let (sha256, bytes) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
     Ok(FileEntry {
         path: table.file_name(),
@@ -356,20 +362,44 @@ fn table_metadata(content: &Content, table: Table) -> std::collections::HashMap<
     .collect()
 }
 
-/// Users whose labels are computed at once, on all cores, while the labels table is
-/// written: a few users' labels in memory, never the study's.
-const LABELLED_TOGETHER: usize = 8;
+/// labels.parquet: one row group per user, each user's labels gathered from its mesh
+/// membership as its row group is encoded (a few users' labels in memory at a time).
+fn write_labels(
+    path: &Path,
+    schema: &Arc<arrow_schema::Schema>,
+    content: &Content,
+) -> Result<u64, DatasetsError> {
+    let union = &content.labelling.union;
+    let encoding =
+        |e: parquet::errors::ParquetError| DatasetsError::io(path, std::io::Error::other(e));
+    let layout = LabelsLayout::new(schema, union).map_err(encoding)?;
+    let props = properties(schema, Table::Labels.unique_columns());
+    let users: Vec<(String, &Membership)> = content
+        .takes
+        .iter()
+        .map(|t| t.user.to_string())
+        .zip(&content.memberships)
+        .collect();
+    write_labels_table(path, schema.clone(), &layout, props, &users, |(user, m)| {
+        layout
+            .user_row_group(user, &m.labels(&content.labelling, path)?)
+            .map_err(encoding)
+    })?;
+    Ok((users.len() * union.len()) as u64)
+}
 
 type Batches<'a> = Box<dyn Iterator<Item = tables::Batch> + Send + 'a>;
 
+/// The table's record batches; `None` for labels.parquet, whose row groups are built
+/// whole ([`write_labels`]).
 fn table_batches<'a>(
     table: Table,
     schema: &'a Arc<arrow_schema::Schema>,
     c: &'a Content,
-) -> Batches<'a> {
+) -> Option<Batches<'a>> {
     let (raw, takes, mesh, labelling) = (&c.raw, &c.takes, &c.mesh, &c.labelling);
     let one = |b: tables::Batch| -> Batches<'a> { Box::new(std::iter::once(b)) };
-    match table {
+    Some(match table {
         Table::Participants => one(tables::participants(schema, raw)),
         Table::Conditions => one(tables::conditions(schema, &raw.study)),
         Table::Sessions => one(tables::sessions(schema, raw)),
@@ -388,24 +418,7 @@ fn table_batches<'a>(
                 s..(s + ROWS_PER_GROUP).min(mesh.len()),
             )
         })),
-        Table::Labels => {
-            let union = arrow_buffer::ScalarBuffer::from(labelling.union.clone());
-            Box::new(
-                takes
-                    .chunks(LABELLED_TOGETHER)
-                    .zip(c.models.chunks(LABELLED_TOGETHER))
-                    .flat_map(move |(takes, models)| {
-                        let labels: Vec<_> = models
-                            .par_iter()
-                            .map(|m| labelling.user_labels(m))
-                            .collect();
-                        let union = union.clone();
-                        takes.iter().zip(labels).map(move |(t, l)| {
-                            tables::labels(schema, &t.user.to_string(), &union, &l)
-                        })
-                    }),
-            )
-        }
+        Table::Labels => return None,
         Table::Splits => one(tables::splits(schema, &c.splits)),
-    }
+    })
 }

@@ -6,10 +6,9 @@ use arrow_array::{
     ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt32Array,
     UInt64Array, UInt8Array,
 };
-use arrow_buffer::{BooleanBuffer, Buffer, ScalarBuffer};
 use arrow_schema::{ArrowError, Schema};
 use from::grid::Mesh;
-use from::labels::{Labelling, UserLabels};
+use from::labels::Labelling;
 use from::svm::OneClassSvm;
 use ingest::scores::kappa::ScopeAgreement;
 use ingest::scores::{ScoreSet, ScoreVector};
@@ -278,25 +277,6 @@ pub fn grid(
     }
     columns.push(bools(ids.map(|i| labelling.contains(i as u32))));
     batch(schema, columns)
-}
-
-/// One batch per user: the label at every Θ_union point. `union` is shared by every
-/// user's batch, and the labels' bits are Arrow's layout already: neither is copied.
-pub fn labels(
-    schema: &Arc<Schema>,
-    user: &str,
-    union: &ScalarBuffer<u32>,
-    labels: &UserLabels,
-) -> Batch {
-    let bits = BooleanBuffer::new(Buffer::from_slice_ref(labels.words()), 0, labels.len());
-    batch(
-        schema,
-        vec![
-            strings(std::iter::repeat_n(user, union.len())),
-            Arc::new(UInt32Array::new(union.clone(), None)),
-            Arc::new(BooleanArray::new(bits, None)),
-        ],
-    )
 }
 
 pub fn splits(schema: &Arc<Schema>, rows: &[Assignment]) -> Batch {

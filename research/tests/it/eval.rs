@@ -528,3 +528,110 @@ fn grace_writes_the_same_probabilities_on_one_thread_or_many_and_eval_scores_the
     assert!(schema.field_with_name("probability").is_ok());
     assert_eq!(schema.metadata()["datagrace.baseline"], "grace");
 }
+
+/// What pandas makes of a file datagrace wrote: every integer key read back as float64,
+/// null as NaN (`pd.read_parquet(...).to_parquet(...)` without nullable dtypes). Integral
+/// values are accepted as the integers they were; a fraction is refused with its row and
+/// what to do.
+#[test]
+fn integer_keys_that_pandas_turned_into_floats_score_as_the_original() {
+    use arrow_array::cast::AsArray;
+    use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch, RecordBatchReader};
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    use parquet::arrow::ArrowWriter;
+    use std::sync::Arc;
+    let (tmp, built) = shared_release();
+    let original = tmp.path().join("pandas-original.parquet");
+    baseline(&BaselineRequest {
+        release: &built.dir,
+        scheme: Scheme::LeaveOneUserOut,
+        seed: None,
+        method: Method::Condition,
+        neighbours: 5,
+        grace: GRACE,
+        out: &original,
+        force: true,
+    })
+    .unwrap();
+    let as_pandas_floats = |out: &Path, poison_row: Option<usize>| {
+        let reader =
+            ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&original).unwrap())
+                .unwrap()
+                .build()
+                .unwrap();
+        let schema = reader.schema();
+        let floated = |name: &str| ["seed", "fold", "grid_id"].contains(&name);
+        let fields: Vec<_> = schema
+            .fields()
+            .iter()
+            .map(|f| match floated(f.name()) {
+                true => Arc::new(arrow_schema::Field::new(
+                    f.name(),
+                    arrow_schema::DataType::Float64,
+                    true,
+                )),
+                false => f.clone(),
+            })
+            .collect();
+        let new_schema = Arc::new(arrow_schema::Schema::new_with_metadata(
+            fields,
+            schema.metadata().clone(),
+        ));
+        let mut writer = ArrowWriter::try_new(
+            std::fs::File::create(out).unwrap(),
+            new_schema.clone(),
+            None,
+        )
+        .unwrap();
+        let mut row = 0;
+        for batch in reader {
+            let batch = batch.unwrap();
+            let columns: Vec<ArrayRef> = schema
+                .fields()
+                .iter()
+                .zip(batch.columns())
+                .map(|(f, c)| {
+                    if !floated(f.name()) {
+                        return c.clone();
+                    }
+                    let ints = c.as_primitive::<arrow_array::types::UInt32Type>();
+                    let values = (0..ints.len()).map(|i| {
+                        let poisoned = f.name() == "grid_id" && poison_row == Some(row + i);
+                        let value = f64::from(ints.value(i));
+                        match (ints.is_valid(i), poisoned) {
+                            (_, true) => value + 0.5,
+                            (true, false) => value,
+                            (false, false) => f64::NAN,
+                        }
+                    });
+                    Arc::new(Float64Array::from_iter_values(values)) as ArrayRef
+                })
+                .collect();
+            row += batch.num_rows();
+            writer
+                .write(&RecordBatch::try_new(new_schema.clone(), columns).unwrap())
+                .unwrap();
+        }
+        writer.close().unwrap();
+    };
+    let floats = tmp.path().join("pandas-floats.parquet");
+    as_pandas_floats(&floats, None);
+    let (want, got) = (
+        evaluate(&request(&built.dir, &original)).unwrap(),
+        evaluate(&request(&built.dir, &floats)).unwrap(),
+    );
+    assert_eq!(got.mean, want.mean);
+    for (a, b) in got.folds.iter().zip(&want.folds) {
+        assert_eq!(a.confusion, b.confusion);
+    }
+    let half = tmp.path().join("pandas-half.parquet");
+    as_pandas_floats(&half, Some(7));
+    let e = evaluate(&request(&built.dir, &half))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("row 8, column `grid_id`") && e.contains("is not a whole number"),
+        "{e}"
+    );
+    assert!(e.contains(".astype(\"Int64\")"), "{e}");
+}

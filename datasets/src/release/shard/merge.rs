@@ -2,11 +2,14 @@
 //! whole — all N present, each sealed, of the same study, tool, format and version, every
 //! user exactly once — then the global steps and a release sealed as `release` seals one.
 
+use super::mesh::read_memberships;
 use super::part::{read_part, PART_TABLES};
 use super::{ShardManifest, ShardSpec, PARTS_DIR, SHARD_FORMAT, SHARD_MANIFEST};
-use crate::release::content::{assemble, check_study, refuse_shared_takes, study_digest};
+use crate::release::content::{
+    assemble, check_study, refuse_shared_takes, release_mesh, study_digest,
+};
 use crate::release::progress::Progress;
-use crate::release::{refuse, seal, Plan, ReleaseOptions, ReleaseSummary, UserPart};
+use crate::release::{refuse, seal, Plan, ReleaseOptions, ReleaseSummary, UserPart, Version};
 use crate::DatasetsError;
 use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
@@ -17,9 +20,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// A shard found in SHARDS, its manifest read.
-struct Shard {
-    dir: PathBuf,
-    manifest: ShardManifest,
+pub(super) struct Shard {
+    pub dir: PathBuf,
+    pub manifest: ShardManifest,
 }
 
 pub fn merge_shards(
@@ -30,14 +33,16 @@ pub fn merge_shards(
 ) -> Result<ReleaseSummary, DatasetsError> {
     let shards = find_shards(shards_dir)?;
     for shard in &shards {
-        check_made_alike(shard, &shards[0], options)?;
+        check_made_alike(shard, &shards[0], &options.version)?;
     }
     let raw_dir = raw_dir.map_or_else(
         || PathBuf::from(&shards[0].manifest.raw_dir),
         Path::to_path_buf,
     );
     let plan = Plan::new(RawStudy::open(&raw_dir)?, options)?;
+    progress.start("checking the study", 1);
     let scored = check_study(&plan.raw)?;
+    progress.finish();
     let digest = study_digest(&plan.raw)?;
     for shard in &shards {
         check_cut_from(shard, &plan.raw, &digest)?;
@@ -51,7 +56,16 @@ pub fn merge_shards(
     progress.finish();
     let (takes, models) = read_parts(&shards, &plan.raw, progress)?;
     refuse_shared_takes(&plan.raw, &takes)?;
-    let content = assemble(plan.raw, scored, takes, models, progress)?;
+    let mesh = release_mesh(&plan.raw, &takes)?;
+    progress.start("reading memberships", 1);
+    let mut read = read_memberships(shards_dir, &shards, &mesh)?;
+    progress.finish();
+    let memberships = takes
+        .iter()
+        .map(|t| read.remove(&t.user.to_string()))
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| refuse(shards_dir, "a user's mesh membership is missing"))?;
+    let content = assemble(plan.raw, scored, takes, models, mesh, memberships, progress)?;
     seal(content, plan.sealing, options, progress)
 }
 
@@ -60,7 +74,7 @@ fn shard_error(shard: &Shard, message: impl Into<String>) -> DatasetsError {
 }
 
 /// Every `shard-K-of-N` directory of SHARDS, in K order; all N of one N, none missing.
-fn find_shards(shards_dir: &Path) -> Result<Vec<Shard>, DatasetsError> {
+pub(super) fn find_shards(shards_dir: &Path) -> Result<Vec<Shard>, DatasetsError> {
     let entries = std::fs::read_dir(shards_dir).map_err(|e| DatasetsError::io(shards_dir, e))?;
     let mut found: BTreeMap<(usize, usize), PathBuf> = BTreeMap::new();
     for entry in entries {
@@ -119,10 +133,10 @@ fn open_shard(dir: &Path) -> Result<Shard, DatasetsError> {
 
 /// The shard says it is the shard its directory names, of this tool and format, cut for
 /// this version, and of the same study as the first shard.
-fn check_made_alike(
+pub(super) fn check_made_alike(
     shard: &Shard,
     first: &Shard,
-    options: &ReleaseOptions,
+    version: &Version,
 ) -> Result<(), DatasetsError> {
     let m = &shard.manifest;
     let name = ShardSpec {
@@ -147,11 +161,8 @@ fn check_made_alike(
             m.format_version,
             env!("CARGO_PKG_VERSION")
         ))
-    } else if m.version != options.version.to_string() {
-        Some(format!(
-            "cut for version {}, not {}",
-            m.version, options.version
-        ))
+    } else if m.version != version.to_string() {
+        Some(format!("cut for version {}, not {version}", m.version))
     } else if m.study_digest != first.manifest.study_digest
         || m.dataset_id != first.manifest.dataset_id
     {
@@ -168,7 +179,11 @@ fn check_made_alike(
 }
 
 /// The shard is of this raw study and covers exactly the users its K of N assigns.
-fn check_cut_from(shard: &Shard, raw: &RawStudy, digest: &str) -> Result<(), DatasetsError> {
+pub(super) fn check_cut_from(
+    shard: &Shard,
+    raw: &RawStudy,
+    digest: &str,
+) -> Result<(), DatasetsError> {
     let m = &shard.manifest;
     if m.study_digest != digest {
         return Err(shard_error(
@@ -203,7 +218,7 @@ fn check_cut_from(shard: &Shard, raw: &RawStudy, digest: &str) -> Result<(), Dat
 }
 
 /// Every part each user needs is listed, and every listed part has its recorded bytes.
-fn check_parts(shard: &Shard) -> Result<(), DatasetsError> {
+pub(super) fn check_parts(shard: &Shard) -> Result<(), DatasetsError> {
     let m = &shard.manifest;
     let listed: BTreeMap<&str, &schema::manifest::FileEntry> =
         m.parts.iter().map(|p| (p.path.as_str(), p)).collect();

@@ -1,19 +1,24 @@
-//! Sharded releases (docs/scaling.md). `release --shard K/N` computes the per-user parts —
-//! take, QC, angles, fROM fit — of the users whose position in the sorted user list is
-//! ≡ K (mod N) and writes them as `SHARDS/shard-K-of-N/`: Parquet parts and shard.json.
-//! `merge` checks that the N shards are whole and of one study, tool and format, does the
-//! global steps and seals a release byte-identical to the one-machine release.
+//! Sharded releases (docs/scaling.md), in two phases of N tasks each. `release --shard K/N`
+//! (phase `fit`) computes the per-user parts — take, QC, angles, fROM fit — of the users
+//! whose position in the sorted user list is ≡ K (mod N) and writes them as
+//! `SHARDS/shard-K-of-N/`: Parquet parts, and shard.json with the users' Θ_bound. Once all
+//! N are whole, `release --shard K/N --phase mesh` reduces Θ_bound from the N shard.json
+//! and evaluates shard K's models on the mesh (`SHARDS/mesh-K-of-N/`). `merge` checks that
+//! both phases are whole and of one study, tool and format, ORs the memberships into
+//! Θ_union, gathers the labels and seals a release byte-identical to the one-machine one.
 
 mod merge;
+mod mesh;
 mod part;
 
-use super::content::{check_study, study_digest, user_parts};
+use super::content::{check_tables, study_digest, user_parts};
 use super::progress::Progress;
-use super::{refuse, Version};
+use super::{refuse, Version, GRID_STEPS};
 use crate::DatasetsError;
 use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
 pub use merge::merge_shards;
+pub use mesh::build_mesh_shard;
 use schema::manifest::{FileEntry, FORMAT_VERSION};
 use schema::output::StagedDir;
 use schema::raw::Session;
@@ -21,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// What shard.json's `format` says.
-pub const SHARD_FORMAT: &str = "datagrace-shard-1";
+pub const SHARD_FORMAT: &str = "datagrace-shard-2";
 pub const SHARD_MANIFEST: &str = "shard.json";
 const PARTS_DIR: &str = "parts";
 
@@ -46,6 +51,28 @@ impl std::str::FromStr for ShardSpec {
             return Err(usage());
         }
         Ok(ShardSpec { index, count })
+    }
+}
+
+/// Which of the two per-user phases a shard task computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ShardPhase {
+    /// Take, QC, angles and fROM fit, and the users' Θ_bound.
+    #[default]
+    Fit,
+    /// The fROM of each user on the Θ_bound mesh, once every fit shard is whole.
+    Mesh,
+}
+
+impl std::str::FromStr for ShardPhase {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<ShardPhase, String> {
+        match s {
+            "fit" => Ok(ShardPhase::Fit),
+            "mesh" => Ok(ShardPhase::Mesh),
+            _ => Err(format!("`{s}` is not a shard phase: fit or mesh")),
+        }
     }
 }
 
@@ -101,14 +128,44 @@ pub struct ShardManifest {
     pub shards: usize,
     /// The users covered, in user order.
     pub users: Vec<String>,
+    /// Per-DOF min and max over the users' usable frames: the shard's share of Θ_bound
+    /// (none when no user has a usable frame).
+    pub bounds: Option<Bounds>,
     /// Every part file, with its SHA-256, relative to the shard directory.
     pub parts: Vec<FileEntry>,
+}
+
+/// A box in joint space: per-DOF min and max, degrees.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Bounds {
+    pub min: [f64; 4],
+    pub max: [f64; 4],
+}
+
+impl Bounds {
+    /// The box around `points`, if there are any.
+    fn around<'a>(points: impl IntoIterator<Item = &'a [f64; 4]>) -> Option<Bounds> {
+        let all: Vec<[f64; 4]> = points.into_iter().copied().collect();
+        from::labels::theta_bound(std::iter::once(all.as_slice()), GRID_STEPS).map(|m| Bounds {
+            min: m.min,
+            max: m.max,
+        })
+    }
+
+    /// The box around both.
+    fn join(a: Option<Bounds>, b: Option<Bounds>) -> Option<Bounds> {
+        match (a, b) {
+            (Some(a), Some(b)) => Bounds::around(&[a.min, a.max, b.min, b.max]),
+            (a, b) => a.or(b),
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
 pub struct ShardSummary {
     pub dir: PathBuf,
     pub users: usize,
+    /// Frames read (the fit phase reads the takes; the mesh phase reads none).
     pub frames: usize,
 }
 
@@ -129,19 +186,20 @@ pub fn build_shard(
         ));
     }
     let raw = RawStudy::open(raw_dir)?;
-    check_study(&raw)?;
+    check_tables(&raw)?;
     let sessions = spec.sessions(&raw);
     let dofs = dof_columns(raw.study.kinematics.convention);
     std::fs::create_dir_all(out).map_err(|e| DatasetsError::io(out, e))?;
     let staging = StagedDir::beside(&target)?;
     let dir = staging.path();
-    let (mut parts, mut frames) = (Vec::new(), 0);
+    let (mut parts, mut frames, mut bounds) = (Vec::new(), 0, None);
     progress.start("computing user parts", sessions.len() as u64);
     for chunk in sessions.chunks(rayon::current_num_threads().max(1)) {
         for part in user_parts(&raw, chunk, progress)? {
             let user_dir = dir.join(PARTS_DIR).join(part.take.user.to_string());
             parts.extend(part::write_part(&user_dir, dir, &part, &dofs)?);
             frames += part.take.series.frames.len();
+            bounds = Bounds::join(bounds, Bounds::around(&part.take.usable()));
         }
     }
     progress.finish();
@@ -159,6 +217,7 @@ pub fn build_shard(
         shard: spec.index,
         shards: spec.count,
         users: sessions.iter().map(|s| s.user().to_string()).collect(),
+        bounds,
         parts,
     };
     let text = serde_json::to_string_pretty(&manifest)

@@ -95,9 +95,15 @@ pub fn read_part(
             "its frames disagree with the counts of the takes part",
         ));
     }
-    let (path, b) = batches(Table::FromModels)?;
-    let model = read_model(&path, &b, dofs)?;
+    let model = read_part_model(dir, dofs)?;
     Ok(UserPart { take, model })
+}
+
+/// The fROM model of the part [`write_part`] wrote under `dir`.
+pub fn read_part_model(dir: &Path, dofs: &[&str; 4]) -> Result<OneClassSvm, DatasetsError> {
+    let path = dir.join(Table::FromModels.file_name());
+    let batches: Result<Vec<RecordBatch>, _> = all_batches(&path)?.collect();
+    read_model(&path, &batches?, dofs)
 }
 
 fn wrong(path: &Path, what: &str) -> DatasetsError {

@@ -1,0 +1,332 @@
+//! labels.parquet as release format 3 lays it out (docs/release.md): one row group per
+//! user, in user order, each holding the user's label at every Θ_union point in grid_id
+//! order. Every row group's column chunks are built whole instead of encoded row by row:
+//! - `user_id` is one value for the whole row group: a one-entry dictionary page and one
+//!   data page holding a single RLE run of index 0 (bit width 0);
+//! - `grid_id` is the same Θ_union for every user: encoded once (delta binary packed, zstd,
+//!   with its page index) and the same bytes spliced into every row group;
+//! - `label` is the user's bits as they are: Parquet's PLAIN booleans are bit-packed least
+//!   significant bit first, Arrow's and [`UserLabels`]' layout, so a page is a slice of the
+//!   bits, zstd-compressed.
+//!
+//! Any Parquet reader reads the result as the three typed columns of `Table::Labels`.
+
+use crate::DatasetsError;
+use arrow_schema::Schema;
+use bytes::Bytes;
+use from::labels::UserLabels;
+use parquet::arrow::ArrowWriter;
+use parquet::basic::{Compression, Encoding, ZstdLevel};
+use parquet::column::page::{CompressedPage, Page, PageWriteSpec, PageWriter};
+use parquet::column::writer::{get_column_writer, ColumnCloseResult, ColumnWriter};
+use parquet::data_type::ByteArray;
+use parquet::errors::{ParquetError, Result};
+use parquet::file::metadata::ColumnChunkMetaData;
+use parquet::file::properties::WriterProperties;
+use parquet::file::statistics::Statistics;
+use parquet::file::writer::{SerializedFileWriter, SerializedPageWriter, TrackedWrite};
+use parquet::schema::types::ColumnDescPtr;
+use rayon::prelude::*;
+use std::io::Write;
+use std::path::Path;
+use std::sync::Arc;
+
+/// Labels in one data page of the `label` column at most (a multiple of 8, so that a page
+/// is a whole number of bytes of the bits): 128 KiB of bits.
+const LABEL_PAGE_ROWS: usize = 1 << 20;
+const ZSTD_LEVEL: i32 = 3;
+/// Row groups encoded side by side before they are appended in order.
+const ENCODED_TOGETHER: usize = 16;
+
+/// A column chunk ready to splice into a row group: its pages' bytes and its metadata,
+/// with offsets relative to the start of `bytes`.
+#[derive(Clone)]
+pub struct EncodedChunk {
+    bytes: Bytes,
+    close: ColumnCloseResult,
+}
+
+/// One user's row group, encoded: its `user_id` and `label` chunks (the `grid_id` chunk is
+/// the table's).
+pub struct UserRowGroup {
+    user_id: EncodedChunk,
+    label: EncodedChunk,
+}
+
+/// The three columns' descriptors and the Θ_union chunk every row group shares.
+pub struct LabelsLayout {
+    columns: [ColumnDescPtr; 3],
+    grid_id: EncodedChunk,
+    rows: usize,
+}
+
+impl LabelsLayout {
+    /// The layout of `Table::Labels` over Θ_union (`union`, ascending mesh point ids).
+    pub fn new(schema: &Schema, union: &[u32]) -> Result<LabelsLayout> {
+        let writer = ArrowWriter::try_new(std::io::sink(), Arc::new(schema.clone()), None)?;
+        let (file, _) = writer.into_serialized_writer()?;
+        let descr = file.schema_descr();
+        if descr.num_columns() != 3 {
+            return Err(ParquetError::General(format!(
+                "the labels table has {} columns, not user_id, grid_id, label",
+                descr.num_columns()
+            )));
+        }
+        let columns = [descr.column(0), descr.column(1), descr.column(2)];
+        let grid_id = grid_id_chunk(&columns[1], union)?;
+        Ok(LabelsLayout {
+            columns,
+            grid_id,
+            rows: union.len(),
+        })
+    }
+
+    /// One user's row group. `labels` holds one bit per Θ_union point.
+    pub fn user_row_group(&self, user: &str, labels: &UserLabels) -> Result<UserRowGroup> {
+        if labels.len() != self.rows {
+            return Err(ParquetError::General(format!(
+                "{user} has {} labels for {} Θ_union points",
+                labels.len(),
+                self.rows
+            )));
+        }
+        Ok(UserRowGroup {
+            user_id: user_id_chunk(&self.columns[0], user, self.rows)?,
+            label: label_chunk(&self.columns[2], labels)?,
+        })
+    }
+}
+
+/// Writes labels.parquet at `path` (atomically, or not at all): one row group per user of
+/// `users`, made by `row_group`, [`ENCODED_TOGETHER`] at a time on all threads and
+/// appended in order.
+pub fn write_labels<U: Sync>(
+    path: &Path,
+    schema: Arc<Schema>,
+    layout: &LabelsLayout,
+    props: WriterProperties,
+    users: &[U],
+    row_group: impl Fn(&U) -> Result<UserRowGroup, DatasetsError> + Sync,
+) -> Result<(), DatasetsError> {
+    let mut refused = None;
+    let written = schema::output::write_atomically(path, |w| {
+        let writer = ArrowWriter::try_new(w, schema.clone(), Some(props)).map_err(io_error)?;
+        let (mut file, _) = writer.into_serialized_writer().map_err(io_error)?;
+        for chunk in users.chunks(ENCODED_TOGETHER) {
+            let groups = chunk.par_iter().map(&row_group).collect();
+            let groups: Vec<UserRowGroup> = match groups {
+                Ok(groups) => groups,
+                Err(e) => {
+                    refused = Some(e);
+                    return Err(std::io::Error::other("a row group could not be made"));
+                }
+            };
+            for group in groups {
+                append(&mut file, layout, group).map_err(io_error)?;
+            }
+        }
+        file.close().map_err(io_error)?;
+        Ok(())
+    });
+    match refused {
+        Some(e) => Err(e),
+        None => Ok(written?),
+    }
+}
+
+fn append<W: Write + Send>(
+    file: &mut SerializedFileWriter<W>,
+    layout: &LabelsLayout,
+    group: UserRowGroup,
+) -> Result<()> {
+    let mut row_group = file.next_row_group()?;
+    for chunk in [group.user_id, layout.grid_id.clone(), group.label] {
+        row_group.append_column(&chunk.bytes, chunk.close)?;
+    }
+    row_group.close()?;
+    Ok(())
+}
+
+fn io_error(e: impl std::fmt::Display) -> std::io::Error {
+    std::io::Error::other(e.to_string())
+}
+
+/// Θ_union as the `grid_id` chunk, through parquet's own column writer: the release's
+/// zstd, delta binary packing and page index.
+fn grid_id_chunk(descr: &ColumnDescPtr, union: &[u32]) -> Result<EncodedChunk> {
+    let props = Arc::new(
+        WriterProperties::builder()
+            .set_compression(Compression::ZSTD(ZstdLevel::try_new(ZSTD_LEVEL)?))
+            .set_dictionary_enabled(false)
+            .set_encoding(Encoding::DELTA_BINARY_PACKED)
+            .build(),
+    );
+    let mut sink = TrackedWrite::new(Vec::new());
+    let close = {
+        let pages = Box::new(SerializedPageWriter::new(&mut sink));
+        let ColumnWriter::Int32ColumnWriter(mut writer) =
+            get_column_writer(descr.clone(), props, pages)
+        else {
+            return Err(ParquetError::General(
+                "grid_id is not stored as INT32".to_string(),
+            ));
+        };
+        // UINT_32 is stored in INT32's bits.
+        let ids: Vec<i32> = union.iter().map(|&id| id as i32).collect();
+        writer.write_batch(&ids, None, None)?;
+        writer.close()?
+    };
+    Ok(EncodedChunk {
+        bytes: Bytes::from(sink.into_inner()?),
+        close,
+    })
+}
+
+/// `rows` rows of `user`: a one-entry dictionary and a single RLE run of index 0.
+fn user_id_chunk(descr: &ColumnDescPtr, user: &str, rows: usize) -> Result<EncodedChunk> {
+    let mut dictionary = Vec::with_capacity(4 + user.len());
+    dictionary.extend_from_slice(&(user.len() as u32).to_le_bytes());
+    dictionary.extend_from_slice(user.as_bytes());
+    let dictionary = Page::DictionaryPage {
+        buf: Bytes::from(dictionary),
+        num_values: 1,
+        encoding: Encoding::PLAIN,
+        is_sorted: true,
+    };
+    // Bit width 0 (one dictionary entry), then the RLE run header: ULEB128(rows << 1).
+    let mut indices = vec![0u8];
+    let mut header = (rows as u64) << 1;
+    while header >= 0x80 {
+        indices.push((header as u8) | 0x80);
+        header >>= 7;
+    }
+    indices.push(header as u8);
+    let value = ByteArray::from(user.as_bytes().to_vec());
+    let statistics = Statistics::byte_array(Some(value.clone()), Some(value), None, Some(0), false);
+    ChunkBuilder::new(descr, Compression::UNCOMPRESSED)
+        .page(dictionary, None)?
+        .page(data_page(indices, rows, Encoding::RLE_DICTIONARY), None)?
+        .finish(
+            rows,
+            &[Encoding::PLAIN, Encoding::RLE, Encoding::RLE_DICTIONARY],
+            statistics,
+            Some((rows * user.len()) as i64),
+        )
+}
+
+/// The user's bits as PLAIN boolean pages, zstd-compressed.
+fn label_chunk(descr: &ColumnDescPtr, labels: &UserLabels) -> Result<EncodedChunk> {
+    let rows = labels.len();
+    let bytes: Vec<u8> = labels
+        .words()
+        .iter()
+        .flat_map(|w| w.to_le_bytes())
+        .take(rows.div_ceil(8))
+        .collect();
+    let codec = Compression::ZSTD(ZstdLevel::try_new(ZSTD_LEVEL)?);
+    let mut chunk = ChunkBuilder::new(descr, codec);
+    for (k, plain) in bytes.chunks(LABEL_PAGE_ROWS / 8).enumerate() {
+        let page_rows = (rows - k * LABEL_PAGE_ROWS).min(LABEL_PAGE_ROWS);
+        let compressed = zstd::bulk::compress(plain, ZSTD_LEVEL)?;
+        chunk = chunk.page(
+            data_page(compressed, page_rows, Encoding::PLAIN),
+            Some(plain.len()),
+        )?;
+    }
+    let (any_inside, any_outside) = (labels.count_inside() > 0, labels.count_inside() < rows);
+    let statistics = Statistics::boolean(
+        (rows > 0).then_some(!any_outside),
+        (rows > 0).then_some(any_inside),
+        None,
+        Some(0),
+        false,
+    );
+    chunk.finish(rows, &[Encoding::PLAIN, Encoding::RLE], statistics, None)
+}
+
+fn data_page(buf: Vec<u8>, rows: usize, encoding: Encoding) -> Page {
+    Page::DataPage {
+        buf: Bytes::from(buf),
+        num_values: rows as u32,
+        encoding,
+        def_level_encoding: Encoding::RLE,
+        rep_level_encoding: Encoding::RLE,
+        statistics: None,
+    }
+}
+
+/// A column chunk written page by page through parquet's page writer (which serialises
+/// the page headers), its metadata summed from the pages.
+struct ChunkBuilder<'d> {
+    descr: &'d ColumnDescPtr,
+    codec: Compression,
+    sink: TrackedWrite<Vec<u8>>,
+    specs: Vec<PageWriteSpec>,
+}
+
+impl<'d> ChunkBuilder<'d> {
+    fn new(descr: &'d ColumnDescPtr, codec: Compression) -> Self {
+        ChunkBuilder {
+            descr,
+            codec,
+            sink: TrackedWrite::new(Vec::new()),
+            specs: Vec::new(),
+        }
+    }
+
+    /// Appends `page`, whose buffer is `uncompressed` bytes before compression (`None`:
+    /// stored as it is).
+    fn page(mut self, page: Page, uncompressed: Option<usize>) -> Result<Self> {
+        let size = uncompressed.unwrap_or(page.buffer().len());
+        let spec = SerializedPageWriter::new(&mut self.sink)
+            .write_page(CompressedPage::new(page, size))?;
+        self.specs.push(spec);
+        Ok(self)
+    }
+
+    fn finish(
+        self,
+        rows: usize,
+        encodings: &[Encoding],
+        statistics: Statistics,
+        unencoded_bytes: Option<i64>,
+    ) -> Result<EncodedChunk> {
+        let is_dictionary =
+            |s: &PageWriteSpec| s.page_type == parquet::basic::PageType::DICTIONARY_PAGE;
+        let first_data = self
+            .specs
+            .iter()
+            .find(|s| !is_dictionary(s))
+            .map_or(0, |s| s.offset as i64);
+        let dictionary = self
+            .specs
+            .iter()
+            .find(|s| is_dictionary(s))
+            .map(|s| s.offset as i64);
+        let metadata = ColumnChunkMetaData::builder(self.descr.clone())
+            .set_compression(self.codec)
+            .set_encodings(encodings.to_vec())
+            .set_num_values(rows as i64)
+            .set_total_compressed_size(self.specs.iter().map(|s| s.compressed_size as i64).sum())
+            .set_total_uncompressed_size(
+                self.specs.iter().map(|s| s.uncompressed_size as i64).sum(),
+            )
+            .set_data_page_offset(first_data)
+            .set_dictionary_page_offset(dictionary)
+            .set_statistics(statistics)
+            .set_unencoded_byte_array_data_bytes(unencoded_bytes)
+            .build()?;
+        let bytes = Bytes::from(self.sink.into_inner()?);
+        Ok(EncodedChunk {
+            close: ColumnCloseResult {
+                bytes_written: bytes.len() as u64,
+                rows_written: rows as u64,
+                metadata,
+                bloom_filter: None,
+                column_index: None,
+                offset_index: None,
+            },
+            bytes,
+        })
+    }
+}

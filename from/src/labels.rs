@@ -78,7 +78,7 @@ impl Labelling {
     pub fn from_any(mesh: &Mesh, any: &[u64]) -> Labelling {
         let mut mask = vec![0u64; mesh.len().div_ceil(64)];
         mask.iter_mut().zip(any).for_each(|(m, a)| *m = *a);
-        if mesh.len() % 64 != 0 {
+        if !mesh.len().is_multiple_of(64) {
             if let Some(last) = mask.last_mut() {
                 *last &= (1u64 << (mesh.len() % 64)) - 1;
             }

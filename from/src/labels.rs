@@ -136,6 +136,11 @@ fn extract(value: u64, mask: u64) -> u64 {
             return unsafe { pext(value, mask) };
         }
     }
+    extract_bit_by_bit(value, mask)
+}
+
+/// [`extract`] one set bit of `mask` at a time.
+fn extract_bit_by_bit(value: u64, mask: u64) -> u64 {
     let (mut out, mut m, mut k) = (0u64, mask, 0);
     while m != 0 {
         let low = m.trailing_zeros();
@@ -173,6 +178,11 @@ mod tests {
         ];
         for (value, mask, want) in cases {
             assert_eq!(extract(value, mask), want, "{value:#x} {mask:#x}");
+            assert_eq!(
+                extract_bit_by_bit(value, mask),
+                want,
+                "{value:#x} {mask:#x}"
+            );
         }
     }
 

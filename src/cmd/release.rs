@@ -42,6 +42,12 @@ pub struct Args {
     /// needs (licence, citation, ethics, …) or SOURCE_DATE_EPOCH is not set.
     #[arg(long)]
     strict: bool,
+    /// Keep every user's part and mesh membership in DIR, keyed by a digest of what it is
+    /// computed from, and reuse them: a rebuild after one corrected score sheet or one
+    /// replaced take recomputes only what the change touches. Damaged or foreign entries
+    /// are computed again. The release is byte-identical to one built without it.
+    #[arg(long, value_name = "DIR")]
+    cache: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> Outcome {
@@ -49,12 +55,13 @@ pub fn run(a: Args) -> Outcome {
         let bars = Bars::new();
         let (s, what) = match a.phase {
             ShardPhase::Fit => {
-                let s = build_shard(&a.raw, a.version, spec, &a.out, &bars)?;
+                let s = build_shard(&a.raw, a.version, spec, &a.out, a.cache.as_deref(), &bars)?;
                 let frames = format!("fit phase, {} users, {} frames", s.users, s.frames);
                 (s, frames)
             }
             ShardPhase::Mesh => {
-                let s = build_mesh_shard(&a.raw, a.version, spec, &a.out, &bars)?;
+                let s =
+                    build_mesh_shard(&a.raw, a.version, spec, &a.out, a.cache.as_deref(), &bars)?;
                 let users = format!("mesh phase, {} users", s.users);
                 (s, users)
             }
@@ -62,8 +69,9 @@ pub fn run(a: Args) -> Outcome {
         println!("wrote {}: shard {spec}, {what}", s.dir.display());
         return Ok(());
     }
-    let options =
+    let mut options =
         ReleaseOptions::with_epoch_from_env(a.version, &a.out, a.previous.as_deref(), a.strict)?;
+    options.cache = a.cache.as_deref();
     print_summary(&release::build_release(&a.raw, &options, &Bars::new())?);
     Ok(())
 }
@@ -85,4 +93,10 @@ pub fn print_summary(s: &ReleaseSummary) {
         s.bump.map_or(String::new(), |b| format!("; {b} bump")),
         s.manifest_sha256
     );
+    if let Some(c) = s.cache {
+        println!(
+            "cache: {} entries reused, {} computed, {} damaged or foreign and computed again",
+            c.reused, c.computed, c.replaced
+        );
+    }
 }

@@ -62,6 +62,7 @@ pub fn run_demo(
         source_date_epoch: Some(release::source_date_epoch()?.unwrap_or(DEMO_DATE_EPOCH)),
         // The synthetic study states everything a datasheet asks.
         strict: true,
+        cache: None,
     };
     let summary = release::build_release(&raw, &options, progress)?;
     on_step(DemoStep::Released(&summary));

@@ -270,3 +270,61 @@ fn a_marker_only_study_validates_releases_and_verifies() {
     );
     assert!(!out.join("datagrace-1.0.1").exists());
 }
+
+/// The release with `--cache CACHE`: what it printed and the release's SHA256SUMS.
+fn cached_release(raw: &Path, cache: &Path, out: &Path) -> (String, String) {
+    let o = release_command(raw, "1.0.0", out)
+        .arg("--cache")
+        .arg(cache)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let sums = std::fs::read_to_string(out.join("datagrace-1.0.0/SHA256SUMS")).unwrap();
+    (stdout(&o), sums)
+}
+
+/// A rebuild with `--cache` reuses every user's part and membership and gives the golden
+/// bytes; a damaged or foreign entry is computed again, never trusted.
+#[test]
+fn a_cached_rebuild_reuses_what_did_not_change_and_never_trusts_a_damaged_entry() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = fixed_study(tmp.path());
+    let cache = tmp.path().join("cache");
+    let (said, sums) = cached_release(&raw, &cache, &tmp.path().join("cold"));
+    assert!(said.contains("0 entries reused, 22 computed"), "{said}");
+    assert_eq!(sums, common::golden_sums());
+    let (said, sums) = cached_release(&raw, &cache, &tmp.path().join("warm"));
+    assert!(
+        said.contains("22 entries reused, 0 computed, 0 damaged"),
+        "{said}"
+    );
+    assert_eq!(sums, common::golden_sums());
+
+    // One part's frames flipped by a bit, another entry written by another datagrace.
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(cache.join("parts"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    entries.sort();
+    let frames = entries[0].join("frames.parquet");
+    let mut bytes = std::fs::read(&frames).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0x10;
+    std::fs::write(&frames, bytes).unwrap();
+    let entry = entries[1].join("entry.json");
+    let text = std::fs::read_to_string(&entry).unwrap();
+    let foreign = text.replace(
+        &format!("\"tool_version\": \"{}\"", env!("CARGO_PKG_VERSION")),
+        "\"tool_version\": \"0.0.1\"",
+    );
+    assert_ne!(foreign, text);
+    std::fs::write(&entry, foreign).unwrap();
+    let (said, sums) = cached_release(&raw, &cache, &tmp.path().join("mended"));
+    assert!(
+        said.contains("20 entries reused, 0 computed, 2 damaged"),
+        "{said}"
+    );
+    assert_eq!(sums, common::golden_sums());
+    let (said, _) = cached_release(&raw, &cache, &tmp.path().join("again"));
+    assert!(said.contains("22 entries reused"), "{said}");
+}

@@ -309,3 +309,64 @@ fn copy_dir(from: &Path, to: &Path) {
         }
     }
 }
+
+/// Shards with `--cache` reuse the parts and memberships a first cut kept, and merge into
+/// the golden release.
+#[test]
+fn shards_cut_again_with_a_cache_reuse_it_and_merge_into_the_golden_release() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = fixed_study(tmp.path());
+    let cache = tmp.path().join("cache");
+    let written = |cache: &Path| -> Vec<std::time::SystemTime> {
+        let mut entries: Vec<_> = std::fs::read_dir(cache.join("parts"))
+            .unwrap()
+            .map(|e| e.unwrap().path().join("entry.json"))
+            .collect();
+        entries.sort();
+        entries
+            .iter()
+            .map(|e| std::fs::metadata(e).unwrap().modified().unwrap())
+            .collect()
+    };
+    let mut first = None;
+    for round in ["first", "second"] {
+        let shards = tmp.path().join(format!("shards-{round}"));
+        for phase in ["fit", "mesh"] {
+            for k in 0..3 {
+                let o = run(&[
+                    "release",
+                    raw.to_str().unwrap(),
+                    "--version",
+                    "1.0.0",
+                    "--shard",
+                    &format!("{k}/3"),
+                    "--phase",
+                    phase,
+                    "--out",
+                    shards.to_str().unwrap(),
+                    "--cache",
+                    cache.to_str().unwrap(),
+                ]);
+                assert_eq!(
+                    o.status.code(),
+                    Some(0),
+                    "{round} {phase} {k}: {}",
+                    stderr(&o)
+                );
+            }
+        }
+        let out = tmp.path().join(format!("merged-{round}"));
+        let o = merge(&shards, "1.0.0", &out);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let sums = std::fs::read_to_string(out.join("datagrace-1.0.0/SHA256SUMS")).unwrap();
+        assert_eq!(sums, common::golden_sums(), "{round}");
+        match &first {
+            None => first = Some(written(&cache)),
+            Some(before) => assert_eq!(&written(&cache), before, "the second cut rewrote an entry"),
+        }
+    }
+    // 11 parts and 11 memberships, each written once.
+    let parts = std::fs::read_dir(cache.join("parts")).unwrap().count();
+    let meshes = std::fs::read_dir(cache.join("mesh")).unwrap().count();
+    assert_eq!((parts, meshes), (11, 22));
+}

@@ -3,6 +3,7 @@
 //! Θ_bound mesh with Θ_union labels, and the splits with their leakage proof. Any check
 //! that fails refuses the release here, so a refused release writes nothing.
 
+use super::cache::Cache;
 use super::progress::Progress;
 use super::{refuse, GRID_STEPS};
 use crate::membership::{memberships, union, Membership};
@@ -115,17 +116,25 @@ pub struct UserPart {
     pub model: OneClassSvm,
 }
 
-pub fn compute(raw: RawStudy, progress: &dyn Progress) -> Result<Content, DatasetsError> {
+pub fn compute(
+    raw: RawStudy,
+    cache: Option<&Cache>,
+    progress: &dyn Progress,
+) -> Result<Content, DatasetsError> {
     progress.start("checking the study", 1);
     let scored = check_study(&raw)?;
     progress.finish();
     let sessions: Vec<_> = raw.usable_sessions().collect();
-    let takes = record_takes(&raw, &sessions, progress)?;
+    progress.start("reading takes and fitting", sessions.len() as u64);
+    let parts = user_parts(&raw, &sessions, cache, progress)?;
+    progress.finish();
+    let (parts, keys): (Vec<UserPart>, Vec<Option<String>>) = parts.into_iter().unzip();
+    let (takes, models): (Vec<RecordedTake>, Vec<OneClassSvm>) =
+        parts.into_iter().map(|p| (p.take, p.model)).unzip();
     refuse_shared_takes(&raw, &takes)?;
-    let models = fit_models(&takes, progress)?;
     let mesh = release_mesh(&raw, &takes)?;
     progress.start("evaluating each fROM on the mesh", 1);
-    let memberships = memberships(&models, &mesh);
+    let memberships = cached_memberships(&models, &keys, &mesh, cache)?;
     progress.finish();
     assemble(raw, scored, takes, models, mesh, memberships, progress)
 }
@@ -187,23 +196,59 @@ pub fn check_tables(raw: &RawStudy) -> Result<(), DatasetsError> {
     }
 }
 
-/// The user parts of `sessions`, computed in parallel, in their order.
+/// The user parts of `sessions`, computed in parallel, in their order, each with its
+/// cache key when `cache` is given (and then read from it where it can be).
 pub fn user_parts(
     raw: &RawStudy,
     sessions: &[&Session],
+    cache: Option<&Cache>,
     progress: &dyn Progress,
-) -> Result<Vec<UserPart>, DatasetsError> {
-    let params = SvmParams::default();
+) -> Result<Vec<(UserPart, Option<String>)>, DatasetsError> {
     sessions
         .par_iter()
         .map(|s| {
-            let take = record_take(raw, &s.take_file, s.user())?;
-            let model = fit(&take.usable(), &params)
-                .map_err(|e| refuse(Path::new(&take.take_file), e.to_string()))?;
+            let path = raw.dir.join(&s.take_file);
+            let (sha256, _) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
+            let compute = || user_part(raw, s, sha256.clone());
+            let part = match cache {
+                Some(cache) => {
+                    let (part, key) = cache.part(raw, &s.user(), &s.take_file, &sha256, compute)?;
+                    (part, Some(key))
+                }
+                None => (compute()?, None),
+            };
             progress.advance(1);
-            Ok(UserPart { take, model })
+            Ok(part)
         })
         .collect()
+}
+
+fn user_part(raw: &RawStudy, s: &Session, sha256: String) -> Result<UserPart, DatasetsError> {
+    let take = record_take(raw, &s.take_file, s.user(), sha256)?;
+    let model = fit(&take.usable(), &SvmParams::default())
+        .map_err(|e| refuse(Path::new(&take.take_file), e.to_string()))?;
+    Ok(UserPart { take, model })
+}
+
+/// Every model's membership on `mesh`, on all threads, in model order; from `cache`
+/// where it has them (`keys`: each model's part key).
+pub fn cached_memberships(
+    models: &[OneClassSvm],
+    keys: &[Option<String>],
+    mesh: &Mesh,
+    cache: Option<&Cache>,
+) -> Result<Vec<Membership>, DatasetsError> {
+    match cache {
+        None => Ok(memberships(models, mesh)),
+        Some(cache) => models
+            .par_iter()
+            .zip(keys)
+            .map(|(m, key)| match key {
+                Some(key) => cache.membership(key, mesh, || Membership::of(m, mesh)),
+                None => Ok(Membership::of(m, mesh)),
+            })
+            .collect(),
+    }
 }
 
 /// The global steps over every user's part: Θ_union, the splits and the source digest.
@@ -243,25 +288,6 @@ pub fn assemble(
     })
 }
 
-fn fit_models(
-    takes: &[RecordedTake],
-    progress: &dyn Progress,
-) -> Result<Vec<OneClassSvm>, DatasetsError> {
-    let params = SvmParams::default();
-    progress.start("fitting fROM models", takes.len() as u64);
-    let models = takes
-        .par_iter()
-        .map(|t| {
-            let model = fit(&t.usable(), &params)
-                .map_err(|e| refuse(Path::new(&t.take_file), e.to_string()));
-            progress.advance(1);
-            model
-        })
-        .collect();
-    progress.finish();
-    models
-}
-
 fn release_splits(
     raw: &RawStudy,
     takes: &[RecordedTake],
@@ -288,29 +314,13 @@ fn release_splits(
     Ok(splits)
 }
 
-/// Reads, checks and computes the angles of every usable take; any error refuses.
-fn record_takes(
-    raw: &RawStudy,
-    sessions: &[&Session],
-    progress: &dyn Progress,
-) -> Result<Vec<RecordedTake>, DatasetsError> {
-    progress.start("reading takes", sessions.len() as u64);
-    let takes = sessions
-        .par_iter()
-        .map(|s| {
-            let take = record_take(raw, &s.take_file, s.user());
-            progress.advance(1);
-            take
-        })
-        .collect();
-    progress.finish();
-    takes
-}
-
+/// The take at `take_file` (whose SHA-256 is `sha256`) read, checked and turned into
+/// angles; any QC error refuses.
 fn record_take(
     raw: &RawStudy,
     take_file: &str,
     user: UserId,
+    sha256: String,
 ) -> Result<RecordedTake, DatasetsError> {
     let path = raw.dir.join(take_file);
     let Recording::Take(take) = read_recording(&path)? else {
@@ -325,7 +335,6 @@ fn record_take(
     }
     let participant = raw.participant(&user.participant);
     let series = study_take_angles(&take, &raw.study, participant)?;
-    let (sha256, _) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
     Ok(RecordedTake {
         user,
         take_file: take_file.to_string(),

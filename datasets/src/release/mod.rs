@@ -5,6 +5,7 @@
 //! hidden sibling directory and renamed into place at the end; an existing version is
 //! never overwritten. Same inputs ⇒ the same bytes.
 
+pub mod cache;
 mod changelog;
 mod content;
 mod croissant;
@@ -51,6 +52,8 @@ pub struct ReleaseOptions<'a> {
     /// Refuse the release when study.toml leaves out what a datasheet needs, rather than
     /// warn.
     pub strict: bool,
+    /// Where per-user parts and memberships are kept between releases ([`cache`]).
+    pub cache: Option<&'a Path>,
 }
 
 #[derive(Debug, Clone)]
@@ -69,6 +72,8 @@ pub struct ReleaseSummary {
     pub warnings: Vec<String>,
     /// SHA-256 of manifest.json: what `verify --expect-manifest` pins.
     pub manifest_sha256: String,
+    /// How `--cache` was used, when it was given.
+    pub cache: Option<cache::CacheUse>,
 }
 
 fn refuse(path: &Path, message: impl Into<String>) -> DatasetsError {
@@ -89,6 +94,7 @@ impl<'a> ReleaseOptions<'a> {
             previous,
             source_date_epoch: source_date_epoch()?,
             strict,
+            cache: None,
         })
     }
 }
@@ -112,8 +118,11 @@ pub fn build_release(
     progress: &dyn Progress,
 ) -> Result<ReleaseSummary, DatasetsError> {
     let plan = Plan::new(RawStudy::open(raw_dir)?, options)?;
-    let content = content::compute(plan.raw, progress)?;
-    seal(content, plan.sealing, options, progress)
+    let cache = options.cache.map(cache::Cache::open).transpose()?;
+    let content = content::compute(plan.raw, cache.as_ref(), progress)?;
+    let mut summary = seal(content, plan.sealing, options, progress)?;
+    summary.cache = cache.map(|c| c.used());
+    Ok(summary)
 }
 
 /// A release about to be computed: the raw study, and what sealing it needs, checked
@@ -244,6 +253,7 @@ pub(crate) fn seal(
         bump,
         warnings,
         manifest_sha256,
+        cache: None,
     })
 }
 

@@ -27,6 +27,7 @@ fn release(
         previous,
         source_date_epoch: Some(EPOCH),
         strict: false,
+        cache: None,
     };
     build_release(raw, &options, &Quiet)
 }
@@ -415,6 +416,7 @@ fn a_study_that_states_nothing_is_warned_about_and_refused_with_strict() {
         previous: None,
         source_date_epoch: Some(EPOCH),
         strict: true,
+        cache: None,
     };
     let e = build_release(&raw, &strict, &Quiet)
         .unwrap_err()

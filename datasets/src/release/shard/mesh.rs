@@ -9,6 +9,7 @@ use super::merge::{check_cut_from, check_made_alike, check_parts, find_shards, S
 use super::part::read_part_model;
 use super::{Bounds, ShardSpec, ShardSummary, PARTS_DIR};
 use crate::membership::Membership;
+use crate::release::cache::Cache;
 use crate::release::content::study_digest;
 use crate::release::progress::Progress;
 use crate::release::{refuse, Version, GRID_STEPS};
@@ -78,6 +79,7 @@ pub fn build_mesh_shard(
     version: Version,
     spec: ShardSpec,
     out: &Path,
+    cache: Option<&Path>,
     progress: &dyn Progress,
 ) -> Result<ShardSummary, DatasetsError> {
     let target = out.join(dir_name(spec));
@@ -110,13 +112,23 @@ pub fn build_mesh_shard(
     check_parts(own)?;
     let dofs = dof_columns(raw.study.kinematics.convention);
     let users = &own.manifest.users;
+    let cache = cache.map(Cache::open).transpose()?;
+    // A cache's keys are those of the fit phase that wrote the parts.
+    let keys = &own.manifest.cache_keys;
+    let cache = cache.as_ref().filter(|_| keys.len() == users.len());
     progress.start("evaluating each fROM on the mesh", users.len() as u64);
     let memberships: Vec<Membership> = users
         .par_iter()
-        .map(|user| {
+        .enumerate()
+        .map(|(k, user)| {
             let model = read_part_model(&own.dir.join(PARTS_DIR).join(user), &dofs)?;
+            let compute = || Membership::of(&model, &mesh);
+            let m = match cache {
+                Some(cache) => cache.membership(&keys[k], &mesh, compute)?,
+                None => compute(),
+            };
             progress.advance(1);
-            Ok(Membership::of(&model, &mesh))
+            Ok(m)
         })
         .collect::<Result<_, DatasetsError>>()?;
     progress.finish();

@@ -9,8 +9,9 @@
 
 mod merge;
 mod mesh;
-mod part;
+pub(crate) mod part;
 
+use super::cache::Cache;
 use super::content::{check_tables, study_digest, user_parts};
 use super::progress::Progress;
 use super::{refuse, Version, GRID_STEPS};
@@ -128,6 +129,10 @@ pub struct ShardManifest {
     pub shards: usize,
     /// The users covered, in user order.
     pub users: Vec<String>,
+    /// Each user's part key in a `--cache` (docs/scaling.md), in user order; empty
+    /// without one.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cache_keys: Vec<String>,
     /// Per-DOF min and max over the users' usable frames: the shard's share of Θ_bound
     /// (none when no user has a usable frame).
     pub bounds: Option<Bounds>,
@@ -176,6 +181,7 @@ pub fn build_shard(
     version: Version,
     spec: ShardSpec,
     out: &Path,
+    cache: Option<&Path>,
     progress: &dyn Progress,
 ) -> Result<ShardSummary, DatasetsError> {
     let target = out.join(spec.dir_name());
@@ -190,12 +196,14 @@ pub fn build_shard(
     let sessions = spec.sessions(&raw);
     let dofs = dof_columns(raw.study.kinematics.convention);
     std::fs::create_dir_all(out).map_err(|e| DatasetsError::io(out, e))?;
+    let cache = cache.map(Cache::open).transpose()?;
     let staging = StagedDir::beside(&target)?;
     let dir = staging.path();
-    let (mut parts, mut frames, mut bounds) = (Vec::new(), 0, None);
+    let (mut parts, mut frames, mut bounds, mut cache_keys) = (Vec::new(), 0, None, Vec::new());
     progress.start("computing user parts", sessions.len() as u64);
     for chunk in sessions.chunks(rayon::current_num_threads().max(1)) {
-        for part in user_parts(&raw, chunk, progress)? {
+        for (part, key) in user_parts(&raw, chunk, cache.as_ref(), progress)? {
+            cache_keys.extend(key);
             let user_dir = dir.join(PARTS_DIR).join(part.take.user.to_string());
             parts.extend(part::write_part(&user_dir, dir, &part, &dofs)?);
             frames += part.take.series.frames.len();
@@ -217,6 +225,7 @@ pub fn build_shard(
         shard: spec.index,
         shards: spec.count,
         users: sessions.iter().map(|s| s.user().to_string()).collect(),
+        cache_keys,
         bounds,
         parts,
     };

@@ -53,6 +53,7 @@ pub fn small_release(dir: &Path, version: &str) -> ReleaseSummary {
         previous: None,
         source_date_epoch: None,
         strict: false,
+        cache: None,
     };
     build_release(&raw, &release, &Quiet).unwrap()
 }

@@ -1,0 +1,253 @@
+//! `release … --cache DIR` (and the shards'): every user's part and mesh membership kept
+//! under a digest of everything it depends on, so a rebuild recomputes only what a change
+//! touches (docs/scaling.md, "Rebuilding"). An entry is trusted only when its files have
+//! the SHA-256 its entry.json lists and it was written by this tool and format; anything
+//! else is computed again and the entry replaced. What comes out of the cache is exactly
+//! what would have been computed (a part reads back into the same values; a membership is
+//! its bytes), so a cached release is byte-identical to one from scratch.
+//!
+//! - `parts/<key>/`: the user's four part tables ([`super::shard`]'s parts) and entry.json.
+//!   The key covers the tool and format version, the user, the take's path and SHA-256,
+//!   the participant's row and the study.toml sections a part is computed from: the arm,
+//!   `[markers]`, `[kinematics]`, `[qc]` and `[release]` (not `[dataset]`, the conditions
+//!   or the instruments, which only the documents and scores read).
+//! - `mesh/<key>.bin` and `.json`: the membership, keyed by its part's key and the mesh.
+
+use super::shard::part::{read_part, write_part};
+use crate::membership::Membership;
+use crate::release::UserPart;
+use crate::DatasetsError;
+use from::grid::Mesh;
+use ingest::angle_series::dof_columns;
+use ingest::RawStudy;
+use schema::digest::{bytes_sha256, file_sha256, text_sha256};
+use schema::manifest::{FileEntry, FORMAT_VERSION};
+use schema::UserId;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+const CACHE_FORMAT: &str = "datagrace-cache-1";
+const ENTRY: &str = "entry.json";
+
+/// A cache directory, and what it was asked for.
+pub struct Cache {
+    dir: PathBuf,
+    counts: [AtomicUsize; 3],
+}
+
+/// How a release used its cache.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CacheUse {
+    /// Entries read instead of computed.
+    pub reused: usize,
+    /// Entries computed because the cache had none.
+    pub computed: usize,
+    /// Entries found damaged or foreign, computed again and replaced.
+    pub replaced: usize,
+}
+
+/// entry.json of a part: what the entry is and its files' digests.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct PartEntry {
+    format: String,
+    tool_version: String,
+    format_version: u32,
+    key: String,
+    user: String,
+    files: Vec<FileEntry>,
+}
+
+enum Found<T> {
+    Hit(T),
+    Missing,
+    Damaged,
+}
+
+impl Cache {
+    pub fn open(dir: &Path) -> Result<Cache, DatasetsError> {
+        for sub in ["parts", "mesh"] {
+            let d = dir.join(sub);
+            std::fs::create_dir_all(&d).map_err(|e| DatasetsError::io(&d, e))?;
+        }
+        Ok(Cache {
+            dir: dir.to_path_buf(),
+            counts: Default::default(),
+        })
+    }
+
+    pub fn used(&self) -> CacheUse {
+        let [reused, computed, replaced] = &self.counts;
+        CacheUse {
+            reused: reused.load(Ordering::Relaxed),
+            computed: computed.load(Ordering::Relaxed),
+            replaced: replaced.load(Ordering::Relaxed),
+        }
+    }
+
+    fn count<T>(&self, found: &Found<T>) {
+        let slot = match found {
+            Found::Hit(_) => 0,
+            Found::Missing => 1,
+            Found::Damaged => 2,
+        };
+        self.counts[slot].fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// The part of `user` from its take at `take_file` (SHA-256 `take_sha256`): the cached
+    /// one, or `compute()`'s, which is then kept.
+    pub fn part(
+        &self,
+        raw: &RawStudy,
+        user: &UserId,
+        take_file: &str,
+        take_sha256: &str,
+        compute: impl FnOnce() -> Result<UserPart, DatasetsError>,
+    ) -> Result<(UserPart, String), DatasetsError> {
+        let key = part_key(raw, user, take_file, take_sha256);
+        let dofs = dof_columns(raw.study.kinematics.convention);
+        let dir = self.dir.join("parts").join(&key);
+        let found = self.read_part(&dir, &key, raw, user, &dofs);
+        self.count(&found);
+        if let Found::Hit(part) = found {
+            return Ok((part, key));
+        }
+        let part = compute()?;
+        self.store_part(&dir, &key, &part, &dofs)?;
+        Ok((part, key))
+    }
+
+    fn read_part(
+        &self,
+        dir: &Path,
+        key: &str,
+        raw: &RawStudy,
+        user: &UserId,
+        dofs: &[&str; 4],
+    ) -> Found<UserPart> {
+        let Ok(text) = std::fs::read_to_string(dir.join(ENTRY)) else {
+            return if dir.exists() {
+                Found::Damaged
+            } else {
+                Found::Missing
+            };
+        };
+        let whole = serde_json::from_str::<PartEntry>(&text).is_ok_and(|e| {
+            e.format == CACHE_FORMAT
+                && e.tool_version == env!("CARGO_PKG_VERSION")
+                && e.format_version == FORMAT_VERSION
+                && e.key == key
+                && e.user == user.to_string()
+                && e.files.iter().all(|f| {
+                    file_sha256(&dir.join(&f.path))
+                        .is_ok_and(|(sha256, bytes)| sha256 == f.sha256 && bytes == f.bytes)
+                })
+        });
+        let convention = raw.study.kinematics.convention;
+        match whole.then(|| read_part(dir, user, convention, dofs)) {
+            Some(Ok(part)) => Found::Hit(part),
+            _ => Found::Damaged,
+        }
+    }
+
+    fn store_part(
+        &self,
+        dir: &Path,
+        key: &str,
+        part: &UserPart,
+        dofs: &[&str; 4],
+    ) -> Result<(), DatasetsError> {
+        let staging = self.staging(key);
+        let files = write_part(&staging, &staging, part, dofs)?;
+        let entry = PartEntry {
+            format: CACHE_FORMAT.to_string(),
+            tool_version: env!("CARGO_PKG_VERSION").to_string(),
+            format_version: FORMAT_VERSION,
+            key: key.to_string(),
+            user: part.take.user.to_string(),
+            files,
+        };
+        let text = serde_json::to_string_pretty(&entry)
+            .map_err(|e| DatasetsError::io(&staging, std::io::Error::other(e)))?;
+        write(&staging.join(ENTRY), text.as_bytes())?;
+        replace(&staging, dir)
+    }
+
+    /// The membership on `mesh` of the part keyed `part_key`: the cached one, or
+    /// `compute()`'s, which is then kept.
+    pub fn membership(
+        &self,
+        part_key: &str,
+        mesh: &Mesh,
+        compute: impl FnOnce() -> Membership,
+    ) -> Result<Membership, DatasetsError> {
+        let key = text_sha256(&format!(
+            "{CACHE_FORMAT}\n{part_key}\n{:?}\n{:?}\n{}",
+            mesh.min.map(f64::to_bits),
+            mesh.max.map(f64::to_bits),
+            mesh.steps
+        ));
+        let (bin, json) = (
+            self.dir.join("mesh").join(format!("{key}.bin")),
+            self.dir.join("mesh").join(format!("{key}.json")),
+        );
+        let found = match (std::fs::read(&bin), std::fs::read_to_string(&json)) {
+            (Ok(bytes), Ok(digest)) if digest.trim() == bytes_sha256(&bytes) => Found::Hit(bytes),
+            (Err(_), Err(_)) => Found::Missing,
+            _ => Found::Damaged,
+        };
+        self.count(&found);
+        if let Found::Hit(bytes) = found {
+            return Ok(Membership::from_packed(bytes));
+        }
+        let m = compute();
+        let staging = self.staging(&key);
+        std::fs::create_dir_all(&staging).map_err(|e| DatasetsError::io(&staging, e))?;
+        let (staged_bin, staged_json) = (staging.join("bin"), staging.join("json"));
+        write(&staged_bin, m.packed())?;
+        write(&staged_json, bytes_sha256(m.packed()).as_bytes())?;
+        rename(&staged_bin, &bin)?;
+        rename(&staged_json, &json)?;
+        let _ = std::fs::remove_dir(&staging);
+        Ok(m)
+    }
+
+    /// A fresh directory to build an entry in, beside the entries.
+    fn staging(&self, key: &str) -> PathBuf {
+        static NEXT: AtomicUsize = AtomicUsize::new(0);
+        let n = NEXT.fetch_add(1, Ordering::Relaxed);
+        self.dir
+            .join(format!(".staging-{key}-{}-{n}", std::process::id()))
+    }
+}
+
+/// The digest of everything a user's part is computed from.
+fn part_key(raw: &RawStudy, user: &UserId, take_file: &str, take_sha256: &str) -> String {
+    let s = &raw.study;
+    text_sha256(&format!(
+        "{CACHE_FORMAT}\n{}\n{FORMAT_VERSION}\n{user}\n{take_file}\n{take_sha256}\n{:?}\n{:?}\n{:?}\n{:?}\n{:?}\n{:?}",
+        env!("CARGO_PKG_VERSION"),
+        raw.participant(&user.participant),
+        s.study.arm,
+        s.markers,
+        s.kinematics,
+        s.qc,
+        s.release,
+    ))
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<(), DatasetsError> {
+    std::fs::write(path, bytes).map_err(|e| DatasetsError::io(path, e))
+}
+
+fn rename(from: &Path, to: &Path) -> Result<(), DatasetsError> {
+    std::fs::rename(from, to).map_err(|e| DatasetsError::io(to, e))
+}
+
+/// `staging` renamed to `target`, a damaged entry there removed first.
+fn replace(staging: &Path, target: &Path) -> Result<(), DatasetsError> {
+    if target.exists() {
+        std::fs::remove_dir_all(target).map_err(|e| DatasetsError::io(target, e))?;
+    }
+    rename(staging, target)
+}

@@ -25,8 +25,10 @@ impl Membership {
             .iter()
             .flat_map(|w| w.to_le_bytes())
             .collect();
-        let packed = zstd::bulk::compress(&bytes, ZSTD_LEVEL)
+        let mut packed = zstd::bulk::compress(&bytes, ZSTD_LEVEL)
             .expect("zstd compresses into a buffer it sizes itself");
+        // zstd's buffer is sized for incompressible bits (320 KB); the bits take a few KB.
+        packed.shrink_to_fit();
         Membership { packed }
     }
 

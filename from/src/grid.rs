@@ -57,10 +57,15 @@ fn factors(model: &OneClassSvm, axis: &[f64], d: usize) -> DMatrix<f64> {
     })
 }
 
-/// Σ_sv α·K(sv, x) at every mesh point x, in point-id order. R[(sv, c·s+d)] =
+/// Σ_sv α·K(sv, x) at every mesh point x, in point-id order, handed to `with`. R[(sv, c·s+d)] =
 /// E₂[sv,c]·E₃[sv,d] and P[(sv, a·s+b)] = α·E₀[sv,a]·E₁[sv,b]; Rᵀ·P is column-major, so its
-/// storage runs with (c, d) fastest: point-id order, read without a transpose.
-fn kernel_sums(model: &OneClassSvm, mesh: &Mesh) -> DMatrix<f64> {
+/// storage runs with (c, d) fastest: point-id order, read without a transpose. The
+/// product (20 MB at 40⁴) is written into a buffer each thread keeps, so evaluating
+/// thousands of models does not fault in 20 MB of fresh pages for each.
+fn with_kernel_sums<T>(model: &OneClassSvm, mesh: &Mesh, with: impl FnOnce(&[f64]) -> T) -> T {
+    thread_local! {
+        static SUMS: std::cell::RefCell<DMatrix<f64>> = std::cell::RefCell::new(DMatrix::zeros(0, 0));
+    }
     let s = mesh.steps;
     let e: Vec<DMatrix<f64>> = (0..4).map(|d| factors(model, &mesh.axis(d), d)).collect();
     let n = model.support.len();
@@ -68,26 +73,35 @@ fn kernel_sums(model: &OneClassSvm, mesh: &Mesh) -> DMatrix<f64> {
         model.coef[sv] * e[0][(sv, ab / s)] * e[1][(sv, ab % s)]
     });
     let r = DMatrix::from_fn(n, s * s, |sv, cd| e[2][(sv, cd / s)] * e[3][(sv, cd % s)]);
-    r.transpose() * p
+    SUMS.with(|sums| {
+        let mut sums = sums.borrow_mut();
+        if sums.shape() != (s * s, s * s) {
+            *sums = DMatrix::zeros(s * s, s * s);
+        }
+        r.transpose().mul_to(&p, &mut *sums);
+        with(sums.as_slice())
+    })
 }
 
 /// Decision values at every mesh point, in point-id order.
 pub fn decision_on_mesh(model: &OneClassSvm, mesh: &Mesh) -> Vec<f64> {
-    let sums = kernel_sums(model, mesh);
-    sums.as_slice().iter().map(|f| f - model.rho).collect()
+    with_kernel_sums(model, mesh, |sums| {
+        sums.iter().map(|f| f - model.rho).collect()
+    })
 }
 
 /// One bit per mesh point, in point-id order: whether the decision value is positive
 /// (Σ α·K > ρ, which for finite doubles is Σ α·K − ρ > 0).
 pub fn inside_on_mesh(model: &OneClassSvm, mesh: &Mesh) -> Vec<u64> {
-    let sums = kernel_sums(model, mesh);
-    let mut bits = vec![0u64; mesh.len().div_ceil(64)];
-    for (word, chunk) in bits.iter_mut().zip(sums.as_slice().chunks(64)) {
-        for (k, f) in chunk.iter().enumerate() {
-            *word |= u64::from(*f > model.rho) << k;
+    with_kernel_sums(model, mesh, |sums| {
+        let mut bits = vec![0u64; mesh.len().div_ceil(64)];
+        for (word, chunk) in bits.iter_mut().zip(sums.chunks(64)) {
+            for (k, f) in chunk.iter().enumerate() {
+                *word |= u64::from(*f > model.rho) << k;
+            }
         }
-    }
-    bits
+        bits
+    })
 }
 
 #[cfg(test)]

@@ -18,7 +18,16 @@ docs/python.md documents every name.
 
 from ._native import DatagraceError, PredictionError
 from ._native import __version__
-from ._release import Fold, FoldArrays, Release, VerifyError, VerifyReport, open, verify
+from ._release import (
+    Fold,
+    FoldArrays,
+    FoldRows,
+    Release,
+    VerifyError,
+    VerifyReport,
+    open,
+    verify,
+)
 from ._eval import evaluate
 
 __all__ = [
@@ -29,6 +38,7 @@ __all__ = [
     "Release",
     "Fold",
     "FoldArrays",
+    "FoldRows",
     "VerifyReport",
     "DatagraceError",
     "VerifyError",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import builtins
+import html
 import json
 import os
 import tempfile
@@ -140,17 +141,31 @@ class Release:
         seed: Optional[int] = None,
         role: Optional[str] = "train",
         view: str = "classification",
-    ) -> "Fold":
-        """One fold of a split scheme (docs/splits.md) as `datagrace export --layout
-        normalized` writes it: ``role`` is ``"train"``, ``"test"`` or None for both.
-        Seeded schemes (``benchmark``) need ``seed``."""
-        if view != "classification":
-            raise ValueError(
-                f"view `{view}`: a Fold is the classification set; the frames and scores "
-                "of a fold are `datagrace export --view frames|scores`, or "
-                "Release.table('frames') / Release.table('scores')"
-            )
-        return Fold(self, scheme, fold, seed, role)
+    ) -> "Union[Fold, FoldRows]":
+        """One fold of a split scheme (docs/splits.md): ``role`` is ``"train"``,
+        ``"test"`` or None for both; seeded schemes (``benchmark``) need ``seed``.
+        ``view="classification"`` gives a `Fold`, the classification set as `datagrace
+        export --layout normalized` writes it; ``"frames"`` or ``"scores"`` a `FoldRows`,
+        the fold's users' rows of that table as `datagrace export --view` writes them."""
+        if view == "classification":
+            return Fold(self, scheme, fold, seed, role)
+        if view in ("frames", "scores"):
+            return FoldRows(self, scheme, fold, seed, role, view)
+        raise ValueError(f"view `{view}`: one of classification, frames, scores")
+
+    def _repr_html_(self) -> str:
+        info = self.info()
+        users = info.get("users", "?")
+        return _card(
+            f"datagrace release {html.escape(self.version)}",
+            [
+                ("path", self.path),
+                ("manifest SHA-256", self.manifest_sha256),
+                ("verify", "passed: checksums, schemas and the splits' leakage proof"),
+                ("users", users if not isinstance(users, dict) else sum(users.values())),
+                ("tables", ", ".join(self._tables)),
+            ],
+        )
 
 
 class Fold:
@@ -178,6 +193,25 @@ class Fold:
     def __repr__(self) -> str:
         seed = "" if self.seed is None else f", seed {self.seed}"
         return f"<datagrace.Fold {self.scheme} {self.fold}{seed}, role {self.role}>"
+
+    def _repr_html_(self) -> str:
+        users = self.users
+        roles = users["role"].to_pylist()
+        ids = users["user_id"].to_pylist()
+        listed = lambda role: ", ".join(u for u, r in zip(ids, roles) if r == role) or "none"
+        labels = pq.ParquetFile(os.path.join(self.path, "labels.parquet")).metadata.num_rows
+        return _card(
+            f"datagrace fold {html.escape(self.scheme)} {self.fold}",
+            [
+                ("release", f"{self.release.version} ({self.release.manifest_sha256[:12]}…), verified"),
+                ("seed", "none" if self.seed is None else self.seed),
+                ("role", self.role or "train and test"),
+                ("Θ_union points", self.points.num_rows),
+                ("label rows", f"{labels:,}"),
+                ("train users", listed("train")),
+                ("test users", listed("test")),
+            ],
+        )
 
     def _read(self, name: str) -> pa.Table:
         return pq.read_table(os.path.join(self.path, name), memory_map=True)
@@ -282,6 +316,49 @@ class Fold:
                 "Fold.torch() needs PyTorch: pip install torch (or use Fold.to_numpy())"
             ) from e
         return _torch_dataset(self.to_numpy(), torch)
+
+
+class FoldRows:
+    """One fold's users' rows of the frames or scores table, as `datagrace export --view
+    frames|scores` writes them (each row with its user's role in the fold)."""
+
+    def __init__(
+        self,
+        release: Release,
+        scheme: str,
+        fold: int,
+        seed: Optional[int],
+        role: Optional[str],
+        view: str,
+    ):
+        self.release = release
+        self.scheme, self.fold, self.seed, self.role, self.view = scheme, fold, seed, role, view
+        self._dir = tempfile.TemporaryDirectory(prefix="datagrace-fold-")
+        self.path = os.path.join(self._dir.name, f"{view}.parquet")
+        _native.export_fold(release.path, scheme, fold, self.path, seed, role, view)
+
+    def __repr__(self) -> str:
+        seed = "" if self.seed is None else f", seed {self.seed}"
+        return f"<datagrace.FoldRows {self.view} of {self.scheme} {self.fold}{seed}, role {self.role}>"
+
+    @property
+    def table(self) -> pa.Table:
+        """The rows as a pyarrow Table, every field's unit and description kept."""
+        return pq.read_table(self.path, memory_map=True)
+
+    def to_pandas(self) -> Any:
+        """The rows as a pandas DataFrame (needs pandas)."""
+        return self.table.to_pandas()
+
+
+def _card(title: str, rows: List[Tuple[str, Any]]) -> str:
+    """A notebook's short HTML card: a title and a two-column table."""
+    cells = "".join(
+        f"<tr><th style='text-align:left;padding-right:1em'>{html.escape(k)}</th>"
+        f"<td style='text-align:left'>{html.escape(str(v))}</td></tr>"
+        for k, v in rows
+    )
+    return f"<div><strong>{title}</strong><table>{cells}</table></div>"
 
 
 @dataclass(frozen=True)

@@ -195,6 +195,32 @@ def test_torch_needs_torch(release):
     assert float(y) == float(a.label[0])
 
 
+@pytest.mark.parametrize("view", ["frames", "scores"])
+@pytest.mark.parametrize("role", ["train", "test", None])
+def test_frames_and_scores_of_a_fold_equal_the_export(release, tmp_path, view, role):
+    out = tmp_path / f"{view}.parquet"
+    args = ["--role", role] if role else []
+    run("export", release, "--scheme", SCHEME, "--fold", 2, "--view", view, *args, "--out", out)
+    rows = datagrace.open(release).fold(SCHEME, 2, role=role, view=view)
+    assert isinstance(rows, datagrace.FoldRows)
+    exported = pq.read_table(out)
+    assert exported.num_rows > 0
+    assert rows.table.equals(exported, check_metadata=True)
+    with pytest.raises(ValueError, match="one of classification, frames, scores"):
+        datagrace.open(release).fold(SCHEME, 2, view="points")
+
+
+def test_release_and_fold_show_a_card_in_a_notebook(release):
+    r = datagrace.open(release)
+    card = r._repr_html_()
+    assert r.version in card and r.manifest_sha256 in card and "11" in card
+    fold = r.fold(SCHEME, 0, role=None)
+    card = fold._repr_html_()
+    test_user = [u for u, role in zip(fold.users["user_id"].to_pylist(), fold.users["role"].to_pylist()) if role == "test"]
+    assert len(test_user) == 1 and test_user[0] in card
+    assert f"{fold.labels.num_rows:,}" in card
+
+
 def test_a_fold_refuses_what_export_refuses(release):
     r = datagrace.open(release)
     with pytest.raises(ValueError, match="scheme `nope`"):

@@ -385,7 +385,7 @@ fn read_batch(
     } else {
         "label"
     };
-    let values: Cells<Result<Value, f64>> = if layout.value.1 {
+    let values: Cells<Result<Value, String>> = if layout.value.1 {
         let p = floats(col(layout.value.0))
             .ok_or_else(|| wrong("probability", "a number", "write probabilities as numbers"))?;
         Box::new(move |i| p(i).map(|p| Ok(Value::Probability(p))))
@@ -421,7 +421,7 @@ fn read_batch(
                 format!("row {at}, column `{name}`: empty (null or NaN) where a value is required"),
             )
         };
-        let fraction = |name: &str, x: f64| {
+        let fraction = |name: &str, x: String| {
             ResearchError::refused(
                 path,
                 format!(
@@ -430,7 +430,7 @@ fn read_batch(
                 ),
             )
         };
-        let whole = |cell: Option<Result<i128, f64>>, name: &str| match cell {
+        let whole = |cell: Option<Result<i128, String>>, name: &str| match cell {
             None => Err(empty(name)),
             Some(cell) => cell.map_err(|x| fraction(name, x)),
         };
@@ -505,29 +505,44 @@ fn ints(array: &ArrayRef) -> Option<Cells<'_, i128>> {
     Some(Box::new(move |i| valid(i).then(|| i128::from(b.value(i)))))
 }
 
-/// A column of whole numbers: integers, booleans as 0/1, or floats whose values are whole
-/// (what pandas makes of a nullable integer column: 3.0 for 3, NaN for null). A cell is
-/// `None` where null or NaN, `Err(x)` where a float is not whole.
-fn whole_numbers(array: &ArrayRef) -> Option<Cells<'_, Result<i128, f64>>> {
+/// A column of whole numbers as other programs leave them: integers, booleans as 0/1,
+/// floats whose values are whole (what pandas makes of a nullable integer column: 3.0 for
+/// 3, NaN for null), text of whole numbers, or no values at all (a CSV column that is
+/// empty on every row, which pyarrow reads as Null and polars and duckdb as text). A cell
+/// is `None` where null, NaN or empty, `Err(cell)` where it is not a whole number.
+fn whole_numbers(array: &ArrayRef) -> Option<Cells<'_, Result<i128, String>>> {
     if let Some(n) = ints(array) {
         return Some(Box::new(move |i| n(i).map(Ok)));
     }
-    if !matches!(
-        array.data_type(),
-        DataType::Float64 | DataType::Float32 | DataType::Float16
-    ) {
-        return None;
-    }
-    let f = floats(array)?;
-    Some(Box::new(move |i| {
-        let x = f(i).filter(|x| !x.is_nan())?;
+    let whole = |x: f64| {
         // Beyond 2^63 no f64 is a key anyone wrote.
-        Some(if x.fract() == 0.0 && x.abs() < 9.2e18 {
+        if x.fract() == 0.0 && x.abs() < 9.2e18 {
             Ok(x as i128)
         } else {
-            Err(x)
-        })
-    }))
+            Err(x.to_string())
+        }
+    };
+    match array.data_type() {
+        DataType::Null => Some(Box::new(|_| None)),
+        DataType::Float64 | DataType::Float32 | DataType::Float16 => {
+            let f = floats(array)?;
+            Some(Box::new(move |i| f(i).filter(|x| !x.is_nan()).map(whole)))
+        }
+        _ => {
+            let t = texts(array)?;
+            Some(Box::new(move |i| {
+                let text = t(i)?.trim();
+                if text.is_empty() {
+                    return None;
+                }
+                Some(match (text.parse::<i128>(), text.parse::<f64>()) {
+                    (Ok(n), _) => Ok(n),
+                    (_, Ok(x)) if !x.is_nan() => whole(x),
+                    _ => Err(format!("`{text}`")),
+                })
+            }))
+        }
+    }
 }
 
 /// A column's Arrow type, to name in a refusal.

@@ -168,8 +168,22 @@ def same_values(original, back):
             except (pa.ArrowInvalid, pa.ArrowNotImplementedError) as e:
                 return f"`{name}` ({got.type}) is not {want.type}: {e}"
         if not got.equals(want):
+            if pa.types.is_floating(want.type) and within_an_ulp(want, got):
+                # pandas 2's default CSV float parser is not correctly rounded: it can be a
+                # unit in the last place off (float_precision="round_trip" is exact).
+                print(f"     `{name}`: equal to within one unit in the last place")
+                continue
             return f"`{name}` differs"
     return ""
+
+
+def within_an_ulp(want, got):
+    import numpy as np
+    w = want.to_numpy(zero_copy_only=False)
+    g = got.to_numpy(zero_copy_only=False)
+    same_nulls = np.array_equal(np.isnan(w), np.isnan(g))
+    finite = ~np.isnan(w)
+    return same_nulls and bool(np.all(np.abs(w[finite] - g[finite]) <= np.spacing(np.abs(w[finite]))))
 
 
 def exports_matrix(release, work):

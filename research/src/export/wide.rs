@@ -475,8 +475,10 @@ impl<'a> Cell<'a> {
             Cell::Id(a) if a.is_valid(row) => {
                 let _ = write!(line, "{}", a.value(row));
             }
+            // `{:?}` writes a whole number as `1.0`, not `1`: a reader that infers types
+            // from the first rows (polars, duckdb) reads the column as floats, not integers.
             Cell::Number(a) if a.is_valid(row) && a.value(row).is_finite() => {
-                let _ = write!(line, "{}", a.value(row));
+                let _ = write!(line, "{:?}", a.value(row));
             }
             Cell::Flag(a) if a.is_valid(row) => {
                 line.push_str(if a.value(row) { "true" } else { "false" });

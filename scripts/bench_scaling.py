@@ -133,7 +133,7 @@ def svg(results, path):
     ly = (math.log10(max(min(cpus), 0.01)), math.log10(max(cpus)))
     px = lambda u: pad + (math.log10(u) - lx[0]) / (lx[1] - lx[0] or 1) * (w - 2 * pad - legend)
     py = lambda c: h - pad - (math.log10(max(c, 0.01)) - ly[0]) / (ly[1] - ly[0] or 1) * (h - 2 * pad)
-    colours = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d"]
+    colours = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d", "#666666"]
     parts = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" '
              f'font-size="12"><title>CPU time of each step against users, log-log</title><desc>One polyline per step: its CPU time in seconds at each scale; the dashed grey line has slope 1, linear growth.</desc>'
              f'<rect width="{w}" height="{h}" fill="white"/>',

@@ -11,7 +11,8 @@
 //!   the participant's row and the study.toml sections a part is computed from: the arm,
 //!   `[markers]`, `[kinematics]`, `[qc]` and `[release]` (not `[dataset]`, the conditions
 //!   or the instruments, which only the documents and scores read).
-//! - `mesh/<key>.bin` and `.json`: the membership, keyed by its part's key and the mesh.
+//! - `mesh/<key>.bin` and `.sha256`: the membership and its digest, keyed by its part's
+//!   key and the mesh.
 
 use super::shard::part::{read_part, write_part};
 use crate::membership::Membership;
@@ -187,11 +188,11 @@ impl Cache {
             mesh.max.map(f64::to_bits),
             mesh.steps
         ));
-        let (bin, json) = (
+        let (bin, digest) = (
             self.dir.join("mesh").join(format!("{key}.bin")),
-            self.dir.join("mesh").join(format!("{key}.json")),
+            self.dir.join("mesh").join(format!("{key}.sha256")),
         );
-        let found = match (std::fs::read(&bin), std::fs::read_to_string(&json)) {
+        let found = match (std::fs::read(&bin), std::fs::read_to_string(&digest)) {
             (Ok(bytes), Ok(digest)) if digest.trim() == bytes_sha256(&bytes) => Found::Hit(bytes),
             (Err(_), Err(_)) => Found::Missing,
             _ => Found::Damaged,
@@ -203,11 +204,11 @@ impl Cache {
         let m = compute();
         let staging = self.staging(&key);
         std::fs::create_dir_all(&staging).map_err(|e| DatasetsError::io(&staging, e))?;
-        let (staged_bin, staged_json) = (staging.join("bin"), staging.join("json"));
+        let (staged_bin, staged_digest) = (staging.join("bin"), staging.join("sha256"));
         write(&staged_bin, m.packed())?;
-        write(&staged_json, bytes_sha256(m.packed()).as_bytes())?;
+        write(&staged_digest, bytes_sha256(m.packed()).as_bytes())?;
         rename(&staged_bin, &bin)?;
-        rename(&staged_json, &json)?;
+        rename(&staged_digest, &digest)?;
         let _ = std::fs::remove_dir(&staging);
         Ok(m)
     }

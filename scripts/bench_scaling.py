@@ -3,7 +3,8 @@
 DataGRACE (11, 110, 330, 1100 participants x 4 conditions, 5-s takes by default) run
 through synth -> validate -> kappa -> release -> verify, and the same study as
 `release --shard K/N` x N (the fit phase), `release --shard K/N --phase mesh` x N and
-`merge`, the merged release checked byte-identical to the one-machine one. Per scale it
+`merge`, the merged release checked byte-identical to the one-machine one, and the release again with a cache one release filled (`--cache`), checked
+byte-identical too. Per scale it
 also prints the sharded speedup, one-machine release CPU / (largest fit shard + largest
 mesh shard + merge CPU), the merge's share of the one-machine release CPU and the release's
 label rows per CPU-second. Each step's wall time, CPU time (user + system) and peak RSS come from
@@ -35,9 +36,9 @@ import time
 from pathlib import Path
 
 EPOCH = "1797120000"
-STEPS = ["synth", "validate", "kappa", "release", "verify", "fit shard (largest)",
-         "mesh shard (largest)", "merge"]
-LABEL_BOUND = {"release", "verify", "merge"}
+STEPS = ["synth", "validate", "kappa", "release", "release (warm cache)", "verify",
+         "fit shard (largest)", "mesh shard (largest)", "merge"]
+LABEL_BOUND = {"release", "release (warm cache)", "verify", "merge"}
 
 
 def steal_seconds():
@@ -87,14 +88,19 @@ def scale_rows(binary, scale, seconds, shards, work, sharded_only=False):
     """Every step of one scale: {step: (wall, cpu, rss, user cpu)} and the facts of its
     release. With sharded_only the one-machine release is skipped and verify checks the
     merged release."""
-    raw, one, parts, merged = (work / f"{name}-{scale}x" for name in ("raw", "one", "shards", "merged"))
-    for d in (raw, one, parts, merged):
+    raw, one, parts, merged, cache, cached = (
+        work / f"{name}-{scale}x" for name in ("raw", "one", "shards", "merged", "cache", "cached"))
+    for d in (raw, one, parts, merged, cache, cached):
         shutil.rmtree(d, ignore_errors=True)
     out = {"synth": measure([binary, "synth", raw, "--participants", 11 * scale, "--seconds", seconds])}
     out["validate"] = measure([binary, "validate", raw])
     out["kappa"] = measure([binary, "kappa", raw])
     if not sharded_only:
         out["release"] = measure([binary, "release", raw, "--version", "1.0.0", "--out", one])
+        # The cache filled by one release, then a release that reuses all of it.
+        measure([binary, "release", raw, "--version", "1.0.0", "--out", cached / "cold", "--cache", cache])
+        out["release (warm cache)"] = measure([binary, "release", raw, "--version", "1.0.0",
+                                               "--out", cached / "warm", "--cache", cache])
     for phase in ("fit", "mesh"):
         runs = [measure([binary, "release", raw, "--version", "1.0.0", "--shard", f"{k}/{shards}",
                          "--phase", phase, "--out", parts]) for k in range(shards)]
@@ -104,12 +110,15 @@ def scale_rows(binary, scale, seconds, shards, work, sharded_only=False):
     out["verify"] = measure([binary, "verify", release])
     if not sharded_only and sums(merged / "datagrace-1.0.0") != sums(release):
         sys.exit(f"{scale}x: the merge of {shards} shards differs from the one-machine release")
+    for build in ("cold", "warm"):
+        if not sharded_only and sums(cached / build / "datagrace-1.0.0") != sums(release):
+            sys.exit(f"{scale}x: the release with a {build} cache differs from the one without")
     users = sum(1 for _ in (raw / "takes").iterdir())
     labels = labels_entry(release)
     facts = {"users": users, "labels": labels["rows"], "label_bytes": labels["bytes"],
              "raw_bytes": sum(f.stat().st_size for f in raw.rglob("*") if f.is_file()),
              "release_bytes": sum(f.stat().st_size for f in release.iterdir())}
-    for d in (raw, one, parts, merged):
+    for d in (raw, one, parts, merged, cache, cached):
         shutil.rmtree(d, ignore_errors=True)
     return out, facts
 
@@ -133,7 +142,8 @@ def svg(results, path):
     ly = (math.log10(max(min(cpus), 0.01)), math.log10(max(cpus)))
     px = lambda u: pad + (math.log10(u) - lx[0]) / (lx[1] - lx[0] or 1) * (w - 2 * pad - legend)
     py = lambda c: h - pad - (math.log10(max(c, 0.01)) - ly[0]) / (ly[1] - ly[0] or 1) * (h - 2 * pad)
-    colours = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d", "#666666"]
+    colours = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d", "#666666",
+               "#1f78b4"]
     parts = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" '
              f'font-size="12"><title>CPU time of each step against users, log-log</title><desc>One polyline per step: its CPU time in seconds at each scale; the dashed grey line has slope 1, linear growth.</desc>'
              f'<rect width="{w}" height="{h}" fill="white"/>',
@@ -207,14 +217,16 @@ def main():
     print("| labels (rows, bytes/label) | " + " | ".join(
         f"{r['facts']['labels']:,}, {r['facts']['label_bytes'] / r['facts']['labels']:.3f} B" for r in results) + " | | | |")
     if not a.sharded_only:
-        print("\n| scale | sharded speedup | merge / release CPU | release label rows per CPU-s |")
-        print("|---|---|---|---|")
+        print("\n| scale | sharded speedup | merge / release CPU | warm cache / release CPU | release label rows per CPU-s |")
+        print("|---|---|---|---|---|")
         for r in results:
             st = r["steps"]
             sharded = st["fit shard (largest)"][1] + st["mesh shard (largest)"][1] + st["merge"][1]
             print(f"| {r['scale']}× | {st['release'][1] / sharded:.2f} | {st['merge'][1] / st['release'][1]:.1%} "
+                  f"| {st['release (warm cache)'][1] / st['release'][1]:.1%} "
                   f"| {r['facts']['labels'] / st['release'][1] / 1e6:.0f} M |")
-    same = "" if a.sharded_only else "; every merge byte-identical to the one-machine release"
+    same = "" if a.sharded_only else ("; every merge and every cached release byte-identical to the "
+                                      "one-machine release")
     print(f"\n{a.shards} shards, each run alone with all threads{same}. Host: calibration "
           f"{fastest:.3f}–{max(v[5] for r in results for v in r['steps'].values()):.3f} s, steal "
           f"{sum(v[4] for r in results for v in r['steps'].values()):.0f} s in all.")

@@ -8,8 +8,8 @@ datagrace.
   {Parquet, CSV}; `label` recast (to boolean) and a column added, as a user replacing the
   labels with a model's would; scored by `datagrace eval --json` and, for the frame in
   memory, by `datagrace.evaluate`. Each must give the original's nMCC.
-- Exports (`datagrace export`, wide Parquet and CSV, normalized labels.parquet) and
-  `Release.table`: every reader × every writer to Parquet, read back with pyarrow and
+- Exports (`datagrace export` of fold 0's test user, wide Parquet and CSV, normalized
+  labels.parquet; the whole fold's wide CSV is 1.9 GB) and `Release.table`: every reader × every writer to Parquet, read back with pyarrow and
   compared value for value with the original (integers that came back as floats must be
   whole; NaN counts as null).
 
@@ -190,12 +190,12 @@ def exports_matrix(release, work):
     sources = {}
     for layout, fmt in (("wide", "parquet"), ("wide", "csv")):
         out = work / f"export-{layout}.{fmt}"
-        made = cli("export", release, "--scheme", SCHEME, "--fold", 0, "--layout", layout,
-                   "--format", fmt, "--out", out)
+        made = cli("export", release, "--scheme", SCHEME, "--fold", 0, "--role", "test",
+                   "--layout", layout, "--format", fmt, "--out", out)
         check(made.returncode == 0, f"export {layout} {fmt} {made.stderr[-200:]}")
         sources[f"export {layout} {fmt}"] = (out, fmt)
     out = work / "export-normalized"
-    made = cli("export", release, "--scheme", SCHEME, "--fold", 0, "--out", out)
+    made = cli("export", release, "--scheme", SCHEME, "--fold", 0, "--role", "test", "--out", out)
     check(made.returncode == 0, f"export normalized {made.stderr[-200:]}")
     sources["export normalized labels.parquet"] = (out / "labels.parquet", "parquet")
     table_path = work / "release-table-takes.parquet"

@@ -22,6 +22,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import duckdb
@@ -221,8 +222,12 @@ def main():
     release = work / "releases/datagrace-1.0.0"
     print(f"pandas {pd.__version__}, polars {pl.__version__}, duckdb {duckdb.__version__}, "
           f"pyarrow {pa.__version__}")
+    started = time.perf_counter()
     predictions_matrix(release, work)
+    print(f"predictions: {time.perf_counter() - started:.0f} s")
+    started = time.perf_counter()
     exports_matrix(release, work)
+    print(f"exports: {time.perf_counter() - started:.0f} s")
     print(f"{len(passed)} passed, {len(failures)} failed")
     sys.exit(1 if failures else 0)
 

@@ -11,17 +11,15 @@
 //!
 //! Any Parquet reader reads the result as the three typed columns of `Table::Labels`.
 
+use crate::chunks::{data_page, dictionary_chunk, ChunkBuilder, EncodedChunk};
 use crate::DatasetsError;
 use arrow_schema::Schema;
 use bytes::Bytes;
 use from::labels::UserLabels;
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, Encoding, ZstdLevel};
-use parquet::column::page::{CompressedPage, Page, PageWriteSpec, PageWriter};
-use parquet::column::writer::{get_column_writer, ColumnCloseResult, ColumnWriter};
-use parquet::data_type::ByteArray;
+use parquet::column::writer::{get_column_writer, ColumnWriter};
 use parquet::errors::{ParquetError, Result};
-use parquet::file::metadata::ColumnChunkMetaData;
 use parquet::file::properties::WriterProperties;
 use parquet::file::statistics::Statistics;
 use parquet::file::writer::{SerializedFileWriter, SerializedPageWriter, TrackedWrite};
@@ -37,14 +35,6 @@ const LABEL_PAGE_ROWS: usize = 1 << 20;
 const ZSTD_LEVEL: i32 = 3;
 /// Row groups encoded side by side before they are appended in order.
 const ENCODED_TOGETHER: usize = 16;
-
-/// A column chunk ready to splice into a row group: its pages' bytes and its metadata,
-/// with offsets relative to the start of `bytes`.
-#[derive(Clone)]
-pub struct EncodedChunk {
-    bytes: Bytes,
-    close: ColumnCloseResult,
-}
 
 /// One user's row group, encoded: its `user_id` and `label` chunks (the `grid_id` chunk is
 /// the table's).
@@ -91,7 +81,7 @@ impl LabelsLayout {
             )));
         }
         Ok(UserRowGroup {
-            user_id: user_id_chunk(&self.columns[0], user, self.rows)?,
+            user_id: dictionary_chunk(&self.columns[0], &[(user, self.rows)])?,
             label: label_chunk(&self.columns[2], labels)?,
         })
     }
@@ -141,7 +131,7 @@ fn append<W: Write + Send>(
 ) -> Result<()> {
     let mut row_group = file.next_row_group()?;
     for chunk in [group.user_id, layout.grid_id.clone(), group.label] {
-        row_group.append_column(&chunk.bytes, chunk.close)?;
+        chunk.append_to(&mut row_group)?;
     }
     row_group.close()?;
     Ok(())
@@ -182,38 +172,6 @@ fn grid_id_chunk(descr: &ColumnDescPtr, union: &[u32]) -> Result<EncodedChunk> {
     })
 }
 
-/// `rows` rows of `user`: a one-entry dictionary and a single RLE run of index 0.
-fn user_id_chunk(descr: &ColumnDescPtr, user: &str, rows: usize) -> Result<EncodedChunk> {
-    let mut dictionary = Vec::with_capacity(4 + user.len());
-    dictionary.extend_from_slice(&(user.len() as u32).to_le_bytes());
-    dictionary.extend_from_slice(user.as_bytes());
-    let dictionary = Page::DictionaryPage {
-        buf: Bytes::from(dictionary),
-        num_values: 1,
-        encoding: Encoding::PLAIN,
-        is_sorted: true,
-    };
-    // Bit width 0 (one dictionary entry), then the RLE run header: ULEB128(rows << 1).
-    let mut indices = vec![0u8];
-    let mut header = (rows as u64) << 1;
-    while header >= 0x80 {
-        indices.push((header as u8) | 0x80);
-        header >>= 7;
-    }
-    indices.push(header as u8);
-    let value = ByteArray::from(user.as_bytes().to_vec());
-    let statistics = Statistics::byte_array(Some(value.clone()), Some(value), None, Some(0), false);
-    ChunkBuilder::new(descr, Compression::UNCOMPRESSED)
-        .page(dictionary, None)?
-        .page(data_page(indices, rows, Encoding::RLE_DICTIONARY), None)?
-        .finish(
-            rows,
-            &[Encoding::PLAIN, Encoding::RLE, Encoding::RLE_DICTIONARY],
-            statistics,
-            Some((rows * user.len()) as i64),
-        )
-}
-
 /// The user's bits as PLAIN boolean pages, zstd-compressed.
 fn label_chunk(descr: &ColumnDescPtr, labels: &UserLabels) -> Result<EncodedChunk> {
     let rows = labels.len();
@@ -242,91 +200,4 @@ fn label_chunk(descr: &ColumnDescPtr, labels: &UserLabels) -> Result<EncodedChun
         false,
     );
     chunk.finish(rows, &[Encoding::PLAIN, Encoding::RLE], statistics, None)
-}
-
-fn data_page(buf: Vec<u8>, rows: usize, encoding: Encoding) -> Page {
-    Page::DataPage {
-        buf: Bytes::from(buf),
-        num_values: rows as u32,
-        encoding,
-        def_level_encoding: Encoding::RLE,
-        rep_level_encoding: Encoding::RLE,
-        statistics: None,
-    }
-}
-
-/// A column chunk written page by page through parquet's page writer (which serialises
-/// the page headers), its metadata summed from the pages.
-struct ChunkBuilder<'d> {
-    descr: &'d ColumnDescPtr,
-    codec: Compression,
-    sink: TrackedWrite<Vec<u8>>,
-    specs: Vec<PageWriteSpec>,
-}
-
-impl<'d> ChunkBuilder<'d> {
-    fn new(descr: &'d ColumnDescPtr, codec: Compression) -> Self {
-        ChunkBuilder {
-            descr,
-            codec,
-            sink: TrackedWrite::new(Vec::new()),
-            specs: Vec::new(),
-        }
-    }
-
-    /// Appends `page`, whose buffer is `uncompressed` bytes before compression (`None`:
-    /// stored as it is).
-    fn page(mut self, page: Page, uncompressed: Option<usize>) -> Result<Self> {
-        let size = uncompressed.unwrap_or(page.buffer().len());
-        let spec = SerializedPageWriter::new(&mut self.sink)
-            .write_page(CompressedPage::new(page, size))?;
-        self.specs.push(spec);
-        Ok(self)
-    }
-
-    fn finish(
-        self,
-        rows: usize,
-        encodings: &[Encoding],
-        statistics: Statistics,
-        unencoded_bytes: Option<i64>,
-    ) -> Result<EncodedChunk> {
-        let is_dictionary =
-            |s: &PageWriteSpec| s.page_type == parquet::basic::PageType::DICTIONARY_PAGE;
-        let first_data = self
-            .specs
-            .iter()
-            .find(|s| !is_dictionary(s))
-            .map_or(0, |s| s.offset as i64);
-        let dictionary = self
-            .specs
-            .iter()
-            .find(|s| is_dictionary(s))
-            .map(|s| s.offset as i64);
-        let metadata = ColumnChunkMetaData::builder(self.descr.clone())
-            .set_compression(self.codec)
-            .set_encodings(encodings.to_vec())
-            .set_num_values(rows as i64)
-            .set_total_compressed_size(self.specs.iter().map(|s| s.compressed_size as i64).sum())
-            .set_total_uncompressed_size(
-                self.specs.iter().map(|s| s.uncompressed_size as i64).sum(),
-            )
-            .set_data_page_offset(first_data)
-            .set_dictionary_page_offset(dictionary)
-            .set_statistics(statistics)
-            .set_unencoded_byte_array_data_bytes(unencoded_bytes)
-            .build()?;
-        let bytes = Bytes::from(self.sink.into_inner()?);
-        Ok(EncodedChunk {
-            close: ColumnCloseResult {
-                bytes_written: bytes.len() as u64,
-                rows_written: rows as u64,
-                metadata,
-                bloom_filter: None,
-                column_index: None,
-                offset_index: None,
-            },
-            bytes,
-        })
-    }
 }

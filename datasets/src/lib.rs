@@ -3,8 +3,10 @@
 //! or as shards merged into the same bytes.
 
 pub mod angles_parquet;
+mod chunks;
 mod error;
 pub mod fits;
+pub mod frames_table;
 pub mod labels_table;
 pub mod membership;
 pub mod parquet_out;

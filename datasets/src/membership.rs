@@ -71,7 +71,7 @@ impl Membership {
 }
 
 /// Every model's membership on `mesh`, on all threads, in model order.
-pub fn memberships(models: &[OneClassSvm], mesh: &Mesh) -> Vec<Membership> {
+pub fn memberships(models: &[&OneClassSvm], mesh: &Mesh) -> Vec<Membership> {
     models.par_iter().map(|m| Membership::of(m, mesh)).collect()
 }
 

@@ -65,16 +65,22 @@ impl std::fmt::Display for Problem {
     }
 }
 
+/// The release formats this datagrace reads: its own, and format 3, whose tables have the
+/// same schemas and differ only in how frames.parquet's row groups are cut
+/// (docs/release.md).
+pub const READABLE_FORMATS: std::ops::RangeInclusive<u32> = 3..=FORMAT_VERSION;
+
 /// The manifest's format must be one this datagrace reads.
 pub fn format_problem(manifest: &Manifest) -> Option<Problem> {
-    (manifest.format_version != FORMAT_VERSION).then(|| {
+    (!READABLE_FORMATS.contains(&manifest.format_version)).then(|| {
         Problem::new(
             MANIFEST,
             ProblemKind::Format,
             format!(
                 "key `format_version`: {} is not a release format this datagrace reads (it \
-                 reads {FORMAT_VERSION}); use the datagrace that wrote the release",
-                manifest.format_version
+                 reads {} to {FORMAT_VERSION}); use the datagrace that wrote the release",
+                manifest.format_version,
+                READABLE_FORMATS.start()
             ),
         )
     })

@@ -123,7 +123,8 @@ fn each_shard_holds_its_users_parts_and_is_never_overwritten() {
         .map(|u| u.as_str().unwrap())
         .collect();
     assert_eq!(users.len(), 4);
-    assert_eq!(manifest["parts"].as_array().unwrap().len(), 4 * users.len());
+    // Per user: takes, marker_qc, frames and from_models tables, and frames.json.
+    assert_eq!(manifest["parts"].as_array().unwrap().len(), 5 * users.len());
     assert!(s
         .shards
         .join("shard-1-of-3/parts")

@@ -108,7 +108,7 @@ impl Cache {
         let key = part_key(raw, user, take_file, take_sha256);
         let dofs = dof_columns(raw.study.kinematics.convention);
         let dir = self.dir.join("parts").join(&key);
-        let found = self.read_part(&dir, &key, raw, user, &dofs);
+        let found = self.read_part(&dir, &key, user, &dofs);
         self.count(&found);
         if let Found::Hit(part) = found {
             return Ok((part, key));
@@ -118,14 +118,7 @@ impl Cache {
         Ok((part, key))
     }
 
-    fn read_part(
-        &self,
-        dir: &Path,
-        key: &str,
-        raw: &RawStudy,
-        user: &UserId,
-        dofs: &[&str; 4],
-    ) -> Found<UserPart> {
+    fn read_part(&self, dir: &Path, key: &str, user: &UserId, dofs: &[&str; 4]) -> Found<UserPart> {
         let Ok(text) = std::fs::read_to_string(dir.join(ENTRY)) else {
             return if dir.exists() {
                 Found::Damaged
@@ -144,8 +137,7 @@ impl Cache {
                         .is_ok_and(|(sha256, bytes)| sha256 == f.sha256 && bytes == f.bytes)
                 })
         });
-        let convention = raw.study.kinematics.convention;
-        match whole.then(|| read_part(dir, user, convention, dofs)) {
+        match whole.then(|| read_part(dir, user, dofs)) {
             Some(Ok(part)) => Found::Hit(part),
             _ => Found::Damaged,
         }

@@ -5,12 +5,14 @@
 
 use super::cache::Cache;
 use super::progress::Progress;
+use super::shard::Bounds;
 use super::{refuse, GRID_STEPS};
+use crate::frames_table::UserFrames;
 use crate::membership::{memberships, union, Membership};
 use crate::splits::{build_splits, leakage_problems, Assignment};
 use crate::DatasetsError;
 use from::grid::Mesh;
-use from::labels::{theta_bound, Labelling};
+use from::labels::Labelling;
 use from::svm::{fit, OneClassSvm, SvmParams};
 use ingest::angle_series::AngleSeries;
 use ingest::angles::study_take_angles;
@@ -26,10 +28,13 @@ use schema::digest::{file_sha256, text_sha256};
 use schema::raw::Session;
 use schema::Severity;
 use schema::UserId;
+use std::collections::BTreeSet;
 use std::path::Path;
 use takes::{read_recording, Recording};
 
-/// A usable session's take as the release publishes it.
+/// A usable session's take as the release publishes it in the takes and marker_qc
+/// tables, and what the global steps need of its frames (which are in [`UserPart`],
+/// encoded).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordedTake {
     pub user: UserId,
@@ -39,20 +44,36 @@ pub struct RecordedTake {
     pub rate_hz: f64,
     /// QC findings, none of them errors.
     pub findings: Vec<Finding>,
-    pub series: AngleSeries,
+    pub frames: u64,
+    /// The frames fROM fitting uses.
+    pub usable_frames: u64,
+    /// The box around the usable frames: the take's share of Θ_bound.
+    pub bounds: Option<Bounds>,
+    /// The hashes of the take's runs of usable frames ([`TakePrint`]): how a recording
+    /// shared between users is found.
+    pub runs: BTreeSet<u64>,
 }
 
 impl RecordedTake {
-    /// The frames fROM fitting uses.
-    pub fn usable(&self) -> Vec<[f64; 4]> {
-        let s = &self.series;
-        s.values
-            .iter()
-            .zip(&s.flags)
-            .filter(|(_, f)| f.usable())
-            .map(|(v, _)| *v)
-            .collect()
+    fn print(&self) -> TakePrint {
+        TakePrint {
+            take_file: self.take_file.clone(),
+            user: self.user.clone(),
+            sha256: self.sha256.clone(),
+            runs: self.runs.clone(),
+        }
     }
+}
+
+/// The frames fROM fitting uses.
+fn usable(series: &AngleSeries) -> Vec<[f64; 4]> {
+    series
+        .values
+        .iter()
+        .zip(&series.flags)
+        .filter(|(_, f)| f.usable())
+        .map(|(v, _)| *v)
+        .collect()
 }
 
 pub struct Content {
@@ -64,6 +85,8 @@ pub struct Content {
     pub vectors: Vec<ScoreVector>,
     /// One per take.
     pub models: Vec<OneClassSvm>,
+    /// One per take: its rows of frames.parquet, encoded.
+    pub frames: Vec<UserFrames>,
     /// One per take: its model on the mesh.
     pub memberships: Vec<Membership>,
     pub mesh: Mesh,
@@ -79,11 +102,11 @@ impl Content {
     }
 
     pub fn frames(&self) -> usize {
-        self.takes.iter().map(|t| t.series.frames.len()).sum()
+        self.takes.iter().map(|t| t.frames as usize).sum()
     }
 
     pub fn usable_frames(&self) -> usize {
-        self.takes.iter().map(|t| t.series.usable_frames()).sum()
+        self.takes.iter().map(|t| t.usable_frames as usize).sum()
     }
 
     /// Agreement rows of the overall and per-instrument scopes, in table order.
@@ -109,11 +132,13 @@ pub struct Scored {
     pub vectors: Vec<ScoreVector>,
 }
 
-/// What one user contributes to a release: the take as published and its fROM model.
-#[derive(Debug, Clone, PartialEq)]
+/// What one user contributes to a release: the take as published, its fROM model and its
+/// rows of frames.parquet, encoded.
+#[derive(Debug, Clone)]
 pub struct UserPart {
     pub take: RecordedTake,
     pub model: OneClassSvm,
+    pub frames: UserFrames,
 }
 
 pub fn compute(
@@ -129,21 +154,26 @@ pub fn compute(
     let parts = user_parts(&raw, &sessions, cache, progress)?;
     progress.finish();
     let (parts, keys): (Vec<UserPart>, Vec<Option<String>>) = parts.into_iter().unzip();
-    let (takes, models): (Vec<RecordedTake>, Vec<OneClassSvm>) =
-        parts.into_iter().map(|p| (p.take, p.model)).unzip();
-    refuse_shared_takes(&raw, &takes)?;
-    let mesh = release_mesh(&raw, &takes)?;
+    refuse_shared_takes(&raw, &parts)?;
+    let mesh = release_mesh(&raw, &parts)?;
     progress.start("evaluating each fROM on the mesh", 1);
+    let models: Vec<&OneClassSvm> = parts.iter().map(|p| &p.model).collect();
     let memberships = cached_memberships(&models, &keys, &mesh, cache)?;
     progress.finish();
-    assemble(raw, scored, takes, models, mesh, memberships, progress)
+    assemble(raw, scored, parts, mesh, memberships, progress)
 }
 
-/// Θ_bound over every user's usable frames, meshed with [`GRID_STEPS`] per DOF.
-pub fn release_mesh(raw: &RawStudy, takes: &[RecordedTake]) -> Result<Mesh, DatasetsError> {
-    let frames: Vec<Vec<[f64; 4]>> = takes.iter().map(RecordedTake::usable).collect();
-    theta_bound(frames.iter().map(Vec::as_slice), GRID_STEPS)
-        .ok_or_else(|| refuse(&raw.dir, "no usable frames"))
+/// Θ_bound, the box around every user's usable frames, meshed with [`GRID_STEPS`] per DOF.
+pub fn release_mesh(raw: &RawStudy, parts: &[UserPart]) -> Result<Mesh, DatasetsError> {
+    let bounds = parts
+        .iter()
+        .fold(None, |acc, p| Bounds::join(acc, p.take.bounds))
+        .ok_or_else(|| refuse(&raw.dir, "no usable frames"))?;
+    Ok(Mesh {
+        min: bounds.min,
+        max: bounds.max,
+        steps: GRID_STEPS,
+    })
 }
 
 /// The checks of the study tables and score sheets, which refuse a release (or its
@@ -224,16 +254,22 @@ pub fn user_parts(
 }
 
 fn user_part(raw: &RawStudy, s: &Session, sha256: String) -> Result<UserPart, DatasetsError> {
-    let take = record_take(raw, &s.take_file, s.user(), sha256)?;
-    let model = fit(&take.usable(), &SvmParams::default())
+    let (take, series) = record_take(raw, &s.take_file, s.user(), sha256)?;
+    let model = fit(&usable(&series), &SvmParams::default())
         .map_err(|e| refuse(Path::new(&take.take_file), e.to_string()))?;
-    Ok(UserPart { take, model })
+    let frames = UserFrames::encode(&series)
+        .map_err(|e| DatasetsError::io(Path::new(&take.take_file), std::io::Error::other(e)))?;
+    Ok(UserPart {
+        take,
+        model,
+        frames,
+    })
 }
 
 /// Every model's membership on `mesh`, on all threads, in model order; from `cache`
 /// where it has them (`keys`: each model's part key).
 pub fn cached_memberships(
-    models: &[OneClassSvm],
+    models: &[&OneClassSvm],
     keys: &[Option<String>],
     mesh: &Mesh,
     cache: Option<&Cache>,
@@ -252,13 +288,12 @@ pub fn cached_memberships(
 }
 
 /// The global steps over every user's part: Θ_union, the splits and the source digest.
-/// The takes are in session order, `models[i]` fitted on `takes[i]` and `memberships[i]`
-/// its model on `mesh` ([`release_mesh`]).
+/// The parts are in session order, `memberships[i]` the model of `parts[i]` on `mesh`
+/// ([`release_mesh`]).
 pub fn assemble(
     raw: RawStudy,
     scored: Scored,
-    takes: Vec<RecordedTake>,
-    models: Vec<OneClassSvm>,
+    parts: Vec<UserPart>,
     mesh: Mesh,
     memberships: Vec<Membership>,
     progress: &dyn Progress,
@@ -266,6 +301,14 @@ pub fn assemble(
     progress.start("finding Θ_union", 1);
     let labelling: Labelling = union(&mesh, &memberships, &raw.dir)?;
     progress.finish();
+    let mut takes = Vec::with_capacity(parts.len());
+    let mut models = Vec::with_capacity(parts.len());
+    let mut frames = Vec::with_capacity(parts.len());
+    for part in parts {
+        takes.push(part.take);
+        models.push(part.model);
+        frames.push(part.frames);
+    }
     let splits = release_splits(&raw, &takes)?;
     let source_digest = source_digest(&raw, &takes)?;
     let Scored {
@@ -280,6 +323,7 @@ pub fn assemble(
         agreement,
         vectors,
         models,
+        frames,
         memberships,
         mesh,
         labelling,
@@ -321,7 +365,7 @@ fn record_take(
     take_file: &str,
     user: UserId,
     sha256: String,
-) -> Result<RecordedTake, DatasetsError> {
+) -> Result<(RecordedTake, AngleSeries), DatasetsError> {
     let path = raw.dir.join(take_file);
     let Recording::Take(take) = read_recording(&path)? else {
         return Err(refuse(
@@ -335,23 +379,24 @@ fn record_take(
     }
     let participant = raw.participant(&user.participant);
     let series = study_take_angles(&take, &raw.study, participant)?;
-    Ok(RecordedTake {
-        user,
+    let recorded = RecordedTake {
         take_file: take_file.to_string(),
-        sha256,
         format: take.format.describe(),
         rate_hz: take.rate_hz,
         findings: qc.findings,
-        series,
-    })
+        frames: series.frames.len() as u64,
+        usable_frames: series.usable_frames() as u64,
+        bounds: Bounds::around(&usable(&series)),
+        runs: TakePrint::new(take_file, user.clone(), sha256.clone(), &series).runs,
+        user,
+        sha256,
+    };
+    Ok((recorded, series))
 }
 
 /// Two users holding one recording would put a test user's frames in training: refused.
-pub fn refuse_shared_takes(raw: &RawStudy, takes: &[RecordedTake]) -> Result<(), DatasetsError> {
-    let prints: Vec<TakePrint> = takes
-        .par_iter()
-        .map(|t| TakePrint::new(&t.take_file, t.user.clone(), t.sha256.clone(), &t.series))
-        .collect();
+pub fn refuse_shared_takes(raw: &RawStudy, parts: &[UserPart]) -> Result<(), DatasetsError> {
+    let prints: Vec<TakePrint> = parts.iter().map(|p| p.take.print()).collect();
     let shared = raw.undeclared_shared_takes(&prints);
     if shared.is_empty() {
         return Ok(());

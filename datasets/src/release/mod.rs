@@ -16,6 +16,7 @@ pub mod progress;
 pub mod shard;
 mod tables;
 
+use crate::frames_table::write_frames;
 use crate::labels_table::{write_labels as write_labels_table, LabelsLayout};
 use crate::membership::Membership;
 use crate::parquet_out::{properties, write_parquet, ROWS_PER_GROUP};
@@ -331,7 +332,16 @@ fn write_table(
             .with_metadata(table_metadata(content, table)),
     );
     let path = dir.join(table.file_name());
-    let rows = if let Some(mut batches) = table_batches(table, &schema, content) {
+    let rows = if table == Table::Frames {
+        let users: Vec<_> = content
+            .takes
+            .iter()
+            .map(|t| &t.user)
+            .zip(&content.frames)
+            .collect();
+        write_frames(&path, schema.clone(), &users)?;
+        content.frames() as u64
+    } else if let Some(mut batches) = table_batches(table, &schema, content) {
         let mut rows = 0u64;
         write_parquet(&path, schema.clone(), table.unique_columns(), || {
             let batch = batches.next()?;
@@ -400,8 +410,8 @@ fn write_labels(
 
 type Batches<'a> = Box<dyn Iterator<Item = tables::Batch> + Send + 'a>;
 
-/// The table's record batches; `None` for labels.parquet, whose row groups are built
-/// whole ([`write_labels`]).
+/// The table's record batches; `None` for labels.parquet and frames.parquet, whose row
+/// groups are built whole ([`write_labels`], [`write_frames`]).
 fn table_batches<'a>(
     table: Table,
     schema: &'a Arc<arrow_schema::Schema>,
@@ -415,7 +425,6 @@ fn table_batches<'a>(
         Table::Sessions => one(tables::sessions(schema, raw)),
         Table::Takes => one(tables::takes(schema, takes)),
         Table::MarkerQc => one(tables::marker_qc(schema, takes)),
-        Table::Frames => Box::new(takes.iter().map(move |t| tables::frames(schema, t))),
         Table::Scores => one(tables::scores(schema, &raw.study, &c.scores)),
         Table::ScoreVectors => one(tables::score_vectors(schema, &c.vectors)),
         Table::Agreement => one(tables::agreement(schema, &c.agreement)),
@@ -428,7 +437,7 @@ fn table_batches<'a>(
                 s..(s + ROWS_PER_GROUP).min(mesh.len()),
             )
         })),
-        Table::Labels => return None,
+        Table::Labels | Table::Frames => return None,
         Table::Splits => one(tables::splits(schema, &c.splits)),
     })
 }

@@ -126,10 +126,10 @@ pub fn takes(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
         strings(takes.iter().map(|t| t.format.clone())),
         f64s(takes.iter().map(|t| t.rate_hz)),
         Arc::new(UInt64Array::from_iter_values(
-            takes.iter().map(|t| t.series.frames.len() as u64),
+            takes.iter().map(|t| t.frames),
         )) as ArrayRef,
         Arc::new(UInt64Array::from_iter_values(
-            takes.iter().map(|t| t.series.usable_frames() as u64),
+            takes.iter().map(|t| t.usable_frames),
         )),
     ]);
     batch(schema, columns)
@@ -153,14 +153,6 @@ pub fn marker_qc(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
         strings(findings.iter().map(|f| f.unit.as_ref())),
         strings(findings.iter().map(|f| f.message.clone())),
     ]);
-    batch(schema, columns)
-}
-
-/// One batch per take.
-pub fn frames(schema: &Arc<Schema>, take: &RecordedTake) -> Batch {
-    let s = &take.series;
-    let mut columns = user_columns(std::iter::once((take, s.frames.len())));
-    columns.extend(crate::angles_parquet::frame_arrays(s, 0..s.frames.len()));
     batch(schema, columns)
 }
 

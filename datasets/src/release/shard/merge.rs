@@ -3,7 +3,7 @@
 //! user exactly once — then the global steps and a release sealed as `release` seals one.
 
 use super::mesh::read_memberships;
-use super::part::{read_part, PART_TABLES};
+use super::part::{read_part, FRAMES_SUMMARY, PART_TABLES};
 use super::{ShardManifest, ShardSpec, PARTS_DIR, SHARD_FORMAT, SHARD_MANIFEST};
 use crate::release::content::{
     assemble, check_study, refuse_shared_takes, release_mesh, study_digest,
@@ -54,18 +54,18 @@ pub fn merge_shards(
         Ok::<_, DatasetsError>(())
     })?;
     progress.finish();
-    let (takes, models) = read_parts(&shards, &plan.raw, progress)?;
-    refuse_shared_takes(&plan.raw, &takes)?;
-    let mesh = release_mesh(&plan.raw, &takes)?;
+    let parts = read_parts(&shards, &plan.raw, progress)?;
+    refuse_shared_takes(&plan.raw, &parts)?;
+    let mesh = release_mesh(&plan.raw, &parts)?;
     progress.start("reading memberships", 1);
     let mut read = read_memberships(shards_dir, &shards, &mesh)?;
     progress.finish();
-    let memberships = takes
+    let memberships = parts
         .iter()
-        .map(|t| read.remove(&t.user.to_string()))
+        .map(|p| read.remove(&p.take.user.to_string()))
         .collect::<Option<Vec<_>>>()
         .ok_or_else(|| refuse(shards_dir, "a user's mesh membership is missing"))?;
-    let content = assemble(plan.raw, scored, takes, models, mesh, memberships, progress)?;
+    let content = assemble(plan.raw, scored, parts, mesh, memberships, progress)?;
     seal(content, plan.sealing, options, progress)
 }
 
@@ -223,8 +223,9 @@ pub(super) fn check_parts(shard: &Shard) -> Result<(), DatasetsError> {
     let listed: BTreeMap<&str, &schema::manifest::FileEntry> =
         m.parts.iter().map(|p| (p.path.as_str(), p)).collect();
     for user in &m.users {
-        for table in PART_TABLES {
-            let path = format!("{PARTS_DIR}/{user}/{}", table.file_name());
+        let files = PART_TABLES.map(|t| t.file_name());
+        for file in files.iter().map(String::as_str).chain([FRAMES_SUMMARY]) {
+            let path = format!("{PARTS_DIR}/{user}/{file}");
             if !listed.contains_key(path.as_str()) {
                 return Err(shard_error(
                     shard,
@@ -250,18 +251,12 @@ pub(super) fn check_parts(shard: &Shard) -> Result<(), DatasetsError> {
     Ok(())
 }
 
-/// Every user's take and model, in session order (the order of the one-machine release).
+/// Every user's part, in session order (the order of the one-machine release).
 fn read_parts(
     shards: &[Shard],
     raw: &RawStudy,
     progress: &dyn Progress,
-) -> Result<
-    (
-        Vec<crate::release::RecordedTake>,
-        Vec<from::svm::OneClassSvm>,
-    ),
-    DatasetsError,
-> {
+) -> Result<Vec<UserPart>, DatasetsError> {
     let convention = raw.study.kinematics.convention;
     let dofs = dof_columns(convention);
     let home: BTreeMap<String, &Shard> = shards
@@ -276,7 +271,7 @@ fn read_parts(
             let user = s.user();
             let shard = home[&user.to_string()];
             let dir = shard.dir.join(PARTS_DIR).join(user.to_string());
-            let part = read_part(&dir, &user, convention, &dofs)?;
+            let part = read_part(&dir, &user, &dofs)?;
             if part.take.take_file != s.take_file {
                 return Err(shard_error(
                     shard,
@@ -291,5 +286,5 @@ fn read_parts(
         })
         .collect::<Result<_, DatasetsError>>()?;
     progress.finish();
-    Ok(parts.into_iter().map(|p| (p.take, p.model)).unzip())
+    Ok(parts)
 }

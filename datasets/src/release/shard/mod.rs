@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// What shard.json's `format` says.
-pub const SHARD_FORMAT: &str = "datagrace-shard-2";
+pub const SHARD_FORMAT: &str = "datagrace-shard-3";
 pub const SHARD_MANIFEST: &str = "shard.json";
 const PARTS_DIR: &str = "parts";
 
@@ -149,7 +149,7 @@ pub struct Bounds {
 
 impl Bounds {
     /// The box around `points`, if there are any.
-    fn around<'a>(points: impl IntoIterator<Item = &'a [f64; 4]>) -> Option<Bounds> {
+    pub(crate) fn around<'a>(points: impl IntoIterator<Item = &'a [f64; 4]>) -> Option<Bounds> {
         let all: Vec<[f64; 4]> = points.into_iter().copied().collect();
         from::labels::theta_bound(std::iter::once(all.as_slice()), GRID_STEPS).map(|m| Bounds {
             min: m.min,
@@ -158,7 +158,7 @@ impl Bounds {
     }
 
     /// The box around both.
-    fn join(a: Option<Bounds>, b: Option<Bounds>) -> Option<Bounds> {
+    pub(crate) fn join(a: Option<Bounds>, b: Option<Bounds>) -> Option<Bounds> {
         match (a, b) {
             (Some(a), Some(b)) => Bounds::around(&[a.min, a.max, b.min, b.max]),
             (a, b) => a.or(b),
@@ -206,8 +206,8 @@ pub fn build_shard(
             cache_keys.extend(key);
             let user_dir = dir.join(PARTS_DIR).join(part.take.user.to_string());
             parts.extend(part::write_part(&user_dir, dir, &part, &dofs)?);
-            frames += part.take.series.frames.len();
-            bounds = Bounds::join(bounds, Bounds::around(&part.take.usable()));
+            frames += part.take.frames as usize;
+            bounds = Bounds::join(bounds, part.take.bounds);
         }
     }
     progress.finish();

@@ -1,25 +1,30 @@
-//! A user's part of a sharded release: the rows of the takes, marker_qc, frames and
-//! from_models tables that are that user's, written with the release's own table writers
-//! and read back into exactly the [`UserPart`] they were written from (Parquet keeps every
-//! f64 bit; a NaN angle is null in the table and NaN again when read).
+//! A user's part of a sharded release: the rows of the takes, marker_qc and from_models
+//! tables that are that user's, written with the release's own table writers and read
+//! back into exactly the [`UserPart`] they were written from (Parquet keeps every f64
+//! bit); the user's frames as frames.parquet splices them ([`UserFrames`], never decoded
+//! here); and frames.json, what the global steps need of the frames (their Θ_bound box and
+//! run hashes).
 
+use super::Bounds;
+use crate::frames_table::UserFrames;
 use crate::parquet_out::write_parquet;
 use crate::release::tables;
 use crate::release::{RecordedTake, UserPart};
 use crate::DatasetsError;
 use arrow_array::{
-    Array, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt32Array,
-    UInt64Array,
+    Array, Float64Array, Int64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
 };
+use arrow_schema::Schema;
+use bytes::Bytes;
 use from::svm::OneClassSvm;
-use ingest::angle_series::{AngleSeries, FrameFlags};
 use ingest::qc::Finding;
 use release_reader::scan::{all_batches, column, nullable_column};
 use schema::digest::{file_sha256, schema_fingerprint};
 use schema::manifest::FileEntry;
-use schema::Convention;
 use schema::Severity;
 use schema::{Table, UserId};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -31,8 +36,17 @@ pub const PART_TABLES: [Table; 4] = [
     Table::FromModels,
 ];
 
-/// Writes `part` as one Parquet file per table under `dir` (created), and lists them with
-/// paths relative to `base`.
+/// The part's summary of its frames.
+pub const FRAMES_SUMMARY: &str = "frames.json";
+
+#[derive(Serialize, Deserialize)]
+struct FramesSummary {
+    bounds: Option<Bounds>,
+    runs: BTreeSet<u64>,
+}
+
+/// Writes `part` under `dir` (created): one Parquet file per table and frames.json, and
+/// lists them with paths relative to `base`.
 pub fn write_part(
     dir: &Path,
     base: &Path,
@@ -42,61 +56,88 @@ pub fn write_part(
     std::fs::create_dir_all(dir).map_err(|e| DatasetsError::io(dir, e))?;
     let take = std::slice::from_ref(&part.take);
     let mut files = Vec::new();
+    let listed = |path: &Path, rows, schema: Option<&Schema>| -> Result<FileEntry, DatasetsError> {
+        let (sha256, bytes) = file_sha256(path).map_err(|e| DatasetsError::io(path, e))?;
+        let relative = path.strip_prefix(base).unwrap_or(path);
+        Ok(FileEntry {
+            path: relative.to_string_lossy().replace('\\', "/"),
+            sha256,
+            bytes,
+            rows,
+            schema_fingerprint: schema.map(schema_fingerprint),
+        })
+    };
     for table in PART_TABLES {
+        let path = dir.join(table.file_name());
         let schema = Arc::new(table.schema(dofs));
         let batch = match table {
             Table::Takes => tables::takes(&schema, take),
             Table::MarkerQc => tables::marker_qc(&schema, take),
-            Table::Frames => tables::frames(&schema, &part.take),
+            Table::Frames => {
+                write_file(&path, part.frames.file())?;
+                files.push(listed(&path, Some(part.frames.rows() as u64), None)?);
+                continue;
+            }
             _ => tables::from_models(&schema, take, std::slice::from_ref(&part.model)),
         }
         .map_err(|e| DatasetsError::io(dir, std::io::Error::other(e)))?;
         let rows = batch.num_rows() as u64;
-        let path = dir.join(table.file_name());
         let mut once = Some(Ok(batch));
         write_parquet(&path, schema.clone(), table.unique_columns(), || {
             once.take()
         })?;
-        let (sha256, bytes) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
-        let relative = path.strip_prefix(base).unwrap_or(&path);
-        files.push(FileEntry {
-            path: relative.to_string_lossy().replace('\\', "/"),
-            sha256,
-            bytes,
-            rows: Some(rows),
-            schema_fingerprint: Some(schema_fingerprint(&schema)),
-        });
+        files.push(listed(&path, Some(rows), Some(&schema))?);
     }
+    let summary = FramesSummary {
+        bounds: part.take.bounds,
+        runs: part.take.runs.clone(),
+    };
+    let path = dir.join(FRAMES_SUMMARY);
+    let text = serde_json::to_vec(&summary).map_err(|e| DatasetsError::io(&path, e.into()))?;
+    write_file(&path, &text)?;
+    files.push(listed(&path, None, None)?);
     Ok(files)
 }
 
+fn write_file(path: &Path, bytes: &[u8]) -> Result<(), DatasetsError> {
+    std::fs::write(path, bytes).map_err(|e| DatasetsError::io(path, e))
+}
+
 /// Reads back the part of `user` that [`write_part`] wrote under `dir`.
-pub fn read_part(
-    dir: &Path,
-    user: &UserId,
-    convention: Convention,
-    dofs: &[&str; 4],
-) -> Result<UserPart, DatasetsError> {
+pub fn read_part(dir: &Path, user: &UserId, dofs: &[&str; 4]) -> Result<UserPart, DatasetsError> {
     let batches = |table: Table| -> Result<_, DatasetsError> {
         let path = dir.join(table.file_name());
         let batches: Result<Vec<RecordBatch>, _> = all_batches(&path)?.collect();
         Ok((path, batches?))
     };
     let (path, b) = batches(Table::Takes)?;
-    let (mut take, stated) = read_take(&path, &b, user, convention)?;
+    let mut take = read_take(&path, &b, user)?;
     let (path, b) = batches(Table::MarkerQc)?;
     take.findings = read_findings(&path, &b)?;
-    let (path, b) = batches(Table::Frames)?;
-    take.series = read_series(&path, &b, convention, dofs)?;
-    let series = &take.series;
-    if stated != (series.frames.len() as u64, series.usable_frames() as u64) {
+    let path = dir.join(Table::Frames.file_name());
+    let file = std::fs::read(&path).map_err(|e| DatasetsError::io(&path, e))?;
+    let frames = UserFrames::from_file(Bytes::from(file))
+        .map_err(|e| wrong(&path, &format!("not a user's encoded frames ({e})")))?;
+    if frames.rows() as u64 != take.frames {
         return Err(wrong(
             &path,
             "its frames disagree with the counts of the takes part",
         ));
     }
+    let path = dir.join(FRAMES_SUMMARY);
+    let text = std::fs::read(&path).map_err(|e| DatasetsError::io(&path, e))?;
+    let summary: FramesSummary = serde_json::from_slice(&text)
+        .map_err(|e| wrong(&path, &format!("not a frames summary ({e})")))?;
+    if summary.bounds.is_none() != (take.usable_frames == 0) {
+        return Err(wrong(&path, "its bounds disagree with the usable frames"));
+    }
+    (take.bounds, take.runs) = (summary.bounds, summary.runs);
     let model = read_part_model(dir, dofs)?;
-    Ok(UserPart { take, model })
+    Ok(UserPart {
+        take,
+        model,
+        frames,
+    })
 }
 
 /// The fROM model of the part [`write_part`] wrote under `dir`.
@@ -114,8 +155,7 @@ fn read_take(
     path: &Path,
     batches: &[RecordBatch],
     user: &UserId,
-    convention: Convention,
-) -> Result<(RecordedTake, (u64, u64)), DatasetsError> {
+) -> Result<RecordedTake, DatasetsError> {
     let [b] = batches else {
         return Err(wrong(path, "a takes part has one row"));
     };
@@ -124,7 +164,6 @@ fn read_take(
         return Err(wrong(path, &format!("it is not the take of {user} alone")));
     }
     let count = |name| column::<UInt64Array>(path, b, name).map(|c| c.value(0));
-    let stated = (count("frames")?, count("usable_frames")?);
     let take = RecordedTake {
         user: user.clone(),
         take_file: text("take_file")?.value(0).to_string(),
@@ -132,15 +171,12 @@ fn read_take(
         format: text("format")?.value(0).to_string(),
         rate_hz: column::<Float64Array>(path, b, "rate_hz")?.value(0),
         findings: vec![],
-        series: AngleSeries {
-            convention,
-            frames: vec![],
-            times: vec![],
-            values: vec![],
-            flags: vec![],
-        },
+        frames: count("frames")?,
+        usable_frames: count("usable_frames")?,
+        bounds: None,
+        runs: BTreeSet::new(),
     };
-    Ok((take, stated))
+    Ok(take)
 }
 
 fn read_findings(path: &Path, batches: &[RecordBatch]) -> Result<Vec<Finding>, DatasetsError> {
@@ -181,50 +217,6 @@ fn read_findings(path: &Path, batches: &[RecordBatch]) -> Result<Vec<Finding>, D
         }
     }
     Ok(out)
-}
-
-fn read_series(
-    path: &Path,
-    batches: &[RecordBatch],
-    convention: Convention,
-    dofs: &[&str; 4],
-) -> Result<AngleSeries, DatasetsError> {
-    let mut s = AngleSeries {
-        convention,
-        frames: vec![],
-        times: vec![],
-        values: vec![],
-        flags: vec![],
-    };
-    for b in batches {
-        let flag = |name| column::<BooleanArray>(path, b, name);
-        let (missing, gimbal, implausible) =
-            (flag("missing")?, flag("gimbal_lock")?, flag("implausible")?);
-        let angles: Vec<&Float64Array> = dofs
-            .iter()
-            .map(|d| nullable_column::<Float64Array>(path, b, d))
-            .collect::<Result<_, _>>()?;
-        s.frames
-            .extend(column::<Int64Array>(path, b, "frame")?.values().iter());
-        s.times
-            .extend(column::<Float64Array>(path, b, "time_s")?.values().iter());
-        for r in 0..b.num_rows() {
-            s.values.push(std::array::from_fn(|d| {
-                let a = angles[d];
-                if a.is_valid(r) {
-                    a.value(r)
-                } else {
-                    f64::NAN
-                }
-            }));
-            s.flags.push(FrameFlags {
-                missing: missing.value(r),
-                gimbal_lock: gimbal.value(r),
-                implausible: implausible.value(r),
-            });
-        }
-    }
-    Ok(s)
 }
 
 /// The model as the release publishes it (see `OneClassSvm::default`).

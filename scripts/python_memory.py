@@ -5,11 +5,16 @@ demo's). Run it with the interpreter of a venv the wheel is installed in:
 
     python scripts/python_memory.py datagrace-demo/releases/datagrace-1.0.0
 
-1. fold("leave-one-user-out", 0).to_numpy(): peak RSS of the whole process.
-2. evaluate() of a leave-one-user-out predictions DataFrame (every user's labels, 42 M
+1. fold("leave-one-user-out", 0).to_numpy(): wall time (open and verify included) and
+   peak RSS of the whole process; bounds 3 s and 1 GB.
+2. fold("leave-one-user-out", 0).batches(): wide rows per second over the whole fold,
+   default batch size; bound 50 M rows/s.
+3. evaluate() of a leave-one-user-out predictions DataFrame (every user's labels, 42 M
    rows, user_id as text): the DataFrame's own size, then the time and the peak RSS the
-   call adds on top of the process with the frame loaded.
-It prints one JSON object and fails when a figure is over the issue's bound.
+   call adds on top of the process with the frame loaded; bounds 5 s and 1 GB. The
+   pandas of the venv decides what the frame's user_id is (pandas 2: object strings;
+   pandas 3: its string dtype), and the JSON says which pandas it was.
+It prints one JSON object and fails when a figure is over its bound.
 """
 import json
 import os
@@ -27,8 +32,19 @@ print(json.dumps({"rows": len(arrays.label), "users": len(arrays.user_ids),
                   "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
+BATCHES = r"""
+import datagrace, json, sys, time
+fold = datagrace.open(sys.argv[1]).fold("leave-one-user-out", 0)
+fold.users, fold.points
+start = time.perf_counter()
+rows = sum(b.num_rows for b in fold.batches())
+seconds = time.perf_counter() - start
+print(json.dumps({"rows": rows, "seconds": seconds, "rows_per_second": rows / seconds}))
+"""
+
 EVALUATE = r"""
 import datagrace, json, resource, sys, time
+import pandas
 import pyarrow.parquet as pq
 release = datagrace.open(sys.argv[1])
 frame = pq.read_table(f"{sys.argv[1]}/labels.parquet").to_pandas()
@@ -47,7 +63,8 @@ peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 for line in open("/proc/self/status"):
     if line.startswith("VmHWM:"):
         peak = int(line.split()[1]) / 1024
-print(json.dumps({"rows": len(frame), "frame_mb": frame_mb, "rss_before_mb": before,
+print(json.dumps({"pandas": pandas.__version__, "user_id_dtype": str(frame["user_id"].dtype),
+                  "rows": len(frame), "frame_mb": frame_mb, "rss_before_mb": before,
                   "seconds": seconds, "peak_mb": peak, "added_mb": peak - before,
                   "mean_nmcc": report["mean"]}))
 """
@@ -61,11 +78,18 @@ def run(snippet, release):
 
 def main():
     release = sys.argv[1]
-    results = {"to_numpy": run(TO_NUMPY, release), "evaluate_pandas": run(EVALUATE, release)}
+    results = {
+        "to_numpy": run(TO_NUMPY, release),
+        "batches": run(BATCHES, release),
+        "evaluate_pandas": run(EVALUATE, release),
+    }
     print(json.dumps(results, indent=2))
     failures = []
-    if results["to_numpy"]["peak_mb"] > 1.5 * 1024:
-        failures.append("to_numpy over 1.5 GB")
+    t = results["to_numpy"]
+    if t["seconds"] > 3 or t["peak_mb"] > 1024:
+        failures.append("to_numpy over 3 s or over 1 GB")
+    if results["batches"]["rows_per_second"] < 50e6:
+        failures.append("batches under 50 M rows/s")
     e = results["evaluate_pandas"]
     if e["seconds"] > 5 or e["added_mb"] > 1024:
         failures.append("evaluate over 5 s or over 1 GB on top of the frame")

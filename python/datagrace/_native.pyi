@@ -53,3 +53,27 @@ def evaluate_arrow(
     threshold: float = 0.5,
 ) -> str:
     """`datagrace eval --json` of predictions that `source.__arrow_c_stream__()` hands over."""
+
+class ArrowStream:
+    """Record batches behind the Arrow C stream interface, read once."""
+
+    rows: Optional[int]
+    def __arrow_c_stream__(self, requested_schema: Any = None) -> Any: ...
+
+class FoldTables:
+    """A fold of a verified release, its tables read from it as Arrow streams."""
+
+    def users(self) -> ArrowStream: ...
+    def points(self) -> ArrowStream: ...
+    def labels(self) -> ArrowStream: ...
+    def label_indices(self) -> ArrowStream:
+        """(user_index, point_index, label) of every label row; `rows` is known."""
+
+def open_fold(
+    release: str,
+    scheme: str,
+    fold: int,
+    seed: Optional[int] = None,
+    role: Optional[str] = None,
+) -> FoldTables:
+    """The classification set of one fold, as `datagrace export --layout normalized` has it."""

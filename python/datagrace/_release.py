@@ -23,8 +23,11 @@ if TYPE_CHECKING:  # pragma: no cover
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-#: Rows read from labels.parquet at a time by `Fold.to_numpy` and `Fold.batches`.
-_READ_ROWS = 1 << 20
+
+
+def _read_stream(stream: Any) -> pa.Table:
+    """A table from an object with ``__arrow_c_stream__``."""
+    return pa.RecordBatchReader.from_stream(stream).read_all()
 
 
 class VerifyError(DatagraceError):
@@ -171,8 +174,9 @@ class Release:
 class Fold:
     """One fold's classification set [σ_u; θ] → label, normalized as `datagrace export`
     writes it: ``users`` (role and σ per user), ``points`` (θ per Θ_union point) and
-    ``labels`` (one row per user and point). The export is written by the native core to
-    a private temporary directory, removed with the Fold."""
+    ``labels`` (one row per user and point). The native core reads them from the verified
+    release and hands them over as Arrow streams (the C stream interface): no file is
+    written, and no row is converted in Python."""
 
     def __init__(
         self,
@@ -184,9 +188,7 @@ class Fold:
     ):
         self.release = release
         self.scheme, self.fold, self.seed, self.role = scheme, fold, seed, role
-        self._dir = tempfile.TemporaryDirectory(prefix="datagrace-fold-")
-        self.path = os.path.join(self._dir.name, "fold")
-        _native.export_fold(release.path, scheme, fold, self.path, seed, role)
+        self._tables = _native.open_fold(release.path, scheme, fold, seed, role)
         self._users: Optional[pa.Table] = None
         self._points: Optional[pa.Table] = None
 
@@ -199,7 +201,7 @@ class Fold:
         roles = users["role"].to_pylist()
         ids = users["user_id"].to_pylist()
         listed = lambda role: ", ".join(u for u, r in zip(ids, roles) if r == role) or "none"
-        labels = pq.ParquetFile(os.path.join(self.path, "labels.parquet")).metadata.num_rows
+        labels = self._tables.label_indices().rows
         return _card(
             f"datagrace fold {html.escape(self.scheme)} {self.fold}",
             [
@@ -213,32 +215,32 @@ class Fold:
             ],
         )
 
-    def _read(self, name: str) -> pa.Table:
-        return pq.read_table(os.path.join(self.path, name), memory_map=True)
-
     @property
     def users(self) -> pa.Table:
-        """users.parquet: user_id, role, participant_id, condition_id, sigma_<item>…"""
+        """users.parquet of the export: user_id, role, participant_id, condition_id,
+        sigma_<item>…"""
         if self._users is None:
-            self._users = self._read("users.parquet")
+            self._users = _read_stream(self._tables.users())
         return self._users
 
     @property
     def points(self) -> pa.Table:
-        """points.parquet: grid_id and the four joint angles of each Θ_union point."""
+        """points.parquet of the export: grid_id and the four joint angles of each
+        Θ_union point."""
         if self._points is None:
-            self._points = self._read("points.parquet")
+            self._points = _read_stream(self._tables.points())
         return self._points
 
     @property
     def labels(self) -> pa.Table:
-        """labels.parquet: user_id, grid_id, label, one row per user and point."""
-        return self._read("labels.parquet")
+        """labels.parquet of the export: user_id, grid_id, label, one row per user and
+        point (read again at each access: it is the large one)."""
+        return _read_stream(self._tables.labels())
 
     def to_numpy(self) -> "FoldArrays":
         """The fold as numpy arrays (docs/researchers.md): σ per user, θ per point, and per
-        label row the indices of its user and point and the label. Read batch by batch,
-        so the labels table is never held whole."""
+        label row the indices of its user and point and the label. The label rows stream
+        from the native core batch by batch into arrays allocated once."""
         users, points = self.users, self.points
         items = [c for c in users.column_names if c.startswith("sigma_")]
         sigma = np.column_stack(
@@ -246,18 +248,20 @@ class Fold:
         ).astype(np.float64)
         dofs = points.column_names[1:]
         theta = np.column_stack([points[c].to_numpy() for c in dofs])
-        file = pq.ParquetFile(os.path.join(self.path, "labels.parquet"))
-        rows = file.metadata.num_rows
+        stream = self._tables.label_indices()
+        rows = stream.rows
         user_index = np.empty(rows, dtype=np.int32)
         point_index = np.empty(rows, dtype=np.int32)
         label = np.empty(rows, dtype=np.int8)
         start = 0
-        for batch in file.iter_batches(batch_size=_READ_ROWS):
+        for batch in pa.RecordBatchReader.from_stream(stream):
             end = start + batch.num_rows
-            u, p = self._indices(batch)
-            user_index[start:end], point_index[start:end] = u, p
-            label[start:end] = batch.column("label").to_numpy(zero_copy_only=False)
+            user_index[start:end] = batch.column(0).to_numpy()
+            point_index[start:end] = batch.column(1).to_numpy()
+            label[start:end] = batch.column(2).to_numpy(zero_copy_only=False)
             start = end
+        if start != rows:
+            raise DatagraceError(f"the fold's labels stream held {start} rows, not {rows}")
         return FoldArrays(
             user_ids=users["user_id"].to_pylist(),
             is_train=np.array([r == "train" for r in users["role"].to_pylist()]),
@@ -271,16 +275,6 @@ class Fold:
             label=label,
         )
 
-    def _indices(self, batch: pa.RecordBatch) -> Tuple[np.ndarray, np.ndarray]:
-        """Each label row's position in ``users`` and in ``points``."""
-        user = pc.index_in(batch.column("user_id"), value_set=self.users["user_id"])
-        grid = self.points["grid_id"].to_numpy()
-        point = np.searchsorted(grid, batch.column("grid_id").to_numpy())
-        return (
-            user.to_numpy(zero_copy_only=False).astype(np.int32),
-            point.astype(np.int32),
-        )
-
     def batches(self, size: int = 1 << 16) -> Iterator[pa.RecordBatch]:
         """The fold's rows as `datagrace export --layout wide` lays them out (user_id,
         role, grid_id, sigma_<item>…, θ…, label), ``size`` rows at a time: a fold larger
@@ -289,22 +283,33 @@ class Fold:
             raise ValueError(f"batch size {size} is not a positive number of rows")
         users, points = self.users, self.points
         items = [c for c in users.column_names if c.startswith("sigma_")]
-        sigma = {c: users[c].combine_chunks() for c in items}
+        per_user = ["user_id", "role", *items]
         theta = {c: points[c].combine_chunks() for c in points.column_names[1:]}
-        role = users["role"].combine_chunks()
-        file = pq.ParquetFile(os.path.join(self.path, "labels.parquet"))
-        for batch in file.iter_batches(batch_size=size):
-            u, p = self._indices(batch)
-            u, p = pa.array(u), pa.array(p)
-            columns = {
-                "user_id": batch.column("user_id"),
-                "role": role.take(u),
-                "grid_id": batch.column("grid_id"),
-            }
-            columns.update({c: a.take(u) for c, a in sigma.items()})
-            columns.update({c: a.take(p) for c, a in theta.items()})
-            columns["label"] = batch.column("label")
-            yield pa.RecordBatch.from_pydict(columns)
+        grid_id = points["grid_id"].combine_chunks()
+        # Every batch of the stream is one user's rows: its user columns (user_id, role,
+        # σ) are that user's values repeated, built once per user and sliced.
+        names = ["user_id", "role", "grid_id", *items, *theta, "label"]
+        repeated: dict = {}
+        for whole in pa.RecordBatchReader.from_stream(self._tables.label_indices()):
+            if whole.num_rows == 0:
+                continue
+            user = whole.column(0)[0].as_py()
+            if user not in repeated:
+                n = min(size, whole.num_rows)
+                repeated = {user: {c: pa.repeat(users[c][user], n) for c in per_user}}
+            constant = repeated[user]
+            for start in range(0, whole.num_rows, size):
+                batch = whole.slice(start, size)
+                n, p = batch.num_rows, batch.column(1)
+                first, last = p[0].as_py(), p[n - 1].as_py()
+                # A user's point indices ascend without repeats: when they span n, they
+                # are first…last, and the points' columns are sliced, not gathered.
+                pick = (lambda a: a.slice(first, n)) if last - first == n - 1 else (lambda a: a.take(p))
+                columns = [constant["user_id"].slice(0, n), constant["role"].slice(0, n), pick(grid_id)]
+                columns += [constant[c].slice(0, n) for c in items]
+                columns += [pick(a) for a in theta.values()]
+                columns.append(batch.column(2))
+                yield pa.RecordBatch.from_arrays(columns, names=names)
 
     def torch(self) -> "torch.utils.data.Dataset":
         """A ``torch.utils.data.Dataset`` of (x, y): x = [σ_u; θ] as float32, y the label

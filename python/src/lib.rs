@@ -1,11 +1,13 @@
 //! `datagrace._native`: the Rust core under the `datagrace` Python package
 //! (python/datagrace/). Each function is one library call of the CLI's; reports cross as
-//! the JSON the CLI prints with `--json`, tables as Parquet files that pyarrow maps, and
-//! predictions as an Arrow C stream (the PyCapsule interface), so nothing is converted row
-//! by row. Errors are Python exceptions carrying the CLI's messages; a panic is caught by
+//! the JSON the CLI prints with `--json`, a release's tables as Parquet files that pyarrow
+//! maps, a fold's tables and predictions as Arrow C streams (the PyCapsule interface), so
+//! nothing is converted row by row. Errors are Python exceptions carrying the CLI's messages; a panic is caught by
 //! pyo3 and raised as `PanicException`, never unwinding into Python.
 
 use arrow_array::ffi_stream::{FFI_ArrowArrayStream, RecordBatchStreamReader};
+use arrow_array::{Array, RecordBatch, RecordBatchIterator, UInt32Array};
+use arrow_schema::{ArrowError, SchemaRef};
 use datasets::splits::{Role, Scheme};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyValueError};
@@ -13,6 +15,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyCapsule;
 use release_reader::verify::{verify_release, Expected};
 use research::eval::{evaluate, evaluate_stream, EvalRequest};
+use research::export::arrow::{label_indices_schema, FoldSource};
 use research::export::{export, ExportRequest, Format, Layout, View};
 use research::ResearchError;
 use std::path::{Path, PathBuf};
@@ -97,6 +100,162 @@ fn export_fold(
         .map(|_| ())
         .map_err(|e| research_error(e, None))
     })
+}
+
+/// A fold of a release, its tables read from it as Arrow streams (no file written).
+#[pyclass(module = "datagrace._native")]
+struct FoldTables {
+    source: FoldSource,
+    /// The Θ_union points, read once.
+    points: Option<(SchemaRef, Vec<RecordBatch>)>,
+}
+
+#[pyfunction]
+#[pyo3(signature = (release, scheme, fold, seed=None, role=None))]
+fn open_fold(
+    py: Python<'_>,
+    release: PathBuf,
+    scheme: &str,
+    fold: u32,
+    seed: Option<u32>,
+    role: Option<&str>,
+) -> PyResult<FoldTables> {
+    let scheme = by_name::<Scheme>(scheme)?;
+    let role = role.map(by_name::<Role>).transpose()?;
+    let source = py.detach(|| {
+        FoldSource::open(&ExportRequest {
+            release: &release,
+            scheme,
+            fold,
+            seed,
+            role,
+            view: View::Classification,
+            layout: Layout::Normalized,
+            format: Format::Parquet,
+            out: &release,
+            force: false,
+        })
+        .map_err(|e| research_error(e, None))
+    })?;
+    Ok(FoldTables {
+        source,
+        points: None,
+    })
+}
+
+#[pymethods]
+impl FoldTables {
+    /// The normalized export's users.parquet.
+    fn users(&self, py: Python<'_>) -> PyResult<ArrowStream> {
+        let batch = py
+            .detach(|| self.source.users())
+            .map_err(|e| research_error(e, None))?;
+        Ok(ArrowStream::of(batch.schema(), vec![Ok(batch)], None))
+    }
+
+    /// The normalized export's points.parquet.
+    fn points(&mut self, py: Python<'_>) -> PyResult<ArrowStream> {
+        let (schema, batches) = self.read_points(py)?;
+        Ok(ArrowStream::of(
+            schema,
+            batches.into_iter().map(Ok).collect(),
+            None,
+        ))
+    }
+
+    /// The normalized export's labels.parquet.
+    fn labels(&self, py: Python<'_>) -> PyResult<ArrowStream> {
+        let (schema, batches) = py
+            .detach(|| self.source.labels())
+            .map_err(|e| research_error(e, None))?;
+        Ok(ArrowStream::streaming(schema, batches, None))
+    }
+
+    /// Every label row as (user_index, point_index, label), in labels' order.
+    fn label_indices(&mut self, py: Python<'_>) -> PyResult<ArrowStream> {
+        let (_, points) = self.read_points(py)?;
+        let grid: Vec<u32> = points
+            .iter()
+            .filter_map(|b| b.column(0).as_any().downcast_ref::<UInt32Array>())
+            .flat_map(|c| c.values().iter().copied())
+            .collect();
+        let indices = py
+            .detach(|| self.source.label_indices(grid))
+            .map_err(|e| research_error(e, None))?;
+        let rows = indices.rows;
+        Ok(ArrowStream::streaming(
+            label_indices_schema(),
+            Box::new(indices),
+            Some(rows),
+        ))
+    }
+}
+
+impl FoldTables {
+    fn read_points(&mut self, py: Python<'_>) -> PyResult<(SchemaRef, Vec<RecordBatch>)> {
+        if self.points.is_none() {
+            let read = py.detach(|| {
+                let (schema, batches) = self.source.points()?;
+                Ok::<_, ResearchError>((schema, batches.collect::<Result<Vec<_>, _>>()?))
+            });
+            self.points = Some(read.map_err(|e| research_error(e, None))?);
+        }
+        Ok(self.points.clone().expect("read above"))
+    }
+}
+
+/// Record batches handed to Python through the Arrow C stream interface
+/// (`__arrow_c_stream__`): pyarrow, polars and duckdb take it as a table, read once.
+#[pyclass(module = "datagrace._native")]
+struct ArrowStream {
+    stream: std::sync::Mutex<Option<FFI_ArrowArrayStream>>,
+    /// Rows the stream holds, when known before it is read.
+    #[pyo3(get)]
+    rows: Option<u64>,
+}
+
+impl ArrowStream {
+    fn of(
+        schema: SchemaRef,
+        batches: Vec<Result<RecordBatch, ResearchError>>,
+        rows: Option<u64>,
+    ) -> ArrowStream {
+        ArrowStream::streaming(schema, Box::new(batches.into_iter()), rows)
+    }
+
+    fn streaming(
+        schema: SchemaRef,
+        batches: Box<dyn Iterator<Item = Result<RecordBatch, ResearchError>> + Send>,
+        rows: Option<u64>,
+    ) -> ArrowStream {
+        let batches = batches.map(|b| b.map_err(|e| ArrowError::ExternalError(Box::new(e))));
+        let reader = RecordBatchIterator::new(batches, schema);
+        ArrowStream {
+            stream: std::sync::Mutex::new(Some(FFI_ArrowArrayStream::new(Box::new(reader)))),
+            rows,
+        }
+    }
+}
+
+#[pymethods]
+impl ArrowStream {
+    #[pyo3(signature = (requested_schema=None))]
+    fn __arrow_c_stream__<'py>(
+        &self,
+        py: Python<'py>,
+        requested_schema: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyCapsule>> {
+        // The stream is offered in its own schema only (the interface lets a producer
+        // ignore the request).
+        let _ = requested_schema;
+        let stream = self
+            .stream
+            .lock()
+            .map_err(|_| DatagraceError::new_err("an Arrow stream failed while read"))?
+            .take()
+            .ok_or_else(|| DatagraceError::new_err("this Arrow stream was read already"))?;
+        PyCapsule::new(py, stream, Some(c"arrow_array_stream".to_owned()))
+    }
 }
 
 /// `datagrace eval --json` of a predictions file.
@@ -240,5 +399,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(export_fold, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_file, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_arrow, m)?)?;
+    m.add_function(wrap_pyfunction!(open_fold, m)?)?;
+    m.add_class::<FoldTables>()?;
+    m.add_class::<ArrowStream>()?;
     Ok(())
 }

@@ -4,6 +4,7 @@
 //! and scores views. Every file read is first checked against the manifest's SHA-256; the
 //! output appears only when complete.
 
+pub mod arrow;
 mod format;
 pub(crate) mod mcap;
 pub mod normalized;

@@ -173,6 +173,20 @@ fn write_users(
     provenance: &[(String, String)],
     path: &Path,
 ) -> Result<Vec<String>, ResearchError> {
+    let (batch, items) = users_batch(release, schema, users, provenance)?;
+    let mut once = Some(Ok(batch.clone()));
+    write_parquet(path, batch.schema(), &[], || once.take())?;
+    Ok(items)
+}
+
+/// The users table of a fold — user_id, role, participant_id, condition_id, σ… — and the σ
+/// item ids in σ order.
+pub(crate) fn users_batch(
+    release: &Release,
+    schema: &ReleaseSchema,
+    users: &[ExportedUser],
+    provenance: &[(String, String)],
+) -> Result<(RecordBatch, Vec<String>), ResearchError> {
     let sigma = Sigma::read(release)?;
     let text = |name: &str, description: &str| field(name, DataType::Utf8, false, "", description);
     let mut fields = vec![
@@ -201,9 +215,9 @@ fn write_users(
         columns.push(Arc::new(Float64Array::from_iter(values)));
     }
     let schema = with_provenance(fields, provenance);
-    let mut once = Some(RecordBatch::try_new(schema.clone(), columns));
-    write_parquet(path, schema, &[], || once.take())?;
-    Ok(sigma.items)
+    let batch = RecordBatch::try_new(schema, columns)
+        .map_err(|e| ResearchError::refused(&release.dir, e.to_string()))?;
+    Ok((batch, sigma.items))
 }
 
 /// points.parquet: the Θ_union points of the grid; returns how many.
@@ -213,36 +227,49 @@ fn write_points(
     provenance: &[(String, String)],
     path: &Path,
 ) -> Result<u64, ResearchError> {
+    let (schema, mut input) = points_batches(release, schema, provenance)?;
+    let mut rows = 0u64;
+    let mut failure = None;
+    write_parquet(path, schema, &["grid_id"], || match input.next()? {
+        Ok(batch) => {
+            rows += batch.num_rows() as u64;
+            Some(Ok(batch))
+        }
+        Err(e) => {
+            failure = Some(e);
+            None
+        }
+    })?;
+    failure.map_or(Ok(rows), Err)
+}
+
+pub(crate) type Batches = Box<dyn Iterator<Item = Result<RecordBatch, ResearchError>> + Send>;
+
+/// The Θ_union points of the grid, grid_id and the four angles, batch by batch.
+pub(crate) fn points_batches(
+    release: &Release,
+    schema: &ReleaseSchema,
+    provenance: &[(String, String)],
+) -> Result<(Arc<Schema>, Batches), ResearchError> {
     let source = release.checked_path(Table::Grid)?;
-    let mut names: Vec<&str> = vec!["grid_id"];
-    names.extend(schema.dofs.iter().map(String::as_str));
+    let mut names: Vec<String> = vec!["grid_id".to_string()];
+    names.extend(schema.dofs.iter().cloned());
     let mut fields = Vec::new();
     for name in &names {
         fields.push(schema.field(Table::Grid, name)?);
     }
     let schema = with_provenance(fields, provenance);
-    let mut input = batches(&source, &[&names[..], &["in_union"]].concat())?;
-    let mut rows = 0u64;
-    let mut failure = None;
-    write_parquet(path, schema.clone(), &["grid_id"], || {
-        let batch = match input
-            .next()?
-            .map_err(ResearchError::from)
-            .and_then(|b| inside_union(&source, &b, &names))
-        {
-            Ok(b) => b,
-            Err(e) => {
-                failure = Some(e);
-                return None;
-            }
-        };
-        rows += batch.num_rows() as u64;
-        Some(RecordBatch::try_new(
-            schema.clone(),
-            batch.columns().to_vec(),
-        ))
-    })?;
-    failure.map_or(Ok(rows), Err)
+    let mut wanted: Vec<&str> = names.iter().map(String::as_str).collect();
+    wanted.push("in_union");
+    let input = batches(&source, &wanted)?;
+    let out = schema.clone();
+    let batches = input.map(move |b| {
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        let kept = inside_union(&source, &b?, &names)?;
+        RecordBatch::try_new(out.clone(), kept.columns().to_vec())
+            .map_err(|e| ResearchError::refused(&source, e.to_string()))
+    });
+    Ok((schema, Box::new(batches)))
 }
 
 /// The rows of a grid batch inside Θ_union, with the `names` columns.

@@ -22,17 +22,6 @@ def verify(
 def info(release: str) -> str:
     """`datagrace info --json`."""
 
-def export_fold(
-    release: str,
-    scheme: str,
-    fold: int,
-    out: str,
-    seed: Optional[int] = None,
-    role: Optional[str] = None,
-    view: str = "classification",
-) -> None:
-    """`datagrace export --layout normalized` of one fold into `out`, which must not exist."""
-
 def evaluate_file(
     release: str,
     scheme: str,
@@ -68,6 +57,8 @@ class FoldTables:
     def labels(self) -> ArrowStream: ...
     def label_indices(self) -> ArrowStream:
         """(user_index, point_index, label) of every label row; `rows` is known."""
+    def rows(self) -> ArrowStream:
+        """A frames or scores fold's rows, as `datagrace export --view` writes them."""
 
 def open_fold(
     release: str,
@@ -75,5 +66,6 @@ def open_fold(
     fold: int,
     seed: Optional[int] = None,
     role: Optional[str] = None,
+    view: str = "classification",
 ) -> FoldTables:
-    """The classification set of one fold, as `datagrace export --layout normalized` has it."""
+    """One fold of `view`, its tables as `datagrace export` has them."""

@@ -6,7 +6,6 @@ import builtins
 import html
 import json
 import os
-import tempfile
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Iterator, List, Optional, Tuple, Union
 
@@ -338,9 +337,8 @@ class FoldRows:
     ):
         self.release = release
         self.scheme, self.fold, self.seed, self.role, self.view = scheme, fold, seed, role, view
-        self._dir = tempfile.TemporaryDirectory(prefix="datagrace-fold-")
-        self.path = os.path.join(self._dir.name, f"{view}.parquet")
-        _native.export_fold(release.path, scheme, fold, self.path, seed, role, view)
+        self._tables = _native.open_fold(release.path, scheme, fold, seed, role, view)
+        self._table: Optional[pa.Table] = None
 
     def __repr__(self) -> str:
         seed = "" if self.seed is None else f", seed {self.seed}"
@@ -348,8 +346,11 @@ class FoldRows:
 
     @property
     def table(self) -> pa.Table:
-        """The rows as a pyarrow Table, every field's unit and description kept."""
-        return pq.read_table(self.path, memory_map=True)
+        """The rows as a pyarrow Table, every field's unit and description kept (read
+        from the release once)."""
+        if self._table is None:
+            self._table = _read_stream(self._tables.rows())
+        return self._table
 
     def to_pandas(self) -> Any:
         """The rows as a pandas DataFrame (needs pandas)."""

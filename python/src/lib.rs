@@ -16,7 +16,7 @@ use pyo3::types::PyCapsule;
 use release_reader::verify::{verify_release, Expected};
 use research::eval::{evaluate, evaluate_stream, EvalRequest};
 use research::export::arrow::{label_indices_schema, FoldSource};
-use research::export::{export, ExportRequest, Format, Layout, View};
+use research::export::{ExportRequest, Format, Layout, View};
 use research::ResearchError;
 use std::path::{Path, PathBuf};
 
@@ -68,50 +68,17 @@ fn info(py: Python<'_>, release: PathBuf) -> PyResult<String> {
 
 /// `datagrace export --layout normalized` of one fold into `out` (a directory that must
 /// not exist): users.parquet, points.parquet, labels.parquet and README.md.
-#[pyfunction]
-#[pyo3(signature = (release, scheme, fold, out, seed=None, role=None, view="classification"))]
-#[allow(clippy::too_many_arguments)]
-fn export_fold(
-    py: Python<'_>,
-    release: PathBuf,
-    scheme: &str,
-    fold: u32,
-    out: PathBuf,
-    seed: Option<u32>,
-    role: Option<&str>,
-    view: &str,
-) -> PyResult<()> {
-    let scheme = by_name::<Scheme>(scheme)?;
-    let role = role.map(by_name::<Role>).transpose()?;
-    let view = by_name::<View>(view)?;
-    py.detach(|| {
-        export(&ExportRequest {
-            release: &release,
-            scheme,
-            fold,
-            seed,
-            role,
-            view,
-            layout: Layout::Normalized,
-            format: Format::Parquet,
-            out: &out,
-            force: false,
-        })
-        .map(|_| ())
-        .map_err(|e| research_error(e, None))
-    })
-}
-
 /// A fold of a release, its tables read from it as Arrow streams (no file written).
 #[pyclass(module = "datagrace._native")]
 struct FoldTables {
     source: FoldSource,
+    view: View,
     /// The Θ_union points, read once.
     points: Option<(SchemaRef, Vec<RecordBatch>)>,
 }
 
 #[pyfunction]
-#[pyo3(signature = (release, scheme, fold, seed=None, role=None))]
+#[pyo3(signature = (release, scheme, fold, seed=None, role=None, view="classification"))]
 fn open_fold(
     py: Python<'_>,
     release: PathBuf,
@@ -119,9 +86,11 @@ fn open_fold(
     fold: u32,
     seed: Option<u32>,
     role: Option<&str>,
+    view: &str,
 ) -> PyResult<FoldTables> {
     let scheme = by_name::<Scheme>(scheme)?;
     let role = role.map(by_name::<Role>).transpose()?;
+    let view = by_name::<View>(view)?;
     let source = py.detach(|| {
         FoldSource::open(&ExportRequest {
             release: &release,
@@ -129,7 +98,7 @@ fn open_fold(
             fold,
             seed,
             role,
-            view: View::Classification,
+            view,
             layout: Layout::Normalized,
             format: Format::Parquet,
             out: &release,
@@ -139,12 +108,31 @@ fn open_fold(
     })?;
     Ok(FoldTables {
         source,
+        view,
         points: None,
     })
 }
 
 #[pymethods]
 impl FoldTables {
+    /// The fold's users' rows of frames or scores (`view="frames"|"scores"`), as
+    /// `datagrace export --view` writes them.
+    fn rows(&self, py: Python<'_>) -> PyResult<ArrowStream> {
+        let table = match self.view {
+            View::Frames => schema::Table::Frames,
+            View::Scores => schema::Table::Scores,
+            View::Classification => {
+                return Err(PyValueError::new_err(
+                    "a classification fold's tables are users, points and labels",
+                ))
+            }
+        };
+        let (schema, batches) = py
+            .detach(|| self.source.rows(table))
+            .map_err(|e| research_error(e, None))?;
+        Ok(ArrowStream::streaming(schema, batches, None))
+    }
+
     /// The normalized export's users.parquet.
     fn users(&self, py: Python<'_>) -> PyResult<ArrowStream> {
         let batch = py
@@ -396,7 +384,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cli, m)?)?;
     m.add_function(wrap_pyfunction!(verify, m)?)?;
     m.add_function(wrap_pyfunction!(info, m)?)?;
-    m.add_function(wrap_pyfunction!(export_fold, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_file, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_arrow, m)?)?;
     m.add_function(wrap_pyfunction!(open_fold, m)?)?;

@@ -8,7 +8,8 @@
 use super::normalized::{
     points_batches, users_batch, with_provenance, Batches, ExportedUser, ReleaseSchema,
 };
-use super::{fold_users, provenance, ExportRequest};
+use super::wide::user_rows;
+use super::{fold_users, needed_tables, provenance, ExportRequest};
 use crate::ResearchError;
 use arrow_array::{Array, ArrayRef, BooleanArray, Int32Array, RecordBatch, UInt32Array};
 use arrow_schema::{DataType, Field, Schema};
@@ -33,18 +34,13 @@ pub struct FoldSource {
 }
 
 impl FoldSource {
-    /// The fold `req` names (its view, layout, format and out are not used).
+    /// The fold `req` names, for its view (its layout, format and out are not used).
     pub fn open(req: &ExportRequest) -> Result<FoldSource, ResearchError> {
         if let Some(problem) = req.scheme.seed_problem(req.seed) {
             return Err(ResearchError::Usage(problem));
         }
         let release = Release::open(req.release)?;
-        for table in [
-            Table::Splits,
-            Table::Labels,
-            Table::Grid,
-            Table::ScoreVectors,
-        ] {
+        for table in needed_tables(req) {
             release.checked_path(table)?;
         }
         let users = fold_users(&release, req)?;
@@ -54,6 +50,12 @@ impl FoldSource {
             release,
             users,
         })
+    }
+
+    /// The fold's users' rows of frames.parquet or scores.parquet (`table`), each with its
+    /// user's role: the file `datagrace export --view frames|scores` writes.
+    pub fn rows(&self, table: Table) -> Result<(Arc<Schema>, Batches), ResearchError> {
+        user_rows(&self.release, table, &self.users, &self.provenance)
     }
 
     /// user_id, role, participant_id, condition_id and σ of every user of the fold.

@@ -305,7 +305,7 @@ fn write_labels(
         fields.push(schema.field(Table::Labels, name)?);
     }
     let schema = with_provenance(fields, provenance);
-    let wanted: HashMap<&str, Role> = users.iter().map(|u| (u.user_id.as_str(), u.role)).collect();
+    let wanted: HashMap<String, Role> = users.iter().map(|u| (u.user_id.clone(), u.role)).collect();
     let mut input = batches(&source, &names)?;
     let mut rows = 0u64;
     let mut failure = None;
@@ -337,7 +337,7 @@ fn write_labels(
 pub(crate) fn of_users(
     source: &Path,
     batch: &RecordBatch,
-    wanted: &HashMap<&str, Role>,
+    wanted: &HashMap<String, Role>,
 ) -> Result<RecordBatch, ResearchError> {
     let users = column::<StringArray>(source, batch, "user_id")?;
     let mut last: Option<(&str, bool)> = None;

@@ -72,21 +72,36 @@ fn write_batches(
     }
 }
 
+/// The frames or scores of `users`, each row with its user's role, batch by batch.
+pub(crate) fn user_rows(
+    release: &Release,
+    table: Table,
+    users: &[ExportedUser],
+    provenance: &[(String, String)],
+) -> Result<(Arc<Schema>, super::normalized::Batches), ResearchError> {
+    let mut rows = UserRows::new(release, table, users, provenance)?;
+    let schema = rows.schema.clone();
+    Ok((
+        schema,
+        Box::new(std::iter::from_fn(move || rows.next_batch())),
+    ))
+}
+
 /// A release table's rows of the fold's users, with a `role` column appended.
-struct UserRows<'a> {
+struct UserRows {
     source: std::path::PathBuf,
     schema: Arc<Schema>,
-    roles: HashMap<&'a str, Role>,
+    roles: HashMap<String, Role>,
     input: BatchStream,
 }
 
-impl<'a> UserRows<'a> {
+impl UserRows {
     fn new(
         release: &Release,
         table: Table,
-        users: &'a [ExportedUser],
+        users: &[ExportedUser],
         provenance: &[(String, String)],
-    ) -> Result<UserRows<'a>, ResearchError> {
+    ) -> Result<UserRows, ResearchError> {
         let source = release.checked_path(table)?;
         // The release's own fields, with their units and descriptions, then the role.
         let mut fields: Vec<arrow_schema::Field> = ReleaseSchema::read(release)?
@@ -108,7 +123,7 @@ impl<'a> UserRows<'a> {
         Ok(UserRows {
             source,
             schema: with_provenance(fields, provenance),
-            roles: users.iter().map(|u| (u.user_id.as_str(), u.role)).collect(),
+            roles: users.iter().map(|u| (u.user_id.clone(), u.role)).collect(),
             input,
         })
     }
@@ -124,7 +139,7 @@ impl<'a> UserRows<'a> {
     }
 }
 
-impl Batches for UserRows<'_> {
+impl Batches for UserRows {
     fn schema(&self) -> Arc<Schema> {
         self.schema.clone()
     }
@@ -136,23 +151,23 @@ impl Batches for UserRows<'_> {
 }
 
 /// The source of wide batches: the fold's label rows joined with σ and θ.
-struct WideRows<'a> {
+struct WideRows {
     source: std::path::PathBuf,
     schema: Arc<Schema>,
     sigma: Sigma,
     union: Union,
     /// θ of every Θ_union point, per DOF, by union position.
     theta: [Vec<f64>; 4],
-    roles: HashMap<&'a str, Role>,
+    roles: HashMap<String, Role>,
     input: BatchStream,
 }
 
-impl<'a> WideRows<'a> {
+impl WideRows {
     fn new(
         release: &Release,
-        users: &'a [ExportedUser],
+        users: &[ExportedUser],
         provenance: &[(String, String)],
-    ) -> Result<WideRows<'a>, ResearchError> {
+    ) -> Result<WideRows, ResearchError> {
         let sigma = Sigma::read(release)?;
         let union = Union::read(release)?;
         let schema = ReleaseSchema::read(release)?;
@@ -182,7 +197,7 @@ impl<'a> WideRows<'a> {
             sigma,
             union,
             theta,
-            roles: users.iter().map(|u| (u.user_id.as_str(), u.role)).collect(),
+            roles: users.iter().map(|u| (u.user_id.clone(), u.role)).collect(),
             input,
         })
     }
@@ -268,7 +283,7 @@ fn user_runs(users: &StringArray) -> Vec<(&str, usize)> {
     runs
 }
 
-impl Batches for WideRows<'_> {
+impl Batches for WideRows {
     fn schema(&self) -> Arc<Schema> {
         self.schema.clone()
     }
@@ -283,7 +298,7 @@ impl Batches for WideRows<'_> {
 fn next_of_users(
     input: &mut dyn Iterator<Item = Result<RecordBatch, ReaderError>>,
     source: &Path,
-    roles: &HashMap<&str, Role>,
+    roles: &HashMap<String, Role>,
 ) -> Option<Result<RecordBatch, ResearchError>> {
     loop {
         let batch = match input.next()? {

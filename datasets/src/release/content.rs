@@ -5,8 +5,8 @@
 
 use super::cache::Cache;
 use super::progress::Progress;
+use super::refuse;
 use super::shard::Bounds;
-use super::{refuse, GRID_STEPS};
 use crate::frames_table::UserFrames;
 use crate::membership::{memberships, union, Membership};
 use crate::splits::{build_splits, leakage_problems, Assignment};
@@ -163,17 +163,9 @@ pub fn compute(
     assemble(raw, scored, parts, mesh, memberships, progress)
 }
 
-/// Θ_bound, the box around every user's usable frames, meshed with [`GRID_STEPS`] per DOF.
+/// Θ_bound, the box around every user's usable frames, meshed ([`Bounds::mesh`]).
 pub fn release_mesh(raw: &RawStudy, parts: &[UserPart]) -> Result<Mesh, DatasetsError> {
-    let bounds = parts
-        .iter()
-        .fold(None, |acc, p| Bounds::join(acc, p.take.bounds))
-        .ok_or_else(|| refuse(&raw.dir, "no usable frames"))?;
-    Ok(Mesh {
-        min: bounds.min,
-        max: bounds.max,
-        steps: GRID_STEPS,
-    })
+    Bounds::mesh(parts.iter().map(|p| p.take.bounds), raw)
 }
 
 /// The checks of the study tables and score sheets, which refuse a release (or its

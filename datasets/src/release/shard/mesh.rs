@@ -12,7 +12,7 @@ use crate::membership::Membership;
 use crate::release::cache::Cache;
 use crate::release::content::study_digest;
 use crate::release::progress::Progress;
-use crate::release::{refuse, Version, GRID_STEPS};
+use crate::release::{refuse, Version};
 use crate::DatasetsError;
 use from::grid::Mesh;
 use ingest::angle_series::dof_columns;
@@ -61,15 +61,7 @@ fn dir_name(spec: ShardSpec) -> String {
 
 /// Θ_bound meshed: the box around every fit shard's bounds.
 fn release_mesh(shards: &[Shard], raw: &RawStudy) -> Result<Mesh, DatasetsError> {
-    let bounds = shards
-        .iter()
-        .fold(None, |acc, s| Bounds::join(acc, s.manifest.bounds))
-        .ok_or_else(|| refuse(&raw.dir, "no usable frames"))?;
-    Ok(Mesh {
-        min: bounds.min,
-        max: bounds.max,
-        steps: GRID_STEPS,
-    })
+    Bounds::mesh(shards.iter().map(|s| s.manifest.bounds), raw)
 }
 
 /// Computes the mesh phase of shard `spec` into `out/mesh-K-of-N/`, once all N fit

@@ -157,6 +157,23 @@ impl Bounds {
         })
     }
 
+    /// Θ_bound: the box around every one of `boxes` (of users or of shards), meshed with
+    /// [`GRID_STEPS`] per DOF; refused when none has a usable frame.
+    pub(crate) fn mesh(
+        boxes: impl IntoIterator<Item = Option<Bounds>>,
+        raw: &RawStudy,
+    ) -> Result<from::grid::Mesh, DatasetsError> {
+        let bounds = boxes
+            .into_iter()
+            .fold(None, Bounds::join)
+            .ok_or_else(|| refuse(&raw.dir, "no usable frames"))?;
+        Ok(from::grid::Mesh {
+            min: bounds.min,
+            max: bounds.max,
+            steps: GRID_STEPS,
+        })
+    }
+
     /// The box around both.
     pub(crate) fn join(a: Option<Bounds>, b: Option<Bounds>) -> Option<Bounds> {
         match (a, b) {

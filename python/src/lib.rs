@@ -9,15 +9,15 @@ use arrow_array::ffi_stream::{FFI_ArrowArrayStream, RecordBatchStreamReader};
 use arrow_array::{Array, RecordBatch, RecordBatchIterator, UInt32Array};
 use arrow_schema::{ArrowError, SchemaRef};
 use datasets::splits::{Role, Scheme};
+use evaluator::eval::{evaluate, evaluate_stream, EvalRequest};
+use exports::arrow::{label_indices_schema, FoldSource};
+use exports::{ExportRequest, Format, Layout, View};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyCapsule;
 use release_reader::verify::{verify_release, Expected};
-use research::eval::{evaluate, evaluate_stream, EvalRequest};
-use research::export::arrow::{label_indices_schema, FoldSource};
-use research::export::{ExportRequest, Format, Layout, View};
-use research::ResearchError;
+use release_views::ResearchError;
 use std::path::{Path, PathBuf};
 
 create_exception!(

@@ -64,8 +64,8 @@ named!(
     datasets::splits::Role,
     schema::Convention,
     ::synth::TakeFileFormat,
-    research::export::View,
-    research::export::Format,
-    research::export::Layout,
-    research::baseline::Method
+    exports::View,
+    exports::Format,
+    exports::Layout,
+    reference_models::baseline::Method
 );

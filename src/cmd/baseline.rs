@@ -2,8 +2,8 @@
 
 use super::{by_name, print_report, Outcome};
 use datasets::splits::Scheme;
-use research::baseline::{baseline, BaselineRequest, Method};
-use research::grace::GraceOptions;
+use reference_models::baseline::{baseline, BaselineRequest, Method};
+use reference_models::grace::GraceOptions;
 use std::path::PathBuf;
 
 /// The paper's non-personalised baselines, and a k-nearest-neighbours vote in σ, as
@@ -35,7 +35,7 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     model_seed: u64,
     /// Θ_union points grace draws per training user and epoch (with replacement).
-    #[arg(long, default_value_t = research::grace::POINTS_PER_USER)]
+    #[arg(long, default_value_t = reference_models::grace::POINTS_PER_USER)]
     points_per_user: usize,
     /// The predictions file to write, .parquet or .csv.
     #[arg(long)]

@@ -1,7 +1,7 @@
 //! `datagrace bids RELEASE --out DIR`: the release's recordings as a BIDS motion dataset.
 
 use super::Outcome;
-use research::bids::write_bids;
+use exports::bids::write_bids;
 use std::path::PathBuf;
 
 /// Write the release's recordings as a BIDS 1.9 motion dataset (docs/bids.md): one

@@ -3,7 +3,7 @@
 
 use super::{by_name, print_report, Outcome};
 use datasets::splits::Scheme;
-use research::compare::{compare, CompareRequest};
+use evaluator::compare::{compare, CompareRequest};
 use std::path::PathBuf;
 
 /// Score two or more methods' predictions on one scheme (nMCC mean ± sd over folds, and

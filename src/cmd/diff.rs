@@ -18,7 +18,7 @@ pub struct Args {
 
 pub fn run(a: Args) -> Outcome {
     let (old, new) = (Release::open(&a.old)?, Release::open(&a.new)?);
-    let diff = research::diff::diff(&old, &new)?;
+    let diff = release_views::diff::diff(&old, &new)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&diff)?);
     } else {

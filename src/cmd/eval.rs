@@ -2,7 +2,7 @@
 
 use super::{by_name, print_report, Outcome};
 use datasets::splits::Scheme;
-use research::eval::{evaluate, EvalRequest};
+use evaluator::eval::{evaluate, EvalRequest};
 use std::path::PathBuf;
 
 /// Score predicted labels per fold of a scheme: nMCC per fold and user, mean ± sd.

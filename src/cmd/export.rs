@@ -2,7 +2,7 @@
 
 use super::{by_name, Outcome};
 use datasets::splits::{Role, Scheme};
-use research::export::{human_bytes, plan, ExportRequest, Format, Layout, View};
+use exports::{human_bytes, plan, ExportRequest, Format, Layout, View};
 use std::path::PathBuf;
 
 /// One fold of a release: the classification set [σ_u; θ] → label (normalized: users,

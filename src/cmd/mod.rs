@@ -201,10 +201,10 @@ data_failures!(
 data_failures!(ingest::IngestError, datasets::DatasetsError);
 
 #[cfg(feature = "full")]
-impl From<research::ResearchError> for Failure {
-    fn from(e: research::ResearchError) -> Failure {
+impl From<release_views::ResearchError> for Failure {
+    fn from(e: release_views::ResearchError) -> Failure {
         match e {
-            research::ResearchError::Usage(message) => Failure::Usage(message),
+            release_views::ResearchError::Usage(message) => Failure::Usage(message),
             other => Failure::Data(Box::new(other)),
         }
     }

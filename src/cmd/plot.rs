@@ -18,7 +18,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Outcome {
-    for file in research::plot::plot_user(&a.release, &a.user, &a.out)? {
+    for file in report::plot::plot_user(&a.release, &a.user, &a.out)? {
         println!("wrote {}", file.display());
     }
     Ok(())

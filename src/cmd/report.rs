@@ -1,8 +1,8 @@
 //! `datagrace report RELEASE --out report.html`: one self-contained HTML page of a release.
 
 use super::Outcome;
-use research::check_out;
-use research::report::{release_report, write_report};
+use release_views::check_out;
+use report::{release_report, write_report};
 use std::path::PathBuf;
 
 /// A self-contained HTML report of a release (docs/report.md): overview, every user's

@@ -24,11 +24,11 @@ pub struct Args {
 
 pub fn run(a: Args) -> Outcome {
     if let Some(out) = &a.report {
-        research::check_out(out, a.force)?;
+        release_views::check_out(out, a.force)?;
     }
     let checked = ingest::validate::check_study(&a.raw)?;
     if let Some(out) = &a.report {
-        research::report::write_report(&research::report::raw_report(&checked), out)?;
+        report::write_report(&report::raw_report(&checked), out)?;
         eprintln!("wrote {}", out.display());
     }
     let report = checked.report;

@@ -12,6 +12,7 @@ mod cohort;
 mod defects;
 pub mod demo;
 mod error;
+pub mod fixtures;
 mod limits;
 mod motion;
 mod motive_csv;

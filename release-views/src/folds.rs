@@ -1,0 +1,112 @@
+//! The folds of a split scheme, read from splits.parquet: each fold's train and test users.
+
+use crate::ResearchError;
+use release_reader::read::Release;
+use release_reader::scan::WholeTable;
+use release_reader::splits::{train_users, Role, Scheme};
+use schema::{ConditionId, ParticipantId, Table, UserId};
+use std::collections::BTreeMap;
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Fold {
+    pub seed: Option<u32>,
+    pub fold: u32,
+    /// Users with their condition, in release order.
+    pub train: Vec<FoldUser>,
+    pub test: Vec<FoldUser>,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FoldUser {
+    pub user_id: String,
+    pub participant_id: String,
+    pub condition_id: String,
+}
+
+impl Fold {
+    pub fn users(&self, role: Role) -> &[FoldUser] {
+        match role {
+            Role::Train => &self.train,
+            Role::Test => &self.test,
+        }
+    }
+}
+
+/// Every fold of `scheme` (of one seed, or all seeds when `None`), by seed and fold. The
+/// release lists each fold's test users; its train users are the rest of the fold's pool
+/// among takes.parquet's users, in release order.
+pub fn scheme_folds(
+    release: &Release,
+    scheme: Scheme,
+    seed: Option<u32>,
+) -> Result<Vec<Fold>, ResearchError> {
+    let users = release_users(release)?;
+    let path = release.checked_path(Table::Splits)?;
+    let splits = WholeTable::read(&path)?;
+    let bad = |m: String| ResearchError::refused(&path, m);
+    let schemes = splits.strings("scheme")?;
+    let (seeds, numbers) = (splits.u32s("seed")?, splits.u32s("fold")?);
+    let tested = splits.strings("user_id")?;
+    let index: BTreeMap<String, usize> = users
+        .iter()
+        .enumerate()
+        .map(|(k, u)| (u.to_string(), k))
+        .collect();
+    let mut folds: BTreeMap<(Option<u32>, u32), Vec<UserId>> = BTreeMap::new();
+    for k in 0..schemes.len() {
+        if schemes[k] != scheme.name() || seed.is_some_and(|s| seeds[k] != Some(s)) {
+            continue;
+        }
+        let Some(fold) = numbers[k] else {
+            return Err(bad(format!("row {}: the fold is null", k + 1)));
+        };
+        let Some(&at) = index.get(&tested[k]) else {
+            return Err(bad(format!(
+                "row {}: user `{}` is not a user of takes.parquet",
+                k + 1,
+                tested[k]
+            )));
+        };
+        folds
+            .entry((seeds[k], fold))
+            .or_default()
+            .push(users[at].clone());
+    }
+    Ok(folds
+        .into_iter()
+        .map(|((seed, fold), test)| Fold {
+            seed,
+            fold,
+            train: train_users(scheme, &test, &users)
+                .into_iter()
+                .map(FoldUser::of)
+                .collect(),
+            test: test.iter().map(FoldUser::of).collect(),
+        })
+        .collect())
+}
+
+/// takes.parquet's users, in release order.
+fn release_users(release: &Release) -> Result<Vec<UserId>, ResearchError> {
+    let takes = release.table(Table::Takes)?;
+    let participants = takes.strings("participant_id")?;
+    let conditions = takes.strings("condition_id")?;
+    Ok(participants
+        .into_iter()
+        .zip(conditions)
+        .map(|(p, c)| UserId {
+            participant: ParticipantId(p),
+            condition: ConditionId(c),
+        })
+        .collect())
+}
+
+impl FoldUser {
+    fn of(user: &UserId) -> FoldUser {
+        FoldUser {
+            user_id: user.to_string(),
+            participant_id: user.participant.0.clone(),
+            condition_id: user.condition.0.clone(),
+        }
+    }
+}

@@ -1,0 +1,4 @@
+//! release-views' integration tests, one module per area, linked as one binary.
+
+mod common;
+mod diff;

@@ -15,9 +15,12 @@ def cli(argv: List[str]) -> int:
     """Runs the `datagrace` command line (argv[0] is the program's name); its exit code."""
 
 def verify(
-    release: str, expect_version: Optional[str] = None, expect_manifest: Optional[str] = None
+    release: str,
+    expect_version: Optional[str] = None,
+    expect_manifest: Optional[str] = None,
+    trusted_keys: List[str] = ...,
 ) -> str:
-    """`datagrace verify --json`."""
+    """`datagrace verify --json`, the signature checked against `trusted_keys` when given."""
 
 def info(release: str) -> str:
     """`datagrace info --json`."""

@@ -7,7 +7,7 @@ import html
 import json
 import os
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Iterator, List, Optional, Tuple, Union
+from typing import TYPE_CHECKING, Any, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import pyarrow as pa
@@ -57,14 +57,18 @@ def verify(
     path: PathLike,
     expect_version: Optional[str] = None,
     expect_manifest: Optional[str] = None,
+    trusted_keys: Optional[Sequence[Union[str, "os.PathLike[str]"]]] = None,
 ) -> VerifyReport:
     """Checks a release as `datagrace verify` does: every file against manifest.json
     (SHA-256, size, rows, schema), no unlisted files, the splits' leakage proof, and, when
-    given, the version and manifest SHA-256 a job pins. Never raises for a bad release: a
-    release whose manifest cannot be read is one problem on manifest.json."""
+    given, the version and manifest SHA-256 a job pins and that manifest.json.minisig is a
+    signature by one of ``trusted_keys`` (minisign public key files, or their base64
+    lines). Never raises for a bad release: a release whose manifest cannot be read is one
+    problem on manifest.json. A key that cannot be read raises ``ValueError``."""
+    keys = [os.fspath(k) for k in (trusted_keys or [])]
     try:
         report = json.loads(
-            _native.verify(os.fspath(path), expect_version, expect_manifest)
+            _native.verify(os.fspath(path), expect_version, expect_manifest, keys)
         )
     except DatagraceError as e:
         problem = ("manifest.json", str(e))
@@ -83,10 +87,12 @@ def open(  # noqa: A001 - the API's name, as `datagrace.open`
     path: PathLike,
     expect_version: Optional[str] = None,
     expect_manifest: Optional[str] = None,
+    trusted_keys: Optional[Sequence[Union[str, "os.PathLike[str]"]]] = None,
 ) -> "Release":
     """Opens a release after verifying it; raises `VerifyError` (with ``.problems``) for a
-    damaged release or one that is not the expected version or manifest."""
-    report = verify(path, expect_version, expect_manifest)
+    damaged release, one that is not the expected version or manifest, or, with
+    ``trusted_keys``, one not signed by any of them."""
+    report = verify(path, expect_version, expect_manifest, trusted_keys)
     if not report.ok:
         first = report.problems[0]
         raise VerifyError(

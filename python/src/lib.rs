@@ -16,6 +16,7 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyCapsule;
+use release_reader::signature::TrustedKeys;
 use release_reader::verify::{verify_release, Expected};
 use release_views::ResearchError;
 use std::path::{Path, PathBuf};
@@ -41,21 +42,29 @@ fn cli(py: Python<'_>, argv: Vec<String>) -> u8 {
     py.detach(|| datagrace::run(argv))
 }
 
-/// `datagrace verify --json`, pinned to a version and a manifest SHA-256 when given.
+/// `datagrace verify --json`, pinned to a version and a manifest SHA-256 when given, and
+/// its signature checked against `trusted_keys` (public key files or base64 keys) when
+/// any is given; a key that cannot be read is a `ValueError`.
 #[pyfunction]
-#[pyo3(signature = (release, expect_version=None, expect_manifest=None))]
+#[pyo3(signature = (release, expect_version=None, expect_manifest=None, trusted_keys=Vec::new()))]
 fn verify(
     py: Python<'_>,
     release: PathBuf,
     expect_version: Option<String>,
     expect_manifest: Option<String>,
+    trusted_keys: Vec<String>,
 ) -> PyResult<String> {
+    let keys =
+        TrustedKeys::from_keys(&trusted_keys).map_err(|e| PyValueError::new_err(e.to_string()))?;
     py.detach(|| {
         let mut report = verify_release(&release).map_err(refused)?;
         report.expect(&Expected {
             version: expect_version,
             manifest_sha256: expect_manifest.map(|s| s.to_ascii_lowercase()),
         });
+        if !keys.is_empty() {
+            report.check_signature(&release, &keys);
+        }
         to_json(&report)
     })
 }

@@ -114,6 +114,31 @@ def test_tables_keep_their_units_and_descriptions(release):
         r.table("nope")
 
 
+def test_trusted_keys_accept_the_labs_signature_and_refuse_any_other(release, tmp_path):
+    signed = tmp_path / "signed"
+    shutil.copytree(release, signed)
+    for name in ("lab", "other"):
+        run("keygen", "--public", tmp_path / f"{name}.pub", "--secret", tmp_path / f"{name}.key", "--no-password")
+    run("sign", signed, "--key", tmp_path / "lab.key")
+    lab, other = tmp_path / "lab.pub", tmp_path / "other.pub"
+    r = datagrace.open(signed, trusted_keys=[lab])
+    assert r.version == "1.0.0"
+    report = datagrace.verify(signed, trusted_keys=[other, lab])  # a key rotation: either
+    assert report.ok and report.report["signature"]["status"] == "verified"
+    base64_line = lab.read_text().splitlines()[1]
+    assert datagrace.verify(signed, trusted_keys=[base64_line]).ok
+    with pytest.raises(datagrace.VerifyError) as e:
+        datagrace.open(signed, trusted_keys=[other])
+    assert [f for f, _ in e.value.problems] == ["manifest.json.minisig"]
+    assert "none of the trusted keys" in e.value.problems[0][1]
+    # Unsigned, where a signature is asked for; and a signed release without keys.
+    with pytest.raises(datagrace.VerifyError, match="not signed"):
+        datagrace.open(release, trusted_keys=[lab])
+    assert datagrace.verify(signed).report["signature"]["status"] == "not_checked"
+    with pytest.raises(ValueError):
+        datagrace.verify(signed, trusted_keys=["not a key"])
+
+
 def test_a_damaged_release_raises_verify_error(release, tmp_path):
     damaged = tmp_path / "damaged"
     shutil.copytree(release, damaged)

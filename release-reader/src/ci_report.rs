@@ -119,6 +119,7 @@ mod tests {
             files: vec!["manifest.json".into(), "grid.parquet".into()],
             files_checked: 1,
             bytes_checked: 10,
+            signature: crate::signature::SignatureStatus::Unsigned,
             problems: problems
                 .iter()
                 .map(|&(kind, message)| Problem::new("grid.parquet", kind, message))
@@ -149,5 +150,23 @@ mod tests {
         assert!(xml.contains("tests=\"2\" failures=\"1\""), "{xml}");
         assert!(xml.contains("<testcase classname=\"rel\" name=\"manifest.json\"/>"));
         assert!(xml.contains("message=\"grid.parquet: 3 rows, the manifest says &lt;4&gt;\""));
+    }
+
+    #[test]
+    fn a_missing_signature_is_a_failing_test_case_and_an_annotation_of_its_own() {
+        let mut r = report(&[]);
+        r.problems.push(Problem::new(
+            "manifest.json.minisig",
+            ProblemKind::Signature,
+            "missing: the release is not signed",
+        ));
+        let xml = junit_xml(&r);
+        assert!(xml.contains("tests=\"3\" failures=\"1\""), "{xml}");
+        assert!(xml.contains("name=\"manifest.json.minisig\""), "{xml}");
+        let text = github_annotations(&r);
+        assert!(
+            text.starts_with("::error file=rel/manifest.json.minisig,"),
+            "{text}"
+        );
     }
 }

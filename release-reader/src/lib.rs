@@ -13,6 +13,7 @@ pub mod problem;
 mod proofs;
 pub mod read;
 pub mod scan;
+pub mod signature;
 pub mod splits;
 pub mod verify;
 

@@ -47,6 +47,9 @@ pub enum ProblemKind {
     /// An intact release, but not the one the job pins (`--expect-version`,
     /// `--expect-manifest`).
     Pin,
+    /// The signature is missing, not minisign's, by an untrusted key, or not over this
+    /// manifest (`--trusted-key`).
+    Signature,
 }
 
 impl Problem {

@@ -5,12 +5,13 @@
 //! and croissant.json is checked against the manifest.
 
 use crate::problem::{format_problem, seal_problem, Problem, ProblemKind};
+use crate::signature::{check_signature, SignatureStatus, TrustedKeys};
 use crate::{files, proofs, ReaderError};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use schema::digest::{open_file_sha256, schema_fingerprint};
 use schema::manifest::{safe_path, FileEntry, Manifest};
 use schema::manifest::{CHANGELOG, CROISSANT, DATASHEET, README};
-use schema::manifest::{MANIFEST, SHA256SUMS};
+use schema::manifest::{MANIFEST, SHA256SUMS, SIGNATURE};
 use serde::Serialize;
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::path::Path;
@@ -27,10 +28,30 @@ pub struct VerifyReport {
     pub files: Vec<String>,
     pub files_checked: usize,
     pub bytes_checked: u64,
+    /// manifest.json.minisig: absent, not checked, verified by a trusted key, or refused.
+    pub signature: SignatureStatus,
     pub problems: Vec<Problem>,
 }
 
 impl VerifyReport {
+    /// Checks the release's signature against `keys` (`--trusted-key`): a problem unless
+    /// one of them signed this manifest.json.
+    pub fn check_signature(&mut self, dir: &Path, keys: &TrustedKeys) {
+        let text = match files::read_text(dir, MANIFEST, files::MANIFEST_MAX_BYTES) {
+            Ok(text) if Some(schema::digest::text_sha256(&text)) == self.manifest_sha256 => text,
+            _ => {
+                let m = "changed while it was verified: verify again";
+                self.problems
+                    .push(Problem::new(MANIFEST, ProblemKind::Manifest, m));
+                return;
+            }
+        };
+        let manifest: Option<Manifest> = serde_json::from_str(&text).ok();
+        let (status, problem) = check_signature(dir, manifest.as_ref(), &text, keys);
+        self.signature = status;
+        self.problems.extend(problem);
+    }
+
     pub fn passed(&self) -> bool {
         self.problems.is_empty()
     }
@@ -83,6 +104,9 @@ impl std::fmt::Display for VerifyReport {
         for p in &self.problems {
             writeln!(f, "error: {p}")?;
         }
+        if self.signature != SignatureStatus::Unsigned {
+            writeln!(f, "signature: {}", self.signature)?;
+        }
         write!(
             f,
             "{}: {}, {} bytes checked, {}",
@@ -103,6 +127,7 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, ReaderError> {
         files: vec![MANIFEST.to_string()],
         files_checked: 0,
         bytes_checked: 0,
+        signature: SignatureStatus::Unsigned,
         problems: vec![],
     };
     let manifest: Manifest = match serde_json::from_str(&text) {
@@ -117,6 +142,13 @@ pub fn verify_release(dir: &Path) -> Result<VerifyReport, ReaderError> {
     report.version = Some(manifest.version.clone());
     report.problems.extend(format_problem(&manifest));
     let mut listed = vec![MANIFEST.to_string(), SHA256SUMS.to_string()];
+    let (signature, problem) =
+        check_signature(dir, Some(&manifest), &text, &TrustedKeys::default());
+    if signature != SignatureStatus::Unsigned {
+        listed.push(SIGNATURE.to_string());
+    }
+    report.signature = signature;
+    report.problems.extend(problem);
     let (checks, proofs) = check_all(dir, &manifest);
     for (entry, check) in manifest.files.iter().zip(checks) {
         if !safe_path(&entry.path) {

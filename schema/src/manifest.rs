@@ -4,6 +4,9 @@ use serde::{Deserialize, Serialize};
 
 pub const MANIFEST: &str = "manifest.json";
 pub const SHA256SUMS: &str = "SHA256SUMS";
+/// The release's minisign signature over manifest.json: the one file a release may hold
+/// that its manifest does not list (docs/release.md).
+pub const SIGNATURE: &str = "manifest.json.minisig";
 pub const FORMAT_VERSION: u32 = 4;
 
 /// The documents written beside the tables, in manifest order.

@@ -29,11 +29,16 @@ pub struct Args {
     /// As for `release --strict`.
     #[arg(long)]
     strict: bool,
+    /// As for `release --sign`.
+    #[arg(long, value_name = "SECRET_KEY")]
+    sign: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> Outcome {
-    let options =
+    let mut options =
         ReleaseOptions::with_epoch_from_env(a.version, &a.out, a.previous.as_deref(), a.strict)?;
+    let key = a.sign.as_deref().map(super::sign::load_key).transpose()?;
+    options.sign = key.as_ref();
     let summary = merge_shards(&a.shards, a.raw.as_deref(), &options, &Bars::new())?;
     print_summary(&summary);
     Ok(())

@@ -34,6 +34,8 @@ mod inspect;
 #[cfg(feature = "full")]
 mod kappa;
 #[cfg(feature = "full")]
+mod keygen;
+#[cfg(feature = "full")]
 mod merge;
 #[cfg(feature = "full")]
 mod plot;
@@ -41,6 +43,8 @@ mod plot;
 mod release;
 #[cfg(feature = "full")]
 mod report;
+#[cfg(feature = "full")]
+mod sign;
 #[cfg(feature = "full")]
 mod synth;
 #[cfg(feature = "full")]
@@ -80,6 +84,10 @@ pub enum Command {
     Release(release::Args),
     #[cfg(feature = "full")]
     Merge(merge::Args),
+    #[cfg(feature = "full")]
+    Keygen(keygen::Args),
+    #[cfg(feature = "full")]
+    Sign(sign::Args),
     #[cfg(feature = "verify")]
     Verify(verify::Args),
     #[cfg(feature = "full")]
@@ -147,6 +155,10 @@ impl Command {
             Command::Bids(a) => bids::run(a),
             #[cfg(feature = "full")]
             Command::Demo(a) => demo::run(a),
+            #[cfg(feature = "full")]
+            Command::Keygen(a) => keygen::run(a),
+            #[cfg(feature = "full")]
+            Command::Sign(a) => sign::run(a),
         }
     }
 }

@@ -48,6 +48,10 @@ pub struct Args {
     /// are computed again. The release is byte-identical to one built without it.
     #[arg(long, value_name = "DIR")]
     cache: Option<PathBuf>,
+    /// Sign the release with this minisign secret key before it is published
+    /// (manifest.json.minisig; as `datagrace sign`).
+    #[arg(long, value_name = "SECRET_KEY", conflicts_with = "shard")]
+    sign: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> Outcome {
@@ -72,6 +76,8 @@ pub fn run(a: Args) -> Outcome {
     let mut options =
         ReleaseOptions::with_epoch_from_env(a.version, &a.out, a.previous.as_deref(), a.strict)?;
     options.cache = a.cache.as_deref();
+    let key = a.sign.as_deref().map(super::sign::load_key).transpose()?;
+    options.sign = key.as_ref();
     print_summary(&release::build_release(&a.raw, &options, &Bars::new())?);
     Ok(())
 }
@@ -93,6 +99,9 @@ pub fn print_summary(s: &ReleaseSummary) {
         s.bump.map_or(String::new(), |b| format!("; {b} bump")),
         s.manifest_sha256
     );
+    if let Some(key) = &s.signed_by {
+        println!("signed by key {key} (manifest.json.minisig)");
+    }
     if let Some(c) = s.cache {
         println!(
             "cache: {} entries reused, {} computed, {} damaged or foreign and computed again",

@@ -3,6 +3,7 @@
 
 use super::{print_verdict, Failure, Outcome};
 use release_reader::ci_report::{github_annotations, junit_xml};
+use release_reader::signature::TrustedKeys;
 use release_reader::verify::{verify_release, Expected};
 use schema::counted;
 use schema::version::Version;
@@ -22,7 +23,8 @@ enum Form {
 }
 
 /// Check a release against its manifest: hashes, sizes, rows, schemas, no extra files,
-/// that its splits do not leak, and optionally that it is the release a job pins.
+/// that its splits do not leak, and optionally that it is the release a job pins or that
+/// a trusted key signed it.
 #[derive(clap::Args)]
 pub struct Args {
     /// The release directory (holds manifest.json and SHA256SUMS).
@@ -42,6 +44,15 @@ pub struct Args {
     /// Fail unless manifest.json has this SHA-256 (as `release` and `info` print it).
     #[arg(long, value_name = "SHA256")]
     expect_manifest: Option<String>,
+    /// Fail unless manifest.json.minisig is a signature of this release by this key: a
+    /// minisign public key file (.pub) or the key's base64 line. Repeat it to trust
+    /// several keys (while one is rotated).
+    #[arg(long = "trusted-key", value_name = "PUB")]
+    trusted_key: Vec<String>,
+    /// As --trusted-key, for every key in FILE (.pub files one after another, or one
+    /// base64 key per line; `#` lines are comments).
+    #[arg(long = "trusted-keys", value_name = "FILE")]
+    trusted_keys: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> Outcome {
@@ -53,11 +64,18 @@ pub fn run(a: Args) -> Outcome {
             )));
         }
     }
+    let mut keys = TrustedKeys::from_keys(&a.trusted_key)?;
+    if let Some(file) = &a.trusted_keys {
+        keys.extend(TrustedKeys::from_file(file)?);
+    }
     let mut report = verify_release(&a.release)?;
     report.expect(&Expected {
         version: a.expect_version.map(|v| v.to_string()),
         manifest_sha256: a.expect_manifest.map(|s| s.to_ascii_lowercase()),
     });
+    if !keys.is_empty() {
+        report.check_signature(&a.release, &keys);
+    }
     let summary = || {
         format!(
             "{}: {}",

@@ -63,6 +63,7 @@ pub fn run_demo(
         // The synthetic study states everything a datasheet asks.
         strict: true,
         cache: None,
+        sign: None,
     };
     let summary = release::build_release(&raw, &options, progress)?;
     on_step(DemoStep::Released(&summary));

@@ -60,6 +60,7 @@ pub fn small_release(dir: &Path, version: &str) -> ReleaseSummary {
         source_date_epoch: None,
         strict: false,
         cache: None,
+        sign: None,
     };
     build_release(&raw, &release, &Quiet).expect("the small study releases")
 }

@@ -1925,3 +1925,245 @@ fn verify_does_not_walk_a_symlink_to_the_root() {
         "{message}"
     );
 }
+
+// ---- hostile signatures: verify --trusted-key ----
+
+/// The lab's key pair and another one, made once (`keygen --no-password`).
+fn signing_keys() -> &'static Path {
+    static KEYS: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    KEYS.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["lab", "other"] {
+            let (public, secret) = (
+                dir.path().join(format!("{name}.pub")),
+                dir.path().join(format!("{name}.key")),
+            );
+            let o = datagrace(&[
+                "keygen",
+                "--public",
+                public.to_str().unwrap(),
+                "--secret",
+                secret.to_str().unwrap(),
+                "--no-password",
+            ]);
+            assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        }
+        dir
+    })
+    .path()
+}
+
+fn verify_trusting_the_lab(release: &Path, _: &Path) -> Vec<OsString> {
+    let key = signing_keys().join("lab.pub");
+    args(&[
+        "verify".as_ref(),
+        release.as_os_str(),
+        "--trusted-key".as_ref(),
+        key.as_os_str(),
+    ])
+}
+
+/// Replaces the release's signature with one by `key` whose trusted comment is `comment`.
+fn sign_with(d: &Path, key: &str, comment: &str) {
+    let text = std::fs::read_to_string(signing_keys().join(key)).unwrap();
+    let sk = minisign::SecretKey::from_unencrypted_box(
+        minisign::SecretKeyBox::from_string(&text).unwrap(),
+    )
+    .unwrap();
+    let manifest = std::fs::read(d.join("manifest.json")).unwrap();
+    let sig = minisign::sign(
+        None,
+        &sk,
+        std::io::Cursor::new(manifest),
+        Some(comment),
+        None,
+    )
+    .unwrap();
+    std::fs::write(d.join("manifest.json.minisig"), sig.to_string()).unwrap();
+}
+
+/// The signature file's lines, edited by `f`.
+fn edit_signature(d: &Path, f: impl FnOnce(&mut Vec<String>)) {
+    let path = d.join("manifest.json.minisig");
+    let mut lines: Vec<String> = std::fs::read_to_string(&path)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    f(&mut lines);
+    std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+}
+
+#[test]
+fn hostile_signatures_are_refused_by_name_within_a_second_and_64_mb() {
+    let tmp = tempfile::tempdir().unwrap();
+    let template = release(tmp.path());
+    let key = signing_keys().join("lab.key");
+    let o = datagrace(&[
+        "sign",
+        template.to_str().unwrap(),
+        "--key",
+        key.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (code, message, _, _) = run_measured(&verify_trusting_the_lab(&template, tmp.path()));
+    assert_eq!(code, Some(0), "the lab's signature verifies: {message}");
+    assert!(
+        message.contains("signature: signed by trusted key"),
+        "{message}"
+    );
+    let sig = "manifest.json.minisig";
+    let cases = [
+        defect(
+            "no signature where one is asked for",
+            |d| std::fs::remove_file(d.join("manifest.json.minisig")).unwrap(),
+            &[
+                "manifest.json.minisig",
+                "missing: the release is not signed",
+            ],
+        ),
+        defect(
+            "a truncated signature",
+            |d| {
+                let path = d.join("manifest.json.minisig");
+                let bytes = std::fs::read(&path).unwrap();
+                std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+            },
+            &["manifest.json.minisig", "not a minisign signature"],
+        ),
+        defect(
+            "a signature grown to 64 GiB",
+            |d| grow(d, "manifest.json.minisig", 64 << 30),
+            &["manifest.json.minisig", "more than the 4096 bytes"],
+        ),
+        defect(
+            "a signature with an unknown algorithm id",
+            |d| edit_signature(d, |l| l[1].replace_range(0..2, "AA")),
+            &["manifest.json.minisig", "not a minisign signature"],
+        ),
+        defect(
+            "a legacy (not prehashed) algorithm id",
+            |d| edit_signature(d, |l| l[1].replace_range(1..2, "W")),
+            &[
+                "manifest.json.minisig",
+                "an algorithm datagrace does not accept",
+            ],
+        ),
+        defect(
+            "a valid signature whose trusted comment lies about the version",
+            |d| {
+                let sha = hex(&Sha256::digest(
+                    std::fs::read(d.join("manifest.json")).unwrap(),
+                ));
+                let comment =
+                    format!("datagrace release datagrace 9.9.9 manifest.json sha256 {sha}");
+                sign_with(d, "lab.key", &comment);
+            },
+            &["manifest.json.minisig", "lies about the release", "9.9.9"],
+        ),
+        defect(
+            "a signature by another key",
+            |d| sign_with(d, "other.key", "datagrace"),
+            &["manifest.json.minisig", "none of the trusted keys"],
+        ),
+        defect(
+            "manifest.json changed by one byte after signing, re-sealed",
+            |d| {
+                edit_manifest(d, |m| m["version"] = "1.0.1".into());
+                reseal(d);
+            },
+            &["manifest.json.minisig", "does not match manifest.json"],
+        ),
+        defect(
+            "the signature a symlink to /dev/zero",
+            |d| symlink_in_place(d, "manifest.json.minisig", Path::new("/dev/zero")),
+            &["manifest.json.minisig", "is a symbolic link"],
+        ),
+        defect(
+            "the signature a FIFO",
+            |d| fifo_in_place(d, "manifest.json.minisig"),
+            &["manifest.json.minisig", "is a FIFO"],
+        ),
+    ];
+    let mut failures = Vec::new();
+    for case in &cases {
+        let scratch = tempfile::tempdir().unwrap();
+        let input = scratch.path().join("datagrace-1.0.0");
+        copy_dir(&template, &input);
+        (case.edit)(&input);
+        let (code, message, peak_kb, took) =
+            run_measured(&verify_trusting_the_lab(&input, scratch.path()));
+        println!(
+            "verify {:>6.3} s {peak_kb:>6} kB  {}",
+            took.as_secs_f64(),
+            case.what
+        );
+        let mut problems = Vec::new();
+        if code != Some(1) {
+            problems.push(format!("exit code {code:?}, not 1"));
+        }
+        problems.extend(
+            case.says
+                .iter()
+                .filter(|s| !message.contains(*s))
+                .map(|s| format!("does not say `{s}`")),
+        );
+        if peak_kb > 64 << 10 {
+            problems.push(format!("peak memory {peak_kb} kB, over 64 MB"));
+        }
+        if took > std::time::Duration::from_secs(1) {
+            problems.push(format!("took {took:?}, over a second"));
+        }
+        if !problems.is_empty() {
+            failures.push(format!(
+                "{sig}, {}: {}\n{message}",
+                case.what,
+                problems.join("; ")
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n\n"));
+}
+
+#[test]
+fn a_signed_release_verifies_without_a_key_and_signing_changes_no_byte() {
+    let tmp = tempfile::tempdir().unwrap();
+    let release = release(tmp.path());
+    let before: Vec<(PathBuf, Vec<u8>)> = std::fs::read_dir(&release)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .map(|p| (p.clone(), std::fs::read(&p).unwrap()))
+        .collect();
+    let key = signing_keys().join("lab.key");
+    let o = datagrace(&[
+        "sign",
+        release.to_str().unwrap(),
+        "--key",
+        key.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for (path, bytes) in &before {
+        assert_eq!(&std::fs::read(path).unwrap(), bytes, "{}", path.display());
+    }
+    let files = std::fs::read_dir(&release).unwrap().count();
+    assert_eq!(
+        files,
+        before.len() + 1,
+        "signing adds manifest.json.minisig alone"
+    );
+    let o = datagrace(&["verify", release.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(common::stdout(&o).contains("signed, not checked"));
+    let o = datagrace(&[
+        "sign",
+        release.to_str().unwrap(),
+        "--key",
+        key.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "a signature is not replaced without --force"
+    );
+    assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
+}

@@ -14,6 +14,7 @@ mod date;
 mod hf_card;
 pub mod progress;
 pub mod shard;
+pub mod signing;
 mod tables;
 
 use crate::frames_table::write_frames;
@@ -55,6 +56,8 @@ pub struct ReleaseOptions<'a> {
     pub strict: bool,
     /// Where per-user parts and memberships are kept between releases ([`cache`]).
     pub cache: Option<&'a Path>,
+    /// The key that signs the release before it is published ([`signing`]).
+    pub sign: Option<&'a signing::SigningKey>,
 }
 
 #[derive(Debug, Clone)]
@@ -75,6 +78,8 @@ pub struct ReleaseSummary {
     pub manifest_sha256: String,
     /// How `--cache` was used, when it was given.
     pub cache: Option<cache::CacheUse>,
+    /// The key id that signed the release (`--sign`).
+    pub signed_by: Option<String>,
 }
 
 fn refuse(path: &Path, message: impl Into<String>) -> DatasetsError {
@@ -96,6 +101,7 @@ impl<'a> ReleaseOptions<'a> {
             source_date_epoch: source_date_epoch()?,
             strict,
             cache: None,
+            sign: None,
         })
     }
 }
@@ -236,6 +242,9 @@ pub(crate) fn seal(
         &dir.join(SHA256SUMS),
         &manifest.sha256sums(&manifest_sha256),
     )?;
+    if let Some(key) = options.sign {
+        signing::sign_release(dir, key, false)?;
+    }
     if target.exists() {
         return Err(refuse(
             &target,
@@ -255,6 +264,7 @@ pub(crate) fn seal(
         warnings,
         manifest_sha256,
         cache: None,
+        signed_by: options.sign.map(|k| k.key_id.clone()),
     })
 }
 

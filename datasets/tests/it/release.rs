@@ -28,6 +28,7 @@ fn release(
         source_date_epoch: Some(EPOCH),
         strict: false,
         cache: None,
+        sign: None,
     };
     build_release(raw, &options, &Quiet)
 }
@@ -417,6 +418,7 @@ fn a_study_that_states_nothing_is_warned_about_and_refused_with_strict() {
         source_date_epoch: Some(EPOCH),
         strict: true,
         cache: None,
+        sign: None,
     };
     let e = build_release(&raw, &strict, &Quiet)
         .unwrap_err()

@@ -12,7 +12,7 @@ import datagrace
 
 def fold_summary(path: str) -> Dict[str, int]:
     release: datagrace.Release = datagrace.open(path, expect_version="1.0.0")
-    report: datagrace.VerifyReport = datagrace.verify(path)
+    report: datagrace.VerifyReport = datagrace.verify(path, trusted_keys=["keys/lab.pub"])
     assert report.ok, report.problems
     fold = release.fold("leave-one-user-out", 0, role=None)
     assert isinstance(fold, datagrace.Fold)

@@ -57,6 +57,50 @@ pub fn build_splits(users: &[UserId], holdout: usize) -> Vec<Assignment> {
 }
 
 /// `users` grouped by `key`, keys sorted, users in their order.
+/// Why `users` are too few for one of the schemes: a fold of it would test every user
+/// it could train on (one user in all, one participant, one condition, or a condition
+/// with one user for within-condition). `None` when every scheme has training users.
+pub fn too_few_users(users: &[UserId]) -> Option<String> {
+    let participants = group_by(users, |u| &u.participant);
+    let conditions = group_by(users, |u| &u.condition);
+    let scheme = |s: Scheme| s.name();
+    if users.len() < 2 {
+        return Some(format!(
+            "too few users for {}: the release has {} user(s); each fold trains on the others",
+            scheme(Scheme::LeaveOneUserOut),
+            users.len()
+        ));
+    }
+    if participants.len() < 2 {
+        return Some(format!(
+            "too few users for {}: every user is one participant's; a fold holding that \
+             participant out trains on nobody",
+            scheme(Scheme::HeldOutParticipant)
+        ));
+    }
+    if conditions.len() < 2 {
+        return Some(format!(
+            "too few users for {}: every user is of one condition; a fold holding it out \
+             trains on nobody",
+            scheme(Scheme::HeldOutCondition)
+        ));
+    }
+    let alone: Vec<String> = conditions
+        .iter()
+        .filter(|(_, of)| of.len() == 1)
+        .map(|(c, of)| format!("{c} (only {})", of[0]))
+        .collect();
+    (!alone.is_empty()).then(|| {
+        format!(
+            "too few users for {}: condition {} has one user, whose fold would train on \
+             nobody; add sessions of that condition, or exclude its session (sessions.csv \
+             `status`)",
+            scheme(Scheme::WithinCondition),
+            alone.join(", ")
+        )
+    })
+}
+
 fn group_by<'a, K: Ord>(
     users: &'a [UserId],
     key: impl Fn(&'a UserId) -> K,

@@ -15,6 +15,14 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 use std::path::{Component, Path, PathBuf};
 
+/// Users whose takes are declared one recording, and the reasons given.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DuplicateGroup {
+    pub users: BTreeSet<UserId>,
+    /// The declarations' reasons, each once, in sessions.csv order.
+    pub reasons: Vec<String>,
+}
+
 #[derive(Debug, Clone)]
 pub struct RawStudy {
     pub dir: PathBuf,
@@ -180,23 +188,59 @@ impl RawStudy {
         orphans
     }
 
-    /// Whether one of the two users' sessions declares its take a deliberate duplicate of
-    /// the other's (sessions.csv `duplicate_of`).
+    /// Whether the two users' takes are declared one recording (sessions.csv
+    /// `duplicate_of`), directly or through other declarations ([`Self::duplicate_groups`]).
     pub fn declared_duplicate(&self, a: &UserId, b: &UserId) -> bool {
-        let declares = |from: &UserId, of: &UserId| {
-            self.sessions
-                .iter()
-                .any(|s| s.user() == *from && s.duplicate_of == of.to_string())
-        };
-        declares(a, b) || declares(b, a)
+        self.duplicate_groups()
+            .iter()
+            .any(|g| g.users.contains(a) && g.users.contains(b))
     }
 
     /// The pairs of `takes` that hold one recording and that no session declares.
     pub fn undeclared_shared_takes(&self, takes: &[TakePrint]) -> Vec<SharedTake> {
+        let groups = self.duplicate_groups();
+        let declared = |a: &UserId, b: &UserId| {
+            groups
+                .iter()
+                .any(|g| g.users.contains(a) && g.users.contains(b))
+        };
         shared_takes(takes)
             .into_iter()
-            .filter(|d| !self.declared_duplicate(&d.first.1, &d.second.1))
+            .filter(|d| !declared(&d.first.1, &d.second.1))
             .collect()
+    }
+
+    /// The users whose takes sessions.csv declares one recording: each `duplicate_of`
+    /// joins a session's user to the user it names, and joins chain, so three sessions
+    /// sharing a recording need two declarations (A of B, C of B), not three. Each group's
+    /// users are sorted, the groups by their first user.
+    pub fn duplicate_groups(&self) -> Vec<DuplicateGroup> {
+        let mut groups: Vec<DuplicateGroup> = Vec::new();
+        for s in self.declared_duplicates() {
+            let named = self.sessions.iter().map(Session::user);
+            let Some(of) = named.into_iter().find(|u| u.to_string() == s.duplicate_of) else {
+                continue;
+            };
+            let pair = [s.user(), of];
+            let (joined, rest): (Vec<DuplicateGroup>, Vec<DuplicateGroup>) = groups
+                .into_iter()
+                .partition(|g| pair.iter().any(|u| g.users.contains(u)));
+            let mut group = DuplicateGroup {
+                users: BTreeSet::from(pair),
+                reasons: Vec::new(),
+            };
+            for g in joined {
+                group.users.extend(g.users);
+                group.reasons.extend(g.reasons);
+            }
+            if !group.reasons.contains(&s.reason) {
+                group.reasons.push(s.reason.clone());
+            }
+            groups = rest;
+            groups.push(group);
+        }
+        groups.sort_by(|a, b| a.users.first().cmp(&b.users.first()));
+        groups
     }
 
     /// The sessions that declare their take a duplicate of another user's.

@@ -190,13 +190,19 @@ fn replace(dir: &Path, file: &str, from: &str, to: &str) {
 /// Adds sessions.csv's optional `duplicate_of` column, in which `session` (`P02,C3`)
 /// declares its take a duplicate of user `of`'s, with `reason` as its reason.
 fn declare_duplicate(dir: &Path, session: &str, of: &str, reason: &str) {
+    declare_duplicates(dir, &[(session, of)], reason);
+}
+
+/// As [`declare_duplicate`], for each (session, of) of `declared`.
+fn declare_duplicates(dir: &Path, declared: &[(&str, &str)], reason: &str) {
     let mut out = String::new();
     for (i, line) in text(dir, "sessions.csv").lines().enumerate() {
-        let row = match line.rsplit_once(',') {
+        let of = declared
+            .iter()
+            .find(|(session, _)| line.starts_with(&format!("{session},")));
+        let row = match (line.rsplit_once(','), of) {
             _ if i == 0 => format!("{line},duplicate_of"),
-            Some((head, _)) if line.starts_with(&format!("{session},")) => {
-                format!("{head},{reason},{of}")
-            }
+            (Some((head, _)), Some((_, of))) => format!("{head},{reason},{of}"),
             _ => format!("{line},"),
         };
         out += &row;
@@ -1508,7 +1514,7 @@ fn a_declared_duplicate_is_released_listed_in_the_datasheet_and_verified() {
     let dir = tmp.path().join("releases/datagrace-1.0.0");
     assert!(
         text(&dir, "datasheet.md").contains(&format!(
-            "Declared duplicate: P02-C3's take holds the recording of P02-C1 — {reason}."
+            "Declared duplicates: the takes of P02-C1, P02-C3 hold one recording — {reason}."
         )),
         "{}",
         text(&dir, "datasheet.md")
@@ -1520,6 +1526,72 @@ fn a_declared_duplicate_is_released_listed_in_the_datasheet_and_verified() {
         "{}",
         common::stdout(&verified)
     );
+}
+
+#[test]
+fn duplicate_declarations_chain_three_sessions_need_two_and_the_datasheet_lists_the_group() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "motive-csv");
+    for copy in ["P02_C3", "P02_C4"] {
+        std::fs::copy(
+            raw.join("takes/P02_C1.csv"),
+            raw.join(format!("takes/{copy}.csv")),
+        )
+        .unwrap();
+    }
+    let reason = "one recording stands for three band settings";
+    // C3 of C1 and C4 of C3: C1 and C4 are declared through C3.
+    declare_duplicates(&raw, &[("P02,C3", "P02-C1"), ("P02,C4", "P02-C3")], reason);
+    let o = datagrace(&["validate", raw.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", common::stdout(&o));
+    let release = release_1_0_0(&raw, tmp.path());
+    assert_eq!(release.status.code(), Some(0), "{}", stderr(&release));
+    let sheet = text(&tmp.path().join("releases/datagrace-1.0.0"), "datasheet.md");
+    let group = format!(
+        "Declared duplicates: the takes of P02-C1, P02-C3, P02-C4 hold one recording — {reason}."
+    );
+    assert!(sheet.contains(&group), "{sheet}");
+    // One declaration alone leaves C4's copy undeclared: refused, naming the pair.
+    let raw2 = study(&tmp.path().join("second"), "motive-csv");
+    for copy in ["P02_C3", "P02_C4"] {
+        std::fs::copy(
+            raw2.join("takes/P02_C1.csv"),
+            raw2.join(format!("takes/{copy}.csv")),
+        )
+        .unwrap();
+    }
+    declare_duplicate(&raw2, "P02,C3", "P02-C1", reason);
+    let refused = datagrace(&["validate", raw2.to_str().unwrap()]);
+    assert_eq!(refused.status.code(), Some(1));
+    assert!(
+        common::stdout(&refused).contains("P02-C4"),
+        "{}",
+        common::stdout(&refused)
+    );
+}
+
+#[test]
+fn a_condition_with_one_user_is_too_few_for_within_condition_and_says_which() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "motive-csv");
+    // P03-C4 is excluded already (synth's one exclusion): excluding P02-C4 leaves P01-C4.
+    replace(
+        &raw,
+        "sessions.csv",
+        "P02,C4,3,takes/P02_C4.csv,ok,",
+        "P02,C4,3,takes/P02_C4.csv,excluded,the band broke",
+    );
+    let o = release_1_0_0(&raw, tmp.path());
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let said = stderr(&o);
+    assert!(said.contains("sessions.csv"), "{said}");
+    assert!(
+        said.contains("too few users for within-condition"),
+        "{said}"
+    );
+    assert!(said.contains("C4 (only P01-C4)"), "{said}");
+    assert!(!said.contains("leakage"), "{said}");
+    assert!(!tmp.path().join("releases/datagrace-1.0.0").exists());
 }
 
 #[test]

@@ -9,7 +9,7 @@ use super::refuse;
 use super::shard::Bounds;
 use crate::frames_table::UserFrames;
 use crate::membership::{memberships, union, Membership};
-use crate::splits::{build_splits, leakage_problems, Assignment};
+use crate::splits::{build_splits, leakage_problems, too_few_users, Assignment};
 use crate::DatasetsError;
 use from::grid::Mesh;
 use from::labels::Labelling;
@@ -341,6 +341,9 @@ fn release_splits(
                 participants.len()
             ),
         ));
+    }
+    if let Some(why) = too_few_users(&users) {
+        return Err(refuse(&raw.dir.join(schema::raw::SESSIONS_FILE), why));
     }
     let splits = build_splits(&users, holdout);
     let problems = leakage_problems(&users, &splits);

@@ -119,15 +119,15 @@ fn composition(c: &Content) -> String {
             x.participant_id, x.condition_id, x.reason
         );
     }
-    for x in c.raw.declared_duplicates() {
+    for group in c.raw.duplicate_groups() {
+        let users: Vec<String> = group.users.iter().map(ToString::to_string).collect();
         let _ = writeln!(
             s,
-            "- Declared duplicate: {}'s take holds the recording of {} — {}. Both users carry \
-             it, so a split that puts one in train and the other in test leaks it (the \
-             participant-level schemes do not, when both are one participant's).",
-            x.user(),
-            x.duplicate_of,
-            x.reason
+            "- Declared duplicates: the takes of {} hold one recording — {}. Each of these \
+             users carries it, so a split that puts one in train and another in test leaks it \
+             (the participant-level schemes do not, when all are one participant's).",
+            users.join(", "),
+            group.reasons.join("; ")
         );
     }
     let _ = writeln!(

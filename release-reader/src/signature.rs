@@ -191,11 +191,6 @@ fn read_signature(dir: &Path) -> Result<Option<String>, Problem> {
         .map_err(|e| problem(format!("cannot be read as a signature: {e}")))
 }
 
-/// Whether the release at `dir` holds a signature file (of any kind).
-pub fn is_signed(dir: &Path) -> bool {
-    std::fs::symlink_metadata(dir.join(SIGNATURE)).is_ok()
-}
-
 /// The trusted comment datagrace signs with: what the signature vouches for, readable by
 /// `minisign -V`.
 pub fn trusted_comment(manifest: &Manifest, manifest_sha256: &str) -> String {

@@ -6,6 +6,19 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use ingest::study::Study;
 use std::path::Path;
 
+/// What eval, compare and baseline take first: a release and which of its folds.
+#[derive(clap::Args)]
+pub struct SchemeArgs {
+    /// The release directory.
+    pub release: std::path::PathBuf,
+    /// Split scheme whose folds are scored (docs/splits.md).
+    #[arg(long, value_parser = by_name::<datasets::splits::Scheme>())]
+    pub scheme: datasets::splits::Scheme,
+    /// Only this seed of a seeded scheme (default: all its seeds).
+    #[arg(long)]
+    pub seed: Option<u32>,
+}
+
 /// The study definition at `path`, or DataGRACE's.
 pub fn load_study(path: Option<&Path>) -> Result<Study, ingest::IngestError> {
     match path {

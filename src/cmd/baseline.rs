@@ -1,7 +1,7 @@
 //! `datagrace baseline RELEASE --scheme S --method M [--k 5] --out PRED`: reference predictions.
 
+use super::args::SchemeArgs;
 use super::{by_name, print_report, Outcome};
-use datasets::splits::Scheme;
 use reference_models::baseline::{baseline, BaselineRequest, Method};
 use reference_models::grace::GraceOptions;
 use std::path::PathBuf;
@@ -11,14 +11,8 @@ use std::path::PathBuf;
 /// floor a model must beat.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The release directory.
-    release: PathBuf,
-    /// Split scheme whose folds are predicted.
-    #[arg(long, value_parser = by_name::<Scheme>())]
-    scheme: Scheme,
-    /// Only this seed of a seeded scheme (default: all its seeds).
-    #[arg(long)]
-    seed: Option<u32>,
+    #[command(flatten)]
+    on: SchemeArgs,
     /// user-agnostic: majority vote of the fold's training users at each point;
     /// condition: the same vote over the training users with the test user's condition;
     /// score-knn: the same vote over the --k training users nearest in σ; grace: the
@@ -50,9 +44,9 @@ pub struct Args {
 
 pub fn run(a: Args) -> Outcome {
     let s = baseline(&BaselineRequest {
-        release: &a.release,
-        scheme: a.scheme,
-        seed: a.seed,
+        release: &a.on.release,
+        scheme: a.on.scheme,
+        seed: a.on.seed,
         method: a.method,
         neighbours: a.neighbours,
         grace: GraceOptions {

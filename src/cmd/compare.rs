@@ -1,8 +1,8 @@
 //! `datagrace compare RELEASE --scheme S --predictions A --predictions B …`: methods side
 //! by side, with paired tests on their per-fold nMCC.
 
-use super::{by_name, print_report, Outcome};
-use datasets::splits::Scheme;
+use super::args::SchemeArgs;
+use super::{print_report, Outcome};
 use evaluator::compare::{compare, CompareRequest};
 use std::path::PathBuf;
 
@@ -11,14 +11,8 @@ use std::path::PathBuf;
 /// paired t-test and the Wilcoxon signed-rank test, two-sided, as scipy computes them.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The release directory.
-    release: PathBuf,
-    /// Split scheme the predictions are for.
-    #[arg(long, value_parser = by_name::<Scheme>())]
-    scheme: Scheme,
-    /// Only this seed of a seeded scheme (default: all its seeds).
-    #[arg(long)]
-    seed: Option<u32>,
+    #[command(flatten)]
+    on: SchemeArgs,
     /// A method's predictions (CSV or Parquet, as eval reads them); repeat, two or more.
     #[arg(long = "predictions", required = true)]
     predictions: Vec<PathBuf>,
@@ -32,9 +26,9 @@ pub struct Args {
 
 pub fn run(a: Args) -> Outcome {
     let report = compare(&CompareRequest {
-        release: &a.release,
-        scheme: a.scheme,
-        seed: a.seed,
+        release: &a.on.release,
+        scheme: a.on.scheme,
+        seed: a.on.seed,
         predictions: &a.predictions,
         threshold: a.threshold,
     })?;

@@ -1,21 +1,15 @@
 //! `datagrace eval RELEASE --scheme S --predictions FILE`: nMCC of predictions per fold.
 
-use super::{by_name, print_report, Outcome};
-use datasets::splits::Scheme;
+use super::args::SchemeArgs;
+use super::{print_report, Outcome};
 use evaluator::eval::{evaluate, EvalRequest};
 use std::path::PathBuf;
 
 /// Score predicted labels per fold of a scheme: nMCC per fold and user, mean ± sd.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The release directory.
-    release: PathBuf,
-    /// Split scheme whose test folds the predictions are for.
-    #[arg(long, value_parser = by_name::<Scheme>())]
-    scheme: Scheme,
-    /// Only this seed of a seeded scheme (default: all its seeds).
-    #[arg(long)]
-    seed: Option<u32>,
+    #[command(flatten)]
+    on: SchemeArgs,
     /// Only this fold (repeatable; default: every fold).
     #[arg(long = "fold")]
     folds: Vec<u32>,
@@ -33,9 +27,9 @@ pub struct Args {
 
 pub fn run(a: Args) -> Outcome {
     let report = evaluate(&EvalRequest {
-        release: &a.release,
-        scheme: a.scheme,
-        seed: a.seed,
+        release: &a.on.release,
+        scheme: a.on.scheme,
+        seed: a.on.seed,
         folds: &a.folds,
         predictions: &a.predictions,
         threshold: a.threshold,

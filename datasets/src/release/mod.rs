@@ -73,7 +73,7 @@ pub struct ReleaseSummary {
     /// The bump relative to `--previous`.
     pub bump: Option<Bump>,
     /// What the datasheet and Croissant cannot say because the study does not.
-    pub warnings: Vec<String>,
+    pub warnings: Vec<ReleaseWarning>,
     /// SHA-256 of manifest.json: what `verify --expect-manifest` pins.
     pub manifest_sha256: String,
     /// How `--cache` was used, when it was given.
@@ -143,7 +143,7 @@ pub(crate) struct Plan {
 pub(crate) struct Sealing {
     target: PathBuf,
     previous: Option<release_reader::read::Release>,
-    warnings: Vec<String>,
+    warnings: Vec<ReleaseWarning>,
 }
 
 impl Plan {
@@ -165,7 +165,14 @@ impl Plan {
         if options.strict && !warnings.is_empty() {
             return Err(refuse(
                 &raw.dir.join(schema::raw::STUDY_FILE),
-                format!("--strict: {}", warnings.join("; ")),
+                format!(
+                    "--strict: {}",
+                    warnings
+                        .iter()
+                        .map(ToString::to_string)
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                ),
             ));
         }
         Ok(Plan {
@@ -268,27 +275,53 @@ pub(crate) fn seal(
     })
 }
 
+/// What a release will lack, said before it is built (`--strict` refuses it instead).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ReleaseWarning {
+    /// A recommended study.toml key (`dataset.license`, …) is not given.
+    UnstatedField(&'static str),
+    /// A file in takes/ that no session names.
+    OrphanTake(String),
+    /// SOURCE_DATE_EPOCH is not set.
+    NoPublicationDate,
+}
+
+impl std::fmt::Display for ReleaseWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ReleaseWarning::UnstatedField(key) => write!(
+                f,
+                "study.toml gives no `{key}`: the datasheet says \"not stated\" (docs/study-toml.md)"
+            ),
+            ReleaseWarning::OrphanTake(take) => write!(
+                f,
+                "{take} is in takes/ but no session names it; it is not in the release"
+            ),
+            ReleaseWarning::NoPublicationDate => write!(
+                f,
+                "SOURCE_DATE_EPOCH is not set: the documents carry no publication date"
+            ),
+        }
+    }
+}
+
 /// What the release will lack: each recommended `[dataset]` field study.toml leaves out,
 /// takes no session names, and the publication date without SOURCE_DATE_EPOCH.
-fn statement_warnings(raw: &RawStudy, source_date_epoch: Option<i64>) -> Vec<String> {
-    let mut out: Vec<String> = raw
+fn statement_warnings(raw: &RawStudy, source_date_epoch: Option<i64>) -> Vec<ReleaseWarning> {
+    let mut out: Vec<ReleaseWarning> = raw
         .study
         .dataset
         .missing()
         .into_iter()
-        .map(|key| {
-            format!("study.toml gives no `{key}`: the datasheet says \"not stated\" (docs/study-toml.md)")
-        })
+        .map(ReleaseWarning::UnstatedField)
         .collect();
     out.extend(
         raw.orphan_takes()
             .into_iter()
-            .map(|t| format!("{t} is in takes/ but no session names it; it is not in the release")),
+            .map(ReleaseWarning::OrphanTake),
     );
     if source_date_epoch.is_none() {
-        out.push(
-            "SOURCE_DATE_EPOCH is not set: the documents carry no publication date".to_string(),
-        );
+        out.push(ReleaseWarning::NoPublicationDate);
     }
     out
 }

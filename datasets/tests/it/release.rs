@@ -4,7 +4,9 @@
 //! published version is never overwritten; `--previous` checks the version bump.
 
 use datasets::release::progress::Quiet;
-use datasets::release::{build_release, Bump, ReleaseOptions, ReleaseSummary, Version};
+use datasets::release::{
+    build_release, Bump, ReleaseOptions, ReleaseSummary, ReleaseWarning, Version,
+};
 use datasets::DatasetsError;
 use release_reader::problem::{Problem, ProblemKind};
 use release_reader::verify::verify_release;
@@ -335,7 +337,7 @@ fn a_synthetic_study_says_so_first_and_states_what_a_datasheet_asks() {
     let tmp = tempfile::tempdir().unwrap();
     let raw = tiny_study(tmp.path());
     let built = build(&raw, "1.0.0", &tmp.path().join("out")).unwrap();
-    assert_eq!(built.warnings, Vec::<String>::new());
+    assert_eq!(built.warnings, Vec::<ReleaseWarning>::new());
     let read = |f: &str| std::fs::read_to_string(built.dir.join(f)).unwrap();
     let sheet = read("datasheet.md");
     assert!(
@@ -390,7 +392,10 @@ fn a_study_that_states_nothing_is_warned_about_and_refused_with_strict() {
     let missing: Vec<&str> = built
         .warnings
         .iter()
-        .filter_map(|w| w.split('`').nth(1))
+        .filter_map(|w| match w {
+            ReleaseWarning::UnstatedField(key) => Some(*key),
+            _ => None,
+        })
         .collect();
     assert_eq!(
         missing,

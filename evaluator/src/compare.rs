@@ -4,7 +4,7 @@
 //! signed-rank test, two-sided ([`crate::stats`]).
 
 use crate::eval::{evaluate, EvalRequest};
-use crate::score::{mean_sd, EvalReport};
+use crate::score::{mean_sd, EvalReport, EvalWarning};
 use crate::stats::{paired_t, wilcoxon, TTest, Wilcoxon};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use release_reader::splits::Scheme;
@@ -56,7 +56,7 @@ pub struct CompareReport {
     pub scheme: &'static str,
     pub methods: Vec<MethodScore>,
     pub pairs: Vec<PairTest>,
-    pub warnings: Vec<String>,
+    pub warnings: Vec<EvalWarning>,
 }
 
 pub fn compare(req: &CompareRequest) -> Result<CompareReport, ResearchError> {

@@ -4,7 +4,7 @@
 //! full scale) is scored in constant memory.
 
 use crate::predictions::{read_prediction_stream, read_predictions, Reading, Slots};
-use crate::score::{EvalReport, Scoring};
+use crate::score::{EvalReport, EvalWarning, Scoring};
 use arrow_array::RecordBatchReader;
 use release_reader::read::Release;
 use release_reader::splits::Scheme;
@@ -41,7 +41,7 @@ pub fn evaluate_stream(
 
 fn score_predictions(
     req: &EvalRequest,
-    read: impl FnOnce(&Reading) -> Result<(Slots, Vec<String>), ResearchError>,
+    read: impl FnOnce(&Reading) -> Result<(Slots, Vec<EvalWarning>), ResearchError>,
 ) -> Result<EvalReport, ResearchError> {
     // Without a seed a seeded scheme is scored over all its seeds.
     if let Some(problem) = req.seed.and_then(|_| req.scheme.seed_problem(req.seed)) {

@@ -4,7 +4,7 @@
 //! unknown user, a point outside Θ_union, a label other than 0/1, a probability that is
 //! NaN or outside [0, 1], a second prediction for the same point.
 
-use crate::score::Scoring;
+use crate::score::{EvalWarning, Scoring};
 use arrow_array::cast::AsArray;
 use arrow_array::types::{
     Float16Type, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type,
@@ -103,7 +103,7 @@ pub struct Reading<'a> {
 }
 
 /// Reads the file into slots; warnings say what was noticed but not refused.
-pub fn read_predictions(r: &Reading) -> Result<(Slots, Vec<String>), ResearchError> {
+pub fn read_predictions(r: &Reading) -> Result<(Slots, Vec<EvalWarning>), ResearchError> {
     match r.path.extension().and_then(|e| e.to_str()) {
         Some(e) if e.eq_ignore_ascii_case("parquet") => read_parquet(r),
         Some(e) if e.eq_ignore_ascii_case("csv") => read_csv(r),
@@ -117,7 +117,7 @@ pub fn read_predictions(r: &Reading) -> Result<(Slots, Vec<String>), ResearchErr
 fn check_identity(
     r: &Reading,
     found: Option<ReleaseIdentity>,
-) -> Result<Vec<String>, ResearchError> {
+) -> Result<Vec<EvalWarning>, ResearchError> {
     match found {
         Some(id) if id == *r.release => Ok(vec![]),
         Some(id) => Err(ResearchError::refused(
@@ -128,11 +128,10 @@ fn check_identity(
                 r.release
             ),
         )),
-        None => Ok(vec![format!(
-            "{} names no release (datagrace.* metadata); check that it was predicted for {}",
-            r.path.display(),
-            r.release
-        )]),
+        None => Ok(vec![EvalWarning::Unidentified {
+            file: r.path.to_path_buf(),
+            release: r.release.to_string(),
+        }]),
     }
 }
 
@@ -240,7 +239,10 @@ impl<'a> Collector<'a> {
         Ok(())
     }
 
-    fn finish(self, mut warnings: Vec<String>) -> Result<(Slots, Vec<String>), ResearchError> {
+    fn finish(
+        self,
+        mut warnings: Vec<EvalWarning>,
+    ) -> Result<(Slots, Vec<EvalWarning>), ResearchError> {
         let slots = self.slots;
         for (s, seen) in slots.seen.iter().enumerate() {
             let missing = seen.len() as u64 - seen.count();
@@ -262,16 +264,13 @@ impl<'a> Collector<'a> {
             }
         }
         if slots.ignored > 0 {
-            warnings.push(format!(
-                "{} rows are for users or folds not scored here and were not used",
-                slots.ignored
-            ));
+            warnings.push(EvalWarning::RowsNotScored(slots.ignored));
         }
         Ok((slots, warnings))
     }
 }
 
-fn read_parquet(r: &Reading) -> Result<(Slots, Vec<String>), ResearchError> {
+fn read_parquet(r: &Reading) -> Result<(Slots, Vec<EvalWarning>), ResearchError> {
     let unreadable = |e: &dyn std::fmt::Display| {
         ResearchError::refused(r.path, format!("not a readable Parquet file: {e}"))
     };
@@ -292,7 +291,7 @@ fn read_parquet(r: &Reading) -> Result<(Slots, Vec<String>), ResearchError> {
 pub fn read_prediction_stream(
     r: &Reading,
     stream: impl RecordBatchReader,
-) -> Result<(Slots, Vec<String>), ResearchError> {
+) -> Result<(Slots, Vec<EvalWarning>), ResearchError> {
     read_batches(r, &stream.schema(), stream, "an unreadable Arrow stream")
 }
 
@@ -302,7 +301,7 @@ fn read_batches(
     schema: &Schema,
     batches: impl Iterator<Item = Result<RecordBatch, ArrowError>>,
     unreadable: &str,
-) -> Result<(Slots, Vec<String>), ResearchError> {
+) -> Result<(Slots, Vec<EvalWarning>), ResearchError> {
     // Arrow schema metadata: what arrow-rs, pyarrow and polars write as file metadata.
     let metadata = schema.metadata();
     let found = ReleaseIdentity::from_metadata(|key| metadata.get(key).cloned());
@@ -582,7 +581,7 @@ pub fn csv_identity_line(id: &ReleaseIdentity) -> String {
     format!("{CSV_IDENTITY_PREFIX}{}\n", pairs.join(", "))
 }
 
-fn read_csv(r: &Reading) -> Result<(Slots, Vec<String>), ResearchError> {
+fn read_csv(r: &Reading) -> Result<(Slots, Vec<EvalWarning>), ResearchError> {
     let io = |e| ResearchError::io(r.path, e);
     let mut first = String::new();
     std::io::BufReader::new(std::fs::File::open(r.path).map_err(io)?)

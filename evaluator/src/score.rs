@@ -88,13 +88,45 @@ pub struct FoldScore {
     pub users: Vec<UserScore>,
 }
 
+/// What the scorer noticed but did not refuse. Serialized as its message, as `--json`
+/// has always carried warnings.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum EvalWarning {
+    /// The predictions name no release (no `datagrace.*` metadata): they may be another
+    /// release's.
+    Unidentified { file: PathBuf, release: String },
+    /// Rows for users or folds not scored here.
+    RowsNotScored(u64),
+}
+
+impl std::fmt::Display for EvalWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EvalWarning::Unidentified { file, release } => write!(
+                f,
+                "{} names no release (datagrace.* metadata); check that it was predicted for {release}",
+                file.display()
+            ),
+            EvalWarning::RowsNotScored(rows) => write!(
+                f,
+                "{rows} rows are for users or folds not scored here and were not used"
+            ),
+        }
+    }
+}
+
+impl Serialize for EvalWarning {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct EvalReport {
     pub release: PathBuf,
     pub scheme: &'static str,
-    /// What the scorer noticed but did not refuse (a file without a release identity,
-    /// rows of folds not scored).
-    pub warnings: Vec<String>,
+    /// What the scorer noticed but did not refuse.
+    pub warnings: Vec<EvalWarning>,
     pub folds: Vec<FoldScore>,
     /// Mean nMCC over folds.
     pub mean: f64,
@@ -193,7 +225,7 @@ impl Scoring {
         release: PathBuf,
         scheme: &'static str,
         predicted: impl Fn(usize, usize) -> &'a Bits,
-        warnings: Vec<String>,
+        warnings: Vec<EvalWarning>,
     ) -> EvalReport {
         let scored: Vec<FoldScore> = self
             .folds

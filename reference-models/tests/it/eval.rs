@@ -8,6 +8,7 @@ use common::read::Value;
 use common::{shared_release, small_release};
 use datasets::splits::Scheme;
 use evaluator::eval::{evaluate, EvalRequest};
+use evaluator::score::EvalWarning;
 use reference_models::baseline::{baseline, BaselineRequest, Method};
 use reference_models::grace::GraceOptions;
 use std::path::{Path, PathBuf};
@@ -80,7 +81,11 @@ fn perfect_and_one_class_predictions_score_as_the_paper_does() {
         "a CSV that names no release: {:?}",
         report.warnings
     );
-    assert!(report.warnings[0].contains("names no release"));
+    assert!(matches!(
+        report.warnings[0],
+        EvalWarning::Unidentified { .. }
+    ));
+    assert!(report.warnings[0].to_string().contains("names no release"));
 
     // Everything inside: one predicted class, MCC 0, nMCC 0.5 in every fold.
     let inside = tmp.path().join("inside.csv");
@@ -228,8 +233,7 @@ fn a_subset_of_folds_can_be_scored_and_rows_of_others_are_reported() {
     assert!(
         report
             .warnings
-            .iter()
-            .any(|w| w.starts_with(&format!("{ignored} rows"))),
+            .contains(&EvalWarning::RowsNotScored(ignored as u64)),
         "{:?}",
         report.warnings
     );

@@ -1852,6 +1852,59 @@ fn run_measured(args: &[OsString]) -> (Option<i32>, String, u64, std::time::Dura
     (o.status.code(), message, peak_kb.unwrap_or(u64::MAX), took)
 }
 
+/// Runs each of `commands` on a fresh copy of `template` with each case's defect, and
+/// says what went wrong: an exit code other than 1, a phrase the output lacks, a peak over
+/// 64 MB, a run over `time_limit` (when given), or an export written.
+fn hostile_failures(
+    template: &Path,
+    cases: &[Defect],
+    commands: &[(&str, Command)],
+    time_limit: Option<std::time::Duration>,
+) -> Vec<String> {
+    let mut failures = Vec::new();
+    for case in cases {
+        for (name, command) in commands {
+            let scratch = tempfile::tempdir().unwrap();
+            let input = scratch.path().join("datagrace-1.0.0");
+            copy_dir(template, &input);
+            (case.edit)(&input);
+            let (code, message, peak_kb, took) = run_measured(&command(&input, scratch.path()));
+            println!(
+                "{name:6} {:>6.3} s {peak_kb:>6} kB  {}",
+                took.as_secs_f64(),
+                case.what
+            );
+            let mut problems = Vec::new();
+            if code != Some(1) {
+                problems.push(format!("exit code {code:?}, not 1"));
+            }
+            problems.extend(
+                case.says
+                    .iter()
+                    .filter(|s| !message.contains(*s))
+                    .map(|s| format!("does not say `{s}`")),
+            );
+            if peak_kb > 64 << 10 {
+                problems.push(format!("peak memory {peak_kb} kB, over 64 MB"));
+            }
+            if time_limit.is_some_and(|limit| took > limit) {
+                problems.push(format!("took {took:?}, over {time_limit:?}"));
+            }
+            if scratch.path().join("fold0").exists() {
+                problems.push("wrote fold0".into());
+            }
+            if !problems.is_empty() {
+                failures.push(format!(
+                    "{name}, {}: {}\n{message}",
+                    case.what,
+                    problems.join("; ")
+                ));
+            }
+        }
+    }
+    failures
+}
+
 #[test]
 fn hostile_releases_are_refused_by_name_within_a_second_and_64_mb() {
     let tmp = tempfile::tempdir().unwrap();
@@ -1943,44 +1996,8 @@ fn hostile_releases_are_refused_by_name_within_a_second_and_64_mb() {
             ],
         ),
     ];
-    let mut failures = Vec::new();
-    for case in &cases {
-        for (name, command) in [("verify", verify as Command), ("export", export_fold)] {
-            let scratch = tempfile::tempdir().unwrap();
-            let input = scratch.path().join("datagrace-1.0.0");
-            copy_dir(&template, &input);
-            (case.edit)(&input);
-            let (code, message, peak_kb, took) = run_measured(&command(&input, scratch.path()));
-            println!(
-                "{name:6} {:>6.3} s {peak_kb:>6} kB  {}",
-                took.as_secs_f64(),
-                case.what
-            );
-            let mut problems = Vec::new();
-            if code != Some(1) {
-                problems.push(format!("exit code {code:?}, not 1"));
-            }
-            problems.extend(
-                case.says
-                    .iter()
-                    .filter(|s| !message.contains(*s))
-                    .map(|s| format!("does not say `{s}`")),
-            );
-            if peak_kb > 64 << 10 {
-                problems.push(format!("peak memory {peak_kb} kB, over 64 MB"));
-            }
-            if scratch.path().join("fold0").exists() {
-                problems.push("wrote fold0".into());
-            }
-            if !problems.is_empty() {
-                failures.push(format!(
-                    "{name}, {}: {}\n{message}",
-                    case.what,
-                    problems.join("; ")
-                ));
-            }
-        }
-    }
+    let commands = [("verify", verify as Command), ("export", export_fold)];
+    let failures = hostile_failures(&template, &cases, &commands, None);
     assert!(failures.is_empty(), "\n{}", failures.join("\n\n"));
 }
 
@@ -2084,7 +2101,6 @@ fn hostile_signatures_are_refused_by_name_within_a_second_and_64_mb() {
         message.contains("signature: signed by trusted key"),
         "{message}"
     );
-    let sig = "manifest.json.minisig";
     let cases = [
         defect(
             "no signature where one is asked for",
@@ -2157,43 +2173,9 @@ fn hostile_signatures_are_refused_by_name_within_a_second_and_64_mb() {
             &["manifest.json.minisig", "is a FIFO"],
         ),
     ];
-    let mut failures = Vec::new();
-    for case in &cases {
-        let scratch = tempfile::tempdir().unwrap();
-        let input = scratch.path().join("datagrace-1.0.0");
-        copy_dir(&template, &input);
-        (case.edit)(&input);
-        let (code, message, peak_kb, took) =
-            run_measured(&verify_trusting_the_lab(&input, scratch.path()));
-        println!(
-            "verify {:>6.3} s {peak_kb:>6} kB  {}",
-            took.as_secs_f64(),
-            case.what
-        );
-        let mut problems = Vec::new();
-        if code != Some(1) {
-            problems.push(format!("exit code {code:?}, not 1"));
-        }
-        problems.extend(
-            case.says
-                .iter()
-                .filter(|s| !message.contains(*s))
-                .map(|s| format!("does not say `{s}`")),
-        );
-        if peak_kb > 64 << 10 {
-            problems.push(format!("peak memory {peak_kb} kB, over 64 MB"));
-        }
-        if took > std::time::Duration::from_secs(1) {
-            problems.push(format!("took {took:?}, over a second"));
-        }
-        if !problems.is_empty() {
-            failures.push(format!(
-                "{sig}, {}: {}\n{message}",
-                case.what,
-                problems.join("; ")
-            ));
-        }
-    }
+    let commands = [("verify", verify_trusting_the_lab as Command)];
+    let limit = Some(std::time::Duration::from_secs(1));
+    let failures = hostile_failures(&template, &cases, &commands, limit);
     assert!(failures.is_empty(), "\n{}", failures.join("\n\n"));
 }
 

@@ -50,6 +50,9 @@ def main():
         if not ok:
             failures.append(name)
 
+    def succeeds(name, p):
+        expect(name, p.returncode == 0, "" if p.returncode == 0 else p.stderr)
+
     def verify(name, tree, key, want, binary=datagrace):
         code, out, seconds, peak = measured([binary, "verify", tree, "--trusted-key", key])
         expect(name, code == want, f"(exit {code}, {seconds:.3f} s, {peak:.0f} MB)")
@@ -65,29 +68,29 @@ def main():
     env = dict(os.environ, DATAGRACE_KEY_PASSWORD=PASSWORD)
     # datagrace's key pair and signature, checked by minisign.
     p = run([datagrace, "keygen", "--public", work / "dg.pub", "--secret", work / "dg.key"], env=env)
-    expect("datagrace keygen (password from DATAGRACE_KEY_PASSWORD)", p.returncode == 0, "" if p.returncode == 0 else p.stderr)
+    succeeds("datagrace keygen (password from DATAGRACE_KEY_PASSWORD)", p)
     ours = copy("signed-by-datagrace")
     p = run([datagrace, "sign", ours, "--key", work / "dg.key"], env=env)
-    expect("datagrace sign with its own protected key", p.returncode == 0, "" if p.returncode == 0 else p.stderr)
+    succeeds("datagrace sign with its own protected key", p)
     p = run(["minisign", "-Vm", ours / "manifest.json", "-p", work / "dg.pub"])
-    expect("minisign -Vm accepts datagrace's signature", p.returncode == 0, "" if p.returncode == 0 else p.stderr)
+    succeeds("minisign -Vm accepts datagrace's signature", p)
     verify("datagrace verify accepts its own signature", ours, work / "dg.pub", 0)
 
     # A key made by minisign -G (password-protected), used by datagrace unchanged.
     p = run(["minisign", "-G", "-p", work / "mk.pub", "-s", work / "mk.key"],
             stdin=f"{PASSWORD}\n{PASSWORD}\n")
-    expect("minisign -G makes a protected key", p.returncode == 0, "" if p.returncode == 0 else p.stderr)
+    succeeds("minisign -G makes a protected key", p)
     with_theirs = copy("signed-with-minisign-key")
     p = run([datagrace, "sign", with_theirs, "--key", work / "mk.key"], env=env)
-    expect("datagrace sign with a minisign -G key", p.returncode == 0, "" if p.returncode == 0 else p.stderr)
+    succeeds("datagrace sign with a minisign -G key", p)
     p = run(["minisign", "-Vm", with_theirs / "manifest.json", "-p", work / "mk.pub"])
-    expect("minisign -Vm accepts it", p.returncode == 0, "" if p.returncode == 0 else p.stderr)
+    succeeds("minisign -Vm accepts it", p)
 
     # A signature made by minisign -Sm, checked by datagrace.
     theirs = copy("signed-by-minisign")
     p = run(["minisign", "-Sm", theirs / "manifest.json", "-s", work / "mk.key"],
             stdin=f"{PASSWORD}\n")
-    expect("minisign -Sm signs manifest.json", p.returncode == 0, "" if p.returncode == 0 else p.stderr)
+    succeeds("minisign -Sm signs manifest.json", p)
     verify("datagrace verify accepts minisign's signature", theirs, work / "mk.pub", 0)
     verify("datagrace verify refuses it with the wrong key", theirs, work / "dg.pub", 1)
 

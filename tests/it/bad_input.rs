@@ -1528,17 +1528,20 @@ fn a_declared_duplicate_is_released_listed_in_the_datasheet_and_verified() {
     );
 }
 
+/// The small study with P02-C1's take copied as P02-C3's and P02-C4's.
+fn study_with_three_copies(tmp: &Path) -> PathBuf {
+    let raw = study(tmp, "motive-csv");
+    for copy in ["P02_C3", "P02_C4"] {
+        let to = raw.join(format!("takes/{copy}.csv"));
+        std::fs::copy(raw.join("takes/P02_C1.csv"), to).unwrap();
+    }
+    raw
+}
+
 #[test]
 fn duplicate_declarations_chain_three_sessions_need_two_and_the_datasheet_lists_the_group() {
     let tmp = tempfile::tempdir().unwrap();
-    let raw = study(tmp.path(), "motive-csv");
-    for copy in ["P02_C3", "P02_C4"] {
-        std::fs::copy(
-            raw.join("takes/P02_C1.csv"),
-            raw.join(format!("takes/{copy}.csv")),
-        )
-        .unwrap();
-    }
+    let raw = study_with_three_copies(tmp.path());
     let reason = "one recording stands for three band settings";
     // C3 of C1 and C4 of C3: C1 and C4 are declared through C3.
     declare_duplicates(&raw, &[("P02,C3", "P02-C1"), ("P02,C4", "P02-C3")], reason);
@@ -1552,14 +1555,7 @@ fn duplicate_declarations_chain_three_sessions_need_two_and_the_datasheet_lists_
     );
     assert!(sheet.contains(&group), "{sheet}");
     // One declaration alone leaves C4's copy undeclared: refused, naming the pair.
-    let raw2 = study(&tmp.path().join("second"), "motive-csv");
-    for copy in ["P02_C3", "P02_C4"] {
-        std::fs::copy(
-            raw2.join("takes/P02_C1.csv"),
-            raw2.join(format!("takes/{copy}.csv")),
-        )
-        .unwrap();
-    }
+    let raw2 = study_with_three_copies(&tmp.path().join("second"));
     declare_duplicate(&raw2, "P02,C3", "P02-C1", reason);
     let refused = datagrace(&["validate", raw2.to_str().unwrap()]);
     assert_eq!(refused.status.code(), Some(1));

@@ -2,11 +2,11 @@
 """The cost curve of every step (docs/scaling.md): studies of 1x, 10x, 30x and 100x
 DataGRACE (11, 110, 330, 1100 participants x 4 conditions, 5-s takes by default) run
 through synth -> validate -> kappa -> release -> verify, and the same study as
-`release --shard K/N` x N (the fit phase), `release --shard K/N --phase mesh` x N and
-`merge`, the merged release checked byte-identical to the one-machine one, and the release again with a cache one release filled (`--cache`), checked
+`release --shard K/N` x N (the fit phase), `release --shard K/N --phase mesh` x N,
+`release --shard K/N --phase labels` x N and `merge`, the merged release checked byte-identical to the one-machine one, and the release again with a cache one release filled (`--cache`), checked
 byte-identical too. Per scale it
 also prints the sharded speedup, one-machine release CPU / (largest fit shard + largest
-mesh shard + merge CPU), the merge's share of the one-machine release CPU and the release's
+mesh shard + largest labels shard + merge CPU), the merge's share of the one-machine release CPU and the release's
 label rows per CPU-second. Each step's wall time, CPU time (user + system) and peak RSS come from
 wait4; the page cache is written back (sync) before each step, so no step pays for the
 previous one's writes. Before each step a fixed job (SHA-256 of 128 MiB) times the host,
@@ -36,8 +36,9 @@ import time
 from pathlib import Path
 
 EPOCH = "1797120000"
+PHASES = ("fit", "mesh", "labels")
 STEPS = ["synth", "validate", "kappa", "release", "release (warm cache)", "verify",
-         "fit shard (largest)", "mesh shard (largest)", "merge"]
+         *(f"{phase} shard (largest)" for phase in PHASES), "merge"]
 LABEL_BOUND = {"release", "release (warm cache)", "verify", "merge"}
 
 
@@ -101,7 +102,7 @@ def scale_rows(binary, scale, seconds, shards, work, sharded_only=False):
         measure([binary, "release", raw, "--version", "1.0.0", "--out", cached / "cold", "--cache", cache])
         out["release (warm cache)"] = measure([binary, "release", raw, "--version", "1.0.0",
                                                "--out", cached / "warm", "--cache", cache])
-    for phase in ("fit", "mesh"):
+    for phase in PHASES:
         runs = [measure([binary, "release", raw, "--version", "1.0.0", "--shard", f"{k}/{shards}",
                          "--phase", phase, "--out", parts]) for k in range(shards)]
         out[f"{phase} shard (largest)"] = tuple(max(r[i] for r in runs) for i in range(6))
@@ -221,7 +222,7 @@ def main():
         print("|---|---|---|---|---|")
         for r in results:
             st = r["steps"]
-            sharded = st["fit shard (largest)"][1] + st["mesh shard (largest)"][1] + st["merge"][1]
+            sharded = sum(st[f"{phase} shard (largest)"][1] for phase in PHASES) + st["merge"][1]
             print(f"| {r['scale']}× | {st['release'][1] / sharded:.2f} | {st['merge'][1] / st['release'][1]:.1%} "
                   f"| {st['release (warm cache)'][1] / st['release'][1]:.1%} "
                   f"| {r['facts']['labels'] / st['release'][1] / 1e6:.0f} M |")

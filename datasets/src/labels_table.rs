@@ -20,6 +20,7 @@ use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, Encoding, ZstdLevel};
 use parquet::column::writer::{get_column_writer, ColumnWriter};
 use parquet::errors::{ParquetError, Result};
+use parquet::file::metadata::ParquetMetaDataReader;
 use parquet::file::properties::WriterProperties;
 use parquet::file::statistics::Statistics;
 use parquet::file::writer::{SerializedFileWriter, SerializedPageWriter, TrackedWrite};
@@ -46,6 +47,7 @@ pub struct UserRowGroup {
 /// The three columns' descriptors and the Θ_union chunk every row group shares.
 pub struct LabelsLayout {
     columns: [ColumnDescPtr; 3],
+    label: arrow_schema::FieldRef,
     grid_id: EncodedChunk,
     rows: usize,
 }
@@ -66,13 +68,14 @@ impl LabelsLayout {
         let grid_id = grid_id_chunk(&columns[1], union)?;
         Ok(LabelsLayout {
             columns,
+            label: schema.fields()[2].clone(),
             grid_id,
             rows: union.len(),
         })
     }
 
-    /// One user's row group. `labels` holds one bit per Θ_union point.
-    pub fn user_row_group(&self, user: &str, labels: &UserLabels) -> Result<UserRowGroup> {
+    /// One user's `label` chunk. `labels` holds one bit per Θ_union point.
+    pub fn label_chunk(&self, user: &str, labels: &UserLabels) -> Result<EncodedChunk> {
         if labels.len() != self.rows {
             return Err(ParquetError::General(format!(
                 "{user} has {} labels for {} Θ_union points",
@@ -80,11 +83,63 @@ impl LabelsLayout {
                 self.rows
             )));
         }
+        label_chunk(&self.columns[2], labels)
+    }
+
+    /// One user's row group around its `label` chunk ([`LabelsLayout::label_chunk`], here
+    /// or in a labels shard).
+    pub fn user_row_group(&self, user: &str, label: EncodedChunk) -> Result<UserRowGroup> {
+        let rows = label.metadata().num_values();
+        if rows != self.rows as i64 || label.metadata().column_descr() != self.columns[2].as_ref() {
+            return Err(ParquetError::General(format!(
+                "{user}'s label chunk holds {rows} labels of column {}, not {} of label",
+                label.metadata().column_descr().path(),
+                self.rows
+            )));
+        }
         Ok(UserRowGroup {
             user_id: dictionary_chunk(&self.columns[0], &[(user, self.rows)])?,
-            label: label_chunk(&self.columns[2], labels)?,
+            label,
         })
     }
+
+    /// A labels shard's file of its users' `label` chunks: a Parquet file of the one
+    /// column `label`, one row group per user in user order, whose pages the merge splices.
+    pub fn write_label_chunks(
+        &self,
+        path: &Path,
+        chunks: Vec<EncodedChunk>,
+    ) -> Result<(), DatasetsError> {
+        let schema = Arc::new(Schema::new(vec![self.label.clone()]));
+        schema::output::write_atomically(path, |w| {
+            let writer = ArrowWriter::try_new(w, schema.clone(), None).map_err(io_error)?;
+            let (mut file, _) = writer.into_serialized_writer().map_err(io_error)?;
+            for chunk in chunks {
+                let mut row_group = file.next_row_group().map_err(io_error)?;
+                chunk.append_to(&mut row_group).map_err(io_error)?;
+                row_group.close().map_err(io_error)?;
+            }
+            file.close().map_err(io_error)?;
+            Ok(())
+        })?;
+        Ok(())
+    }
+}
+
+/// The `label` chunks of a file [`write_label_chunks`] wrote, in its order.
+pub fn read_label_chunks(file: &Bytes) -> Result<Vec<EncodedChunk>> {
+    let metadata = ParquetMetaDataReader::new().parse_and_finish(file)?;
+    metadata
+        .row_groups()
+        .iter()
+        .map(|group| match group.columns() {
+            [label] => EncodedChunk::of_file(file, label),
+            other => Err(ParquetError::General(format!(
+                "a row group of {} columns where a labels shard's holds only label",
+                other.len()
+            ))),
+        })
+        .collect()
 }
 
 /// Writes labels.parquet at `path` (atomically, or not at all): one row group per user of

@@ -21,10 +21,12 @@ pub struct Membership {
 
 impl Membership {
     pub fn of(model: &OneClassSvm, mesh: &Mesh) -> Membership {
-        let bytes: Vec<u8> = inside_on_mesh(model, mesh)
-            .iter()
-            .flat_map(|w| w.to_le_bytes())
-            .collect();
+        Membership::of_words(&inside_on_mesh(model, mesh))
+    }
+
+    /// Mesh bits, one per point, packed.
+    pub fn of_words(words: &[u64]) -> Membership {
+        let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
         let mut packed = zstd::bulk::compress(&bytes, ZSTD_LEVEL)
             .expect("zstd compresses into a buffer it sizes itself");
         // zstd's buffer is sized for incompressible bits (320 KB); the bits take a few KB.
@@ -81,6 +83,15 @@ pub fn union(
     memberships: &[Membership],
     source: &Path,
 ) -> Result<Labelling, DatasetsError> {
+    Ok(Labelling::from_any(mesh, &any(mesh, memberships, source)?))
+}
+
+/// The OR of `memberships`' bits on `mesh`: the points inside any of them.
+pub fn any(
+    mesh: &Mesh,
+    memberships: &[Membership],
+    source: &Path,
+) -> Result<Vec<u64>, DatasetsError> {
     let words = mesh.len().div_ceil(64);
     let any = memberships
         .par_iter()
@@ -98,5 +109,5 @@ pub fn union(
                 Ok(a)
             },
         )?;
-    Ok(Labelling::from_any(mesh, &any))
+    Ok(any)
 }

@@ -1,28 +1,32 @@
 #!/usr/bin/env bash
-# A sharded datagrace release on Slurm (docs/scaling.md). Submitted three times: an array of
+# A sharded datagrace release on Slurm (docs/scaling.md). Submitted four times: an array of
 # N fit tasks (take, QC, angles, fROM fit), an array of N mesh tasks (each user's fROM on
-# the Θ_bound mesh, which every mesh task reduces from the N fit shards), then the merge
-# (Θ_union, the labels, the seal), each held until the one before has succeeded:
+# the Θ_bound mesh, which every mesh task reduces from the N fit shards), an array of N
+# labels tasks (each user's labels at Θ_union, which every labels task ORs from the N mesh
+# shards), then the merge (the tables, the splits, the seal), each held until the one
+# before has succeeded:
 #
 #   export RAW=/shared/raw SHARDS=/shared/shards OUT=/shared/releases VERSION=1.2.0
 #   N=100
 #   fit=$(sbatch --parsable --array=0-$((N-1)) deploy/slurm/release.sbatch)
 #   mesh=$(sbatch --parsable --array=0-$((N-1)) --dependency=afterok:$fit \
 #     --export=ALL,DATAGRACE_PHASE=mesh deploy/slurm/release.sbatch)
-#   sbatch --dependency=afterok:$mesh --job-name=datagrace-merge \
+#   labels=$(sbatch --parsable --array=0-$((N-1)) --dependency=afterok:$mesh \
+#     --export=ALL,DATAGRACE_PHASE=labels deploy/slurm/release.sbatch)
+#   sbatch --dependency=afterok:$labels --job-name=datagrace-merge \
 #     --output=datagrace-merge-%j.log deploy/slurm/release.sbatch
 #
 # RAW, SHARDS and OUT must be on storage every node mounts at the same path (or give the
 # merge RAW_ON_MERGE_NODE). Task K computes the users at positions ≡ K (mod N) of the
-# sorted user list; the merge checks both phases of all N shards and seals
+# sorted user list; the merge checks the three phases of all N shards and seals
 # OUT/datagrace-$VERSION, byte-identical to `datagrace release` on one machine. N is the
 # array's size when the array is a whole 0…N-1 range; any other array (one index re-run, a
 # sparse list) must say N in DATAGRACE_SHARDS. A failed task fails its array and leaves
 # nothing behind; afterok then holds what follows for ever. Recover (docs/scaling.md,
 # "When a task fails"): scancel what is held, re-run index K of the failed phase alone,
 #
-#   rerun=$(sbatch --parsable --array=K --export=ALL,DATAGRACE_SHARDS=N[,DATAGRACE_PHASE=mesh] \
-#     deploy/slurm/release.sbatch)
+#   rerun=$(sbatch --parsable --array=K \
+#     --export=ALL,DATAGRACE_SHARDS=N[,DATAGRACE_PHASE=mesh|labels] deploy/slurm/release.sbatch)
 #
 # and submit again, afterok on the re-run, what was cancelled.
 #SBATCH --job-name=datagrace-release

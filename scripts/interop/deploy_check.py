@@ -4,7 +4,7 @@
 deploy/k8s/release-job.yaml: every field of every object is checked against the
 Kubernetes API's own types (the `kubernetes` client's models, generated from the
 OpenAPI spec: an unknown or misspelt field, a list where an object belongs, fails),
-then its structure (two Indexed Jobs, fit and mesh, each with N = completions =
+then its structure (three Indexed Jobs, fit, mesh and labels, each with N = completions =
 DATAGRACE_SHARDS, a merge Job, one shared volume, the same VERSION and SOURCE_DATE_EPOCH).
 Then the Jobs' shell commands run here in order: N background processes with
 JOB_COMPLETION_INDEX = 0..N-1 for each Indexed Job, then the merge, on /data mapped to a
@@ -12,7 +12,7 @@ temporary directory.
 
 deploy/slurm/release.sbatch: its logic runs here as Slurm would run it: N background fit
 tasks with SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT, N mesh tasks
-(DATAGRACE_PHASE=mesh), then the merge.
+(DATAGRACE_PHASE=mesh), N labels tasks (DATAGRACE_PHASE=labels), then the merge.
 
 With --image, the Kubernetes Jobs' commands run a second time in that image (built from
 deploy/container/Containerfile), as user 10001 with no network and /data a volume: the
@@ -37,6 +37,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = (ROOT / "tests/golden/release-1.0.0.sha256").read_text()
 SHARDS = 3
+PHASES = ["fit", "mesh", "labels"]
 failures = []
 
 
@@ -91,14 +92,14 @@ def check_manifest(docs):
         by_kind.setdefault(doc["kind"], []).append(doc)
     (pvc,) = by_kind["PersistentVolumeClaim"]
     jobs = {j["metadata"]["name"]: j for j in by_kind["Job"]}
-    check(sorted(jobs) == ["datagrace-fit", "datagrace-merge", "datagrace-mesh"],
-          f"the Jobs are fit, mesh and merge: {sorted(jobs)}")
-    phases = [jobs["datagrace-fit"], jobs["datagrace-mesh"]]
+    check(sorted(jobs) == ["datagrace-fit", "datagrace-labels", "datagrace-merge", "datagrace-mesh"],
+          f"the Jobs are fit, mesh, labels and merge: {sorted(jobs)}")
+    phases = [jobs[f"datagrace-{phase}"] for phase in PHASES]
     merge = jobs["datagrace-merge"]
     check("ReadWriteMany" in pvc["spec"]["accessModes"], "the shared volume is ReadWriteMany")
     merge_env, _ = container_env(merge)
     counts = set()
-    for job, phase in zip(phases, ["fit", "mesh"]):
+    for job, phase in zip(phases, PHASES):
         name, spec = job["metadata"]["name"], job["spec"]
         env, container = container_env(job)
         check(spec.get("completionMode") == "Indexed", f"{name} is an Indexed Job")
@@ -110,7 +111,7 @@ def check_manifest(docs):
         check(f"--phase {phase}" in container["args"][0], f"{name} computes the {phase} phase")
         for key in ["VERSION", "SOURCE_DATE_EPOCH"]:
             check(env[key] == merge_env[key], f"{key} is the same in {name} and the merge")
-    check(len(counts) == 1, f"both Indexed Jobs have one N: {sorted(counts)}")
+    check(len(counts) == 1, f"the Indexed Jobs have one N: {sorted(counts)}")
     for job in (*phases, merge):
         pod = job["spec"]["template"]["spec"]
         check(pod["restartPolicy"] == "Never", f"{job['metadata']['name']} does not restart in place")
@@ -155,6 +156,7 @@ def run_kubernetes(binary, phases, merge, tmp):
     # same release.
     shutil.rmtree(data / "shards" / f"shard-1-of-{SHARDS}")
     shutil.rmtree(data / "shards" / f"mesh-1-of-{SHARDS}")
+    shutil.rmtree(data / "shards" / f"labels-1-of-{SHARDS}")
     kept = (data / "shards" / f"mesh-0-of-{SHARDS}" / "mesh.json").stat().st_mtime_ns
     shutil.rmtree(data / "releases")
     for job in phases:
@@ -203,7 +205,7 @@ def run_slurm(binary, tmp):
         SOURCE_DATE_EPOCH="1797120000",
         SLURM_CPUS_PER_TASK="1",
     )
-    for phase in ["fit", "mesh"]:
+    for phase in PHASES:
         tasks = [dict(env, SLURM_ARRAY_TASK_ID=str(k), SLURM_ARRAY_TASK_COUNT=str(SHARDS), DATAGRACE_PHASE=phase)
                  for k in range(SHARDS)]
         run_all([(["bash", script], e) for e in tasks])

@@ -3,12 +3,13 @@
 # as docs/scaling.md tells a user to run it. Needs root (it starts munged, slurmctld and
 # slurmd itself: there is no systemd) and the packages slurm-wlm and munge.
 #
-#   1. the array of N fit tasks, the afterok array of N mesh tasks and the afterok merge:
-#      byte-identical to the golden release;
+#   1. the array of N fit tasks, the afterok array of N mesh tasks, the afterok array of N
+#      labels tasks and the afterok merge: byte-identical to the golden release;
 #   2. a lone index submitted without DATAGRACE_SHARDS: refused, naming DATAGRACE_SHARDS;
-#   3. a mesh task made to fail: its array fails, the merge is held
-#      (DependencyNeverSatisfied); then the recovery: scancel the merge, re-run the index
-#      alone with DATAGRACE_SHARDS, merge afterok on the re-run: byte-identical again.
+#   3. a mesh task made to fail: its array fails, the labels array is held
+#      (DependencyNeverSatisfied); then the recovery: scancel the labels array and the
+#      merge, re-run the index alone with DATAGRACE_SHARDS, the labels array afterok on the
+#      re-run and the merge afterok on it: byte-identical again.
 #
 # usage: slurm_cluster.sh DATAGRACE_BINARY
 set -euo pipefail
@@ -93,13 +94,14 @@ echo "ok   Slurm up in $((SECONDS - started)) s ($(sinfo --version))"
 "$bin" synth "$work/raw" --participants 3 --seconds 3 --seed 0 >/dev/null
 mkdir -p "$work"/{whole,lone,failed}
 
-# 1. The two arrays and the afterok merge.
+# 1. The three arrays and the afterok merge.
 t0=$SECONDS
 fit=$(submit whole --array=0-$((n - 1)))
 array=$(submit whole --array=0-$((n - 1)) --dependency=afterok:"$fit" --export=ALL,DATAGRACE_PHASE=mesh)
-merge=$(submit whole --dependency=afterok:"$array" --job-name=datagrace-merge --output=datagrace-merge-%j.log)
-wait_done "$fit" >/dev/null && wait_done "$array" >/dev/null && wait_done "$merge" >/dev/null
-check "$([ "$(job_state "$merge")" = COMPLETED ]; echo $?)" "fit array $fit, mesh array $array (0-$((n - 1))) then merge $merge: completed"
+labels=$(submit whole --array=0-$((n - 1)) --dependency=afterok:"$array" --export=ALL,DATAGRACE_PHASE=labels)
+merge=$(submit whole --dependency=afterok:"$labels" --job-name=datagrace-merge --output=datagrace-merge-%j.log)
+wait_done "$fit" >/dev/null && wait_done "$array" >/dev/null && wait_done "$labels" >/dev/null && wait_done "$merge" >/dev/null
+check "$([ "$(job_state "$merge")" = COMPLETED ]; echo $?)" "fit array $fit, mesh array $array, labels array $labels (0-$((n - 1))) then merge $merge: completed"
 check "$(same_as_golden whole; echo $?)" "the Slurm release is byte-identical to the golden release ($((SECONDS - t0)) s)"
 check "$([ -f "$work/whole/datagrace-merge-$merge.log" ] && [ -f "$work/whole/datagrace-shard-${array}_0.log" ]; echo $?)" \
   "logs datagrace-shard-${array}_K.log and datagrace-merge-$merge.log"
@@ -112,24 +114,26 @@ check "$([ "$(job_state "$lone")" = FAILED ] && grep -q 'Set DATAGRACE_SHARDS=N'
   "--array=1 alone is refused naming DATAGRACE_SHARDS: $(head -c 160 "$log")…"
 check "$([ ! -e "$work/lone/shards/shard-0-of-1" ]; echo $?)" "and computes no shard-0-of-1"
 
-# 3. A failed mesh task, the held merge, the recovery.
+# 3. A failed mesh task, the held labels array and merge, the recovery.
 t0=$SECONDS
 mkdir -p "$work/failed/shards/mesh-1-of-$n" # in the way: a task never overwrites a shard
 fit=$(submit failed --array=0-$((n - 1)))
 array=$(submit failed --array=0-$((n - 1)) --dependency=afterok:"$fit" --export=ALL,DATAGRACE_PHASE=mesh)
-merge=$(submit failed --dependency=afterok:"$array" --job-name=datagrace-merge --output=datagrace-merge-%j.log)
+labels=$(submit failed --array=0-$((n - 1)) --dependency=afterok:"$array" --export=ALL,DATAGRACE_PHASE=labels)
+merge=$(submit failed --dependency=afterok:"$labels" --job-name=datagrace-merge --output=datagrace-merge-%j.log)
 wait_done "$fit" >/dev/null
 wait_done "$array" >/dev/null
-for _ in $(seq 30); do [ "$(job_reason "$merge")" = DependencyNeverSatisfied ] && break; sleep 1; done
+for _ in $(seq 30); do [ "$(job_reason "$labels")" = DependencyNeverSatisfied ] && break; sleep 1; done
 check "$([ "$(job_state "${array}_1")" = FAILED ]; echo $?)" "task 1 of $array fails: $(head -c 160 "$work/failed/datagrace-shard-${array}_1.log")…"
-check "$([ "$(job_state "$merge")" = PENDING ] && [ "$(job_reason "$merge")" = DependencyNeverSatisfied ]; echo $?)" \
-  "merge $merge is held: $(job_state "$merge") ($(job_reason "$merge"))"
-scancel "$merge"
+check "$([ "$(job_state "$labels")" = PENDING ] && [ "$(job_reason "$labels")" = DependencyNeverSatisfied ]; echo $?)" \
+  "labels array $labels is held: $(job_state "$labels") ($(job_reason "$labels"))"
+scancel "$labels" "$merge"
 rmdir "$work/failed/shards/mesh-1-of-$n"
 rerun=$(submit failed --array=1 --export=ALL,DATAGRACE_SHARDS=$n,DATAGRACE_PHASE=mesh)
-merge=$(submit failed --dependency=afterok:"$rerun" --job-name=datagrace-merge --output=datagrace-merge-%j.log)
-wait_done "$rerun" >/dev/null && wait_done "$merge" >/dev/null
-check "$([ "$(job_state "$merge")" = COMPLETED ]; echo $?)" "re-run $rerun (--array=1, DATAGRACE_SHARDS=$n, DATAGRACE_PHASE=mesh) then merge $merge: completed"
+labels=$(submit failed --array=0-$((n - 1)) --dependency=afterok:"$rerun" --export=ALL,DATAGRACE_PHASE=labels)
+merge=$(submit failed --dependency=afterok:"$labels" --job-name=datagrace-merge --output=datagrace-merge-%j.log)
+wait_done "$rerun" >/dev/null && wait_done "$labels" >/dev/null && wait_done "$merge" >/dev/null
+check "$([ "$(job_state "$merge")" = COMPLETED ]; echo $?)" "re-run $rerun (--array=1, DATAGRACE_SHARDS=$n, DATAGRACE_PHASE=mesh), labels array $labels, then merge $merge: completed"
 check "$(same_as_golden failed; echo $?)" "the recovered release is byte-identical to the golden release ($((SECONDS - t0)) s)"
 
 echo "Slurm checks: $((SECONDS - started)) s in all, $failures failure(s)"

@@ -3,7 +3,9 @@
 
 use super::Outcome;
 use crate::progress::Bars;
-use datasets::release::shard::{build_mesh_shard, build_shard, ShardPhase, ShardSpec};
+use datasets::release::shard::{
+    build_labels_shard, build_mesh_shard, build_shard, ShardPhase, ShardSpec,
+};
 use datasets::release::{self, ReleaseOptions, ReleaseSummary, Version};
 use std::path::PathBuf;
 
@@ -25,11 +27,12 @@ pub struct Args {
     /// (docs/scaling.md).
     #[arg(long, value_name = "K/N", conflicts_with_all = ["previous", "strict"])]
     shard: Option<ShardSpec>,
-    /// With --shard, the phase to compute: `fit` (take, QC, angles, fROM fit; the default)
-    /// or, once all N fit shards are in OUT, `mesh` (each user's fROM on the Θ_bound mesh).
+    /// With --shard, the phase to compute: `fit` (take, QC, angles, fROM fit; the
+    /// default); once all N fit shards are in OUT, `mesh` (each user's fROM on the Θ_bound
+    /// mesh); once all N mesh shards are, `labels` (each user's labels at Θ_union).
     #[arg(
         long,
-        value_name = "fit|mesh",
+        value_name = "fit|mesh|labels",
         requires = "shard",
         default_value = "fit"
     )]
@@ -67,6 +70,11 @@ pub fn run(a: Args) -> Outcome {
                 let s =
                     build_mesh_shard(&a.raw, a.version, spec, &a.out, a.cache.as_deref(), &bars)?;
                 let users = format!("mesh phase, {} users", s.users);
+                (s, users)
+            }
+            ShardPhase::Labels => {
+                let s = build_labels_shard(&a.raw, a.version, spec, &a.out, &bars)?;
+                let users = format!("labels phase, {} users", s.users);
                 (s, users)
             }
         };

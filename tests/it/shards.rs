@@ -1,13 +1,16 @@
 //! Sharded releases: `release --shard K/N` (the fit phase), `release --shard K/N --phase
-//! mesh`, then `merge` gives the one-machine release byte for byte for any N, and a merge
-//! refuses shards of either phase that are missing, damaged, duplicated, renamed, of
-//! another N, of another study or cut for another version.
+//! mesh`, `release --shard K/N --phase labels`, then `merge` gives the one-machine release
+//! byte for byte for any N, and a merge refuses shards of any phase that are missing,
+//! damaged, duplicated, renamed, of another N, of another study or cut for another
+//! version.
 
 use crate::common;
 
 use common::{datagrace, fixed_study, stderr, EPOCH};
 use std::path::{Path, PathBuf};
 use std::process::Output;
+
+const PHASES: [&str; 3] = ["fit", "mesh", "labels"];
 
 fn run(args: &[&str]) -> Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_datagrace"))
@@ -17,7 +20,7 @@ fn run(args: &[&str]) -> Output {
         .unwrap()
 }
 
-/// Shard K/N of `phase` (`fit` or `mesh`).
+/// Shard K/N of `phase` (`fit`, `mesh` or `labels`).
 fn cut_phase(raw: &Path, version: &str, spec: &str, phase: &str, shards: &Path) -> Output {
     run(&[
         "release",
@@ -33,9 +36,9 @@ fn cut_phase(raw: &Path, version: &str, spec: &str, phase: &str, shards: &Path) 
     ])
 }
 
-/// All N shards of the fit phase, then all N of the mesh phase.
+/// All N shards of the fit phase, then all N of the mesh phase, then of the labels phase.
 fn cut_shards(raw: &Path, version: &str, n: usize, shards: &Path) {
-    for phase in ["fit", "mesh"] {
+    for phase in PHASES {
         for k in 0..n {
             let spec = format!("{k}/{n}");
             let o = cut_phase(raw, version, &spec, phase, shards);
@@ -123,8 +126,8 @@ fn each_shard_holds_its_users_parts_and_is_never_overwritten() {
         .map(|u| u.as_str().unwrap())
         .collect();
     assert_eq!(users.len(), 4);
-    // Per user: takes, marker_qc, frames and from_models tables, and frames.json.
-    assert_eq!(manifest["parts"].as_array().unwrap().len(), 5 * users.len());
+    // Per user: part.json (take, QC findings, model, frame summary) and frames.parquet.
+    assert_eq!(manifest["parts"].as_array().unwrap().len(), 2 * users.len());
     assert!(s
         .shards
         .join("shard-1-of-3/parts")
@@ -244,14 +247,87 @@ fn a_missing_mesh_shard_is_refused_saying_what_to_run() {
     refused(&s.shards, &s.out, "--shard 1/3 --phase mesh");
 }
 
-#[test]
-fn damaged_memberships_are_refused_naming_the_file() {
-    let s = three_shards();
-    let path = s.shards.join("mesh-2-of-3/memberships.bin");
-    let mut bytes = std::fs::read(&path).unwrap();
+fn flip_first_byte(path: &Path) {
+    let mut bytes = std::fs::read(path).unwrap();
     bytes[0] ^= 0x01;
+    std::fs::write(path, bytes).unwrap();
+}
+
+#[test]
+fn damaged_memberships_are_refused_by_the_labels_phase_naming_the_file() {
+    let s = three_shards();
+    std::fs::remove_dir_all(s.shards.join("labels-2-of-3")).unwrap();
+    flip_first_byte(&s.shards.join("mesh-2-of-3/memberships.bin"));
+    let o = cut_phase(&s.raw, "1.0.0", "2/3", "labels", &s.shards);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("memberships.bin: is damaged"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!s.shards.join("labels-2-of-3").exists());
+}
+
+#[test]
+fn a_damaged_shard_union_is_refused_naming_the_file() {
+    let s = three_shards();
+    flip_first_byte(&s.shards.join("mesh-1-of-3/union.bin"));
+    refused(&s.shards, &s.out, "union.bin: is damaged");
+}
+
+#[test]
+fn the_labels_phase_waits_for_every_mesh_shard() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = fixed_study(tmp.path());
+    let shards = tmp.path().join("shards");
+    for phase in ["fit", "mesh"] {
+        for k in 0..2 {
+            if (phase, k) == ("mesh", 1) {
+                continue;
+            }
+            let o = cut_phase(&raw, "1.0.0", &format!("{k}/2"), phase, &shards);
+            assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        }
+    }
+    let o = cut_phase(&raw, "1.0.0", "0/2", "labels", &shards);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--shard 1/2 --phase mesh"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!shards.join("labels-0-of-2").exists());
+}
+
+#[test]
+fn a_missing_labels_shard_is_refused_saying_what_to_run() {
+    let s = three_shards();
+    std::fs::remove_dir_all(s.shards.join("labels-2-of-3")).unwrap();
+    refused(&s.shards, &s.out, "--shard 2/3 --phase labels");
+}
+
+#[test]
+fn damaged_label_chunks_are_refused_naming_the_file() {
+    let s = three_shards();
+    let path = s.shards.join("labels-1-of-3/labels.parquet");
+    let mut bytes = std::fs::read(&path).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0x01;
     std::fs::write(&path, bytes).unwrap();
-    refused(&s.shards, &s.out, "memberships.bin: is damaged");
+    refused(&s.shards, &s.out, "labels.parquet: is damaged");
+}
+
+/// A labels shard computed before a mesh shard was re-run (over another Θ_union) is
+/// refused, not spliced.
+#[test]
+fn labels_over_another_theta_union_are_refused() {
+    let s = three_shards();
+    let path = s.shards.join("labels-0-of-3/labels.json");
+    let mut manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    manifest["union"]["points"] = serde_json::json!(1);
+    std::fs::write(&path, manifest.to_string()).unwrap();
+    refused(&s.shards, &s.out, "computed over another Θ_union");
 }
 
 #[test]
@@ -332,7 +408,7 @@ fn shards_cut_again_with_a_cache_reuse_it_and_merge_into_the_golden_release() {
     let mut first = None;
     for round in ["first", "second"] {
         let shards = tmp.path().join(format!("shards-{round}"));
-        for phase in ["fit", "mesh"] {
+        for phase in PHASES {
             for k in 0..3 {
                 let o = run(&[
                     "release",

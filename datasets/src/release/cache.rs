@@ -14,14 +14,13 @@
 //! - `mesh/<key>.bin` and `.sha256`: the membership and its digest, keyed by its part's
 //!   key and the mesh.
 
-use super::shard::part::{read_part, write_part};
+use super::shard::part::{listed_part, read_part, write_part};
 use crate::membership::Membership;
 use crate::release::UserPart;
 use crate::DatasetsError;
 use from::grid::Mesh;
-use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
-use schema::digest::{bytes_sha256, file_sha256, text_sha256};
+use schema::digest::{bytes_sha256, text_sha256};
 use schema::manifest::{FileEntry, FORMAT_VERSION};
 use schema::UserId;
 use serde::{Deserialize, Serialize};
@@ -106,19 +105,18 @@ impl Cache {
         compute: impl FnOnce() -> Result<UserPart, DatasetsError>,
     ) -> Result<(UserPart, String), DatasetsError> {
         let key = part_key(raw, user, take_file, take_sha256);
-        let dofs = dof_columns(raw.study.kinematics.convention);
         let dir = self.dir.join("parts").join(&key);
-        let found = self.read_part(&dir, &key, user, &dofs);
+        let found = self.read_part(&dir, &key, user);
         self.count(&found);
         if let Found::Hit(part) = found {
             return Ok((part, key));
         }
         let part = compute()?;
-        self.store_part(&dir, &key, &part, &dofs)?;
+        self.store_part(&dir, &key, &part)?;
         Ok((part, key))
     }
 
-    fn read_part(&self, dir: &Path, key: &str, user: &UserId, dofs: &[&str; 4]) -> Found<UserPart> {
+    fn read_part(&self, dir: &Path, key: &str, user: &UserId) -> Found<UserPart> {
         let Ok(text) = std::fs::read_to_string(dir.join(ENTRY)) else {
             return if dir.exists() {
                 Found::Damaged
@@ -126,32 +124,25 @@ impl Cache {
                 Found::Missing
             };
         };
-        let whole = serde_json::from_str::<PartEntry>(&text).is_ok_and(|e| {
+        let entry = serde_json::from_str::<PartEntry>(&text).ok().filter(|e| {
             e.format == CACHE_FORMAT
                 && e.tool_version == env!("CARGO_PKG_VERSION")
                 && e.format_version == FORMAT_VERSION
                 && e.key == key
                 && e.user == user.to_string()
-                && e.files.iter().all(|f| {
-                    file_sha256(&dir.join(&f.path))
-                        .is_ok_and(|(sha256, bytes)| sha256 == f.sha256 && bytes == f.bytes)
-                })
         });
-        match whole.then(|| read_part(dir, user, dofs)) {
+        let listed = entry
+            .as_ref()
+            .and_then(|e| listed_part(|name| e.files.iter().find(|f| f.path == name)).ok());
+        match listed.map(|files| read_part(dir, user, Some(files))) {
             Some(Ok(part)) => Found::Hit(part),
             _ => Found::Damaged,
         }
     }
 
-    fn store_part(
-        &self,
-        dir: &Path,
-        key: &str,
-        part: &UserPart,
-        dofs: &[&str; 4],
-    ) -> Result<(), DatasetsError> {
+    fn store_part(&self, dir: &Path, key: &str, part: &UserPart) -> Result<(), DatasetsError> {
         let staging = self.staging(key);
-        let files = write_part(&staging, &staging, part, dofs)?;
+        let files = write_part(&staging, &staging, part)?;
         let entry = PartEntry {
             format: CACHE_FORMAT.to_string(),
             tool_version: env!("CARGO_PKG_VERSION").to_string(),

@@ -7,6 +7,7 @@ use super::cache::Cache;
 use super::progress::Progress;
 use super::refuse;
 use super::shard::Bounds;
+use crate::chunks::EncodedChunk;
 use crate::frames_table::UserFrames;
 use crate::membership::{memberships, union, Membership};
 use crate::splits::{build_splits, leakage_problems, too_few_users, Assignment};
@@ -87,8 +88,8 @@ pub struct Content {
     pub models: Vec<OneClassSvm>,
     /// One per take: its rows of frames.parquet, encoded.
     pub frames: Vec<UserFrames>,
-    /// One per take: its model on the mesh.
-    pub memberships: Vec<Membership>,
+    /// One per take: where its rows of labels.parquet come from.
+    pub labels: Vec<LabelSource>,
     pub mesh: Mesh,
     pub labelling: Labelling,
     pub splits: Vec<Assignment>,
@@ -123,6 +124,15 @@ impl Content {
             .find(|a| a.scope == Scope::Overall)
             .and_then(|a| a.kappa.kappa)
     }
+}
+
+/// Where a user's rows of labels.parquet come from.
+#[derive(Debug, Clone)]
+pub enum LabelSource {
+    /// Its model's bits on the mesh, gathered at Θ_union as the table is written.
+    Membership(Membership),
+    /// Its `label` chunk over Θ_union, encoded by a labels shard.
+    Encoded(Box<EncodedChunk>),
 }
 
 /// A release's score sheets, read, checked and agreed: what the global steps need of them.
@@ -160,7 +170,14 @@ pub fn compute(
     let models: Vec<&OneClassSvm> = parts.iter().map(|p| &p.model).collect();
     let memberships = cached_memberships(&models, &keys, &mesh, cache)?;
     progress.finish();
-    assemble(raw, scored, parts, mesh, memberships, progress)
+    progress.start("finding Θ_union", 1);
+    let labelling = union(&mesh, &memberships, &raw.dir)?;
+    progress.finish();
+    let labels = memberships
+        .into_iter()
+        .map(LabelSource::Membership)
+        .collect();
+    assemble(raw, scored, parts, labelling, labels)
 }
 
 /// Θ_bound, the box around every user's usable frames, meshed ([`Bounds::mesh`]).
@@ -279,20 +296,16 @@ pub fn cached_memberships(
     }
 }
 
-/// The global steps over every user's part: Θ_union, the splits and the source digest.
-/// The parts are in session order, `memberships[i]` the model of `parts[i]` on `mesh`
-/// ([`release_mesh`]).
+/// The global steps over every user's part besides Θ_union (`labelling`, on the mesh of
+/// [`release_mesh`]): the splits and the source digest. The parts are in session order,
+/// `labels[i]` the labels of `parts[i]`.
 pub fn assemble(
     raw: RawStudy,
     scored: Scored,
     parts: Vec<UserPart>,
-    mesh: Mesh,
-    memberships: Vec<Membership>,
-    progress: &dyn Progress,
+    labelling: Labelling,
+    labels: Vec<LabelSource>,
 ) -> Result<Content, DatasetsError> {
-    progress.start("finding Θ_union", 1);
-    let labelling: Labelling = union(&mesh, &memberships, &raw.dir)?;
-    progress.finish();
     let mut takes = Vec::with_capacity(parts.len());
     let mut models = Vec::with_capacity(parts.len());
     let mut frames = Vec::with_capacity(parts.len());
@@ -316,8 +329,8 @@ pub fn assemble(
         vectors,
         models,
         frames,
-        memberships,
-        mesh,
+        labels,
+        mesh: labelling.mesh.clone(),
         labelling,
         splits,
         source_digest,

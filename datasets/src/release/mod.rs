@@ -19,10 +19,9 @@ mod tables;
 
 use crate::frames_table::write_frames;
 use crate::labels_table::{write_labels as write_labels_table, LabelsLayout};
-use crate::membership::Membership;
 use crate::parquet_out::{properties, write_parquet, ROWS_PER_GROUP};
 use crate::DatasetsError;
-pub use content::{Content, RecordedTake, UserPart};
+pub use content::{Content, LabelSource, RecordedTake, UserPart};
 use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
 use progress::Progress;
@@ -437,17 +436,28 @@ fn write_labels(
         |e: parquet::errors::ParquetError| DatasetsError::io(path, std::io::Error::other(e));
     let layout = LabelsLayout::new(schema, union).map_err(encoding)?;
     let props = properties(schema, Table::Labels.unique_columns());
-    let users: Vec<(String, &Membership)> = content
+    let users: Vec<(String, &LabelSource)> = content
         .takes
         .iter()
         .map(|t| t.user.to_string())
-        .zip(&content.memberships)
+        .zip(&content.labels)
         .collect();
-    write_labels_table(path, schema.clone(), &layout, props, &users, |(user, m)| {
-        layout
-            .user_row_group(user, &m.labels(&content.labelling, path)?)
-            .map_err(encoding)
-    })?;
+    write_labels_table(
+        path,
+        schema.clone(),
+        &layout,
+        props,
+        &users,
+        |(user, source)| {
+            let label = match source {
+                LabelSource::Membership(m) => layout
+                    .label_chunk(user, &m.labels(&content.labelling, path)?)
+                    .map_err(encoding)?,
+                LabelSource::Encoded(chunk) => chunk.as_ref().clone(),
+            };
+            layout.user_row_group(user, label).map_err(encoding)
+        },
+    )?;
     Ok((users.len() * union.len()) as u64)
 }
 

@@ -2,20 +2,22 @@
 //! whole — all N present, each sealed, of the same study, tool, format and version, every
 //! user exactly once — then the global steps and a release sealed as `release` seals one.
 
-use super::mesh::read_memberships;
-use super::part::{read_part, FRAMES_SUMMARY, PART_TABLES};
+use super::labels::read_label_shards;
+use super::mesh::{open_mesh_shards, union_of};
+use super::part::{listed_part, read_part};
 use super::{ShardManifest, ShardSpec, PARTS_DIR, SHARD_FORMAT, SHARD_MANIFEST};
+use crate::chunks::EncodedChunk;
 use crate::release::content::{
     assemble, check_study, refuse_shared_takes, release_mesh, study_digest,
 };
 use crate::release::progress::Progress;
-use crate::release::{refuse, seal, Plan, ReleaseOptions, ReleaseSummary, UserPart, Version};
+use crate::release::{
+    refuse, seal, LabelSource, Plan, ReleaseOptions, ReleaseSummary, UserPart, Version,
+};
 use crate::DatasetsError;
-use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
 use rayon::prelude::*;
-use schema::digest::file_sha256;
-use schema::manifest::FORMAT_VERSION;
+use schema::manifest::{FileEntry, FORMAT_VERSION};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -47,26 +49,60 @@ pub fn merge_shards(
     for shard in &shards {
         check_cut_from(shard, &plan.raw, &digest)?;
     }
-    progress.start("checking shard parts", shards.len() as u64);
-    shards.par_iter().try_for_each(|s| {
-        check_parts(s)?;
-        progress.advance(1);
-        Ok::<_, DatasetsError>(())
-    })?;
-    progress.finish();
     let parts = read_parts(&shards, &plan.raw, progress)?;
     refuse_shared_takes(&plan.raw, &parts)?;
     let mesh = release_mesh(&plan.raw, &parts)?;
-    progress.start("reading memberships", 1);
-    let mut read = read_memberships(shards_dir, &shards, &mesh)?;
+    progress.start("finding Θ_union", 1);
+    let mesh_shards = open_mesh_shards(shards_dir, &shards, &mesh)?;
+    let labelling = union_of(&mesh_shards, &mesh)?;
     progress.finish();
-    let memberships = parts
+    progress.start("reading label chunks", 1);
+    let mut chunks: BTreeMap<&str, EncodedChunk> =
+        read_label_shards(shards_dir, &shards, &labelling)?
+            .into_iter()
+            .zip(&shards)
+            .flat_map(|(chunks, s)| s.manifest.users.iter().map(String::as_str).zip(chunks))
+            .collect();
+    progress.finish();
+    let labels = parts
         .iter()
-        .map(|p| read.remove(&p.take.user.to_string()))
+        .map(|p| {
+            chunks
+                .remove(p.take.user.to_string().as_str())
+                .map(|chunk| LabelSource::Encoded(Box::new(chunk)))
+        })
         .collect::<Option<Vec<_>>>()
-        .ok_or_else(|| refuse(shards_dir, "a user's mesh membership is missing"))?;
-    let content = assemble(plan.raw, scored, parts, mesh, memberships, progress)?;
+        .ok_or_else(|| refuse(shards_dir, "a user's label chunk is missing"))?;
+    let content = assemble(plan.raw, scored, parts, labelling, labels)?;
     seal(content, plan.sealing, options, progress)
+}
+
+/// The N fit shards in `out` a phase-2 or phase-3 task of `spec` needs: all N of
+/// `spec`'s N, whole, alike, cut for `version` from `raw` as it is now.
+pub(super) fn whole_fit_shards(
+    out: &Path,
+    spec: ShardSpec,
+    raw: &RawStudy,
+    version: &Version,
+) -> Result<Vec<Shard>, DatasetsError> {
+    let shards = find_shards(out)?;
+    if shards.len() != spec.count {
+        return Err(refuse(
+            out,
+            format!(
+                "holds the fit shards of {} tasks, not {}: run the fit phase with --shard K/{}",
+                shards.len(),
+                spec.count,
+                spec.count
+            ),
+        ));
+    }
+    let digest = study_digest(raw)?;
+    for shard in &shards {
+        check_made_alike(shard, &shards[0], version)?;
+        check_cut_from(shard, raw, &digest)?;
+    }
+    Ok(shards)
 }
 
 fn shard_error(shard: &Shard, message: impl Into<String>) -> DatasetsError {
@@ -217,38 +253,20 @@ pub(super) fn check_cut_from(
     Ok(())
 }
 
-/// Every part each user needs is listed, and every listed part has its recorded bytes.
-pub(super) fn check_parts(shard: &Shard) -> Result<(), DatasetsError> {
+/// Each of the shard's users' two part files as shard.json lists them, in user order;
+/// refused when one is not listed. Their bytes are checked as they are read.
+pub(super) fn part_entries(shard: &Shard) -> Result<Vec<[&FileEntry; 2]>, DatasetsError> {
     let m = &shard.manifest;
-    let listed: BTreeMap<&str, &schema::manifest::FileEntry> =
-        m.parts.iter().map(|p| (p.path.as_str(), p)).collect();
-    for user in &m.users {
-        let files = PART_TABLES.map(|t| t.file_name());
-        for file in files.iter().map(String::as_str).chain([FRAMES_SUMMARY]) {
-            let path = format!("{PARTS_DIR}/{user}/{file}");
-            if !listed.contains_key(path.as_str()) {
-                return Err(shard_error(
-                    shard,
-                    format!("shard.json lists no part {path}"),
-                ));
-            }
-        }
-    }
-    for entry in &m.parts {
-        let path = shard.dir.join(&entry.path);
-        let (sha256, bytes) = file_sha256(&path)
-            .map_err(|e| shard_error(shard, format!("part {}: {e}", entry.path)))?;
-        if sha256 != entry.sha256 || bytes != entry.bytes {
-            return Err(shard_error(
-                shard,
-                format!(
-                    "part {} is damaged: SHA-256 {sha256} ({bytes} bytes), shard.json says {} ({} bytes)",
-                    entry.path, entry.sha256, entry.bytes
-                ),
-            ));
-        }
-    }
-    Ok(())
+    let listed: BTreeMap<&str, &FileEntry> = m.parts.iter().map(|p| (p.path.as_str(), p)).collect();
+    m.users
+        .iter()
+        .map(|user| {
+            let path = |name: &str| format!("{PARTS_DIR}/{user}/{name}");
+            listed_part(|name| listed.get(path(name).as_str()).copied()).map_err(|name| {
+                shard_error(shard, format!("shard.json lists no part {}", path(name)))
+            })
+        })
+        .collect()
 }
 
 /// Every user's part, in session order (the order of the one-machine release).
@@ -257,21 +275,21 @@ fn read_parts(
     raw: &RawStudy,
     progress: &dyn Progress,
 ) -> Result<Vec<UserPart>, DatasetsError> {
-    let convention = raw.study.kinematics.convention;
-    let dofs = dof_columns(convention);
-    let home: BTreeMap<String, &Shard> = shards
-        .iter()
-        .flat_map(|s| s.manifest.users.iter().map(move |u| (u.clone(), s)))
-        .collect();
+    let mut home: BTreeMap<String, (&Shard, [&FileEntry; 2])> = BTreeMap::new();
+    for shard in shards {
+        for (user, files) in shard.manifest.users.iter().zip(part_entries(shard)?) {
+            home.insert(user.clone(), (shard, files));
+        }
+    }
     let sessions: Vec<_> = raw.usable_sessions().collect();
     progress.start("reading user parts", sessions.len() as u64);
     let parts: Vec<UserPart> = sessions
         .par_iter()
         .map(|s| {
             let user = s.user();
-            let shard = home[&user.to_string()];
+            let (shard, files) = home[&user.to_string()];
             let dir = shard.dir.join(PARTS_DIR).join(user.to_string());
-            let part = read_part(&dir, &user, &dofs)?;
+            let part = read_part(&dir, &user, Some(files))?;
             if part.take.take_file != s.take_file {
                 return Err(shard_error(
                     shard,

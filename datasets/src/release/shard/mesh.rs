@@ -1,32 +1,33 @@
 //! The mesh phase of a sharded release: `release RAW --shard K/N --phase mesh --out SHARDS`
 //! reduces Θ_bound from the N fit shards' shard.json (a few numbers each), evaluates the
 //! fROM of shard K's users on that mesh and writes `SHARDS/mesh-K-of-N/`: memberships.bin,
-//! each user's zstd-packed mesh bits in user order, and mesh.json, which says what they
-//! are, where each user's bytes lie and the file's SHA-256. The merge ORs them into
-//! Θ_union and gathers every user's labels from them, so no model is evaluated twice.
+//! each user's zstd-packed mesh bits in user order; union.bin, their OR (the shard's share
+//! of Θ_union); and mesh.json, which says what they are, where each user's bytes lie and
+//! the files' SHA-256. The labels phase and the merge OR the N union.bin into Θ_union;
+//! the labels phase gathers its users' labels from memberships.bin, so no model is
+//! evaluated twice.
 
-use super::merge::{check_cut_from, check_made_alike, check_parts, find_shards, Shard};
+use super::merge::{part_entries, whole_fit_shards, Shard};
 use super::part::read_part_model;
 use super::{Bounds, ShardSpec, ShardSummary, PARTS_DIR};
-use crate::membership::Membership;
+use crate::membership::{any, Membership};
 use crate::release::cache::Cache;
-use crate::release::content::study_digest;
 use crate::release::progress::Progress;
 use crate::release::{refuse, Version};
 use crate::DatasetsError;
 use from::grid::Mesh;
-use ingest::angle_series::dof_columns;
+use from::labels::{or_into, Labelling};
 use ingest::RawStudy;
 use rayon::prelude::*;
 use schema::manifest::{FileEntry, FORMAT_VERSION};
 use schema::output::StagedDir;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-pub const MESH_FORMAT: &str = "datagrace-mesh-1";
+pub const MESH_FORMAT: &str = "datagrace-mesh-2";
 pub const MESH_MANIFEST: &str = "mesh.json";
 pub const MEMBERSHIPS: &str = "memberships.bin";
+pub const UNION: &str = "union.bin";
 
 /// mesh.json: the memberships of one shard's users and what they were computed from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -45,6 +46,8 @@ pub struct MeshManifest {
     /// Each user's bytes in memberships.bin, in user order.
     pub users: Vec<MembershipEntry>,
     pub memberships: FileEntry,
+    /// The OR of the users' memberships, packed as one.
+    pub union: FileEntry,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -60,7 +63,7 @@ fn dir_name(spec: ShardSpec) -> String {
 }
 
 /// Θ_bound meshed: the box around every fit shard's bounds.
-fn release_mesh(shards: &[Shard], raw: &RawStudy) -> Result<Mesh, DatasetsError> {
+pub(super) fn release_mesh(shards: &[Shard], raw: &RawStudy) -> Result<Mesh, DatasetsError> {
     Bounds::mesh(shards.iter().map(|s| s.manifest.bounds), raw)
 }
 
@@ -81,28 +84,11 @@ pub fn build_mesh_shard(
             "this mesh shard exists; a shard is never overwritten — remove it to compute it again",
         ));
     }
-    let shards = find_shards(out)?;
-    if shards.len() != spec.count {
-        return Err(refuse(
-            out,
-            format!(
-                "holds the fit shards of {} tasks, not {}: run the fit phase with --shard K/{}",
-                shards.len(),
-                spec.count,
-                spec.count
-            ),
-        ));
-    }
     let raw = RawStudy::open(raw_dir)?;
-    let digest = study_digest(&raw)?;
-    for shard in &shards {
-        check_made_alike(shard, &shards[0], &version)?;
-        check_cut_from(shard, &raw, &digest)?;
-    }
+    let shards = whole_fit_shards(out, spec, &raw, &version)?;
     let mesh = release_mesh(&shards, &raw)?;
     let own = &shards[spec.index];
-    check_parts(own)?;
-    let dofs = dof_columns(raw.study.kinematics.convention);
+    let entries = part_entries(own)?;
     let users = &own.manifest.users;
     let cache = cache.map(Cache::open).transpose()?;
     // A cache's keys are those of the fit phase that wrote the parts.
@@ -113,7 +99,8 @@ pub fn build_mesh_shard(
         .par_iter()
         .enumerate()
         .map(|(k, user)| {
-            let model = read_part_model(&own.dir.join(PARTS_DIR).join(user), &dofs)?;
+            let dir = own.dir.join(PARTS_DIR).join(user);
+            let model = read_part_model(&dir, user, Some(entries[k][0]))?;
             let compute = || Membership::of(&model, &mesh);
             let m = match cache {
                 Some(cache) => cache.membership(&keys[k], &mesh, compute)?,
@@ -126,6 +113,7 @@ pub fn build_mesh_shard(
     progress.finish();
     let staging = StagedDir::beside(&target)?;
     let dir = staging.path();
+    let union = Membership::of_words(&any(&mesh, &memberships, &own.dir)?);
     let (mut bytes, mut entries) = (Vec::new(), Vec::new());
     for (user, m) in users.iter().zip(&memberships) {
         entries.push(MembershipEntry {
@@ -135,15 +123,15 @@ pub fn build_mesh_shard(
         });
         bytes.extend_from_slice(m.packed());
     }
-    let path = dir.join(MEMBERSHIPS);
-    std::fs::write(&path, &bytes).map_err(|e| DatasetsError::io(&path, e))?;
+    let memberships = write_file(dir, MEMBERSHIPS, &bytes)?;
+    let union = write_file(dir, UNION, union.packed())?;
     let manifest = MeshManifest {
         format: MESH_FORMAT.to_string(),
         dataset_id: own.manifest.dataset_id.clone(),
         version: version.to_string(),
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         format_version: FORMAT_VERSION,
-        study_digest: digest,
+        study_digest: own.manifest.study_digest.clone(),
         shard: spec.index,
         shards: spec.count,
         bounds: Bounds {
@@ -152,13 +140,8 @@ pub fn build_mesh_shard(
         },
         steps: mesh.steps,
         users: entries,
-        memberships: FileEntry {
-            path: MEMBERSHIPS.to_string(),
-            sha256: schema::digest::bytes_sha256(&bytes),
-            bytes: bytes.len() as u64,
-            rows: None,
-            schema_fingerprint: None,
-        },
+        memberships,
+        union,
     };
     let text = serde_json::to_string_pretty(&manifest)
         .map_err(|e| DatasetsError::io(dir, std::io::Error::other(e)))?
@@ -173,105 +156,160 @@ pub fn build_mesh_shard(
     })
 }
 
-/// Every user's membership from the N mesh shards beside the fit shards, each checked
-/// against its fit shard and against `mesh` (the Θ_bound the merge computes).
-pub(super) fn read_memberships(
+fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> Result<FileEntry, DatasetsError> {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).map_err(|e| DatasetsError::io(&path, e))?;
+    Ok(FileEntry {
+        path: name.to_string(),
+        sha256: schema::digest::bytes_sha256(bytes),
+        bytes: bytes.len() as u64,
+        rows: None,
+        schema_fingerprint: None,
+    })
+}
+
+/// A mesh shard found beside its fit shard, its manifest read and checked.
+pub(super) struct MeshShard {
+    dir: PathBuf,
+    manifest: MeshManifest,
+    rerun: String,
+}
+
+/// Every fit shard's mesh shard, each checked against its fit shard and against `mesh`
+/// (the Θ_bound computed from the fit shards).
+pub(super) fn open_mesh_shards(
     shards_dir: &Path,
     shards: &[Shard],
     mesh: &Mesh,
-) -> Result<BTreeMap<String, Membership>, DatasetsError> {
-    let read: Vec<Vec<(String, Membership)>> = shards
-        .par_iter()
-        .map(|shard| read_mesh_shard(shards_dir, shard, mesh))
-        .collect::<Result<_, _>>()?;
-    Ok(read.into_iter().flatten().collect())
+) -> Result<Vec<MeshShard>, DatasetsError> {
+    shards
+        .iter()
+        .map(|s| MeshShard::open(shards_dir, s, mesh))
+        .collect()
 }
 
-fn read_mesh_shard(
-    shards_dir: &Path,
-    shard: &Shard,
-    mesh: &Mesh,
-) -> Result<Vec<(String, Membership)>, DatasetsError> {
-    let m = &shard.manifest;
-    let spec = ShardSpec {
-        index: m.shard,
-        count: m.shards,
-    };
-    let dir = shards_dir.join(dir_name(spec));
-    let path = dir.join(MESH_MANIFEST);
-    let rerun = format!("run `datagrace release RAW --shard {spec} --phase mesh --out SHARDS`");
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        refuse(
-            &path,
-            format!("cannot be read ({e}): the mesh phase of shard {spec} is not whole — {rerun}"),
-        )
-    })?;
-    let mm: MeshManifest = serde_json::from_str(&text)
-        .map_err(|e| refuse(&path, format!("not a mesh shard manifest: {e}")))?;
-    let wanted = Bounds {
-        min: mesh.min,
-        max: mesh.max,
-    };
-    let problem = if mm.format != MESH_FORMAT {
-        Some(format!("format `{}`, not {MESH_FORMAT}", mm.format))
-    } else if (mm.shard, mm.shards) != (m.shard, m.shards) {
-        Some(format!(
-            "mesh.json says it is shard {}/{}: a shard renamed or copied",
-            mm.shard, mm.shards
-        ))
-    } else if mm.tool_version != m.tool_version
-        || mm.format_version != m.format_version
-        || mm.version != m.version
-        || mm.study_digest != m.study_digest
-    {
-        Some(format!(
-            "computed for another fit phase (datagrace {}, format {}, version {}, study digest {}): {rerun}",
-            mm.tool_version, mm.format_version, mm.version, mm.study_digest
-        ))
-    } else if mm.bounds != wanted || mm.steps != mesh.steps {
-        Some(format!(
-            "computed on another Θ_bound ({:?}, {} steps) than the shards' ({wanted:?}): {rerun}",
-            mm.bounds, mm.steps
-        ))
-    } else if mm.users.iter().map(|u| &u.user).ne(m.users.iter()) {
-        Some(format!(
-            "covers other users than shard {spec}'s fit phase: {rerun}"
-        ))
-    } else {
-        None
-    };
-    if let Some(p) = problem {
-        return Err(refuse(&dir, p));
-    }
-    let bin = dir.join(MEMBERSHIPS);
-    let bytes = std::fs::read(&bin).map_err(|e| DatasetsError::io(&bin, e))?;
-    let (sha256, size) = (schema::digest::bytes_sha256(&bytes), bytes.len() as u64);
-    if sha256 != mm.memberships.sha256 || size != mm.memberships.bytes {
-        return Err(refuse(
-            &bin,
-            format!(
-                "is damaged: SHA-256 {sha256} ({size} bytes), mesh.json says {} ({} bytes): {rerun}",
-                mm.memberships.sha256, mm.memberships.bytes
-            ),
-        ));
-    }
-    mm.users
-        .iter()
-        .map(|u| {
-            let range = usize::try_from(u.offset)
-                .ok()
-                .zip(usize::try_from(u.offset + u.bytes).ok())
-                .filter(|(a, b)| a <= b && *b <= bytes.len())
-                .ok_or_else(|| {
-                    refuse(
-                        &path,
-                        format!("{}'s bytes lie outside {MEMBERSHIPS}", u.user),
-                    )
-                })?;
+/// Θ_union: the OR of every mesh shard's union.bin.
+pub(super) fn union_of(mesh_shards: &[MeshShard], mesh: &Mesh) -> Result<Labelling, DatasetsError> {
+    let unions: Vec<(Membership, &Path)> = mesh_shards
+        .par_iter()
+        .map(|m| {
             Ok((
-                u.user.clone(),
-                Membership::from_packed(bytes[range.0..range.1].to_vec()),
+                Membership::from_packed(m.read(&m.manifest.union)?),
+                m.dir.as_path(),
             ))
         })
-        .collect()
+        .collect::<Result<_, DatasetsError>>()?;
+    let words = mesh.len().div_ceil(64);
+    let mut all = vec![0u64; words];
+    for (union, dir) in &unions {
+        or_into(&mut all, &union.bits(mesh, dir)?);
+    }
+    Ok(Labelling::from_any(mesh, &all))
+}
+
+impl MeshShard {
+    fn open(shards_dir: &Path, shard: &Shard, mesh: &Mesh) -> Result<MeshShard, DatasetsError> {
+        let m = &shard.manifest;
+        let spec = ShardSpec {
+            index: m.shard,
+            count: m.shards,
+        };
+        let dir = shards_dir.join(dir_name(spec));
+        let path = dir.join(MESH_MANIFEST);
+        let rerun = format!("run `datagrace release RAW --shard {spec} --phase mesh --out SHARDS`");
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            refuse(
+                &path,
+                format!(
+                    "cannot be read ({e}): the mesh phase of shard {spec} is not whole — {rerun}"
+                ),
+            )
+        })?;
+        let mm: MeshManifest = serde_json::from_str(&text)
+            .map_err(|e| refuse(&path, format!("not a mesh shard manifest: {e}")))?;
+        let wanted = Bounds {
+            min: mesh.min,
+            max: mesh.max,
+        };
+        let problem = if mm.format != MESH_FORMAT {
+            Some(format!("format `{}`, not {MESH_FORMAT}", mm.format))
+        } else if (mm.shard, mm.shards) != (m.shard, m.shards) {
+            Some(format!(
+                "mesh.json says it is shard {}/{}: a shard renamed or copied",
+                mm.shard, mm.shards
+            ))
+        } else if mm.tool_version != m.tool_version
+            || mm.format_version != m.format_version
+            || mm.version != m.version
+            || mm.study_digest != m.study_digest
+        {
+            Some(format!(
+                "computed for another fit phase (datagrace {}, format {}, version {}, study digest {}): {rerun}",
+                mm.tool_version, mm.format_version, mm.version, mm.study_digest
+            ))
+        } else if mm.bounds != wanted || mm.steps != mesh.steps {
+            Some(format!(
+                "computed on another Θ_bound ({:?}, {} steps) than the shards' ({wanted:?}): {rerun}",
+                mm.bounds, mm.steps
+            ))
+        } else if mm.users.iter().map(|u| &u.user).ne(m.users.iter()) {
+            Some(format!(
+                "covers other users than shard {spec}'s fit phase: {rerun}"
+            ))
+        } else {
+            None
+        };
+        match problem {
+            Some(p) => Err(refuse(&dir, p)),
+            None => Ok(MeshShard {
+                dir,
+                manifest: mm,
+                rerun,
+            }),
+        }
+    }
+
+    pub(super) fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The bytes of one of the shard's files, checked against mesh.json.
+    fn read(&self, entry: &FileEntry) -> Result<Vec<u8>, DatasetsError> {
+        let path = self.dir.join(&entry.path);
+        let bytes = std::fs::read(&path).map_err(|e| DatasetsError::io(&path, e))?;
+        let (sha256, size) = (schema::digest::bytes_sha256(&bytes), bytes.len() as u64);
+        if sha256 != entry.sha256 || size != entry.bytes {
+            return Err(refuse(
+                &path,
+                format!(
+                    "is damaged: SHA-256 {sha256} ({size} bytes), mesh.json says {} ({} bytes): {}",
+                    entry.sha256, entry.bytes, self.rerun
+                ),
+            ));
+        }
+        Ok(bytes)
+    }
+
+    /// The shard's users' memberships, in user order.
+    pub(super) fn memberships(&self) -> Result<Vec<Membership>, DatasetsError> {
+        let bytes = self.read(&self.manifest.memberships)?;
+        let path = self.dir.join(MESH_MANIFEST);
+        self.manifest
+            .users
+            .iter()
+            .map(|u| {
+                let range = usize::try_from(u.offset)
+                    .ok()
+                    .zip(usize::try_from(u.offset + u.bytes).ok())
+                    .filter(|(a, b)| a <= b && *b <= bytes.len())
+                    .ok_or_else(|| {
+                        refuse(
+                            &path,
+                            format!("{}'s bytes lie outside {MEMBERSHIPS}", u.user),
+                        )
+                    })?;
+                Ok(Membership::from_packed(bytes[range.0..range.1].to_vec()))
+            })
+            .collect()
+    }
 }

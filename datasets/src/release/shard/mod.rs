@@ -7,6 +7,7 @@
 //! both phases are whole and of one study, tool and format, ORs the memberships into
 //! Θ_union, gathers the labels and seals a release byte-identical to the one-machine one.
 
+mod labels;
 mod merge;
 mod mesh;
 pub(crate) mod part;
@@ -16,8 +17,8 @@ use super::content::{check_tables, study_digest, user_parts};
 use super::progress::Progress;
 use super::{refuse, Version, GRID_STEPS};
 use crate::DatasetsError;
-use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
+pub use labels::build_labels_shard;
 pub use merge::merge_shards;
 pub use mesh::build_mesh_shard;
 use schema::manifest::{FileEntry, FORMAT_VERSION};
@@ -63,6 +64,8 @@ pub enum ShardPhase {
     Fit,
     /// The fROM of each user on the Θ_bound mesh, once every fit shard is whole.
     Mesh,
+    /// Each user's labels at Θ_union, encoded, once every mesh shard is whole.
+    Labels,
 }
 
 impl std::str::FromStr for ShardPhase {
@@ -72,7 +75,8 @@ impl std::str::FromStr for ShardPhase {
         match s {
             "fit" => Ok(ShardPhase::Fit),
             "mesh" => Ok(ShardPhase::Mesh),
-            _ => Err(format!("`{s}` is not a shard phase: fit or mesh")),
+            "labels" => Ok(ShardPhase::Labels),
+            _ => Err(format!("`{s}` is not a shard phase: fit, mesh or labels")),
         }
     }
 }
@@ -211,7 +215,6 @@ pub fn build_shard(
     let raw = RawStudy::open(raw_dir)?;
     check_tables(&raw)?;
     let sessions = spec.sessions(&raw);
-    let dofs = dof_columns(raw.study.kinematics.convention);
     std::fs::create_dir_all(out).map_err(|e| DatasetsError::io(out, e))?;
     let cache = cache.map(Cache::open).transpose()?;
     let staging = StagedDir::beside(&target)?;
@@ -222,7 +225,7 @@ pub fn build_shard(
         for (part, key) in user_parts(&raw, chunk, cache.as_ref(), progress)? {
             cache_keys.extend(key);
             let user_dir = dir.join(PARTS_DIR).join(part.take.user.to_string());
-            parts.extend(part::write_part(&user_dir, dir, &part, &dofs)?);
+            parts.extend(part::write_part(&user_dir, dir, &part)?);
             frames += part.take.frames as usize;
             bounds = Bounds::join(bounds, part.take.bounds);
         }

@@ -1,138 +1,262 @@
-//! A user's part of a sharded release: the rows of the takes, marker_qc and from_models
-//! tables that are that user's, written with the release's own table writers and read
-//! back into exactly the [`UserPart`] they were written from (Parquet keeps every f64
-//! bit); the user's frames as frames.parquet splices them ([`UserFrames`], never decoded
-//! here); and frames.json, what the global steps need of the frames (their Θ_bound box and
-//! run hashes).
+//! A user's part of a sharded release, in two files:
+//! - part.json: the user's take as the takes and marker_qc tables publish it, its fROM
+//!   model as from_models publishes it, and what the global steps need of its frames
+//!   (their Θ_bound box and run hashes). Every f64 is stored as its IEEE-754 bits, so the
+//!   part reads back into exactly the [`UserPart`] it was written from, NaN included;
+//! - frames.parquet: the user's frames as frames.parquet splices them ([`UserFrames`],
+//!   never decoded here).
 
 use super::Bounds;
 use crate::frames_table::UserFrames;
-use crate::parquet_out::write_parquet;
-use crate::release::tables;
 use crate::release::{RecordedTake, UserPart};
 use crate::DatasetsError;
-use arrow_array::{
-    Array, Float64Array, Int64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
-};
-use arrow_schema::Schema;
 use bytes::Bytes;
 use from::svm::OneClassSvm;
 use ingest::qc::Finding;
-use release_reader::scan::{all_batches, column, nullable_column};
-use schema::digest::{file_sha256, schema_fingerprint};
+use schema::digest::bytes_sha256;
 use schema::manifest::FileEntry;
-use schema::Severity;
-use schema::{Table, UserId};
+use schema::{Severity, UserId};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
-use std::path::Path;
-use std::sync::Arc;
+use std::path::{Path, PathBuf};
 
-/// The release tables a user part holds rows of.
-pub const PART_TABLES: [Table; 4] = [
-    Table::Takes,
-    Table::MarkerQc,
-    Table::Frames,
-    Table::FromModels,
-];
+/// The part's take, model and frame summary.
+pub const PART_FILE: &str = "part.json";
+/// The part's encoded frames.
+pub const FRAMES_FILE: &str = "frames.parquet";
+/// The files of every part.
+pub const PART_FILES: [&str; 2] = [PART_FILE, FRAMES_FILE];
 
-/// The part's summary of its frames.
-pub const FRAMES_SUMMARY: &str = "frames.json";
-
-#[derive(Serialize, Deserialize)]
-struct FramesSummary {
-    bounds: Option<Bounds>,
-    runs: BTreeSet<u64>,
+/// The entries of a part's two files, in [`PART_FILES`] order, found by `find` from their
+/// names; the name of the first not listed when one is not.
+pub fn listed_part<'a>(
+    find: impl Fn(&str) -> Option<&'a FileEntry>,
+) -> Result<[&'a FileEntry; 2], &'static str> {
+    let [part, frames] = PART_FILES.map(|name| find(name).ok_or(name));
+    Ok([part?, frames?])
 }
 
-/// Writes `part` under `dir` (created): one Parquet file per table and frames.json, and
-/// lists them with paths relative to `base`.
+/// part.json. `f64`s are their bits (`f64::to_bits`).
+#[derive(Serialize, Deserialize)]
+struct PartFile {
+    user: String,
+    take_file: String,
+    sha256: String,
+    format: String,
+    rate_hz: u64,
+    frames: u64,
+    usable_frames: u64,
+    bounds: Option<Bounds>,
+    runs: BTreeSet<u64>,
+    findings: Vec<FindingRow>,
+    model: ModelRow,
+}
+
+#[derive(Serialize, Deserialize)]
+struct FindingRow {
+    severity: String,
+    check: String,
+    marker: Option<String>,
+    first_frame: Option<i64>,
+    last_frame: Option<i64>,
+    value: u64,
+    threshold: u64,
+    unit: String,
+    message: String,
+}
+
+#[derive(Serialize, Deserialize)]
+struct ModelRow {
+    gamma: u64,
+    nu: u64,
+    rho: u64,
+    support: Vec<[u64; 4]>,
+    coef: Vec<u64>,
+}
+
+impl PartFile {
+    fn of(part: &UserPart) -> PartFile {
+        let (t, m) = (&part.take, &part.model);
+        PartFile {
+            user: t.user.to_string(),
+            take_file: t.take_file.clone(),
+            sha256: t.sha256.clone(),
+            format: t.format.clone(),
+            rate_hz: t.rate_hz.to_bits(),
+            frames: t.frames,
+            usable_frames: t.usable_frames,
+            bounds: t.bounds,
+            runs: t.runs.clone(),
+            findings: t.findings.iter().map(FindingRow::of).collect(),
+            model: ModelRow {
+                gamma: m.gamma.to_bits(),
+                nu: m.nu.to_bits(),
+                rho: m.rho.to_bits(),
+                support: m.support.iter().map(|p| p.map(f64::to_bits)).collect(),
+                coef: m.coef.iter().map(|c| c.to_bits()).collect(),
+            },
+        }
+    }
+
+    fn take(
+        self,
+        user: &UserId,
+        path: &Path,
+    ) -> Result<(RecordedTake, OneClassSvm), DatasetsError> {
+        if self.user != user.to_string() {
+            return Err(wrong(
+                path,
+                &format!("it is {}'s part, not {user}'s", self.user),
+            ));
+        }
+        if self.bounds.is_none() != (self.usable_frames == 0) {
+            return Err(wrong(path, "its bounds disagree with the usable frames"));
+        }
+        let findings = self
+            .findings
+            .into_iter()
+            .map(|f| f.finding(path))
+            .collect::<Result<_, _>>()?;
+        let take = RecordedTake {
+            user: user.clone(),
+            take_file: self.take_file,
+            sha256: self.sha256,
+            format: self.format,
+            rate_hz: f64::from_bits(self.rate_hz),
+            findings,
+            frames: self.frames,
+            usable_frames: self.usable_frames,
+            bounds: self.bounds,
+            runs: self.runs,
+        };
+        Ok((take, self.model.model(path)?))
+    }
+}
+
+impl FindingRow {
+    fn of(f: &Finding) -> FindingRow {
+        FindingRow {
+            severity: f.severity.name().to_string(),
+            check: f.check.to_string(),
+            marker: f.marker.clone(),
+            first_frame: f.first_frame,
+            last_frame: f.last_frame,
+            value: f.value.to_bits(),
+            threshold: f.threshold.to_bits(),
+            unit: f.unit.to_string(),
+            message: f.message.clone(),
+        }
+    }
+
+    fn finding(self, path: &Path) -> Result<Finding, DatasetsError> {
+        let severity = Severity::parse(&self.severity)
+            .ok_or_else(|| wrong(path, &format!("severity `{}`", self.severity)))?;
+        Ok(Finding {
+            severity,
+            check: self.check.into(),
+            marker: self.marker,
+            first_frame: self.first_frame,
+            last_frame: self.last_frame,
+            value: f64::from_bits(self.value),
+            threshold: f64::from_bits(self.threshold),
+            unit: self.unit.into(),
+            message: self.message,
+        })
+    }
+}
+
+impl ModelRow {
+    /// The model as the release publishes it (see `OneClassSvm::default`).
+    fn model(self, path: &Path) -> Result<OneClassSvm, DatasetsError> {
+        if self.support.is_empty() || self.support.len() != self.coef.len() {
+            return Err(wrong(
+                path,
+                "a model has at least one support vector and one coefficient per vector",
+            ));
+        }
+        Ok(OneClassSvm {
+            gamma: f64::from_bits(self.gamma),
+            nu: f64::from_bits(self.nu),
+            rho: f64::from_bits(self.rho),
+            support: self.support.iter().map(|p| p.map(f64::from_bits)).collect(),
+            coef: self.coef.iter().map(|&c| f64::from_bits(c)).collect(),
+            ..OneClassSvm::default()
+        })
+    }
+}
+
+/// Writes `part` under `dir` (created): part.json and frames.parquet, listed with paths
+/// relative to `base`.
 pub fn write_part(
     dir: &Path,
     base: &Path,
     part: &UserPart,
-    dofs: &[&str; 4],
 ) -> Result<Vec<FileEntry>, DatasetsError> {
     std::fs::create_dir_all(dir).map_err(|e| DatasetsError::io(dir, e))?;
-    let take = std::slice::from_ref(&part.take);
-    let mut files = Vec::new();
-    let listed = |path: &Path, rows, schema: Option<&Schema>| -> Result<FileEntry, DatasetsError> {
-        let (sha256, bytes) = file_sha256(path).map_err(|e| DatasetsError::io(path, e))?;
-        let relative = path.strip_prefix(base).unwrap_or(path);
-        Ok(FileEntry {
-            path: relative.to_string_lossy().replace('\\', "/"),
-            sha256,
-            bytes,
-            rows,
-            schema_fingerprint: schema.map(schema_fingerprint),
+    let path = dir.join(PART_FILE);
+    let text =
+        serde_json::to_vec(&PartFile::of(part)).map_err(|e| DatasetsError::io(&path, e.into()))?;
+    let files = [
+        (path, text.as_slice(), None),
+        (
+            dir.join(FRAMES_FILE),
+            part.frames.file().as_ref(),
+            Some(part.frames.rows() as u64),
+        ),
+    ];
+    files
+        .into_iter()
+        .map(|(path, bytes, rows)| {
+            std::fs::write(&path, bytes).map_err(|e| DatasetsError::io(&path, e))?;
+            let relative = path.strip_prefix(base).unwrap_or(&path);
+            Ok(FileEntry {
+                path: relative.to_string_lossy().replace('\\', "/"),
+                sha256: bytes_sha256(bytes),
+                bytes: bytes.len() as u64,
+                rows,
+                schema_fingerprint: None,
+            })
         })
-    };
-    for table in PART_TABLES {
-        let path = dir.join(table.file_name());
-        let schema = Arc::new(table.schema(dofs));
-        let batch = match table {
-            Table::Takes => tables::takes(&schema, take),
-            Table::MarkerQc => tables::marker_qc(&schema, take),
-            Table::Frames => {
-                write_file(&path, part.frames.file())?;
-                files.push(listed(&path, Some(part.frames.rows() as u64), None)?);
-                continue;
-            }
-            _ => tables::from_models(&schema, take, std::slice::from_ref(&part.model)),
+        .collect()
+}
+
+/// A part's file, read whole and checked against `entry` when one is given.
+fn read_checked(path: &Path, entry: Option<&FileEntry>) -> Result<Vec<u8>, DatasetsError> {
+    let bytes = std::fs::read(path).map_err(|e| DatasetsError::io(path, e))?;
+    if let Some(entry) = entry {
+        let (sha256, size) = (bytes_sha256(&bytes), bytes.len() as u64);
+        if sha256 != entry.sha256 || size != entry.bytes {
+            return Err(DatasetsError::refused(
+                path,
+                format!(
+                    "part {} is damaged: SHA-256 {sha256} ({size} bytes), its listing says {} ({} bytes)",
+                    entry.path, entry.sha256, entry.bytes
+                ),
+            ));
         }
-        .map_err(|e| DatasetsError::io(dir, std::io::Error::other(e)))?;
-        let rows = batch.num_rows() as u64;
-        let mut once = Some(Ok(batch));
-        write_parquet(&path, schema.clone(), table.unique_columns(), || {
-            once.take()
-        })?;
-        files.push(listed(&path, Some(rows), Some(&schema))?);
     }
-    let summary = FramesSummary {
-        bounds: part.take.bounds,
-        runs: part.take.runs.clone(),
-    };
-    let path = dir.join(FRAMES_SUMMARY);
-    let text = serde_json::to_vec(&summary).map_err(|e| DatasetsError::io(&path, e.into()))?;
-    write_file(&path, &text)?;
-    files.push(listed(&path, None, None)?);
-    Ok(files)
+    Ok(bytes)
 }
 
-fn write_file(path: &Path, bytes: &[u8]) -> Result<(), DatasetsError> {
-    std::fs::write(path, bytes).map_err(|e| DatasetsError::io(path, e))
-}
-
-/// Reads back the part of `user` that [`write_part`] wrote under `dir`.
-pub fn read_part(dir: &Path, user: &UserId, dofs: &[&str; 4]) -> Result<UserPart, DatasetsError> {
-    let batches = |table: Table| -> Result<_, DatasetsError> {
-        let path = dir.join(table.file_name());
-        let batches: Result<Vec<RecordBatch>, _> = all_batches(&path)?.collect();
-        Ok((path, batches?))
-    };
-    let (path, b) = batches(Table::Takes)?;
-    let mut take = read_take(&path, &b, user)?;
-    let (path, b) = batches(Table::MarkerQc)?;
-    take.findings = read_findings(&path, &b)?;
-    let path = dir.join(Table::Frames.file_name());
-    let file = std::fs::read(&path).map_err(|e| DatasetsError::io(&path, e))?;
+/// Reads back the part of `user` that [`write_part`] wrote under `dir`; `listed` gives
+/// its files' entries (part.json's, then frames.parquet's) to check them against.
+pub fn read_part(
+    dir: &Path,
+    user: &UserId,
+    listed: Option<[&FileEntry; 2]>,
+) -> Result<UserPart, DatasetsError> {
+    let (part, path) = read_part_file(dir, &user.to_string(), listed.map(|l| l[0]))?;
+    let (take, model) = part.take(user, &path)?;
+    let path = dir.join(FRAMES_FILE);
+    let file = read_checked(&path, listed.map(|l| l[1]))?;
     let frames = UserFrames::from_file(Bytes::from(file))
         .map_err(|e| wrong(&path, &format!("not a user's encoded frames ({e})")))?;
     if frames.rows() as u64 != take.frames {
         return Err(wrong(
             &path,
-            "its frames disagree with the counts of the takes part",
+            "its frames disagree with the frame count of part.json",
         ));
     }
-    let path = dir.join(FRAMES_SUMMARY);
-    let text = std::fs::read(&path).map_err(|e| DatasetsError::io(&path, e))?;
-    let summary: FramesSummary = serde_json::from_slice(&text)
-        .map_err(|e| wrong(&path, &format!("not a frames summary ({e})")))?;
-    if summary.bounds.is_none() != (take.usable_frames == 0) {
-        return Err(wrong(&path, "its bounds disagree with the usable frames"));
-    }
-    (take.bounds, take.runs) = (summary.bounds, summary.runs);
-    let model = read_part_model(dir, dofs)?;
     Ok(UserPart {
         take,
         model,
@@ -140,110 +264,34 @@ pub fn read_part(dir: &Path, user: &UserId, dofs: &[&str; 4]) -> Result<UserPart
     })
 }
 
-/// The fROM model of the part [`write_part`] wrote under `dir`.
-pub fn read_part_model(dir: &Path, dofs: &[&str; 4]) -> Result<OneClassSvm, DatasetsError> {
-    let path = dir.join(Table::FromModels.file_name());
-    let batches: Result<Vec<RecordBatch>, _> = all_batches(&path)?.collect();
-    read_model(&path, &batches?, dofs)
+/// The fROM model of `user`'s part that [`write_part`] wrote under `dir`.
+pub fn read_part_model(
+    dir: &Path,
+    user: &str,
+    listed: Option<&FileEntry>,
+) -> Result<OneClassSvm, DatasetsError> {
+    let (part, path) = read_part_file(dir, user, listed)?;
+    part.model.model(&path)
+}
+
+fn read_part_file(
+    dir: &Path,
+    user: &str,
+    listed: Option<&FileEntry>,
+) -> Result<(PartFile, PathBuf), DatasetsError> {
+    let path = dir.join(PART_FILE);
+    let text = read_checked(&path, listed)?;
+    let part: PartFile = serde_json::from_slice(&text)
+        .map_err(|e| wrong(&path, &format!("not a part file ({e})")))?;
+    if part.user != user {
+        return Err(wrong(
+            &path,
+            &format!("it is {}'s part, not {user}'s", part.user),
+        ));
+    }
+    Ok((part, path))
 }
 
 fn wrong(path: &Path, what: &str) -> DatasetsError {
     DatasetsError::refused(path, format!("not a user part datagrace wrote: {what}"))
-}
-
-fn read_take(
-    path: &Path,
-    batches: &[RecordBatch],
-    user: &UserId,
-) -> Result<RecordedTake, DatasetsError> {
-    let [b] = batches else {
-        return Err(wrong(path, "a takes part has one row"));
-    };
-    let text = |name| column::<StringArray>(path, b, name);
-    if b.num_rows() != 1 || text("user_id")?.value(0) != user.to_string() {
-        return Err(wrong(path, &format!("it is not the take of {user} alone")));
-    }
-    let count = |name| column::<UInt64Array>(path, b, name).map(|c| c.value(0));
-    let take = RecordedTake {
-        user: user.clone(),
-        take_file: text("take_file")?.value(0).to_string(),
-        sha256: text("sha256")?.value(0).to_string(),
-        format: text("format")?.value(0).to_string(),
-        rate_hz: column::<Float64Array>(path, b, "rate_hz")?.value(0),
-        findings: vec![],
-        frames: count("frames")?,
-        usable_frames: count("usable_frames")?,
-        bounds: None,
-        runs: BTreeSet::new(),
-    };
-    Ok(take)
-}
-
-fn read_findings(path: &Path, batches: &[RecordBatch]) -> Result<Vec<Finding>, DatasetsError> {
-    let mut out = Vec::new();
-    for b in batches {
-        let text = |name| column::<StringArray>(path, b, name);
-        let (severity, check, unit, message) = (
-            text("severity")?,
-            text("check")?,
-            text("unit")?,
-            text("message")?,
-        );
-        let marker = nullable_column::<StringArray>(path, b, "marker")?;
-        let first = nullable_column::<Int64Array>(path, b, "first_frame")?;
-        let last = nullable_column::<Int64Array>(path, b, "last_frame")?;
-        let value = column::<Float64Array>(path, b, "value")?;
-        let threshold = column::<Float64Array>(path, b, "threshold")?;
-        for r in 0..b.num_rows() {
-            let severity = match Severity::parse(severity.value(r)) {
-                Some(severity) => severity,
-                None => {
-                    let other = severity.value(r);
-                    return Err(wrong(path, &format!("severity `{other}`")));
-                }
-            };
-            let cell = |a: &Int64Array| a.is_valid(r).then(|| a.value(r));
-            out.push(Finding {
-                severity,
-                check: check.value(r).to_string().into(),
-                marker: marker.is_valid(r).then(|| marker.value(r).to_string()),
-                first_frame: cell(first),
-                last_frame: cell(last),
-                value: value.value(r),
-                threshold: threshold.value(r),
-                unit: unit.value(r).to_string().into(),
-                message: message.value(r).to_string(),
-            });
-        }
-    }
-    Ok(out)
-}
-
-/// The model as the release publishes it (see `OneClassSvm::default`).
-fn read_model(
-    path: &Path,
-    batches: &[RecordBatch],
-    dofs: &[&str; 4],
-) -> Result<OneClassSvm, DatasetsError> {
-    let mut model = OneClassSvm::default();
-    for b in batches {
-        let f = |name| column::<Float64Array>(path, b, name);
-        let axes: Vec<&Float64Array> = dofs.iter().map(|d| f(d)).collect::<Result<_, _>>()?;
-        let (alpha, rho, gamma, nu) = (f("alpha")?, f("rho")?, f("gamma")?, f("nu")?);
-        let index = column::<UInt32Array>(path, b, "support_index")?;
-        for r in 0..b.num_rows() {
-            if index.value(r) as usize != model.support.len() {
-                return Err(wrong(path, "support_index is not 0, 1, 2, …"));
-            }
-            model
-                .support
-                .push(std::array::from_fn(|d| axes[d].value(r)));
-            model.coef.push(alpha.value(r));
-            (model.rho, model.gamma, model.nu) = (rho.value(r), gamma.value(r), nu.value(r));
-        }
-    }
-    if model.support.is_empty() {
-        return Err(wrong(path, "a model has at least one support vector"));
-    }
-    Ok(model)
 }

@@ -13,6 +13,8 @@ use parquet::column::writer::ColumnCloseResult;
 use parquet::data_type::ByteArray;
 use parquet::errors::{ParquetError, Result};
 use parquet::file::metadata::ColumnChunkMetaData;
+use parquet::file::page_index::column_index::ColumnIndexMetaData;
+use parquet::file::page_index::offset_index::OffsetIndexMetaData;
 use parquet::file::statistics::{Statistics, ValueStatistics};
 use parquet::file::writer::{SerializedPageWriter, SerializedRowGroupWriter, TrackedWrite};
 use parquet::schema::types::ColumnDescPtr;
@@ -30,6 +32,17 @@ impl EncodedChunk {
     /// A chunk of another Parquet file, `file` its whole bytes and `metadata` its footer's
     /// entry: the same pages, to splice elsewhere. Its page index is left behind.
     pub fn of_file(file: &Bytes, metadata: &ColumnChunkMetaData) -> Result<EncodedChunk> {
+        EncodedChunk::of_file_indexed(file, metadata, None, None)
+    }
+
+    /// [`EncodedChunk::of_file`] with the chunk's page index as the file holds it, spliced
+    /// with the pages (its page offsets follow them).
+    pub fn of_file_indexed(
+        file: &Bytes,
+        metadata: &ColumnChunkMetaData,
+        column_index: Option<ColumnIndexMetaData>,
+        mut offset_index: Option<OffsetIndexMetaData>,
+    ) -> Result<EncodedChunk> {
         let (start, length) = metadata.byte_range();
         let end = start
             .checked_add(length)
@@ -49,9 +62,16 @@ impl EncodedChunk {
             .set_bloom_filter_offset(None)
             .set_bloom_filter_length(None)
             .build()?;
+        if let Some(index) = offset_index.as_mut() {
+            for page in &mut index.page_locations {
+                page.offset = rebase(page.offset);
+            }
+        }
+        let mut close = close_result(rebased, length);
+        (close.column_index, close.offset_index) = (column_index, offset_index);
         Ok(EncodedChunk {
             bytes: file.slice(start as usize..end as usize),
-            close: close_result(rebased, length),
+            close,
         })
     }
 

@@ -7,6 +7,7 @@ mod chunks;
 mod error;
 pub mod fits;
 pub mod frames_table;
+pub mod grid_table;
 pub mod labels_table;
 pub mod membership;
 pub mod parquet_out;

@@ -307,14 +307,40 @@ fn a_missing_labels_shard_is_refused_saying_what_to_run() {
 }
 
 #[test]
-fn damaged_label_chunks_are_refused_naming_the_file() {
+fn damaged_label_chunks_or_grid_row_groups_are_refused_naming_the_file() {
+    for file in ["labels.parquet", "grid.parquet"] {
+        let s = three_shards();
+        let path = s.shards.join("labels-1-of-3").join(file);
+        let mut bytes = std::fs::read(&path).unwrap();
+        let middle = bytes.len() / 2;
+        bytes[middle] ^= 0x01;
+        std::fs::write(&path, bytes).unwrap();
+        refused(&s.shards, &s.out, &format!("{file}: is damaged"));
+    }
+}
+
+/// The grid row groups a labels shard holds are its share, g ≡ K (mod N): a labels shard
+/// of one N put in place of another's is refused even when its own checksums hold.
+#[test]
+fn grid_row_groups_of_another_share_are_refused() {
     let s = three_shards();
-    let path = s.shards.join("labels-1-of-3/labels.parquet");
-    let mut bytes = std::fs::read(&path).unwrap();
-    let middle = bytes.len() / 2;
-    bytes[middle] ^= 0x01;
-    std::fs::write(&path, bytes).unwrap();
-    refused(&s.shards, &s.out, "labels.parquet: is damaged");
+    let (one, two) = (
+        s.shards.join("labels-1-of-3"),
+        s.shards.join("labels-2-of-3"),
+    );
+    let manifest_path = one.join("labels.json");
+    let mut manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&manifest_path).unwrap()).unwrap();
+    let theirs: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(two.join("labels.json")).unwrap()).unwrap();
+    std::fs::copy(two.join("grid.parquet"), one.join("grid.parquet")).unwrap();
+    manifest["grid"] = theirs["grid"].clone();
+    std::fs::write(&manifest_path, manifest.to_string()).unwrap();
+    refused(
+        &s.shards,
+        &s.out,
+        "does not hold grid.parquet's row groups [1, 4, 7]",
+    );
 }
 
 /// A labels shard computed before a mesh shard was re-run (over another Θ_union) is

@@ -9,6 +9,7 @@ use super::refuse;
 use super::shard::Bounds;
 use crate::chunks::EncodedChunk;
 use crate::frames_table::UserFrames;
+use crate::grid_table::GridRowGroup;
 use crate::membership::{memberships, union, Membership};
 use crate::splits::{build_splits, leakage_problems, too_few_users, Assignment};
 use crate::DatasetsError;
@@ -90,6 +91,8 @@ pub struct Content {
     pub frames: Vec<UserFrames>,
     /// One per take: where its rows of labels.parquet come from.
     pub labels: Vec<LabelSource>,
+    /// Where grid.parquet's row groups come from.
+    pub grid: GridSource,
     pub mesh: Mesh,
     pub labelling: Labelling,
     pub splits: Vec<Assignment>,
@@ -135,6 +138,15 @@ pub enum LabelSource {
     Encoded(Box<EncodedChunk>),
 }
 
+/// Where grid.parquet's row groups come from.
+#[derive(Debug, Clone)]
+pub enum GridSource {
+    /// Encoded from the mesh and Θ_union as the table is written.
+    Mesh,
+    /// Encoded by the labels shards, in row group order.
+    Encoded(Vec<GridRowGroup>),
+}
+
 /// A release's score sheets, read, checked and agreed: what the global steps need of them.
 pub struct Scored {
     pub scores: ScoreSet,
@@ -177,7 +189,7 @@ pub fn compute(
         .into_iter()
         .map(LabelSource::Membership)
         .collect();
-    assemble(raw, scored, parts, labelling, labels)
+    assemble(raw, scored, parts, labelling, labels, GridSource::Mesh)
 }
 
 /// Θ_bound, the box around every user's usable frames, meshed ([`Bounds::mesh`]).
@@ -305,6 +317,7 @@ pub fn assemble(
     parts: Vec<UserPart>,
     labelling: Labelling,
     labels: Vec<LabelSource>,
+    grid: GridSource,
 ) -> Result<Content, DatasetsError> {
     let mut takes = Vec::with_capacity(parts.len());
     let mut models = Vec::with_capacity(parts.len());
@@ -330,6 +343,7 @@ pub fn assemble(
         models,
         frames,
         labels,
+        grid,
         mesh: labelling.mesh.clone(),
         labelling,
         splits,

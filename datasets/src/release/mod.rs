@@ -15,13 +15,14 @@ mod hf_card;
 pub mod progress;
 pub mod shard;
 pub mod signing;
-mod tables;
+pub(crate) mod tables;
 
 use crate::frames_table::write_frames;
+use crate::grid_table::{grid_row_groups, write_grid};
 use crate::labels_table::{write_labels as write_labels_table, LabelsLayout};
-use crate::parquet_out::{properties, write_parquet, ROWS_PER_GROUP};
+use crate::parquet_out::{properties, write_parquet};
 use crate::DatasetsError;
-pub use content::{Content, LabelSource, RecordedTake, UserPart};
+pub use content::{Content, GridSource, LabelSource, RecordedTake, UserPart};
 use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
 use progress::Progress;
@@ -383,6 +384,16 @@ fn write_table(
             .collect();
         write_frames(&path, schema.clone(), &users)?;
         content.frames() as u64
+    } else if table == Table::Grid {
+        let encoding = |e| DatasetsError::io(&path, std::io::Error::other(e));
+        let groups = match &content.grid {
+            GridSource::Mesh => {
+                grid_row_groups(&schema, &content.mesh, &content.labelling).map_err(encoding)?
+            }
+            GridSource::Encoded(groups) => groups.clone(),
+        };
+        write_grid(&path, schema.clone(), groups)?;
+        content.mesh.len() as u64
     } else if let Some(mut batches) = table_batches(table, &schema, content) {
         let mut rows = 0u64;
         write_parquet(&path, schema.clone(), table.unique_columns(), || {
@@ -463,14 +474,14 @@ fn write_labels(
 
 type Batches<'a> = Box<dyn Iterator<Item = tables::Batch> + Send + 'a>;
 
-/// The table's record batches; `None` for labels.parquet and frames.parquet, whose row
-/// groups are built whole ([`write_labels`], [`write_frames`]).
+/// The table's record batches; `None` for labels.parquet, frames.parquet and grid.parquet,
+/// whose row groups are built whole ([`write_labels`], [`write_frames`], [`write_grid`]).
 fn table_batches<'a>(
     table: Table,
     schema: &'a Arc<arrow_schema::Schema>,
     c: &'a Content,
 ) -> Option<Batches<'a>> {
-    let (raw, takes, mesh, labelling) = (&c.raw, &c.takes, &c.mesh, &c.labelling);
+    let (raw, takes) = (&c.raw, &c.takes);
     let one = |b: tables::Batch| -> Batches<'a> { Box::new(std::iter::once(b)) };
     Some(match table {
         Table::Participants => one(tables::participants(schema, raw)),
@@ -482,15 +493,7 @@ fn table_batches<'a>(
         Table::ScoreVectors => one(tables::score_vectors(schema, &c.vectors)),
         Table::Agreement => one(tables::agreement(schema, &c.agreement)),
         Table::FromModels => one(tables::from_models(schema, takes, &c.models)),
-        Table::Grid => Box::new((0..mesh.len()).step_by(ROWS_PER_GROUP).map(move |s| {
-            tables::grid(
-                schema,
-                mesh,
-                labelling,
-                s..(s + ROWS_PER_GROUP).min(mesh.len()),
-            )
-        })),
-        Table::Labels | Table::Frames => return None,
+        Table::Labels | Table::Frames | Table::Grid => return None,
         Table::Splits => one(tables::splits(schema, &c.splits)),
     })
 }

@@ -1,35 +1,46 @@
 //! The labels phase of a sharded release: `release RAW --shard K/N --phase labels --out
 //! SHARDS`, once all N mesh shards are whole, ORs their union.bin into Θ_union (one packed
 //! bitset each), gathers each of shard K's users' labels at Θ_union from its membership
-//! and encodes them as the `label` column chunk labels.parquet holds for that user. It
-//! writes `SHARDS/labels-K-of-N/`: labels.parquet, those chunks as a Parquet file of the
-//! one column `label`, a row group per user in user order; and labels.json, which says
-//! what they are, the Θ_union they are over and the file's SHA-256. The merge splices the
-//! chunks' pages into labels.parquet and never gathers or compresses a label.
+//! and encodes them as the `label` column chunk labels.parquet holds for that user; it also
+//! encodes grid.parquet's row groups `g ≡ K (mod N)`, which depend on the mesh and Θ_union
+//! only. It writes `SHARDS/labels-K-of-N/`: labels.parquet, the users' chunks as a Parquet
+//! file of the one column `label`, a row group per user in user order; grid.parquet, its
+//! share of grid.parquet's row groups in order; and labels.json, which says what they are,
+//! the Θ_union they are over and the files' SHA-256. The merge splices their pages into
+//! labels.parquet and grid.parquet and never gathers, encodes or compresses a label.
 
 use super::merge::{whole_fit_shards, Shard};
 use super::mesh::{open_mesh_shards, release_mesh, union_of};
 use super::{ShardSpec, ShardSummary};
 use crate::chunks::EncodedChunk;
+use crate::grid_table::{
+    encode_grid_row_groups, grid_row_group_count, read_grid_row_groups, GridRowGroup,
+};
 use crate::labels_table::{read_label_chunks, LabelsLayout};
+use crate::parquet_out::ROWS_PER_GROUP;
 use crate::release::progress::Progress;
 use crate::release::{refuse, Version};
 use crate::DatasetsError;
+use arrow_schema::Schema;
 use bytes::Bytes;
+use from::grid::Mesh;
 use from::labels::Labelling;
 use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
+use parquet::file::statistics::Statistics;
 use rayon::prelude::*;
 use schema::digest::{bytes_sha256, file_sha256};
 use schema::manifest::{FileEntry, FORMAT_VERSION};
 use schema::output::StagedDir;
 use schema::Table;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 pub const LABELS_FORMAT: &str = "datagrace-labels-1";
 pub const LABELS_MANIFEST: &str = "labels.json";
 pub const LABEL_CHUNKS: &str = "labels.parquet";
+pub const GRID_ROW_GROUPS: &str = "grid.parquet";
 
 /// labels.json: the label chunks of one shard's users and what they were computed from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -47,6 +58,16 @@ pub struct LabelsManifest {
     /// The users, in user order: one row group each.
     pub users: Vec<String>,
     pub labels: FileEntry,
+    /// grid.parquet's row groups `g ≡ K (mod N)`, in order.
+    pub grid: FileEntry,
+}
+
+/// What the merge takes from one labels shard.
+pub(super) struct LabelShard {
+    /// The users' `label` chunks, in user order.
+    pub chunks: Vec<EncodedChunk>,
+    /// grid.parquet's row groups `g ≡ K (mod N)`, in order.
+    pub grid: Vec<GridRowGroup>,
 }
 
 /// Θ_union told apart from any other: its number of points and the SHA-256 of their mesh
@@ -77,10 +98,21 @@ fn dir_name(spec: ShardSpec) -> String {
 }
 
 /// labels.parquet's layout over `labelling`'s Θ_union.
-pub(super) fn layout(raw: &RawStudy, labelling: &Labelling) -> Result<LabelsLayout, DatasetsError> {
+fn layout(raw: &RawStudy, labelling: &Labelling) -> Result<LabelsLayout, DatasetsError> {
     let schema = Table::Labels.schema(&dof_columns(raw.study.kinematics.convention));
     LabelsLayout::new(&schema, &labelling.union)
         .map_err(|e| DatasetsError::io(&raw.dir, std::io::Error::other(e)))
+}
+
+/// grid.parquet's row groups that shard `spec` encodes: `g ≡ K (mod N)`.
+fn grid_share(spec: ShardSpec, mesh: &Mesh) -> Vec<usize> {
+    (spec.index..grid_row_group_count(mesh))
+        .step_by(spec.count)
+        .collect()
+}
+
+fn grid_schema(raw: &RawStudy) -> Arc<Schema> {
+    Arc::new(Table::Grid.schema(&dof_columns(raw.study.kinematics.convention)))
 }
 
 /// Computes the labels phase of shard `spec` into `out/labels-K-of-N/`, once all N fit
@@ -122,11 +154,16 @@ pub fn build_labels_shard(
         })
         .collect::<Result<_, DatasetsError>>()?;
     progress.finish();
+    let share = grid_share(spec, &mesh);
+    let grid = encode_grid_row_groups(&grid_schema(&raw), &mesh, &labelling, &share)
+        .map_err(|e| DatasetsError::io(own.dir(), std::io::Error::other(e)))?;
     let staging = StagedDir::beside(&target)?;
     let dir = staging.path();
     let path = dir.join(LABEL_CHUNKS);
     layout.write_label_chunks(&path, chunks)?;
     let (sha256, bytes) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
+    let grid_path = dir.join(GRID_ROW_GROUPS);
+    std::fs::write(&grid_path, &grid).map_err(|e| DatasetsError::io(&grid_path, e))?;
     let fit = &shards[spec.index].manifest;
     let manifest = LabelsManifest {
         format: LABELS_FORMAT.to_string(),
@@ -146,6 +183,13 @@ pub fn build_labels_shard(
             rows: Some((users.len() * labelling.union.len()) as u64),
             schema_fingerprint: None,
         },
+        grid: FileEntry {
+            path: GRID_ROW_GROUPS.to_string(),
+            sha256: bytes_sha256(&grid),
+            bytes: grid.len() as u64,
+            rows: Some(share.len() as u64),
+            schema_fingerprint: None,
+        },
     };
     let text = serde_json::to_string_pretty(&manifest)
         .map_err(|e| DatasetsError::io(dir, std::io::Error::other(e)))?
@@ -160,26 +204,42 @@ pub fn build_labels_shard(
     })
 }
 
-/// Every user's `label` chunk from the N labels shards, in each fit shard's user order,
-/// each shard checked against its fit shard and against `labelling` (the Θ_union the
-/// merge computes).
+/// The N labels shards, in K order, each checked against its fit shard and against
+/// `labelling` (the Θ_union the merge computes), and grid.parquet's row groups gathered
+/// from them in order.
 pub(super) fn read_label_shards(
     shards_dir: &Path,
     shards: &[Shard],
     labelling: &Labelling,
-) -> Result<Vec<Vec<EncodedChunk>>, DatasetsError> {
+    raw: &RawStudy,
+) -> Result<(Vec<Vec<EncodedChunk>>, Vec<GridRowGroup>), DatasetsError> {
     let union = UnionIdentity::of(labelling);
-    shards
+    let schema = grid_schema(raw);
+    let read: Vec<LabelShard> = shards
         .par_iter()
-        .map(|shard| read_label_shard(shards_dir, shard, &union))
-        .collect()
+        .map(|shard| read_label_shard(shards_dir, shard, &union, &labelling.mesh, &schema))
+        .collect::<Result<_, _>>()?;
+    let mut chunks = Vec::with_capacity(read.len());
+    let mut shares = Vec::with_capacity(read.len());
+    for shard in read {
+        chunks.push(shard.chunks);
+        shares.push(shard.grid.into_iter());
+    }
+    // Row group g is the (g / N)-th of shard g mod N.
+    let n = shares.len().max(1);
+    let grid = (0..grid_row_group_count(&labelling.mesh))
+        .filter_map(|g| shares[g % n].next())
+        .collect();
+    Ok((chunks, grid))
 }
 
 fn read_label_shard(
     shards_dir: &Path,
     shard: &Shard,
     union: &UnionIdentity,
-) -> Result<Vec<EncodedChunk>, DatasetsError> {
+    mesh: &Mesh,
+    schema: &Schema,
+) -> Result<LabelShard, DatasetsError> {
     let m = &shard.manifest;
     let spec = ShardSpec {
         index: m.shard,
@@ -229,19 +289,23 @@ fn read_label_shard(
     if let Some(p) = problem {
         return Err(refuse(&dir, p));
     }
-    let file = dir.join(&lm.labels.path);
-    let bytes = std::fs::read(&file).map_err(|e| DatasetsError::io(&file, e))?;
-    let (sha256, size) = (bytes_sha256(&bytes), bytes.len() as u64);
-    if sha256 != lm.labels.sha256 || size != lm.labels.bytes {
-        return Err(refuse(
-            &file,
-            format!(
-                "is damaged: SHA-256 {sha256} ({size} bytes), labels.json says {} ({} bytes): {rerun}",
-                lm.labels.sha256, lm.labels.bytes
-            ),
-        ));
-    }
-    let chunks = read_label_chunks(&Bytes::from(bytes))
+    let read = |entry: &FileEntry| -> Result<(PathBuf, Bytes), DatasetsError> {
+        let file = dir.join(&entry.path);
+        let bytes = std::fs::read(&file).map_err(|e| DatasetsError::io(&file, e))?;
+        let (sha256, size) = (bytes_sha256(&bytes), bytes.len() as u64);
+        if sha256 != entry.sha256 || size != entry.bytes {
+            return Err(refuse(
+                &file,
+                format!(
+                    "is damaged: SHA-256 {sha256} ({size} bytes), labels.json says {} ({} bytes): {rerun}",
+                    entry.sha256, entry.bytes
+                ),
+            ));
+        }
+        Ok((file, Bytes::from(bytes)))
+    };
+    let (file, bytes) = read(&lm.labels)?;
+    let chunks = read_label_chunks(&bytes)
         .map_err(|e| refuse(&file, format!("not a labels shard's chunks ({e}): {rerun}")))?;
     if chunks.len() != m.users.len() {
         return Err(refuse(
@@ -253,5 +317,33 @@ fn read_label_shard(
             ),
         ));
     }
-    Ok(chunks)
+    let (file, bytes) = read(&lm.grid)?;
+    let grid = read_grid_row_groups(&bytes, schema).map_err(|e| {
+        refuse(
+            &file,
+            format!("not a labels shard's grid row groups ({e}): {rerun}"),
+        )
+    })?;
+    let share = grid_share(spec, mesh);
+    let rows = |g: usize| (mesh.len() - g * ROWS_PER_GROUP).min(ROWS_PER_GROUP) as i64;
+    // Row group g holds the mesh points g·R … g·R + rows(g) − 1: grid_id's statistics say
+    // which, every column its row count.
+    let holds = |group: &GridRowGroup, g: usize| {
+        let first = (g * ROWS_PER_GROUP) as i64;
+        let ids = group.first().and_then(|c| match c.metadata().statistics() {
+            Some(Statistics::Int32(v)) => Some((*v.min_opt()? as i64, *v.max_opt()? as i64)),
+            _ => None,
+        });
+        ids == Some((first, first + rows(g) - 1))
+            && group.iter().all(|c| c.metadata().num_values() == rows(g))
+    };
+    let whole =
+        grid.len() == share.len() && grid.iter().zip(&share).all(|(group, &g)| holds(group, g));
+    if !whole {
+        return Err(refuse(
+            &file,
+            format!("does not hold grid.parquet's row groups {share:?} over this mesh: {rerun}"),
+        ));
+    }
+    Ok(LabelShard { chunks, grid })
 }

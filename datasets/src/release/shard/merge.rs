@@ -12,7 +12,7 @@ use crate::release::content::{
 };
 use crate::release::progress::Progress;
 use crate::release::{
-    refuse, seal, LabelSource, Plan, ReleaseOptions, ReleaseSummary, UserPart, Version,
+    refuse, seal, GridSource, LabelSource, Plan, ReleaseOptions, ReleaseSummary, UserPart, Version,
 };
 use crate::DatasetsError;
 use ingest::RawStudy;
@@ -56,13 +56,13 @@ pub fn merge_shards(
     let mesh_shards = open_mesh_shards(shards_dir, &shards, &mesh)?;
     let labelling = union_of(&mesh_shards, &mesh)?;
     progress.finish();
-    progress.start("reading label chunks", 1);
-    let mut chunks: BTreeMap<&str, EncodedChunk> =
-        read_label_shards(shards_dir, &shards, &labelling)?
-            .into_iter()
-            .zip(&shards)
-            .flat_map(|(chunks, s)| s.manifest.users.iter().map(String::as_str).zip(chunks))
-            .collect();
+    progress.start("reading label chunks and grid row groups", 1);
+    let (chunks, grid) = read_label_shards(shards_dir, &shards, &labelling, &plan.raw)?;
+    let mut chunks: BTreeMap<&str, EncodedChunk> = chunks
+        .into_iter()
+        .zip(&shards)
+        .flat_map(|(chunks, s)| s.manifest.users.iter().map(String::as_str).zip(chunks))
+        .collect();
     progress.finish();
     let labels = parts
         .iter()
@@ -73,7 +73,14 @@ pub fn merge_shards(
         })
         .collect::<Option<Vec<_>>>()
         .ok_or_else(|| refuse(shards_dir, "a user's label chunk is missing"))?;
-    let content = assemble(plan.raw, scored, parts, labelling, labels)?;
+    let content = assemble(
+        plan.raw,
+        scored,
+        parts,
+        labelling,
+        labels,
+        GridSource::Encoded(grid),
+    )?;
     seal(content, plan.sealing, options, progress)
 }
 

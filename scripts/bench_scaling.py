@@ -4,7 +4,9 @@ DataGRACE (11, 110, 330, 1100 participants x 4 conditions, 5-s takes by default)
 through synth -> validate -> kappa -> release -> verify, and the same study as
 `release --shard K/N` x N (the fit phase), `release --shard K/N --phase mesh` x N,
 `release --shard K/N --phase labels` x N and `merge`, the merged release checked byte-identical to the one-machine one, and the release again with a cache one release filled (`--cache`), checked
-byte-identical too. Per scale it
+byte-identical too: of the same study, then with one score cell corrected and with one take
+replaced (its frames exported in reverse order), each checked byte-identical to a release
+of the changed study from scratch and measured against it. Per scale it
 also prints the sharded speedup, one-machine release CPU / (largest fit shard + largest
 mesh shard + largest labels shard + merge CPU), the merge's share of the one-machine release CPU and the release's
 label rows per CPU-second. Each step's wall time, CPU time (user + system) and peak RSS come from
@@ -28,18 +30,23 @@ import hashlib
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
+import zipfile
 from pathlib import Path
 
 EPOCH = "1797120000"
 PHASES = ("fit", "mesh", "labels")
-STEPS = ["synth", "validate", "kappa", "release", "release (warm cache)", "verify",
+CHANGES = ("one score cell corrected", "one take replaced")
+STEPS = ["synth", "validate", "kappa", "release", "release (warm cache)",
+         *(f"release ({change}, cache)" for change in CHANGES), "verify",
          *(f"{phase} shard (largest)" for phase in PHASES), "merge"]
-LABEL_BOUND = {"release", "release (warm cache)", "verify", "merge"}
+LABEL_BOUND = {"release", "release (warm cache)", "verify", "merge",
+               *(f"release ({change}, cache)" for change in CHANGES)}
 
 
 def steal_seconds():
@@ -85,6 +92,40 @@ def labels_entry(release):
     return next(f for f in manifest["files"] if f["path"] == "labels.parquet")
 
 
+def correct_one_score(raw):
+    """The first score sheet's first item score of its first data row changed to another
+    value on every scale (0 ↔ 1), as a corrected cell would be."""
+    sheet = sorted((raw / "scores").iterdir())[0]
+    cell = re.compile(rb'(<c r="D2"[^>]*><v>)(\d+)(</v>)')
+    if sheet.suffix == ".xlsx":
+        with zipfile.ZipFile(sheet) as z:
+            members = [(i, z.read(i)) for i in z.infolist()]
+        with zipfile.ZipFile(sheet, "w", zipfile.ZIP_DEFLATED) as z:
+            for info, data in members:
+                if info.filename == "xl/worksheets/sheet1.xml":
+                    data, n = cell.subn(lambda m: m[1] + (b"1" if m[2] == b"0" else b"0") + m[3], data)
+                    assert n == 1, f"{sheet}: no score in cell D2"
+                z.writestr(info, data)
+    else:
+        lines = sheet.read_text().splitlines(keepends=True)
+        cells = lines[1].split(",")
+        cells[3] = "1" if cells[3] == "0" else "0"
+        lines[1] = ",".join(cells)
+        sheet.write_text("".join(lines))
+
+
+def replace_one_take(raw):
+    """The first take exported again with its frames in reverse order (frame numbers and
+    times kept): other bytes, other fit, the same Θ_bound."""
+    take = sorted((raw / "takes").iterdir())[0]
+    lines = take.read_text().splitlines(keepends=True)
+    header = next(i for i, l in enumerate(lines) if l.startswith("Frame,"))
+    rows = [l.rstrip("\r\n").split(",") for l in lines[header + 1:]]
+    values = [r[2:] for r in rows][::-1]
+    body = "".join(",".join(r[:2] + v) + "\n" for r, v in zip(rows, values))
+    take.write_text("".join(lines[:header + 1]) + body)
+
+
 def scale_rows(binary, scale, seconds, shards, work, sharded_only=False):
     """Every step of one scale: {step: (wall, cpu, rss, user cpu)} and the facts of its
     release. With sharded_only the one-machine release is skipped and verify checks the
@@ -102,6 +143,23 @@ def scale_rows(binary, scale, seconds, shards, work, sharded_only=False):
         measure([binary, "release", raw, "--version", "1.0.0", "--out", cached / "cold", "--cache", cache])
         out["release (warm cache)"] = measure([binary, "release", raw, "--version", "1.0.0",
                                                "--out", cached / "warm", "--cache", cache])
+        # A corrected score cell, then a replaced take, each released with that cache and
+        # from scratch: the cost relative to the full release of the changed study.
+        for change, alter in zip(CHANGES, (correct_one_score, replace_one_take)):
+            slug = change.replace(" ", "-")
+            changed = work / f"raw-{scale}x-{slug}"
+            shutil.rmtree(changed, ignore_errors=True)
+            shutil.copytree(raw, changed)
+            alter(changed)
+            out[f"release ({change}, cache)"] = measure(
+                [binary, "release", changed, "--version", "1.0.0", "--out", cached / slug, "--cache", cache])
+            out[f"release ({change}, no cache)"] = measure(
+                [binary, "release", changed, "--version", "1.0.0", "--out", cached / f"{slug}-fresh"])
+            if sums(cached / slug / "datagrace-1.0.0") != sums(cached / f"{slug}-fresh" / "datagrace-1.0.0"):
+                sys.exit(f"{scale}x, {change}: the cached release differs from the one from scratch")
+            if sums(cached / slug / "datagrace-1.0.0") == sums(one / "datagrace-1.0.0"):
+                sys.exit(f"{scale}x, {change}: the change did not change the release")
+            shutil.rmtree(changed)
     for phase in PHASES:
         runs = [measure([binary, "release", raw, "--version", "1.0.0", "--shard", f"{k}/{shards}",
                          "--phase", phase, "--out", parts]) for k in range(shards)]
@@ -218,13 +276,16 @@ def main():
     print("| labels (rows, bytes/label) | " + " | ".join(
         f"{r['facts']['labels']:,}, {r['facts']['label_bytes'] / r['facts']['labels']:.3f} B" for r in results) + " | | | |")
     if not a.sharded_only:
-        print("\n| scale | sharded speedup | merge / release CPU | warm cache / release CPU | release label rows per CPU-s |")
-        print("|---|---|---|---|---|")
+        print("\n| scale | sharded speedup | merge / release CPU | warm cache / release CPU | "
+              + " | ".join(f"{c}, cache / from scratch CPU" for c in CHANGES) + " | release label rows per CPU-s |")
+        print("|---|---|---|---|---|---|---|")
         for r in results:
             st = r["steps"]
             sharded = sum(st[f"{phase} shard (largest)"][1] for phase in PHASES) + st["merge"][1]
             print(f"| {r['scale']}× | {st['release'][1] / sharded:.2f} | {st['merge'][1] / st['release'][1]:.1%} "
-                  f"| {st['release (warm cache)'][1] / st['release'][1]:.1%} "
+                  f"| {st['release (warm cache)'][1] / st['release'][1]:.1%} | "
+                  + " | ".join(f"{st[f'release ({c}, cache)'][1] / st[f'release ({c}, no cache)'][1]:.1%}"
+                               for c in CHANGES) + " "
                   f"| {r['facts']['labels'] / st['release'][1] / 1e6:.0f} M |")
     same = "" if a.sharded_only else ("; every merge and every cached release byte-identical to the "
                                       "one-machine release")

@@ -15,7 +15,7 @@ use crate::chunks::{data_page, dictionary_chunk, ChunkBuilder, EncodedChunk};
 use crate::DatasetsError;
 use arrow_schema::Schema;
 use bytes::Bytes;
-use from::labels::UserLabels;
+use from::labels::{Labelling, UserLabels};
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, Encoding, ZstdLevel};
 use parquet::column::writer::{get_column_writer, ColumnWriter};
@@ -110,19 +110,48 @@ impl LabelsLayout {
         path: &Path,
         chunks: Vec<EncodedChunk>,
     ) -> Result<(), DatasetsError> {
-        let schema = Arc::new(Schema::new(vec![self.label.clone()]));
-        schema::output::write_atomically(path, |w| {
-            let writer = ArrowWriter::try_new(w, schema.clone(), None).map_err(io_error)?;
-            let (mut file, _) = writer.into_serialized_writer().map_err(io_error)?;
-            for chunk in chunks {
-                let mut row_group = file.next_row_group().map_err(io_error)?;
-                chunk.append_to(&mut row_group).map_err(io_error)?;
-                row_group.close().map_err(io_error)?;
-            }
-            file.close().map_err(io_error)?;
-            Ok(())
-        })?;
+        let file = self
+            .label_chunks_file(chunks)
+            .map_err(|e| DatasetsError::io(path, io_error(e)))?;
+        schema::output::write_atomically(path, |w| w.write_all(&file))?;
         Ok(())
+    }
+
+    /// [`LabelsLayout::write_label_chunks`]'s file, in memory.
+    pub fn label_chunks_file(&self, chunks: Vec<EncodedChunk>) -> Result<Vec<u8>> {
+        let schema = Arc::new(Schema::new(vec![self.label.clone()]));
+        let mut bytes = Vec::new();
+        let writer = ArrowWriter::try_new(&mut bytes, schema, None)?;
+        let (mut file, _) = writer.into_serialized_writer()?;
+        for chunk in chunks {
+            let mut row_group = file.next_row_group()?;
+            chunk.append_to(&mut row_group)?;
+            row_group.close()?;
+        }
+        file.close()?;
+        Ok(bytes)
+    }
+}
+
+/// Θ_union told apart from any other: its number of points and the SHA-256 of their mesh
+/// ids (little-endian u32, ascending).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct UnionIdentity {
+    pub points: usize,
+    pub sha256: String,
+}
+
+impl UnionIdentity {
+    pub fn of(labelling: &Labelling) -> UnionIdentity {
+        let ids: Vec<u8> = labelling
+            .union
+            .iter()
+            .flat_map(|id| id.to_le_bytes())
+            .collect();
+        UnionIdentity {
+            points: labelling.union.len(),
+            sha256: schema::digest::bytes_sha256(&ids),
+        }
     }
 }
 

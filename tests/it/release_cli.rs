@@ -283,19 +283,20 @@ fn cached_release(raw: &Path, cache: &Path, out: &Path) -> (String, String) {
     (stdout(&o), sums)
 }
 
-/// A rebuild with `--cache` reuses every user's part and membership and gives the golden
-/// bytes; a damaged or foreign entry is computed again, never trusted.
+/// A rebuild with `--cache` reuses every user's part, membership and label chunk and every
+/// grid row group (11 + 11 + 11 + 10 entries) and gives the golden bytes; a damaged or
+/// foreign entry is computed again, never trusted.
 #[test]
 fn a_cached_rebuild_reuses_what_did_not_change_and_never_trusts_a_damaged_entry() {
     let tmp = tempfile::tempdir().unwrap();
     let raw = fixed_study(tmp.path());
     let cache = tmp.path().join("cache");
     let (said, sums) = cached_release(&raw, &cache, &tmp.path().join("cold"));
-    assert!(said.contains("0 entries reused, 22 computed"), "{said}");
+    assert!(said.contains("0 entries reused, 43 computed"), "{said}");
     assert_eq!(sums, common::golden_sums());
     let (said, sums) = cached_release(&raw, &cache, &tmp.path().join("warm"));
     assert!(
-        said.contains("22 entries reused, 0 computed, 0 damaged"),
+        said.contains("43 entries reused, 0 computed, 0 damaged"),
         "{said}"
     );
     assert_eq!(sums, common::golden_sums());
@@ -319,12 +320,25 @@ fn a_cached_rebuild_reuses_what_did_not_change_and_never_trusts_a_damaged_entry(
     );
     assert_ne!(foreign, text);
     std::fs::write(&entry, foreign).unwrap();
+    // And a label chunk and a grid row group with a byte flipped.
+    for kind in ["labels", "grid"] {
+        let mut bins: Vec<PathBuf> = std::fs::read_dir(cache.join(kind))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "bin"))
+            .collect();
+        bins.sort();
+        let mut bytes = std::fs::read(&bins[0]).unwrap();
+        let middle = bytes.len() / 2;
+        bytes[middle] ^= 0x10;
+        std::fs::write(&bins[0], bytes).unwrap();
+    }
     let (said, sums) = cached_release(&raw, &cache, &tmp.path().join("mended"));
     assert!(
-        said.contains("20 entries reused, 0 computed, 2 damaged"),
+        said.contains("39 entries reused, 0 computed, 4 damaged"),
         "{said}"
     );
     assert_eq!(sums, common::golden_sums());
     let (said, _) = cached_release(&raw, &cache, &tmp.path().join("again"));
-    assert!(said.contains("22 entries reused"), "{said}");
+    assert!(said.contains("43 entries reused"), "{said}");
 }

@@ -1,4 +1,5 @@
-//! `release … --cache DIR` (and the shards'): every user's part and mesh membership kept
+//! `release … --cache DIR` (and the shards'): every user's part, mesh membership and label
+//! chunk, and grid.parquet's row groups, kept
 //! under a digest of everything it depends on, so a rebuild recomputes only what a change
 //! touches (docs/scaling.md, "Rebuilding"). An entry is trusted only when its files have
 //! the SHA-256 its entry.json lists and it was written by this tool and format; anything
@@ -12,9 +13,14 @@
 //!   `[markers]`, `[kinematics]`, `[qc]` and `[release]` (not `[dataset]`, the conditions
 //!   or the instruments, which only the documents and scores read).
 //! - `mesh/<key>.bin` and `.sha256`: the membership and its digest, keyed by its part's
-//!   key and the mesh.
+//!   key and the mesh;
+//! - `labels/<key>.bin` and `.sha256`: the user's `label` chunk over Θ_union, keyed by its
+//!   membership's key and Θ_union's identity;
+//! - `grid/<key>.bin` and `.sha256`: a row group of grid.parquet, keyed by the tool and
+//!   format, the mesh, the row group and Θ_union's identity.
 
 use super::shard::part::{listed_part, read_part, write_part};
+use crate::labels_table::UnionIdentity;
 use crate::membership::Membership;
 use crate::release::UserPart;
 use crate::DatasetsError;
@@ -66,7 +72,7 @@ enum Found<T> {
 
 impl Cache {
     pub fn open(dir: &Path) -> Result<Cache, DatasetsError> {
-        for sub in ["parts", "mesh"] {
+        for sub in ["parts", "mesh", "labels", "grid"] {
             let d = dir.join(sub);
             std::fs::create_dir_all(&d).map_err(|e| DatasetsError::io(&d, e))?;
         }
@@ -165,15 +171,60 @@ impl Cache {
         mesh: &Mesh,
         compute: impl FnOnce() -> Membership,
     ) -> Result<Membership, DatasetsError> {
+        let key = membership_key(part_key, mesh);
+        let bytes = self.blob("mesh", &key, || Ok(compute().packed().to_vec()))?;
+        Ok(Membership::from_packed(bytes))
+    }
+
+    /// The `label` chunk over Θ_union (`union`) of the membership on `mesh` of the part
+    /// keyed `part_key`, as a file of [`LabelsLayout::label_chunks_file`]: the cached one,
+    /// or `compute()`'s, which is then kept.
+    pub fn label_chunk(
+        &self,
+        part_key: &str,
+        mesh: &Mesh,
+        union: &UnionIdentity,
+        compute: impl FnOnce() -> Result<Vec<u8>, DatasetsError>,
+    ) -> Result<Vec<u8>, DatasetsError> {
         let key = text_sha256(&format!(
-            "{CACHE_FORMAT}\n{part_key}\n{:?}\n{:?}\n{}",
-            mesh.min.map(f64::to_bits),
-            mesh.max.map(f64::to_bits),
-            mesh.steps
+            "{CACHE_FORMAT}\nlabels\n{}\n{}\n{}",
+            membership_key(part_key, mesh),
+            union.points,
+            union.sha256
         ));
+        self.blob("labels", &key, compute)
+    }
+
+    /// Row group `group` of grid.parquet over `mesh` and Θ_union (`union`), as a file of
+    /// `grid_table::encode_grid_row_groups`: the cached one, or `compute()`'s, which is then kept.
+    pub fn grid_row_group(
+        &self,
+        group: usize,
+        mesh: &Mesh,
+        union: &UnionIdentity,
+        compute: impl FnOnce() -> Result<Vec<u8>, DatasetsError>,
+    ) -> Result<Vec<u8>, DatasetsError> {
+        let key = text_sha256(&format!(
+            "{CACHE_FORMAT}\ngrid\n{}\n{FORMAT_VERSION}\n{}\n{group}\n{}\n{}",
+            env!("CARGO_PKG_VERSION"),
+            mesh_text(mesh),
+            union.points,
+            union.sha256
+        ));
+        self.blob("grid", &key, compute)
+    }
+
+    /// The bytes kept as `<kind>/<key>.bin`, trusted when `.sha256` beside them is their
+    /// digest; else `compute()`'s, which are then kept.
+    fn blob(
+        &self,
+        kind: &str,
+        key: &str,
+        compute: impl FnOnce() -> Result<Vec<u8>, DatasetsError>,
+    ) -> Result<Vec<u8>, DatasetsError> {
         let (bin, digest) = (
-            self.dir.join("mesh").join(format!("{key}.bin")),
-            self.dir.join("mesh").join(format!("{key}.sha256")),
+            self.dir.join(kind).join(format!("{key}.bin")),
+            self.dir.join(kind).join(format!("{key}.sha256")),
         );
         let found = match (std::fs::read(&bin), std::fs::read_to_string(&digest)) {
             (Ok(bytes), Ok(digest)) if digest.trim() == bytes_sha256(&bytes) => Found::Hit(bytes),
@@ -182,18 +233,18 @@ impl Cache {
         };
         self.count(&found);
         if let Found::Hit(bytes) = found {
-            return Ok(Membership::from_packed(bytes));
+            return Ok(bytes);
         }
-        let m = compute();
-        let staging = self.staging(&key);
+        let bytes = compute()?;
+        let staging = self.staging(key);
         std::fs::create_dir_all(&staging).map_err(|e| DatasetsError::io(&staging, e))?;
         let (staged_bin, staged_digest) = (staging.join("bin"), staging.join("sha256"));
-        write(&staged_bin, m.packed())?;
-        write(&staged_digest, bytes_sha256(m.packed()).as_bytes())?;
+        write(&staged_bin, &bytes)?;
+        write(&staged_digest, bytes_sha256(&bytes).as_bytes())?;
         rename(&staged_bin, &bin)?;
         rename(&staged_digest, &digest)?;
         let _ = std::fs::remove_dir(&staging);
-        Ok(m)
+        Ok(bytes)
     }
 
     /// A fresh directory to build an entry in, beside the entries.
@@ -203,6 +254,21 @@ impl Cache {
         self.dir
             .join(format!(".staging-{key}-{}-{n}", std::process::id()))
     }
+}
+
+/// The mesh's bounds (as bits) and steps.
+fn mesh_text(mesh: &Mesh) -> String {
+    format!(
+        "{:?}\n{:?}\n{}",
+        mesh.min.map(f64::to_bits),
+        mesh.max.map(f64::to_bits),
+        mesh.steps
+    )
+}
+
+/// The key of a membership: its part's key and the mesh.
+fn membership_key(part_key: &str, mesh: &Mesh) -> String {
+    text_sha256(&format!("{CACHE_FORMAT}\n{part_key}\n{}", mesh_text(mesh)))
 }
 
 /// The digest of everything a user's part is computed from.

@@ -9,13 +9,18 @@ use super::refuse;
 use super::shard::Bounds;
 use crate::chunks::EncodedChunk;
 use crate::frames_table::UserFrames;
-use crate::grid_table::GridRowGroup;
+use crate::grid_table::{
+    encode_grid_row_groups, grid_row_group_count, read_grid_row_groups, GridRowGroup,
+};
+use crate::labels_table::{read_label_chunks, LabelsLayout, UnionIdentity};
 use crate::membership::{memberships, union, Membership};
 use crate::splits::{build_splits, leakage_problems, too_few_users, Assignment};
 use crate::DatasetsError;
+use bytes::Bytes;
 use from::grid::Mesh;
 use from::labels::Labelling;
 use from::svm::{fit, OneClassSvm, SvmParams};
+use ingest::angle_series::dof_columns;
 use ingest::angle_series::AngleSeries;
 use ingest::angles::study_take_angles;
 use ingest::duplicates::TakePrint;
@@ -29,9 +34,11 @@ use schema::agreement::Scope;
 use schema::digest::{file_sha256, text_sha256};
 use schema::raw::Session;
 use schema::Severity;
+use schema::Table;
 use schema::UserId;
 use std::collections::BTreeSet;
 use std::path::Path;
+use std::sync::Arc;
 use takes::{read_recording, Recording};
 
 /// A usable session's take as the release publishes it in the takes and marker_qc
@@ -185,11 +192,82 @@ pub fn compute(
     progress.start("finding Θ_union", 1);
     let labelling = union(&mesh, &memberships, &raw.dir)?;
     progress.finish();
-    let labels = memberships
-        .into_iter()
-        .map(LabelSource::Membership)
-        .collect();
-    assemble(raw, scored, parts, labelling, labels, GridSource::Mesh)
+    let (labels, grid) = match cache {
+        None => (
+            memberships
+                .into_iter()
+                .map(LabelSource::Membership)
+                .collect(),
+            GridSource::Mesh,
+        ),
+        Some(cache) => {
+            progress.start("gathering labels at Θ_union", 1);
+            let users: Vec<&UserId> = parts.iter().map(|p| &p.take.user).collect();
+            let cached = cached_labels(&raw, cache, &users, &keys, &memberships, &labelling)?;
+            progress.finish();
+            cached
+        }
+    };
+    assemble(raw, scored, parts, labelling, labels, grid)
+}
+
+/// Every user's label chunk and grid.parquet's row groups, from `cache` where it has them
+/// (`keys`: each user's part key), else encoded and kept.
+fn cached_labels(
+    raw: &RawStudy,
+    cache: &Cache,
+    users: &[&UserId],
+    keys: &[Option<String>],
+    memberships: &[Membership],
+    labelling: &Labelling,
+) -> Result<(Vec<LabelSource>, GridSource), DatasetsError> {
+    let dofs = dof_columns(raw.study.kinematics.convention);
+    let encoding =
+        |e: parquet::errors::ParquetError| DatasetsError::io(&raw.dir, std::io::Error::other(e));
+    let layout =
+        LabelsLayout::new(&Table::Labels.schema(&dofs), &labelling.union).map_err(encoding)?;
+    let union = UnionIdentity::of(labelling);
+    let labels = users
+        .par_iter()
+        .zip(keys)
+        .zip(memberships)
+        .map(|((user, key), m)| {
+            let user = user.to_string();
+            let compute = || {
+                let chunk = layout.label_chunk(&user, &m.labels(labelling, &raw.dir)?);
+                layout
+                    .label_chunks_file(vec![chunk.map_err(encoding)?])
+                    .map_err(encoding)
+            };
+            let file = match key {
+                Some(key) => cache.label_chunk(key, &labelling.mesh, &union, compute)?,
+                None => compute()?,
+            };
+            let chunks = read_label_chunks(&Bytes::from(file)).map_err(encoding)?;
+            let [chunk] = <[EncodedChunk; 1]>::try_from(chunks).map_err(|_| {
+                refuse(
+                    &raw.dir,
+                    format!("{user}'s cached label chunk is not one row group"),
+                )
+            })?;
+            Ok(LabelSource::Encoded(Box::new(chunk)))
+        })
+        .collect::<Result<_, DatasetsError>>()?;
+    let schema = Arc::new(Table::Grid.schema(&dofs));
+    let groups: Vec<Vec<GridRowGroup>> = (0..grid_row_group_count(&labelling.mesh))
+        .into_par_iter()
+        .map(|g| {
+            let compute = || {
+                encode_grid_row_groups(&schema, &labelling.mesh, labelling, &[g])
+                    .map(|b| b.to_vec())
+                    .map_err(encoding)
+            };
+            let file = cache.grid_row_group(g, &labelling.mesh, &union, compute)?;
+            read_grid_row_groups(&Bytes::from(file), &schema).map_err(encoding)
+        })
+        .collect::<Result<_, DatasetsError>>()?;
+    let grid = GridSource::Encoded(groups.into_iter().flatten().collect());
+    Ok((labels, grid))
 }
 
 /// Θ_bound, the box around every user's usable frames, meshed ([`Bounds::mesh`]).

@@ -16,7 +16,7 @@ use crate::chunks::EncodedChunk;
 use crate::grid_table::{
     encode_grid_row_groups, grid_row_group_count, read_grid_row_groups, GridRowGroup,
 };
-use crate::labels_table::{read_label_chunks, LabelsLayout};
+use crate::labels_table::{read_label_chunks, LabelsLayout, UnionIdentity};
 use crate::parquet_out::ROWS_PER_GROUP;
 use crate::release::progress::Progress;
 use crate::release::{refuse, Version};
@@ -68,28 +68,6 @@ pub(super) struct LabelShard {
     pub chunks: Vec<EncodedChunk>,
     /// grid.parquet's row groups `g ≡ K (mod N)`, in order.
     pub grid: Vec<GridRowGroup>,
-}
-
-/// Θ_union told apart from any other: its number of points and the SHA-256 of their mesh
-/// ids (little-endian u32, ascending).
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct UnionIdentity {
-    pub points: usize,
-    pub sha256: String,
-}
-
-impl UnionIdentity {
-    pub fn of(labelling: &Labelling) -> UnionIdentity {
-        let ids: Vec<u8> = labelling
-            .union
-            .iter()
-            .flat_map(|id| id.to_le_bytes())
-            .collect();
-        UnionIdentity {
-            points: labelling.union.len(),
-            sha256: bytes_sha256(&ids),
-        }
-    }
 }
 
 /// `labels-K-of-N`.

@@ -93,23 +93,24 @@ def labels_entry(release):
 
 
 def correct_one_score(raw):
-    """The first score sheet's first item score of its first data row changed to another
-    value on every scale (0 ↔ 1), as a corrected cell would be."""
+    """One score of the first score sheet's first data row corrected: its Fugl-Meyer
+    shoulder retraction (column S, scale 0–2, no rule ties it to another item, as ARAT's
+    first items are), 0 → 1, 1 → 0, 2 → 1."""
     sheet = sorted((raw / "scores").iterdir())[0]
-    cell = re.compile(rb'(<c r="D2"[^>]*><v>)(\d+)(</v>)')
+    cell = re.compile(rb'(<c r="S2"[^>]*><v>)(\d+)(</v>)')
     if sheet.suffix == ".xlsx":
         with zipfile.ZipFile(sheet) as z:
             members = [(i, z.read(i)) for i in z.infolist()]
         with zipfile.ZipFile(sheet, "w", zipfile.ZIP_DEFLATED) as z:
             for info, data in members:
                 if info.filename == "xl/worksheets/sheet1.xml":
-                    data, n = cell.subn(lambda m: m[1] + (b"1" if m[2] == b"0" else b"0") + m[3], data)
-                    assert n == 1, f"{sheet}: no score in cell D2"
+                    data, n = cell.subn(lambda m: m[1] + (b"0" if m[2] == b"1" else b"1") + m[3], data)
+                    assert n == 1, f"{sheet}: no score in cell S2"
                 z.writestr(info, data)
     else:
         lines = sheet.read_text().splitlines(keepends=True)
         cells = lines[1].split(",")
-        cells[3] = "1" if cells[3] == "0" else "0"
+        cells[18] = "0" if cells[18] == "1" else "1"
         lines[1] = ",".join(cells)
         sheet.write_text("".join(lines))
 

@@ -16,6 +16,7 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use release_reader::read::ReleaseIdentity;
 use release_views::labels::Bits;
 use release_views::ResearchError;
+use schema::tables::USER_ID;
 use std::collections::HashMap;
 use std::io::BufRead;
 use std::path::Path;
@@ -171,7 +172,7 @@ impl<'a> Collector<'a> {
             _ => {
                 let u = self.r.scoring.book.user(row.user_id).ok_or_else(|| {
                     refuse(
-                        "user_id",
+                        USER_ID,
                         format!("user `{}` is not in the release", row.user_id),
                     )
                 })?;
@@ -346,7 +347,7 @@ impl Layout {
             }
         };
         Ok(Layout {
-            user_id: need("user_id")?,
+            user_id: need(USER_ID)?,
             grid_id: need("grid_id")?,
             value,
             seed: find("seed"),
@@ -376,7 +377,7 @@ fn read_batch(
         format!("cast it to an integer type (pandas: `df[\"{name}\"].astype(\"Int64\")`)")
     };
     let users = texts(col(layout.user_id))
-        .ok_or_else(|| wrong("user_id", "text", "write the user ids as strings"))?;
+        .ok_or_else(|| wrong(USER_ID, "text", "write the user ids as strings"))?;
     let grid_ids = whole_numbers(col(layout.grid_id))
         .ok_or_else(|| wrong("grid_id", "an integer", &cast("grid_id")))?;
     let value_name = if layout.value.1 {
@@ -446,7 +447,7 @@ fn read_batch(
             Some(v) => v.map_err(|x| fraction(value_name, x))?,
         };
         let cells = Row {
-            user_id: users(row).ok_or_else(|| empty("user_id"))?,
+            user_id: users(row).ok_or_else(|| empty(USER_ID))?,
             grid_id: whole(grid_ids(row), "grid_id")?,
             value,
             seed,

@@ -16,6 +16,7 @@ use parquet::file::statistics::Statistics;
 use release_reader::read::Release;
 use release_views::release_schema::{with_provenance, ReleaseSchema};
 use release_views::ResearchError;
+use schema::tables::USER_ID;
 use schema::Table;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -136,7 +137,7 @@ impl FoldSource {
     }
 }
 
-const LABEL_COLUMNS: [&str; 3] = ["user_id", "grid_id", "label"];
+const LABEL_COLUMNS: [&str; 3] = [USER_ID, "grid_id", "label"];
 
 /// Row groups of labels.parquet, each one user's, read one after another.
 struct UserGroups {
@@ -170,7 +171,7 @@ fn group_user(
     let stats = group
         .columns()
         .iter()
-        .find(|c| c.column_path().string() == "user_id")
+        .find(|c| c.column_path().string() == USER_ID)
         .and_then(|c| c.statistics());
     match stats {
         Some(Statistics::ByteArray(s)) if s.min_opt().is_some() && s.min_opt() == s.max_opt() => {

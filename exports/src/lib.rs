@@ -20,6 +20,7 @@ use release_reader::splits::{Role, Scheme};
 use release_views::folds::scheme_folds;
 use release_views::ResearchError;
 use schema::output::StagedDir;
+use schema::tables::USER_ID;
 use schema::Table;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -362,9 +363,9 @@ fn count_rows(
     let path = release.dir.join(table.file_name());
     let wanted: BTreeSet<&str> = users.iter().map(|(u, _)| u.as_str()).collect();
     let mut rows = 0;
-    for batch in batches(&path, &["user_id"])? {
+    for batch in batches(&path, &[USER_ID])? {
         let batch = batch?;
-        let ids = column::<StringArray>(&path, &batch, "user_id")?;
+        let ids = column::<StringArray>(&path, &batch, USER_ID)?;
         rows += ids.iter().flatten().filter(|u| wanted.contains(u)).count() as u64;
     }
     Ok(rows)

@@ -7,6 +7,7 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 use release_views::takes::UserTake;
+use schema::tables::USER_ID;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Write};
@@ -146,7 +147,7 @@ pub fn write_user_mcap(take: &UserTake, out: impl Write + std::io::Seek) -> std:
         .write_metadata(&mcap::records::Metadata {
             name: "datagrace.user".into(),
             metadata: BTreeMap::from([
-                ("user_id".to_string(), take.user_id.clone()),
+                (USER_ID.to_string(), take.user_id.clone()),
                 ("segment_lengths_m".to_string(), format!("shoulder offset {SHOULDER_OFFSET_M}, upper arm {UPPER_ARM_M}, forearm {FOREARM_M} (nominal)")),
             ]),
         })

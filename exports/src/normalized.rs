@@ -13,6 +13,7 @@ use release_reader::splits::Role;
 use release_views::release_schema::{with_provenance, ReleaseSchema};
 use release_views::sigma::Sigma;
 use release_views::ResearchError;
+use schema::tables::USER_ID;
 use schema::Table;
 use std::collections::HashMap;
 use std::path::Path;
@@ -73,7 +74,7 @@ pub(crate) fn users_batch(
     let sigma = Sigma::read(release)?;
     let text = |name: &str, description: &str| field(name, DataType::Utf8, false, "", description);
     let mut fields = vec![
-        schema.field(Table::Takes, "user_id")?,
+        schema.field(Table::Takes, USER_ID)?,
         text("role", "train or test in the exported fold"),
         schema.field(Table::Takes, "participant_id")?,
         schema.field(Table::Takes, "condition_id")?,
@@ -182,7 +183,7 @@ fn write_labels(
     path: &Path,
 ) -> Result<u64, ResearchError> {
     let source = release.checked_path(Table::Labels)?;
-    let names = ["user_id", "grid_id", "label"];
+    let names = [USER_ID, "grid_id", "label"];
     let mut fields = Vec::new();
     for name in names {
         fields.push(schema.field(Table::Labels, name)?);
@@ -222,7 +223,7 @@ pub(crate) fn of_users(
     batch: &RecordBatch,
     wanted: &HashMap<String, Role>,
 ) -> Result<RecordBatch, ResearchError> {
-    let users = column::<StringArray>(source, batch, "user_id")?;
+    let users = column::<StringArray>(source, batch, USER_ID)?;
     let mut last: Option<(&str, bool)> = None;
     let keep = BooleanArray::from_iter((0..users.len()).map(|i| {
         let user = users.value(i);

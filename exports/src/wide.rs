@@ -20,6 +20,7 @@ use release_views::labels::Union;
 use release_views::release_schema::{with_provenance, ReleaseSchema};
 use release_views::sigma::Sigma;
 use release_views::ResearchError;
+use schema::tables::USER_ID;
 use schema::Table;
 use std::collections::HashMap;
 use std::io::Write;
@@ -131,7 +132,7 @@ impl UserRows {
     }
 
     fn with_role(&self, kept: RecordBatch) -> Result<RecordBatch, ResearchError> {
-        let users = column::<StringArray>(&self.source, &kept, "user_id")?;
+        let users = column::<StringArray>(&self.source, &kept, USER_ID)?;
         let roles =
             (0..users.len()).map(|i| self.roles.get(users.value(i)).map_or("", |r| r.name()));
         let mut columns = kept.columns().to_vec();
@@ -176,7 +177,7 @@ impl WideRows {
         let dofs = &schema.dofs;
         let theta = read_theta(release, &union, dofs)?;
         let mut fields = vec![
-            schema.field(Table::Labels, "user_id")?,
+            schema.field(Table::Labels, USER_ID)?,
             field(
                 "role",
                 DataType::Utf8,
@@ -192,7 +193,7 @@ impl WideRows {
         }
         fields.push(schema.field(Table::Labels, "label")?);
         let source = release.checked_path(Table::Labels)?;
-        let input = batches(&source, &["user_id", "grid_id", "label"])?;
+        let input = batches(&source, &[USER_ID, "grid_id", "label"])?;
         Ok(WideRows {
             source,
             schema: with_provenance(fields, provenance),
@@ -208,7 +209,7 @@ impl WideRows {
     /// stored user by user), so their columns are filled run by run, not cell by cell.
     fn widen(&self, labels: &RecordBatch) -> Result<RecordBatch, ResearchError> {
         let path = &self.source;
-        let users = column::<StringArray>(path, labels, "user_id")?;
+        let users = column::<StringArray>(path, labels, USER_ID)?;
         let ids = column::<UInt32Array>(path, labels, "grid_id")?;
         let missing = vec![None; self.sigma.items.len()];
         let runs: Vec<UserRun> = user_runs(users)
@@ -229,7 +230,7 @@ impl WideRows {
         }
         let mut columns: Vec<ArrayRef> = vec![
             labels
-                .column_by_name("user_id")
+                .column_by_name(USER_ID)
                 .cloned()
                 .unwrap_or_else(|| Arc::new(users.clone())),
             Arc::new(role.finish()),

@@ -26,7 +26,7 @@ pub struct TakeSummary {
     /// For solved-angle tables: the convention and its DOF columns.
     pub angle_columns: Vec<String>,
     /// What the reader accepted but a user should know (a C3D without POINT:UNITS).
-    pub warnings: Vec<String>,
+    pub warnings: Vec<takes::TakeWarning>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]

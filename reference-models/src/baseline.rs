@@ -24,6 +24,7 @@ use release_views::folds::FoldUser;
 use release_views::labels::Bits;
 use release_views::sigma::Sigma;
 use release_views::ResearchError;
+use schema::tables::USER_ID;
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -316,7 +317,7 @@ fn predictions_schema(req: &BaselineRequest, id: &ReleaseIdentity) -> Schema {
             false,
             "fold number within the scheme and seed",
         ),
-        f("user_id", DataType::Utf8, false, "the test user"),
+        f(USER_ID, DataType::Utf8, false, "the test user"),
         f("grid_id", DataType::UInt32, false, "Θ_union mesh point id"),
         if req.method == Method::Grace {
             f(

@@ -6,6 +6,7 @@ use crate::problem::{Problem, ProblemKind};
 use crate::scan::WholeTable;
 use crate::splits::{leakage_problems, Assignment, Scheme};
 use schema::manifest::Manifest;
+use schema::tables::USER_ID;
 use schema::{ConditionId, ParticipantId, UserId};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -46,7 +47,7 @@ impl ProofTable {
     /// its `user_id` column.
     fn users(&self) -> Result<Vec<UserId>, Problem> {
         let (ids, participants, conditions) = (
-            self.text("user_id")?,
+            self.text(USER_ID)?,
             self.text("participant_id")?,
             self.text("condition_id")?,
         );
@@ -75,7 +76,7 @@ fn leak(table: &str, message: impl Into<String>) -> Problem {
 /// Users whose takes have the same SHA-256 in `takes.parquet` and whose sessions do not
 /// declare the duplicate: one recording under two users leaks whatever the splits say.
 fn shared_digests(takes: &ProofTable, dir: &Path) -> Result<Vec<Problem>, Problem> {
-    let (users, digests) = (takes.text("user_id")?, takes.text("sha256")?);
+    let (users, digests) = (takes.text(USER_ID)?, takes.text("sha256")?);
     let declared = declared_duplicates(dir)?;
     let mut first: BTreeMap<&str, &str> = BTreeMap::new();
     let mut problems = Vec::new();
@@ -102,7 +103,7 @@ fn declared_duplicates(dir: &Path) -> Result<BTreeSet<(String, String)>, Problem
     if !sessions.has("duplicate_of") {
         return Ok(BTreeSet::new());
     }
-    let (users, of) = (sessions.text("user_id")?, sessions.text("duplicate_of")?);
+    let (users, of) = (sessions.text(USER_ID)?, sessions.text("duplicate_of")?);
     Ok(users
         .into_iter()
         .zip(of)

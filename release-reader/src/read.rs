@@ -10,6 +10,7 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use schema::digest::{open_file_sha256, text_sha256};
 use schema::manifest::CHANGELOG;
 use schema::manifest::{FileEntry, Manifest, MANIFEST};
+use schema::tables::USER_ID;
 use schema::Table;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -196,7 +197,7 @@ impl Release {
     }
 
     pub fn facts(&self) -> Result<Facts, ReaderError> {
-        let users = self.table(Table::Takes)?.strings("user_id")?;
+        let users = self.table(Table::Takes)?.strings(USER_ID)?;
         Ok(Facts {
             version: self.manifest.version.clone(),
             format_version: self.manifest.format_version,

@@ -4,6 +4,7 @@ use crate::ResearchError;
 use release_reader::read::Release;
 use release_reader::scan::WholeTable;
 use release_reader::splits::{train_users, Role, Scheme};
+use schema::tables::USER_ID;
 use schema::{ConditionId, ParticipantId, Table, UserId};
 use std::collections::BTreeMap;
 
@@ -46,7 +47,7 @@ pub fn scheme_folds(
     let bad = |m: String| ResearchError::refused(&path, m);
     let schemes = splits.strings("scheme")?;
     let (seeds, numbers) = (splits.u32s("seed")?, splits.u32s("fold")?);
-    let tested = splits.strings("user_id")?;
+    let tested = splits.strings(USER_ID)?;
     let index: BTreeMap<String, usize> = users
         .iter()
         .enumerate()

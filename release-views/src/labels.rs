@@ -6,6 +6,7 @@ use crate::ResearchError;
 use arrow_array::{BooleanArray, StringArray, UInt32Array};
 use release_reader::read::Release;
 use release_reader::scan::{batches, column};
+use schema::tables::USER_ID;
 use schema::Table;
 use std::collections::HashMap;
 
@@ -132,9 +133,9 @@ impl LabelBook {
             truth: Vec::new(),
             index: HashMap::new(),
         };
-        for batch in batches(&path, &["user_id", "grid_id", "label"])? {
+        for batch in batches(&path, &[USER_ID, "grid_id", "label"])? {
             let batch = batch?;
-            let users = column::<StringArray>(&path, &batch, "user_id")?;
+            let users = column::<StringArray>(&path, &batch, USER_ID)?;
             let ids = column::<UInt32Array>(&path, &batch, "grid_id")?;
             let labels = column::<BooleanArray>(&path, &batch, "label")?;
             let mut current: Option<(&str, usize)> = None;

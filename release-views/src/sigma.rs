@@ -6,6 +6,7 @@ use arrow_schema::{DataType, Field};
 use datasets::parquet_out::field;
 use release_reader::read::Release;
 use release_reader::scan::{column, WholeTable};
+use schema::tables::USER_ID;
 use schema::Table;
 use std::collections::{BTreeMap, HashMap};
 
@@ -20,7 +21,7 @@ impl Sigma {
         let source = release.checked_path(Table::ScoreVectors)?;
         let table = WholeTable::read(&source)?;
         let bad = |m: String| ResearchError::refused(&source, m);
-        let (ids, items) = (table.strings("user_id")?, table.strings("item_id")?);
+        let (ids, items) = (table.strings(USER_ID)?, table.strings("item_id")?);
         let positions = table.u32s("position")?;
         let sigma: Vec<f64> = table
             .batches

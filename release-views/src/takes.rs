@@ -7,6 +7,7 @@ use arrow_array::{Array, BooleanArray, Float64Array, Int64Array, StringArray};
 use from::svm::OneClassSvm;
 use release_reader::read::Release;
 use release_reader::scan::{column, nullable_column};
+use schema::tables::USER_ID;
 use schema::Table;
 use std::collections::BTreeMap;
 
@@ -62,12 +63,12 @@ fn read_frames(
     dofs: &[String],
     takes: &mut BTreeMap<&str, UserTake>,
 ) -> Result<(), ResearchError> {
-    let mut columns = vec!["user_id", "frame", "time_s", "usable"];
+    let mut columns = vec![USER_ID, "frame", "time_s", "usable"];
     columns.extend(dofs.iter().map(String::as_str));
     let (path, batches) = release.checked_batches(Table::Frames, &columns)?;
     for batch in batches {
         let batch = batch?;
-        let users = column::<StringArray>(&path, &batch, "user_id")?;
+        let users = column::<StringArray>(&path, &batch, USER_ID)?;
         let frames = column::<Int64Array>(&path, &batch, "frame")?;
         let times = column::<Float64Array>(&path, &batch, "time_s")?;
         let usable = column::<BooleanArray>(&path, &batch, "usable")?;
@@ -95,12 +96,12 @@ fn read_models(
     dofs: &[String],
     takes: &mut BTreeMap<&str, UserTake>,
 ) -> Result<(), ResearchError> {
-    let mut columns = vec!["user_id", "alpha", "rho", "gamma", "nu"];
+    let mut columns = vec![USER_ID, "alpha", "rho", "gamma", "nu"];
     columns.extend(dofs.iter().map(String::as_str));
     let (path, batches) = release.checked_batches(Table::FromModels, &columns)?;
     for batch in batches {
         let batch = batch?;
-        let users = column::<StringArray>(&path, &batch, "user_id")?;
+        let users = column::<StringArray>(&path, &batch, USER_ID)?;
         let number = |name: &str| column::<Float64Array>(&path, &batch, name);
         let (alpha, rho, gamma, nu) = (
             number("alpha")?,

@@ -14,6 +14,7 @@ use release_views::takes::{read_takes, UserTake};
 use release_views::ResearchError;
 use schema::agreement::{Scope, Severity};
 use schema::output::StagedFile;
+use schema::tables::USER_ID;
 use schema::Table;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -392,11 +393,11 @@ fn draw_bars<DB: DrawingBackend>(
 /// The user's QC findings per (check, severity), sorted.
 fn qc_counts(release: &Release, user: &str) -> Result<Vec<Bar>, ResearchError> {
     let mut counts: BTreeMap<(String, Severity), u64> = BTreeMap::new();
-    let columns = ["user_id", "check", "severity"];
+    let columns = [USER_ID, "check", "severity"];
     let (path, batches) = release.checked_batches(Table::MarkerQc, &columns)?;
     for batch in batches {
         let batch = batch?;
-        let users = column::<StringArray>(&path, &batch, "user_id")?;
+        let users = column::<StringArray>(&path, &batch, USER_ID)?;
         let check = column::<StringArray>(&path, &batch, "check")?;
         let severity = column::<StringArray>(&path, &batch, "severity")?;
         for k in (0..batch.num_rows()).filter(|k| users.value(*k) == user) {

@@ -17,6 +17,7 @@ use release_views::folds::{scheme_folds, Fold};
 use release_views::takes::{read_takes, UserTake};
 use release_views::ResearchError;
 use schema::agreement::{Scope, Severity};
+use schema::tables::USER_ID;
 use schema::{Rater, Table};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -240,11 +241,10 @@ fn read_froms(
 ) -> Result<Vec<Projections>, ResearchError> {
     let at: BTreeMap<&str, usize> = users.iter().enumerate().map(|(k, u)| (*u, k)).collect();
     let mut froms = vec![Projections::new(mesh.steps); users.len()];
-    let (path, batches) =
-        release.checked_batches(Table::Labels, &["user_id", "grid_id", "label"])?;
+    let (path, batches) = release.checked_batches(Table::Labels, &[USER_ID, "grid_id", "label"])?;
     for batch in batches {
         let batch = batch?;
-        let names = column::<StringArray>(&path, &batch, "user_id")?;
+        let names = column::<StringArray>(&path, &batch, USER_ID)?;
         let ids = column::<UInt32Array>(&path, &batch, "grid_id")?;
         let labels = column::<BooleanArray>(&path, &batch, "label")?;
         let mut current: Option<(&str, usize)> = None;
@@ -278,12 +278,12 @@ struct TakeRow {
 }
 
 fn read_take_rows(release: &Release) -> Result<Vec<TakeRow>, ResearchError> {
-    let columns = ["user_id", "condition_id", "frames", "rate_hz"];
+    let columns = [USER_ID, "condition_id", "frames", "rate_hz"];
     let (path, batches) = release.checked_batches(Table::Takes, &columns)?;
     let mut rows = Vec::new();
     for batch in batches {
         let batch = batch?;
-        let users = column::<StringArray>(&path, &batch, "user_id")?;
+        let users = column::<StringArray>(&path, &batch, USER_ID)?;
         let conditions = column::<StringArray>(&path, &batch, "condition_id")?;
         let frames = column::<UInt64Array>(&path, &batch, "frames")?;
         let rates = column::<Float64Array>(&path, &batch, "rate_hz")?;
@@ -314,7 +314,7 @@ fn read_qc(release: &Release, takes: &[TakeRow]) -> Result<Vec<QcTake>, Research
         })
         .collect();
     let columns = [
-        "user_id",
+        USER_ID,
         "severity",
         "check",
         "marker",
@@ -326,7 +326,7 @@ fn read_qc(release: &Release, takes: &[TakeRow]) -> Result<Vec<QcTake>, Research
     for batch in batches {
         let batch = batch?;
         let text = |name| nullable_column::<StringArray>(&path, &batch, name);
-        let (users, severities, checks) = (text("user_id")?, text("severity")?, text("check")?);
+        let (users, severities, checks) = (text(USER_ID)?, text("severity")?, text("check")?);
         let (markers, messages) = (text("marker")?, text("message")?);
         let first = nullable_column::<Int64Array>(&path, &batch, "first_frame")?;
         let last = nullable_column::<Int64Array>(&path, &batch, "last_frame")?;
@@ -411,7 +411,7 @@ fn read_kappas(release: &Release) -> Result<Vec<KappaRow>, ResearchError> {
 
 /// Live and video scores of the same user and item, paired, per instrument.
 fn read_confusion(release: &Release) -> Result<Vec<Confusion>, ResearchError> {
-    let columns = ["user_id", "rater", "instrument", "item_id", "score"];
+    let columns = [USER_ID, "rater", "instrument", "item_id", "score"];
     let (path, batches) = release.checked_batches(Table::Scores, &columns)?;
     type Pair = (String, Option<u8>, Option<u8>);
     let mut pairs: BTreeMap<(String, String), Pair> = BTreeMap::new();
@@ -419,7 +419,7 @@ fn read_confusion(release: &Release) -> Result<Vec<Confusion>, ResearchError> {
         let batch = batch?;
         let text = |name| column::<StringArray>(&path, &batch, name);
         let (users, raters, instruments, items) = (
-            text("user_id")?,
+            text(USER_ID)?,
             text("rater")?,
             text("instrument")?,
             text("item_id")?,
@@ -452,7 +452,7 @@ fn read_confusion(release: &Release) -> Result<Vec<Confusion>, ResearchError> {
 }
 
 fn read_scores(release: &Release, users: &[String]) -> Result<ScoreMatrix, ResearchError> {
-    let columns = ["user_id", "item_id", "position", "sigma"];
+    let columns = [USER_ID, "item_id", "position", "sigma"];
     let (path, batches) = release.checked_batches(Table::ScoreVectors, &columns)?;
     let row_of: BTreeMap<&str, usize> = users
         .iter()
@@ -463,7 +463,7 @@ fn read_scores(release: &Release, users: &[String]) -> Result<ScoreMatrix, Resea
     let mut cells: Vec<(usize, u32, Option<f64>)> = Vec::new();
     for batch in batches {
         let batch = batch?;
-        let names = column::<StringArray>(&path, &batch, "user_id")?;
+        let names = column::<StringArray>(&path, &batch, USER_ID)?;
         let item_ids = column::<StringArray>(&path, &batch, "item_id")?;
         let positions = column::<UInt32Array>(&path, &batch, "position")?;
         let sigma = nullable_column::<Float64Array>(&path, &batch, "sigma")?;

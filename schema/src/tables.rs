@@ -20,9 +20,12 @@ fn text(name: &str, description: &str) -> Field {
     col(name, DataType::Utf8, "", description)
 }
 
+/// The column every per-user table keys its rows by: participant and condition, `P01-C2`.
+pub const USER_ID: &str = "user_id";
+
 fn user_columns() -> Vec<Field> {
     vec![
-        text("user_id", "participant and condition, `P01-C2`"),
+        text(USER_ID, "participant and condition, `P01-C2`"),
         text("participant_id", "pseudonymous participant id"),
         text("condition_id", "mobility condition of study.toml"),
     ]
@@ -107,16 +110,16 @@ impl Table {
         match self {
             Table::Participants => &["participant_id"],
             Table::Conditions => &["condition_id"],
-            Table::Sessions | Table::Takes => &["user_id"],
-            Table::MarkerQc => &["user_id", "check", "marker", "first_frame"],
-            Table::Frames => &["user_id", "frame"],
-            Table::Scores => &["user_id", "rater", "item_id"],
-            Table::ScoreVectors => &["user_id", "item_id"],
+            Table::Sessions | Table::Takes => &[USER_ID],
+            Table::MarkerQc => &[USER_ID, "check", "marker", "first_frame"],
+            Table::Frames => &[USER_ID, "frame"],
+            Table::Scores => &[USER_ID, "rater", "item_id"],
+            Table::ScoreVectors => &[USER_ID, "item_id"],
             Table::Agreement => &["scope", "id"],
-            Table::FromModels => &["user_id", "support_index"],
+            Table::FromModels => &[USER_ID, "support_index"],
             Table::Grid => &["grid_id"],
-            Table::Labels => &["user_id", "grid_id"],
-            Table::Splits => &["scheme", "seed", "fold", "user_id"],
+            Table::Labels => &[USER_ID, "grid_id"],
+            Table::Splits => &["scheme", "seed", "fold", USER_ID],
         }
     }
 
@@ -421,7 +424,7 @@ fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
             f
         }
         Table::Labels => vec![
-            text("user_id", "participant and condition"),
+            text(USER_ID, "participant and condition"),
             col("grid_id", DataType::UInt32, "", "Θ_union mesh point id"),
             col(
                 "label",

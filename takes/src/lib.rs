@@ -18,6 +18,7 @@ mod motive;
 mod number;
 pub mod table;
 mod trc;
+mod warning;
 
 pub use error::{IngestError, Location};
 use std::path::{Path, PathBuf};
@@ -28,6 +29,7 @@ pub use mcap::read_mcap;
 pub use motive::read_motive_csv;
 pub use number::push_fixed6;
 pub use trc::read_trc;
+pub use warning::{ReadValue, TakeWarning};
 
 /// A motion-capture take: frames, bones, rigid bodies and markers.
 #[derive(Debug, Clone, PartialEq)]
@@ -55,7 +57,7 @@ pub struct Take {
     pub subject_arms: crate::arm::SubjectArms,
     /// What the reader accepted but a user should know: a C3D file without POINT:UNITS
     /// read as mm, a header that disagrees with its parameters.
-    pub warnings: Vec<String>,
+    pub warnings: Vec<TakeWarning>,
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -11,6 +11,7 @@ use release_reader::read::Release;
 use release_reader::scan::column;
 use release_views::ResearchError;
 use schema::output::StagedDir;
+use schema::tables::USER_ID;
 use schema::Table;
 use serde_json::{json, Value};
 use std::collections::{BTreeMap, BTreeSet};
@@ -109,7 +110,7 @@ fn read_takes(release: &Release) -> Result<BTreeMap<String, Take>, ResearchError
     let mut takes = BTreeMap::new();
     for b in &table.batches {
         let text = |name| column::<StringArray>(&table.path, b, name);
-        let (users, participants) = (text("user_id")?, text("participant_id")?);
+        let (users, participants) = (text(USER_ID)?, text("participant_id")?);
         let (conditions, formats) = (text("condition_id")?, text("format")?);
         let rates = column::<arrow_array::Float64Array>(&table.path, b, "rate_hz")?;
         let frames = column::<arrow_array::UInt64Array>(&table.path, b, "frames")?;
@@ -296,7 +297,7 @@ fn write_recordings(
     dofs: &[String],
     channels: &[Channel],
 ) -> Result<(u64, BTreeSet<String>), ResearchError> {
-    let mut columns = vec!["user_id", "time_s"];
+    let mut columns = vec![USER_ID, "time_s"];
     columns.extend(dofs.iter().map(String::as_str));
     columns.extend(motion::FLAGS);
     let (path, batches) = release.checked_batches(Table::Frames, &columns)?;
@@ -305,7 +306,7 @@ fn write_recordings(
     let mut frames = 0u64;
     for batch in batches {
         let batch = batch?;
-        let users = column::<StringArray>(&path, &batch, "user_id")?;
+        let users = column::<StringArray>(&path, &batch, USER_ID)?;
         let mut start = 0;
         while start < batch.num_rows() {
             let user = users.value(start);
@@ -418,7 +419,7 @@ fn write_scans(dir: &Path, takes: &BTreeMap<String, Take>) -> Result<(), Researc
     }
     // One data dictionary for every subject's scans.tsv (BIDS inheritance).
     let columns = json!({
-        "user_id": {
+        USER_ID: {
             "Description": "the release's user: participant and condition, `P01-C2`"
         },
         "condition_id": {

@@ -7,7 +7,9 @@ use ingest::study::Study;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use schema::Convention;
 use std::path::{Path, PathBuf};
-use takes::{read_recording, LengthUnit, MarkerKind, Recording, Take, TakeFormat};
+use takes::{
+    read_recording, LengthUnit, MarkerKind, ReadValue, Recording, Take, TakeFormat, TakeWarning,
+};
 
 fn corpus() -> PathBuf {
     let dir = std::env::var_os("DATAGRACE_CORPUS")
@@ -501,27 +503,47 @@ fn a_stale_header_or_parameter_gives_way_to_what_the_data_section_holds() {
     let kyowa = take("c3d/vendors/kyowa_dengyo.c3d");
     assert_eq!((kyowa.frame_count(), kyowa.markers.len()), (152, 11));
     assert!(largest_step(&kyowa) < 100.0, "{}", largest_step(&kyowa));
-    assert!(
-        kyowa.warnings[0].contains("POINT:USED is 12, the header says 11"),
-        "{:?}",
-        kyowa.warnings
+    assert_eq!(
+        kyowa.warnings[0],
+        TakeWarning::CountDisagrees {
+            name: "POINT:USED",
+            parameter: 12,
+            header: 11,
+            read: ReadValue::Header
+        }
+    );
+    assert_eq!(
+        kyowa.warnings[0].to_string(),
+        "POINT:USED is 12, the header says 11: the data section holds the header's 11, which is read"
     );
     // The MotionMonitor: the header's word 3 holds the 16 analog channels where the format
     // wants all 16 × 7 samples of a frame; ANALOG:USED × 7 is what the data holds.
     let monitor = take("c3d/vendors/motion_monitor.c3d");
     assert_eq!(monitor.frame_count(), 840);
     assert!(
-        monitor.warnings[0].contains("ANALOG:USED"),
+        matches!(
+            monitor.warnings[0],
+            TakeWarning::CountDisagrees {
+                name: "ANALOG:USED × samples per channel",
+                parameter: 112,
+                header: 16,
+                read: ReadValue::Parameter
+            }
+        ),
         "{:?}",
         monitor.warnings
     );
     // A golf swing: POINT:FRAMES says 515, the header and the data 514.
     let golf = take("c3d/vendors/golfswing.c3d");
     assert_eq!(golf.frame_count(), 514);
-    assert!(
-        golf.warnings[0].contains("POINT:FRAMES is 515"),
-        "{:?}",
-        golf.warnings
+    assert_eq!(
+        golf.warnings[0],
+        TakeWarning::CountDisagrees {
+            name: "POINT:FRAMES",
+            parameter: 515,
+            header: 514,
+            read: ReadValue::Header
+        }
     );
     // type1 has no ANALOG:RATE (ezc3d then reads no analog samples, 6 per frame out of
     // step): the header's 6 analog samples per frame fill its data section exactly, and
@@ -551,9 +573,10 @@ fn c3d_padding_and_missing_units_read_as_mm_and_the_missing_one_says_so() {
     assert!(sample21.warnings.is_empty(), "{:?}", sample21.warnings);
     let small = take("c3d/vendors/basketball_small.c3d");
     assert_eq!(small.declared_unit, LengthUnit::Millimeters);
+    assert_eq!(small.warnings, [TakeWarning::NoUnits]);
     assert_eq!(
-        small.warnings,
-        ["POINT:UNITS is missing: positions are read as mm"]
+        small.warnings[0].to_string(),
+        "POINT:UNITS is missing: positions are read as mm"
     );
 }
 

@@ -16,7 +16,7 @@ mod format;
 
 use super::{LengthUnit, MarkerKind, MarkerTrack, Take, TakeFormat};
 use crate::arm::{ArmParameters, SubjectArms};
-use crate::{IngestError, Location};
+use crate::{IngestError, Location, ReadValue, TakeWarning};
 use format::{Bytes, Header, Layout, Parameters};
 use std::path::Path;
 
@@ -40,10 +40,10 @@ pub fn parse_c3d(path: &Path, bytes: &[u8]) -> Result<Take, IngestError> {
     let (layout, mut warnings) =
         layout(&header, &parameters, bytes.len()).map_err(|e| invalid(path, e))?;
     if let Some(first) = parameters.repeated.first() {
-        warnings.push(format!(
-            "{} parameters are given more than once ({first} …); the first of each is read",
-            parameters.repeated.len()
-        ));
+        warnings.push(TakeWarning::RepeatedParameters {
+            count: parameters.repeated.len(),
+            first: first.to_string(),
+        });
     }
     match layout.end() {
         Some(end) if end <= bytes.len() => {}
@@ -118,7 +118,7 @@ fn layout(
     header: &Header,
     p: &Parameters,
     file_len: usize,
-) -> Result<(Layout, Vec<String>), String> {
+) -> Result<(Layout, Vec<TakeWarning>), String> {
     let count = |group: &str, name: &str| p.get(group, name).and_then(|x| x.count());
     if header.last_frame < header.first_frame && count("POINT", "FRAMES").is_none() {
         return Err(format!(
@@ -190,12 +190,16 @@ fn layout(
     let mut warnings = Vec::new();
     for (value, (name, parameter, header)) in chosen.iter().zip(&fields) {
         match parameter {
-            Some(p) if p != header && p == value => {
-                warnings.push(format!("{name} is {p}, the header says {header}: {name} is read"))
-            }
-            Some(p) if p != header => warnings.push(format!(
-                "{name} is {p}, the header says {header}: the data section holds the header's {header}, which is read"
-            )),
+            Some(p) if p != header => warnings.push(TakeWarning::CountDisagrees {
+                name,
+                parameter: *p,
+                header: *header,
+                read: if p == value {
+                    ReadValue::Parameter
+                } else {
+                    ReadValue::Header
+                },
+            }),
             _ => {}
         }
     }
@@ -212,17 +216,18 @@ fn layout(
                 (scale / header_scale).abs()
             ));
         }
-        warnings.push(format!(
-            "POINT:SCALE is {scale}, the header says {header_scale}: POINT:SCALE is read (it scales residuals only)"
-        ));
+        warnings.push(TakeWarning::ScaleDisagrees {
+            parameter: scale,
+            header: header_scale,
+        });
     }
     Ok((layout_of(chosen), warnings))
 }
 
 /// `POINT:UNITS`, its padding trimmed; millimetres, with a warning, where the file has none.
-fn unit(p: &Parameters, warnings: &mut Vec<String>) -> Result<LengthUnit, String> {
+fn unit(p: &Parameters, warnings: &mut Vec<TakeWarning>) -> Result<LengthUnit, String> {
     let Some(text) = p.get("POINT", "UNITS").map(|u| u.strings().concat()) else {
-        warnings.push("POINT:UNITS is missing: positions are read as mm".into());
+        warnings.push(TakeWarning::NoUnits);
         return Ok(LengthUnit::Millimeters);
     };
     LengthUnit::parse(text.trim())
@@ -230,13 +235,14 @@ fn unit(p: &Parameters, warnings: &mut Vec<String>) -> Result<LengthUnit, String
 }
 
 /// `POINT:RATE`, or the header's rate where the file has none.
-fn rate(header: &Header, p: &Parameters, warnings: &mut Vec<String>) -> Result<f64, String> {
+fn rate(header: &Header, p: &Parameters, warnings: &mut Vec<TakeWarning>) -> Result<f64, String> {
     let header_rate = f64::from(header.rate);
     let rate = match p.get("POINT", "RATE").and_then(|r| r.number()) {
         Some(r) if (r - header_rate).abs() > 1e-3 * r.abs() => {
-            warnings.push(format!(
-                "POINT:RATE is {r} Hz, the header says {header_rate} Hz: POINT:RATE is read"
-            ));
+            warnings.push(TakeWarning::RateDisagrees {
+                parameter: r,
+                header: header_rate,
+            });
             r
         }
         Some(r) => r,

@@ -57,28 +57,36 @@ fn factors(model: &OneClassSvm, axis: &[f64], d: usize) -> DMatrix<f64> {
     })
 }
 
-/// Σ_sv α·K(sv, x) at every mesh point x, in point-id order, handed to `with`. R[(sv, c·s+d)] =
-/// E₂[sv,c]·E₃[sv,d] and P[(sv, a·s+b)] = α·E₀[sv,a]·E₁[sv,b]; Rᵀ·P is column-major, so its
-/// storage runs with (c, d) fastest: point-id order, read without a transpose. The
-/// product (20 MB at 40⁴) is written into a buffer each thread keeps, so evaluating
-/// thousands of models does not fault in 20 MB of fresh pages for each.
-fn with_kernel_sums<T>(model: &OneClassSvm, mesh: &Mesh, with: impl FnOnce(&[f64]) -> T) -> T {
-    thread_local! {
-        static SUMS: std::cell::RefCell<DMatrix<f64>> = std::cell::RefCell::new(DMatrix::zeros(0, 0));
-    }
+/// The two factors of the mesh's kernel sums: Rᵀ (s² × n_SV) and P (n_SV × s²), with
+/// R[(sv, c·s+d)] = E₂[sv,c]·E₃[sv,d] and P[(sv, a·s+b)] = α·E₀[sv,a]·E₁[sv,b], so that
+/// Σ_sv α·K(sv, x) over the mesh is Rᵀ·P. Rᵀ·P is column-major, so its storage runs with
+/// (c, d) fastest: point-id order, column (a, b) the s² points id = (a·s+b)·s² + (c·s+d).
+fn kernel_factors(model: &OneClassSvm, mesh: &Mesh) -> (DMatrix<f64>, DMatrix<f64>) {
     let s = mesh.steps;
     let e: Vec<DMatrix<f64>> = (0..4).map(|d| factors(model, &mesh.axis(d), d)).collect();
     let n = model.support.len();
     let p = DMatrix::from_fn(n, s * s, |sv, ab| {
         model.coef[sv] * e[0][(sv, ab / s)] * e[1][(sv, ab % s)]
     });
-    let r = DMatrix::from_fn(n, s * s, |sv, cd| e[2][(sv, cd / s)] * e[3][(sv, cd % s)]);
+    let rt = DMatrix::from_fn(s * s, n, |cd, sv| e[2][(sv, cd / s)] * e[3][(sv, cd % s)]);
+    (rt, p)
+}
+
+/// Σ_sv α·K(sv, x) at every mesh point x, in point-id order, handed to `with`. The product
+/// (20 MB at 40⁴) is written into a buffer each thread keeps, so evaluating thousands of
+/// models does not fault in 20 MB of fresh pages for each.
+fn with_kernel_sums<T>(model: &OneClassSvm, mesh: &Mesh, with: impl FnOnce(&[f64]) -> T) -> T {
+    thread_local! {
+        static SUMS: std::cell::RefCell<DMatrix<f64>> = std::cell::RefCell::new(DMatrix::zeros(0, 0));
+    }
+    let s = mesh.steps;
+    let (rt, p) = kernel_factors(model, mesh);
     SUMS.with(|sums| {
         let mut sums = sums.borrow_mut();
         if sums.shape() != (s * s, s * s) {
             *sums = DMatrix::zeros(s * s, s * s);
         }
-        r.transpose().mul_to(&p, &mut *sums);
+        rt.mul_to(&p, &mut *sums);
         with(sums.as_slice())
     })
 }
@@ -93,15 +101,60 @@ pub fn decision_on_mesh(model: &OneClassSvm, mesh: &Mesh) -> Vec<f64> {
 /// One bit per mesh point, in point-id order: whether the decision value is positive
 /// (Σ α·K > ρ, which for finite doubles is Σ α·K − ρ > 0).
 pub fn inside_on_mesh(model: &OneClassSvm, mesh: &Mesh) -> Vec<u64> {
-    with_kernel_sums(model, mesh, |sums| {
-        let mut bits = vec![0u64; mesh.len().div_ceil(64)];
-        for (word, chunk) in bits.iter_mut().zip(sums.chunks(64)) {
-            for (k, f) in chunk.iter().enumerate() {
-                *word |= u64::from(*f > model.rho) << k;
+    thread_local! {
+        static BLOCK: std::cell::RefCell<DMatrix<f64>> = std::cell::RefCell::new(DMatrix::zeros(0, 0));
+    }
+    let s2 = mesh.steps * mesh.steps;
+    let (rt, p) = kernel_factors(model, mesh);
+    let columns = block_columns(s2);
+    let mut bits = vec![0u64; mesh.len().div_ceil(64)];
+    BLOCK.with(|block| {
+        let mut block = block.borrow_mut();
+        for first in (0..s2).step_by(columns) {
+            let width = columns.min(s2 - first);
+            if block.shape() != (s2, width) {
+                *block = DMatrix::zeros(s2, width);
+            }
+            rt.mul_to(&p.columns(first, width), &mut *block);
+            // The block's points are ids first·s² … (first + width)·s² − 1, and first·s²
+            // is a multiple of 64 (block_columns), so they fill whole words from there.
+            let word = first * s2 / 64;
+            for (w, chunk) in bits[word..].iter_mut().zip(block.as_slice().chunks(64)) {
+                *w = above(chunk, model.rho);
             }
         }
-        bits
-    })
+    });
+    bits
+}
+
+/// How many columns (a, b) of the kernel sums are computed at a time: about 32 (a block of
+/// s² × 32 doubles, 410 KB at 40⁴, stays in cache while it is compared with ρ, where the
+/// whole 20 MB product went out to memory and back), and a multiple of 64 / gcd(s², 64) so
+/// that every block starts on a word of the bits.
+fn block_columns(s2: usize) -> usize {
+    let gcd = (s2 | 64).trailing_zeros().min(6);
+    let unit = 64 >> gcd;
+    unit * (32 / unit).max(1)
+}
+
+/// Bit k set where `values[k] > threshold`, for up to 64 values. Eight at a time, each
+/// byte with constant shifts: compiled to packed compares, not a variable shift per value
+/// (that loop was an eighth of a release's CPU).
+fn above(values: &[f64], threshold: f64) -> u64 {
+    let mut word = 0u64;
+    let mut eights = values.chunks_exact(8);
+    for (k, eight) in eights.by_ref().enumerate() {
+        let mut byte = 0u8;
+        for (j, v) in eight.iter().enumerate() {
+            byte |= u8::from(*v > threshold) << j;
+        }
+        word |= u64::from(byte) << (8 * k);
+    }
+    let done = values.len() - eights.remainder().len();
+    for (j, v) in eights.remainder().iter().enumerate() {
+        word |= u64::from(*v > threshold) << (done + j);
+    }
+    word
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@
 
 use super::merge::{whole_fit_shards, Shard};
 use super::mesh::{open_mesh_shards, release_mesh, union_of};
-use super::{ShardSpec, ShardSummary};
+use super::{open_phase, PhaseIdentity, ShardSpec, ShardSummary};
 use crate::chunks::EncodedChunk;
 use crate::grid_table::{
     encode_grid_row_groups, grid_row_group_count, read_grid_row_groups, GridRowGroup,
@@ -30,7 +30,7 @@ use ingest::RawStudy;
 use parquet::file::statistics::Statistics;
 use rayon::prelude::*;
 use schema::digest::{bytes_sha256, file_sha256};
-use schema::manifest::{FileEntry, FORMAT_VERSION};
+use schema::manifest::FileEntry;
 use schema::output::StagedDir;
 use schema::Table;
 use serde::{Deserialize, Serialize};
@@ -45,14 +45,8 @@ pub const GRID_ROW_GROUPS: &str = "grid.parquet";
 /// labels.json: the label chunks of one shard's users and what they were computed from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LabelsManifest {
-    pub format: String,
-    pub dataset_id: String,
-    pub version: String,
-    pub tool_version: String,
-    pub format_version: u32,
-    pub study_digest: String,
-    pub shard: usize,
-    pub shards: usize,
+    #[serde(flatten)]
+    pub identity: PhaseIdentity,
     /// The Θ_union the labels are over.
     pub union: UnionIdentity,
     /// The users, in user order: one row group each.
@@ -144,14 +138,7 @@ pub fn build_labels_shard(
     std::fs::write(&grid_path, &grid).map_err(|e| DatasetsError::io(&grid_path, e))?;
     let fit = &shards[spec.index].manifest;
     let manifest = LabelsManifest {
-        format: LABELS_FORMAT.to_string(),
-        dataset_id: fit.dataset_id.clone(),
-        version: version.to_string(),
-        tool_version: env!("CARGO_PKG_VERSION").to_string(),
-        format_version: FORMAT_VERSION,
-        study_digest: fit.study_digest.clone(),
-        shard: spec.index,
-        shards: spec.count,
+        identity: PhaseIdentity::of(fit, LABELS_FORMAT),
         union: UnionIdentity::of(&labelling),
         users: users.clone(),
         labels: FileEntry {
@@ -223,36 +210,13 @@ fn read_label_shard(
         index: m.shard,
         count: m.shards,
     };
-    let dir = shards_dir.join(dir_name(spec));
-    let path = dir.join(LABELS_MANIFEST);
-    let rerun = format!("run `datagrace release RAW --shard {spec} --phase labels --out SHARDS`");
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        refuse(
-            &path,
-            format!(
-                "cannot be read ({e}): the labels phase of shard {spec} is not whole — {rerun}"
-            ),
-        )
-    })?;
-    let lm: LabelsManifest = serde_json::from_str(&text)
-        .map_err(|e| refuse(&path, format!("not a labels shard manifest: {e}")))?;
-    let problem = if lm.format != LABELS_FORMAT {
-        Some(format!("format `{}`, not {LABELS_FORMAT}", lm.format))
-    } else if (lm.shard, lm.shards) != (m.shard, m.shards) {
-        Some(format!(
-            "labels.json says it is shard {}/{}: a shard renamed or copied",
-            lm.shard, lm.shards
-        ))
-    } else if lm.tool_version != m.tool_version
-        || lm.format_version != m.format_version
-        || lm.version != m.version
-        || lm.study_digest != m.study_digest
-    {
-        Some(format!(
-            "computed for another fit phase (datagrace {}, format {}, version {}, study digest {}): {rerun}",
-            lm.tool_version, lm.format_version, lm.version, lm.study_digest
-        ))
-    } else if &lm.union != union {
+    let (dir, lm, rerun) = open_phase(
+        shards_dir,
+        m,
+        ("labels", LABELS_MANIFEST, LABELS_FORMAT),
+        |lm: &LabelsManifest| &lm.identity,
+    )?;
+    let problem = if &lm.union != union {
         Some(format!(
             "computed over another Θ_union ({} points, SHA-256 {}) than the mesh shards' ({} points, {}): {rerun}",
             lm.union.points, lm.union.sha256, union.points, union.sha256

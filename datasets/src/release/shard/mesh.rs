@@ -9,7 +9,7 @@
 
 use super::merge::{part_entries, whole_fit_shards, Shard};
 use super::part::read_part_model;
-use super::{Bounds, ShardSpec, ShardSummary, PARTS_DIR};
+use super::{open_phase, Bounds, PhaseIdentity, ShardSpec, ShardSummary, PARTS_DIR};
 use crate::membership::{any, Membership};
 use crate::release::cache::Cache;
 use crate::release::progress::Progress;
@@ -19,7 +19,7 @@ use from::grid::Mesh;
 use from::labels::{or_into, Labelling};
 use ingest::RawStudy;
 use rayon::prelude::*;
-use schema::manifest::{FileEntry, FORMAT_VERSION};
+use schema::manifest::FileEntry;
 use schema::output::StagedDir;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -32,14 +32,8 @@ pub const UNION: &str = "union.bin";
 /// mesh.json: the memberships of one shard's users and what they were computed from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MeshManifest {
-    pub format: String,
-    pub dataset_id: String,
-    pub version: String,
-    pub tool_version: String,
-    pub format_version: u32,
-    pub study_digest: String,
-    pub shard: usize,
-    pub shards: usize,
+    #[serde(flatten)]
+    pub identity: PhaseIdentity,
     /// Θ_bound, reduced from every fit shard's bounds.
     pub bounds: Bounds,
     pub steps: usize,
@@ -126,14 +120,7 @@ pub fn build_mesh_shard(
     let memberships = write_file(dir, MEMBERSHIPS, &bytes)?;
     let union = write_file(dir, UNION, union.packed())?;
     let manifest = MeshManifest {
-        format: MESH_FORMAT.to_string(),
-        dataset_id: own.manifest.dataset_id.clone(),
-        version: version.to_string(),
-        tool_version: env!("CARGO_PKG_VERSION").to_string(),
-        format_version: FORMAT_VERSION,
-        study_digest: own.manifest.study_digest.clone(),
-        shard: spec.index,
-        shards: spec.count,
+        identity: PhaseIdentity::of(&own.manifest, MESH_FORMAT),
         bounds: Bounds {
             min: mesh.min,
             max: mesh.max,
@@ -210,51 +197,25 @@ pub(super) fn union_of(mesh_shards: &[MeshShard], mesh: &Mesh) -> Result<Labelli
 impl MeshShard {
     fn open(shards_dir: &Path, shard: &Shard, mesh: &Mesh) -> Result<MeshShard, DatasetsError> {
         let m = &shard.manifest;
-        let spec = ShardSpec {
-            index: m.shard,
-            count: m.shards,
-        };
-        let dir = shards_dir.join(dir_name(spec));
-        let path = dir.join(MESH_MANIFEST);
-        let rerun = format!("run `datagrace release RAW --shard {spec} --phase mesh --out SHARDS`");
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            refuse(
-                &path,
-                format!(
-                    "cannot be read ({e}): the mesh phase of shard {spec} is not whole — {rerun}"
-                ),
-            )
-        })?;
-        let mm: MeshManifest = serde_json::from_str(&text)
-            .map_err(|e| refuse(&path, format!("not a mesh shard manifest: {e}")))?;
+        let (dir, mm, rerun) = open_phase(
+            shards_dir,
+            m,
+            ("mesh", MESH_MANIFEST, MESH_FORMAT),
+            |mm: &MeshManifest| &mm.identity,
+        )?;
         let wanted = Bounds {
             min: mesh.min,
             max: mesh.max,
         };
-        let problem = if mm.format != MESH_FORMAT {
-            Some(format!("format `{}`, not {MESH_FORMAT}", mm.format))
-        } else if (mm.shard, mm.shards) != (m.shard, m.shards) {
-            Some(format!(
-                "mesh.json says it is shard {}/{}: a shard renamed or copied",
-                mm.shard, mm.shards
-            ))
-        } else if mm.tool_version != m.tool_version
-            || mm.format_version != m.format_version
-            || mm.version != m.version
-            || mm.study_digest != m.study_digest
-        {
-            Some(format!(
-                "computed for another fit phase (datagrace {}, format {}, version {}, study digest {}): {rerun}",
-                mm.tool_version, mm.format_version, mm.version, mm.study_digest
-            ))
-        } else if mm.bounds != wanted || mm.steps != mesh.steps {
+        let problem = if mm.bounds != wanted || mm.steps != mesh.steps {
             Some(format!(
                 "computed on another Θ_bound ({:?}, {} steps) than the shards' ({wanted:?}): {rerun}",
                 mm.bounds, mm.steps
             ))
         } else if mm.users.iter().map(|u| &u.user).ne(m.users.iter()) {
             Some(format!(
-                "covers other users than shard {spec}'s fit phase: {rerun}"
+                "covers other users than shard {}/{}'s fit phase: {rerun}",
+                m.shard, m.shards
             ))
         } else {
             None

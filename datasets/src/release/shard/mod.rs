@@ -187,6 +187,89 @@ impl Bounds {
     }
 }
 
+/// What a mesh or labels shard's manifest says it is and was computed from: its format
+/// and its fit shard's identity. Flattened into mesh.json and labels.json.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PhaseIdentity {
+    pub format: String,
+    pub dataset_id: String,
+    pub version: String,
+    pub tool_version: String,
+    pub format_version: u32,
+    pub study_digest: String,
+    pub shard: usize,
+    pub shards: usize,
+}
+
+impl PhaseIdentity {
+    /// The identity of a `format` shard computed from fit shard `fit` by this binary.
+    pub(super) fn of(fit: &ShardManifest, format: &str) -> PhaseIdentity {
+        PhaseIdentity {
+            format: format.to_string(),
+            dataset_id: fit.dataset_id.clone(),
+            version: fit.version.clone(),
+            tool_version: env!("CARGO_PKG_VERSION").to_string(),
+            format_version: FORMAT_VERSION,
+            study_digest: fit.study_digest.clone(),
+            shard: fit.shard,
+            shards: fit.shards,
+        }
+    }
+}
+
+/// A later phase's shard beside fit shard `fit`: its directory (`<phase>-K-of-N`), its
+/// manifest `file` (of format `format`, whose identity `identity` gives) and the command
+/// that computes it again. Refused, naming that command, when the manifest is missing,
+/// unreadable, of another format or not of `fit`.
+pub(super) fn open_phase<M: serde::de::DeserializeOwned>(
+    shards_dir: &Path,
+    fit: &ShardManifest,
+    (phase, file, format): (&str, &str, &str),
+    identity: impl Fn(&M) -> &PhaseIdentity,
+) -> Result<(PathBuf, M, String), DatasetsError> {
+    let spec = ShardSpec {
+        index: fit.shard,
+        count: fit.shards,
+    };
+    let dir = shards_dir.join(format!("{phase}-{}-of-{}", spec.index, spec.count));
+    let path = dir.join(file);
+    let rerun = format!("run `datagrace release RAW --shard {spec} --phase {phase} --out SHARDS`");
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        refuse(
+            &path,
+            format!(
+                "cannot be read ({e}): the {phase} phase of shard {spec} is not whole — {rerun}"
+            ),
+        )
+    })?;
+    let manifest: M = serde_json::from_str(&text)
+        .map_err(|e| refuse(&path, format!("not a {phase} shard manifest: {e}")))?;
+    let id = identity(&manifest);
+    let problem = if id.format != format {
+        Some(format!("format `{}`, not {format}", id.format))
+    } else if (id.shard, id.shards) != (fit.shard, fit.shards) {
+        Some(format!(
+            "{file} says it is shard {}/{}: a shard renamed or copied",
+            id.shard, id.shards
+        ))
+    } else if id.tool_version != fit.tool_version
+        || id.format_version != fit.format_version
+        || id.version != fit.version
+        || id.study_digest != fit.study_digest
+    {
+        Some(format!(
+            "computed for another fit phase (datagrace {}, format {}, version {}, study digest {}): {rerun}",
+            id.tool_version, id.format_version, id.version, id.study_digest
+        ))
+    } else {
+        None
+    };
+    match problem {
+        Some(p) => Err(refuse(&dir, p)),
+        None => Ok((dir, manifest, rerun)),
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct ShardSummary {
     pub dir: PathBuf,

@@ -1,11 +1,14 @@
-//! Sharded releases (docs/scaling.md), in two phases of N tasks each. `release --shard K/N`
-//! (phase `fit`) computes the per-user parts — take, QC, angles, fROM fit — of the users
-//! whose position in the sorted user list is ≡ K (mod N) and writes them as
-//! `SHARDS/shard-K-of-N/`: Parquet parts, and shard.json with the users' Θ_bound. Once all
-//! N are whole, `release --shard K/N --phase mesh` reduces Θ_bound from the N shard.json
-//! and evaluates shard K's models on the mesh (`SHARDS/mesh-K-of-N/`). `merge` checks that
-//! both phases are whole and of one study, tool and format, ORs the memberships into
-//! Θ_union, gathers the labels and seals a release byte-identical to the one-machine one.
+//! Sharded releases (docs/scaling.md), in three phases of N tasks each. `release --shard
+//! K/N` (phase `fit`) computes the per-user parts — take, QC, angles, fROM fit — of the
+//! users whose position in the sorted user list is ≡ K (mod N) and writes them as
+//! `SHARDS/shard-K-of-N/`: a part.json and encoded frames per user, and shard.json with
+//! the users' Θ_bound. Once all N are whole, `release --shard K/N --phase mesh` reduces
+//! Θ_bound from the N shard.json and evaluates shard K's models on the mesh
+//! (`SHARDS/mesh-K-of-N/`, with the shard's share of Θ_union); once all N of those are,
+//! `--phase labels` ORs them into Θ_union and encodes shard K's label chunks and its share
+//! of grid.parquet (`SHARDS/labels-K-of-N/`). `merge` checks that the three phases are
+//! whole and of one study, tool and format, splices the frames, label chunks and grid row
+//! groups and seals a release byte-identical to the one-machine one.
 
 mod labels;
 mod merge;
@@ -56,7 +59,7 @@ impl std::str::FromStr for ShardSpec {
     }
 }
 
-/// Which of the two per-user phases a shard task computes.
+/// Which of the three per-user phases a shard task computes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ShardPhase {
     /// Take, QC, angles and fROM fit, and the users' Θ_bound.

@@ -9,8 +9,8 @@
 //! the Θ_union they are over and the files' SHA-256. The merge splices their pages into
 //! labels.parquet and grid.parquet and never gathers, encodes or compresses a label.
 
-use super::merge::{whole_fit_shards, Shard};
-use super::mesh::{open_mesh_shards, release_mesh, union_of};
+use super::merge::{start_later_phase, Shard};
+use super::mesh::{open_mesh_shards, union_of};
 use super::{open_phase, PhaseIdentity, ShardSpec, ShardSummary};
 use crate::chunks::EncodedChunk;
 use crate::grid_table::{
@@ -97,15 +97,7 @@ pub fn build_labels_shard(
     progress: &dyn Progress,
 ) -> Result<ShardSummary, DatasetsError> {
     let target = out.join(dir_name(spec));
-    if target.exists() {
-        return Err(refuse(
-            &target,
-            "this labels shard exists; a shard is never overwritten — remove it to compute it again",
-        ));
-    }
-    let raw = RawStudy::open(raw_dir)?;
-    let shards = whole_fit_shards(out, spec, &raw, &version)?;
-    let mesh = release_mesh(&shards, &raw)?;
+    let (raw, shards, mesh) = start_later_phase(raw_dir, &version, spec, out, &target, "labels")?;
     let mesh_shards = open_mesh_shards(out, &shards, &mesh)?;
     let labelling = union_of(&mesh_shards, &mesh)?;
     let own = &mesh_shards[spec.index];

@@ -112,6 +112,28 @@ pub(super) fn whole_fit_shards(
     Ok(shards)
 }
 
+/// What a mesh or labels task of `spec` starts from: the raw study, the N whole fit shards
+/// in `out` and their Θ_bound meshed; refused first when its own `target` exists.
+pub(super) fn start_later_phase(
+    raw_dir: &Path,
+    version: &Version,
+    spec: ShardSpec,
+    out: &Path,
+    target: &Path,
+    phase: &str,
+) -> Result<(RawStudy, Vec<Shard>, from::grid::Mesh), DatasetsError> {
+    if target.exists() {
+        return Err(refuse(
+            target,
+            format!("this {phase} shard exists; a shard is never overwritten — remove it to compute it again"),
+        ));
+    }
+    let raw = RawStudy::open(raw_dir)?;
+    let shards = whole_fit_shards(out, spec, &raw, version)?;
+    let mesh = super::mesh::release_mesh(&shards, &raw)?;
+    Ok((raw, shards, mesh))
+}
+
 fn shard_error(shard: &Shard, message: impl Into<String>) -> DatasetsError {
     refuse(&shard.dir, message)
 }

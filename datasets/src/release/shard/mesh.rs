@@ -7,7 +7,7 @@
 //! the labels phase gathers its users' labels from memberships.bin, so no model is
 //! evaluated twice.
 
-use super::merge::{part_entries, whole_fit_shards, Shard};
+use super::merge::{part_entries, start_later_phase, Shard};
 use super::part::read_part_model;
 use super::{open_phase, Bounds, PhaseIdentity, ShardSpec, ShardSummary, PARTS_DIR};
 use crate::membership::{any, Membership};
@@ -72,15 +72,7 @@ pub fn build_mesh_shard(
     progress: &dyn Progress,
 ) -> Result<ShardSummary, DatasetsError> {
     let target = out.join(dir_name(spec));
-    if target.exists() {
-        return Err(refuse(
-            &target,
-            "this mesh shard exists; a shard is never overwritten — remove it to compute it again",
-        ));
-    }
-    let raw = RawStudy::open(raw_dir)?;
-    let shards = whole_fit_shards(out, spec, &raw, &version)?;
-    let mesh = release_mesh(&shards, &raw)?;
+    let (_, shards, mesh) = start_later_phase(raw_dir, &version, spec, out, &target, "mesh")?;
     let own = &shards[spec.index];
     let entries = part_entries(own)?;
     let users = &own.manifest.users;

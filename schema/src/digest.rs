@@ -1,5 +1,7 @@
 //! SHA-256 as datagrace names things by it: files (manifests, SHA256SUMS, take digests),
-//! texts, and table schemas.
+//! texts, and table schemas. BLAKE3 for what only datagrace reads back — the keys and
+//! integrity digests of a `--cache` — where the hash is on every rebuild's path and
+//! 2–3× cheaper per byte than SHA-256 (docs/scaling.md, "Rebuilding").
 
 use arrow_schema::Schema;
 use sha2::{Digest, Sha256};
@@ -34,18 +36,50 @@ pub fn file_sha256(path: &Path) -> std::io::Result<(String, u64)> {
 /// never more is read, whatever the file turns out to hold.
 pub fn open_file_sha256(file: &File, bytes: u64) -> std::io::Result<String> {
     let mut hasher = Sha256::new();
-    if bytes <= READ_UP_TO {
-        let mut buf = Vec::new();
-        file.take(bytes).read_to_end(&mut buf)?;
-        hasher.update(&buf);
-    } else {
-        hash_mapped(&mut hasher, file, bytes, MAP_WINDOW)?;
-    }
+    feed_file(&mut |b| hasher.update(b), file, bytes)?;
     Ok(hex(&hasher.finalize()))
 }
 
-/// Feeds `bytes` bytes of `file` to `hasher` through maps of `window` bytes at most.
-fn hash_mapped(hasher: &mut Sha256, file: &File, bytes: u64, window: u64) -> std::io::Result<()> {
+/// BLAKE3 (hex) of a file, read as [`file_sha256`] reads it.
+pub fn file_blake3(path: &Path) -> std::io::Result<String> {
+    let file = File::open(path)?;
+    let bytes = file.metadata()?.len();
+    let mut hasher = blake3::Hasher::new();
+    feed_file(
+        &mut |b| {
+            hasher.update(b);
+        },
+        &file,
+        bytes,
+    )?;
+    Ok(hasher.finalize().to_hex().to_string())
+}
+
+/// BLAKE3 (hex) of bytes.
+pub fn bytes_blake3(bytes: &[u8]) -> String {
+    blake3::hash(bytes).to_hex().to_string()
+}
+
+/// Feeds the first `bytes` bytes of `file` to `update`: read through one buffer when
+/// small, mapped in windows when large.
+fn feed_file(update: &mut dyn FnMut(&[u8]), file: &File, bytes: u64) -> std::io::Result<()> {
+    if bytes <= READ_UP_TO {
+        let mut buf = Vec::new();
+        file.take(bytes).read_to_end(&mut buf)?;
+        update(&buf);
+        Ok(())
+    } else {
+        hash_mapped(update, file, bytes, MAP_WINDOW)
+    }
+}
+
+/// Feeds `bytes` bytes of `file` to `update` through maps of `window` bytes at most.
+fn hash_mapped(
+    update: &mut dyn FnMut(&[u8]),
+    file: &File,
+    bytes: u64,
+    window: u64,
+) -> std::io::Result<()> {
     let mut offset = 0;
     while offset < bytes {
         let len = usize::try_from(window.min(bytes - offset)).map_err(std::io::Error::other)?;
@@ -59,7 +93,7 @@ fn hash_mapped(hasher: &mut Sha256, file: &File, bytes: u64, window: u64) -> std
                 .len(len)
                 .map(file)?
         };
-        hasher.update(&map[..]);
+        update(&map[..]);
         offset += len as u64;
     }
     Ok(())
@@ -108,6 +142,7 @@ mod tests {
             let (sha256, bytes) = file_sha256(&path).unwrap();
             assert_eq!(bytes, len as u64);
             assert_eq!(sha256, hex(&Sha256::digest(&content)), "{len} bytes");
+            assert_eq!(file_blake3(&path).unwrap(), bytes_blake3(&content));
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }
@@ -122,7 +157,8 @@ mod tests {
             let path = dir.join(format!("{len}.bin"));
             std::fs::write(&path, &content).unwrap();
             let mut hasher = Sha256::new();
-            hash_mapped(&mut hasher, &File::open(&path).unwrap(), len, window).unwrap();
+            let file = File::open(&path).unwrap();
+            hash_mapped(&mut |b| hasher.update(b), &file, len, window).unwrap();
             assert_eq!(
                 hex(&hasher.finalize()),
                 hex(&Sha256::digest(&content)),
@@ -130,6 +166,20 @@ mod tests {
             );
         }
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn blake3_is_the_reference_implementations() {
+        // The BLAKE3 team's test vectors (test_vectors.json): input byte i is i mod 251.
+        let input = |len: usize| (0..len).map(|i| (i % 251) as u8).collect::<Vec<u8>>();
+        assert_eq!(
+            bytes_blake3(&input(0)),
+            "af1349b9f5f9a1a6a0404dea36dcc9499bcb25c9adc112b7cc9a93cae41f3262"
+        );
+        assert_eq!(
+            bytes_blake3(&input(1)),
+            "2d3adedff11b61f14c886e35afa036736dcd87a74d27b5c1510225d0f592e213"
+        );
     }
 
     #[test]

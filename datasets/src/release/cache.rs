@@ -2,22 +2,26 @@
 //! chunk, and grid.parquet's row groups, kept
 //! under a digest of everything it depends on, so a rebuild recomputes only what a change
 //! touches (docs/scaling.md, "Rebuilding"). An entry is trusted only when its files have
-//! the SHA-256 its entry.json lists and it was written by this tool and format; anything
+//! the digest its entry.json (or `.blake3`) lists and it was written by this tool and
+//! format; anything
 //! else is computed again and the entry replaced. What comes out of the cache is exactly
 //! what would have been computed (a part reads back into the same values; a membership is
 //! its bytes), so a cached release is byte-identical to one from scratch.
 //!
 //! - `parts/<key>/`: the user's four part tables ([`super::shard`]'s parts) and entry.json.
-//!   The key covers the tool and format version, the user, the take's path and SHA-256,
+//!   The key covers the tool and format version, the user, the take's path and BLAKE3,
 //!   the participant's row and the study.toml sections a part is computed from: the arm,
 //!   `[markers]`, `[kinematics]`, `[qc]` and `[release]` (not `[dataset]`, the conditions
 //!   or the instruments, which only the documents and scores read).
-//! - `mesh/<key>.bin` and `.sha256`: the membership and its digest, keyed by its part's
+//! - `mesh/<key>.bin` and `.blake3`: the membership and its digest, keyed by its part's
 //!   key and the mesh;
-//! - `labels/<key>.bin` and `.sha256`: the user's `label` chunk over Θ_union, keyed by its
+//! - `labels/<key>.bin` and `.blake3`: the user's `label` chunk over Θ_union, keyed by its
 //!   membership's key and Θ_union's identity;
-//! - `grid/<key>.bin` and `.sha256`: a row group of grid.parquet, keyed by the tool and
+//! - `grid/<key>.bin` and `.blake3`: a row group of grid.parquet, keyed by the tool and
 //!   format, the mesh, the row group and Θ_union's identity.
+//!
+//! A rebuild reads every take and every membership, so those are hashed with BLAKE3, not
+//! SHA-256: the take's SHA-256, which the takes table publishes, is kept in its part.
 
 use super::shard::part::{listed_part, read_part, write_part};
 use crate::labels_table::UnionIdentity;
@@ -26,14 +30,14 @@ use crate::release::UserPart;
 use crate::DatasetsError;
 use from::grid::Mesh;
 use ingest::RawStudy;
-use schema::digest::{bytes_sha256, text_sha256};
+use schema::digest::{bytes_blake3, text_sha256};
 use schema::manifest::{FileEntry, FORMAT_VERSION};
 use schema::UserId;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-const CACHE_FORMAT: &str = "datagrace-cache-1";
+const CACHE_FORMAT: &str = "datagrace-cache-2";
 const ENTRY: &str = "entry.json";
 
 /// A cache directory, and what it was asked for.
@@ -100,17 +104,17 @@ impl Cache {
         self.counts[slot].fetch_add(1, Ordering::Relaxed);
     }
 
-    /// The part of `user` from its take at `take_file` (SHA-256 `take_sha256`): the cached
+    /// The part of `user` from its take at `take_file` (BLAKE3 `take_blake3`): the cached
     /// one, or `compute()`'s, which is then kept.
     pub fn part(
         &self,
         raw: &RawStudy,
         user: &UserId,
         take_file: &str,
-        take_sha256: &str,
+        take_blake3: &str,
         compute: impl FnOnce() -> Result<UserPart, DatasetsError>,
     ) -> Result<(UserPart, String), DatasetsError> {
-        let key = part_key(raw, user, take_file, take_sha256);
+        let key = part_key(raw, user, take_file, take_blake3);
         let dir = self.dir.join("parts").join(&key);
         let found = self.read_part(&dir, &key, user);
         self.count(&found);
@@ -214,7 +218,7 @@ impl Cache {
         self.blob("grid", &key, compute)
     }
 
-    /// The bytes kept as `<kind>/<key>.bin`, trusted when `.sha256` beside them is their
+    /// The bytes kept as `<kind>/<key>.bin`, trusted when `.blake3` beside them is their
     /// digest; else `compute()`'s, which are then kept.
     fn blob(
         &self,
@@ -224,10 +228,10 @@ impl Cache {
     ) -> Result<Vec<u8>, DatasetsError> {
         let (bin, digest) = (
             self.dir.join(kind).join(format!("{key}.bin")),
-            self.dir.join(kind).join(format!("{key}.sha256")),
+            self.dir.join(kind).join(format!("{key}.blake3")),
         );
         let found = match (std::fs::read(&bin), std::fs::read_to_string(&digest)) {
-            (Ok(bytes), Ok(digest)) if digest.trim() == bytes_sha256(&bytes) => Found::Hit(bytes),
+            (Ok(bytes), Ok(digest)) if digest.trim() == bytes_blake3(&bytes) => Found::Hit(bytes),
             (Err(_), Err(_)) => Found::Missing,
             _ => Found::Damaged,
         };
@@ -238,9 +242,9 @@ impl Cache {
         let bytes = compute()?;
         let staging = self.staging(key);
         std::fs::create_dir_all(&staging).map_err(|e| DatasetsError::io(&staging, e))?;
-        let (staged_bin, staged_digest) = (staging.join("bin"), staging.join("sha256"));
+        let (staged_bin, staged_digest) = (staging.join("bin"), staging.join("blake3"));
         write(&staged_bin, &bytes)?;
-        write(&staged_digest, bytes_sha256(&bytes).as_bytes())?;
+        write(&staged_digest, bytes_blake3(&bytes).as_bytes())?;
         rename(&staged_bin, &bin)?;
         rename(&staged_digest, &digest)?;
         let _ = std::fs::remove_dir(&staging);
@@ -272,10 +276,10 @@ fn membership_key(part_key: &str, mesh: &Mesh) -> String {
 }
 
 /// The digest of everything a user's part is computed from.
-fn part_key(raw: &RawStudy, user: &UserId, take_file: &str, take_sha256: &str) -> String {
+fn part_key(raw: &RawStudy, user: &UserId, take_file: &str, take_blake3: &str) -> String {
     let s = &raw.study;
     text_sha256(&format!(
-        "{CACHE_FORMAT}\n{}\n{FORMAT_VERSION}\n{user}\n{take_file}\n{take_sha256}\n{:?}\n{:?}\n{:?}\n{:?}\n{:?}\n{:?}",
+        "{CACHE_FORMAT}\n{}\n{FORMAT_VERSION}\n{user}\n{take_file}\n{take_blake3}\n{:?}\n{:?}\n{:?}\n{:?}\n{:?}\n{:?}",
         env!("CARGO_PKG_VERSION"),
         raw.participant(&user.participant),
         s.study.arm,

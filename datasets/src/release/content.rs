@@ -31,7 +31,7 @@ use ingest::scores::{score_vectors, ScoreSet, ScoreVector};
 use ingest::RawStudy;
 use rayon::prelude::*;
 use schema::agreement::Scope;
-use schema::digest::{file_sha256, text_sha256};
+use schema::digest::{file_blake3, file_sha256, text_sha256};
 use schema::raw::Session;
 use schema::Severity;
 use schema::Table;
@@ -337,11 +337,13 @@ pub fn user_parts(
         .par_iter()
         .map(|s| {
             let path = raw.dir.join(&s.take_file);
-            let (sha256, _) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
-            let compute = || user_part(raw, s, sha256.clone());
+            let io = |e| DatasetsError::io(&path, e);
+            let compute = || user_part(raw, s, file_sha256(&path).map_err(io)?.0);
             let part = match cache {
                 Some(cache) => {
-                    let (part, key) = cache.part(raw, &s.user(), &s.take_file, &sha256, compute)?;
+                    // Keyed by the cheaper BLAKE3: a hit's part already holds the SHA-256.
+                    let blake3 = file_blake3(&path).map_err(io)?;
+                    let (part, key) = cache.part(raw, &s.user(), &s.take_file, &blake3, compute)?;
                     (part, Some(key))
                 }
                 None => (compute()?, None),

@@ -5,6 +5,7 @@
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    datagrace::tune_allocator();
     datagrace::restore_sigpipe();
     ExitCode::from(datagrace::run(std::env::args_os()))
 }

@@ -41,17 +41,27 @@ impl ScoreSet {
         rater: Rater,
         item: &str,
     ) -> Option<u8> {
-        // The scores are sorted by session and rater: find the sheet's block, then the item.
+        self.sheet(participant, condition, rater)
+            .iter()
+            .find(|s| s.item == item)
+            .map(|s| s.score)
+    }
+
+    /// The scores a rater gave a session, in study item order.
+    pub fn sheet(
+        &self,
+        participant: &ParticipantId,
+        condition: &ConditionId,
+        rater: Rater,
+    ) -> &[ItemScore] {
+        // The scores are sorted by session and rater: find the sheet's block.
         fn sheet(s: &ItemScore) -> (&ParticipantId, &ConditionId, Rater) {
             (&s.participant, &s.condition, s.rater)
         }
         let wanted = (participant, condition, rater);
         let start = self.scores.partition_point(|s| sheet(s) < wanted);
-        self.scores[start..]
-            .iter()
-            .take_while(|s| sheet(s) == wanted)
-            .find(|s| s.item == item)
-            .map(|s| s.score)
+        let len = self.scores[start..].partition_point(|s| sheet(s) == wanted);
+        &self.scores[start..start + len]
     }
 }
 
@@ -60,6 +70,9 @@ struct ItemInfo {
     order: usize,
     scale: Vec<u8>,
 }
+
+/// The study's items by id.
+type Items<'s> = BTreeMap<&'s str, ItemInfo>;
 
 /// The sessions the sheets are checked against, with the file they came from.
 pub struct SessionList<'a> {
@@ -96,6 +109,12 @@ struct Recorded {
     cell: CellRef,
 }
 
+/// What one (session, rater) sheet recorded, by item order.
+type SheetScores = Vec<Option<Recorded>>;
+
+/// Every sheet's scores so far.
+type RecordedSheets = BTreeMap<Key, SheetScores>;
+
 /// Checks sheets as `sheets` reads them, one at a time: only the scores found so far are
 /// held, not every sheet's text (a study of 11,000 participants has 88,000 sheets).
 pub fn check_sheets(
@@ -103,12 +122,12 @@ pub fn check_sheets(
     study: &Study,
     sessions: Option<SessionList>,
 ) -> Result<ScoreSet, IngestError> {
-    let items: BTreeMap<String, ItemInfo> = study
+    let items: Items = study
         .items()
         .enumerate()
         .map(|(order, (inst, _, item))| {
             (
-                item.id.clone(),
+                item.id.as_str(),
                 ItemInfo {
                     order,
                     scale: item.scale(inst).to_vec(),
@@ -117,7 +136,7 @@ pub fn check_sheets(
         })
         .collect();
     let mut findings = Vec::new();
-    let mut recorded: BTreeMap<Key, BTreeMap<String, Recorded>> = BTreeMap::new();
+    let mut recorded = RecordedSheets::new();
     let index = sessions.as_ref().map(SessionIndex::new);
     for sheet in sheets {
         read_rows(
@@ -136,14 +155,11 @@ pub fn check_sheets(
     if let Some(list) = &sessions {
         check_raters(list, &recorded, &mut findings);
     }
-    scores.sort_by_key(|s: &ItemScore| {
-        (
-            s.participant.clone(),
-            s.condition.clone(),
-            s.rater,
-            items[&s.item].order,
-        )
-    });
+    // In order by construction: the sheets by key, each sheet's items in study order.
+    debug_assert!(scores.is_sorted_by_key(|s| (
+        (&s.participant, &s.condition, s.rater),
+        items[s.item.as_str()].order
+    )));
     Ok(ScoreSet { scores, findings })
 }
 
@@ -159,18 +175,15 @@ enum Column {
     ItemId,
     Score,
     Notes,
-    Item(String),
+    /// The item of this order.
+    Item(usize),
 }
 
-fn columns(
-    sheet: &Sheet,
-    items: &BTreeMap<String, ItemInfo>,
-    findings: &mut Vec<SheetFinding>,
-) -> Vec<Option<Column>> {
+fn columns(sheet: &Sheet, items: &Items, findings: &mut Vec<SheetFinding>) -> Vec<Option<Column>> {
     let at = |name: &str| CellRef {
         file: sheet.file.clone(),
         row: sheet.header_row,
-        column: name.to_string(),
+        column: name.into(),
     };
     let mut seen: Vec<&str> = Vec::new();
     let mut out = Vec::new();
@@ -193,9 +206,7 @@ fn columns(
             "item_id" if sheet.form == SheetForm::Long => Some(Column::ItemId),
             "score" if sheet.form == SheetForm::Long => Some(Column::Score),
             n if n == SCORE_WIDE_NOTES_COLUMN => Some(Column::Notes),
-            n if sheet.form == SheetForm::Wide && items.contains_key(n) => {
-                Some(Column::Item(n.to_string()))
-            }
+            n if sheet.form == SheetForm::Wide => items.get(n).map(|i| Column::Item(i.order)),
             _ => None,
         };
         if role.is_none() {
@@ -224,16 +235,16 @@ fn columns(
 fn read_rows(
     sheet: &Sheet,
     study: &Study,
-    items: &BTreeMap<String, ItemInfo>,
+    items: &Items,
     sessions: Option<&SessionIndex>,
-    recorded: &mut BTreeMap<Key, BTreeMap<String, Recorded>>,
+    recorded: &mut RecordedSheets,
     findings: &mut Vec<SheetFinding>,
 ) {
     if let (Some(first), Some(last)) = (sheet.title_rows.first(), sheet.title_rows.last()) {
         let at = CellRef {
             file: sheet.file.clone(),
             row: *first,
-            column: String::new(),
+            column: "".into(),
         };
         let rows = if first == last {
             format!("row {first}")
@@ -261,17 +272,22 @@ fn read_rows(
     if key_columns.iter().any(Option::is_none) {
         return; // reported by the allow-list or form check
     }
+    let names: Vec<Arc<str>> = sheet.header.iter().map(|h| Arc::from(h.as_str())).collect();
+    let mut id_of = vec![""; items.len()];
+    for (id, info) in items {
+        id_of[info.order] = id;
+    }
     for (row, cells) in &sheet.rows {
         let cell = |j: usize| CellRef {
             file: sheet.file.clone(),
             row: *row,
-            column: sheet.header[j].clone(),
+            column: names[j].clone(),
         };
         if cells.iter().skip(sheet.header.len()).any(|c| !c.is_empty()) {
             let at = CellRef {
                 file: sheet.file.clone(),
                 row: *row,
-                column: String::new(),
+                column: "".into(),
             };
             let message = format!(
                 "the row has {} cells but the header has {}",
@@ -291,6 +307,19 @@ fn read_rows(
         let Some(key) = row_key(study, &key_columns, &text, &cell, sessions, findings) else {
             continue;
         };
+        let sheet_scores = recorded
+            .entry(key.clone())
+            .or_insert_with(|| (0..id_of.len()).map(|_| None).collect());
+        let mut keep = |order: usize, text: &str, cell: CellRef, findings: &mut _| {
+            let found = Found {
+                key: &key,
+                item: id_of[order],
+                scale: &items[id_of[order]].scale,
+                text,
+                cell,
+            };
+            record(found, &mut sheet_scores[order], findings)
+        };
         for (j, role) in roles.iter().enumerate() {
             match role {
                 Some(Column::Item(_)) if unreadable(j).is_some() => {}
@@ -304,32 +333,21 @@ fn read_rows(
                         ));
                     }
                 }
-                Some(Column::Item(item)) => {
-                    record(items, &key, item, text(j), cell(j), recorded, findings)
-                }
+                Some(Column::Item(order)) => keep(*order, text(j), cell(j), findings),
                 Some(Column::ItemId) => {
                     let item = text(j);
                     let score_at = position(|c| matches!(c, Column::Score)).unwrap_or(j);
                     if unreadable(score_at).is_some() {
                         continue;
                     }
-                    if !items.contains_key(item) {
-                        error(
+                    match items.get(item) {
+                        None => error(
                             findings,
                             "unknown_item",
                             &cell(j),
                             format!("item `{item}` is not an item of study.toml"),
-                        );
-                    } else {
-                        record(
-                            items,
-                            &key,
-                            item,
-                            text(score_at),
-                            cell(score_at),
-                            recorded,
-                            findings,
-                        );
+                        ),
+                        Some(info) => keep(info.order, text(score_at), cell(score_at), findings),
                     }
                 }
                 _ => {}
@@ -411,16 +429,26 @@ fn row_key<'a>(
     Some((participant, condition, rater))
 }
 
-fn record(
-    items: &BTreeMap<String, ItemInfo>,
-    key: &Key,
-    item: &str,
-    text: &str,
+/// A score found in a sheet: its session and rater, item, the item's scale, the cell's
+/// text and where it is.
+struct Found<'a> {
+    key: &'a Key,
+    item: &'a str,
+    scale: &'a [u8],
+    text: &'a str,
     cell: CellRef,
-    recorded: &mut BTreeMap<Key, BTreeMap<String, Recorded>>,
-    findings: &mut Vec<SheetFinding>,
-) {
-    let scale = &items[item].scale;
+}
+
+/// Records `found` in `slot`, its item's place in its sheet's scores, unless it is off the
+/// scale or the item is scored already.
+fn record(found: Found, slot: &mut Option<Recorded>, findings: &mut Vec<SheetFinding>) {
+    let Found {
+        key,
+        item,
+        scale,
+        text,
+        cell,
+    } = found;
     let score = if text.is_empty() {
         None
     } else {
@@ -437,8 +465,7 @@ fn record(
             }
         }
     };
-    let sheet = recorded.entry(key.clone()).or_default();
-    if let Some(first) = sheet.get(item) {
+    if let Some(first) = slot {
         error(
             findings,
             "duplicate_score",
@@ -454,7 +481,7 @@ fn record(
         );
         return;
     }
-    sheet.insert(item.to_string(), Recorded { score, cell });
+    *slot = Some(Recorded { score, cell });
 }
 
 /// Fills the items Lyle's shortcut decides, warns where recorded scores contradict it,
@@ -462,17 +489,27 @@ fn record(
 fn complete(
     study: &Study,
     key: &Key,
-    sheet: &BTreeMap<String, Recorded>,
+    sheet: &SheetScores,
     scores: &mut Vec<ItemScore>,
     findings: &mut Vec<SheetFinding>,
 ) {
-    // A (session, rater) is recorded with its first score, so it has a cell to point at.
-    let Some(anchor) = sheet.values().next().map(|r| r.cell.clone()) else {
+    // A (session, rater) is recorded with its first score, so it has a cell to point at:
+    // that of the item whose id sorts first.
+    let ids = study.items().map(|(_, _, item)| item.id.as_str());
+    let Some(anchor) = ids
+        .zip(sheet)
+        .filter_map(|(id, r)| Some((id, r.as_ref()?)))
+        .min_by_key(|(id, _)| *id)
+        .map(|(_, r)| r.cell.clone())
+    else {
         return;
     };
+    let mut first_of_subtest = 0;
     for instrument in &study.instruments {
         for sub in &instrument.subtests {
-            let got = |k: usize| sheet.get(&sub.items[k].id).and_then(|r| r.score);
+            let at = &sheet[first_of_subtest..first_of_subtest + sub.items.len()];
+            first_of_subtest += sub.items.len();
+            let got = |k: usize| at[k].as_ref().and_then(|r| r.score);
             let top = sub.items[0].max(instrument);
             let decided = match (sub.shortcut, got(0)) {
                 (Some(_), Some(first)) if first == top => Some(Fill::Max),
@@ -487,11 +524,9 @@ fn complete(
                 let implied = decided.map(|d| if d == Fill::Max { max } else { 0 });
                 let from_shortcut = got(k).is_none() && implied.is_some();
                 let Some(score) = got(k).or(implied) else {
-                    let cell = sheet
-                        .get(&item.id)
-                        .map_or(anchor.clone(), |r| r.cell.clone());
+                    let cell = at[k].as_ref().map_or(anchor.clone(), |r| r.cell.clone());
                     let cell = CellRef {
-                        column: item.id.clone(),
+                        column: item.id.as_str().into(),
                         ..cell
                     };
                     error(
@@ -505,9 +540,7 @@ fn complete(
                     );
                     continue;
                 };
-                if let (Some(implied), Some(given), Some(r)) =
-                    (implied, got(k), sheet.get(&item.id))
-                {
+                if let (Some(implied), Some(given), Some(r)) = (implied, got(k), &at[k]) {
                     if implied != given && k > 0 {
                         findings.push(SheetFinding::at(
                             Severity::Warning,
@@ -539,11 +572,7 @@ enum Fill {
     Zero,
 }
 
-fn check_raters(
-    list: &SessionList,
-    recorded: &BTreeMap<Key, BTreeMap<String, Recorded>>,
-    findings: &mut Vec<SheetFinding>,
-) {
+fn check_raters(list: &SessionList, recorded: &RecordedSheets, findings: &mut Vec<SheetFinding>) {
     for (i, s) in list.sessions.iter().enumerate() {
         if s.status != SessionStatus::Ok {
             continue;

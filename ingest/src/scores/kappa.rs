@@ -130,34 +130,23 @@ pub struct ScopeAgreement {
 /// items and conditions), per item (across users). Labels are the full scale: the item's
 /// for an item, the union of its items' scales for an instrument, all scales overall.
 pub fn agreement_table(study: &Study, scores: &[ItemScore]) -> Vec<ScopeAgreement> {
-    let mut live: BTreeMap<(String, String, String), u8> = BTreeMap::new();
-    let mut video = BTreeMap::new();
-    for s in scores {
-        let key = (
-            s.participant.0.clone(),
-            s.condition.0.clone(),
-            s.item.clone(),
-        );
-        match s.rater {
-            Rater::Live => live.insert(key, s.score),
-            Rater::Video => video.insert(key, s.score),
-        };
-    }
-    let pairs: Vec<(&(String, String, String), u8, u8)> = live
+    let pairs = rater_pairs(study, scores);
+    let scale_of: Vec<(usize, &[u8])> = study
+        .instruments
         .iter()
-        .filter_map(|(k, &a)| video.get(k).map(|&b| (k, a, b)))
-        .collect();
-    let instrument_of: BTreeMap<&str, (&str, Vec<u8>)> = study
-        .items()
-        .map(|(inst, _, item)| {
-            (
-                item.id.as_str(),
-                (inst.id.as_str(), item.scale(inst).to_vec()),
-            )
+        .enumerate()
+        .flat_map(|(i, inst)| {
+            inst.subtests
+                .iter()
+                .flat_map(move |sub| sub.items.iter().map(move |item| (i, item.scale(inst))))
         })
         .collect();
-    let union = |scales: &mut dyn Iterator<Item = &Vec<u8>>| -> Vec<u8> {
-        let mut all: Vec<u8> = scales.flatten().copied().collect();
+    let union = |of_instrument: Option<usize>| -> Vec<u8> {
+        let mut all: Vec<u8> = scale_of
+            .iter()
+            .filter(|(i, _)| of_instrument.is_none_or(|want| *i == want))
+            .flat_map(|(_, scale)| scale.iter().copied())
+            .collect();
         all.sort();
         all.dedup();
         all
@@ -174,17 +163,7 @@ pub fn agreement_table(study: &Study, scores: &[ItemScore]) -> Vec<ScopeAgreemen
             }
         })
     };
-    type Pair<'k> = (&'k (String, String, String), u8, u8);
-    let scope_row = |scope: Scope,
-                     pairs: &[Pair],
-                     keep: &dyn Fn(&(String, String, String)) -> bool,
-                     labels: &[u8],
-                     gated: bool| {
-        let (a, b): (Vec<u8>, Vec<u8>) = pairs
-            .iter()
-            .filter(|(k, _, _)| keep(k))
-            .map(|&(_, a, b)| (a, b))
-            .unzip();
+    let scope_row = |scope: Scope, (a, b): (Vec<u8>, Vec<u8>), labels: &[u8], gated: bool| {
         let kappa = agreement(&a, &b, labels);
         ScopeAgreement {
             scope,
@@ -193,56 +172,98 @@ pub fn agreement_table(study: &Study, scores: &[ItemScore]) -> Vec<ScopeAgreemen
             kappa,
         }
     };
+    let ratings = |pairs: &mut dyn Iterator<Item = &RaterPair>| -> (Vec<u8>, Vec<u8>) {
+        pairs.map(|p| (p.live, p.video)).unzip()
+    };
     let mut table = Vec::new();
-    let all_labels = union(&mut instrument_of.values().map(|(_, s)| s));
+    let all_labels = union(None);
     table.push(scope_row(
         Scope::Overall,
-        &pairs,
-        &|_| true,
+        ratings(&mut pairs.iter()),
         &all_labels,
         true,
     ));
-    for inst in &study.instruments {
-        let labels = union(
-            &mut instrument_of
-                .values()
-                .filter(|(i, _)| *i == inst.id)
-                .map(|(_, s)| s),
-        );
-        let id = inst.id.as_str();
+    for (i, inst) in study.instruments.iter().enumerate() {
+        let of_inst = &mut pairs
+            .iter()
+            .filter(|p| p.item.is_some_and(|item| scale_of[item].0 == i));
         table.push(scope_row(
             Scope::Instrument(inst.id.clone()),
-            &pairs,
-            &|k| {
-                instrument_of
-                    .get(k.2.as_str())
-                    .is_some_and(|(i, _)| *i == id)
-            },
-            &labels,
+            ratings(of_inst),
+            &union(Some(i)),
             true,
         ));
     }
     // The pairs are in (participant, condition, item) order: one run per participant.
-    for run in pairs.chunk_by(|x, y| x.0 .0 == y.0 .0) {
+    for run in pairs.chunk_by(|x, y| x.participant == y.participant) {
         table.push(scope_row(
-            Scope::Participant(run[0].0 .0.clone()),
-            run,
-            &|_| true,
+            Scope::Participant(run[0].participant.to_string()),
+            ratings(&mut run.iter()),
             &all_labels,
             true,
         ));
     }
-    for (_, _, item) in study.items() {
-        let labels = &instrument_of[item.id.as_str()].1;
+    let mut by_item = vec![(Vec::new(), Vec::new()); scale_of.len()];
+    for p in &pairs {
+        if let Some(item) = p.item {
+            by_item[item].0.push(p.live);
+            by_item[item].1.push(p.video);
+        }
+    }
+    for ((_, _, item), (ratings, (_, scale))) in
+        study.items().zip(by_item.into_iter().zip(&scale_of))
+    {
         table.push(scope_row(
             Scope::Item(item.id.clone()),
-            &pairs,
-            &|k| k.2 == item.id,
-            labels,
+            ratings,
+            scale,
             false,
         ));
     }
     table
+}
+
+/// A (participant, condition, item) both raters scored.
+struct RaterPair<'s> {
+    participant: &'s str,
+    /// The item's place in study order (`None` for an item study.toml lacks).
+    item: Option<usize>,
+    live: u8,
+    video: u8,
+}
+
+/// Every item both raters scored, in (participant, condition, item id) order; keys are
+/// borrowed from `scores`, a later score of the same key replacing an earlier one.
+fn rater_pairs<'s>(study: &Study, scores: &'s [ItemScore]) -> Vec<RaterPair<'s>> {
+    type PairKey<'s> = (&'s str, &'s str, &'s str);
+    let mut live: BTreeMap<PairKey, u8> = BTreeMap::new();
+    let mut video: BTreeMap<PairKey, u8> = BTreeMap::new();
+    for s in scores {
+        let key = (
+            s.participant.0.as_str(),
+            s.condition.0.as_str(),
+            s.item.as_str(),
+        );
+        match s.rater {
+            Rater::Live => live.insert(key, s.score),
+            Rater::Video => video.insert(key, s.score),
+        };
+    }
+    let order: BTreeMap<&str, usize> = study
+        .items()
+        .enumerate()
+        .map(|(i, (_, _, item))| (item.id.as_str(), i))
+        .collect();
+    live.iter()
+        .filter_map(|(k, &a)| {
+            video.get(k).map(|&b| RaterPair {
+                participant: k.0,
+                item: order.get(k.2).copied(),
+                live: a,
+                video: b,
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -38,7 +38,8 @@ pub struct ItemScore {
 pub struct CellRef {
     pub file: Arc<Path>,
     pub row: u64,
-    pub column: String,
+    /// Shared by the column's cells, as the file is by the sheet's.
+    pub column: Arc<str>,
 }
 
 /// A problem in a score sheet.
@@ -64,7 +65,7 @@ impl SheetFinding {
             check,
             file: cell.file.display().to_string(),
             row: (cell.row > 0).then_some(cell.row),
-            column: (!cell.column.is_empty()).then(|| cell.column.clone()),
+            column: (!cell.column.is_empty()).then(|| cell.column.to_string()),
             message,
         }
     }

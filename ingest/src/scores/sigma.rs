@@ -2,7 +2,7 @@
 //! `release.sigma_rater`), normalised to [0, 1] by the item's maximum, with subtest and
 //! instrument totals beside it, and the items where the raters disagree.
 
-use super::ScoreSet;
+use super::{ItemScore, ScoreSet};
 use crate::study::Study;
 use schema::{ConditionId, ParticipantId, Rater};
 use serde::Serialize;
@@ -44,6 +44,15 @@ pub fn score_vectors(study: &Study, set: &ScoreSet) -> Vec<ScoreVector> {
     users
         .into_iter()
         .filter_map(|(p, c)| {
+            // Both sheets are in study item order, as the walk below: each is read once.
+            let (mut policy, mut others) = (set.sheet(p, c, rater), set.sheet(p, c, other));
+            let take = |sheet: &mut &[ItemScore], item: &str| match sheet.first() {
+                Some(s) if s.item == item => {
+                    *sheet = &sheet[1..];
+                    Some(s.score)
+                }
+                _ => None,
+            };
             let mut v = ScoreVector {
                 participant: p.clone(),
                 condition: c.clone(),
@@ -60,13 +69,13 @@ pub fn score_vectors(study: &Study, set: &ScoreSet) -> Vec<ScoreVector> {
                 for sub in &inst.subtests {
                     let mut total = 0;
                     for item in &sub.items {
-                        let score = set.score(p, c, rater, &item.id)?;
+                        let score = take(&mut policy, &item.id)?;
                         let max = item.max(inst);
                         v.items.push(item.id.clone());
                         v.scores.push(score);
                         v.sigma.push(f64::from(score) / f64::from(max));
                         total += u32::from(score);
-                        if let Some(o) = set.score(p, c, other, &item.id).filter(|&o| o != score) {
+                        if let Some(o) = take(&mut others, &item.id).filter(|&o| o != score) {
                             v.disagreements.push((item.id.clone(), score, o));
                         }
                     }

@@ -151,6 +151,12 @@ def scale_rows(binary, scale, seconds, shards, work, sharded_only=False):
             changed = work / f"raw-{scale}x-{slug}"
             shutil.rmtree(changed, ignore_errors=True)
             shutil.copytree(raw, changed)
+            # The copy released once with the cache as it stands, then changed in place,
+            # as a maintainer corrects a study: the cache knows the copy's takes by their
+            # identity once they have settled (2 s, docs/scaling.md).
+            time.sleep(2.1)
+            measure([binary, "release", changed, "--version", "1.0.0", "--out", cached / f"{slug}-before",
+                     "--cache", cache])
             alter(changed)
             out[f"release ({change}, cache)"] = measure(
                 [binary, "release", changed, "--version", "1.0.0", "--out", cached / slug, "--cache", cache])

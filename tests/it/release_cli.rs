@@ -342,3 +342,58 @@ fn a_cached_rebuild_reuses_what_did_not_change_and_never_trusts_a_damaged_entry(
     let (said, _) = cached_release(&raw, &cache, &tmp.path().join("again"));
     assert!(said.contains("43 entries reused"), "{said}");
 }
+
+/// A take's BLAKE3 is kept under the file's identity once the take has settled, so a
+/// rebuild need not read it; a take rewritten in place — same size, its modification time
+/// put back — has a new change time and is hashed again: the rebuild equals a release of
+/// the changed study from scratch.
+#[test]
+fn a_take_rewritten_in_place_with_its_time_put_back_is_still_seen_as_changed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = fixed_study(tmp.path());
+    // Older than the cache's two seconds of settling, so its digests are kept.
+    std::thread::sleep(Duration::from_millis(2100));
+    let cache = tmp.path().join("cache");
+    let (_, sums) = cached_release(&raw, &cache, &tmp.path().join("first"));
+    assert_eq!(sums, common::golden_sums());
+    let kept = std::fs::read_dir(cache.join("takes")).unwrap().count();
+    assert_eq!(kept, 11, "one digest per take");
+
+    let mut takes: Vec<PathBuf> = std::fs::read_dir(raw.join("takes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    takes.sort();
+    let take = &takes[0];
+    let modified = std::fs::metadata(take).unwrap().modified().unwrap();
+    let text = std::fs::read_to_string(take).unwrap();
+    let last = text.trim_end().rfind('\n').unwrap() + 1;
+    let digit = last + text[last..].rfind(|c: char| c.is_ascii_digit()).unwrap();
+    let mut bytes = text.into_bytes();
+    bytes[digit] = if bytes[digit] == b'1' { b'2' } else { b'1' };
+    std::fs::write(take, &bytes).unwrap();
+    std::fs::File::options()
+        .write(true)
+        .open(take)
+        .unwrap()
+        .set_modified(modified)
+        .unwrap();
+    assert_eq!(
+        std::fs::metadata(take).unwrap().modified().unwrap(),
+        modified
+    );
+
+    let (_, cached) = cached_release(&raw, &cache, &tmp.path().join("cached"));
+    let fresh = release_command(&raw, "1.0.0", &tmp.path().join("fresh"))
+        .output()
+        .unwrap();
+    assert_eq!(fresh.status.code(), Some(0), "{}", stderr(&fresh));
+    let fresh =
+        std::fs::read_to_string(tmp.path().join("fresh/datagrace-1.0.0/SHA256SUMS")).unwrap();
+    assert_ne!(
+        cached,
+        common::golden_sums(),
+        "the change reaches the release"
+    );
+    assert_eq!(cached, fresh);
+}

@@ -22,6 +22,12 @@
 //!
 //! A rebuild reads every take and every membership, so those are hashed with BLAKE3, not
 //! SHA-256: the take's SHA-256, which the takes table publishes, is kept in its part.
+//! - `takes/<name>.json`: a take's BLAKE3 with the file's identity when it was hashed
+//!   (device, inode, size, modification and change times, as git's index and DVC keep
+//!   them). The digest is used again only while all five are unchanged; a file changed in
+//!   any way has a new change time, which no program can set back. A take changed within
+//!   [`SETTLED`] of its hashing is not kept (git's "racy" entries), so a change in the
+//!   same clock tick is never missed.
 
 use super::shard::part::{listed_part, read_part, write_part};
 use crate::labels_table::UnionIdentity;
@@ -30,7 +36,7 @@ use crate::release::UserPart;
 use crate::DatasetsError;
 use from::grid::Mesh;
 use ingest::RawStudy;
-use schema::digest::{bytes_blake3, text_sha256};
+use schema::digest::{bytes_blake3, file_blake3, text_sha256};
 use schema::manifest::{FileEntry, FORMAT_VERSION};
 use schema::UserId;
 use serde::{Deserialize, Serialize};
@@ -39,6 +45,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 const CACHE_FORMAT: &str = "datagrace-cache-2";
 const ENTRY: &str = "entry.json";
+const SUBDIRS: [&str; 5] = ["parts", "mesh", "labels", "grid", "takes"];
+/// How long a take must have been left alone before its digest is kept by its identity.
+const SETTLED: std::time::Duration = std::time::Duration::from_secs(2);
 
 /// A cache directory, and what it was asked for.
 pub struct Cache {
@@ -76,7 +85,7 @@ enum Found<T> {
 
 impl Cache {
     pub fn open(dir: &Path) -> Result<Cache, DatasetsError> {
-        for sub in ["parts", "mesh", "labels", "grid"] {
+        for sub in SUBDIRS {
             let d = dir.join(sub);
             std::fs::create_dir_all(&d).map_err(|e| DatasetsError::io(&d, e))?;
         }
@@ -124,6 +133,43 @@ impl Cache {
         let part = compute()?;
         self.store_part(&dir, &key, &part)?;
         Ok((part, key))
+    }
+
+    /// The BLAKE3 of the take at `path`: the one kept for it while the file is, by its
+    /// identity, the file that was hashed; else hashed now (and kept once it has settled).
+    pub fn take_blake3(&self, path: &Path) -> std::io::Result<String> {
+        let Some(stamp) = FileStamp::of(path)? else {
+            return file_blake3(path);
+        };
+        let memo = self
+            .dir
+            .join("takes")
+            .join(format!("{}.json", bytes_blake3(stamp.path.as_bytes())));
+        let kept = std::fs::read(&memo)
+            .ok()
+            .and_then(|text| serde_json::from_slice::<TakeDigest>(&text).ok())
+            .filter(|d| d.stamp == stamp && d.check == d.checksum());
+        if let Some(kept) = kept {
+            return Ok(kept.blake3);
+        }
+        let blake3 = file_blake3(path)?;
+        if stamp.settled() && FileStamp::of(path)?.as_ref() == Some(&stamp) {
+            let mut digest = TakeDigest {
+                stamp,
+                blake3: blake3.clone(),
+                check: String::new(),
+            };
+            digest.check = digest.checksum();
+            if let Ok(text) = serde_json::to_vec(&digest) {
+                // A digest that cannot be kept is hashed again next time: not an error.
+                let staging = self.staging("take");
+                if std::fs::write(&staging, text).is_ok() {
+                    let _ = std::fs::rename(&staging, &memo);
+                }
+                let _ = std::fs::remove_file(&staging);
+            }
+        }
+        Ok(blake3)
     }
 
     fn read_part(&self, dir: &Path, key: &str, user: &UserId) -> Found<UserPart> {
@@ -257,6 +303,65 @@ impl Cache {
         let n = NEXT.fetch_add(1, Ordering::Relaxed);
         self.dir
             .join(format!(".staging-{key}-{}-{n}", std::process::id()))
+    }
+}
+
+/// A file's identity: its absolute path, device, inode, size, and modification and change
+/// times in nanoseconds.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+struct FileStamp {
+    path: String,
+    device: u64,
+    inode: u64,
+    bytes: u64,
+    modified_ns: i128,
+    changed_ns: i128,
+}
+
+impl FileStamp {
+    /// `None` where the platform has no inode and change time.
+    #[cfg(unix)]
+    fn of(path: &Path) -> std::io::Result<Option<FileStamp>> {
+        use std::os::unix::fs::MetadataExt;
+        let meta = std::fs::metadata(path)?;
+        let ns = |s: i64, n: i64| i128::from(s) * 1_000_000_000 + i128::from(n);
+        Ok(Some(FileStamp {
+            path: std::path::absolute(path)?.to_string_lossy().into_owned(),
+            device: meta.dev(),
+            inode: meta.ino(),
+            bytes: meta.size(),
+            modified_ns: ns(meta.mtime(), meta.mtime_nsec()),
+            changed_ns: ns(meta.ctime(), meta.ctime_nsec()),
+        }))
+    }
+
+    #[cfg(not(unix))]
+    fn of(_: &Path) -> std::io::Result<Option<FileStamp>> {
+        Ok(None)
+    }
+
+    /// Last changed at least [`SETTLED`] ago, by this machine's clock.
+    fn settled(&self) -> bool {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as i128);
+        now - self.changed_ns >= SETTLED.as_nanos() as i128
+    }
+}
+
+/// `takes/<name>.json`: a take's BLAKE3 and the identity of the file it was computed from;
+/// `check` is the BLAKE3 of both, so a damaged record is never used.
+#[derive(Debug, Serialize, Deserialize)]
+struct TakeDigest {
+    stamp: FileStamp,
+    blake3: String,
+    check: String,
+}
+
+impl TakeDigest {
+    fn checksum(&self) -> String {
+        let text = format!("{CACHE_FORMAT}\n{:?}\n{}", self.stamp, self.blake3);
+        bytes_blake3(text.as_bytes())
     }
 }
 

@@ -31,7 +31,7 @@ use ingest::scores::{score_vectors, ScoreSet, ScoreVector};
 use ingest::RawStudy;
 use rayon::prelude::*;
 use schema::agreement::Scope;
-use schema::digest::{file_blake3, file_sha256, text_sha256};
+use schema::digest::{file_sha256, text_sha256};
 use schema::raw::Session;
 use schema::Severity;
 use schema::Table;
@@ -342,7 +342,7 @@ pub fn user_parts(
             let part = match cache {
                 Some(cache) => {
                     // Keyed by the cheaper BLAKE3: a hit's part already holds the SHA-256.
-                    let blake3 = file_blake3(&path).map_err(io)?;
+                    let blake3 = cache.take_blake3(&path).map_err(io)?;
                     let (part, key) = cache.part(raw, &s.user(), &s.take_file, &blake3, compute)?;
                     (part, Some(key))
                 }

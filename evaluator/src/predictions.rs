@@ -16,6 +16,7 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use release_reader::read::ReleaseIdentity;
 use release_views::labels::Bits;
 use release_views::ResearchError;
+use schema::error::{FileError, Location};
 use schema::tables::USER_ID;
 use std::collections::HashMap;
 use std::io::BufRead;
@@ -105,14 +106,15 @@ pub struct Reading<'a> {
 
 /// Reads the file into slots; warnings say what was noticed but not refused.
 pub fn read_predictions(r: &Reading) -> Result<(Slots, Vec<EvalWarning>), ResearchError> {
-    match r.path.extension().and_then(|e| e.to_str()) {
+    let read = match r.path.extension().and_then(|e| e.to_str()) {
         Some(e) if e.eq_ignore_ascii_case("parquet") => read_parquet(r),
         Some(e) if e.eq_ignore_ascii_case("csv") => read_csv(r),
         _ => Err(ResearchError::Usage(format!(
             "--predictions {}: the file must end in .parquet or .csv",
             r.path.display()
         ))),
-    }
+    };
+    read.map_err(ResearchError::of_predictions)
 }
 
 fn check_identity(
@@ -159,14 +161,10 @@ impl<'a> Collector<'a> {
         }
     }
 
-    /// `where_` names the row ("row 12" or "line 13") for errors.
-    fn accept(&mut self, where_: &dyn Fn() -> String, row: Row) -> Result<(), ResearchError> {
-        let refuse = |column: &str, rule: String| {
-            ResearchError::refused(
-                self.r.path,
-                format!("{}, column `{column}`: {rule}", where_()),
-            )
-        };
+    /// `at` gives where a column's cell of this row is, for errors.
+    fn accept(&mut self, at: &dyn Fn(&str) -> Location, row: Row) -> Result<(), ResearchError> {
+        let refuse =
+            |column: &str, rule: String| FileError::invalid(self.r.path, at(column), rule).into();
         let u = match &self.last_user {
             Some((name, u)) if name == row.user_id => *u,
             _ => {
@@ -294,6 +292,7 @@ pub fn read_prediction_stream(
     stream: impl RecordBatchReader,
 ) -> Result<(Slots, Vec<EvalWarning>), ResearchError> {
     read_batches(r, &stream.schema(), stream, "an unreadable Arrow stream")
+        .map_err(ResearchError::of_predictions)
 }
 
 /// `schema` is the input's, with its metadata.
@@ -415,20 +414,17 @@ fn read_batch(
     );
     for row in 0..batch.num_rows() {
         let at = first_row + row as u64 + 1;
-        let empty = |name: &str| {
-            ResearchError::refused(
-                path,
-                format!("row {at}, column `{name}`: empty (null or NaN) where a value is required"),
-            )
+        let cell = |name: &str| Location::Cell {
+            row: at,
+            column: name.to_string(),
         };
-        let fraction = |name: &str, x: String| {
-            ResearchError::refused(
-                path,
-                format!(
-                    "row {at}, column `{name}`: {x} is not a whole number; {}",
-                    cast(name)
-                ),
-            )
+        let empty = |name: &str| -> ResearchError {
+            let rule = "empty (null or NaN) where a value is required";
+            FileError::invalid(path, cell(name), rule).into()
+        };
+        let fraction = |name: &str, x: String| -> ResearchError {
+            let rule = format!("{x} is not a whole number; {}", cast(name));
+            FileError::invalid(path, cell(name), rule).into()
         };
         let whole = |cell: Option<Result<i128, String>>, name: &str| match cell {
             None => Err(empty(name)),
@@ -453,7 +449,7 @@ fn read_batch(
             seed,
             fold,
         };
-        c.accept(&|| format!("row {at}"), cells)?;
+        c.accept(&cell, cells)?;
     }
     Ok(())
 }
@@ -624,13 +620,13 @@ fn read_csv(r: &Reading) -> Result<(Slots, Vec<EvalWarning>), ResearchError> {
             break;
         }
         let line = record.position().map_or(0, |p| p.line());
-        let where_ = || format!("line {line}");
+        let field = |name: &str| Location::Field {
+            line,
+            column: name.to_string(),
+        };
         let cell = |i: usize| record.get(i).unwrap_or("");
-        let bad = |name: &str, text: &str| {
-            ResearchError::refused(
-                r.path,
-                format!("line {line}, column `{name}`: `{text}` is not a number"),
-            )
+        let bad = |name: &str, text: &str| -> ResearchError {
+            FileError::invalid(r.path, field(name), format!("`{text}` is not a number")).into()
         };
         let int = |i: usize, name: &str| -> Result<i128, ResearchError> {
             match cell(i) {
@@ -651,7 +647,7 @@ fn read_csv(r: &Reading) -> Result<(Slots, Vec<EvalWarning>), ResearchError> {
         };
         let fold = layout.fold.map(|i| int(i, "fold")).transpose()?;
         collector.accept(
-            &where_,
+            &field,
             Row {
                 user_id: cell(layout.user_id),
                 grid_id: int(layout.grid_id, "grid_id")?,

@@ -7,7 +7,7 @@ use ingest::study::Study;
 
 use schema::Convention;
 use takes::Take;
-use ingest::IngestError;
+use ingest::FileError;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::io::Write;
@@ -82,7 +82,7 @@ pub fn study() -> &'static Study {
 
 /// A take target: `data` as a file named `name` either reads as a take, on which QC and
 /// the ISB joint angles then run, or is refused with an error.
-pub fn take(name: &str, data: &[u8], read: fn(&Path) -> Result<Take, IngestError>) {
+pub fn take(name: &str, data: &[u8], read: fn(&Path) -> Result<Take, FileError>) {
     if let Ok(take) = read(&as_file(name, data)) {
         let _ = ingest::qc::check_take(&take, study());
         let _ = ingest::angles::take_angles(&take, study(), Convention::Isb);

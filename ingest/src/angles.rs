@@ -5,7 +5,7 @@
 use crate::angle_series::{dof_columns, implausible, AngleSeries, FrameFlags};
 use crate::kinematics::{elbow_flexion, zyx_euler, ShoulderAngles};
 use crate::study::Study;
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use schema::Bone;
 use schema::Convention;
@@ -18,13 +18,13 @@ pub fn study_take_angles(
     take: &Take,
     study: &Study,
     participant: Option<&schema::raw::Participant>,
-) -> Result<AngleSeries, IngestError> {
+) -> Result<AngleSeries, FileError> {
     use crate::study::KinematicsSource;
     let k = &study.kinematics;
     if k.source == KinematicsSource::Bones {
         return take_angles(take, study, k.convention);
     }
-    let refuse = |rule: String| IngestError::invalid(&take.path, Location::File, rule);
+    let refuse = |rule: String| FileError::invalid(&take.path, Location::File, rule);
     if k.convention != Convention::Isb {
         return Err(refuse(
             "kinematics from markers give ISB angles: study.toml's [kinematics] convention must be \"isb\"".into(),
@@ -61,7 +61,7 @@ pub fn recording_angles(
     rec: &Recording,
     study: &Study,
     convention: Convention,
-) -> Result<AngleSeries, IngestError> {
+) -> Result<AngleSeries, FileError> {
     match rec {
         Recording::Take(take) => take_angles(take, study, convention),
         Recording::Angles(table) => table_angles(table, study, convention),
@@ -77,7 +77,7 @@ struct ArmBones<'a> {
     hand: &'a RigidTrack,
 }
 
-fn arm_bones<'a>(take: &'a Take, study: &Study) -> Result<ArmBones<'a>, IngestError> {
+fn arm_bones<'a>(take: &'a Take, study: &Study) -> Result<ArmBones<'a>, FileError> {
     let a = &study.kinematics.alignment;
     let hand = Bone::ALL
         .into_iter()
@@ -87,7 +87,7 @@ fn arm_bones<'a>(take: &'a Take, study: &Study) -> Result<ArmBones<'a>, IngestEr
     let skeletons = take.skeletons();
     if skeletons.is_empty() {
         let count = |k| take.markers.iter().filter(|m| m.kind == k).count();
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             &take.path,
             Location::File,
             format!(
@@ -112,7 +112,7 @@ fn arm_bones<'a>(take: &'a Take, study: &Study) -> Result<ArmBones<'a>, IngestEr
         [one] => *one,
         [] => {
             let names: Vec<&str> = needed.iter().map(|b| b.motive_name()).collect();
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 &take.path,
                 Location::File,
                 format!(
@@ -123,7 +123,7 @@ fn arm_bones<'a>(take: &'a Take, study: &Study) -> Result<ArmBones<'a>, IngestEr
             ));
         }
         many => {
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 &take.path,
                 Location::File,
                 format!(
@@ -155,7 +155,7 @@ pub fn take_angles(
     take: &Take,
     study: &Study,
     convention: Convention,
-) -> Result<AngleSeries, IngestError> {
+) -> Result<AngleSeries, FileError> {
     let bones = arm_bones(take, study)?;
     let a = &study.kinematics.alignment;
     let (thorax_axes, humerus_axes) = (a.thorax.axes.matrix(), a.humerus.axes.matrix());
@@ -226,9 +226,9 @@ pub fn table_angles(
     table: &AngleTable,
     study: &Study,
     convention: Convention,
-) -> Result<AngleSeries, IngestError> {
+) -> Result<AngleSeries, FileError> {
     if table.convention != convention {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             &table.path,
             Location::Row(1),
             format!(
@@ -268,7 +268,7 @@ pub fn write_angles_csv(
     series: &AngleSeries,
     centres: Option<&[[[f64; 3]; 3]]>,
     path: &std::path::Path,
-) -> Result<(), IngestError> {
+) -> Result<(), FileError> {
     use takes::push_fixed6;
     schema::output::write_atomically(path, |w| {
         use std::io::Write;

@@ -1,6 +1,6 @@
 //! participants.csv and sessions.csv: who took part and which sessions were recorded.
 
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use schema::raw::{
     Participant, Session, PARTICIPANT_COLUMNS, PARTICIPANT_OPTIONAL_COLUMNS, SESSION_COLUMNS,
     SESSION_OPTIONAL_COLUMNS,
@@ -11,7 +11,7 @@ use takes::csv_text::CsvText;
 
 /// Reads participants.csv. A column outside the allow-list is refused by name, because
 /// it may carry personal data (names, birth dates, record numbers); so is an exact age.
-pub fn read_participants(path: &Path) -> Result<Vec<Participant>, IngestError> {
+pub fn read_participants(path: &Path) -> Result<Vec<Participant>, FileError> {
     read_table(
         path,
         &PARTICIPANT_COLUMNS,
@@ -20,7 +20,7 @@ pub fn read_participants(path: &Path) -> Result<Vec<Participant>, IngestError> {
     )
 }
 
-pub fn read_sessions(path: &Path) -> Result<Vec<Session>, IngestError> {
+pub fn read_sessions(path: &Path) -> Result<Vec<Session>, FileError> {
     read_table(
         path,
         &SESSION_COLUMNS,
@@ -139,7 +139,7 @@ fn read_table<T: DeserializeOwned>(
     columns: &[&str],
     optional: &[&str],
     check: impl Fn(&T) -> Result<(), RowProblem>,
-) -> Result<Vec<T>, IngestError> {
+) -> Result<Vec<T>, FileError> {
     let text = CsvText::read(path)?;
     let mut builder = csv::ReaderBuilder::new();
     builder.trim(csv::Trim::All);
@@ -158,7 +158,7 @@ fn read_table<T: DeserializeOwned>(
             .map_err(|e| csv_error(path, &text, &header, Some(&record), e))?;
         check(&row).map_err(|(column, rule)| {
             let row = text.line(record.position());
-            IngestError::invalid(
+            FileError::invalid(
                 path,
                 Location::Cell {
                     row,
@@ -177,11 +177,11 @@ fn check_header(
     header: &[String],
     columns: &[&str],
     optional: &[&str],
-) -> Result<(), IngestError> {
+) -> Result<(), FileError> {
     let allowed: Vec<&str> = columns.iter().chain(optional).copied().collect();
     for (i, name) in header.iter().enumerate() {
         if !allowed.contains(&name.as_str()) {
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 path,
                 Location::Cell {
                     row: 1,
@@ -195,7 +195,7 @@ fn check_header(
             ));
         }
         if header[..i].contains(name) {
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 path,
                 Location::Cell {
                     row: 1,
@@ -206,7 +206,7 @@ fn check_header(
         }
     }
     if let Some(missing) = columns.iter().find(|c| !header.iter().any(|h| h == *c)) {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             path,
             Location::Row(1),
             format!("required column `{missing}` is missing"),
@@ -221,7 +221,7 @@ fn csv_error(
     header: &[String],
     record: Option<&csv::StringRecord>,
     e: csv::Error,
-) -> IngestError {
+) -> FileError {
     let row = e.position().map(|p| text.line(Some(p)));
     let rule = match e.kind() {
         csv::ErrorKind::Deserialize { err, .. } => err.kind().to_string(),
@@ -243,8 +243,8 @@ fn csv_error(
         _ => Location::File,
     };
     match e.into_kind() {
-        csv::ErrorKind::Io(io) => IngestError::io(path, io),
-        _ => IngestError::invalid(path, location, rule),
+        csv::ErrorKind::Io(io) => FileError::io(path, io),
+        _ => FileError::invalid(path, location, rule),
     }
 }
 

@@ -18,4 +18,4 @@ pub mod study;
 pub mod validate;
 
 pub use raw_study::RawStudy;
-pub use takes::{IngestError, Location};
+pub use takes::{FileError, Location};

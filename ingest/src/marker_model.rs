@@ -15,7 +15,7 @@
 use crate::angle_series::{implausible, AngleSeries, FrameFlags};
 use crate::kinematics::{elbow_flexion, ShoulderAngles};
 use crate::study::Study;
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 use schema::Convention;
 use schema::Side;
@@ -185,7 +185,7 @@ pub fn marker_angles(
     landmarks: &Landmarks,
     parameters: &ArmParameters,
     study: &Study,
-) -> Result<MarkerAngles, IngestError> {
+) -> Result<MarkerAngles, FileError> {
     check_parameters(take, parameters)?;
     let tracks = landmark_tracks(take, &landmarks.labels(study.study.arm))?;
     // The left arm is the right arm of the body mirrored through the lab's X = 0 plane:
@@ -230,14 +230,14 @@ pub fn marker_angles(
     Ok(MarkerAngles { series, centres })
 }
 
-fn check_parameters(take: &Take, p: &ArmParameters) -> Result<(), IngestError> {
+fn check_parameters(take: &Take, p: &ArmParameters) -> Result<(), FileError> {
     let named = [
         ("--shoulder-offset-mm", p.shoulder_offset_mm),
         ("--elbow-width-mm", p.elbow_width_mm),
         ("--wrist-width-mm", p.wrist_width_mm),
     ];
     match named.iter().find(|(_, v)| !PLAUSIBLE_ARM_MM.contains(v)) {
-        Some((name, v)) => Err(IngestError::invalid(
+        Some((name, v)) => Err(FileError::invalid(
             &take.path,
             Location::File,
             format!("{name}: {}", implausible_arm_length(*v)),
@@ -263,7 +263,7 @@ pub fn implausible_arm_length(v: f64) -> String {
 fn landmark_tracks<'a>(
     take: &'a Take,
     labels: &[String; 8],
-) -> Result<[&'a MarkerTrack; 8], IngestError> {
+) -> Result<[&'a MarkerTrack; 8], FileError> {
     let found = labels.each_ref().map(|label| take.labeled_marker(label));
     let missing: Vec<&str> = labels
         .iter()
@@ -272,7 +272,7 @@ fn landmark_tracks<'a>(
         .map(|(l, _)| l.as_str())
         .collect();
     if !missing.is_empty() {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             &take.path,
             Location::File,
             format!(

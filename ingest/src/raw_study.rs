@@ -5,7 +5,7 @@
 use crate::cohort::{read_participants, read_sessions};
 use crate::duplicates::{shared_takes, SharedTake, TakePrint};
 use crate::study::Study;
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use schema::raw::{
     Participant, Session, SessionStatus, PARTICIPANTS_FILE, SCORES_DIR, SESSIONS_FILE, STUDY_FILE,
     TAKES_DIR,
@@ -36,14 +36,14 @@ pub struct RawStudy {
 }
 
 impl RawStudy {
-    pub fn open(dir: &Path) -> Result<RawStudy, IngestError> {
+    pub fn open(dir: &Path) -> Result<RawStudy, FileError> {
         let study = Study::load(&dir.join(STUDY_FILE))?;
         let participants = read_participants(&dir.join(PARTICIPANTS_FILE))?;
         let sessions_path = dir.join(SESSIONS_FILE);
         let sessions = read_sessions(&sessions_path)?;
         let scores_dir = dir.join(SCORES_DIR);
         let mut score_sheets: Vec<PathBuf> = std::fs::read_dir(&scores_dir)
-            .map_err(|e| IngestError::io(&scores_dir, e))?
+            .map_err(|e| FileError::io(&scores_dir, e))?
             .filter_map(|entry| entry.ok().map(|e| e.path()))
             .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("csv" | "xlsx")))
             .collect();
@@ -73,7 +73,7 @@ impl RawStudy {
 
     /// Every way participants.csv and sessions.csv disagree with each other, with
     /// study.toml, or with the takes on disk.
-    pub fn consistency(&self) -> Vec<IngestError> {
+    pub fn consistency(&self) -> Vec<FileError> {
         let participants_path = self.dir.join(PARTICIPANTS_FILE);
         let sessions_path = self.dir.join(SESSIONS_FILE);
         let mut problems = Vec::new();
@@ -81,7 +81,7 @@ impl RawStudy {
         // scanning the earlier rows made a study of n sessions cost n².
         for (i, p) in self.participants.iter().enumerate() {
             if self.participant_rows[&p.participant_id] != i {
-                problems.push(IngestError::invalid(
+                problems.push(FileError::invalid(
                     &participants_path,
                     Location::Cell {
                         row: i as u64 + 2,
@@ -106,7 +106,7 @@ impl RawStudy {
                 problems.push(e);
             }
             if let Err(rule) = self.check_declared_duplicate(s) {
-                problems.push(IngestError::invalid(
+                problems.push(FileError::invalid(
                     &sessions_path,
                     Location::Cell {
                         row,
@@ -127,7 +127,7 @@ impl RawStudy {
                 .copied()
                 .find(|&j| !self.declared_duplicate(&s.user(), &self.sessions[j].user()));
             if let Some(first) = undeclared {
-                problems.push(IngestError::invalid(
+                problems.push(FileError::invalid(
                     &sessions_path,
                     Location::Cell {
                         row,
@@ -146,7 +146,7 @@ impl RawStudy {
                 .entry((&s.participant_id, &s.condition_id))
                 .or_insert(i);
             if first != i {
-                problems.push(IngestError::invalid(
+                problems.push(FileError::invalid(
                     &sessions_path,
                     Location::Row(row),
                     format!(
@@ -160,7 +160,7 @@ impl RawStudy {
         }
         for sheet in &self.score_sheets {
             if let Err(target) = inside(&self.dir, sheet) {
-                problems.push(IngestError::invalid(
+                problems.push(FileError::invalid(
                     sheet,
                     Location::File,
                     format!(
@@ -292,13 +292,13 @@ fn check_session(
     s: &Session,
     study: &Study,
     participants: &BTreeMap<ParticipantId, usize>,
-) -> Result<(), IngestError> {
+) -> Result<(), FileError> {
     let cell = |column: &str| Location::Cell {
         row,
         column: column.into(),
     };
     if !participants.contains_key(&s.participant_id) {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             file,
             cell("participant_id"),
             format!(
@@ -308,7 +308,7 @@ fn check_session(
         ));
     }
     if study.condition(&s.condition_id).is_none() {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             file,
             cell("condition_id"),
             format!(
@@ -318,14 +318,14 @@ fn check_session(
         ));
     }
     match s.status {
-        SessionStatus::Ok if s.take_file.is_empty() => Err(IngestError::invalid(
+        SessionStatus::Ok if s.take_file.is_empty() => Err(FileError::invalid(
             file,
             cell("take_file"),
             "an ok session needs a take file",
         )),
         SessionStatus::Ok => check_take_path(dir, &s.take_file)
-            .map_err(|rule| IngestError::invalid(file, cell("take_file"), rule)),
-        SessionStatus::Excluded if s.reason.trim().is_empty() => Err(IngestError::invalid(
+            .map_err(|rule| FileError::invalid(file, cell("take_file"), rule)),
+        SessionStatus::Excluded if s.reason.trim().is_empty() => Err(FileError::invalid(
             file,
             cell("reason"),
             "an excluded session needs a reason",

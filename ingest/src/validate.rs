@@ -8,7 +8,7 @@ use crate::qc::{check_take, Finding};
 use crate::scores::report::study_scores;
 use crate::scores::{ItemScore, SheetFinding};
 use crate::study::Study;
-use crate::{IngestError, RawStudy};
+use crate::{FileError, RawStudy};
 use rayon::prelude::*;
 use schema::raw::SESSIONS_FILE;
 use schema::Severity;
@@ -68,7 +68,7 @@ impl ValidationReport {
     }
 }
 
-pub fn validate_study(dir: &Path) -> Result<ValidationReport, IngestError> {
+pub fn validate_study(dir: &Path) -> Result<ValidationReport, FileError> {
     Ok(check_study(dir)?.report)
 }
 
@@ -80,7 +80,7 @@ pub struct CheckedStudy {
     pub scores: Vec<ItemScore>,
 }
 
-pub fn check_study(dir: &Path) -> Result<CheckedStudy, IngestError> {
+pub fn check_study(dir: &Path) -> Result<CheckedStudy, FileError> {
     let raw = RawStudy::open(dir)?;
     let mut consistency_errors: Vec<String> =
         raw.consistency().iter().map(ToString::to_string).collect();

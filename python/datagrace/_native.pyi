@@ -6,7 +6,14 @@ from typing import Any, List, Optional
 __version__: str
 
 class DatagraceError(Exception):
-    """A release, an input or a request that datagrace refuses; the message is the CLI's."""
+    """A release, an input or a request that datagrace refuses; the message is the CLI's.
+    Where a file failed: its path, and the 1-based row, the column's name or the 1-based
+    line where the problem sits (each None where it does not apply)."""
+
+    file: Optional[str]
+    row: Optional[int]
+    column: Optional[str]
+    line: Optional[int]
 
 class PredictionError(DatagraceError):
     """Predictions that `datagrace eval` refuses; the message names the row and column."""

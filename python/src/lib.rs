@@ -16,9 +16,11 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyCapsule;
+use pyo3::{IntoPyObjectExt, PyTypeInfo};
 use release_reader::signature::TrustedKeys;
 use release_reader::verify::{verify_release, Expected};
 use release_views::ResearchError;
+use schema::error::FileError;
 use std::path::{Path, PathBuf};
 
 create_exception!(
@@ -113,7 +115,7 @@ fn open_fold(
             out: &release,
             force: false,
         })
-        .map_err(|e| research_error(e, None))
+        .map_err(research_error)
     })?;
     Ok(FoldTables {
         source,
@@ -138,15 +140,13 @@ impl FoldTables {
         };
         let (schema, batches) = py
             .detach(|| self.source.rows(table))
-            .map_err(|e| research_error(e, None))?;
+            .map_err(research_error)?;
         Ok(ArrowStream::streaming(schema, batches, None))
     }
 
     /// The normalized export's users.parquet.
     fn users(&self, py: Python<'_>) -> PyResult<ArrowStream> {
-        let batch = py
-            .detach(|| self.source.users())
-            .map_err(|e| research_error(e, None))?;
+        let batch = py.detach(|| self.source.users()).map_err(research_error)?;
         Ok(ArrowStream::of(batch.schema(), vec![Ok(batch)], None))
     }
 
@@ -162,9 +162,7 @@ impl FoldTables {
 
     /// The normalized export's labels.parquet.
     fn labels(&self, py: Python<'_>) -> PyResult<ArrowStream> {
-        let (schema, batches) = py
-            .detach(|| self.source.labels())
-            .map_err(|e| research_error(e, None))?;
+        let (schema, batches) = py.detach(|| self.source.labels()).map_err(research_error)?;
         Ok(ArrowStream::streaming(schema, batches, None))
     }
 
@@ -178,7 +176,7 @@ impl FoldTables {
             .collect();
         let indices = py
             .detach(|| self.source.label_indices(grid))
-            .map_err(|e| research_error(e, None))?;
+            .map_err(research_error)?;
         let rows = indices.rows;
         Ok(ArrowStream::streaming(
             label_indices_schema(),
@@ -195,7 +193,7 @@ impl FoldTables {
                 let (schema, batches) = self.source.points()?;
                 Ok::<_, ResearchError>((schema, batches.collect::<Result<Vec<_>, _>>()?))
             });
-            self.points = Some(read.map_err(|e| research_error(e, None))?);
+            self.points = Some(read.map_err(research_error)?);
         }
         Ok(self.points.clone().expect("read above"))
     }
@@ -277,7 +275,7 @@ fn evaluate_file(
             predictions: &predictions,
             threshold,
         };
-        let report = evaluate(&request).map_err(|e| research_error(e, Some(&predictions)))?;
+        let report = evaluate(&request).map_err(research_error)?;
         to_json(&report)
     })
 }
@@ -308,8 +306,7 @@ fn evaluate_arrow(
         predictions,
         threshold,
     };
-    let report =
-        evaluate_stream(&request, stream).map_err(|e| research_error(e, Some(predictions)))?;
+    let report = evaluate_stream(&request, stream).map_err(research_error)?;
     to_json(&report)
 }
 
@@ -368,27 +365,60 @@ fn to_json(report: &impl serde::Serialize) -> PyResult<String> {
 }
 
 fn refused(e: release_reader::ReaderError) -> PyErr {
-    DatagraceError::new_err(e.to_string())
+    raise::<DatagraceError>(e.to_string(), e.file_error())
 }
 
-/// A usage error is a `ValueError`; a refusal of the predictions (at `predictions`) a
-/// `PredictionError`; everything else a `DatagraceError`.
-fn research_error(e: ResearchError, predictions: Option<&Path>) -> PyErr {
+/// By kind: a usage error is a `ValueError`, a refusal of the predictions a
+/// `PredictionError`, everything else a `DatagraceError`.
+fn research_error(e: ResearchError) -> PyErr {
     match &e {
         ResearchError::Usage(m) => PyValueError::new_err(m.clone()),
-        ResearchError::Refused { path, .. } | ResearchError::Io { path, .. }
-            if Some(path.as_path()) == predictions =>
-        {
-            PredictionError::new_err(e.to_string())
-        }
-        _ => DatagraceError::new_err(e.to_string()),
+        ResearchError::Predictions(file) => raise::<PredictionError>(e.to_string(), Some(file)),
+        _ => raise::<DatagraceError>(e.to_string(), e.file_error()),
     }
+}
+
+/// The exception `E` with the CLI's message and, from the file error at the bottom, the
+/// attributes `file`, `row`, `column` and `line` (each `None` where it does not apply).
+fn raise<E: PyTypeInfo>(message: String, file: Option<&FileError>) -> PyErr {
+    Python::attach(|py| {
+        let err = PyErr::new::<E, _>(message);
+        let value = err.value(py);
+        let location = file.map(|f| &f.location);
+        let attributes = [
+            (
+                "file",
+                file.map(|f| f.path.display().to_string())
+                    .into_bound_py_any(py),
+            ),
+            ("row", location.and_then(|l| l.row()).into_bound_py_any(py)),
+            (
+                "line",
+                location.and_then(|l| l.line()).into_bound_py_any(py),
+            ),
+            (
+                "column",
+                location.and_then(|l| l.column()).into_bound_py_any(py),
+            ),
+        ];
+        for (name, v) in attributes {
+            if let Ok(v) = v {
+                let _ = value.setattr(name, v);
+            }
+        }
+        err
+    })
 }
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("DatagraceError", m.py().get_type::<DatagraceError>())?;
+    let base = m.py().get_type::<DatagraceError>();
+    // An exception raised without a file (from Python, or about no file) has them as None.
+    for name in ["file", "row", "column", "line"] {
+        base.setattr(name, m.py().None())?;
+    }
+    m.add("DatagraceError", base)?;
     m.add("PredictionError", m.py().get_type::<PredictionError>())?;
     m.add_function(wrap_pyfunction!(cli, m)?)?;
     m.add_function(wrap_pyfunction!(verify, m)?)?;

@@ -153,6 +153,7 @@ def test_a_damaged_release_raises_verify_error(release, tmp_path):
     report = datagrace.verify(damaged)
     assert not report.ok and report.problems == e.value.problems
     assert isinstance(e.value, datagrace.DatagraceError)
+    assert e.value.file is None  # about the release as a whole, by its problems
 
 
 def test_an_unexpected_release_raises_verify_error(release):
@@ -302,6 +303,8 @@ def test_evaluate_refuses_what_eval_refuses(release, users):
     with pytest.raises(datagrace.PredictionError, match="row 1") as e:
         datagrace.evaluate(release, SCHEME, bad)
     assert "label" in str(e.value)
+    assert (e.value.row, e.value.column, e.value.line) == (1, "label", None)
+    assert e.value.file is not None
     unknown = table.set_column(0, "user_id", pa.array(["P99-C9"] * table.num_rows))
     with pytest.raises(datagrace.PredictionError, match="P99-C9"):
         datagrace.evaluate(release, SCHEME, unknown)

@@ -1,46 +1,57 @@
+use schema::error::FileError;
 use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ResearchError {
+    /// A file could not be read or written, or its content fails a check.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// Predictions that `eval` refuses: the file (or stream) and where in it.
+    #[error(transparent)]
+    Predictions(FileError),
     #[error(transparent)]
     Datasets(#[from] datasets::DatasetsError),
     #[error(transparent)]
-    Ingest(#[from] ingest::IngestError),
-    #[error(transparent)]
     Reader(#[from] release_reader::ReaderError),
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
     #[error("{}: plotting failed: {reason}", path.display())]
     Plot { path: PathBuf, reason: String },
     /// The request itself is malformed (a flag value no release could satisfy).
     #[error("{0}")]
     Usage(String),
-    /// The input at `path` fails a check; `reason` says which and what to do.
-    #[error("{}: {reason}", path.display())]
-    Refused { path: PathBuf, reason: String },
 }
 
 impl ResearchError {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        ResearchError::Io {
-            path: path.into(),
-            source,
+        ResearchError::File(FileError::io(path, source))
+    }
+
+    /// The input at `path` fails a check; `reason` says which and what to do.
+    pub fn refused(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
+        ResearchError::File(FileError::refused(path, reason))
+    }
+
+    /// This error, when a file failed, as a failure of the predictions: for the readers
+    /// of predictions to say so once, at their boundary.
+    pub fn of_predictions(self) -> Self {
+        match self {
+            ResearchError::File(e) => ResearchError::Predictions(e),
+            other => other,
         }
     }
 
-    pub fn refused(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
-        ResearchError::Refused {
-            path: path.into(),
-            reason: reason.into(),
+    /// The file error at the bottom, if a file failed.
+    pub fn file_error(&self) -> Option<&FileError> {
+        match self {
+            ResearchError::File(e) | ResearchError::Predictions(e) => Some(e),
+            ResearchError::Datasets(e) => e.file_error(),
+            ResearchError::Reader(e) => e.file_error(),
+            ResearchError::Plot { .. } | ResearchError::Usage(_) => None,
         }
     }
 }
 
 impl From<schema::output::PathIo> for ResearchError {
     fn from(e: schema::output::PathIo) -> Self {
-        ResearchError::io(e.path, e.source)
+        ResearchError::File(e.into())
     }
 }

@@ -132,21 +132,36 @@ impl fmt::Display for Bone {
     }
 }
 
+/// A name that is none of the skeleton's bones.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UnknownBone(pub String);
+
+impl fmt::Display for UnknownBone {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let names: Vec<_> = Bone::ALL.iter().map(|b| b.motive_name()).collect();
+        write!(
+            f,
+            "unknown bone `{}` (expected one of {})",
+            self.0,
+            names.join(", ")
+        )
+    }
+}
+
+impl std::error::Error for UnknownBone {}
+
 impl FromStr for Bone {
-    type Err = String;
+    type Err = UnknownBone;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         Bone::ALL
             .into_iter()
             .find(|b| b.motive_name() == s)
-            .ok_or_else(|| {
-                let names: Vec<_> = Bone::ALL.iter().map(|b| b.motive_name()).collect();
-                format!("unknown bone `{s}` (expected one of {})", names.join(", "))
-            })
+            .ok_or_else(|| UnknownBone(s.to_string()))
     }
 }
 
 impl TryFrom<String> for Bone {
-    type Error = String;
+    type Error = UnknownBone;
     fn try_from(s: String) -> Result<Self, Self::Error> {
         s.parse()
     }
@@ -175,7 +190,11 @@ mod tests {
         for bone in Bone::ALL {
             assert_eq!(bone.motive_name().parse::<Bone>().unwrap(), bone);
         }
-        assert!("Pelvis".parse::<Bone>().unwrap_err().contains("Pelvis"));
+        assert!("Pelvis"
+            .parse::<Bone>()
+            .unwrap_err()
+            .to_string()
+            .contains("Pelvis"));
     }
 
     #[test]

@@ -7,6 +7,7 @@ pub mod agreement;
 mod bones;
 pub mod digest;
 mod dof;
+pub mod error;
 mod ids;
 pub mod manifest;
 pub mod mcap;

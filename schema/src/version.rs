@@ -49,11 +49,16 @@ impl Version {
     }
 }
 
-impl std::str::FromStr for Version {
-    type Err = String;
+/// Text that is not a semantic version.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{0}` is not a semantic version X.Y.Z")]
+pub struct NotAVersion(pub String);
 
-    fn from_str(text: &str) -> Result<Version, String> {
-        Version::parse(text).ok_or_else(|| format!("`{text}` is not a semantic version X.Y.Z"))
+impl std::str::FromStr for Version {
+    type Err = NotAVersion;
+
+    fn from_str(text: &str) -> Result<Version, NotAVersion> {
+        Version::parse(text).ok_or_else(|| NotAVersion(text.to_string()))
     }
 }
 

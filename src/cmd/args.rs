@@ -20,7 +20,7 @@ pub struct SchemeArgs {
 }
 
 /// The study definition at `path`, or DataGRACE's.
-pub fn load_study(path: Option<&Path>) -> Result<Study, ingest::IngestError> {
+pub fn load_study(path: Option<&Path>) -> Result<Study, ingest::FileError> {
     match path {
         Some(path) => Study::load(path),
         None => ingest::recipes::datagrace(),

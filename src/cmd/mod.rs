@@ -210,7 +210,7 @@ data_failures!(
     serde_json::Error
 );
 #[cfg(feature = "full")]
-data_failures!(ingest::IngestError, datasets::DatasetsError);
+data_failures!(ingest::FileError, datasets::DatasetsError);
 
 #[cfg(feature = "full")]
 impl From<release_views::ResearchError> for Failure {

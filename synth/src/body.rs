@@ -120,13 +120,22 @@ fn rot(axis: Vector3<f64>, deg: f64) -> UnitQuaternion<f64> {
     UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), deg.to_radians())
 }
 
+/// A marker of study.toml that synth cannot place on its skeleton.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum UnplaceableMarker {
+    #[error("synth does not know where marker `{0}` sits")]
+    Unknown(String),
+    #[error("study.toml puts marker `{label}` on another bone than {bone}, where synth places it")]
+    OnAnotherBone { label: String, bone: Bone },
+}
+
 impl Body {
     pub fn new(
         study: &Study,
         height_cm: f64,
         arm_measures: &ArmParameters,
         rng: &mut Rng,
-    ) -> Result<Body, String> {
+    ) -> Result<Body, UnplaceableMarker> {
         let scale = height_cm * 10.0 / REFERENCE_HEIGHT_MM;
         let arm = rng.uniform(0.96, 1.04);
         let forearm = rng.uniform(0.96, 1.04);
@@ -145,11 +154,12 @@ impl Body {
             .iter()
             .map(|label| {
                 let (bone, offset) = reference_marker(label)
-                    .ok_or_else(|| format!("synth does not know where marker `{label}` sits"))?;
+                    .ok_or_else(|| UnplaceableMarker::Unknown(label.clone()))?;
                 if study.segment_of(label) != Some(bone) {
-                    return Err(format!(
-                        "study.toml puts marker `{label}` on another bone than {bone}, where synth places it"
-                    ));
+                    return Err(UnplaceableMarker::OnAnotherBone {
+                        label: label.clone(),
+                        bone,
+                    });
                 }
                 let jitter = Vector3::from_fn(|_, _| rng.uniform(-5.0, 5.0));
                 let jitter = if landmarks.contains(label) {

@@ -1,24 +1,18 @@
+use schema::error::FileError;
 use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SynthError {
+    /// A file could not be read or written, or the target cannot hold a study.
     #[error(transparent)]
-    Ingest(#[from] ingest::IngestError),
+    File(#[from] FileError),
     #[error(transparent)]
     Datasets(#[from] datasets::DatasetsError),
     #[error(transparent)]
     Sealed(#[from] release_reader::ReaderError),
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
     /// An option is out of its range (a usage error at the command line).
     #[error("{0}")]
     BadOption(String),
-    /// The target cannot hold a study.
-    #[error("{}: {reason}", path.display())]
-    Refused { path: PathBuf, reason: String },
     #[error("{}: writing the workbook failed: {source}", path.display())]
     Xlsx {
         path: PathBuf,
@@ -31,22 +25,17 @@ pub enum SynthError {
 
 impl SynthError {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        SynthError::Io {
-            path: path.into(),
-            source,
-        }
+        SynthError::File(FileError::io(path, source))
     }
 
+    /// The target cannot hold a study; `reason` says why.
     pub fn refused(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
-        SynthError::Refused {
-            path: path.into(),
-            reason: reason.into(),
-        }
+        SynthError::File(FileError::refused(path, reason))
     }
 }
 
 impl From<schema::output::PathIo> for SynthError {
     fn from(e: schema::output::PathIo) -> Self {
-        SynthError::io(e.path, e.source)
+        SynthError::File(e.into())
     }
 }

@@ -218,7 +218,7 @@ fn write_study(study: &Study, o: &SynthOptions, dir: &Path) -> Result<SynthSumma
         .iter()
         .map(|p| take::Subject::new(study, p, root.fork(PARTICIPANT_STREAM + p.index as u64)))
         .collect::<Result<_, _>>()
-        .map_err(|reason| SynthError::refused(dir.join(STUDY_FILE), reason))?;
+        .map_err(|reason| SynthError::refused(dir.join(STUDY_FILE), reason.to_string()))?;
     let usable: Vec<&cohort::PlannedSession> = planned
         .iter()
         .filter(|s| s.row.status == SessionStatus::Ok)

@@ -2,7 +2,7 @@
 //! a Motive CSV take with its defects, the ground-truth angles beside it, and the two OTs'
 //! scores of the session.
 
-use super::body::{Body, Stance};
+use super::body::{Body, Stance, UnplaceableMarker};
 use super::cohort::{take_file_name, PlannedSession, SynthParticipant};
 use super::defects::{Defect, DefectPlan, MARKER_NOISE_MM};
 use super::limits::JointLimits;
@@ -56,7 +56,11 @@ pub struct RecordedSession {
 }
 
 impl Subject {
-    pub fn new(study: &Study, p: &SynthParticipant, mut rng: Rng) -> Result<Subject, String> {
+    pub fn new(
+        study: &Study,
+        p: &SynthParticipant,
+        mut rng: Rng,
+    ) -> Result<Subject, UnplaceableMarker> {
         let arm_measures = super::cohort::arm_measures(p.row.height_cm);
         let body = Body::new(study, p.row.height_cm, &arm_measures, &mut rng)?;
         let baseline = JointLimits::unimpaired(&mut rng);

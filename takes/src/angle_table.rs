@@ -6,7 +6,7 @@
 
 use super::number::parse_cell;
 use crate::csv_text::CsvText;
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use schema::Convention;
 use std::path::{Path, PathBuf};
 
@@ -34,13 +34,13 @@ pub const KEYVANIAN_COLUMNS: [&str; 4] = [
     "elbow_flexion_deg",
 ];
 
-pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
+pub fn read_angle_table(path: &Path) -> Result<AngleTable, FileError> {
     let text = CsvText::read(path)?;
     // Cells are trimmed as they are read: the csv crate's trimming copies every record.
     let mut reader = text.reader(&csv::ReaderBuilder::new());
     let header: Vec<String> = reader
         .headers()
-        .map_err(|e| IngestError::invalid(path, Location::Row(1), e.to_string()))?
+        .map_err(|e| FileError::invalid(path, Location::Row(1), e.to_string()))?
         .iter()
         .map(|h| h.trim().to_owned())
         .collect();
@@ -55,7 +55,7 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
         .map(|c| (Convention::Isb, c))
         .or_else(|| find(&KEYVANIAN_COLUMNS).map(|c| (Convention::Keyvanian, c)))
         .ok_or_else(|| {
-            IngestError::invalid(
+            FileError::invalid(
                 path,
                 Location::Row(1),
                 format!(
@@ -67,7 +67,7 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
         })?;
     for (k, name) in header.iter().enumerate() {
         if header[..k].contains(name) {
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 path,
                 Location::Cell {
                     row: 1,
@@ -93,17 +93,13 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
             Ok(true) => {}
             Err(e) => {
                 let row = text.line(e.position());
-                return Err(IngestError::invalid(
-                    path,
-                    Location::Row(row),
-                    e.to_string(),
-                ));
+                return Err(FileError::invalid(path, Location::Row(row), e.to_string()));
             }
         }
         let row = text.line(record.position());
-        let cell = |j: usize| -> Result<Option<f64>, IngestError> {
+        let cell = |j: usize| -> Result<Option<f64>, FileError> {
             parse_cell(record.get(j).unwrap_or("").trim()).map_err(|rule| {
-                IngestError::invalid(
+                FileError::invalid(
                     path,
                     Location::Cell {
                         row,
@@ -124,7 +120,7 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
                 .trim()
                 .parse::<i64>()
                 .map_err(|_| {
-                    IngestError::invalid(
+                    FileError::invalid(
                         path,
                         Location::Cell {
                             row,
@@ -142,7 +138,7 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
         table.values.push(v);
     }
     if table.values.is_empty() {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             path,
             Location::File,
             "the table has a header but no rows",
@@ -155,7 +151,7 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, IngestError> {
 mod tests {
     use super::*;
 
-    fn read(name: &str, text: &str) -> Result<AngleTable, IngestError> {
+    fn read(name: &str, text: &str) -> Result<AngleTable, FileError> {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join(name);
         std::fs::write(&path, text).unwrap();

@@ -5,7 +5,7 @@
 //! quoted cells all counted. Tables read this way are small (sheets, participants,
 //! sessions, solved-angle tables), so holding the bytes costs nothing that matters.
 
-use crate::IngestError;
+use crate::FileError;
 use std::path::Path;
 
 pub struct CsvText {
@@ -15,8 +15,8 @@ pub struct CsvText {
 }
 
 impl CsvText {
-    pub fn read(path: &Path) -> Result<CsvText, IngestError> {
-        let bytes = std::fs::read(path).map_err(|e| IngestError::io(path, e))?;
+    pub fn read(path: &Path) -> Result<CsvText, FileError> {
+        let bytes = std::fs::read(path).map_err(|e| FileError::io(path, e))?;
         Ok(CsvText::new(bytes))
     }
 

@@ -9,7 +9,6 @@ pub mod arm;
 mod c3d;
 pub mod c3d_out;
 pub mod csv_text;
-mod error;
 mod lines;
 mod mcap;
 pub mod mcap_out;
@@ -20,7 +19,7 @@ pub mod table;
 mod trc;
 mod warning;
 
-pub use error::{IngestError, Location};
+pub use schema::error::{FileError, Location};
 use std::path::{Path, PathBuf};
 
 pub use angle_table::{read_angle_table, AngleTable, ISB_COLUMNS, KEYVANIAN_COLUMNS};
@@ -228,10 +227,10 @@ pub fn is_present<const N: usize>(v: &[f64; N]) -> bool {
 /// Reads any take or solved-angle table, recognising the format by its content:
 /// Motive CSV (`Format Version,…`), TRC (`PathFileType…`), or an angle table (CSV whose
 /// header names `*_deg` columns).
-pub fn read_recording(path: &Path) -> Result<Recording, IngestError> {
+pub fn read_recording(path: &Path) -> Result<Recording, FileError> {
     let head = read_head(path)?;
     if head.iter().all(u8::is_ascii_whitespace) {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             path,
             crate::Location::File,
             "the file is empty",
@@ -251,7 +250,7 @@ pub fn read_recording(path: &Path) -> Result<Recording, IngestError> {
     {
         read_angle_table(path).map(Recording::Angles)
     } else {
-        Err(IngestError::invalid(
+        Err(FileError::invalid(
             path,
             crate::Location::File,
             "not a take this version reads: expected a Motive CSV export (first cell `Format Version`), \
@@ -266,12 +265,12 @@ fn is_c3d_name(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("c3d"))
 }
 
-fn read_head(path: &Path) -> Result<Vec<u8>, IngestError> {
+fn read_head(path: &Path) -> Result<Vec<u8>, FileError> {
     use std::io::Read;
     let mut head = Vec::with_capacity(64);
     std::fs::File::open(path)
         .and_then(|f| f.take(64).read_to_end(&mut head))
-        .map_err(|e| IngestError::io(path, e))?;
+        .map_err(|e| FileError::io(path, e))?;
     let bom = [0xEF, 0xBB, 0xBF];
     if head.starts_with(&bom) {
         head.drain(..3);

@@ -3,7 +3,7 @@
 //! the line a user sees in an editor. Double-quoted fields (Motive quotes its ids) are
 //! unquoted, `""` standing for one quote.
 
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use std::io::BufRead;
 use std::path::Path;
 
@@ -31,10 +31,10 @@ pub(crate) enum LineError {
 
 impl LineError {
     /// The error as the reader of the file at `path` reports it.
-    pub fn at(self, path: &Path) -> IngestError {
+    pub fn at(self, path: &Path) -> FileError {
         match self {
-            LineError::Io(io) => IngestError::io(path, io),
-            LineError::NotUtf8 { line, field, byte } => IngestError::invalid(
+            LineError::Io(io) => FileError::io(path, io),
+            LineError::NotUtf8 { line, field, byte } => FileError::invalid(
                 path,
                 Location::Line(line),
                 format!(

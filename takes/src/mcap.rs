@@ -4,7 +4,7 @@
 //! message with the same sequence number.
 
 use super::{LengthUnit, MarkerKind, MarkerTrack, RigidTrack, Take, TakeFormat};
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use schema::mcap::{BONES_TOPIC, MARKERS_TOPIC, TAKE_METADATA};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -57,9 +57,9 @@ struct FrameData {
     markers: Option<Vec<Marker>>,
 }
 
-pub fn read_mcap(path: &Path) -> Result<Take, IngestError> {
-    let bytes = std::fs::read(path).map_err(|e| IngestError::io(path, e))?;
-    let bad = |location: Location, rule: String| IngestError::invalid(path, location, rule);
+pub fn read_mcap(path: &Path) -> Result<Take, FileError> {
+    let bytes = std::fs::read(path).map_err(|e| FileError::io(path, e))?;
+    let bad = |location: Location, rule: String| FileError::invalid(path, location, rule);
     let mut frames: BTreeMap<u32, FrameData> = BTreeMap::new();
     if let Some((byte, rule)) = super::mcap_records::record_problem(&bytes) {
         return Err(bad(Location::Byte(byte), rule));
@@ -123,7 +123,7 @@ fn assemble(
     frames: BTreeMap<u32, FrameData>,
     rate_hz: f64,
     settings: &BTreeMap<String, String>,
-) -> Result<Take, IngestError> {
+) -> Result<Take, FileError> {
     let n = frames.len();
     let mut bones: Vec<RigidTrack> = Vec::new();
     let mut markers: Vec<MarkerTrack> = Vec::new();
@@ -178,7 +178,7 @@ fn assemble(
                 t.translation.z,
             ];
             if values.iter().any(|v| !v.is_finite()) {
-                return Err(IngestError::invalid(
+                return Err(FileError::invalid(
                     path,
                     Location::Frame(u64::from(frame)),
                     format!("bone `{}` has a non-finite value", t.child_frame_id),
@@ -196,7 +196,7 @@ fn assemble(
                 .into_iter()
                 .find(|k| k.mcap_name() == m.kind)
             else {
-                return Err(IngestError::invalid(
+                return Err(FileError::invalid(
                     path,
                     Location::Frame(u64::from(frame)),
                     format!("unknown marker kind `{}`", m.kind),
@@ -225,7 +225,7 @@ fn assemble(
             };
             let p = m.position.map_or([f64::NAN; 3], mm);
             if m.position.is_some() && p.iter().any(|v| !v.is_finite()) {
-                return Err(IngestError::invalid(
+                return Err(FileError::invalid(
                     path,
                     Location::Frame(u64::from(frame)),
                     format!("marker `{}` has a non-finite position", m.label),

@@ -3,7 +3,7 @@
 //! datagrace writes shares: JSON timestamps and error conversion.
 
 use super::{MarkerKind, Take};
-use crate::IngestError;
+use crate::FileError;
 use schema::mcap::{
     BONES_SCHEMA, BONES_TOPIC, FRAME_TRANSFORMS_JSON_SCHEMA, LABELED_MARKERS_JSON_SCHEMA,
     MARKERS_SCHEMA, MARKERS_TOPIC, TAKE_METADATA,
@@ -149,7 +149,7 @@ fn metres(p: &[f64; 3]) -> serde_json::Value {
 
 /// `take` as an MCAP take: every bone and every marker (all kinds, with their assets).
 /// Rigid bodies have no channel; the count left out is returned.
-pub fn write_take_mcap(take: &Take, path: &Path) -> Result<usize, IngestError> {
+pub fn write_take_mcap(take: &Take, path: &Path) -> Result<usize, FileError> {
     let named = |asset: &Option<String>, label: &str| match asset {
         Some(a) => format!("{a}:{label}"),
         None => label.to_string(),

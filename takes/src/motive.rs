@@ -12,7 +12,7 @@
 use super::lines::DelimitedLines;
 use super::number::parse_cell_bytes;
 use super::{LengthUnit, MarkerKind, MarkerTrack, RigidTrack, Take, TakeFormat};
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use rayon::prelude::*;
 use std::io::Read;
 use std::path::Path;
@@ -63,19 +63,19 @@ enum Target {
     Ignored,
 }
 
-pub fn read_motive_csv(path: &Path) -> Result<Take, IngestError> {
+pub fn read_motive_csv(path: &Path) -> Result<Take, FileError> {
     read_motive(path, true)
 }
 
 /// `fast_rows` false sends every row through `parse_row`: the tests compare the two.
-fn read_motive(path: &Path, fast_rows: bool) -> Result<Take, IngestError> {
-    let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
-    let file_bytes = file.metadata().map_err(|e| IngestError::io(path, e))?.len();
+fn read_motive(path: &Path, fast_rows: bool) -> Result<Take, FileError> {
+    let file = std::fs::File::open(path).map_err(|e| FileError::io(path, e))?;
+    let file_bytes = file.metadata().map_err(|e| FileError::io(path, e))?.len();
     let mut lines = DelimitedLines::new(std::io::BufReader::with_capacity(1 << 20, file), b',');
     let advance = |lines: &mut DelimitedLines<_>| lines.advance().map_err(|e| e.at(path));
 
     if !advance(&mut lines)? {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             path,
             Location::File,
             "the file is empty",
@@ -85,7 +85,7 @@ fn read_motive(path: &Path, fast_rows: bool) -> Result<Take, IngestError> {
     let mut header_rows: Vec<(u64, Vec<String>)> = Vec::new();
     loop {
         if !advance(&mut lines)? {
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 path,
                 Location::Row(lines.line()),
                 "the file ends inside the header, before the `Frame,Time` axis row: no frame \
@@ -102,7 +102,7 @@ fn read_motive(path: &Path, fast_rows: bool) -> Result<Take, IngestError> {
             break;
         }
         if header_rows.len() > 6 {
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 path,
                 Location::Row(lines.line()),
                 "no `Frame,Time` axis row within the first 8 rows",
@@ -153,7 +153,7 @@ fn read_motive(path: &Path, fast_rows: bool) -> Result<Take, IngestError> {
         |rows| layout.append(rows, &channels, &mut take),
     )?;
     if take.frames.is_empty() {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             path,
             Location::File,
             "the header is complete but there are no frame rows",
@@ -197,7 +197,7 @@ fn read_rows<R: Read + Send>(
     layout: &RowLayout,
     header: &Header,
     mut append: impl FnMut(Rows) + Send,
-) -> Result<(), IngestError> {
+) -> Result<(), FileError> {
     let mut blocks = Blocks::new(path, carry, reader);
     let mut batch = blocks.next_batch()?;
     let mut parsed: Vec<Rows> = Vec::new();
@@ -226,16 +226,8 @@ fn read_rows<R: Read + Send>(
 
 /// `e`, found in a block whose lines were numbered from 1, at its row in the file: the
 /// block's first line is only known once the blocks before it are parsed.
-fn shift_rows(e: IngestError, lines_before: u64) -> IngestError {
-    let IngestError::Invalid {
-        file,
-        location,
-        rule,
-    } = e
-    else {
-        return e;
-    };
-    let location = match location {
+fn shift_rows(mut e: FileError, lines_before: u64) -> FileError {
+    e.location = match e.location {
         Location::Row(row) => Location::Row(row + lines_before),
         Location::Cell { row, column } => Location::Cell {
             row: row + lines_before,
@@ -243,11 +235,7 @@ fn shift_rows(e: IngestError, lines_before: u64) -> IngestError {
         },
         other => other,
     };
-    IngestError::Invalid {
-        file,
-        location,
-        rule,
-    }
+    e
 }
 
 /// The frame rows' bytes in blocks that end at a line end.
@@ -276,7 +264,7 @@ impl<'p, R: Read> Blocks<'p, R> {
     }
 
     /// Two blocks per thread, or fewer at the end of the file (none after it).
-    fn next_batch(&mut self) -> Result<Vec<Vec<u8>>, IngestError> {
+    fn next_batch(&mut self) -> Result<Vec<Vec<u8>>, FileError> {
         let batch = 2 * rayon::current_num_threads().max(1);
         let mut blocks = Vec::with_capacity(batch);
         while blocks.len() < batch && !self.eof {
@@ -285,7 +273,7 @@ impl<'p, R: Read> Blocks<'p, R> {
             let n = (&mut self.reader)
                 .take(self.block_bytes as u64)
                 .read_to_end(&mut block)
-                .map_err(|e| IngestError::io(self.path, e))?;
+                .map_err(|e| FileError::io(self.path, e))?;
             self.block_bytes = (2 * self.block_bytes).min(BLOCK_BYTES);
             self.eof = n == 0;
             if !self.eof {
@@ -433,7 +421,7 @@ fn parse_rows(
     block: &[u8],
     layout: &RowLayout,
     header: &Header,
-) -> Result<Rows, IngestError> {
+) -> Result<Rows, FileError> {
     let first_line_len = memchr::memchr(b'\n', block).unwrap_or(block.len()) + 1;
     let estimate = block.len() / first_line_len + 1;
     let mut rows = Rows {
@@ -632,10 +620,10 @@ fn parse_row(
     layout: &RowLayout,
     header: &Header,
     rows: &mut Rows,
-) -> Result<(), IngestError> {
-    let row_error = |rule: String| IngestError::invalid(path, Location::Row(line_no), rule);
+) -> Result<(), FileError> {
+    let row_error = |rule: String| FileError::invalid(path, Location::Row(line_no), rule);
     let cell_error = |j: usize, rule: String| {
-        IngestError::invalid(
+        FileError::invalid(
             path,
             Location::Cell {
                 row: line_no,
@@ -711,7 +699,7 @@ struct Settings {
 }
 
 impl Settings {
-    fn parse(path: &Path, cells: &[String]) -> Result<Settings, IngestError> {
+    fn parse(path: &Path, cells: &[String]) -> Result<Settings, FileError> {
         let cells: Vec<&str> = cells.iter().map(String::as_str).collect();
         let at = |key: &str| -> Option<(usize, &str)> {
             cells
@@ -720,7 +708,7 @@ impl Settings {
                 .map(|i| (i, cells.get(i + 1).copied().unwrap_or("")))
         };
         let bad = |i: usize, rule: String| {
-            IngestError::invalid(
+            FileError::invalid(
                 path,
                 Location::Cell {
                     row: 1,
@@ -730,7 +718,7 @@ impl Settings {
             )
         };
         if cells.first() != Some(&"Format Version") {
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 path,
                 Location::Cell {
                     row: 1,
@@ -815,14 +803,14 @@ impl Header {
     /// Header rows are Type, Name, ID, optionally Parent (1.25), then the component row
     /// (Rotation/Position), then the axis row. Motive labels them in column 2 from 1.22 on;
     /// 1.21 leaves the labels empty, so rows are also recognised by position.
-    fn from_rows(path: &Path, rows: Vec<(u64, Vec<String>)>) -> Result<Header, IngestError> {
+    fn from_rows(path: &Path, rows: Vec<(u64, Vec<String>)>) -> Result<Header, FileError> {
         let (axis_line, axes) = rows.last().cloned().unwrap_or_default();
         let rest = &rows[..rows.len() - 1];
         let roles: &[&str] = match rest.len() {
             4 => &["Type", "Name", "ID", ""],
             5 => &["Type", "Name", "ID", "Parent", ""],
             n => {
-                return Err(IngestError::invalid(
+                return Err(FileError::invalid(
                     path,
                     Location::Row(axis_line),
                     format!("expected 4 or 5 header rows (Type, Name, ID, [Parent,] Rotation/Position) before the axis row, found {n}"),
@@ -832,7 +820,7 @@ impl Header {
         for ((line, cells), role) in rest.iter().zip(roles) {
             let label = cells.get(1).map(String::as_str).unwrap_or("");
             if !label.is_empty() && label != *role {
-                return Err(IngestError::invalid(
+                return Err(FileError::invalid(
                     path,
                     Location::Cell {
                         row: *line,
@@ -845,7 +833,7 @@ impl Header {
                 ));
             }
             if cells.len() > axes.len() && cells[axes.len()..].iter().any(|c| !c.is_empty()) {
-                return Err(IngestError::invalid(
+                return Err(FileError::invalid(
                     path,
                     Location::Row(*line),
                     format!(
@@ -856,7 +844,7 @@ impl Header {
             }
         }
         if axes.get(1).is_none_or(|t| !t.starts_with("Time")) {
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 path,
                 Location::Cell {
                     row: axis_line,
@@ -896,7 +884,7 @@ impl Header {
     }
 
     /// Groups the columns into channels and creates the take's tracks.
-    fn channels(&self, path: &Path, take: &mut Take) -> Result<Vec<Channel>, IngestError> {
+    fn channels(&self, path: &Path, take: &mut Take) -> Result<Vec<Channel>, FileError> {
         let mut channels = Vec::new();
         let mut seen: Vec<(String, String, String)> = Vec::new();
         let mut j = 2;
@@ -913,7 +901,7 @@ impl Header {
                 })
                 .count();
             let bad = |rule: String| {
-                IngestError::invalid(
+                FileError::invalid(
                     path,
                     Location::Cell {
                         row: self.type_line,
@@ -974,7 +962,7 @@ impl Header {
         kind: &ChannelKind,
         parent: Option<String>,
         take: &mut Take,
-    ) -> Result<Target, IngestError> {
+    ) -> Result<Target, FileError> {
         if matches!(kind, ChannelKind::Quality) {
             return Ok(Target::Ignored);
         }
@@ -1008,7 +996,7 @@ impl Header {
             "Marker" if name.starts_with("Unlabeled") => MarkerKind::Unlabeled,
             "Marker" => MarkerKind::Labeled,
             other => {
-                return Err(IngestError::invalid(
+                return Err(FileError::invalid(
                     path,
                     Location::Cell {
                         row: self.type_line,
@@ -1019,7 +1007,7 @@ impl Header {
             }
         };
         if !matches!(kind, ChannelKind::Position) {
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 path,
                 Location::Cell {
                     row: self.type_line,

@@ -7,7 +7,7 @@
 
 use super::{c3d_out, MarkerKind, RigidTrack, Take};
 use crate::arm::SubjectArms;
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use std::collections::BTreeSet;
 use std::io::Write;
 use std::path::Path;
@@ -70,7 +70,7 @@ fn rigid(name: String, track: &RigidTrack) -> impl Iterator<Item = TakeColumn<'_
 impl<'a> TakeTable<'a> {
     /// The table of `take`; two markers or bones that would give one column name are
     /// refused, naming both.
-    pub fn new(take: &'a Take) -> Result<TakeTable<'a>, IngestError> {
+    pub fn new(take: &'a Take) -> Result<TakeTable<'a>, FileError> {
         let measured = [MarkerKind::Labeled, MarkerKind::Unlabeled];
         let mut columns: Vec<TakeColumn> = measured
             .iter()
@@ -90,7 +90,7 @@ impl<'a> TakeTable<'a> {
         );
         let mut seen = BTreeSet::new();
         if let Some(dup) = columns.iter().find(|c| !seen.insert(c.name.as_str())) {
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 &take.path,
                 Location::File,
                 format!(
@@ -117,7 +117,7 @@ impl<'a> TakeTable<'a> {
 }
 
 /// The table as CSV.
-pub fn write_table_csv(table: &TakeTable, path: &Path) -> Result<(), IngestError> {
+pub fn write_table_csv(table: &TakeTable, path: &Path) -> Result<(), FileError> {
     schema::output::write_atomically(path, |w| {
         let names: Vec<&str> = table.columns.iter().map(|c| c.name.as_str()).collect();
         writeln!(w, "frame,time_s,{}", names.join(","))?;
@@ -153,7 +153,7 @@ fn write_row(
 /// the marker row with each name over its X, Y, Z, the axis row, a blank line, then frames
 /// numbered from 1, mm, an empty cell where a marker is missing. Bones have no place in a
 /// TRC; the count of those left out is returned.
-pub fn write_trc(table: &TakeTable, path: &Path) -> Result<usize, IngestError> {
+pub fn write_trc(table: &TakeTable, path: &Path) -> Result<usize, FileError> {
     let take = table.take;
     let markers: Vec<&[TakeColumn]> = table.columns[..table.marker_columns].chunks(3).collect();
     let file_name = path
@@ -189,7 +189,7 @@ pub fn write_trc(table: &TakeTable, path: &Path) -> Result<usize, IngestError> {
 /// The measured markers as a C3D file (Intel, float, mm; see `c3d_out`), with the take's
 /// own subject measurements as the PROCESSING group. Returns the count of bones and rigid
 /// bodies left out, which C3D has no place for.
-pub fn write_c3d(table: &TakeTable, path: &Path) -> Result<usize, IngestError> {
+pub fn write_c3d(table: &TakeTable, path: &Path) -> Result<usize, FileError> {
     let take = table.take;
     let markers = &table.columns[..table.marker_columns];
     let labels: Vec<String> = markers
@@ -205,7 +205,7 @@ pub fn write_c3d(table: &TakeTable, path: &Path) -> Result<usize, IngestError> {
         processing: &processing,
     };
     if let Some(why) = layout.refusal() {
-        return Err(IngestError::invalid(&take.path, Location::File, why));
+        return Err(FileError::invalid(&take.path, Location::File, why));
     }
     schema::output::write_atomically(path, |w| {
         let mut c3d = c3d_out::C3dWriter::new(w, &layout)?;

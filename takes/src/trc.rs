@@ -5,19 +5,19 @@
 use super::lines::DelimitedLines;
 use super::number::parse_cell;
 use super::{LengthUnit, MarkerKind, MarkerTrack, Take, TakeFormat};
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use std::path::Path;
 
-pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
-    let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
+pub fn read_trc(path: &Path) -> Result<Take, FileError> {
+    let file = std::fs::File::open(path).map_err(|e| FileError::io(path, e))?;
     let mut lines = DelimitedLines::new(std::io::BufReader::with_capacity(1 << 20, file), b'\t');
     // The preamble's lines, each with its physical line number; the end of the file is
     // an error here, since a TRC needs all five.
-    let mut next = |what: &str| -> Result<(u64, String), IngestError> {
+    let mut next = |what: &str| -> Result<(u64, String), FileError> {
         if lines.advance().map_err(|e| e.at(path))? {
             Ok((lines.line(), lines.fields().join("\t")))
         } else {
-            Err(IngestError::invalid(
+            Err(FileError::invalid(
                 path,
                 Location::Line(lines.line() + 1),
                 format!("the file ends before its {what}"),
@@ -26,7 +26,7 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
     };
     let (_, first) = next("PathFileType line")?;
     if !first.starts_with("PathFileType") {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             path,
             Location::Line(1),
             "not a TRC file: the first line must start `PathFileType`",
@@ -41,7 +41,7 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
         .collect();
     let setting = |key: &str| settings.iter().find(|(k, _)| *k == key).map(|(_, v)| *v);
     let bad_setting = |key: &str, rule: String| {
-        IngestError::invalid(
+        FileError::invalid(
             path,
             Location::Cell {
                 row: values_line,
@@ -66,7 +66,7 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
     let (names_line, names) = next("marker-name row")?;
     let names: Vec<&str> = names.split('\t').map(str::trim).collect();
     if names.len() < 2 || names[0] != "Frame#" {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             path,
             Location::Line(names_line),
             "the marker-name row must start `Frame#\\tTime`",
@@ -79,7 +79,7 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
         .collect();
     for (k, label) in labels.iter().enumerate() {
         if labels[..k].contains(label) {
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 path,
                 Location::Line(names_line),
                 format!("marker `{label}` appears twice"),
@@ -106,7 +106,7 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
         .filter(|a| !a.is_empty())
         .collect();
     if axes != expected {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             path,
             Location::Line(axes_line),
             format!(
@@ -150,7 +150,7 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
         let line_no = lines.line();
         let cells: Vec<&str> = (0..lines.len()).map(|j| lines.get(j)).collect();
         if cells.len() < width {
-            return Err(IngestError::invalid(
+            return Err(FileError::invalid(
                 path,
                 Location::Line(line_no),
                 format!(
@@ -169,7 +169,7 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
                     ["X", "Y", "Z"][(j - 2) % 3]
                 ),
             };
-            IngestError::invalid(
+            FileError::invalid(
                 path,
                 Location::Cell {
                     row: line_no,
@@ -208,7 +208,7 @@ pub fn read_trc(path: &Path) -> Result<Take, IngestError> {
         }
     }
     if take.frames.is_empty() {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             path,
             Location::Line(lines.line() + 1),
             "the file ends before its data",

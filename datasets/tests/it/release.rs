@@ -170,8 +170,8 @@ fn a_published_version_is_never_overwritten() {
     let err = build(&raw, "2.0.0", &out).unwrap_err().to_string();
     assert!(err.contains("never overwritten"), "{err}");
     assert_eq!(files(&first.dir), before);
-    let short = "2.0".parse::<Version>().unwrap_err();
-    assert!(short.contains("not a semantic version"), "{short}");
+    let short = "2.0".parse::<Version>().unwrap_err().to_string();
+    assert_eq!(short, "`2.0` is not a semantic version X.Y.Z");
 }
 
 /// Rewrites `file` in a release and re-seals the manifest and SHA256SUMS around it, as a

@@ -5,7 +5,7 @@ use super::sheet::{Sheet, SheetForm};
 use super::{CellRef, ItemScore, SheetFinding};
 use crate::pii::scan_free_text;
 use crate::study::{Shortcut, Study};
-use crate::IngestError;
+use crate::FileError;
 use schema::raw::{
     Session, SessionStatus, SCORE_LONG_COLUMNS, SCORE_WIDE_KEY_COLUMNS, SCORE_WIDE_NOTES_COLUMN,
 };
@@ -118,10 +118,10 @@ type RecordedSheets = BTreeMap<Key, SheetScores>;
 /// Checks sheets as `sheets` reads them, one at a time: only the scores found so far are
 /// held, not every sheet's text (a study of 11,000 participants has 88,000 sheets).
 pub fn check_sheets(
-    sheets: impl IntoIterator<Item = Result<Sheet, IngestError>>,
+    sheets: impl IntoIterator<Item = Result<Sheet, FileError>>,
     study: &Study,
     sessions: Option<SessionList>,
-) -> Result<ScoreSet, IngestError> {
+) -> Result<ScoreSet, FileError> {
     let items: Items = study
         .items()
         .enumerate()

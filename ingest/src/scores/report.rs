@@ -5,7 +5,7 @@ use super::kappa::{agreement_table, ScopeAgreement};
 
 use super::{check_sheets, read_sheet, score_vectors, ScoreSet, SessionList, SheetFinding};
 use crate::study::Study;
-use crate::{IngestError, RawStudy};
+use crate::{FileError, RawStudy};
 use schema::agreement::Scope;
 use schema::Severity;
 use serde::Serialize;
@@ -26,7 +26,7 @@ pub struct KappaReport {
 }
 
 /// The score sheets of a raw study, checked against its sessions.
-pub fn study_scores(raw: &RawStudy) -> Result<ScoreSet, IngestError> {
+pub fn study_scores(raw: &RawStudy) -> Result<ScoreSet, FileError> {
     let sheets = raw.score_sheets.iter().map(|p| read_sheet(p));
     let sessions_file = raw.dir.join(schema::raw::SESSIONS_FILE);
     check_sheets(
@@ -40,7 +40,7 @@ pub fn study_scores(raw: &RawStudy) -> Result<ScoreSet, IngestError> {
 }
 
 /// Score sheet files checked against a study alone (no sessions to check).
-pub fn file_scores(files: &[PathBuf], study: &Study) -> Result<ScoreSet, IngestError> {
+pub fn file_scores(files: &[PathBuf], study: &Study) -> Result<ScoreSet, FileError> {
     check_sheets(files.iter().map(|p| read_sheet(p)), study, None)
 }
 
@@ -64,8 +64,8 @@ pub fn kappa_report(study: &Study, set: &ScoreSet, sheets: &[PathBuf]) -> KappaR
 /// `kappa RAW` or `kappa SHEET...`.
 pub fn kappa_for(
     inputs: &[PathBuf],
-    study_for_files: impl FnOnce() -> Result<Study, IngestError>,
-) -> Result<(Study, KappaReport), IngestError> {
+    study_for_files: impl FnOnce() -> Result<Study, FileError>,
+) -> Result<(Study, KappaReport), FileError> {
     if let [dir] = inputs {
         if dir.is_dir() {
             let raw = RawStudy::open(dir)?;

@@ -1,7 +1,7 @@
 //! Reading a score sheet into a plain table of text cells, from CSV or from the first
 //! worksheet of an XLSX workbook, and recognising its form from the header.
 
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use calamine::{Data, Reader};
 use schema::raw::{SCORE_LONG_COLUMNS, SCORE_WIDE_KEY_COLUMNS};
 use std::collections::BTreeMap;
@@ -41,7 +41,7 @@ pub const FORMULA_WITHOUT_VALUE: &str =
 pub const DATE_CELL: &str = "a date, not a score";
 pub const ERROR_CELL: &str = "an error value (such as #DIV/0!), not a score";
 
-pub fn read_sheet(path: &Path) -> Result<Sheet, IngestError> {
+pub fn read_sheet(path: &Path) -> Result<Sheet, FileError> {
     let is_xlsx = path
         .extension()
         .and_then(|e| e.to_str())
@@ -52,7 +52,7 @@ pub fn read_sheet(path: &Path) -> Result<Sheet, IngestError> {
         (read_csv(path)?, BTreeMap::new())
     };
     if table.is_empty() {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             path,
             Location::File,
             "the sheet is empty",
@@ -63,7 +63,7 @@ pub fn read_sheet(path: &Path) -> Result<Sheet, IngestError> {
         .take(MAX_TITLE_ROWS + 1)
         .position(|(_, cells)| form_of(&trimmed(cells)).is_some());
     let Some(at) = found else {
-        return Err(IngestError::invalid(
+        return Err(FileError::invalid(
             path,
             Location::Row(table[0].0),
             format!(
@@ -105,7 +105,7 @@ fn form_of(header: &[String]) -> Option<SheetForm> {
     }
 }
 
-fn read_csv(path: &Path) -> Result<Rows, IngestError> {
+fn read_csv(path: &Path) -> Result<Rows, FileError> {
     let text = CsvText::read(path)?;
     let mut builder = csv::ReaderBuilder::new();
     builder.has_headers(false).flexible(true);
@@ -113,7 +113,7 @@ fn read_csv(path: &Path) -> Result<Rows, IngestError> {
     for record in text.reader(&builder).records() {
         let record = record.map_err(|e| {
             let row = text.line(e.position());
-            IngestError::invalid(path, Location::Row(row), format!("unreadable CSV: {e}"))
+            FileError::invalid(path, Location::Row(row), format!("unreadable CSV: {e}"))
         })?;
         let row = text.line(record.position());
         rows.push((row, record.iter().map(|c| c.trim().to_string()).collect()));
@@ -125,9 +125,9 @@ type Unreadable = BTreeMap<(u64, usize), &'static str>;
 /// Rows of text cells with their 1-based row numbers.
 type Rows = Vec<(u64, Vec<String>)>;
 
-fn read_xlsx(path: &Path) -> Result<(Rows, Unreadable), IngestError> {
+fn read_xlsx(path: &Path) -> Result<(Rows, Unreadable), FileError> {
     let unreadable_book =
-        |e: String| IngestError::invalid(path, Location::File, format!("unreadable workbook: {e}"));
+        |e: String| FileError::invalid(path, Location::File, format!("unreadable workbook: {e}"));
     let is_zip = path.extension().is_some_and(|e| {
         ["xlsx", "xlsm", "xlam", "xlsb"]
             .iter()

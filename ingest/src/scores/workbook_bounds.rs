@@ -5,7 +5,7 @@
 //! it costs one inflation in constant memory, and what calamine then holds is bounded by
 //! the sheet's real content.
 
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use std::io::Read;
 use std::path::Path;
 
@@ -15,9 +15,9 @@ pub const PART_MAX_BYTES: u64 = 256 << 20;
 pub const RATIO_MAX: u64 = 100;
 
 /// Refuses a workbook whose parts are over the bounds, naming the file and the part.
-pub fn check_workbook_parts(path: &Path) -> Result<(), IngestError> {
-    let refuse = |rule: String| IngestError::invalid(path, Location::File, rule);
-    let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
+pub fn check_workbook_parts(path: &Path) -> Result<(), FileError> {
+    let refuse = |rule: String| FileError::invalid(path, Location::File, rule);
+    let file = std::fs::File::open(path).map_err(|e| FileError::io(path, e))?;
     let mut archive = zip::ZipArchive::new(std::io::BufReader::new(file))
         .map_err(|e| refuse(format!("unreadable workbook: {e}")))?;
     for k in 0..archive.len() {

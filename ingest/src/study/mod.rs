@@ -6,7 +6,7 @@
 mod axes;
 mod validate;
 
-use crate::{IngestError, Location};
+use crate::{FileError, Location};
 use schema::{Bone, ConditionId, Convention, Dof, Rater, Side};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -330,16 +330,16 @@ pub struct PlausibleRanges {
 
 impl Study {
     /// Reads and checks a study.toml file.
-    pub fn load(path: &Path) -> Result<Study, IngestError> {
-        let text = std::fs::read_to_string(path).map_err(|e| IngestError::io(path, e))?;
+    pub fn load(path: &Path) -> Result<Study, FileError> {
+        let text = std::fs::read_to_string(path).map_err(|e| FileError::io(path, e))?;
         Study::from_toml(&text, path)
     }
 
     /// Parses and checks study.toml text; `file` names it in errors.
-    pub fn from_toml(text: &str, file: &Path) -> Result<Study, IngestError> {
+    pub fn from_toml(text: &str, file: &Path) -> Result<Study, FileError> {
         let study = parse(text, file)?;
         validate::check(&study).map_err(|(path, rule)| {
-            IngestError::invalid(file, Location::Key { path, line: None }, rule)
+            FileError::invalid(file, Location::Key { path, line: None }, rule)
         })?;
         Ok(study)
     }
@@ -399,7 +399,7 @@ impl PlausibleRanges {
     }
 }
 
-fn parse(text: &str, file: &Path) -> Result<Study, IngestError> {
+fn parse(text: &str, file: &Path) -> Result<Study, FileError> {
     let de = toml::Deserializer::parse(text).map_err(|e| toml_error(text, file, e, None))?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
@@ -407,7 +407,7 @@ fn parse(text: &str, file: &Path) -> Result<Study, IngestError> {
     })
 }
 
-fn toml_error(text: &str, file: &Path, e: toml::de::Error, path: Option<String>) -> IngestError {
+fn toml_error(text: &str, file: &Path, e: toml::de::Error, path: Option<String>) -> FileError {
     let line = e
         .span()
         .map(|s| text[..s.start].lines().count().max(1) as u64);
@@ -416,7 +416,7 @@ fn toml_error(text: &str, file: &Path, e: toml::de::Error, path: Option<String>)
         (_, Some(line)) => Location::Line(line),
         _ => Location::File,
     };
-    IngestError::invalid(file, location, e.message().to_string())
+    FileError::invalid(file, location, e.message().to_string())
 }
 
 mod side_name {

@@ -16,24 +16,24 @@ mod format;
 
 use super::{LengthUnit, MarkerKind, MarkerTrack, Take, TakeFormat};
 use crate::arm::{ArmParameters, SubjectArms};
-use crate::{IngestError, Location, ReadValue, TakeWarning};
+use crate::{FileError, Location, ReadValue, TakeWarning};
 use format::{Bytes, Header, Layout, Parameters};
 use std::path::Path;
 
 /// The point groups whose labels are computed outputs rather than markers.
 const MODEL_OUTPUTS: [&str; 5] = ["ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS"];
 
-pub fn read_c3d(path: &Path) -> Result<Take, IngestError> {
-    let bytes = std::fs::read(path).map_err(|e| IngestError::io(path, e))?;
+pub fn read_c3d(path: &Path) -> Result<Take, FileError> {
+    let bytes = std::fs::read(path).map_err(|e| FileError::io(path, e))?;
     parse_c3d(path, &bytes)
 }
 
-fn invalid(path: &Path, rule: impl Into<String>) -> IngestError {
-    IngestError::invalid(path, Location::File, rule)
+fn invalid(path: &Path, rule: impl Into<String>) -> FileError {
+    FileError::invalid(path, Location::File, rule)
 }
 
 /// Reads a C3D file's bytes; `path` names it in errors.
-pub fn parse_c3d(path: &Path, bytes: &[u8]) -> Result<Take, IngestError> {
+pub fn parse_c3d(path: &Path, bytes: &[u8]) -> Result<Take, FileError> {
     let unreadable = |e: String| invalid(path, format!("not a readable C3D file: {e}"));
     let (file, header, section) = format::open(bytes).map_err(unreadable)?;
     let parameters = format::parameters(file, section).map_err(unreadable)?;

@@ -42,11 +42,21 @@ pub struct ShardSpec {
     pub count: usize,
 }
 
-impl std::str::FromStr for ShardSpec {
-    type Err = String;
+/// Text that is not a shard `K/N` with K < N.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{0}` is not K/N with 0 ≤ K < N (e.g. 0/4)")]
+pub struct NotAShard(pub String);
 
-    fn from_str(s: &str) -> Result<ShardSpec, String> {
-        let usage = || format!("`{s}` is not K/N with 0 ≤ K < N (e.g. 0/4)");
+/// Text that is none of the shard phases.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{0}` is not a shard phase: fit, mesh or labels")]
+pub struct UnknownPhase(pub String);
+
+impl std::str::FromStr for ShardSpec {
+    type Err = NotAShard;
+
+    fn from_str(s: &str) -> Result<ShardSpec, NotAShard> {
+        let usage = || NotAShard(s.to_string());
         let (k, n) = s.split_once('/').ok_or_else(usage)?;
         let (index, count) = (
             k.parse().map_err(|_| usage())?,
@@ -72,14 +82,14 @@ pub enum ShardPhase {
 }
 
 impl std::str::FromStr for ShardPhase {
-    type Err = String;
+    type Err = UnknownPhase;
 
-    fn from_str(s: &str) -> Result<ShardPhase, String> {
+    fn from_str(s: &str) -> Result<ShardPhase, UnknownPhase> {
         match s {
             "fit" => Ok(ShardPhase::Fit),
             "mesh" => Ok(ShardPhase::Mesh),
             "labels" => Ok(ShardPhase::Labels),
-            _ => Err(format!("`{s}` is not a shard phase: fit, mesh or labels")),
+            _ => Err(UnknownPhase(s.to_string())),
         }
     }
 }

@@ -32,10 +32,24 @@ impl AxisFrame {
     }
 }
 
+/// Text that is not one of `+X -X +Y -Y +Z -Z`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{0}` is not a signed axis (expected one of +X -X +Y -Y +Z -Z)")]
+pub struct NotAnAxis(pub String);
+
+/// Three axes that are not a right-handed frame.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NotAFrame {
+    #[error("axes [{0}] form a left-handed frame; ISB frames are right-handed")]
+    LeftHanded(AxisFrame),
+    #[error("axes [{0}] repeat an axis; give three different axes")]
+    Repeated(AxisFrame),
+}
+
 impl TryFrom<String> for SignedAxis {
-    type Error = String;
+    type Error = NotAnAxis;
     fn try_from(s: String) -> Result<Self, Self::Error> {
-        let bad = || format!("`{s}` is not a signed axis (expected one of +X -X +Y -Y +Z -Z)");
+        let bad = || NotAnAxis(s.clone());
         let mut chars = s.chars();
         let negative = match chars.next() {
             Some('+') => false,
@@ -53,20 +67,16 @@ impl TryFrom<String> for SignedAxis {
 }
 
 impl TryFrom<[SignedAxis; 3]> for AxisFrame {
-    type Error = String;
+    type Error = NotAFrame;
     fn try_from(axes: [SignedAxis; 3]) -> Result<Self, Self::Error> {
         let frame = AxisFrame(axes);
         let det = frame.matrix().determinant();
         if det > 0.5 {
             Ok(frame)
         } else if det < -0.5 {
-            Err(format!(
-                "axes [{frame}] form a left-handed frame; ISB frames are right-handed"
-            ))
+            Err(NotAFrame::LeftHanded(frame))
         } else {
-            Err(format!(
-                "axes [{frame}] repeat an axis; give three different axes"
-            ))
+            Err(NotAFrame::Repeated(frame))
         }
     }
 }

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-pub use axes::{AxisFrame, SignedAxis};
+pub use axes::{AxisFrame, NotAFrame, NotAnAxis, SignedAxis};
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]

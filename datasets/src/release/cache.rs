@@ -8,7 +8,7 @@
 //! what would have been computed (a part reads back into the same values; a membership is
 //! its bytes), so a cached release is byte-identical to one from scratch.
 //!
-//! - `parts/<key>/`: the user's four part tables ([`super::shard`]'s parts) and entry.json.
+//! - `parts/<key>/`: the user's part.json and frames.parquet ([`super::shard`]'s parts) and entry.json.
 //!   The key covers the tool and format version, the user, the take's path and BLAKE3,
 //!   the participant's row and the study.toml sections a part is computed from: the arm,
 //!   `[markers]`, `[kinematics]`, `[qc]` and `[release]` (not `[dataset]`, the conditions

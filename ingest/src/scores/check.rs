@@ -307,18 +307,16 @@ fn read_rows(
         let Some(key) = row_key(study, &key_columns, &text, &cell, sessions, findings) else {
             continue;
         };
-        let sheet_scores = recorded
-            .entry(key.clone())
-            .or_insert_with(|| (0..id_of.len()).map(|_| None).collect());
         let mut keep = |order: usize, text: &str, cell: CellRef, findings: &mut _| {
             let found = Found {
                 key: &key,
                 item: id_of[order],
+                order,
                 scale: &items[id_of[order]].scale,
                 text,
                 cell,
             };
-            record(found, &mut sheet_scores[order], findings)
+            record(found, recorded, id_of.len(), findings)
         };
         for (j, role) in roles.iter().enumerate() {
             match role {
@@ -434,17 +432,25 @@ fn row_key<'a>(
 struct Found<'a> {
     key: &'a Key,
     item: &'a str,
+    /// The item's place in study order.
+    order: usize,
     scale: &'a [u8],
     text: &'a str,
     cell: CellRef,
 }
 
-/// Records `found` in `slot`, its item's place in its sheet's scores, unless it is off the
-/// scale or the item is scored already.
-fn record(found: Found, slot: &mut Option<Recorded>, findings: &mut Vec<SheetFinding>) {
+/// Records `found` in its sheet of `recorded` (a sheet is there once it has a score),
+/// unless it is off the scale or the item is scored already.
+fn record(
+    found: Found,
+    recorded: &mut RecordedSheets,
+    items: usize,
+    findings: &mut Vec<SheetFinding>,
+) {
     let Found {
         key,
         item,
+        order,
         scale,
         text,
         cell,
@@ -464,6 +470,12 @@ fn record(found: Found, slot: &mut Option<Recorded>, findings: &mut Vec<SheetFin
                 return;
             }
         }
+    };
+    if !recorded.contains_key(key) {
+        recorded.insert(key.clone(), (0..items).map(|_| None).collect());
+    }
+    let Some(slot) = recorded.get_mut(key).map(|sheet| &mut sheet[order]) else {
+        return;
     };
     if let Some(first) = slot {
         error(

@@ -163,6 +163,31 @@ fn each_broken_rule_is_reported_at_its_cell() {
 }
 
 #[test]
+fn a_rater_whose_every_score_is_off_the_scale_has_recorded_nothing() {
+    let study = study();
+    let text: String = long_csv(&study)
+        .lines()
+        .map(|l| match l.strip_prefix("P01,C2,video,") {
+            Some(rest) => format!("P01,C2,video,{},9\n", rest.split(',').next().unwrap()),
+            None => format!("{l}\n"),
+        })
+        .collect();
+    let f = file("scores.csv", &text);
+    let errs = errors(&check(&f.path));
+    assert_eq!(
+        errs.iter()
+            .filter(|e| e.contains("`9` is not on the scale"))
+            .count(),
+        46
+    );
+    assert!(
+        errs.iter()
+            .any(|e| e.contains("session P01-C2 has no scores from the video rater")),
+        "{errs:#?}"
+    );
+}
+
+#[test]
 fn scores_for_an_excluded_session_are_ignored_with_a_warning() {
     let study = study();
     let mut text = long_csv(&study);

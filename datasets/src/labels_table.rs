@@ -105,19 +105,6 @@ impl LabelsLayout {
 
     /// A labels shard's file of its users' `label` chunks: a Parquet file of the one
     /// column `label`, one row group per user in user order, whose pages the merge splices.
-    pub fn write_label_chunks(
-        &self,
-        path: &Path,
-        chunks: Vec<EncodedChunk>,
-    ) -> Result<(), DatasetsError> {
-        let file = self
-            .label_chunks_file(chunks)
-            .map_err(|e| DatasetsError::io(path, io_error(e)))?;
-        schema::output::write_atomically(path, |w| w.write_all(&file))?;
-        Ok(())
-    }
-
-    /// [`LabelsLayout::write_label_chunks`]'s file, in memory.
     pub fn label_chunks_file(&self, chunks: Vec<EncodedChunk>) -> Result<Vec<u8>> {
         let schema = Arc::new(Schema::new(vec![self.label.clone()]));
         let mut bytes = Vec::new();

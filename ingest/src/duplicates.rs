@@ -22,9 +22,9 @@ pub struct TakePrint {
     pub take_file: String,
     pub user: UserId,
     pub sha256: String,
-    /// Hashes of the take's runs of usable frames (constant runs left out: a motionless
-    /// stretch says nothing about where it was recorded).
-    pub runs: BTreeSet<u64>,
+    /// Hashes of the take's runs of usable frames, ascending and each once (constant runs
+    /// left out: a motionless stretch says nothing about where it was recorded).
+    pub runs: Vec<u64>,
 }
 
 impl TakePrint {
@@ -38,7 +38,7 @@ impl TakePrint {
     }
 }
 
-fn runs(series: &AngleSeries) -> BTreeSet<u64> {
+fn runs(series: &AngleSeries) -> Vec<u64> {
     let frames: Vec<[i64; 4]> = series
         .values
         .iter()
@@ -51,7 +51,7 @@ fn runs(series: &AngleSeries) -> BTreeSet<u64> {
     let hashes: Vec<u64> = frames.iter().map(frame_hash).collect();
     let drop_weight = (1..WINDOW).fold(1u64, |w, _| w.wrapping_mul(RUN_BASE));
     let (mut rolling, mut repeats) = (0u64, 0usize);
-    let mut out = BTreeSet::new();
+    let mut out = Vec::new();
     for (i, frame) in frames.iter().enumerate() {
         if i >= WINDOW {
             rolling = rolling.wrapping_sub(hashes[i - WINDOW].wrapping_mul(drop_weight));
@@ -64,9 +64,11 @@ fn runs(series: &AngleSeries) -> BTreeSet<u64> {
             0
         };
         if i + 1 >= WINDOW && repeats < WINDOW - 1 {
-            out.insert(mix(rolling));
+            out.push(mix(rolling));
         }
     }
+    out.sort_unstable();
+    out.dedup();
     out
 }
 
@@ -245,7 +247,7 @@ mod tests {
             })
             .collect();
         assert_eq!(want.len(), 300 - WINDOW + 1 - 17);
-        assert_eq!(runs(&s), want);
+        assert_eq!(runs(&s), want.into_iter().collect::<Vec<_>>());
     }
 
     #[test]

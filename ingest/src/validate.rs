@@ -6,7 +6,8 @@ use crate::angles::study_take_angles;
 use crate::duplicates::TakePrint;
 use crate::qc::{check_take, Finding};
 use crate::scores::report::study_scores;
-use crate::scores::{ItemScore, SheetFinding};
+use crate::scores::ScoreSet;
+use crate::scores::SheetFinding;
 use crate::study::Study;
 use crate::{FileError, RawStudy};
 use rayon::prelude::*;
@@ -77,7 +78,7 @@ pub fn validate_study(dir: &Path) -> Result<ValidationReport, FileError> {
 pub struct CheckedStudy {
     pub report: ValidationReport,
     pub study: Study,
-    pub scores: Vec<ItemScore>,
+    pub scores: ScoreSet,
 }
 
 pub fn check_study(dir: &Path) -> Result<CheckedStudy, FileError> {
@@ -123,13 +124,13 @@ pub fn check_study(dir: &Path) -> Result<CheckedStudy, FileError> {
             + orphan_takes.len(),
         consistency_errors,
         orphan_takes,
-        score_findings: scores.findings,
+        score_findings: scores.findings.clone(),
         takes,
     };
     Ok(CheckedStudy {
         report,
         study: raw.study,
-        scores: scores.scores,
+        scores,
     })
 }
 

@@ -126,7 +126,7 @@ fn agreement_of(checked: &CheckedStudy) -> Agreement {
         .map(|(inst, _, item)| (item.id.as_str(), inst.id.as_str()))
         .collect();
     let mut pairs: BTreeMap<(&str, &str, &str), [Option<u8>; 2]> = BTreeMap::new();
-    for s in &checked.scores {
+    for s in &checked.scores.scores {
         let key = (
             s.participant.0.as_str(),
             s.condition.0.as_str(),

@@ -188,7 +188,7 @@ fn a_damaged_part_is_refused_naming_shard_and_part() {
     let middle = bytes.len() / 2;
     bytes[middle] ^= 0x40;
     std::fs::write(&path, bytes).unwrap();
-    refused(&s.shards, &s.out, &format!("part {part} is damaged"));
+    refused(&s.shards, &s.out, &format!("{part}: is damaged"));
     refused(&s.shards, &s.out, "shard-0-of-3");
 }
 

@@ -29,6 +29,7 @@
 //!   [`SETTLED`] of its hashing is not kept (git's "racy" entries), so a change in the
 //!   same clock tick is never missed.
 
+use super::shard::listed::ListedFile;
 use super::shard::part::{listed_part, read_part, write_part};
 use crate::labels_table::UnionIdentity;
 use crate::membership::Membership;
@@ -37,13 +38,13 @@ use crate::DatasetsError;
 use from::grid::Mesh;
 use ingest::RawStudy;
 use schema::digest::{bytes_blake3, file_blake3, text_sha256};
-use schema::manifest::{FileEntry, FORMAT_VERSION};
+use schema::manifest::FORMAT_VERSION;
 use schema::UserId;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-const CACHE_FORMAT: &str = "datagrace-cache-2";
+const CACHE_FORMAT: &str = "datagrace-cache-3";
 const ENTRY: &str = "entry.json";
 const SUBDIRS: [&str; 5] = ["parts", "mesh", "labels", "grid", "takes"];
 /// How long a take must have been left alone before its digest is kept by its identity.
@@ -74,7 +75,7 @@ struct PartEntry {
     format_version: u32,
     key: String,
     user: String,
-    files: Vec<FileEntry>,
+    files: Vec<ListedFile>,
 }
 
 enum Found<T> {

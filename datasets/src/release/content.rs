@@ -36,7 +36,6 @@ use schema::raw::Session;
 use schema::Severity;
 use schema::Table;
 use schema::UserId;
-use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::Arc;
 use takes::{read_recording, Recording};
@@ -60,7 +59,7 @@ pub struct RecordedTake {
     pub bounds: Option<Bounds>,
     /// The hashes of the take's runs of usable frames ([`TakePrint`]): how a recording
     /// shared between users is found.
-    pub runs: BTreeSet<u64>,
+    pub runs: Vec<u64>,
 }
 
 impl RecordedTake {
@@ -290,7 +289,7 @@ pub fn check_study(raw: &RawStudy) -> Result<Scored, DatasetsError> {
             format!("{} score-sheet error(s), first: {first}", scores.errors()),
         ));
     }
-    let agreement = agreement_table(&raw.study, &scores.scores);
+    let agreement = agreement_table(&raw.study, &scores);
     if let Some(bad) = agreement.iter().find(|a| a.gate == Some(Severity::Error)) {
         return Err(refuse(
             &raw.dir,

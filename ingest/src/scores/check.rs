@@ -273,9 +273,10 @@ fn read_rows(
         return; // reported by the allow-list or form check
     }
     let names: Vec<Arc<str>> = sheet.header.iter().map(|h| Arc::from(h.as_str())).collect();
-    let mut id_of = vec![""; items.len()];
+    // Item id and scale by study order: a cell finds its item by index, not by its id.
+    let mut by_order: Vec<(&str, &[u8])> = vec![("", &[]); items.len()];
     for (id, info) in items {
-        id_of[info.order] = id;
+        by_order[info.order] = (id, &info.scale);
     }
     for (row, cells) in &sheet.rows {
         let cell = |j: usize| CellRef {
@@ -307,16 +308,19 @@ fn read_rows(
         let Some(key) = row_key(study, &key_columns, &text, &cell, sessions, findings) else {
             continue;
         };
+        // The row's sheet, looked up once for all its cells and put back after them.
+        let mut scored = recorded.remove(&key);
         let mut keep = |order: usize, text: &str, cell: CellRef, findings: &mut _| {
+            let (item, scale) = by_order[order];
             let found = Found {
                 key: &key,
-                item: id_of[order],
+                item,
                 order,
-                scale: &items[id_of[order]].scale,
+                scale,
                 text,
                 cell,
             };
-            record(found, recorded, id_of.len(), findings)
+            record(found, &mut scored, by_order.len(), findings)
         };
         for (j, role) in roles.iter().enumerate() {
             match role {
@@ -350,6 +354,9 @@ fn read_rows(
                 }
                 _ => {}
             }
+        }
+        if let Some(sheet) = scored {
+            recorded.insert(key, sheet);
         }
     }
 }
@@ -439,11 +446,11 @@ struct Found<'a> {
     cell: CellRef,
 }
 
-/// Records `found` in its sheet of `recorded` (a sheet is there once it has a score),
+/// Records `found` in its (session, rater) sheet, made with the sheet's first score,
 /// unless it is off the scale or the item is scored already.
 fn record(
     found: Found,
-    recorded: &mut RecordedSheets,
+    sheet: &mut Option<SheetScores>,
     items: usize,
     findings: &mut Vec<SheetFinding>,
 ) {
@@ -471,12 +478,7 @@ fn record(
             }
         }
     };
-    if !recorded.contains_key(key) {
-        recorded.insert(key.clone(), (0..items).map(|_| None).collect());
-    }
-    let Some(slot) = recorded.get_mut(key).map(|sheet| &mut sheet[order]) else {
-        return;
-    };
+    let slot = &mut sheet.get_or_insert_with(|| (0..items).map(|_| None).collect())[order];
     if let Some(first) = slot {
         error(
             findings,

@@ -3,11 +3,11 @@
 //! weights on label indices, κ = 1 − Σ w·O / Σ w·E — so the numbers agree. A kappa whose
 //! expected disagreement is zero (one category everywhere) is undefined: `None`.
 
-use super::ItemScore;
+use super::{ItemScore, ScoreSet};
 use crate::study::Study;
 use schema::agreement::Scope;
-use schema::Rater;
 use schema::Severity;
+use schema::{ConditionId, ParticipantId, Rater};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -129,8 +129,8 @@ pub struct ScopeAgreement {
 /// Live–video agreement at every scope: overall, per instrument, per participant (all
 /// items and conditions), per item (across users). Labels are the full scale: the item's
 /// for an item, the union of its items' scales for an instrument, all scales overall.
-pub fn agreement_table(study: &Study, scores: &[ItemScore]) -> Vec<ScopeAgreement> {
-    let pairs = rater_pairs(study, scores);
+pub fn agreement_table(study: &Study, set: &ScoreSet) -> Vec<ScopeAgreement> {
+    let pairs = rater_pairs(study, set);
     let scale_of: Vec<(usize, &[u8])> = study
         .instruments
         .iter()
@@ -184,9 +184,7 @@ pub fn agreement_table(study: &Study, scores: &[ItemScore]) -> Vec<ScopeAgreemen
         true,
     ));
     for (i, inst) in study.instruments.iter().enumerate() {
-        let of_inst = &mut pairs
-            .iter()
-            .filter(|p| p.item.is_some_and(|item| scale_of[item].0 == i));
+        let of_inst = &mut pairs.iter().filter(|p| scale_of[p.item].0 == i);
         table.push(scope_row(
             Scope::Instrument(inst.id.clone()),
             ratings(of_inst),
@@ -205,10 +203,8 @@ pub fn agreement_table(study: &Study, scores: &[ItemScore]) -> Vec<ScopeAgreemen
     }
     let mut by_item = vec![(Vec::new(), Vec::new()); scale_of.len()];
     for p in &pairs {
-        if let Some(item) = p.item {
-            by_item[item].0.push(p.live);
-            by_item[item].1.push(p.video);
-        }
+        by_item[p.item].0.push(p.live);
+        by_item[p.item].1.push(p.video);
     }
     for ((_, _, item), (ratings, (_, scale))) in
         study.items().zip(by_item.into_iter().zip(&scale_of))
@@ -226,44 +222,46 @@ pub fn agreement_table(study: &Study, scores: &[ItemScore]) -> Vec<ScopeAgreemen
 /// A (participant, condition, item) both raters scored.
 struct RaterPair<'s> {
     participant: &'s str,
-    /// The item's place in study order (`None` for an item study.toml lacks).
-    item: Option<usize>,
+    /// The item's place in study order.
+    item: usize,
     live: u8,
     video: u8,
 }
 
-/// Every item both raters scored, in (participant, condition, item id) order; keys are
-/// borrowed from `scores`, a later score of the same key replacing an earlier one.
-fn rater_pairs<'s>(study: &Study, scores: &'s [ItemScore]) -> Vec<RaterPair<'s>> {
-    type PairKey<'s> = (&'s str, &'s str, &'s str);
-    let mut live: BTreeMap<PairKey, u8> = BTreeMap::new();
-    let mut video: BTreeMap<PairKey, u8> = BTreeMap::new();
-    for s in scores {
-        let key = (
-            s.participant.0.as_str(),
-            s.condition.0.as_str(),
-            s.item.as_str(),
-        );
-        match s.rater {
-            Rater::Live => live.insert(key, s.score),
-            Rater::Video => video.insert(key, s.score),
-        };
-    }
+/// Every item both raters scored, by participant and condition, then in study item order:
+/// the live and video sheets of each session side by side in `set`'s order, joined on
+/// the item.
+fn rater_pairs<'s>(study: &Study, set: &'s ScoreSet) -> Vec<RaterPair<'s>> {
     let order: BTreeMap<&str, usize> = study
         .items()
         .enumerate()
         .map(|(i, (_, _, item))| (item.id.as_str(), i))
         .collect();
-    live.iter()
-        .filter_map(|(k, &a)| {
-            video.get(k).map(|&b| RaterPair {
-                participant: k.0,
-                item: order.get(k.2).copied(),
-                live: a,
-                video: b,
-            })
-        })
-        .collect()
+    let mut pairs = Vec::new();
+    fn session(s: &ItemScore) -> (&ParticipantId, &ConditionId) {
+        (&s.participant, &s.condition)
+    }
+    for scores in set.scores.chunk_by(|a, b| session(a) == session(b)) {
+        let video_from = scores.partition_point(|s| s.rater == Rater::Live);
+        let (live, video) = scores.split_at(video_from);
+        let mut video = video.iter().peekable();
+        for a in live {
+            let Some(&item) = order.get(a.item.as_str()) else {
+                continue;
+            };
+            let video_order = |s: &&ItemScore| order.get(s.item.as_str()).copied();
+            while video.next_if(|b| video_order(b) < Some(item)).is_some() {}
+            if let Some(b) = video.next_if(|b| video_order(b) == Some(item)) {
+                pairs.push(RaterPair {
+                    participant: a.participant.0.as_str(),
+                    item,
+                    live: a.score,
+                    video: b.score,
+                });
+            }
+        }
+    }
+    pairs
 }
 
 #[cfg(test)]

@@ -45,7 +45,7 @@ pub fn file_scores(files: &[PathBuf], study: &Study) -> Result<ScoreSet, FileErr
 }
 
 pub fn kappa_report(study: &Study, set: &ScoreSet, sheets: &[PathBuf]) -> KappaReport {
-    let agreement = agreement_table(study, &set.scores);
+    let agreement = agreement_table(study, set);
     let vectors = score_vectors(study, set);
     let gated = |s: Severity| agreement.iter().filter(|a| a.gate == Some(s)).count();
     let sheet_errors = set.errors();

@@ -9,6 +9,7 @@
 //! the Θ_union they are over and the files' SHA-256. The merge splices their pages into
 //! labels.parquet and grid.parquet and never gathers, encodes or compresses a label.
 
+use super::listed::ListedFile;
 use super::merge::{start_later_phase, Shard};
 use super::mesh::{open_mesh_shards, union_of};
 use super::{open_phase, PhaseIdentity, ShardSpec, ShardSummary};
@@ -29,15 +30,13 @@ use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
 use parquet::file::statistics::Statistics;
 use rayon::prelude::*;
-use schema::digest::{bytes_sha256, file_sha256};
-use schema::manifest::FileEntry;
 use schema::output::StagedDir;
 use schema::Table;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-pub const LABELS_FORMAT: &str = "datagrace-labels-1";
+pub const LABELS_FORMAT: &str = "datagrace-labels-2";
 pub const LABELS_MANIFEST: &str = "labels.json";
 pub const LABEL_CHUNKS: &str = "labels.parquet";
 pub const GRID_ROW_GROUPS: &str = "grid.parquet";
@@ -51,9 +50,9 @@ pub struct LabelsManifest {
     pub union: UnionIdentity,
     /// The users, in user order: one row group each.
     pub users: Vec<String>,
-    pub labels: FileEntry,
+    pub labels: ListedFile,
     /// grid.parquet's row groups `g ≡ K (mod N)`, in order.
-    pub grid: FileEntry,
+    pub grid: ListedFile,
 }
 
 /// What the merge takes from one labels shard.
@@ -124,29 +123,25 @@ pub fn build_labels_shard(
     let staging = StagedDir::beside(&target)?;
     let dir = staging.path();
     let path = dir.join(LABEL_CHUNKS);
-    layout.write_label_chunks(&path, chunks)?;
-    let (sha256, bytes) = file_sha256(&path).map_err(|e| DatasetsError::io(&path, e))?;
-    let grid_path = dir.join(GRID_ROW_GROUPS);
-    std::fs::write(&grid_path, &grid).map_err(|e| DatasetsError::io(&grid_path, e))?;
+    let rows = Some((users.len() * labelling.union.len()) as u64);
+    let file = layout
+        .label_chunks_file(chunks)
+        .map_err(|e| DatasetsError::io(&path, std::io::Error::other(e)))?;
+    let labels = ListedFile::write(&path, LABEL_CHUNKS.to_string(), &file, rows)?;
+    let grid_rows = Some(share.len() as u64);
+    let grid = ListedFile::write(
+        &dir.join(GRID_ROW_GROUPS),
+        GRID_ROW_GROUPS.to_string(),
+        &grid,
+        grid_rows,
+    )?;
     let fit = &shards[spec.index].manifest;
     let manifest = LabelsManifest {
         identity: PhaseIdentity::of(fit, LABELS_FORMAT),
         union: UnionIdentity::of(&labelling),
         users: users.clone(),
-        labels: FileEntry {
-            path: LABEL_CHUNKS.to_string(),
-            sha256,
-            bytes,
-            rows: Some((users.len() * labelling.union.len()) as u64),
-            schema_fingerprint: None,
-        },
-        grid: FileEntry {
-            path: GRID_ROW_GROUPS.to_string(),
-            sha256: bytes_sha256(&grid),
-            bytes: grid.len() as u64,
-            rows: Some(share.len() as u64),
-            schema_fingerprint: None,
-        },
+        labels,
+        grid,
     };
     let text = serde_json::to_string_pretty(&manifest)
         .map_err(|e| DatasetsError::io(dir, std::io::Error::other(e)))?
@@ -223,19 +218,9 @@ fn read_label_shard(
     if let Some(p) = problem {
         return Err(refuse(&dir, p));
     }
-    let read = |entry: &FileEntry| -> Result<(PathBuf, Bytes), DatasetsError> {
+    let read = |entry: &ListedFile| -> Result<(PathBuf, Bytes), DatasetsError> {
         let file = dir.join(&entry.path);
-        let bytes = std::fs::read(&file).map_err(|e| DatasetsError::io(&file, e))?;
-        let (sha256, size) = (bytes_sha256(&bytes), bytes.len() as u64);
-        if sha256 != entry.sha256 || size != entry.bytes {
-            return Err(refuse(
-                &file,
-                format!(
-                    "is damaged: SHA-256 {sha256} ({size} bytes), labels.json says {} ({} bytes): {rerun}",
-                    entry.sha256, entry.bytes
-                ),
-            ));
-        }
+        let bytes = entry.read(&file, LABELS_MANIFEST, &rerun)?;
         Ok((file, Bytes::from(bytes)))
     };
     let (file, bytes) = read(&lm.labels)?;

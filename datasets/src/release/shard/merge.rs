@@ -3,6 +3,7 @@
 //! user exactly once — then the global steps and a release sealed as `release` seals one.
 
 use super::labels::read_label_shards;
+use super::listed::ListedFile;
 use super::mesh::{open_mesh_shards, union_of};
 use super::part::{listed_part, read_part};
 use super::{ShardManifest, ShardSpec, PARTS_DIR, SHARD_FORMAT, SHARD_MANIFEST};
@@ -17,7 +18,7 @@ use crate::release::{
 use crate::DatasetsError;
 use ingest::RawStudy;
 use rayon::prelude::*;
-use schema::manifest::{FileEntry, FORMAT_VERSION};
+use schema::manifest::FORMAT_VERSION;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -284,9 +285,10 @@ pub(super) fn check_cut_from(
 
 /// Each of the shard's users' two part files as shard.json lists them, in user order;
 /// refused when one is not listed. Their bytes are checked as they are read.
-pub(super) fn part_entries(shard: &Shard) -> Result<Vec<[&FileEntry; 2]>, DatasetsError> {
+pub(super) fn part_entries(shard: &Shard) -> Result<Vec<[&ListedFile; 2]>, DatasetsError> {
     let m = &shard.manifest;
-    let listed: BTreeMap<&str, &FileEntry> = m.parts.iter().map(|p| (p.path.as_str(), p)).collect();
+    let listed: BTreeMap<&str, &ListedFile> =
+        m.parts.iter().map(|p| (p.path.as_str(), p)).collect();
     m.users
         .iter()
         .map(|user| {
@@ -304,7 +306,7 @@ fn read_parts(
     raw: &RawStudy,
     progress: &dyn Progress,
 ) -> Result<Vec<UserPart>, DatasetsError> {
-    let mut home: BTreeMap<String, (&Shard, [&FileEntry; 2])> = BTreeMap::new();
+    let mut home: BTreeMap<String, (&Shard, [&ListedFile; 2])> = BTreeMap::new();
     for shard in shards {
         for (user, files) in shard.manifest.users.iter().zip(part_entries(shard)?) {
             home.insert(user.clone(), (shard, files));

@@ -7,6 +7,7 @@
 //! the labels phase gathers its users' labels from memberships.bin, so no model is
 //! evaluated twice.
 
+use super::listed::ListedFile;
 use super::merge::{part_entries, start_later_phase, Shard};
 use super::part::read_part_model;
 use super::{open_phase, Bounds, PhaseIdentity, ShardSpec, ShardSummary, PARTS_DIR};
@@ -19,12 +20,11 @@ use from::grid::Mesh;
 use from::labels::{or_into, Labelling};
 use ingest::RawStudy;
 use rayon::prelude::*;
-use schema::manifest::FileEntry;
 use schema::output::StagedDir;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-pub const MESH_FORMAT: &str = "datagrace-mesh-2";
+pub const MESH_FORMAT: &str = "datagrace-mesh-3";
 pub const MESH_MANIFEST: &str = "mesh.json";
 pub const MEMBERSHIPS: &str = "memberships.bin";
 pub const UNION: &str = "union.bin";
@@ -39,9 +39,9 @@ pub struct MeshManifest {
     pub steps: usize,
     /// Each user's bytes in memberships.bin, in user order.
     pub users: Vec<MembershipEntry>,
-    pub memberships: FileEntry,
+    pub memberships: ListedFile,
     /// The OR of the users' memberships, packed as one.
-    pub union: FileEntry,
+    pub union: ListedFile,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -135,16 +135,8 @@ pub fn build_mesh_shard(
     })
 }
 
-fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> Result<FileEntry, DatasetsError> {
-    let path = dir.join(name);
-    std::fs::write(&path, bytes).map_err(|e| DatasetsError::io(&path, e))?;
-    Ok(FileEntry {
-        path: name.to_string(),
-        sha256: schema::digest::bytes_sha256(bytes),
-        bytes: bytes.len() as u64,
-        rows: None,
-        schema_fingerprint: None,
-    })
+fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> Result<ListedFile, DatasetsError> {
+    ListedFile::write(&dir.join(name), name.to_string(), bytes, None)
 }
 
 /// A mesh shard found beside its fit shard, its manifest read and checked.
@@ -227,20 +219,8 @@ impl MeshShard {
     }
 
     /// The bytes of one of the shard's files, checked against mesh.json.
-    fn read(&self, entry: &FileEntry) -> Result<Vec<u8>, DatasetsError> {
-        let path = self.dir.join(&entry.path);
-        let bytes = std::fs::read(&path).map_err(|e| DatasetsError::io(&path, e))?;
-        let (sha256, size) = (schema::digest::bytes_sha256(&bytes), bytes.len() as u64);
-        if sha256 != entry.sha256 || size != entry.bytes {
-            return Err(refuse(
-                &path,
-                format!(
-                    "is damaged: SHA-256 {sha256} ({size} bytes), mesh.json says {} ({} bytes): {}",
-                    entry.sha256, entry.bytes, self.rerun
-                ),
-            ));
-        }
-        Ok(bytes)
+    fn read(&self, entry: &ListedFile) -> Result<Vec<u8>, DatasetsError> {
+        entry.read(&self.dir.join(&entry.path), MESH_MANIFEST, &self.rerun)
     }
 
     /// The shard's users' memberships, in user order.

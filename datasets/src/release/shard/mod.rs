@@ -11,6 +11,7 @@
 //! groups and seals a release byte-identical to the one-machine one.
 
 mod labels;
+pub(crate) mod listed;
 mod merge;
 mod mesh;
 pub(crate) mod part;
@@ -22,16 +23,17 @@ use super::{refuse, Version, GRID_STEPS};
 use crate::DatasetsError;
 use ingest::RawStudy;
 pub use labels::build_labels_shard;
+use listed::ListedFile;
 pub use merge::merge_shards;
 pub use mesh::build_mesh_shard;
-use schema::manifest::{FileEntry, FORMAT_VERSION};
+use schema::manifest::FORMAT_VERSION;
 use schema::output::StagedDir;
 use schema::raw::Session;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// What shard.json's `format` says.
-pub const SHARD_FORMAT: &str = "datagrace-shard-3";
+pub const SHARD_FORMAT: &str = "datagrace-shard-4";
 pub const SHARD_MANIFEST: &str = "shard.json";
 const PARTS_DIR: &str = "parts";
 
@@ -153,8 +155,8 @@ pub struct ShardManifest {
     /// Per-DOF min and max over the users' usable frames: the shard's share of Θ_bound
     /// (none when no user has a usable frame).
     pub bounds: Option<Bounds>,
-    /// Every part file, with its SHA-256, relative to the shard directory.
-    pub parts: Vec<FileEntry>,
+    /// Every part file, with its BLAKE3, relative to the shard directory.
+    pub parts: Vec<ListedFile>,
 }
 
 /// A box in joint space: per-DOF min and max, degrees.

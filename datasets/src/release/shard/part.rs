@@ -6,6 +6,7 @@
 //! - frames.parquet: the user's frames as frames.parquet splices them ([`UserFrames`],
 //!   never decoded here).
 
+use super::listed::ListedFile;
 use super::Bounds;
 use crate::frames_table::UserFrames;
 use crate::release::{RecordedTake, UserPart};
@@ -13,11 +14,8 @@ use crate::DatasetsError;
 use bytes::Bytes;
 use from::svm::OneClassSvm;
 use ingest::qc::Finding;
-use schema::digest::bytes_sha256;
-use schema::manifest::FileEntry;
 use schema::{Severity, UserId};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 /// The part's take, model and frame summary.
@@ -30,8 +28,8 @@ pub const PART_FILES: [&str; 2] = [PART_FILE, FRAMES_FILE];
 /// The entries of a part's two files, in [`PART_FILES`] order, found by `find` from their
 /// names; the name of the first not listed when one is not.
 pub fn listed_part<'a>(
-    find: impl Fn(&str) -> Option<&'a FileEntry>,
-) -> Result<[&'a FileEntry; 2], &'static str> {
+    find: impl Fn(&str) -> Option<&'a ListedFile>,
+) -> Result<[&'a ListedFile; 2], &'static str> {
     let [part, frames] = PART_FILES.map(|name| find(name).ok_or(name));
     Ok([part?, frames?])
 }
@@ -47,7 +45,7 @@ struct PartFile {
     frames: u64,
     usable_frames: u64,
     bounds: Option<Bounds>,
-    runs: BTreeSet<u64>,
+    runs: Vec<u64>,
     findings: Vec<FindingRow>,
     model: ModelRow,
 }
@@ -111,6 +109,9 @@ impl PartFile {
         }
         if self.bounds.is_none() != (self.usable_frames == 0) {
             return Err(wrong(path, "its bounds disagree with the usable frames"));
+        }
+        if !self.runs.is_sorted_by(|a, b| a < b) {
+            return Err(wrong(path, "its run hashes are not ascending, each once"));
         }
         let findings = self
             .findings
@@ -191,7 +192,7 @@ pub fn write_part(
     dir: &Path,
     base: &Path,
     part: &UserPart,
-) -> Result<Vec<FileEntry>, DatasetsError> {
+) -> Result<Vec<ListedFile>, DatasetsError> {
     std::fs::create_dir_all(dir).map_err(|e| DatasetsError::io(dir, e))?;
     let path = dir.join(PART_FILE);
     let text =
@@ -207,35 +208,19 @@ pub fn write_part(
     files
         .into_iter()
         .map(|(path, bytes, rows)| {
-            std::fs::write(&path, bytes).map_err(|e| DatasetsError::io(&path, e))?;
             let relative = path.strip_prefix(base).unwrap_or(&path);
-            Ok(FileEntry {
-                path: relative.to_string_lossy().replace('\\', "/"),
-                sha256: bytes_sha256(bytes),
-                bytes: bytes.len() as u64,
-                rows,
-                schema_fingerprint: None,
-            })
+            let listed_as = relative.to_string_lossy().replace('\\', "/");
+            ListedFile::write(&path, listed_as, bytes, rows)
         })
         .collect()
 }
 
 /// A part's file, read whole and checked against `entry` when one is given.
-fn read_checked(path: &Path, entry: Option<&FileEntry>) -> Result<Vec<u8>, DatasetsError> {
-    let bytes = std::fs::read(path).map_err(|e| DatasetsError::io(path, e))?;
-    if let Some(entry) = entry {
-        let (sha256, size) = (bytes_sha256(&bytes), bytes.len() as u64);
-        if sha256 != entry.sha256 || size != entry.bytes {
-            return Err(DatasetsError::refused(
-                path,
-                format!(
-                    "part {} is damaged: SHA-256 {sha256} ({size} bytes), its listing says {} ({} bytes)",
-                    entry.path, entry.sha256, entry.bytes
-                ),
-            ));
-        }
+fn read_checked(path: &Path, entry: Option<&ListedFile>) -> Result<Vec<u8>, DatasetsError> {
+    match entry {
+        Some(entry) => entry.read(path, "its manifest", "run its shard's fit phase again"),
+        None => std::fs::read(path).map_err(|e| DatasetsError::io(path, e)),
     }
-    Ok(bytes)
 }
 
 /// Reads back the part of `user` that [`write_part`] wrote under `dir`; `listed` gives
@@ -243,7 +228,7 @@ fn read_checked(path: &Path, entry: Option<&FileEntry>) -> Result<Vec<u8>, Datas
 pub fn read_part(
     dir: &Path,
     user: &UserId,
-    listed: Option<[&FileEntry; 2]>,
+    listed: Option<[&ListedFile; 2]>,
 ) -> Result<UserPart, DatasetsError> {
     let (part, path) = read_part_file(dir, &user.to_string(), listed.map(|l| l[0]))?;
     let (take, model) = part.take(user, &path)?;
@@ -268,7 +253,7 @@ pub fn read_part(
 pub fn read_part_model(
     dir: &Path,
     user: &str,
-    listed: Option<&FileEntry>,
+    listed: Option<&ListedFile>,
 ) -> Result<OneClassSvm, DatasetsError> {
     let (part, path) = read_part_file(dir, user, listed)?;
     part.model.model(&path)
@@ -277,7 +262,7 @@ pub fn read_part_model(
 fn read_part_file(
     dir: &Path,
     user: &str,
-    listed: Option<&FileEntry>,
+    listed: Option<&ListedFile>,
 ) -> Result<(PartFile, PathBuf), DatasetsError> {
     let path = dir.join(PART_FILE);
     let text = read_checked(&path, listed)?;

@@ -13,8 +13,6 @@ pub enum ResearchError {
     Datasets(#[from] datasets::DatasetsError),
     #[error(transparent)]
     Reader(#[from] release_reader::ReaderError),
-    #[error("{}: plotting failed: {reason}", path.display())]
-    Plot { path: PathBuf, reason: String },
     /// The request itself is malformed (a flag value no release could satisfy).
     #[error("{0}")]
     Usage(String),
@@ -45,7 +43,7 @@ impl ResearchError {
             ResearchError::File(e) | ResearchError::Predictions(e) => Some(e),
             ResearchError::Datasets(e) => e.file_error(),
             ResearchError::Reader(e) => e.file_error(),
-            ResearchError::Plot { .. } | ResearchError::Usage(_) => None,
+            ResearchError::Usage(_) => None,
         }
     }
 }

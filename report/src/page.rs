@@ -1,8 +1,9 @@
 //! The HTML document around the figures: head, style, a table of contents, sections.
 
-use super::svg::escape;
+use super::svg::{escape, FIGURE_STYLE};
 
-/// Readable at 1400 px and printable; figures keep their drawn size and wrap.
+/// Readable at 1400 px and printable; figures keep their drawn size and wrap. The rules
+/// before the figures'.
 const STYLE: &str = r#"
 :root { --ink: #1b1f24; --muted: #57606a; --rule: #d0d7de; --accent: #0b5cad; }
 * { box-sizing: border-box; }
@@ -29,18 +30,10 @@ code { font-size: 13px; background: #f3f4f6; padding: 0 3px; border-radius: 3px;
 figure { margin: 4px 0; }
 .user { border-top: 1px solid var(--rule); margin-top: 18px; }
 .users-index { columns: 8; font-size: 13px; }
-svg { font-family: "DejaVu Sans", Helvetica, Arial, sans-serif; font-size: 11px; overflow: visible; }
-svg .frame { fill: none; stroke: #8c959f; stroke-width: 1; }
-svg .tick { stroke: #8c959f; stroke-width: 1; }
-svg .mid { text-anchor: middle; }
-svg .end { text-anchor: end; }
-svg .label { font-size: 11.5px; fill: #24292f; }
-svg .tick.mid, svg .tick.end { fill: #57606a; stroke: none; font-size: 10px; }
-svg .title { font-size: 12.5px; font-weight: bold; fill: #24292f; }
-svg .small { font-size: 9.5px; fill: #57606a; }
-svg .light { fill: #fff; }
-svg .path { fill: none; stroke-width: 1.1; stroke-linejoin: round; }
-@media print {
+"#;
+
+/// The page's rules after the figures' ([`FIGURE_STYLE`]): for print.
+const PRINT_STYLE: &str = r#"@media print {
   body { max-width: none; padding: 0; font-size: 11px; }
   nav { display: none; }
   .user, figure, table { break-inside: avoid; }
@@ -83,7 +76,7 @@ impl Page {
             "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
              <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
              <meta name=\"generator\" content=\"datagrace {}\">\n<title>{}</title>\n\
-             <style>{STYLE}</style>\n</head>\n<body>\n<header><h1>{}</h1><nav>{nav}</nav></header>\n\
+             <style>{STYLE}{FIGURE_STYLE}{PRINT_STYLE}</style>\n</head>\n<body>\n<header><h1>{}</h1><nav>{nav}</nav></header>\n\
              <main>\n{}</main>\n</body>\n</html>\n",
             env!("CARGO_PKG_VERSION"),
             escape(&self.title),

@@ -1,13 +1,13 @@
-//! `datagrace plot`: pictures of a release, as PNG and SVG. Per user, 2-D slices of the
-//! fROM — the user's SVM decision on a fine grid over Θ_bound with the other two DOFs at
-//! the median of the user's usable frames, inside shaded, the boundary f = 0 where the
-//! shade changes, and the frames on top — and the QC findings of the user's take; for the
-//! release, the inter-rater agreement.
+//! `datagrace plot`: figures of a release as SVG files, drawn by the report's SVG writer
+//! (`svg.rs`). Per user, 2-D slices of the fROM — the user's SVM decision on a fine grid
+//! over Θ_bound with the other two DOFs at the median of the user's usable frames, inside
+//! shaded, and the frames on top — and the QC findings of the user's take; for the
+//! release, the inter-rater agreement. Each figure carries its numbers as a text
+//! alternative and the same input gives the same bytes.
 
+use super::png::{data_uri, Rgba};
+use super::svg::{escape, px, Axes, Figure};
 use arrow_array::{Array, Float64Array, StringArray};
-use plotters::coord::Shift;
-use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 use release_reader::read::Release;
 use release_reader::scan::{column, nullable_column};
 use release_views::takes::{read_takes, UserTake};
@@ -17,41 +17,26 @@ use schema::output::StagedFile;
 use schema::tables::USER_ID;
 use schema::Table;
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::Once;
 
-const SIZE: (u32, u32) = (900, 700);
 /// Cells per axis of a slice.
 const CELLS: usize = 120;
-const FONT: &str = "sans-serif";
-static FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
-
-fn register_font() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        // The font is embedded, so registering it cannot fail at run time in practice;
-        // if it did, text would be missing and the plots otherwise complete.
-        let _ = plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES);
-    });
-}
-
-fn failed(path: &Path, e: impl std::fmt::Display) -> ResearchError {
-    ResearchError::Plot {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    }
-}
+/// A slice's plotting area: left, top, width, height (px).
+const SLICE_AREA: (f64, f64, f64, f64) = (72.0, 44.0, 420.0, 360.0);
+/// Inside the fROM, and the frames drawn on it.
+const INSIDE: Rgba = [190, 230, 200, 255];
+const FRAME_COLOUR: &str = "#283c96";
 
 /// The pairs of DOFs a user's fROM is sliced on (indices into the release's DOFs).
 const SLICES: [(usize, usize); 2] = [(1, 3), (0, 1)];
 
-/// Writes every plot of `user` (and the kappa figure) into `out`; returns the files.
+/// Writes every figure of `user` (and the kappa figure) into `out`; returns the files.
 pub fn plot_user(
     release_dir: &Path,
     user: &str,
     out: &Path,
 ) -> Result<Vec<PathBuf>, ResearchError> {
-    register_font();
     let release = Release::open(release_dir)?;
     let take = read_takes(&release, &[user])?.remove(0);
     let dofs = take.dofs.clone();
@@ -60,41 +45,25 @@ pub fn plot_user(
     let mut written = Vec::new();
     for (a, b) in SLICES {
         let name = format!("{user}_from_{}_{}", short(&dofs[a]), short(&dofs[b]));
-        let figure = Figure::Slice {
-            take: &take,
-            bounds: &bounds,
-            a,
-            b,
-        };
-        written.extend(both_formats(out, &name, &figure)?);
+        written.push(write_figure(out, &name, slice(&take, &bounds, a, b))?);
     }
-    let figure = Figure::Bars(Bars {
+    let qc = Bars {
         title: format!("marker QC findings, {user}"),
         value_label: "findings (count)",
         bars: qc_counts(&release, user)?,
         series: &SEVERITIES,
         counts: true,
-    });
-    written.extend(both_formats(out, &format!("{user}_qc"), &figure)?);
-    let figure = Figure::Bars(Bars {
+    };
+    written.push(write_figure(out, &format!("{user}_qc"), bar_chart(&qc))?);
+    let kappa = Bars {
         title: "inter-rater agreement, live vs video rater".into(),
         value_label: "Cohen's kappa",
         bars: kappa_rows(&release)?,
         series: &WEIGHTING_NAMES,
         counts: false,
-    });
-    written.extend(both_formats(out, "kappa", &figure)?);
+    };
+    written.push(write_figure(out, "kappa", bar_chart(&kappa))?);
     Ok(written)
-}
-
-enum Figure<'a> {
-    Slice {
-        take: &'a UserTake,
-        bounds: &'a [(f64, f64)],
-        a: usize,
-        b: usize,
-    },
-    Bars(Bars),
 }
 
 /// A horizontal bar chart: one labelled bar per row, its value written at its end, and
@@ -104,7 +73,7 @@ struct Bars {
     value_label: &'static str,
     bars: Vec<Bar>,
     series: &'static [&'static str],
-    /// Whole numbers: the axis ticks and the values are written without decimals.
+    /// Whole numbers: the values are written without decimals.
     counts: bool,
 }
 
@@ -116,11 +85,7 @@ struct Bar {
 }
 
 /// Series colours, in order (colour-blind safe: Okabe–Ito blue, orange, bluish green).
-const SERIES_COLOURS: [RGBColor; 3] = [
-    RGBColor(0, 114, 178),
-    RGBColor(230, 159, 0),
-    RGBColor(0, 158, 115),
-];
+const SERIES_COLOURS: [&str; 3] = ["#0072b2", "#e69f00", "#009e73"];
 
 /// The QC bars' series, in legend order; a finding's series is its severity's place here.
 const SEVERITY_SERIES: [Severity; 2] = [Severity::Warning, Severity::Error];
@@ -134,38 +99,19 @@ const WEIGHTINGS: [(&str, &str, &str); 3] = [
 ];
 const WEIGHTING_NAMES: [&str; 3] = [WEIGHTINGS[0].1, WEIGHTINGS[1].1, WEIGHTINGS[2].1];
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, figure: &Figure) -> Result<(), String> {
-    match figure {
-        Figure::Slice { take, bounds, a, b } => draw_slice(root, take, bounds, *a, *b),
-        Figure::Bars(bars) => draw_bars(root, bars),
-    }
-}
-
 fn short(dof: &str) -> &str {
     dof.strip_suffix("_deg").unwrap_or(dof)
 }
 
-/// Draws one figure with both backends: `name.svg` and `name.png`.
-fn both_formats(dir: &Path, name: &str, figure: &Figure) -> Result<Vec<PathBuf>, ResearchError> {
-    let svg = dir.join(format!("{name}.svg"));
-    let png = dir.join(format!("{name}.png"));
-    {
-        let staged = StagedFile::beside(&svg)?;
-        let root = SVGBackend::new(staged.path(), SIZE).into_drawing_area();
-        draw(&root, figure).map_err(|e| failed(&svg, e))?;
-        root.present().map_err(|e| failed(&svg, e))?;
-        drop(root);
-        staged.publish()?;
-    }
-    {
-        let staged = StagedFile::beside(&png)?;
-        let root = BitMapBackend::new(staged.path(), SIZE).into_drawing_area();
-        draw(&root, figure).map_err(|e| failed(&png, e))?;
-        root.present().map_err(|e| failed(&png, e))?;
-        drop(root);
-        staged.publish()?;
-    }
-    Ok(vec![svg, png])
+/// Writes `figure` as `dir/name.svg`, whole or not at all.
+fn write_figure(dir: &Path, name: &str, figure: Figure) -> Result<PathBuf, ResearchError> {
+    let path = dir.join(format!("{name}.svg"));
+    let staged = StagedFile::beside(&path)?;
+    std::fs::File::create(staged.path())
+        .and_then(|mut f| f.write_all(figure.standalone().as_bytes()))
+        .map_err(|e| ResearchError::io(&path, e))?;
+    staged.publish()?;
+    Ok(path)
 }
 
 /// Per-DOF [min, max] of the release's Θ_bound mesh.
@@ -195,13 +141,9 @@ fn median(mut v: Vec<f64>) -> f64 {
     v.get(v.len() / 2).copied().unwrap_or(0.0)
 }
 
-fn draw_slice<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    take: &UserTake,
-    bounds: &[(f64, f64)],
-    a: usize,
-    b: usize,
-) -> Result<(), String> {
+/// The user's fROM on DOFs `a` (x) and `b` (y) over Θ_bound, the other two DOFs at the
+/// median of the usable frames: the SVM's inside shaded, the usable frames as dots.
+fn slice(take: &UserTake, bounds: &[(f64, f64)], a: usize, b: usize) -> Figure {
     let usable: Vec<[f64; 4]> = take
         .angles
         .iter()
@@ -211,183 +153,207 @@ fn draw_slice<DB: DrawingBackend>(
     let fixed: [f64; 4] = std::array::from_fn(|d| median(usable.iter().map(|v| v[d]).collect()));
     let ((x0, x1), (y0, y1)) = (bounds[a], bounds[b]);
     let (dx, dy) = ((x1 - x0) / CELLS as f64, (y1 - y0) / CELLS as f64);
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    // Rows from the top (high y) down, as the image is drawn.
+    let pixels: Vec<Rgba> = (0..CELLS * CELLS)
+        .map(|k| {
+            let (i, j) = (k % CELLS, CELLS - 1 - k / CELLS);
+            let mut p = fixed;
+            (p[a], p[b]) = (x0 + (i as f64 + 0.5) * dx, y0 + (j as f64 + 0.5) * dy);
+            if take.model.decision(&p) > 0.0 {
+                INSIDE
+            } else {
+                [0, 0, 0, 0]
+            }
+        })
+        .collect();
+    let inside = pixels.iter().filter(|p| **p == INSIDE).count();
+    let (na, nb) = (short(&take.dofs[a]), short(&take.dofs[b]));
     let others: Vec<String> = (0..4)
         .filter(|d| *d != a && *d != b)
         .map(|d| format!("{} {:.0}°", short(&take.dofs[d]), fixed[d]))
         .collect();
-    let mut chart = ChartBuilder::on(root)
-        .caption(
-            format!("fROM of {} ({})", take.user_id, others.join(", ")),
-            (FONT, 22),
-        )
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc(format!("{} (deg)", short(&take.dofs[a])))
-        .y_desc(format!("{} (deg)", short(&take.dofs[b])))
-        .label_style((FONT, 15))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    let inside = RGBColor(190, 230, 200).filled();
-    let cells = (0..CELLS * CELLS).filter_map(|k| {
-        let (i, j) = (k % CELLS, k / CELLS);
-        let (x, y) = (x0 + (i as f64 + 0.5) * dx, y0 + (j as f64 + 0.5) * dy);
-        let mut p = fixed;
-        (p[a], p[b]) = (x, y);
-        (take.model.decision(&p) > 0.0).then(|| {
-            Rectangle::new(
-                [(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)],
-                inside,
-            )
-        })
-    });
-    chart
-        .draw_series(cells)
-        .map_err(|e| e.to_string())?
-        .label("inside the fROM (SVM decision > 0)")
-        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], inside));
-    chart
-        .draw_series(
-            usable
-                .iter()
-                .map(|v| Circle::new((v[a], v[b]), 1, RGBColor(40, 60, 150).filled())),
-        )
-        .map_err(|e| e.to_string())?
-        .label("usable frames")
-        .legend(|(x, y)| Circle::new((x + 6, y), 3, RGBColor(40, 60, 150).filled()));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font((FONT, 14))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    Ok(())
+    let title = format!("fROM of {} ({})", take.user_id, others.join(", "));
+    let desc = format!(
+        "{}'s fROM on {na} (x, {x0:.0}…{x1:.0}°) and {nb} (y, {y0:.0}…{y1:.0}°) with {}: \
+         {inside} of {} cells inside (SVM decision > 0); {} usable frames drawn.",
+        take.user_id,
+        others.join(", "),
+        CELLS * CELLS,
+        usable.len()
+    );
+    let area = SLICE_AREA;
+    let axes = Axes::new(area, (x0, x1), (y0, y1));
+    let mut fig = Figure::new(
+        area.0 + area.2 + 24.0,
+        area.1 + area.3 + 56.0,
+        &title,
+        &desc,
+    );
+    fig.text(area.0, 18.0, "title", &title);
+    fig.push(&format!(
+        r#"<image x="{}" y="{}" width="{}" height="{}" preserveAspectRatio="none" style="image-rendering:pixelated" href="{}"/>"#,
+        px(area.0),
+        px(area.1),
+        px(area.2),
+        px(area.3),
+        data_uri(CELLS, CELLS, &pixels)
+    ));
+    let dots: String = usable
+        .iter()
+        .map(|v| format!("M{} {}h0", px(axes.x.at(v[a])), px(axes.y.at(v[b]))))
+        .collect();
+    fig.push(&format!(
+        r#"<path stroke="{FRAME_COLOUR}" stroke-width="2.4" stroke-linecap="round" d="{dots}"/>"#
+    ));
+    axes.draw(&mut fig, &format!("{na} (deg)"), &format!("{nb} (deg)"));
+    let legend = [
+        (
+            format!(
+                r##"<rect width="12" height="10" fill="rgb({},{},{})"/>"##,
+                INSIDE[0], INSIDE[1], INSIDE[2]
+            ),
+            "inside the fROM (SVM decision > 0)",
+        ),
+        (
+            format!(r#"<circle cx="6" cy="5" r="2.4" fill="{FRAME_COLOUR}"/>"#),
+            "usable frames",
+        ),
+    ];
+    draw_legend(
+        &mut fig,
+        axes.right() - LEGEND_WIDTH - 8.0,
+        axes.top() + 8.0,
+        &legend,
+    );
+    fig
 }
 
-fn draw_bars<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    figure: &Bars,
-) -> Result<(), String> {
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let bars = &figure.bars;
-    let n = bars.len().max(1);
-    let lo = bars.iter().map(|b| b.value).fold(0.0, f64::min);
-    let hi = bars
+const LEGEND_WIDTH: f64 = 236.0;
+const LEGEND_ROW: f64 = 16.0;
+
+fn legend_height(entries: usize) -> f64 {
+    if entries == 0 {
+        0.0
+    } else {
+        LEGEND_ROW * entries as f64 + 8.0
+    }
+}
+
+/// A boxed legend at (`x`, `y`): each swatch (markup drawn in a 12 × 10 box) with its name.
+fn draw_legend(fig: &mut Figure, x: f64, y: f64, entries: &[(String, &str)]) {
+    fig.rect(
+        x,
+        y,
+        LEGEND_WIDTH,
+        legend_height(entries.len()),
+        r##"fill="#fff" fill-opacity="0.85" stroke="#57606a""##,
+    );
+    for (k, (swatch, name)) in entries.iter().enumerate() {
+        let top = y + 6.0 + LEGEND_ROW * k as f64;
+        fig.push(&format!(
+            r#"<g transform="translate({} {})">{swatch}</g>"#,
+            px(x + 8.0),
+            px(top)
+        ));
+        fig.text(x + 26.0, top + 9.0, "label", name);
+    }
+}
+
+/// [`Bars`] drawn: the first bar on top, each labelled on its left and its value at its
+/// end, coloured by series; "none" when there are no bars.
+fn bar_chart(chart: &Bars) -> Figure {
+    let bars = &chart.bars;
+    let value = |b: &Bar| {
+        if chart.counts {
+            format!("{:.0}", b.value)
+        } else {
+            format!("{:.3}", b.value)
+        }
+    };
+    let described: Vec<String> = bars
         .iter()
-        .map(|b| b.value)
-        .fold(if figure.counts { 1.0 } else { 0.0 }, f64::max);
-    // Room right of the longest bar for its value and the legend.
-    let hi = hi + (hi - lo).max(1e-9) * 0.45;
+        .map(|b| format!("{} {}", b.label, value(b)))
+        .collect();
+    let desc = if bars.is_empty() {
+        format!("{}: none.", chart.title)
+    } else {
+        format!(
+            "{} ({}): {}.",
+            chart.title,
+            chart.value_label,
+            described.join(", ")
+        )
+    };
     let label_width = bars
         .iter()
         .map(|b| b.label.chars().count())
         .max()
-        .unwrap_or(4) as u32
-        * 9
-        + 20;
-    let mut chart = ChartBuilder::on(root)
-        .caption(&figure.title, (FONT, 22))
-        .margin(20)
-        .x_label_area_size(50)
-        .y_label_area_size(label_width)
-        // A segmented 0..n has the n + 1 slots 0..=n: one per bar, and the top one empty
-        // for the legend.
-        .build_cartesian_2d(lo..hi, (0..n).into_segmented())
-        .map_err(|e| e.to_string())?;
-    // The first bar on top.
-    let row = |k: usize| n - 1 - k;
-    let counts = figure.counts;
-    chart
-        .configure_mesh()
-        .disable_y_mesh()
-        .y_labels(n + 1)
-        .y_label_formatter(&|v| match v {
-            SegmentValue::CenterOf(r) => n
-                .checked_sub(1 + *r)
-                .and_then(|k| bars.get(k))
-                .map(|b| b.label.clone())
-                .unwrap_or_default(),
-            _ => String::new(),
+        .unwrap_or(4) as f64
+        * 6.6
+        + 16.0;
+    let legend: Vec<(String, &str)> = chart
+        .series
+        .iter()
+        .enumerate()
+        .filter(|(s, _)| bars.iter().any(|b| b.series == *s))
+        .map(|(s, name)| {
+            (
+                format!(
+                    r#"<rect width="12" height="10" fill="{}"/>"#,
+                    SERIES_COLOURS[s % SERIES_COLOURS.len()]
+                ),
+                *name,
+            )
         })
-        .x_labels(if counts {
-            (hi as usize + 1).min(12)
-        } else {
-            12
-        })
-        .x_label_formatter(&|x| {
-            if counts {
-                format!("{x:.0}")
-            } else {
-                format!("{x:.1}")
-            }
-        })
-        .x_desc(figure.value_label)
-        .axis_desc_style((FONT, 16))
-        .label_style((FONT, 15))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    let value_style =
-        TextStyle::from((FONT, 14).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
-    for (s, name) in figure.series.iter().enumerate() {
-        let colour = SERIES_COLOURS[s % SERIES_COLOURS.len()];
-        let mine = || bars.iter().enumerate().filter(move |(_, b)| b.series == s);
-        if mine().next().is_none() {
-            continue;
-        }
-        chart
-            .draw_series(mine().map(|(k, b)| {
-                let mut r = Rectangle::new(
-                    [
-                        (0.0, SegmentValue::Exact(row(k))),
-                        (b.value, SegmentValue::Exact(row(k) + 1)),
-                    ],
-                    colour.filled(),
-                );
-                r.set_margin(5, 5, 0, 0);
-                r
-            }))
-            .map_err(|e| e.to_string())?
-            .label(*name)
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], colour.filled()));
-        chart
-            .draw_series(mine().map(|(k, b)| {
-                let text = if counts {
-                    format!(" {:.0}", b.value)
-                } else {
-                    format!(" {:.3}", b.value)
-                };
-                Text::new(
-                    text,
-                    (b.value.max(0.0), SegmentValue::CenterOf(row(k))),
-                    value_style.clone(),
-                )
-            }))
-            .map_err(|e| e.to_string())?;
-    }
+        .collect();
+    let (bar, plot_width) = (18.0, 380.0);
+    // The legend sits above the bars, right-aligned with them.
+    let top = 30.0 + legend_height(legend.len()) + 10.0;
+    let area = (label_width, top, plot_width, bar * bars.len().max(1) as f64);
+    let lo = bars.iter().map(|b| b.value).fold(0.0, f64::min);
+    let hi = bars
+        .iter()
+        .map(|b| b.value)
+        .fold(if chart.counts { 1.0 } else { 0.0 }, f64::max);
+    // Room right of the longest bar for its value.
+    let hi = hi + (hi - lo).max(1e-9) * 0.15;
+    let axes = Axes::new(area, (lo, hi), (0.0, bars.len().max(1) as f64));
+    let mut fig = Figure::new(
+        area.0 + area.2 + 60.0,
+        area.1 + area.3 + 48.0,
+        &chart.title,
+        &desc,
+    );
+    fig.text(16.0, 18.0, "title", &chart.title);
     if bars.is_empty() {
-        root.draw_text(
+        fig.text(
+            area.0 + area.2 / 2.0,
+            area.1 + bar * 0.7,
+            "label mid",
             "none",
-            &(FONT, 20).into_text_style(root),
-            (SIZE.0 as i32 / 2, SIZE.1 as i32 / 2),
-        )
-        .map_err(|e| e.to_string())?;
-    } else {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font((FONT, 14))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        );
     }
-    Ok(())
+    for (k, b) in bars.iter().enumerate() {
+        let y = area.1 + bar * k as f64;
+        let (from, to) = (axes.x.at(0.0), axes.x.at(b.value));
+        let colour = SERIES_COLOURS[b.series % SERIES_COLOURS.len()];
+        fig.text(area.0 - 6.0, y + bar * 0.68, "label end", &b.label);
+        fig.push(&format!(
+            r#"<rect x="{}" y="{}" width="{}" height="{}" fill="{colour}"><title>{}: {}</title></rect>"#,
+            px(from.min(to)),
+            px(y + 2.5),
+            px((to - from).abs().max(0.5)),
+            px(bar - 5.0),
+            escape(&b.label),
+            value(b)
+        ));
+        fig.text(from.max(to) + 4.0, y + bar * 0.68, "small", &value(b));
+    }
+    axes.draw_x(&mut fig, chart.value_label);
+    if !legend.is_empty() {
+        draw_legend(&mut fig, area.0 + area.2 - LEGEND_WIDTH, 30.0, &legend);
+    }
+    fig
 }
 
 /// The user's QC findings per (check, severity), sorted.

@@ -4,6 +4,21 @@
 
 use std::fmt::Write;
 
+/// The rules the figures' classes need: in the report page's style, and in every figure
+/// `plot` writes as a file of its own.
+pub const FIGURE_STYLE: &str = r#"svg { font-family: "DejaVu Sans", Helvetica, Arial, sans-serif; font-size: 11px; overflow: visible; }
+svg .frame { fill: none; stroke: #8c959f; stroke-width: 1; }
+svg .tick { stroke: #8c959f; stroke-width: 1; }
+svg .mid { text-anchor: middle; }
+svg .end { text-anchor: end; }
+svg .label { font-size: 11.5px; fill: #24292f; }
+svg .tick.mid, svg .tick.end { fill: #57606a; stroke: none; font-size: 10px; }
+svg .title { font-size: 12.5px; font-weight: bold; fill: #24292f; }
+svg .small { font-size: 9.5px; fill: #57606a; }
+svg .light { fill: #fff; }
+svg .path { fill: none; stroke-width: 1.1; stroke-linejoin: round; }
+"#;
+
 /// One figure: an `<svg>` with a `<title>` and a `<desc>` that say what it shows, in
 /// numbers, for readers who cannot see it.
 pub struct Figure {
@@ -52,8 +67,26 @@ impl Figure {
     }
 
     pub fn finish(self) -> String {
+        self.svg("")
+    }
+
+    /// The figure as an SVG file of its own: its style inside it, on a white ground.
+    pub fn standalone(self) -> String {
+        let (w, h) = (self.width, self.height);
+        let ground = format!(
+            r##"<style>{FIGURE_STYLE}</style><rect width="{}" height="{}" fill="#fff"/>"##,
+            px(w),
+            px(h)
+        );
         format!(
-            r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {w} {h}" width="{w}" height="{h}" role="img"><title>{}</title><desc>{}</desc>{}</svg>"#,
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{}\n",
+            self.svg(&ground)
+        )
+    }
+
+    fn svg(self, head: &str) -> String {
+        format!(
+            r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {w} {h}" width="{w}" height="{h}" role="img"><title>{}</title><desc>{}</desc>{head}{}</svg>"#,
             escape(&self.title),
             escape(&self.desc),
             self.body,

@@ -3,7 +3,7 @@
 use super::Outcome;
 use std::path::PathBuf;
 
-/// PNG and SVG figures of one user: fROM slices with the frames, the take's QC
+/// SVG figures of one user: fROM slices with the frames, the take's QC
 /// findings, and the release's kappa.
 #[derive(clap::Args)]
 pub struct Args {

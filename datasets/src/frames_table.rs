@@ -7,9 +7,7 @@
 //! ([`crate::chunks`]). The release and the merge of a sharded release splice the same
 //! pages, and neither decodes or re-encodes a frame.
 
-use crate::angles_parquet::{angles_schema, frame_arrays};
 use crate::chunks::{concatenate, dictionary_chunk, EncodedChunk};
-use crate::parquet_out::{properties, ROWS_PER_GROUP};
 use crate::DatasetsError;
 use arrow_array::RecordBatch;
 use arrow_schema::Schema;
@@ -22,6 +20,8 @@ use parquet::file::metadata::ParquetMetaDataReader;
 use parquet::file::properties::{EnabledStatistics, WriterProperties};
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::{ColumnDescPtr, ColumnPath};
+use parquet_out::angles::{angles_schema, frame_arrays};
+use parquet_out::{properties, ROWS_PER_GROUP};
 use schema::UserId;
 use std::io::Write;
 use std::path::Path;

@@ -7,7 +7,6 @@
 //! encodes nothing. Either way the table's bytes are those of one `ArrowWriter` run.
 
 use crate::chunks::EncodedChunk;
-use crate::parquet_out::{properties, ROWS_PER_GROUP};
 use crate::release::tables;
 use crate::DatasetsError;
 use arrow_schema::Schema;
@@ -17,6 +16,7 @@ use from::labels::Labelling;
 use parquet::arrow::ArrowWriter;
 use parquet::errors::{ParquetError, Result};
 use parquet::file::metadata::{PageIndexPolicy, ParquetMetaDataOptions, ParquetMetaDataReader};
+use parquet_out::{properties, ROWS_PER_GROUP};
 use rayon::prelude::*;
 use schema::Table;
 use std::path::Path;

@@ -6,7 +6,7 @@
 
 use arrow_array::{Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray};
 use arrow_schema::{DataType, Schema};
-use datasets::parquet_out::{field, write_parquet};
+use parquet_out::{field, write_parquet};
 use release_reader::read::Release;
 use release_reader::scan::{batches, column};
 use release_reader::splits::Role;

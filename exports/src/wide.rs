@@ -11,7 +11,7 @@ use arrow_array::{
     Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array,
 };
 use arrow_schema::{DataType, Schema};
-use datasets::parquet_out::{field, write_parquet};
+use parquet_out::{field, write_parquet};
 use release_reader::read::Release;
 use release_reader::scan::{batches, column, BatchStream};
 use release_reader::splits::Role;

@@ -15,9 +15,9 @@
 use crate::grace::{self, GraceOptions, Inputs};
 use arrow_array::{ArrayRef, Float32Array, RecordBatch, StringArray, UInt32Array, UInt8Array};
 use arrow_schema::{DataType, Field, Schema};
-use datasets::parquet_out::write_parquet;
 use evaluator::predictions::csv_identity_line;
 use evaluator::score::{EvalReport, Scoring};
+use parquet_out::write_parquet;
 use release_reader::read::{Release, ReleaseIdentity};
 use release_reader::splits::Scheme;
 use release_views::folds::FoldUser;
@@ -302,7 +302,7 @@ fn provenance(req: &BaselineRequest, id: &ReleaseIdentity) -> Vec<(String, Strin
 
 fn predictions_schema(req: &BaselineRequest, id: &ReleaseIdentity) -> Schema {
     let f = |name: &str, ty: DataType, nullable: bool, description: &str| {
-        datasets::parquet_out::field(name, ty, nullable, "", description)
+        parquet_out::field(name, ty, nullable, "", description)
     };
     let fields: Vec<Field> = vec![
         f(

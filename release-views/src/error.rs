@@ -10,8 +10,6 @@ pub enum ResearchError {
     #[error(transparent)]
     Predictions(FileError),
     #[error(transparent)]
-    Datasets(#[from] datasets::DatasetsError),
-    #[error(transparent)]
     Reader(#[from] release_reader::ReaderError),
     /// The request itself is malformed (a flag value no release could satisfy).
     #[error("{0}")]
@@ -41,7 +39,6 @@ impl ResearchError {
     pub fn file_error(&self) -> Option<&FileError> {
         match self {
             ResearchError::File(e) | ResearchError::Predictions(e) => Some(e),
-            ResearchError::Datasets(e) => e.file_error(),
             ResearchError::Reader(e) => e.file_error(),
             ResearchError::Usage(_) => None,
         }

@@ -3,7 +3,7 @@
 use crate::ResearchError;
 use arrow_array::Float64Array;
 use arrow_schema::{DataType, Field};
-use datasets::parquet_out::field;
+use parquet_out::field;
 use release_reader::read::Release;
 use release_reader::scan::{column, WholeTable};
 use schema::tables::USER_ID;

@@ -52,7 +52,7 @@ pub fn run(a: Args) -> Outcome {
         (series, None)
     };
     if extension == "parquet" {
-        datasets::angles_parquet::write_angles_parquet(&series, centres.as_deref(), &a.out)?;
+        parquet_out::angles::write_angles_parquet(&series, centres.as_deref(), &a.out)?;
     } else {
         ingest::angles::write_angles_csv(&series, centres.as_deref(), &a.out)?;
     }

@@ -43,7 +43,7 @@ pub fn run(a: Args) -> Outcome {
     let mut note = String::new();
     let left_out = match extension {
         "parquet" => {
-            datasets::take_parquet::write_take_parquet(&table, &a.out)?;
+            parquet_out::take::write_take_parquet(&table, &a.out)?;
             0
         }
         "csv" => {

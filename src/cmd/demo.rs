@@ -2,7 +2,7 @@
 
 use super::Outcome;
 use crate::progress::Bars;
-use ::synth::demo::{run_demo, DemoStep};
+use ::demo::{run_demo, DemoStep};
 use schema::agreement::Scope;
 use schema::counted;
 use std::path::PathBuf;

@@ -210,7 +210,11 @@ data_failures!(
     serde_json::Error
 );
 #[cfg(feature = "full")]
-data_failures!(ingest::FileError, datasets::DatasetsError);
+data_failures!(
+    ingest::FileError,
+    datasets::DatasetsError,
+    ::demo::DemoError
+);
 
 #[cfg(feature = "full")]
 impl From<release_views::ResearchError> for Failure {

@@ -6,10 +6,6 @@ pub enum SynthError {
     /// A file could not be read or written, or the target cannot hold a study.
     #[error(transparent)]
     File(#[from] FileError),
-    #[error(transparent)]
-    Datasets(#[from] datasets::DatasetsError),
-    #[error(transparent)]
-    Sealed(#[from] release_reader::ReaderError),
     /// An option is out of its range (a usage error at the command line).
     #[error("{0}")]
     BadOption(String),
@@ -18,9 +14,6 @@ pub enum SynthError {
         path: PathBuf,
         source: rust_xlsxwriter::XlsxError,
     },
-    /// A demo step found problems; `report` says which.
-    #[error("{step} failed:\n{report}")]
-    Demo { step: &'static str, report: String },
 }
 
 impl SynthError {

@@ -10,9 +10,7 @@
 mod body;
 mod cohort;
 mod defects;
-pub mod demo;
 mod error;
-pub mod fixtures;
 mod limits;
 mod motion;
 mod motive_csv;

@@ -1,10 +1,10 @@
 //! The grid of one model as Parquet: `grid_id`, the four θ columns, `decision`, `inside`.
 
-use crate::parquet_out::{field, write_parquet, ROWS_PER_GROUP};
 use crate::DatasetsError;
 use arrow_array::{ArrayRef, BooleanArray, Float64Array, RecordBatch, UInt32Array};
 use arrow_schema::{DataType, Schema};
 use from::grid::Mesh;
+use parquet_out::{field, write_parquet, ROWS_PER_GROUP};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -69,5 +69,6 @@ pub fn write_grid(
             values.iter().map(|&v| Some(v > 0.0)),
         )));
         Some(RecordBatch::try_new(schema.clone(), columns))
-    })
+    })?;
+    Ok(())
 }

@@ -129,7 +129,7 @@ fn users_frames_spliced_read_back_as_their_rows_in_order() {
 
 #[test]
 fn a_row_group_closes_after_the_user_that_fills_it() {
-    let rows = datasets::parquet_out::ROWS_PER_GROUP;
+    let rows = parquet_out::ROWS_PER_GROUP;
     let users = [user("P01", "C1"), user("P01", "C2"), user("P01", "C3")];
     let sizes = [rows - 10, 20, 30];
     let encoded: Vec<UserFrames> = sizes

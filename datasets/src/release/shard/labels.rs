@@ -18,7 +18,6 @@ use crate::grid_table::{
     encode_grid_row_groups, grid_row_group_count, read_grid_row_groups, GridRowGroup,
 };
 use crate::labels_table::{read_label_chunks, LabelsLayout, UnionIdentity};
-use crate::parquet_out::ROWS_PER_GROUP;
 use crate::release::progress::Progress;
 use crate::release::{refuse, Version};
 use crate::DatasetsError;
@@ -29,6 +28,7 @@ use from::labels::Labelling;
 use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
 use parquet::file::statistics::Statistics;
+use parquet_out::ROWS_PER_GROUP;
 use rayon::prelude::*;
 use schema::output::StagedDir;
 use schema::Table;

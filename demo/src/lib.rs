@@ -1,13 +1,36 @@
 //! `datagrace demo`: the main job on the embedded default study — synth → validate →
-//! kappa → release → verify — into a directory the demo owns and replaces on each run.
+//! kappa → release → verify — into a directory the demo owns and replaces on each run;
+//! and the small shared releases the tests of the crates that read releases start from
+//! ([`fixtures`]).
 
-use crate::{synthesize, SynthError, SynthOptions, SynthSummary};
+pub mod fixtures;
+
 use datasets::release::progress::Progress;
 use datasets::release::{self, ReleaseOptions, ReleaseSummary, Version};
+use datasets::DatasetsError;
 use ingest::scores::report::{kappa_for, KappaReport};
 use ingest::validate::{validate_study, ValidationReport};
 use release_reader::verify::{verify_release, VerifyReport};
+use release_reader::ReaderError;
+use schema::error::FileError;
 use std::path::Path;
+use synth::{synthesize, SynthError, SynthOptions, SynthSummary};
+
+#[derive(Debug, thiserror::Error)]
+pub enum DemoError {
+    /// A file could not be read or written, or the target cannot hold the demo.
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error(transparent)]
+    Synth(#[from] SynthError),
+    #[error(transparent)]
+    Datasets(#[from] DatasetsError),
+    #[error(transparent)]
+    Sealed(#[from] ReaderError),
+    /// A demo step found problems; `report` says which.
+    #[error("{step} failed:\n{report}")]
+    Failed { step: &'static str, report: String },
+}
 
 /// Marks a directory as the demo's own, so a later demo may replace it.
 pub const DEMO_MARKER: &str = ".datagrace-demo";
@@ -33,12 +56,12 @@ pub enum DemoStep<'a> {
 }
 
 /// Runs the demo into `out` (raw study in `out/raw`, release in `out/releases`). A step
-/// that finds problems ends the demo with [`SynthError::Demo`] holding its report.
+/// that finds problems ends the demo with [`DemoError::Failed`] holding its report.
 pub fn run_demo(
     out: &Path,
     progress: &dyn Progress,
     on_step: &mut dyn FnMut(DemoStep),
-) -> Result<ReleaseSummary, SynthError> {
+) -> Result<ReleaseSummary, DemoError> {
     claim_dir(out)?;
     let raw = out.join("raw");
     on_step(DemoStep::Synthesized(&synthesize(
@@ -75,29 +98,30 @@ pub fn run_demo(
     Ok(summary)
 }
 
-fn failed(step: &'static str, report: &impl std::fmt::Display) -> SynthError {
-    SynthError::Demo {
+fn failed(step: &'static str, report: &impl std::fmt::Display) -> DemoError {
+    DemoError::Failed {
         step,
         report: report.to_string(),
     }
 }
 
 /// Clears `out` if an earlier demo made it; refuses any other non-empty directory.
-fn claim_dir(out: &Path) -> Result<(), SynthError> {
+fn claim_dir(out: &Path) -> Result<(), DemoError> {
     let marker = out.join(DEMO_MARKER);
-    let io = |e| SynthError::io(out, e);
+    let io = |e| FileError::io(out, e);
     if marker.exists() {
         std::fs::remove_dir_all(out).map_err(io)?;
     } else if out.read_dir().is_ok_and(|mut d| d.next().is_some()) {
-        return Err(SynthError::refused(
+        return Err(FileError::refused(
             out,
             "not empty and not made by `datagrace demo`; choose another --out",
-        ));
+        )
+        .into());
     }
     std::fs::create_dir_all(out).map_err(io)?;
     std::fs::write(
         &marker,
         "made by `datagrace demo`; replaced by the next demo\n",
     )
-    .map_err(|e| SynthError::io(&marker, e))
+    .map_err(|e| FileError::io(&marker, e).into())
 }

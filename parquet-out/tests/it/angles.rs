@@ -1,8 +1,8 @@
 //! Angles written as Parquet carry every frame, their units, and nulls for missing angles.
 
-use datasets::angles_parquet::write_angles_parquet;
 use ingest::angle_series::{AngleSeries, FrameFlags};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet_out::angles::write_angles_parquet;
 use schema::Convention;
 
 #[test]

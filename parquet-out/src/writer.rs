@@ -3,13 +3,13 @@
 //! rows give the same bytes), and an atomic rename into place.
 
 use crate::row_groups::RowGroupWriter;
-use crate::DatasetsError;
 use arrow_array::RecordBatch;
 use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, Encoding, ZstdLevel};
 use parquet::file::properties::WriterProperties;
 use parquet::schema::types::ColumnPath;
+use schema::error::FileError;
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
@@ -27,7 +27,7 @@ pub fn field(name: &str, ty: DataType, nullable: bool, unit: &str, description: 
 /// time; it stays on for the others. Those of integer type are ids in ascending runs
 /// (`grid_id`, `frame`), which delta encoding stores in a few bits each: labels.parquet
 /// falls from 2.8 to 0.13 bytes per label (docs/release.md), with the same schema.
-pub(crate) fn properties(schema: &Schema, unique_columns: &[&str]) -> WriterProperties {
+pub fn properties(schema: &Schema, unique_columns: &[&str]) -> WriterProperties {
     let level = ZstdLevel::try_new(3).expect("3 is a valid zstd level");
     let mut builder = WriterProperties::builder()
         .set_compression(Compression::ZSTD(level))
@@ -54,7 +54,7 @@ pub fn write_parquet(
     schema: Arc<Schema>,
     unique_columns: &[&str],
     mut next_batch: impl FnMut() -> Option<Result<RecordBatch, arrow_schema::ArrowError>> + Send,
-) -> Result<(), DatasetsError> {
+) -> Result<(), FileError> {
     let props = properties(&schema, unique_columns);
     schema::output::write_atomically(path, |w| {
         let writer = ArrowWriter::try_new(w, schema.clone(), Some(props)).map_err(io_error)?;

@@ -6,8 +6,7 @@ use datasets::release::progress::Quiet;
 use datasets::release::{build_release, ReleaseOptions, ReleaseSummary};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
-
-use crate::{synthesize, SynthOptions};
+use synth::{synthesize, SynthOptions};
 
 /// The directory of the shared release and of what tests write beside it.
 pub struct SharedDir(PathBuf);

@@ -2,16 +2,16 @@
 //! `frame` and `time_s`, then one nullable f64 column per marker axis and bone component,
 //! each with its unit; the file's metadata says the frame rate and the source format.
 
-use crate::parquet_out::{field, write_parquet, ROWS_PER_GROUP};
-use crate::DatasetsError;
+use crate::writer::{field, write_parquet, ROWS_PER_GROUP};
 use arrow_array::{ArrayRef, Float64Array, Int64Array, RecordBatch};
 use arrow_schema::{DataType, Schema};
+use schema::error::FileError;
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
 use takes::table::TakeTable;
 
-pub fn write_take_parquet(table: &TakeTable, path: &Path) -> Result<(), DatasetsError> {
+pub fn write_take_parquet(table: &TakeTable, path: &Path) -> Result<(), FileError> {
     let take = table.take;
     let mut fields = vec![
         field(

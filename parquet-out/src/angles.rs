@@ -2,12 +2,12 @@
 //! of the release's `frames` table after its user columns (`schema::tables::frame_columns`),
 //! typed, with units; the release's frames batches are built here too.
 
-use crate::parquet_out::{field, write_parquet, ROWS_PER_GROUP};
-use crate::DatasetsError;
+use crate::writer::{field, write_parquet, ROWS_PER_GROUP};
 use arrow_array::{ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch};
 use arrow_schema::{DataType, Schema};
 use ingest::angle_series::{dof_columns, AngleSeries, FrameFlags};
 use ingest::marker_model::CENTRE_COLUMNS;
+use schema::error::FileError;
 use schema::tables::{frame_columns, Table};
 use std::ops::Range;
 use std::path::Path;
@@ -48,7 +48,7 @@ pub fn write_angles_parquet(
     series: &AngleSeries,
     centres: Option<&[[[f64; 3]; 3]]>,
     path: &Path,
-) -> Result<(), DatasetsError> {
+) -> Result<(), FileError> {
     let mut fields: Vec<_> = angles_schema(series).fields().iter().cloned().collect();
     if centres.is_some() {
         fields.extend(CENTRE_COLUMNS.iter().map(|name| {

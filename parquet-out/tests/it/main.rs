@@ -1,0 +1,3 @@
+//! parquet-out's integration tests: one binary.
+
+mod angles;

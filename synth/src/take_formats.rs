@@ -23,15 +23,17 @@ pub enum TakeFileFormat {
     MotiveCsv,
     MotiveMarkers,
     Trc,
+    ViconCsv,
     C3d,
     Mcap,
 }
 
 impl TakeFileFormat {
-    pub const ALL: [TakeFileFormat; 5] = [
+    pub const ALL: [TakeFileFormat; 6] = [
         TakeFileFormat::MotiveCsv,
         TakeFileFormat::MotiveMarkers,
         TakeFileFormat::Trc,
+        TakeFileFormat::ViconCsv,
         TakeFileFormat::C3d,
         TakeFileFormat::Mcap,
     ];
@@ -42,6 +44,7 @@ impl TakeFileFormat {
             TakeFileFormat::MotiveCsv => "motive-csv",
             TakeFileFormat::MotiveMarkers => "motive-markers",
             TakeFileFormat::Trc => "trc",
+            TakeFileFormat::ViconCsv => "vicon-csv",
             TakeFileFormat::C3d => "c3d",
             TakeFileFormat::Mcap => "mcap",
         }
@@ -49,7 +52,9 @@ impl TakeFileFormat {
 
     pub fn extension(self) -> &'static str {
         match self {
-            TakeFileFormat::MotiveCsv | TakeFileFormat::MotiveMarkers => "csv",
+            TakeFileFormat::MotiveCsv
+            | TakeFileFormat::MotiveMarkers
+            | TakeFileFormat::ViconCsv => "csv",
             TakeFileFormat::Trc => "trc",
             TakeFileFormat::C3d => "c3d",
             TakeFileFormat::Mcap => "mcap",
@@ -70,7 +75,10 @@ impl TakeFileFormat {
 
     /// The number the file gives the generator's frame 0: C3D counts from 1.
     pub fn first_frame(self) -> u32 {
-        u32::from(self == TakeFileFormat::C3d)
+        u32::from(matches!(
+            self,
+            TakeFileFormat::C3d | TakeFileFormat::ViconCsv
+        ))
     }
 }
 
@@ -106,6 +114,7 @@ pub fn open_sink(
             format.has_bones(),
         )?),
         TakeFileFormat::Trc => Box::new(TrcWriter::new(out, settings, markers)?),
+        TakeFileFormat::ViconCsv => Box::new(ViconCsvWriter::new(out, settings, markers)?),
         TakeFileFormat::C3d => Box::new(C3dSink::new(out, settings, markers, measures)?),
         TakeFileFormat::Mcap => Box::new(McapSink::new(out, settings, markers)?),
     })
@@ -163,6 +172,57 @@ impl<W: Write + Send> TakeSink for TrcWriter<W> {
             }
         }
         line.extend_from_slice(b"\r\n");
+        self.out.write_all(line)
+    }
+
+    fn finish(mut self: Box<Self>) -> io::Result<()> {
+        self.out.flush()
+    }
+}
+
+/// Vicon Nexus's CSV export of a trial's Trajectories section: the rate, `Subject:Marker`
+/// names, the units row, a row per frame from 1 with empty cells for occluded markers,
+/// CRLF, each line padded with a comma as Nexus pads them.
+struct ViconCsvWriter<W: Write> {
+    out: W,
+    line: Vec<u8>,
+}
+
+impl<W: Write> ViconCsvWriter<W> {
+    fn new(mut out: W, s: &TakeSettings, markers: &[MarkerPlacement]) -> io::Result<Self> {
+        let names: Vec<String> = markers
+            .iter()
+            .map(|m| format!("{}:{}", s.asset, m.label))
+            .collect();
+        write!(out, "Trajectories\r\n{}\r\n", s.rate)?;
+        write!(out, ",,{},,,\r\n", names.join(",,,"))?;
+        write!(
+            out,
+            "Frame,Sub Frame{},\r\n",
+            ",X,Y,Z".repeat(markers.len())
+        )?;
+        write!(out, ",{},\r\n", ",mm,mm,mm".repeat(markers.len()))?;
+        Ok(ViconCsvWriter {
+            out,
+            line: Vec::with_capacity(4096),
+        })
+    }
+}
+
+impl<W: Write + Send> TakeSink for ViconCsvWriter<W> {
+    fn frame(&mut self, f: &FrameRecord) -> io::Result<()> {
+        let line = &mut self.line;
+        line.clear();
+        line.extend_from_slice(format!("{},0", f.frame).as_bytes());
+        for m in f.measured {
+            for k in 0..3 {
+                line.push(b',');
+                if let Some(p) = m {
+                    push_fixed6(line, p[k]);
+                }
+            }
+        }
+        line.extend_from_slice(b",\r\n");
         self.out.write_all(line)
     }
 

@@ -17,6 +17,7 @@ mod motive;
 mod number;
 pub mod table;
 mod trc;
+mod vicon_csv;
 mod warning;
 
 pub use schema::error::{FileError, Location};
@@ -28,6 +29,7 @@ pub use mcap::read_mcap;
 pub use motive::read_motive_csv;
 pub use number::push_fixed6;
 pub use trc::read_trc;
+pub use vicon_csv::read_vicon_csv;
 pub use warning::{ReadValue, TakeWarning};
 
 /// A motion-capture take: frames, bones, rigid bodies and markers.
@@ -65,6 +67,7 @@ pub enum TakeFormat {
     Trc,
     Mcap,
     C3d,
+    ViconCsv,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -169,6 +172,7 @@ impl TakeFormat {
             TakeFormat::Trc => "TRC".into(),
             TakeFormat::Mcap => "MCAP".into(),
             TakeFormat::C3d => "C3D".into(),
+            TakeFormat::ViconCsv => "Vicon Nexus CSV".into(),
         }
     }
 }
@@ -238,6 +242,8 @@ pub fn read_recording(path: &Path) -> Result<Recording, FileError> {
     }
     if head.starts_with(b"Format Version") {
         read_motive_csv(path).map(|take| Recording::Take(Box::new(take)))
+    } else if vicon_csv::is_vicon_csv(&head) {
+        read_vicon_csv(path).map(|take| Recording::Take(Box::new(take)))
     } else if head.starts_with(b"PathFileType") {
         read_trc(path).map(|take| Recording::Take(Box::new(take)))
     } else if head.starts_with(b"\x89MCAP") {
@@ -254,7 +260,7 @@ pub fn read_recording(path: &Path) -> Result<Recording, FileError> {
             path,
             crate::Location::File,
             "not a take this version reads: expected a Motive CSV export (first cell `Format Version`), \
-             a TRC file (`PathFileType`), an MCAP file, a C3D file (`.c3d`) or a solved-angle CSV table",
+             a Vicon Nexus CSV export (first cell `Trajectories` or another section's name), a TRC file (`PathFileType`), an MCAP file, a C3D file (`.c3d`) or a solved-angle CSV table",
         ))
     }
 }

@@ -1194,6 +1194,112 @@ fn trc_defects_are_refused_with_the_line_and_column() {
     );
 }
 
+/// `text` with its comma-separated field `j` (0-based) set to `value`.
+fn with_field(line: &str, j: usize, value: &str) -> String {
+    let mut fields: Vec<&str> = line.split(',').collect();
+    fields[j] = value;
+    fields.join(",")
+}
+
+#[test]
+fn vicon_csv_defects_are_refused_with_the_line_and_column() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = study(tmp.path(), "vicon-csv");
+    const T: &str = "takes/P01_C1.csv";
+    assert_all_refused(
+        &raw,
+        |raw, _| args(&["inspect".as_ref(), raw.join(T).as_os_str()]),
+        &[
+            defect(
+                "a rate that is not a number",
+                |d| edit_line(d, T, 2, |_| "fast".into()),
+                &["P01_C1.csv: line 2", "the frame rate in Hz, not `fast`"],
+            ),
+            defect(
+                "units that are not a length",
+                |d| edit_line(d, T, 5, |l| with_field(l, 2, "kg")),
+                &["P01_C1.csv: line 5", "mm, cm or m, not `kg`"],
+            ),
+            defect(
+                "one coordinate in another unit",
+                |d| edit_line(d, T, 5, |l| with_field(l, 6, "m")),
+                &[
+                    "P01_C1.csv: row 5, column `LBHD Y`",
+                    "one take has one length unit",
+                ],
+            ),
+            defect(
+                "a coordinate that is not a number",
+                |d| edit_line(d, T, 20, |l| with_field(l, 2, "abc")),
+                &[
+                    "P01_C1.csv: row 20, column `LFHD X`",
+                    "`abc` is not a number",
+                ],
+            ),
+            defect(
+                "two of a marker's three coordinates",
+                |d| edit_line(d, T, 20, |l| with_field(l, 4, "")),
+                &[
+                    "P01_C1.csv: row 20, column `LFHD X`",
+                    "2 of 3 coordinates filled",
+                ],
+            ),
+            defect(
+                "a sub frame in a Trajectories row",
+                |d| edit_line(d, T, 20, |l| with_field(l, 1, "1")),
+                &[
+                    "P01_C1.csv: row 20, column `Sub Frame`",
+                    "one sample per frame",
+                ],
+            ),
+            defect(
+                "a header row short of a Z",
+                |d| edit_line(d, T, 4, |l| l.replacen(",Z,", ",,", 1)),
+                &["P01_C1.csv: line 4", "Frame, Sub Frame, then X, Y, Z"],
+            ),
+            defect(
+                "a marker name off its X column",
+                |d| {
+                    edit_line(d, T, 3, |l| {
+                        l.replacen(",,,P01_Skeleton:LBHD", ",,P01_Skeleton:LBHD,", 1)
+                    })
+                },
+                &["P01_C1.csv: line 3", "does not start the X Y Z columns"],
+            ),
+            defect(
+                "a value past the last marker's columns",
+                |d| set_last_cell(d, T, 20, ',', "7"),
+                &["P01_C1.csv: line 20", "beyond the last marker's columns"],
+            ),
+            defect(
+                "model outputs where the trajectories were",
+                |d| edit_line(d, T, 1, |_| "Model Outputs".into()),
+                &[
+                    "P01_C1.csv",
+                    "holds only Model Outputs and no Trajectories section",
+                ],
+            ),
+            defect(
+                "a blank line in the middle of the frames",
+                |d| edit_line(d, T, 20, |_| "\nExtra".into()),
+                &["P01_C1.csv: line 21", "`Extra` is not a Nexus CSV section"],
+            ),
+            defect(
+                "the preamble only",
+                |d| {
+                    let all = text(d, T);
+                    let head: Vec<&str> = all.lines().take(5).collect();
+                    write(d, T, (head.join("\r\n") + "\r\n").as_bytes());
+                },
+                &[
+                    "P01_C1.csv: line 6",
+                    "the Trajectories section has no frames",
+                ],
+            ),
+        ],
+    );
+}
+
 #[test]
 fn mcap_defects_are_refused_with_the_message_or_frame() {
     let tmp = tempfile::tempdir().unwrap();

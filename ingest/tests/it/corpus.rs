@@ -359,6 +359,70 @@ fn motives_c3d_export_holds_the_markers_of_its_csv_in_mm_with_z_up() {
 }
 
 #[test]
+fn nexus_csv_trajectories_are_the_same_trials_c3d_to_the_digits_written_with_its_gaps() {
+    let csv = take("vicon_csv/pyomeca_markers_trajectories.csv");
+    let c3d = take("vicon_csv/pyomeca_markers_analogs.c3d");
+    assert_eq!(csv.format, TakeFormat::ViconCsv);
+    assert_eq!((csv.rate_hz, csv.frame_count()), (100.0, 580));
+    assert_eq!((c3d.rate_hz, c3d.frame_count()), (100.0, 580));
+    assert_eq!(csv.markers.len(), 51);
+    // `Subject:Marker`: the subject is the marker's asset, as Motive's are.
+    assert_eq!(csv.markers[8].asset.as_deref(), Some("Daphnee"));
+    assert_eq!(csv.markers[8].label, "ASISr");
+    let (a, b) = (marker_positions(&csv), marker_positions(&c3d));
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    // Nexus writes six significant digits (2 decimals from 1000 mm on, 3 below): each
+    // coordinate is the C3D's float32 rounded there, so it lies within half its last
+    // digit (plus float32's 1e-4 mm); under 1000 mm that is within 1e-3 mm.
+    let (mut worst_below_metre, mut gaps) = (0.0f64, 0);
+    for (label, positions) in &a {
+        for (p, q) in positions.iter().zip(&b[label]) {
+            assert_eq!(
+                p[0].is_nan(),
+                q[0].is_nan(),
+                "{label}: a gap in one and not the other"
+            );
+            if p[0].is_nan() {
+                gaps += 1;
+                continue;
+            }
+            for d in 0..3 {
+                let last_digit = 10f64.powf(q[d].abs().max(1.0).log10().floor() - 5.0);
+                let off = (p[d] - q[d]).abs();
+                assert!(
+                    off <= last_digit / 2.0 + 1e-4,
+                    "{label} {d}: {} vs {}",
+                    p[d],
+                    q[d]
+                );
+                if q[d].abs() < 1000.0 {
+                    worst_below_metre = worst_below_metre.max(off);
+                }
+            }
+        }
+    }
+    assert!(
+        worst_below_metre < 1e-3,
+        "largest difference {worst_below_metre} mm"
+    );
+    assert_eq!(
+        gaps, 305,
+        "the trial's gaps (C3D invalid samples), the same in both files"
+    );
+}
+
+#[test]
+fn a_nexus_csv_of_model_outputs_alone_is_refused_as_holding_no_markers() {
+    let path = corpus().join("vicon_csv/pycgm_movement_model_outputs.csv");
+    let e = read_recording(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("holds only Model Outputs and no Trajectories section")
+            && e.contains("model outputs are not markers"),
+        "{e}"
+    );
+}
+
+#[test]
 fn one_c3d_trial_written_by_four_processors_and_formats_reads_the_same() {
     let read = |name: &str| take(&format!("c3d/{name}"));
     let reference = read("pc_real.c3d");

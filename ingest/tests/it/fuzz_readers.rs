@@ -1,11 +1,12 @@
-//! Property-based fuzzing of the take readers: any mutation of a valid Motive CSV or TRC,
-//! and arbitrary bytes, give a take or an error — never a panic.
+//! Property-based fuzzing of the take readers: any mutation of a valid Motive CSV, TRC or
+//! Vicon Nexus CSV, and arbitrary bytes, give a take or an error — never a panic.
 
 use proptest::prelude::*;
 use takes::read_recording;
 
 const MOTIVE: &str = include_str!("../fixtures/tiny_motive.csv");
 const TRC: &str = include_str!("../fixtures/tiny.trc");
+const VICON: &str = include_str!("../fixtures/tiny_vicon.csv");
 
 /// A valid file with a few bytes replaced, deleted or inserted.
 fn mutated(base: &'static str) -> impl Strategy<Value = Vec<u8>> {
@@ -45,6 +46,11 @@ proptest! {
     #[test]
     fn mutated_trc_never_panics(bytes in mutated(TRC)) {
         read_bytes("take.trc", &bytes);
+    }
+
+    #[test]
+    fn mutated_vicon_csv_never_panics(bytes in mutated(VICON)) {
+        read_bytes("take.csv", &bytes);
     }
 
     #[test]

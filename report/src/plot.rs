@@ -190,14 +190,7 @@ fn slice(take: &UserTake, bounds: &[(f64, f64)], a: usize, b: usize) -> Figure {
         &desc,
     );
     fig.text(area.0, 18.0, "title", &title);
-    fig.push(&format!(
-        r#"<image x="{}" y="{}" width="{}" height="{}" preserveAspectRatio="none" style="image-rendering:pixelated" href="{}"/>"#,
-        px(area.0),
-        px(area.1),
-        px(area.2),
-        px(area.3),
-        data_uri(CELLS, CELLS, &pixels)
-    ));
+    fig.image(area, &data_uri(CELLS, CELLS, &pixels));
     let dots: String = usable
         .iter()
         .map(|v| format!("M{} {}h0", px(axes.x.at(v[a])), px(axes.y.at(v[b]))))

@@ -66,6 +66,19 @@ impl Figure {
         );
     }
 
+    /// A bitmap (a `data:` URI) stretched over `area` (left, top, width, height), its
+    /// pixels kept square-edged.
+    pub fn image(&mut self, area: (f64, f64, f64, f64), href: &str) {
+        let _ = write!(
+            self.body,
+            r#"<image x="{}" y="{}" width="{}" height="{}" preserveAspectRatio="none" style="image-rendering:pixelated" href="{href}"/>"#,
+            px(area.0),
+            px(area.1),
+            px(area.2),
+            px(area.3)
+        );
+    }
+
     pub fn finish(self) -> String {
         self.svg("")
     }

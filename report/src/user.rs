@@ -4,7 +4,7 @@
 use super::png::{data_uri, Rgba};
 use super::qc;
 use super::read::{MeshView, Projections, ReleaseView, UserView, PAIRS};
-use super::svg::{escape, px, Axes, Figure};
+use super::svg::{escape, Axes, Figure};
 use std::fmt::Write;
 
 /// Frames drawn over a projection, and per angle series, at most.
@@ -160,14 +160,7 @@ fn projection(mesh: &MeshView, u: &UserView, p: usize, a: usize, b: usize) -> St
     );
     let mut fig = Figure::new(200.0, 192.0, &title, &desc);
     fig.text(area.0, 12.0, "small", &format!("{na} × {nb}"));
-    fig.push(&format!(
-        r#"<image x="{}" y="{}" width="{}" height="{}" preserveAspectRatio="none" style="image-rendering:pixelated" href="{}"/>"#,
-        px(area.0),
-        px(area.1),
-        px(area.2),
-        px(area.3),
-        occupancy(mesh, &u.from, p)
-    ));
+    fig.image(area, &occupancy(mesh, &u.from, p));
     let points = thinned(u, PROJECTED_FRAMES, |q| (q[a], q[b]));
     fig.push(&format!(
         r#"<path class="path" stroke="{FRAME_COLOUR}" stroke-width="0.7" stroke-opacity="0.8" d="{}"/>"#,

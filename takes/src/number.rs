@@ -50,6 +50,32 @@ pub(crate) fn parse_cell_bytes(cell: &[u8]) -> Result<Option<f64>, String> {
     }
 }
 
+/// A marker's position from the three cells at `first`, `first + 1`, `first + 2` (`cell`
+/// gives a cell's text), scaled to mm: all three empty is a gap (NaN), some but not all
+/// is refused. An error names the cell (its index) and the rule.
+pub(crate) fn parse_xyz<'a>(
+    cell: impl Fn(usize) -> &'a str,
+    first: usize,
+    scale: f64,
+) -> Result<[f64; 3], (usize, String)> {
+    let mut p = [f64::NAN; 3];
+    let mut present = 0;
+    for (k, v) in p.iter_mut().enumerate() {
+        if let Some(x) = parse_cell(cell(first + k)).map_err(|r| (first + k, r))? {
+            *v = x * scale;
+            present += 1;
+        }
+    }
+    match present {
+        0 => Ok([f64::NAN; 3]),
+        3 => Ok(p),
+        _ => Err((
+            first,
+            format!("{present} of 3 coordinates filled; all or none must be"),
+        )),
+    }
+}
+
 /// Parses one numeric cell: empty → `None` (a missing value); otherwise a finite number.
 /// NaN, infinities and numbers too large for f64 are refused, never passed on.
 pub(crate) fn parse_cell(cell: &str) -> Result<Option<f64>, String> {

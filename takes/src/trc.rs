@@ -3,7 +3,7 @@
 //! row (`X1 Y1 Z1 …`), then one row per frame. Empty cells are occluded markers.
 
 use super::lines::DelimitedLines;
-use super::number::parse_cell;
+use super::number::{parse_cell, parse_xyz};
 use super::{LengthUnit, MarkerKind, MarkerTrack, Take, TakeFormat};
 use crate::{FileError, Location};
 use std::path::Path;
@@ -187,24 +187,8 @@ pub fn read_trc(path: &Path) -> Result<Take, FileError> {
         take.frames.push(frame);
         take.times.push(time);
         for (m, marker) in take.markers.iter_mut().enumerate() {
-            let mut p = [f64::NAN; 3];
-            let mut present = 0;
-            for (k, v) in p.iter_mut().enumerate() {
-                let j = 2 + 3 * m + k;
-                if let Some(x) = parse_cell(cells[j]).map_err(|r| cell_err(j, r))? {
-                    *v = x * scale;
-                    present += 1;
-                }
-            }
-            if present != 0 && present != 3 {
-                return Err(cell_err(
-                    2 + 3 * m,
-                    format!("{present} of 3 coordinates filled; all or none must be"),
-                ));
-            }
-            marker
-                .position
-                .push(if present == 3 { p } else { [f64::NAN; 3] });
+            let p = parse_xyz(|j| cells[j], 2 + 3 * m, scale).map_err(|(j, r)| cell_err(j, r))?;
+            marker.position.push(p);
         }
     }
     if take.frames.is_empty() {

@@ -7,7 +7,7 @@
 //! moments, powers) are never read as markers.
 
 use super::lines::DelimitedLines;
-use super::number::parse_cell;
+use super::number::{parse_cell, parse_xyz};
 use super::{LengthUnit, MarkerKind, MarkerTrack, Take, TakeFormat};
 use crate::{FileError, Location};
 use std::io::BufRead;
@@ -322,21 +322,8 @@ fn read_rows<R: BufRead>(
         take.frames.push(frame);
         take.times.push((frame - first) as f64 / take.rate_hz);
         for (m, marker) in take.markers.iter_mut().enumerate() {
-            let mut p = [f64::NAN; 3];
-            let mut present = 0;
-            for (k, v) in p.iter_mut().enumerate() {
-                let j = 2 + 3 * m + k;
-                if let Some(x) = parse_cell(lines.get(j)).map_err(|r| cell_err(j, r))? {
-                    *v = x * scale;
-                    present += 1;
-                }
-            }
-            if present != 0 && present != 3 {
-                return Err(cell_err(
-                    2 + 3 * m,
-                    format!("{present} of 3 coordinates filled; all or none must be"),
-                ));
-            }
+            let p =
+                parse_xyz(|j| lines.get(j), 2 + 3 * m, scale).map_err(|(j, r)| cell_err(j, r))?;
             marker.position.push(p);
         }
     }

@@ -6,7 +6,7 @@
 
 use crate::common;
 
-use common::{datagrace, stderr, synth_study_with};
+use common::{datagrace, release_1_0_0, stderr, synth_study_with};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::ffi::OsString;
@@ -159,19 +159,6 @@ fn release(tmp: &Path) -> PathBuf {
     let o = release_1_0_0(&raw, tmp);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     tmp.join("releases/datagrace-1.0.0")
-}
-
-/// `datagrace release RAW --version 1.0.0 --out TMP/releases`.
-fn release_1_0_0(raw: &Path, tmp: &Path) -> std::process::Output {
-    let out = tmp.join("releases");
-    datagrace(&[
-        "release",
-        raw.to_str().unwrap(),
-        "--version",
-        "1.0.0",
-        "--out",
-        out.to_str().unwrap(),
-    ])
 }
 
 // ---- edits ----

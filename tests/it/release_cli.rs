@@ -416,16 +416,9 @@ fn a_study_of_nexus_csv_and_c3d_takes_validates_and_releases() {
     .unwrap();
     let o = datagrace(&["validate", raw.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
-    let out = tmp.path().join("releases");
-    let o = datagrace(&[
-        "release",
-        raw.to_str().unwrap(),
-        "--version",
-        "1.0.0",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = common::release_1_0_0(&raw, tmp.path());
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = tmp.path().join("releases");
     let takes = datagrace(&[
         "info",
         out.join("datagrace-1.0.0").to_str().unwrap(),

@@ -68,3 +68,16 @@ pub fn stderr(o: &Output) -> String {
 pub fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
+
+/// `datagrace release RAW --version 1.0.0 --out TMP/releases`.
+pub fn release_1_0_0(raw: &Path, tmp: &Path) -> std::process::Output {
+    let out = tmp.join("releases");
+    datagrace(&[
+        "release",
+        raw.to_str().unwrap(),
+        "--version",
+        "1.0.0",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}

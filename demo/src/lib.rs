@@ -8,13 +8,13 @@ pub mod fixtures;
 use datasets::release::progress::Progress;
 use datasets::release::{self, ReleaseOptions, ReleaseSummary, Version};
 use datasets::DatasetsError;
-use ingest::scores::report::{kappa_for, KappaReport};
-use ingest::validate::{validate_study, ValidationReport};
 use release_reader::verify::{verify_release, VerifyReport};
 use release_reader::ReaderError;
 use schema::error::FileError;
+use scores::report::{kappa_for, KappaReport};
 use std::path::Path;
 use synth::{synthesize, SynthError, SynthOptions, SynthSummary};
+use validate::{validate_study, ValidationReport};
 
 #[derive(Debug, thiserror::Error)]
 pub enum DemoError {

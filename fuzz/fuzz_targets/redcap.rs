@@ -4,7 +4,7 @@
 #![no_main]
 
 use datagrace_fuzz::{as_file, study};
-use ingest::scores::redcap::redcap_sheet;
+use scores::redcap::redcap_sheet;
 use ingest::study::{RedcapKey, RedcapPlace, RedcapSource};
 use std::sync::OnceLock;
 
@@ -41,6 +41,6 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
         ..source().clone()
     };
     if let Ok(sheet) = redcap_sheet(std::path::Path::new("/"), &source, &items) {
-        let _ = ingest::scores::check_sheets([Ok(sheet)], study(), None);
+        let _ = scores::check_sheets([Ok(sheet)], study(), None);
     }
 });

@@ -4,7 +4,7 @@
 use datagrace_fuzz::{as_file, study};
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    if let Ok(sheet) = ingest::scores::read_sheet(&as_file("scores.xlsx", data)) {
-        let _ = ingest::scores::check_sheets([Ok(sheet)], study(), None);
+    if let Ok(sheet) = scores::read_sheet(&as_file("scores.xlsx", data)) {
+        let _ = scores::check_sheets([Ok(sheet)], study(), None);
     }
 });

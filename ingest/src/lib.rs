@@ -14,9 +14,7 @@ pub mod pii;
 pub mod qc;
 mod raw_study;
 pub mod recipes;
-pub mod scores;
 pub mod study;
-pub mod validate;
 pub mod xsens;
 
 pub use raw_study::RawStudy;

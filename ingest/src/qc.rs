@@ -5,22 +5,135 @@
 use crate::study::Study;
 use schema::Severity;
 use serde::Serialize;
-use std::borrow::Cow;
 use takes::{is_present, MarkerKind, MarkerTrack, Take};
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Finding {
     pub severity: Severity,
-    /// Machine-readable check name (`gap`, `coverage`, `swap`, …; docs/qc.md). Owned when
-    /// read back from a release shard.
-    pub check: Cow<'static, str>,
+    pub check: QcCheck,
     pub marker: Option<String>,
     pub first_frame: Option<i64>,
     pub last_frame: Option<i64>,
     pub value: f64,
     pub threshold: f64,
-    pub unit: Cow<'static, str>,
     pub message: String,
+}
+
+impl Finding {
+    /// The unit of [`Finding::value`] and [`Finding::threshold`]: the check's.
+    pub fn unit(&self) -> &'static str {
+        self.check.unit()
+    }
+}
+
+/// How a finding is written out (`validate --json`, a shard's part): its fields, then
+/// its check's name and unit as text.
+impl Serialize for Finding {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut f = serializer.serialize_struct("Finding", 9)?;
+        f.serialize_field("severity", &self.severity)?;
+        f.serialize_field("check", self.check.name())?;
+        f.serialize_field("marker", &self.marker)?;
+        f.serialize_field("first_frame", &self.first_frame)?;
+        f.serialize_field("last_frame", &self.last_frame)?;
+        f.serialize_field("value", &self.value)?;
+        f.serialize_field("threshold", &self.threshold)?;
+        f.serialize_field("unit", self.unit())?;
+        f.serialize_field("message", &self.message)?;
+        f.end()
+    }
+}
+
+/// A QC check (docs/qc.md), named as findings and the marker_qc table name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum QcCheck {
+    FrameCount,
+    DuplicateFrame,
+    FrameOrder,
+    DroppedFrames,
+    TimeOrder,
+    RateMismatch,
+    RequiredMarker,
+    Coverage,
+    Gap,
+    Slippage,
+    Swap,
+    VelocitySpike,
+    UnitSanity,
+    QuaternionNorm,
+}
+
+impl QcCheck {
+    /// Every check.
+    pub const ALL: [QcCheck; 14] = {
+        use QcCheck::*;
+        [
+            FrameCount,
+            DuplicateFrame,
+            FrameOrder,
+            DroppedFrames,
+            TimeOrder,
+            RateMismatch,
+            RequiredMarker,
+            Coverage,
+            Gap,
+            Slippage,
+            Swap,
+            VelocitySpike,
+            UnitSanity,
+            QuaternionNorm,
+        ]
+    };
+
+    /// Its machine-readable name: `gap`, `coverage`, `swap`, ….
+    pub fn name(self) -> &'static str {
+        use QcCheck::*;
+        match self {
+            FrameCount => "frame_count",
+            DuplicateFrame => "duplicate_frame",
+            FrameOrder => "frame_order",
+            DroppedFrames => "dropped_frames",
+            TimeOrder => "time_order",
+            RateMismatch => "rate_mismatch",
+            RequiredMarker => "required_marker",
+            Coverage => "coverage",
+            Gap => "gap",
+            Slippage => "slippage",
+            Swap => "swap",
+            VelocitySpike => "velocity_spike",
+            UnitSanity => "unit_sanity",
+            QuaternionNorm => "quaternion_norm",
+        }
+    }
+
+    /// The unit of its findings' value and threshold (`mm`, `s`, `fraction`, …; none
+    /// for a quaternion's norm).
+    pub fn unit(self) -> &'static str {
+        use QcCheck::*;
+        match self {
+            FrameCount | DroppedFrames | Swap => "frames",
+            DuplicateFrame | FrameOrder => "frame",
+            TimeOrder | Gap => "s",
+            RateMismatch => "Hz",
+            RequiredMarker => "markers",
+            Coverage => "fraction",
+            Slippage | UnitSanity => "mm",
+            VelocitySpike => "mm/s",
+            QuaternionNorm => "",
+        }
+    }
+
+    /// The check of this name, as a release or a shard writes it.
+    pub fn parse(name: &str) -> Option<QcCheck> {
+        QcCheck::ALL.into_iter().find(|c| c.name() == name)
+    }
+}
+
+impl std::fmt::Display for QcCheck {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// Per labelled marker: how much of the take it covers and where it is missing.
@@ -60,21 +173,19 @@ pub fn errors_among(severities: impl Iterator<Item = Severity>) -> usize {
 /// A finding under construction.
 fn finding(
     severity: Severity,
-    check: &'static str,
+    check: QcCheck,
     value: f64,
     threshold: f64,
-    unit: &'static str,
     message: String,
 ) -> Finding {
     Finding {
         severity,
-        check: check.into(),
+        check,
         marker: None,
         first_frame: None,
         last_frame: None,
         value,
         threshold,
-        unit: unit.into(),
         message,
     }
 }
@@ -118,10 +229,9 @@ fn check_frames(take: &Take, study: &Study, out: &mut Vec<Finding>) {
         if declared != frames.len() as u64 {
             out.push(finding(
                 Severity::Warning,
-                "frame_count",
+                QcCheck::FrameCount,
                 frames.len() as f64,
                 declared as f64,
-                "frames",
                 format!(
                     "the file declares {declared} exported frames but has {} rows; rows are used",
                     frames.len()
@@ -137,10 +247,9 @@ fn check_frames(take: &Take, study: &Study, out: &mut Vec<Finding>) {
             out.push(
                 finding(
                     Severity::Error,
-                    "duplicate_frame",
+                    QcCheck::DuplicateFrame,
                     b as f64,
                     0.0,
-                    "frame",
                     format!("frame {b} appears twice"),
                 )
                 .frames(b, b),
@@ -149,10 +258,9 @@ fn check_frames(take: &Take, study: &Study, out: &mut Vec<Finding>) {
             out.push(
                 finding(
                     Severity::Error,
-                    "frame_order",
+                    QcCheck::FrameOrder,
                     b as f64,
                     a as f64,
-                    "frame",
                     format!("frame {b} follows frame {a}"),
                 )
                 .frames(a, b),
@@ -162,10 +270,9 @@ fn check_frames(take: &Take, study: &Study, out: &mut Vec<Finding>) {
             out.push(
                 finding(
                     Severity::Warning,
-                    "dropped_frames",
+                    QcCheck::DroppedFrames,
                     missing as f64,
                     0.0,
-                    "frames",
                     format!("{missing} frame(s) missing between {a} and {b}"),
                 )
                 .frames(a + 1, b - 1),
@@ -175,10 +282,9 @@ fn check_frames(take: &Take, study: &Study, out: &mut Vec<Finding>) {
             out.push(
                 finding(
                     Severity::Error,
-                    "time_order",
+                    QcCheck::TimeOrder,
                     time_step,
                     0.0,
-                    "s",
                     format!("time does not increase at frame {b}"),
                 )
                 .frames(b, b),
@@ -193,10 +299,9 @@ fn check_frames(take: &Take, study: &Study, out: &mut Vec<Finding>) {
         if relative > study.qc.frame_rate_tolerance {
             out.push(finding(
                 Severity::Warning,
-                "rate_mismatch",
+                QcCheck::RateMismatch,
                 measured,
                 take.rate_hz,
-                "Hz",
                 format!(
                     "frame times give {measured:.3} Hz; the file declares {} Hz",
                     take.rate_hz
@@ -229,10 +334,9 @@ fn check_markers(take: &Take, study: &Study, out: &mut Vec<Finding>) -> Vec<Mark
             out.push(
                 finding(
                     Severity::Error,
-                    "required_marker",
+                    QcCheck::RequiredMarker,
                     0.0,
                     1.0,
-                    "markers",
                     format!("required marker `{label}` is not in the take"),
                 )
                 .on(label),
@@ -251,10 +355,9 @@ fn check_markers(take: &Take, study: &Study, out: &mut Vec<Finding>) -> Vec<Mark
                 out.push(
                     finding(
                         severity,
-                        "coverage",
+                        QcCheck::Coverage,
                         coverage,
                         qc.min_marker_coverage,
-                        "fraction",
                         format!("marker `{}` is present in {:.1}% of frames", m.label, 100.0 * coverage),
                     )
                     .on(&m.label),
@@ -276,10 +379,9 @@ fn check_markers(take: &Take, study: &Study, out: &mut Vec<Finding>) -> Vec<Mark
                     out.push(
                         finding(
                             severity,
-                            "gap",
+                            QcCheck::Gap,
                             length,
                             threshold,
-                            "s",
                             format!("marker `{}` is missing for {length:.2} s ({longest_frames} frames)", m.label),
                         )
                         .on(&m.label)
@@ -392,10 +494,9 @@ fn check_against_solver(take: &Take, study: &Study, out: &mut Vec<Finding>) {
             out.push(
                 finding(
                     Severity::Warning,
-                    "slippage",
+                    QcCheck::Slippage,
                     worst,
                     limit,
-                    "mm",
                     format!("marker `{}` sits {worst:.1} mm further from its solved position than usual", m.label),
                 )
                 .on(&m.label)
@@ -437,10 +538,9 @@ fn push_swap(
     out.push(
         finding(
             Severity::Warning,
-            "swap",
+            QcCheck::Swap,
             (e - s + 1) as f64,
             0.0,
-            "frames",
             format!("markers {pair} exchange labels from frame {first} to {last}"),
         )
         .on(&pair)
@@ -466,10 +566,9 @@ fn check_segments(take: &Take, study: &Study, out: &mut Vec<Finding>) {
             out.push(
                 finding(
                     Severity::Warning,
-                    "slippage",
+                    QcCheck::Slippage,
                     worst,
                     limit,
-                    "mm",
                     format!(
                         "distance {pair} departs {worst:.1} mm from its median {reference:.1} mm"
                     ),
@@ -535,10 +634,9 @@ fn check_velocity(take: &Take, study: &Study, out: &mut Vec<Finding>) {
             out.push(
                 finding(
                     Severity::Warning,
-                    "velocity_spike",
+                    QcCheck::VelocitySpike,
                     fastest,
                     limit,
-                    "mm/s",
                     format!("marker `{}` jumps faster than {limit} mm/s in {} frame(s), up to {fastest:.0} mm/s", m.label, spikes.len()),
                 )
                 .on(&m.label)
@@ -600,10 +698,9 @@ fn check_units(take: &Take, study: &Study, out: &mut Vec<Finding>) {
         let shown = length / take.declared_unit.to_mm();
         out.push(finding(
             Severity::Error,
-            "unit_sanity",
+            QcCheck::UnitSanity,
             length,
             if length < lo { lo } else { hi },
-            "mm",
             format!(
                 "the upper arm ({source}) measures {shown:.4} {declared}, i.e. {length:.1} mm, outside [{lo}, {hi}] mm: \
                  are the Length Units right?"
@@ -627,10 +724,9 @@ fn check_quaternions(take: &Take, study: &Study, out: &mut Vec<Finding>) {
             out.push(
                 finding(
                     Severity::Warning,
-                    "quaternion_norm",
+                    QcCheck::QuaternionNorm,
                     deviation,
                     tolerance,
-                    "",
                     format!("`{name}` has a quaternion whose norm is off 1 by {deviation:.2e}"),
                 )
                 .on(&name)
@@ -697,13 +793,13 @@ mod tests {
     }
 
     fn checks(qc: &TakeQc) -> Vec<&str> {
-        qc.findings.iter().map(|f| f.check.as_ref()).collect()
+        qc.findings.iter().map(|f| f.check.name()).collect()
     }
 
     fn the<'a>(qc: &'a TakeQc, check: &str) -> &'a Finding {
         qc.findings
             .iter()
-            .find(|f| f.check == check)
+            .find(|f| f.check.name() == check)
             .unwrap_or_else(|| panic!("no `{check}` finding in {:?}", checks(qc)))
     }
 

@@ -15,6 +15,15 @@ impl ReaderError {
     }
 
     /// The release at `path` fails a check; `reason` says which and what to do.
+    /// The content at `location` of the file at `path` breaks `rule`.
+    pub fn invalid(
+        path: impl Into<PathBuf>,
+        location: schema::error::Location,
+        rule: impl Into<String>,
+    ) -> Self {
+        ReaderError::File(FileError::invalid(path, location, rule))
+    }
+
     pub fn refused(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
         ReaderError::File(FileError::refused(path, reason))
     }

@@ -2,9 +2,9 @@
 //! sizes, users by condition, frames, QC and kappa headlines, Θ_union, split schemes.
 
 use crate::read::Release;
-use crate::scan::{column, nullable_column};
+use crate::scan::{cell_at, column, nullable_column, numbered};
 use crate::splits::Scheme;
-use crate::{refuse, ReaderError};
+use crate::ReaderError;
 use arrow_array::{Array, BooleanArray, Float64Array, StringArray, UInt32Array, UInt64Array};
 use schema::agreement::{Scope, Severity};
 use schema::Table;
@@ -128,21 +128,16 @@ impl TakeTotals {
 fn qc_by_severity(release: &Release) -> Result<BTreeMap<Severity, u64>, ReaderError> {
     let mut out = BTreeMap::new();
     let (path, batches) = release.checked_batches(Table::MarkerQc, &["severity"])?;
-    let mut row = 0;
-    for batch in batches {
-        let batch = batch?;
-        for name in column::<StringArray>(&path, &batch, "severity")?
-            .iter()
-            .flatten()
-        {
+    for batch in numbered(batches) {
+        let (first_row, batch) = batch?;
+        let severities = column::<StringArray>(&path, &batch, "severity")?;
+        for (k, name) in severities.iter().enumerate() {
+            let Some(name) = name else { continue };
             let severity = Severity::parse(name).ok_or_else(|| {
-                refuse(
-                    &path,
-                    format!("row {row}: severity `{name}` is not a QC severity"),
-                )
+                let rule = format!("severity `{name}` is not a QC severity");
+                ReaderError::invalid(&path, cell_at(first_row, k, "severity"), rule)
             })?;
             *out.entry(severity).or_default() += 1;
-            row += 1;
         }
     }
     Ok(out)
@@ -164,25 +159,20 @@ pub fn grid_points(release: &Release) -> Result<(u64, u64), ReaderError> {
 fn folds_by_scheme(release: &Release) -> Result<BTreeMap<Scheme, u64>, ReaderError> {
     let mut folds = BTreeSet::new();
     let (path, batches) = release.checked_batches(Table::Splits, &["scheme", "seed", "fold"])?;
-    let mut row = 0;
-    for batch in batches {
-        let batch = batch?;
+    for batch in numbered(batches) {
+        let (first_row, batch) = batch?;
         let schemes = column::<StringArray>(&path, &batch, "scheme")?;
         let seeds = nullable_column::<UInt32Array>(&path, &batch, "seed")?;
         let fold = column::<UInt32Array>(&path, &batch, "fold")?;
         for k in 0..batch.num_rows() {
             let name = schemes.value(k);
             let scheme = Scheme::parse(name).ok_or_else(|| {
-                let row = row + k;
-                refuse(
-                    &path,
-                    format!("row {row}: scheme `{name}` is not a split scheme"),
-                )
+                let rule = format!("scheme `{name}` is not a split scheme");
+                ReaderError::invalid(&path, cell_at(first_row, k, "scheme"), rule)
             })?;
             let seed = seeds.is_valid(k).then(|| seeds.value(k));
             folds.insert((scheme, seed, fold.value(k)));
         }
-        row += batch.num_rows();
     }
     let mut out = BTreeMap::new();
     for (scheme, _, _) in folds {

@@ -8,6 +8,7 @@ use crate::ReaderError;
 use crate::{files, refuse};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use schema::digest::{open_file_sha256, text_sha256};
+use schema::error::Location;
 use schema::manifest::CHANGELOG;
 use schema::manifest::{FileEntry, Manifest, MANIFEST};
 use schema::tables::USER_ID;
@@ -77,10 +78,8 @@ impl Release {
         let path = dir.join(MANIFEST);
         let text = files::read_text(dir, MANIFEST, files::MANIFEST_MAX_BYTES)?;
         let manifest: Manifest = serde_json::from_str(&text).map_err(|e| {
-            refuse(
-                &path,
-                format!("line {}: not a datagrace manifest: {e}", e.line()),
-            )
+            let line = Location::Line(e.line() as u64);
+            ReaderError::invalid(&path, line, format!("not a datagrace manifest: {e}"))
         })?;
         if let Some(problem) = format_problem(&manifest)
             .or_else(|| seal_problem(files::seal_text(dir), &manifest, &text))

@@ -9,6 +9,7 @@ use arrow_array::{Array, RecordBatch, StringArray, UInt32Array};
 use arrow_schema::DataType;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ProjectionMask;
+use schema::error::Location;
 use std::path::{Path, PathBuf};
 
 /// Rows per batch: large enough that per-batch work vanishes, small enough to stream.
@@ -16,6 +17,30 @@ const BATCH_ROWS: usize = 1 << 16;
 
 /// A table read batch by batch; each batch a result, as the file may break mid-way.
 pub type BatchStream = Box<dyn Iterator<Item = Result<RecordBatch, ReaderError>> + Send>;
+
+/// A table's batches, each with the table row of its first record: for a problem in a
+/// batch to name its row as [`Location::Row`] counts them, from 1 across the batches.
+pub fn numbered(
+    batches: BatchStream,
+) -> impl Iterator<Item = Result<(u64, RecordBatch), ReaderError>> {
+    let mut next = 1;
+    batches.map(move |batch| {
+        batch.map(|b| {
+            let first = next;
+            next += b.num_rows() as u64;
+            (first, b)
+        })
+    })
+}
+
+/// The cell of `column` at the `k`-th record of a batch whose first record is table row
+/// `first` ([`numbered`]).
+pub fn cell_at(first: u64, k: usize, column: &str) -> Location {
+    Location::Cell {
+        row: first + k as u64,
+        column: column.to_string(),
+    }
+}
 
 /// The batches of `columns` of a Parquet file.
 pub fn batches(path: &Path, columns: &[&str]) -> Result<BatchStream, ReaderError> {

@@ -120,10 +120,8 @@ fn keys_in_file(path: &Path) -> Result<Vec<TrustedKey>, ReaderError> {
         }
         let source = format!("{}:{}", path.display(), k + 1);
         keys.push(parse_key(line, &source).map_err(|why| {
-            ReaderError::refused(
-                path,
-                format!("line {}: not a minisign public key: {why}", k + 1),
-            )
+            let line = schema::error::Location::Line(k as u64 + 1);
+            ReaderError::invalid(path, line, format!("not a minisign public key: {why}"))
         })?);
     }
     if keys.is_empty() {

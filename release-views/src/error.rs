@@ -21,6 +21,15 @@ impl ResearchError {
         ResearchError::File(FileError::io(path, source))
     }
 
+    /// The content at `location` of the file at `path` breaks `rule`.
+    pub fn invalid(
+        path: impl Into<PathBuf>,
+        location: schema::error::Location,
+        rule: impl Into<String>,
+    ) -> Self {
+        ResearchError::File(FileError::invalid(path, location, rule))
+    }
+
     /// The input at `path` fails a check; `reason` says which and what to do.
     pub fn refused(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
         ResearchError::File(FileError::refused(path, reason))

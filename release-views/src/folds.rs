@@ -4,6 +4,7 @@ use crate::ResearchError;
 use release_reader::read::Release;
 use release_reader::scan::WholeTable;
 use release_reader::splits::{train_users, Role, Scheme};
+use schema::error::Location;
 use schema::tables::USER_ID;
 use schema::{ConditionId, ParticipantId, Table, UserId};
 use std::collections::BTreeMap;
@@ -44,7 +45,10 @@ pub fn scheme_folds(
     let users = release_users(release)?;
     let path = release.checked_path(Table::Splits)?;
     let splits = WholeTable::read(&path)?;
-    let bad = |m: String| ResearchError::refused(&path, m);
+    let cell = |k: usize, column: &str| Location::Cell {
+        row: k as u64 + 1,
+        column: column.into(),
+    };
     let schemes = splits.strings("scheme")?;
     let (seeds, numbers) = (splits.u32s("seed")?, splits.u32s("fold")?);
     let tested = splits.strings(USER_ID)?;
@@ -59,14 +63,12 @@ pub fn scheme_folds(
             continue;
         }
         let Some(fold) = numbers[k] else {
-            return Err(bad(format!("row {}: the fold is null", k + 1)));
+            let rule = "null: every split row names its fold";
+            return Err(ResearchError::invalid(&path, cell(k, "fold"), rule));
         };
         let Some(&at) = index.get(&tested[k]) else {
-            return Err(bad(format!(
-                "row {}: user `{}` is not a user of takes.parquet",
-                k + 1,
-                tested[k]
-            )));
+            let rule = format!("user `{}` is not a user of takes.parquet", tested[k]);
+            return Err(ResearchError::invalid(&path, cell(k, USER_ID), rule));
         };
         folds
             .entry((seeds[k], fold))

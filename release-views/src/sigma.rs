@@ -6,6 +6,7 @@ use arrow_schema::{DataType, Field};
 use parquet_out::field;
 use release_reader::read::Release;
 use release_reader::scan::{column, WholeTable};
+use schema::error::Location;
 use schema::tables::USER_ID;
 use schema::Table;
 use std::collections::{BTreeMap, HashMap};
@@ -20,7 +21,6 @@ impl Sigma {
     pub fn read(release: &Release) -> Result<Sigma, ResearchError> {
         let source = release.checked_path(Table::ScoreVectors)?;
         let table = WholeTable::read(&source)?;
-        let bad = |m: String| ResearchError::refused(&source, m);
         let (ids, items) = (table.strings(USER_ID)?, table.strings("item_id")?);
         let positions = table.u32s("position")?;
         let sigma: Vec<f64> = table
@@ -32,7 +32,13 @@ impl Sigma {
         let mut order: BTreeMap<u32, String> = BTreeMap::new();
         let mut values: HashMap<&str, BTreeMap<u32, f64>> = HashMap::new();
         for k in 0..ids.len() {
-            let p = positions[k].ok_or_else(|| bad(format!("row {}: null position", k + 1)))?;
+            let p = positions[k].ok_or_else(|| {
+                let cell = Location::Cell {
+                    row: k as u64 + 1,
+                    column: "position".into(),
+                };
+                ResearchError::invalid(&source, cell, "null: every σ entry has its position")
+            })?;
             order.insert(p, items[k].clone());
             values.entry(&ids[k]).or_default().insert(p, sigma[k]);
         }

@@ -9,7 +9,7 @@ use super::png::{data_uri, Rgba};
 use super::svg::{escape, px, Axes, Figure};
 use arrow_array::{Array, Float64Array, StringArray};
 use release_reader::read::Release;
-use release_reader::scan::{column, nullable_column};
+use release_reader::scan::{cell_at, column, nullable_column, numbered};
 use release_views::takes::{read_takes, UserTake};
 use release_views::ResearchError;
 use schema::agreement::{Scope, Severity};
@@ -354,18 +354,15 @@ fn qc_counts(release: &Release, user: &str) -> Result<Vec<Bar>, ResearchError> {
     let mut counts: BTreeMap<(String, Severity), u64> = BTreeMap::new();
     let columns = [USER_ID, "check", "severity"];
     let (path, batches) = release.checked_batches(Table::MarkerQc, &columns)?;
-    for batch in batches {
-        let batch = batch?;
+    for batch in numbered(batches) {
+        let (first_row, batch) = batch?;
         let users = column::<StringArray>(&path, &batch, USER_ID)?;
         let check = column::<StringArray>(&path, &batch, "check")?;
         let severity = column::<StringArray>(&path, &batch, "severity")?;
         for k in (0..batch.num_rows()).filter(|k| users.value(*k) == user) {
             let severity = Severity::parse(severity.value(k)).ok_or_else(|| {
-                let found = severity.value(k);
-                ResearchError::refused(
-                    &path,
-                    format!("row {k}: severity `{found}` is not a QC severity"),
-                )
+                let rule = format!("severity `{}` is not a QC severity", severity.value(k));
+                ResearchError::invalid(&path, cell_at(first_row, k, "severity"), rule)
             })?;
             *counts
                 .entry((check.value(k).to_string(), severity))

@@ -5,10 +5,10 @@ use super::agreement::{self, Agreement, Confusion, KappaRow};
 use super::page::{table, Page};
 use super::qc::{self, QcMark, QcTake};
 use super::svg::escape;
-use ingest::scores::kappa::agreement_table;
-use ingest::validate::{CheckedStudy, TakeReport};
 use schema::Rater;
+use scores::kappa::agreement_table;
 use std::collections::BTreeMap;
+use validate::{CheckedStudy, TakeReport};
 
 const WIDE: f64 = 1290.0;
 

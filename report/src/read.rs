@@ -10,7 +10,7 @@ use arrow_array::{
 };
 use release_reader::info::{release_info, ReleaseInfo};
 use release_reader::read::Release;
-use release_reader::scan::{column, nullable_column};
+use release_reader::scan::{cell_at, column, nullable_column, numbered};
 use release_reader::splits::Scheme;
 use release_reader::verify::{verify_release, VerifyReport};
 use release_views::folds::{scheme_folds, Fold};
@@ -242,8 +242,8 @@ fn read_froms(
     let at: BTreeMap<&str, usize> = users.iter().enumerate().map(|(k, u)| (*u, k)).collect();
     let mut froms = vec![Projections::new(mesh.steps); users.len()];
     let (path, batches) = release.checked_batches(Table::Labels, &[USER_ID, "grid_id", "label"])?;
-    for batch in batches {
-        let batch = batch?;
+    for batch in numbered(batches) {
+        let (first_row, batch) = batch?;
         let names = column::<StringArray>(&path, &batch, USER_ID)?;
         let ids = column::<UInt32Array>(&path, &batch, "grid_id")?;
         let labels = column::<BooleanArray>(&path, &batch, "label")?;
@@ -256,10 +256,8 @@ fn read_froms(
             let u = match current {
                 Some((n, u)) if n == name => u,
                 _ => *at.get(name).ok_or_else(|| {
-                    ResearchError::refused(
-                        &path,
-                        format!("row {}: user `{name}` has no take", row + 1),
-                    )
+                    let rule = format!("user `{name}` has no take");
+                    ResearchError::invalid(&path, cell_at(first_row, row, USER_ID), rule)
                 })?,
             };
             current = Some((name, u));
@@ -323,8 +321,8 @@ fn read_qc(release: &Release, takes: &[TakeRow]) -> Result<Vec<QcTake>, Research
         "message",
     ];
     let (path, batches) = release.checked_batches(Table::MarkerQc, &columns)?;
-    for batch in batches {
-        let batch = batch?;
+    for batch in numbered(batches) {
+        let (first_row, batch) = batch?;
         let text = |name| nullable_column::<StringArray>(&path, &batch, name);
         let (users, severities, checks) = (text(USER_ID)?, text("severity")?, text("check")?);
         let (markers, messages) = (text("marker")?, text("message")?);
@@ -332,19 +330,15 @@ fn read_qc(release: &Release, takes: &[TakeRow]) -> Result<Vec<QcTake>, Research
         let last = nullable_column::<Int64Array>(&path, &batch, "last_frame")?;
         for k in 0..batch.num_rows() {
             let severity = Severity::parse(severities.value(k)).ok_or_else(|| {
-                ResearchError::refused(
-                    &path,
-                    format!(
-                        "row {}: severity `{}` is not error or warning",
-                        k + 1,
-                        severities.value(k)
-                    ),
-                )
+                let rule = format!("severity `{}` is not error or warning", severities.value(k));
+                ResearchError::invalid(&path, cell_at(first_row, k, "severity"), rule)
             })?;
             let Some(take) = at.get(users.value(k)).map(|&t| &mut out[t]) else {
-                return Err(ResearchError::refused(
+                let rule = format!("user `{}` has no take", users.value(k));
+                return Err(ResearchError::invalid(
                     &path,
-                    format!("row {}: user `{}` has no take", k + 1, users.value(k)),
+                    cell_at(first_row, k, USER_ID),
+                    rule,
                 ));
             };
             let frames =
@@ -377,8 +371,8 @@ fn read_kappas(release: &Release) -> Result<Vec<KappaRow>, ResearchError> {
     ];
     let (path, batches) = release.checked_batches(Table::Agreement, &columns)?;
     let mut rows = Vec::new();
-    for batch in batches {
-        let batch = batch?;
+    for batch in numbered(batches) {
+        let (first_row, batch) = batch?;
         let text = |name| nullable_column::<StringArray>(&path, &batch, name);
         let float = |name| nullable_column::<Float64Array>(&path, &batch, name);
         let (scopes, ids, bands) = (text("scope")?, text("id")?, text("band")?);
@@ -391,10 +385,8 @@ fn read_kappas(release: &Release) -> Result<Vec<KappaRow>, ResearchError> {
         let value = |a: &Float64Array, k: usize| a.is_valid(k).then(|| a.value(k));
         for k in 0..batch.num_rows() {
             let scope = Scope::parse(scopes.value(k), ids.value(k)).ok_or_else(|| {
-                ResearchError::refused(
-                    &path,
-                    format!("row {}: unknown scope `{}`", k + 1, scopes.value(k)),
-                )
+                let rule = format!("unknown scope `{}`", scopes.value(k));
+                ResearchError::invalid(&path, cell_at(first_row, k, "scope"), rule)
             })?;
             rows.push(KappaRow {
                 scope,
@@ -415,8 +407,8 @@ fn read_confusion(release: &Release) -> Result<Vec<Confusion>, ResearchError> {
     let (path, batches) = release.checked_batches(Table::Scores, &columns)?;
     type Pair = (String, Option<u8>, Option<u8>);
     let mut pairs: BTreeMap<(String, String), Pair> = BTreeMap::new();
-    for batch in batches {
-        let batch = batch?;
+    for batch in numbered(batches) {
+        let (first_row, batch) = batch?;
         let text = |name| column::<StringArray>(&path, &batch, name);
         let (users, raters, instruments, items) = (
             text(USER_ID)?,
@@ -434,14 +426,12 @@ fn read_confusion(release: &Release) -> Result<Vec<Confusion>, ResearchError> {
                 Some(Rater::Live) => entry.1 = Some(scores.value(k)),
                 Some(Rater::Video) => entry.2 = Some(scores.value(k)),
                 None => {
-                    return Err(ResearchError::refused(
+                    let rule = format!("rater `{}` is not live or video", raters.value(k));
+                    return Err(ResearchError::invalid(
                         &path,
-                        format!(
-                            "row {}: rater `{}` is not live or video",
-                            k + 1,
-                            raters.value(k)
-                        ),
-                    ))
+                        cell_at(first_row, k, "rater"),
+                        rule,
+                    ));
                 }
             }
         }
@@ -461,17 +451,19 @@ fn read_scores(release: &Release, users: &[String]) -> Result<ScoreMatrix, Resea
         .collect();
     let mut items: BTreeMap<u32, String> = BTreeMap::new();
     let mut cells: Vec<(usize, u32, Option<f64>)> = Vec::new();
-    for batch in batches {
-        let batch = batch?;
+    for batch in numbered(batches) {
+        let (first_row, batch) = batch?;
         let names = column::<StringArray>(&path, &batch, USER_ID)?;
         let item_ids = column::<StringArray>(&path, &batch, "item_id")?;
         let positions = column::<UInt32Array>(&path, &batch, "position")?;
         let sigma = nullable_column::<Float64Array>(&path, &batch, "sigma")?;
         for k in 0..batch.num_rows() {
             let Some(&row) = row_of.get(names.value(k)) else {
-                return Err(ResearchError::refused(
+                let rule = format!("user `{}` has no take", names.value(k));
+                return Err(ResearchError::invalid(
                     &path,
-                    format!("row {}: user `{}` has no take", k + 1, names.value(k)),
+                    cell_at(first_row, k, USER_ID),
+                    rule,
                 ));
             };
             items

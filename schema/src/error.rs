@@ -15,7 +15,9 @@ pub enum Location {
     Key { path: String, line: Option<u64> },
     /// A 1-based line of a text file.
     Line(u64),
-    /// A 1-based row of a table, counting the header as row 1.
+    /// A 1-based row of a table: in a CSV file counting the header as row 1, in a
+    /// Parquet file (which has none) counting its first record as row 1, across its row
+    /// groups.
     Row(u64),
     /// A 0-based byte offset in a binary file.
     Byte(u64),
@@ -23,7 +25,7 @@ pub enum Location {
     Frame(u64),
     /// A 1-based message of a recording (MCAP), in log order.
     Message(u64),
-    /// A cell: 1-based row and the column's header name.
+    /// A cell: its 1-based row (as [`Location::Row`] counts) and its column's name.
     Cell { row: u64, column: String },
     /// A field of a text table: 1-based line and the column's header name.
     Field { line: u64, column: String },

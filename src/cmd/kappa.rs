@@ -19,8 +19,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Outcome {
-    let (_, report) =
-        ingest::scores::report::kappa_for(&a.inputs, || load_study(a.study.as_deref()))?;
+    let (_, report) = scores::report::kappa_for(&a.inputs, || load_study(a.study.as_deref()))?;
     print_verdict(&report, a.json, report.passed(), || {
         format!(
             "score sheets failed with {}",

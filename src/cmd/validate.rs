@@ -26,7 +26,7 @@ pub fn run(a: Args) -> Outcome {
     if let Some(out) = &a.report {
         release_views::check_out(out, a.force)?;
     }
-    let checked = ingest::validate::check_study(&a.raw)?;
+    let checked = validate::check_study(&a.raw)?;
     if let Some(out) = &a.report {
         report::write_report(&report::raw_report(&checked), out)?;
         eprintln!("wrote {}", out.display());

@@ -7,6 +7,7 @@ use from::svm::{fit, OneClassSvm, Point, SvmParams};
 use ingest::angle_series::dof_columns;
 use ingest::angles::recording_angles;
 use ingest::study::Study;
+use schema::error::{FileError, Location};
 use schema::Convention;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -120,14 +121,8 @@ impl FromModel {
     pub fn load(path: &Path) -> Result<FromModel, DatasetsError> {
         let text = std::fs::read_to_string(path).map_err(|e| DatasetsError::io(path, e))?;
         let model: FromModel = serde_json::from_str(&text).map_err(|e| {
-            DatasetsError::refused(
-                path,
-                format!(
-                    "not a datagrace fROM model: line {}, column {}: {e}",
-                    e.line(),
-                    e.column()
-                ),
-            )
+            let line = Location::Line(e.line() as u64);
+            FileError::invalid(path, line, format!("not a datagrace fROM model: {e}"))
         })?;
         let refuse = |reason: String| Err(DatasetsError::refused(path, reason));
         if model.format != MODEL_FORMAT {

@@ -4,11 +4,11 @@
 use super::tables::band_text;
 use super::Content;
 use crate::splits::Scheme;
-use ingest::scores::kappa::ScopeAgreement;
 use ingest::study::DatasetStatement;
 use ingest::study::KinematicsSource;
 use schema::raw::SessionStatus;
 use schema::serde_name;
+use scores::kappa::ScopeAgreement;
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
@@ -249,7 +249,7 @@ pub fn raters(c: &Content) -> Vec<String> {
 fn qc_summary(c: &Content) -> BTreeMap<(&str, &'static str), usize> {
     let mut m = BTreeMap::new();
     for f in c.takes.iter().flat_map(|t| &t.findings) {
-        *m.entry((f.check.as_ref(), f.severity.name())).or_default() += 1;
+        *m.entry((f.check.name(), f.severity.name())).or_default() += 1;
     }
     m
 }

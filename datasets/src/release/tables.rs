@@ -10,11 +10,11 @@ use arrow_schema::{ArrowError, Schema};
 use from::grid::Mesh;
 use from::labels::Labelling;
 use from::svm::OneClassSvm;
-use ingest::scores::kappa::ScopeAgreement;
-use ingest::scores::{ScoreSet, ScoreVector};
 use ingest::study::Study;
 use ingest::RawStudy;
 use schema::serde_name;
+use scores::kappa::ScopeAgreement;
+use scores::{ScoreSet, ScoreVector};
 use std::sync::Arc;
 
 pub type Batch = Result<RecordBatch, ArrowError>;
@@ -140,7 +140,7 @@ pub fn marker_qc(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
     let mut columns = user_columns(takes.iter().map(|t| (t, t.findings.len())));
     columns.extend([
         strings(findings.iter().map(|f| f.severity.name())),
-        strings(findings.iter().map(|f| f.check.as_ref())),
+        strings(findings.iter().map(|f| f.check.name())),
         Arc::new(StringArray::from_iter(
             findings.iter().map(|f| f.marker.clone()),
         )) as ArrayRef,
@@ -150,7 +150,7 @@ pub fn marker_qc(schema: &Arc<Schema>, takes: &[RecordedTake]) -> Batch {
         Arc::new(Int64Array::from_iter(findings.iter().map(|f| f.last_frame))),
         f64s(findings.iter().map(|f| f.value)),
         f64s(findings.iter().map(|f| f.threshold)),
-        strings(findings.iter().map(|f| f.unit.as_ref())),
+        strings(findings.iter().map(|f| f.unit())),
         strings(findings.iter().map(|f| f.message.clone())),
     ]);
     batch(schema, columns)

@@ -252,7 +252,7 @@ fn millimetres_declared_as_meters_fail_unit_sanity() {
     let unit = qc
         .findings
         .iter()
-        .find(|f| f.check == "unit_sanity")
+        .find(|f| f.check == ingest::qc::QcCheck::UnitSanity)
         .expect("unit sanity finding");
     assert_eq!(unit.severity, schema::Severity::Error);
     assert!(

@@ -3,5 +3,4 @@
 mod bad_takes;
 mod corpus;
 mod fuzz_readers;
-mod scores;
 mod study_toml;

@@ -108,7 +108,7 @@ fn a_damaged_release_gets_no_report() {
 #[test]
 fn a_raw_study_report_shows_every_take_and_the_agreement_validate_computes() {
     let (dir, _) = shared_release();
-    let checked = ingest::validate::check_study(&dir.path().join("raw")).unwrap();
+    let checked = validate::check_study(&dir.path().join("raw")).unwrap();
     let html = raw_report(&checked);
     for section in ["overview", "qc", "agreement"] {
         assert!(
@@ -123,7 +123,7 @@ fn a_raw_study_report_shows_every_take_and_the_agreement_validate_computes() {
         .map(|t| format!("{}-{}", t.participant_id, t.condition_id))
         .collect();
     assert_eq!(users_of(&html), takes);
-    let table = ingest::scores::kappa::agreement_table(&checked.study, &checked.scores);
+    let table = scores::kappa::agreement_table(&checked.study, &checked.scores);
     let overall = &table[0];
     let row = format!(
         "<td>all items</td><td class=\"num\">{}</td><td class=\"num\">{:.3}</td>",

@@ -2,7 +2,7 @@
 //! every gap and dropped frame exactly, nearly every swap and slippage, and no swap or
 //! slippage that was not injected.
 
-use ingest::qc::{check_take, Finding};
+use ingest::qc::{check_take, Finding, QcCheck};
 use ingest::study::Study;
 use std::collections::BTreeMap;
 use synth::{synthesize, SynthOptions};
@@ -52,7 +52,7 @@ fn qc_detects_the_injected_defects() {
     for (take_file, defects) in &injected {
         let take = read_motive_csv(&summary.out.join(take_file)).unwrap();
         let qc = check_take(&take, &study);
-        let of = |check: &'static str| qc.findings.iter().filter(move |f| f.check == check);
+        let of = |check: QcCheck| qc.findings.iter().filter(move |f| f.check == check);
         for d in defects {
             let found = match d.kind.as_str() {
                 // Found exactly: every frame of the injected gap lies in a reported gap
@@ -76,10 +76,10 @@ fn qc_detects_the_injected_defects() {
                     let within = gaps.iter().all(|&(a, b)| a >= d.first && b <= d.last);
                     covered && within && !gaps.is_empty()
                 }
-                "dropped_frame" => of("dropped_frames").any(|f| overlaps(f, d)),
-                "swap" => of("swap")
+                "dropped_frame" => of(QcCheck::DroppedFrames).any(|f| overlaps(f, d)),
+                "swap" => of(QcCheck::Swap)
                     .any(|f| f.marker.as_deref() == Some(d.marker.as_str()) && overlaps(f, d)),
-                "slippage" => of("slippage").any(|f| {
+                "slippage" => of(QcCheck::Slippage).any(|f| {
                     f.marker
                         .as_deref()
                         .is_some_and(|pair| pair.split('|').any(|m| m == d.marker))
@@ -97,11 +97,11 @@ fn qc_detects_the_injected_defects() {
             e.0 += 1;
             e.1 += usize::from(found);
         }
-        false_swaps += of("swap")
+        false_swaps += of(QcCheck::Swap)
             .filter(|f| !defects.iter().any(|d| d.kind == "swap" && overlaps(f, d)))
             .count();
         // A swapped marker also sits far from where its bone expects it.
-        false_slips += of("slippage")
+        false_slips += of(QcCheck::Slippage)
             .filter(|f| {
                 !defects
                     .iter()

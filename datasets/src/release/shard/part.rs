@@ -13,7 +13,7 @@ use crate::release::{RecordedTake, UserPart};
 use crate::DatasetsError;
 use bytes::Bytes;
 use from::svm::OneClassSvm;
-use ingest::qc::Finding;
+use ingest::qc::{Finding, QcCheck};
 use schema::{Severity, UserId};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -59,7 +59,6 @@ struct FindingRow {
     last_frame: Option<i64>,
     value: u64,
     threshold: u64,
-    unit: String,
     message: String,
 }
 
@@ -144,7 +143,6 @@ impl FindingRow {
             last_frame: f.last_frame,
             value: f.value.to_bits(),
             threshold: f.threshold.to_bits(),
-            unit: f.unit.to_string(),
             message: f.message.clone(),
         }
     }
@@ -154,13 +152,13 @@ impl FindingRow {
             .ok_or_else(|| wrong(path, &format!("severity `{}`", self.severity)))?;
         Ok(Finding {
             severity,
-            check: self.check.into(),
+            check: QcCheck::parse(&self.check)
+                .ok_or_else(|| wrong(path, &format!("QC check `{}`", self.check)))?,
             marker: self.marker,
             first_frame: self.first_frame,
             last_frame: self.last_frame,
             value: f64::from_bits(self.value),
             threshold: f64::from_bits(self.threshold),
-            unit: self.unit.into(),
             message: self.message,
         })
     }

@@ -5,7 +5,7 @@
 //! it costs one inflation in constant memory, and what calamine then holds is bounded by
 //! the sheet's real content.
 
-use crate::{FileError, Location};
+use ingest::{FileError, Location};
 use std::io::Read;
 use std::path::Path;
 

@@ -1,11 +1,11 @@
 //! Score sheets: both forms and both file types read to the same scores; each broken rule
 //! is reported with its file, row and column; Lyle's shortcut fills what an OT leaves out.
 
-use ingest::scores::{check_sheets, read_sheet, score_vectors, ScoreSet, SessionList};
 use ingest::study::Study;
 use schema::raw::{Session, SessionStatus};
 use schema::Severity;
 use schema::{ConditionId, ParticipantId, Rater};
+use scores::{check_sheets, read_sheet, score_vectors, ScoreSet, SessionList, SheetCheck};
 use std::path::{Path, PathBuf};
 
 fn study() -> Study {
@@ -195,7 +195,10 @@ fn scores_for_an_excluded_session_are_ignored_with_a_warning() {
     let f = file("scores.csv", &text);
     let set = check(&f.path);
     assert!(errors(&set).is_empty());
-    assert!(set.findings.iter().any(|w| w.check == "excluded_session"));
+    assert!(set
+        .findings
+        .iter()
+        .any(|w| w.check == SheetCheck::ExcludedSession));
     assert!(set.scores.iter().all(|s| s.participant.0 == "P01"));
 }
 
@@ -292,7 +295,7 @@ fn a_recorded_score_that_contradicts_the_shortcut_is_kept_with_a_warning() {
     let warning = set
         .findings
         .iter()
-        .find(|w| w.check == "shortcut_inconsistent")
+        .find(|w| w.check == SheetCheck::ShortcutInconsistent)
         .expect("a warning");
     assert_eq!(
         (warning.severity, warning.row),
@@ -323,7 +326,7 @@ fn personal_data_in_notes_is_flagged_where_it_is() {
     let flagged: Vec<String> = set
         .findings
         .iter()
-        .filter(|w| w.check == "personal_data")
+        .filter(|w| w.check == SheetCheck::PersonalData)
         .map(ToString::to_string)
         .collect();
     assert_eq!(flagged.len(), 2, "{flagged:?}");
@@ -372,7 +375,7 @@ fn the_scores_of_a_large_study_are_indexed_for_binary_search() {
     .unwrap();
     assert!(errors(&set).is_empty(), "{:?}", errors(&set));
     assert_eq!(set.scores.len(), rows.len());
-    let key = |s: &ingest::scores::ItemScore| {
+    let key = |s: &scores::ItemScore| {
         (
             s.participant.clone(),
             s.condition.clone(),

@@ -2,10 +2,10 @@
 //! shortcut. Every finding names the file, row and column.
 
 use super::sheet::{Sheet, SheetForm};
-use super::{CellRef, ItemScore, SheetFinding};
-use crate::pii::scan_free_text;
-use crate::study::{Shortcut, Study};
-use crate::FileError;
+use super::{CellRef, ItemScore, SheetCheck, SheetFinding};
+use ingest::pii::scan_free_text;
+use ingest::study::{Shortcut, Study};
+use ingest::FileError;
 use schema::raw::{
     Session, SessionStatus, SCORE_LONG_COLUMNS, SCORE_WIDE_KEY_COLUMNS, SCORE_WIDE_NOTES_COLUMN,
 };
@@ -26,7 +26,7 @@ pub struct ScoreSet {
 
 impl ScoreSet {
     pub fn errors(&self) -> usize {
-        crate::qc::errors_among(self.findings.iter().map(|f| f.severity))
+        ingest::qc::errors_among(self.findings.iter().map(|f| f.severity))
     }
 
     pub fn warnings(&self) -> usize {
@@ -163,7 +163,7 @@ pub fn check_sheets(
     Ok(ScoreSet { scores, findings })
 }
 
-fn error(findings: &mut Vec<SheetFinding>, check: &'static str, cell: &CellRef, message: String) {
+fn error(findings: &mut Vec<SheetFinding>, check: SheetCheck, cell: &CellRef, message: String) {
     findings.push(SheetFinding::at(Severity::Error, check, cell, message));
 }
 
@@ -191,7 +191,7 @@ fn columns(sheet: &Sheet, items: &Items, findings: &mut Vec<SheetFinding>) -> Ve
         if seen.contains(&name.as_str()) {
             error(
                 findings,
-                "duplicate_column",
+                SheetCheck::DuplicateColumn,
                 &at(name),
                 "column appears twice".into(),
             );
@@ -222,7 +222,7 @@ fn columns(sheet: &Sheet, items: &Items, findings: &mut Vec<SheetFinding>) -> Ve
             };
             error(
                 findings,
-                "column_not_allowed",
+                SheetCheck::ColumnNotAllowed,
                 &at(name),
                 format!("column `{name}` is not on the allow-list ({allowed}); remove it — it may carry personal data"),
             );
@@ -253,7 +253,7 @@ fn read_rows(
         };
         findings.push(SheetFinding::at(
             Severity::Warning,
-            "title_rows",
+            SheetCheck::TitleRows,
             &at,
             format!(
                 "{rows} above the header (row {}) are read as a title and skipped",
@@ -295,13 +295,18 @@ fn read_rows(
                 cells.len(),
                 sheet.header.len()
             );
-            error(findings, "row_too_wide", &at, message);
+            error(findings, SheetCheck::RowTooWide, &at, message);
             continue;
         }
         let unreadable = |j: usize| sheet.unreadable.get(&(*row, j));
         for j in 0..sheet.header.len() {
             if let Some(problem) = unreadable(j) {
-                error(findings, "unreadable_cell", &cell(j), problem.to_string());
+                error(
+                    findings,
+                    SheetCheck::UnreadableCell,
+                    &cell(j),
+                    problem.to_string(),
+                );
             }
         }
         let text = |j: usize| cells.get(j).map(String::as_str).unwrap_or("");
@@ -329,7 +334,7 @@ fn read_rows(
                     for hit in scan_free_text(text(j)) {
                         findings.push(SheetFinding::at(
                             Severity::Warning,
-                            "personal_data",
+                            SheetCheck::PersonalData,
                             &cell(j),
                             format!("the note looks like it holds {hit}; notes never enter a release, but remove it from the sheet"),
                         ));
@@ -345,7 +350,7 @@ fn read_rows(
                     match items.get(item) {
                         None => error(
                             findings,
-                            "unknown_item",
+                            SheetCheck::UnknownItem,
                             &cell(j),
                             format!("item `{item}` is not an item of study.toml"),
                         ),
@@ -375,7 +380,7 @@ fn row_key<'a>(
     if participant.0.is_empty() {
         error(
             findings,
-            "missing_key",
+            SheetCheck::MissingKey,
             &cell(p),
             "the participant id is empty".into(),
         );
@@ -384,7 +389,7 @@ fn row_key<'a>(
     if study.condition(&condition).is_none() {
         error(
             findings,
-            "unknown_condition",
+            SheetCheck::UnknownCondition,
             &cell(c),
             format!("condition `{condition}` is not in study.toml"),
         );
@@ -396,7 +401,7 @@ fn row_key<'a>(
             let other = text(r);
             error(
                 findings,
-                "unknown_rater",
+                SheetCheck::UnknownRater,
                 &cell(r),
                 format!("rater `{other}` is neither `live` nor `video`"),
             );
@@ -408,7 +413,7 @@ fn row_key<'a>(
             None => {
                 error(
                     findings,
-                    "unknown_session",
+                    SheetCheck::UnknownSession,
                     &cell(p),
                     format!(
                         "session {participant}-{condition} is not in {}",
@@ -420,7 +425,7 @@ fn row_key<'a>(
             Some(s) if s.status == SessionStatus::Excluded => {
                 findings.push(SheetFinding::at(
                     Severity::Warning,
-                    "excluded_session",
+                    SheetCheck::ExcludedSession,
                     &cell(p),
                     format!(
                         "session {participant}-{condition} is excluded; its scores are ignored"
@@ -470,7 +475,7 @@ fn record(
             _ => {
                 error(
                     findings,
-                    "score_out_of_scale",
+                    SheetCheck::ScoreOutOfScale,
                     &cell,
                     format!("`{text}` is not on the scale {scale:?} of item `{item}`"),
                 );
@@ -482,7 +487,7 @@ fn record(
     if let Some(first) = slot {
         error(
             findings,
-            "duplicate_score",
+            SheetCheck::DuplicateScore,
             &cell,
             format!(
                 "item `{item}` of {}-{} ({}) is scored again; first at {} row {}",
@@ -545,7 +550,7 @@ fn complete(
                     };
                     error(
                         findings,
-                        "missing_item",
+                        SheetCheck::MissingItem,
                         &cell,
                         format!(
                             "item `{}` has no score for {}-{} ({})",
@@ -558,7 +563,7 @@ fn complete(
                     if implied != given && k > 0 {
                         findings.push(SheetFinding::at(
                             Severity::Warning,
-                            "shortcut_inconsistent",
+                            SheetCheck::ShortcutInconsistent,
                             &r.cell,
                             format!(
                                 "Lyle's shortcut on `{}` implies {implied} for `{}`, but {given} is recorded; the recorded score is kept",
@@ -600,7 +605,7 @@ fn check_raters(list: &SessionList, recorded: &RecordedSheets, findings: &mut Ve
                 };
                 error(
                     findings,
-                    "missing_rater",
+                    SheetCheck::MissingRater,
                     &cell,
                     format!(
                         "session {}-{} has no scores from the {rater} rater",

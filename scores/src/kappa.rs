@@ -4,7 +4,7 @@
 //! expected disagreement is zero (one category everywhere) is undefined: `None`.
 
 use super::{ItemScore, ScoreSet};
-use crate::study::Study;
+use ingest::study::Study;
 use schema::agreement::Scope;
 use schema::Severity;
 use schema::{ConditionId, ParticipantId, Rater};

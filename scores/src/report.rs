@@ -4,8 +4,8 @@
 use super::kappa::{agreement_table, ScopeAgreement};
 
 use super::{check_sheets, read_sheet, score_vectors, ScoreSet, SessionList, SheetFinding};
-use crate::study::Study;
-use crate::{FileError, RawStudy};
+use ingest::study::Study;
+use ingest::{FileError, RawStudy};
 use schema::agreement::Scope;
 use schema::Severity;
 use serde::Serialize;

@@ -47,7 +47,7 @@ pub struct CellRef {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SheetFinding {
     pub severity: Severity,
-    pub check: &'static str,
+    pub check: SheetCheck,
     pub file: String,
     pub row: Option<u64>,
     pub column: Option<String>,
@@ -55,12 +55,7 @@ pub struct SheetFinding {
 }
 
 impl SheetFinding {
-    fn at(
-        severity: Severity,
-        check: &'static str,
-        cell: &CellRef,
-        message: String,
-    ) -> SheetFinding {
+    fn at(severity: Severity, check: SheetCheck, cell: &CellRef, message: String) -> SheetFinding {
         SheetFinding {
             severity,
             check,
@@ -69,6 +64,61 @@ impl SheetFinding {
             column: (!cell.column.is_empty()).then(|| cell.column.to_string()),
             message,
         }
+    }
+}
+
+/// A score-sheet check (docs/scores.md), named as `validate --json` names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SheetCheck {
+    ColumnNotAllowed,
+    DuplicateColumn,
+    DuplicateScore,
+    MissingItem,
+    MissingKey,
+    MissingRater,
+    RowTooWide,
+    ScoreOutOfScale,
+    UnknownCondition,
+    UnknownItem,
+    UnknownRater,
+    UnknownSession,
+    UnreadableCell,
+    TitleRows,
+    PersonalData,
+    ExcludedSession,
+    ShortcutInconsistent,
+}
+
+impl SheetCheck {
+    /// Its machine-readable name: `unknown_item`, `missing_rater`, ….
+    pub fn name(self) -> &'static str {
+        use SheetCheck::*;
+        match self {
+            ColumnNotAllowed => "column_not_allowed",
+            DuplicateColumn => "duplicate_column",
+            DuplicateScore => "duplicate_score",
+            MissingItem => "missing_item",
+            MissingKey => "missing_key",
+            MissingRater => "missing_rater",
+            RowTooWide => "row_too_wide",
+            ScoreOutOfScale => "score_out_of_scale",
+            UnknownCondition => "unknown_condition",
+            UnknownItem => "unknown_item",
+            UnknownRater => "unknown_rater",
+            UnknownSession => "unknown_session",
+            UnreadableCell => "unreadable_cell",
+            TitleRows => "title_rows",
+            PersonalData => "personal_data",
+            ExcludedSession => "excluded_session",
+            ShortcutInconsistent => "shortcut_inconsistent",
+        }
+    }
+}
+
+impl std::fmt::Display for SheetCheck {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 

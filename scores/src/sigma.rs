@@ -3,7 +3,7 @@
 //! instrument totals beside it, and the items where the raters disagree.
 
 use super::{ItemScore, ScoreSet};
-use crate::study::Study;
+use ingest::study::Study;
 use schema::{ConditionId, ParticipantId, Rater};
 use serde::Serialize;
 

@@ -8,8 +8,8 @@
 //! missing, never 0; a field hidden by branching logic exports empty, so it is missing too.
 
 use super::sheet::{read_csv, Rows, Sheet, SheetForm};
-use crate::study::{RedcapKey, RedcapPlace, RedcapSource};
-use crate::{FileError, Location};
+use ingest::study::{RedcapKey, RedcapPlace, RedcapSource};
+use ingest::{FileError, Location};
 use schema::raw::SCORE_WIDE_KEY_COLUMNS;
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -1,8 +1,8 @@
 //! Reading a score sheet into a plain table of text cells, from CSV or from the first
 //! worksheet of an XLSX workbook, and recognising its form from the header.
 
-use crate::{FileError, Location};
 use calamine::{Data, Reader};
+use ingest::{FileError, Location};
 use schema::raw::{SCORE_LONG_COLUMNS, SCORE_WIDE_KEY_COLUMNS};
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -2,19 +2,19 @@
 //! tables, its score sheets, and, for every usable session, that the take reads, its marker QC, and how many
 //! of its frames give usable angles. Problems are collected, not stopped at.
 
-use crate::angles::study_take_angles;
-use crate::coordinates::coordinate_angles;
-use crate::duplicates::TakePrint;
-use crate::qc::{check_take, Finding};
-use crate::scores::report::study_scores;
-use crate::scores::ScoreSet;
-use crate::scores::SheetFinding;
-use crate::study::Study;
-use crate::{FileError, RawStudy};
+use ingest::angles::study_take_angles;
+use ingest::coordinates::coordinate_angles;
+use ingest::duplicates::TakePrint;
+use ingest::qc::{check_take, Finding};
+use ingest::study::Study;
+use ingest::{FileError, RawStudy};
 use rayon::prelude::*;
 use schema::raw::SESSIONS_FILE;
 use schema::Severity;
 use schema::UserId;
+use scores::report::study_scores;
+use scores::ScoreSet;
+use scores::SheetFinding;
 use serde::Serialize;
 use std::fmt;
 use std::path::Path;

@@ -5,9 +5,10 @@
 
 use release_reader::read::Release;
 use release_reader::splits::Scheme;
-use release_views::folds::{scheme_folds, Fold, FoldUser};
+use release_views::folds::{scheme_folds, Fold};
 use release_views::labels::{Bits, LabelBook, Union};
 use release_views::ResearchError;
+use schema::UserId;
 use serde::Serialize;
 use std::collections::BTreeSet;
 use std::path::PathBuf;
@@ -73,7 +74,7 @@ impl Confusion {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct UserScore {
-    pub user_id: String,
+    pub user_id: UserId,
     pub points: u64,
     pub nmcc: f64,
     pub confusion: Confusion,
@@ -188,14 +189,14 @@ impl Scoring {
             .collect();
         let union = Union::read(release)?;
         let book = LabelBook::read(release, &union)?;
-        let resolve = |users: &[FoldUser]| -> Result<Vec<usize>, ResearchError> {
+        let resolve = |users: &[UserId]| -> Result<Vec<usize>, ResearchError> {
             users
                 .iter()
                 .map(|u| {
-                    book.user(&u.user_id).ok_or_else(|| {
+                    book.user(&u.to_string()).ok_or_else(|| {
                         ResearchError::refused(
                             &release.dir,
-                            format!("splits name user {} but labels has none", u.user_id),
+                            format!("splits name user {u} but labels has none"),
                         )
                     })
                 })
@@ -239,7 +240,7 @@ impl Scoring {
                         let truth = &self.book.truth[u];
                         let confusion = Confusion::of(truth, predicted(k, j));
                         UserScore {
-                            user_id: fold.test[j].user_id.clone(),
+                            user_id: fold.test[j].clone(),
                             points: truth.len() as u64,
                             nmcc: confusion.nmcc(),
                             confusion,
@@ -281,7 +282,7 @@ impl std::fmt::Display for EvalReport {
         for fold in &self.folds {
             let points: u64 = fold.users.iter().map(|u| u.points).sum();
             let seed = fold.seed.map_or("-".to_string(), |s| s.to_string());
-            let users: Vec<&str> = fold.users.iter().map(|u| u.user_id.as_str()).collect();
+            let users: Vec<String> = fold.users.iter().map(|u| u.user_id.to_string()).collect();
             writeln!(
                 f,
                 "| {seed} | {} | {} | {points} | {:.4} |",

@@ -327,9 +327,8 @@ fn fold_users(release: &Release, req: &ExportRequest) -> Result<Vec<ExportedUser
         .into_iter()
         .flat_map(|role| {
             fold.users(role).iter().map(move |u| ExportedUser {
-                user_id: u.user_id.clone(),
-                participant_id: u.participant_id.clone(),
-                condition_id: u.condition_id.clone(),
+                user: u.clone(),
+                user_id: u.to_string(),
                 role,
             })
         })

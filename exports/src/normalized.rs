@@ -14,16 +14,16 @@ use release_views::release_schema::{with_provenance, ReleaseSchema};
 use release_views::sigma::Sigma;
 use release_views::ResearchError;
 use schema::tables::USER_ID;
-use schema::Table;
+use schema::{Table, UserId};
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
 
 /// A user of the exported fold.
 pub struct ExportedUser {
+    pub user: UserId,
+    /// `user` as the tables' `user_id` column writes it.
     pub user_id: String,
-    pub participant_id: String,
-    pub condition_id: String,
     pub role: Role,
 }
 
@@ -88,10 +88,10 @@ pub(crate) fn users_batch(
             users.iter().map(|u| u.role.name()),
         )),
         Arc::new(StringArray::from_iter_values(
-            users.iter().map(|u| &u.participant_id),
+            users.iter().map(|u| &u.user.participant.0),
         )),
         Arc::new(StringArray::from_iter_values(
-            users.iter().map(|u| &u.condition_id),
+            users.iter().map(|u| &u.user.condition.0),
         )),
     ];
     for k in 0..sigma.items.len() {

@@ -20,11 +20,11 @@ use evaluator::score::{EvalReport, Scoring};
 use parquet_out::write_parquet;
 use release_reader::read::{Release, ReleaseIdentity};
 use release_reader::splits::Scheme;
-use release_views::folds::FoldUser;
 use release_views::labels::Bits;
 use release_views::sigma::Sigma;
 use release_views::ResearchError;
 use schema::tables::USER_ID;
+use schema::UserId;
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -169,9 +169,9 @@ fn predict(scoring: &Scoring, method: Method, knn: Option<(&Sigma, usize)>) -> V
                         let voters = nearest(sigma, tested, &fold.train, train, k);
                         return majority(scoring, &voters, points);
                     }
-                    let c = tested.condition_id.as_str();
+                    let c = tested.condition.0.as_str();
                     let voters: Vec<usize> = (0..train.len())
-                        .filter(|&t| fold.train[t].condition_id == c)
+                        .filter(|&t| fold.train[t].condition.0 == c)
                         .map(|t| train[t])
                         .collect();
                     if method == Method::UserAgnostic || voters.is_empty() {
@@ -218,23 +218,21 @@ fn at_half(probabilities: &[Vec<Vec<f32>>]) -> Vec<Vec<Bits>> {
 /// distances in user id order, so the choice never depends on the fold's order.
 fn nearest(
     sigma: &Sigma,
-    tested: &FoldUser,
-    train: &[FoldUser],
+    tested: &UserId,
+    train: &[UserId],
     book: &[usize],
     k: usize,
 ) -> Vec<usize> {
-    let mut by_distance: Vec<(f64, &str, usize)> = train
+    let tested = tested.to_string();
+    let mut by_distance: Vec<(f64, String, usize)> = train
         .iter()
         .zip(book)
         .map(|(u, &b)| {
-            (
-                sigma_distance(sigma, &tested.user_id, &u.user_id),
-                u.user_id.as_str(),
-                b,
-            )
+            let id = u.to_string();
+            (sigma_distance(sigma, &tested, &id), id, b)
         })
         .collect();
-    by_distance.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(y.1)));
+    by_distance.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
     by_distance.into_iter().take(k).map(|(_, _, b)| b).collect()
 }
 
@@ -364,7 +362,7 @@ fn write_predictions_parquet(
         let columns: Vec<ArrayRef> = vec![
             Arc::new(UInt32Array::from(vec![fold.seed; n])),
             Arc::new(UInt32Array::from(vec![fold.fold; n])),
-            Arc::new(StringArray::from(vec![fold.test[j].user_id.as_str(); n])),
+            Arc::new(StringArray::from(vec![fold.test[j].to_string(); n])),
             Arc::new(UInt32Array::from(scoring.union.grid_ids.clone())),
             value,
         ];
@@ -393,7 +391,7 @@ fn write_csv(
             for (j, user) in fold.test.iter().enumerate() {
                 let bits = &values.labels[k][j];
                 for (p, grid_id) in scoring.union.grid_ids.iter().enumerate() {
-                    let (fold, user) = (fold.fold, &user.user_id);
+                    let fold = fold.fold;
                     match values.probabilities {
                         Some(pr) => writeln!(w, "{seed},{fold},{user},{grid_id},{}", pr[k][j][p])?,
                         None => writeln!(

@@ -13,20 +13,13 @@ use std::collections::BTreeMap;
 pub struct Fold {
     pub seed: Option<u32>,
     pub fold: u32,
-    /// Users with their condition, in release order.
-    pub train: Vec<FoldUser>,
-    pub test: Vec<FoldUser>,
-}
-
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct FoldUser {
-    pub user_id: String,
-    pub participant_id: String,
-    pub condition_id: String,
+    /// Users, in release order.
+    pub train: Vec<UserId>,
+    pub test: Vec<UserId>,
 }
 
 impl Fold {
-    pub fn users(&self, role: Role) -> &[FoldUser] {
+    pub fn users(&self, role: Role) -> &[UserId] {
         match role {
             Role::Train => &self.train,
             Role::Test => &self.test,
@@ -82,9 +75,9 @@ pub fn scheme_folds(
             fold,
             train: train_users(scheme, &test, &users)
                 .into_iter()
-                .map(FoldUser::of)
+                .cloned()
                 .collect(),
-            test: test.iter().map(FoldUser::of).collect(),
+            test,
         })
         .collect())
 }
@@ -102,14 +95,4 @@ fn release_users(release: &Release) -> Result<Vec<UserId>, ResearchError> {
             condition: ConditionId(c),
         })
         .collect())
-}
-
-impl FoldUser {
-    fn of(user: &UserId) -> FoldUser {
-        FoldUser {
-            user_id: user.to_string(),
-            participant_id: user.participant.0.clone(),
-            condition_id: user.condition.0.clone(),
-        }
-    }
 }

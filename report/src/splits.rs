@@ -6,6 +6,8 @@ use super::svg::{escape, px, Figure};
 use release_reader::splits::Scheme;
 use release_reader::verify::VerifyReport;
 use release_views::folds::Fold;
+use schema::UserId;
+use std::collections::BTreeSet;
 
 const TRAIN: &str = "#9ecae1";
 const TEST: &str = "#d95f02";
@@ -57,10 +59,7 @@ fn grid(scheme: Scheme, folds: &[Fold], users: &[(&str, &str)]) -> String {
     let height = top + cell * users.len() as f64 + 24.0;
     let tests: Vec<usize> = folds.iter().map(|f| f.test.len()).collect();
     let trains: Vec<usize> = folds.iter().map(|f| f.train.len()).collect();
-    let seeds = folds
-        .iter()
-        .filter_map(|f| f.seed)
-        .collect::<std::collections::BTreeSet<_>>();
+    let seeds = folds.iter().filter_map(|f| f.seed).collect::<BTreeSet<_>>();
     let summary = format!(
         "{}: {} folds{}; each tests {} and trains on {}.",
         scheme.name(),
@@ -76,16 +75,21 @@ fn grid(scheme: Scheme, folds: &[Fold], users: &[(&str, &str)]) -> String {
     let mut fig = Figure::new(width.max(260.0), height, scheme.name(), &summary);
     fig.text(left, 14.0, "title", scheme.name());
     fig.text(left, 30.0, "small", &format!("{} folds →", folds.len()));
+    let named = |us: &[UserId]| us.iter().map(|u| u.to_string()).collect::<BTreeSet<_>>();
+    let sides: Vec<_> = folds
+        .iter()
+        .map(|f| (named(&f.test), named(&f.train)))
+        .collect();
     for (i, user) in users.iter().enumerate() {
         let y = top + cell * i as f64;
         if i % 2 == 0 || users.len() <= 24 {
             fig.text(left - 4.0, y + cell - 1.0, "small end", user);
         }
         let mut row = String::new();
-        for (j, f) in folds.iter().enumerate() {
-            let colour = if f.test.iter().any(|u| u.user_id == *user) {
+        for (j, (test, train)) in sides.iter().enumerate() {
+            let colour = if test.contains(*user) {
                 TEST
-            } else if f.train.iter().any(|u| u.user_id == *user) {
+            } else if train.contains(*user) {
                 TRAIN
             } else {
                 UNUSED

@@ -66,6 +66,13 @@ impl fmt::Display for UserId {
     }
 }
 
+/// As the tables' `user_id` column writes it: `P01-C2`.
+impl Serialize for UserId {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
+    }
+}
+
 impl fmt::Display for Rater {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.as_str())

@@ -107,7 +107,11 @@ fn predict_fold(
     let train_sigma = |u: &str| inputs.sigma.by_user.get(u).cloned().unwrap_or_default();
     let items = inputs.sigma.items.len();
     // A missing σ value is the training users' mean of that item.
-    let rows: Vec<Vec<Option<f64>>> = fold.train.iter().map(|u| train_sigma(&u.user_id)).collect();
+    let rows: Vec<Vec<Option<f64>>> = fold
+        .train
+        .iter()
+        .map(|u| train_sigma(&u.to_string()))
+        .collect();
     let means: Vec<f32> = (0..items)
         .map(|i| {
             let known: Vec<f64> = rows
@@ -127,7 +131,7 @@ fn predict_fold(
             .collect()
     };
     let sigma: Vec<Vec<f32>> = rows.iter().map(|r| complete(r)).collect();
-    let conditions: Vec<&str> = fold.train.iter().map(|u| u.condition_id.as_str()).collect();
+    let conditions: Vec<&str> = fold.train.iter().map(|u| u.condition.0.as_str()).collect();
     let encoder = train_autoencoder(&sigma, &conditions, &mut rng);
     let z_train: Vec<Vec<f32>> = sigma.iter().map(|s| encoder.output(s)).collect();
     let labels: Vec<&release_views::labels::Bits> = scoring.train[k]
@@ -139,7 +143,7 @@ fn predict_fold(
     fold.test
         .iter()
         .map(|u| {
-            let z = encoder.output(&complete(&train_sigma(&u.user_id)));
+            let z = encoder.output(&complete(&train_sigma(&u.to_string())));
             let mut trace = Trace::default();
             inputs
                 .theta

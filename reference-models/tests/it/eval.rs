@@ -217,7 +217,7 @@ fn a_subset_of_folds_can_be_scored_and_rows_of_others_are_reported() {
         .split(',')
         .next()
         .unwrap();
-    assert_eq!(report.folds[0].users[0].user_id, first_user);
+    assert_eq!(report.folds[0].users[0].user_id.to_string(), first_user);
 
     let all = truth_csv(&built.dir, &tmp.path().join("all.csv"), |_, r| Some(r));
     let report = evaluate(&EvalRequest {

@@ -414,10 +414,7 @@ fn read_batch(
     );
     for row in 0..batch.num_rows() {
         let at = first_row + row as u64 + 1;
-        let cell = |name: &str| Location::Cell {
-            row: at,
-            column: name.to_string(),
-        };
+        let cell = |name: &str| Location::cell(at, name);
         let empty = |name: &str| -> ResearchError {
             let rule = "empty (null or NaN) where a value is required";
             FileError::invalid(path, cell(name), rule).into()

@@ -158,14 +158,7 @@ fn read_table<T: DeserializeOwned>(
             .map_err(|e| csv_error(path, &text, &header, Some(&record), e))?;
         check(&row).map_err(|(column, rule)| {
             let row = text.line(record.position());
-            FileError::invalid(
-                path,
-                Location::Cell {
-                    row,
-                    column: column.into(),
-                },
-                rule,
-            )
+            FileError::invalid(path, Location::cell(row, column), rule)
         })?;
         rows.push(row);
     }
@@ -183,10 +176,7 @@ fn check_header(
         if !allowed.contains(&name.as_str()) {
             return Err(FileError::invalid(
                 path,
-                Location::Cell {
-                    row: 1,
-                    column: name.clone(),
-                },
+                Location::cell(1, name),
                 format!(
                     "column {} is not on the allow-list ({}); remove it — it may carry personal data",
                     i + 1,
@@ -197,10 +187,7 @@ fn check_header(
         if header[..i].contains(name) {
             return Err(FileError::invalid(
                 path,
-                Location::Cell {
-                    row: 1,
-                    column: name.clone(),
-                },
+                Location::cell(1, name),
                 "column appears twice",
             ));
         }
@@ -235,10 +222,7 @@ fn csv_error(
         _ => None,
     };
     let location = match (row, column.and_then(|c| header.get(c))) {
-        (Some(row), Some(column)) => Location::Cell {
-            row,
-            column: column.clone(),
-        },
+        (Some(row), Some(column)) => Location::cell(row, column),
         (Some(row), None) => Location::Row(row),
         _ => Location::File,
     };

@@ -45,88 +45,59 @@ impl Serialize for Finding {
     }
 }
 
-/// A QC check (docs/qc.md), named as findings and the marker_qc table name it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum QcCheck {
-    FrameCount,
-    DuplicateFrame,
-    FrameOrder,
-    DroppedFrames,
-    TimeOrder,
-    RateMismatch,
-    RequiredMarker,
-    Coverage,
-    Gap,
-    Slippage,
-    Swap,
-    VelocitySpike,
-    UnitSanity,
-    QuaternionNorm,
+/// The QC checks, each once: its variant, its name, and the unit of its findings' value
+/// and threshold.
+macro_rules! qc_checks {
+    ($($check:ident => $name:literal, $unit:literal;)*) => {
+        /// A QC check (docs/qc.md), named as findings and the marker_qc table name it.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub enum QcCheck {
+            $($check,)*
+        }
+
+        impl QcCheck {
+            /// Every check.
+            pub const ALL: &[QcCheck] = &[$(QcCheck::$check,)*];
+
+            /// Its machine-readable name: `gap`, `coverage`, `swap`, ….
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(QcCheck::$check => $name,)*
+                }
+            }
+
+            /// The unit of its findings' value and threshold (`mm`, `s`, `fraction`, …;
+            /// none for a quaternion's norm).
+            pub fn unit(self) -> &'static str {
+                match self {
+                    $(QcCheck::$check => $unit,)*
+                }
+            }
+        }
+    };
+}
+
+qc_checks! {
+    FrameCount => "frame_count", "frames";
+    DuplicateFrame => "duplicate_frame", "frame";
+    FrameOrder => "frame_order", "frame";
+    DroppedFrames => "dropped_frames", "frames";
+    TimeOrder => "time_order", "s";
+    RateMismatch => "rate_mismatch", "Hz";
+    RequiredMarker => "required_marker", "markers";
+    Coverage => "coverage", "fraction";
+    Gap => "gap", "s";
+    Slippage => "slippage", "mm";
+    Swap => "swap", "frames";
+    VelocitySpike => "velocity_spike", "mm/s";
+    UnitSanity => "unit_sanity", "mm";
+    QuaternionNorm => "quaternion_norm", "";
 }
 
 impl QcCheck {
-    /// Every check.
-    pub const ALL: [QcCheck; 14] = {
-        use QcCheck::*;
-        [
-            FrameCount,
-            DuplicateFrame,
-            FrameOrder,
-            DroppedFrames,
-            TimeOrder,
-            RateMismatch,
-            RequiredMarker,
-            Coverage,
-            Gap,
-            Slippage,
-            Swap,
-            VelocitySpike,
-            UnitSanity,
-            QuaternionNorm,
-        ]
-    };
-
-    /// Its machine-readable name: `gap`, `coverage`, `swap`, ….
-    pub fn name(self) -> &'static str {
-        use QcCheck::*;
-        match self {
-            FrameCount => "frame_count",
-            DuplicateFrame => "duplicate_frame",
-            FrameOrder => "frame_order",
-            DroppedFrames => "dropped_frames",
-            TimeOrder => "time_order",
-            RateMismatch => "rate_mismatch",
-            RequiredMarker => "required_marker",
-            Coverage => "coverage",
-            Gap => "gap",
-            Slippage => "slippage",
-            Swap => "swap",
-            VelocitySpike => "velocity_spike",
-            UnitSanity => "unit_sanity",
-            QuaternionNorm => "quaternion_norm",
-        }
-    }
-
-    /// The unit of its findings' value and threshold (`mm`, `s`, `fraction`, …; none
-    /// for a quaternion's norm).
-    pub fn unit(self) -> &'static str {
-        use QcCheck::*;
-        match self {
-            FrameCount | DroppedFrames | Swap => "frames",
-            DuplicateFrame | FrameOrder => "frame",
-            TimeOrder | Gap => "s",
-            RateMismatch => "Hz",
-            RequiredMarker => "markers",
-            Coverage => "fraction",
-            Slippage | UnitSanity => "mm",
-            VelocitySpike => "mm/s",
-            QuaternionNorm => "",
-        }
-    }
-
     /// The check of this name, as a release or a shard writes it.
     pub fn parse(name: &str) -> Option<QcCheck> {
-        QcCheck::ALL.into_iter().find(|c| c.name() == name)
+        QcCheck::ALL.iter().copied().find(|c| c.name() == name)
     }
 }
 

@@ -101,10 +101,7 @@ impl RawStudy {
             if self.participant_rows[&p.participant_id] != i {
                 problems.push(FileError::invalid(
                     &participants_path,
-                    Location::Cell {
-                        row: i as u64 + 2,
-                        column: "participant_id".into(),
-                    },
+                    Location::cell(i as u64 + 2, "participant_id"),
                     format!("participant `{}` is listed twice", p.participant_id),
                 ));
             }
@@ -126,10 +123,7 @@ impl RawStudy {
             if let Err(rule) = self.check_declared_duplicate(s) {
                 problems.push(FileError::invalid(
                     &sessions_path,
-                    Location::Cell {
-                        row,
-                        column: "duplicate_of".into(),
-                    },
+                    Location::cell(row, "duplicate_of"),
                     rule,
                 ));
             }
@@ -147,10 +141,7 @@ impl RawStudy {
             if let Some(first) = undeclared {
                 problems.push(FileError::invalid(
                     &sessions_path,
-                    Location::Cell {
-                        row,
-                        column: "take_file".into(),
-                    },
+                    Location::cell(row, "take_file"),
                     format!(
                         "take `{}` is named by row {} too: two users cannot share a take \
                          (their frames would sit on both sides of a split) unless one \
@@ -311,10 +302,7 @@ fn check_session(
     study: &Study,
     participants: &BTreeMap<ParticipantId, usize>,
 ) -> Result<(), FileError> {
-    let cell = |column: &str| Location::Cell {
-        row,
-        column: column.into(),
-    };
+    let cell = |column: &str| Location::cell(row, column);
     if !participants.contains_key(&s.participant_id) {
         return Err(FileError::invalid(
             file,

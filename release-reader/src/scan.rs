@@ -36,10 +36,7 @@ pub fn numbered(
 /// The cell of `column` at the `k`-th record of a batch whose first record is table row
 /// `first` ([`numbered`]).
 pub fn cell_at(first: u64, k: usize, column: &str) -> Location {
-    Location::Cell {
-        row: first + k as u64,
-        column: column.to_string(),
-    }
+    Location::cell(first + k as u64, column)
 }
 
 /// The batches of `columns` of a Parquet file.

@@ -38,10 +38,7 @@ pub fn scheme_folds(
     let users = release_users(release)?;
     let path = release.checked_path(Table::Splits)?;
     let splits = WholeTable::read(&path)?;
-    let cell = |k: usize, column: &str| Location::Cell {
-        row: k as u64 + 1,
-        column: column.into(),
-    };
+    let cell = |k: usize, column: &str| Location::cell(k as u64 + 1, column);
     let schemes = splits.strings("scheme")?;
     let (seeds, numbers) = (splits.u32s("seed")?, splits.u32s("fold")?);
     let tested = splits.strings(USER_ID)?;

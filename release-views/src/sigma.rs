@@ -33,10 +33,7 @@ impl Sigma {
         let mut values: HashMap<&str, BTreeMap<u32, f64>> = HashMap::new();
         for k in 0..ids.len() {
             let p = positions[k].ok_or_else(|| {
-                let cell = Location::Cell {
-                    row: k as u64 + 1,
-                    column: "position".into(),
-                };
+                let cell = Location::cell(k as u64 + 1, "position");
                 ResearchError::invalid(&source, cell, "null: every σ entry has its position")
             })?;
             order.insert(p, items[k].clone());

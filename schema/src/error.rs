@@ -32,6 +32,14 @@ pub enum Location {
 }
 
 impl Location {
+    /// The cell at `row` (as [`Location::Row`] counts) of the column `column`.
+    pub fn cell(row: u64, column: impl Into<String>) -> Location {
+        Location::Cell {
+            row,
+            column: column.into(),
+        }
+    }
+
     /// The 1-based row, for a row or a cell.
     pub fn row(&self) -> Option<u64> {
         match self {

@@ -100,14 +100,7 @@ impl Dictionary {
                 choices: Vec::new(),
             };
             let at = |column: &str, rule: String| {
-                FileError::invalid(
-                    path,
-                    Location::Cell {
-                        row,
-                        column: column.into(),
-                    },
-                    rule,
-                )
+                FileError::invalid(path, Location::cell(row, column), rule)
             };
             if field.name.is_empty() {
                 return Err(at(FIELD_NAME, "the field has no name".into()));
@@ -201,7 +194,7 @@ impl Export {
                 .expect("one is not");
             return Err(FileError::invalid(
                 path,
-                Location::Cell { row: 1, column: h.clone() },
+                Location::cell(1, h),
                 "not a field of the data dictionary, a checkbox option of one, or a REDCap column: was the export made from another project, or the dictionary from another version?",
             ));
         };
@@ -229,7 +222,7 @@ impl Export {
                 if !value.is_empty() && !codes.iter().any(|c| c == value) {
                     return Err(FileError::invalid(
                         &*self.file,
-                        Location::Cell { row: *row, column: self.header[j].clone() },
+                        Location::cell(*row, &self.header[j]),
                         format!("`{value}` is not one of the field's choices in the data dictionary ({})", codes.join(", ")),
                     ));
                 }
@@ -337,7 +330,7 @@ pub fn redcap_sheet(
             if let Some(k) = values.iter().position(|v| !v.is_empty()) {
                 return Err(FileError::invalid(
                     &*export.file,
-                    Location::Cell { row: *row, column: items[k].1.column_name(&export) },
+                    Location::cell(*row, items[k].1.column_name(&export)),
                     format!(
                         "a score in a row whose {} and {} study.toml's [redcap] does not map to a condition and a rater: add the row's event, arm or instance to redcap.condition and redcap.rater",
                         condition.describe(), rater.describe()
@@ -462,10 +455,7 @@ impl ItemPlace {
                     [one] => Ok(one.to_string()),
                     many => Err(FileError::invalid(
                         &*export.file,
-                        Location::Cell {
-                            row,
-                            column: field.clone(),
-                        },
+                        Location::cell(row, field),
                         format!(
                             "{} options checked ({}): an item has one score",
                             many.len(),

@@ -69,10 +69,7 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, FileError> {
         if header[..k].contains(name) {
             return Err(FileError::invalid(
                 path,
-                Location::Cell {
-                    row: 1,
-                    column: name.clone(),
-                },
+                Location::cell(1, name),
                 "column appears twice",
             ));
         }
@@ -98,16 +95,8 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, FileError> {
         }
         let row = text.line(record.position());
         let cell = |j: usize| -> Result<Option<f64>, FileError> {
-            parse_cell(record.get(j).unwrap_or("").trim()).map_err(|rule| {
-                FileError::invalid(
-                    path,
-                    Location::Cell {
-                        row,
-                        column: header[j].clone(),
-                    },
-                    rule,
-                )
-            })
+            parse_cell(record.get(j).unwrap_or("").trim())
+                .map_err(|rule| FileError::invalid(path, Location::cell(row, &header[j]), rule))
         };
         let mut v = [f64::NAN; 4];
         for (k, &j) in dof_cols.iter().enumerate() {
@@ -122,10 +111,7 @@ pub fn read_angle_table(path: &Path) -> Result<AngleTable, FileError> {
                 .map_err(|_| {
                     FileError::invalid(
                         path,
-                        Location::Cell {
-                            row,
-                            column: "frame".into(),
-                        },
+                        Location::cell(row, "frame"),
                         "not a frame number (an integer)",
                     )
                 })?,

@@ -623,14 +623,7 @@ fn parse_row(
 ) -> Result<(), FileError> {
     let row_error = |rule: String| FileError::invalid(path, Location::Row(line_no), rule);
     let cell_error = |j: usize, rule: String| {
-        FileError::invalid(
-            path,
-            Location::Cell {
-                row: line_no,
-                column: header.describe(j),
-            },
-            rule,
-        )
+        FileError::invalid(path, Location::cell(line_no, header.describe(j)), rule)
     };
     let count = cells.len();
     if count < layout.width {
@@ -720,10 +713,7 @@ impl Settings {
         if cells.first() != Some(&"Format Version") {
             return Err(FileError::invalid(
                 path,
-                Location::Cell {
-                    row: 1,
-                    column: "#1".into(),
-                },
+                Location::cell(1, "#1"),
                 format!(
                     "not a Motive CSV export: the first cell is `{}`, not `Format Version`",
                     clip(cells.first().unwrap_or(&""))
@@ -822,10 +812,7 @@ impl Header {
             if !label.is_empty() && label != *role {
                 return Err(FileError::invalid(
                     path,
-                    Location::Cell {
-                        row: *line,
-                        column: "#2".into(),
-                    },
+                    Location::cell(*line, "#2"),
                     format!(
                         "expected the `{role}` header row here, found `{}`",
                         clip(label)
@@ -846,10 +833,7 @@ impl Header {
         if axes.get(1).is_none_or(|t| !t.starts_with("Time")) {
             return Err(FileError::invalid(
                 path,
-                Location::Cell {
-                    row: axis_line,
-                    column: "#2".into(),
-                },
+                Location::cell(axis_line, "#2"),
                 "the axis row must start `Frame,Time`",
             ));
         }
@@ -901,14 +885,7 @@ impl Header {
                 })
                 .count();
             let bad = |rule: String| {
-                FileError::invalid(
-                    path,
-                    Location::Cell {
-                        row: self.type_line,
-                        column: self.describe(j),
-                    },
-                    rule,
-                )
+                FileError::invalid(path, Location::cell(self.type_line, self.describe(j)), rule)
             };
             if key.0.is_empty() && key.1.is_empty() && self.axes[j].is_empty() {
                 j += 1; // a trailing blank column
@@ -998,10 +975,7 @@ impl Header {
             other => {
                 return Err(FileError::invalid(
                     path,
-                    Location::Cell {
-                        row: self.type_line,
-                        column: self.describe(j),
-                    },
+                    Location::cell(self.type_line, self.describe(j)),
                     format!("unknown column type `{}`", clip(other)),
                 ))
             }
@@ -1009,10 +983,7 @@ impl Header {
         if !matches!(kind, ChannelKind::Position) {
             return Err(FileError::invalid(
                 path,
-                Location::Cell {
-                    row: self.type_line,
-                    column: self.describe(j),
-                },
+                Location::cell(self.type_line, self.describe(j)),
                 "a marker column must be a position",
             ));
         }

@@ -40,16 +40,8 @@ pub fn read_trc(path: &Path) -> Result<Take, FileError> {
         .zip(values.split('\t').map(str::trim))
         .collect();
     let setting = |key: &str| settings.iter().find(|(k, _)| *k == key).map(|(_, v)| *v);
-    let bad_setting = |key: &str, rule: String| {
-        FileError::invalid(
-            path,
-            Location::Cell {
-                row: values_line,
-                column: key.into(),
-            },
-            rule,
-        )
-    };
+    let bad_setting =
+        |key: &str, rule: String| FileError::invalid(path, Location::cell(values_line, key), rule);
     let rate_hz: f64 = setting("DataRate")
         .and_then(|r| r.parse().ok())
         .filter(|r: &f64| r.is_finite() && *r > 0.0)

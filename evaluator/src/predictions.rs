@@ -17,7 +17,7 @@ use release_reader::read::ReleaseIdentity;
 use release_views::labels::Bits;
 use release_views::ResearchError;
 use schema::error::{FileError, Location};
-use schema::tables::USER_ID;
+use schema::tables::{FOLD, GRID_ID, LABEL, SEED, USER_ID};
 use std::collections::HashMap;
 use std::io::BufRead;
 use std::path::Path;
@@ -183,14 +183,14 @@ impl<'a> Collector<'a> {
             .and_then(|g| self.r.scoring.union.position(g))
             .ok_or_else(|| {
                 refuse(
-                    "grid_id",
+                    GRID_ID,
                     format!("{} is not a Θ_union point of the release", row.grid_id),
                 )
             })?;
         let inside = match row.value {
             Value::Label(0) => false,
             Value::Label(1) => true,
-            Value::Label(v) => return Err(refuse("label", format!("{v} is not 0 or 1"))),
+            Value::Label(v) => return Err(refuse(LABEL, format!("{v} is not 0 or 1"))),
             Value::Probability(p) if (0.0..=1.0).contains(&p) => p >= self.r.threshold,
             Value::Probability(p) => {
                 return Err(refuse("probability", format!("{p} is not in [0, 1]")))
@@ -218,7 +218,7 @@ impl<'a> Collector<'a> {
         };
         if self.slots.seen[s].get(p) {
             return Err(refuse(
-                "grid_id",
+                GRID_ID,
                 format!(
                     "a second prediction for user {} at grid_id {}{}",
                     row.user_id,
@@ -335,7 +335,7 @@ impl Layout {
         let need = |n: &str| {
             find(n).ok_or_else(|| ResearchError::refused(path, format!("no `{n}` column")))
         };
-        let value = match (find("label"), find("probability")) {
+        let value = match (find(LABEL), find("probability")) {
             (Some(l), _) => (l, false),
             (None, Some(p)) => (p, true),
             (None, None) => {
@@ -347,10 +347,10 @@ impl Layout {
         };
         Ok(Layout {
             user_id: need(USER_ID)?,
-            grid_id: need("grid_id")?,
+            grid_id: need(GRID_ID)?,
             value,
-            seed: find("seed"),
-            fold: find("fold"),
+            seed: find(SEED),
+            fold: find(FOLD),
         })
     }
 }
@@ -378,12 +378,8 @@ fn read_batch(
     let users = texts(col(layout.user_id))
         .ok_or_else(|| wrong(USER_ID, "text", "write the user ids as strings"))?;
     let grid_ids = whole_numbers(col(layout.grid_id))
-        .ok_or_else(|| wrong("grid_id", "an integer", &cast("grid_id")))?;
-    let value_name = if layout.value.1 {
-        "probability"
-    } else {
-        "label"
-    };
+        .ok_or_else(|| wrong(GRID_ID, "an integer", &cast(GRID_ID)))?;
+    let value_name = if layout.value.1 { "probability" } else { LABEL };
     let values: Cells<Result<Value, String>> = if layout.value.1 {
         let p = floats(col(layout.value.0))
             .ok_or_else(|| wrong("probability", "a number", "write probabilities as numbers"))?;
@@ -391,7 +387,7 @@ fn read_batch(
     } else {
         let l = whole_numbers(col(layout.value.0)).ok_or_else(|| {
             wrong(
-                "label",
+                LABEL,
                 "0/1 or boolean",
                 "write labels as booleans or 0/1 integers",
             )
@@ -441,7 +437,7 @@ fn read_batch(
         };
         let cells = Row {
             user_id: users(row).ok_or_else(|| empty(USER_ID))?,
-            grid_id: whole(grid_ids(row), "grid_id")?,
+            grid_id: whole(grid_ids(row), GRID_ID)?,
             value,
             seed,
             fold,
@@ -636,7 +632,7 @@ fn read_csv(r: &Reading) -> Result<(Slots, Vec<EvalWarning>), ResearchError> {
             let t = cell(layout.value.0);
             Value::Probability(t.parse::<f64>().map_err(|_| bad("probability", t))?)
         } else {
-            Value::Label(int(layout.value.0, "label")?)
+            Value::Label(int(layout.value.0, LABEL)?)
         };
         let seed = match layout.seed {
             Some(i) if !cell(i).is_empty() => Some(int(i, "seed")?),
@@ -647,7 +643,7 @@ fn read_csv(r: &Reading) -> Result<(Slots, Vec<EvalWarning>), ResearchError> {
             &field,
             Row {
                 user_id: cell(layout.user_id),
-                grid_id: int(layout.grid_id, "grid_id")?,
+                grid_id: int(layout.grid_id, GRID_ID)?,
                 value,
                 seed,
                 fold,

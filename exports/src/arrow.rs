@@ -16,7 +16,7 @@ use parquet::file::statistics::Statistics;
 use release_reader::read::Release;
 use release_views::release_schema::{with_provenance, ReleaseSchema};
 use release_views::ResearchError;
-use schema::tables::USER_ID;
+use schema::tables::{GRID_ID, LABEL, USER_ID};
 use schema::Table;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -96,7 +96,7 @@ impl FoldSource {
     /// point_index, label): positions in [`FoldSource::users`] and in `points` (its grid
     /// ids, ascending).
     pub fn label_indices(&self, points: Vec<u32>) -> Result<LabelIndices, ResearchError> {
-        let groups = self.user_groups(&["grid_id", "label"])?;
+        let groups = self.user_groups(&[GRID_ID, LABEL])?;
         Ok(LabelIndices {
             rows: groups.rows,
             groups,
@@ -137,7 +137,7 @@ impl FoldSource {
     }
 }
 
-const LABEL_COLUMNS: [&str; 3] = [USER_ID, "grid_id", "label"];
+const LABEL_COLUMNS: [&str; 3] = [USER_ID, GRID_ID, LABEL];
 
 /// Row groups of labels.parquet, each one user's, read one after another.
 struct UserGroups {
@@ -196,7 +196,7 @@ pub fn label_indices_schema() -> Arc<Schema> {
     Arc::new(Schema::new(vec![
         Field::new("user_index", DataType::Int32, false),
         Field::new("point_index", DataType::Int32, false),
-        Field::new("label", DataType::Boolean, false),
+        Field::new(LABEL, DataType::Boolean, false),
     ]))
 }
 
@@ -278,12 +278,12 @@ fn indices(
         .column(0)
         .as_any()
         .downcast_ref::<UInt32Array>()
-        .ok_or_else(|| cast("grid_id"))?;
+        .ok_or_else(|| cast(GRID_ID))?;
     let label = batch
         .column(1)
         .as_any()
         .downcast_ref::<BooleanArray>()
-        .ok_or_else(|| cast("label"))?;
+        .ok_or_else(|| cast(LABEL))?;
     let mut point = Vec::with_capacity(grid.len());
     for &id in grid.values() {
         // Both ascend: the next point is at or after the cursor.

@@ -13,7 +13,7 @@ use release_reader::splits::Role;
 use release_views::release_schema::{with_provenance, ReleaseSchema};
 use release_views::sigma::Sigma;
 use release_views::ResearchError;
-use schema::tables::USER_ID;
+use schema::tables::{CONDITION_ID, GRID_ID, IN_UNION, LABEL, PARTICIPANT_ID, USER_ID};
 use schema::{Table, UserId};
 use std::collections::HashMap;
 use std::path::Path;
@@ -76,8 +76,8 @@ pub(crate) fn users_batch(
     let mut fields = vec![
         schema.field(Table::Takes, USER_ID)?,
         text("role", "train or test in the exported fold"),
-        schema.field(Table::Takes, "participant_id")?,
-        schema.field(Table::Takes, "condition_id")?,
+        schema.field(Table::Takes, PARTICIPANT_ID)?,
+        schema.field(Table::Takes, CONDITION_ID)?,
     ];
     fields.extend(sigma.fields());
     let mut columns: Vec<ArrayRef> = vec![
@@ -114,7 +114,7 @@ fn write_points(
     let (schema, mut input) = points_batches(release, schema, provenance)?;
     let mut rows = 0u64;
     let mut failure = None;
-    write_parquet(path, schema, &["grid_id"], || match input.next()? {
+    write_parquet(path, schema, &[GRID_ID], || match input.next()? {
         Ok(batch) => {
             rows += batch.num_rows() as u64;
             Some(Ok(batch))
@@ -136,7 +136,7 @@ pub(crate) fn points_batches(
     provenance: &[(String, String)],
 ) -> Result<(Arc<Schema>, Batches), ResearchError> {
     let source = release.checked_path(Table::Grid)?;
-    let mut names: Vec<String> = vec!["grid_id".to_string()];
+    let mut names: Vec<String> = vec![GRID_ID.to_string()];
     names.extend(schema.dofs.iter().cloned());
     let mut fields = Vec::new();
     for name in &names {
@@ -144,7 +144,7 @@ pub(crate) fn points_batches(
     }
     let schema = with_provenance(fields, provenance);
     let mut wanted: Vec<&str> = names.iter().map(String::as_str).collect();
-    wanted.push("in_union");
+    wanted.push(IN_UNION);
     let input = batches(&source, &wanted)?;
     let out = schema.clone();
     let batches = input.map(move |b| {
@@ -162,7 +162,7 @@ fn inside_union(
     batch: &RecordBatch,
     names: &[&str],
 ) -> Result<RecordBatch, ResearchError> {
-    let inside = column::<BooleanArray>(source, batch, "in_union")?;
+    let inside = column::<BooleanArray>(source, batch, IN_UNION)?;
     let kept = arrow_select::filter::filter_record_batch(batch, inside)
         .map_err(|e| ResearchError::refused(source, e.to_string()))?;
     let indices: Vec<usize> = names
@@ -183,7 +183,7 @@ fn write_labels(
     path: &Path,
 ) -> Result<u64, ResearchError> {
     let source = release.checked_path(Table::Labels)?;
-    let names = [USER_ID, "grid_id", "label"];
+    let names = [USER_ID, GRID_ID, LABEL];
     let mut fields = Vec::new();
     for name in names {
         fields.push(schema.field(Table::Labels, name)?);
@@ -193,7 +193,7 @@ fn write_labels(
     let mut input = batches(&source, &names)?;
     let mut rows = 0u64;
     let mut failure = None;
-    write_parquet(path, schema.clone(), &["grid_id"], || loop {
+    write_parquet(path, schema.clone(), &[GRID_ID], || loop {
         let batch = match input
             .next()?
             .map_err(ResearchError::from)

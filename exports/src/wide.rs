@@ -20,7 +20,7 @@ use release_views::labels::Union;
 use release_views::release_schema::{with_provenance, ReleaseSchema};
 use release_views::sigma::Sigma;
 use release_views::ResearchError;
-use schema::tables::USER_ID;
+use schema::tables::{GRID_ID, LABEL, USER_ID};
 use schema::Table;
 use std::collections::HashMap;
 use std::io::Write;
@@ -36,7 +36,7 @@ pub fn write_wide(
     out: &Path,
 ) -> Result<u64, ResearchError> {
     let mut rows = WideRows::new(release, users, provenance)?;
-    write_batches(&mut rows, &["grid_id"], format, out)
+    write_batches(&mut rows, &[GRID_ID], format, out)
 }
 
 /// Writes the frames or scores of `users` (with their role) to `out`; returns its rows.
@@ -185,15 +185,15 @@ impl WideRows {
                 "",
                 "train or test in the exported fold",
             ),
-            schema.field(Table::Labels, "grid_id")?,
+            schema.field(Table::Labels, GRID_ID)?,
         ];
         fields.extend(sigma.fields());
         for d in dofs {
             fields.push(schema.field(Table::Grid, d)?);
         }
-        fields.push(schema.field(Table::Labels, "label")?);
+        fields.push(schema.field(Table::Labels, LABEL)?);
         let source = release.checked_path(Table::Labels)?;
-        let input = batches(&source, &[USER_ID, "grid_id", "label"])?;
+        let input = batches(&source, &[USER_ID, GRID_ID, LABEL])?;
         Ok(WideRows {
             source,
             schema: with_provenance(fields, provenance),
@@ -210,7 +210,7 @@ impl WideRows {
     fn widen(&self, labels: &RecordBatch) -> Result<RecordBatch, ResearchError> {
         let path = &self.source;
         let users = column::<StringArray>(path, labels, USER_ID)?;
-        let ids = column::<UInt32Array>(path, labels, "grid_id")?;
+        let ids = column::<UInt32Array>(path, labels, GRID_ID)?;
         let missing = vec![None; self.sigma.items.len()];
         let runs: Vec<UserRun> = user_runs(users)
             .into_iter()
@@ -260,7 +260,7 @@ impl WideRows {
             columns.push(Arc::new(Float64Array::from_iter_values(values)));
         }
         columns.push(Arc::new(
-            column::<BooleanArray>(path, labels, "label")?.clone(),
+            column::<BooleanArray>(path, labels, LABEL)?.clone(),
         ));
         RecordBatch::try_new(self.schema.clone(), columns)
             .map_err(|e| ResearchError::refused(path, e.to_string()))
@@ -400,11 +400,11 @@ fn read_theta(
 ) -> Result<[Vec<f64>; 4], ResearchError> {
     let source = release.checked_path(Table::Grid)?;
     let mut theta: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0.0; union.len()]);
-    let mut names: Vec<&str> = vec!["grid_id"];
+    let mut names: Vec<&str> = vec![GRID_ID];
     names.extend(dofs.iter().map(String::as_str));
     for batch in batches(&source, &names)? {
         let batch = batch?;
-        let ids = column::<UInt32Array>(&source, &batch, "grid_id")?;
+        let ids = column::<UInt32Array>(&source, &batch, GRID_ID)?;
         for (d, dof) in dofs.iter().enumerate() {
             let values = column::<Float64Array>(&source, &batch, dof)?;
             for (i, &g) in ids.values().iter().enumerate() {

@@ -23,7 +23,7 @@ use release_reader::splits::Scheme;
 use release_views::labels::Bits;
 use release_views::sigma::Sigma;
 use release_views::ResearchError;
-use schema::tables::USER_ID;
+use schema::tables::{FOLD, GRID_ID, LABEL, SEED, USER_ID};
 use schema::UserId;
 use std::collections::HashMap;
 use std::io::Write;
@@ -304,19 +304,19 @@ fn predictions_schema(req: &BaselineRequest, id: &ReleaseIdentity) -> Schema {
     };
     let fields: Vec<Field> = vec![
         f(
-            "seed",
+            SEED,
             DataType::UInt32,
             true,
             "seed of the fold; null for unseeded schemes",
         ),
         f(
-            "fold",
+            FOLD,
             DataType::UInt32,
             false,
             "fold number within the scheme and seed",
         ),
         f(USER_ID, DataType::Utf8, false, "the test user"),
-        f("grid_id", DataType::UInt32, false, "Θ_union mesh point id"),
+        f(GRID_ID, DataType::UInt32, false, "Θ_union mesh point id"),
         if req.method == Method::Grace {
             f(
                 "probability",
@@ -326,7 +326,7 @@ fn predictions_schema(req: &BaselineRequest, id: &ReleaseIdentity) -> Schema {
             )
         } else {
             f(
-                "label",
+                LABEL,
                 DataType::UInt8,
                 false,
                 "predicted fROM membership, 0 or 1",
@@ -347,7 +347,7 @@ fn write_predictions_parquet(
     let mut pairs =
         (0..scoring.folds.len()).flat_map(|k| (0..scoring.test[k].len()).map(move |j| (k, j)));
     let mut rows = 0u64;
-    write_parquet(req.out, schema.clone(), &["grid_id"], || {
+    write_parquet(req.out, schema.clone(), &[GRID_ID], || {
         let (k, j) = pairs.next()?;
         let fold = &scoring.folds[k];
         let n = scoring.union.len();
@@ -381,7 +381,7 @@ fn write_csv(
     let column = if values.probabilities.is_some() {
         "probability"
     } else {
-        "label"
+        LABEL
     };
     schema::output::write_atomically(req.out, |w| {
         w.write_all(csv_identity_line(id).as_bytes())?;

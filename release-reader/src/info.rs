@@ -7,6 +7,10 @@ use crate::splits::Scheme;
 use crate::ReaderError;
 use arrow_array::{Array, BooleanArray, Float64Array, StringArray, UInt32Array, UInt64Array};
 use schema::agreement::{Scope, Severity};
+use schema::tables::{
+    BAND, CONDITION_ID, FOLD, FRAMES, IN_UNION, KAPPA, PAIRED_RATINGS, PARTICIPANT_ID, SCHEME,
+    SCOPE, SCOPE_ID, SEED, SEVERITY, USABLE_FRAMES,
+};
 use schema::Table;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
@@ -102,15 +106,15 @@ struct TakeTotals {
 
 impl TakeTotals {
     fn read(release: &Release) -> Result<TakeTotals, ReaderError> {
-        let columns = ["condition_id", "participant_id", "frames", "usable_frames"];
+        let columns = [CONDITION_ID, PARTICIPANT_ID, FRAMES, USABLE_FRAMES];
         let mut t = TakeTotals::default();
         let (path, batches) = release.checked_batches(Table::Takes, &columns)?;
         for batch in batches {
             let batch = batch?;
-            let conditions = column::<StringArray>(&path, &batch, "condition_id")?;
-            let participants = column::<StringArray>(&path, &batch, "participant_id")?;
-            let frames = column::<UInt64Array>(&path, &batch, "frames")?;
-            let usable = column::<UInt64Array>(&path, &batch, "usable_frames")?;
+            let conditions = column::<StringArray>(&path, &batch, CONDITION_ID)?;
+            let participants = column::<StringArray>(&path, &batch, PARTICIPANT_ID)?;
+            let frames = column::<UInt64Array>(&path, &batch, FRAMES)?;
+            let usable = column::<UInt64Array>(&path, &batch, USABLE_FRAMES)?;
             for k in 0..batch.num_rows() {
                 t.users += 1;
                 *t.by_condition
@@ -127,15 +131,15 @@ impl TakeTotals {
 
 fn qc_by_severity(release: &Release) -> Result<BTreeMap<Severity, u64>, ReaderError> {
     let mut out = BTreeMap::new();
-    let (path, batches) = release.checked_batches(Table::MarkerQc, &["severity"])?;
+    let (path, batches) = release.checked_batches(Table::MarkerQc, &[SEVERITY])?;
     for batch in numbered(batches) {
         let (first_row, batch) = batch?;
-        let severities = column::<StringArray>(&path, &batch, "severity")?;
+        let severities = column::<StringArray>(&path, &batch, SEVERITY)?;
         for (k, name) in severities.iter().enumerate() {
             let Some(name) = name else { continue };
             let severity = Severity::parse(name).ok_or_else(|| {
                 let rule = format!("severity `{name}` is not a QC severity");
-                ReaderError::invalid(&path, cell_at(first_row, k, "severity"), rule)
+                ReaderError::invalid(&path, cell_at(first_row, k, SEVERITY), rule)
             })?;
             *out.entry(severity).or_default() += 1;
         }
@@ -146,11 +150,11 @@ fn qc_by_severity(release: &Release) -> Result<BTreeMap<Severity, u64>, ReaderEr
 /// Points of the Θ_bound mesh and of Θ_union.
 pub fn grid_points(release: &Release) -> Result<(u64, u64), ReaderError> {
     let (mut mesh, mut union) = (0, 0);
-    let (path, batches) = release.checked_batches(Table::Grid, &["in_union"])?;
+    let (path, batches) = release.checked_batches(Table::Grid, &[IN_UNION])?;
     for batch in batches {
         let batch = batch?;
         mesh += batch.num_rows() as u64;
-        union += column::<BooleanArray>(&path, &batch, "in_union")?.true_count() as u64;
+        union += column::<BooleanArray>(&path, &batch, IN_UNION)?.true_count() as u64;
     }
     Ok((mesh, union))
 }
@@ -158,17 +162,17 @@ pub fn grid_points(release: &Release) -> Result<(u64, u64), ReaderError> {
 /// Distinct (seed, fold) pairs per split scheme.
 fn folds_by_scheme(release: &Release) -> Result<BTreeMap<Scheme, u64>, ReaderError> {
     let mut folds = BTreeSet::new();
-    let (path, batches) = release.checked_batches(Table::Splits, &["scheme", "seed", "fold"])?;
+    let (path, batches) = release.checked_batches(Table::Splits, &[SCHEME, SEED, FOLD])?;
     for batch in numbered(batches) {
         let (first_row, batch) = batch?;
-        let schemes = column::<StringArray>(&path, &batch, "scheme")?;
-        let seeds = nullable_column::<UInt32Array>(&path, &batch, "seed")?;
-        let fold = column::<UInt32Array>(&path, &batch, "fold")?;
+        let schemes = column::<StringArray>(&path, &batch, SCHEME)?;
+        let seeds = nullable_column::<UInt32Array>(&path, &batch, SEED)?;
+        let fold = column::<UInt32Array>(&path, &batch, FOLD)?;
         for k in 0..batch.num_rows() {
             let name = schemes.value(k);
             let scheme = Scheme::parse(name).ok_or_else(|| {
                 let rule = format!("scheme `{name}` is not a split scheme");
-                ReaderError::invalid(&path, cell_at(first_row, k, "scheme"), rule)
+                ReaderError::invalid(&path, cell_at(first_row, k, SCHEME), rule)
             })?;
             let seed = seeds.is_valid(k).then(|| seeds.value(k));
             folds.insert((scheme, seed, fold.value(k)));
@@ -185,15 +189,15 @@ fn folds_by_scheme(release: &Release) -> Result<BTreeMap<Scheme, u64>, ReaderErr
 /// instrument.
 fn kappa_headlines(release: &Release) -> Result<Vec<KappaHeadline>, ReaderError> {
     let mut out = Vec::new();
-    let columns = ["scope", "id", "kappa", "band", "n"];
+    let columns = [SCOPE, SCOPE_ID, KAPPA, BAND, PAIRED_RATINGS];
     let (path, batches) = release.checked_batches(Table::Agreement, &columns)?;
     for batch in batches {
         let batch = batch?;
-        let scope = column::<StringArray>(&path, &batch, "scope")?;
-        let id = column::<StringArray>(&path, &batch, "id")?;
-        let kappa = nullable_column::<Float64Array>(&path, &batch, "kappa")?;
-        let band = nullable_column::<StringArray>(&path, &batch, "band")?;
-        let n = column::<UInt64Array>(&path, &batch, "n")?;
+        let scope = column::<StringArray>(&path, &batch, SCOPE)?;
+        let id = column::<StringArray>(&path, &batch, SCOPE_ID)?;
+        let kappa = nullable_column::<Float64Array>(&path, &batch, KAPPA)?;
+        let band = nullable_column::<StringArray>(&path, &batch, BAND)?;
+        let n = column::<UInt64Array>(&path, &batch, PAIRED_RATINGS)?;
         for k in 0..batch.num_rows() {
             let scope = match Scope::parse(scope.value(k), id.value(k)) {
                 Some(s @ (Scope::Overall | Scope::Instrument(_))) => s,

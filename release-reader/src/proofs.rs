@@ -6,7 +6,7 @@ use crate::problem::{Problem, ProblemKind};
 use crate::scan::WholeTable;
 use crate::splits::{leakage_problems, Assignment, Scheme};
 use schema::manifest::Manifest;
-use schema::tables::USER_ID;
+use schema::tables::{CONDITION_ID, FOLD, PARTICIPANT_ID, SCHEME, SEED, USER_ID};
 use schema::{ConditionId, ParticipantId, UserId};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -48,8 +48,8 @@ impl ProofTable {
     fn users(&self) -> Result<Vec<UserId>, Problem> {
         let (ids, participants, conditions) = (
             self.text(USER_ID)?,
-            self.text("participant_id")?,
-            self.text("condition_id")?,
+            self.text(PARTICIPANT_ID)?,
+            self.text(CONDITION_ID)?,
         );
         let mut users = Vec::with_capacity(ids.len());
         for (row, ((id, p), c)) in ids.iter().zip(participants).zip(conditions).enumerate() {
@@ -118,8 +118,8 @@ pub fn split_problems(dir: &Path) -> Vec<Problem> {
         let takes = ProofTable::read(dir, TAKES)?;
         let splits = ProofTable::read(dir, SPLITS)?;
         let (users, split_users) = (takes.users()?, splits.users()?);
-        let schemes = splits.text("scheme")?;
-        let (seeds, folds) = (splits.number("seed")?, splits.number("fold")?);
+        let schemes = splits.text(SCHEME)?;
+        let (seeds, folds) = (splits.number(SEED)?, splits.number(FOLD)?);
         let mut rows = Vec::with_capacity(schemes.len());
         let mut problems = Vec::new();
         for (k, user) in split_users.into_iter().enumerate() {

@@ -13,6 +13,7 @@ use release_reader::info::grid_points;
 use release_reader::read::Release;
 use release_reader::scan::{all_batches, cell_text, column, encode_cell, nullable_column};
 use schema::agreement::Scope;
+use schema::tables::{KAPPA, SCOPE};
 use schema::version::Bump;
 use schema::Table;
 use serde::Serialize;
@@ -421,11 +422,11 @@ impl Moments {
 }
 
 fn overall_kappa(r: &Release) -> Result<Option<f64>, ResearchError> {
-    let (path, batches) = r.checked_batches(Table::Agreement, &["scope", "kappa"])?;
+    let (path, batches) = r.checked_batches(Table::Agreement, &[SCOPE, KAPPA])?;
     for batch in batches {
         let batch = batch?;
-        let scope = column::<StringArray>(&path, &batch, "scope")?;
-        let kappa = nullable_column::<Float64Array>(&path, &batch, "kappa")?;
+        let scope = column::<StringArray>(&path, &batch, SCOPE)?;
+        let kappa = nullable_column::<Float64Array>(&path, &batch, KAPPA)?;
         if let Some(k) = (0..batch.num_rows()).find(|k| scope.value(*k) == Scope::Overall.kind()) {
             return Ok(kappa.is_valid(k).then(|| kappa.value(k)));
         }

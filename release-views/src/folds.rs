@@ -5,7 +5,7 @@ use release_reader::read::Release;
 use release_reader::scan::WholeTable;
 use release_reader::splits::{train_users, Role, Scheme};
 use schema::error::Location;
-use schema::tables::USER_ID;
+use schema::tables::{CONDITION_ID, FOLD, PARTICIPANT_ID, SCHEME, SEED, USER_ID};
 use schema::{ConditionId, ParticipantId, Table, UserId};
 use std::collections::BTreeMap;
 
@@ -39,8 +39,8 @@ pub fn scheme_folds(
     let path = release.checked_path(Table::Splits)?;
     let splits = WholeTable::read(&path)?;
     let cell = |k: usize, column: &str| Location::cell(k as u64 + 1, column);
-    let schemes = splits.strings("scheme")?;
-    let (seeds, numbers) = (splits.u32s("seed")?, splits.u32s("fold")?);
+    let schemes = splits.strings(SCHEME)?;
+    let (seeds, numbers) = (splits.u32s(SEED)?, splits.u32s(FOLD)?);
     let tested = splits.strings(USER_ID)?;
     let index: BTreeMap<String, usize> = users
         .iter()
@@ -54,7 +54,7 @@ pub fn scheme_folds(
         }
         let Some(fold) = numbers[k] else {
             let rule = "null: every split row names its fold";
-            return Err(ResearchError::invalid(&path, cell(k, "fold"), rule));
+            return Err(ResearchError::invalid(&path, cell(k, FOLD), rule));
         };
         let Some(&at) = index.get(&tested[k]) else {
             let rule = format!("user `{}` is not a user of takes.parquet", tested[k]);
@@ -82,8 +82,8 @@ pub fn scheme_folds(
 /// takes.parquet's users, in release order.
 fn release_users(release: &Release) -> Result<Vec<UserId>, ResearchError> {
     let takes = release.table(Table::Takes)?;
-    let participants = takes.strings("participant_id")?;
-    let conditions = takes.strings("condition_id")?;
+    let participants = takes.strings(PARTICIPANT_ID)?;
+    let conditions = takes.strings(CONDITION_ID)?;
     Ok(participants
         .into_iter()
         .zip(conditions)

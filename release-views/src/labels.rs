@@ -6,7 +6,7 @@ use crate::ResearchError;
 use arrow_array::{BooleanArray, StringArray, UInt32Array};
 use release_reader::read::Release;
 use release_reader::scan::{batches, column};
-use schema::tables::USER_ID;
+use schema::tables::{GRID_ID, IN_UNION, LABEL, USER_ID};
 use schema::Table;
 use std::collections::HashMap;
 
@@ -85,10 +85,10 @@ impl Union {
         let path = release.checked_path(Table::Grid)?;
         let mut grid_ids = Vec::new();
         let mut position = Vec::new();
-        for batch in batches(&path, &["grid_id", "in_union"])? {
+        for batch in batches(&path, &[GRID_ID, IN_UNION])? {
             let batch = batch?;
-            let ids = column::<UInt32Array>(&path, &batch, "grid_id")?;
-            let inside = column::<BooleanArray>(&path, &batch, "in_union")?;
+            let ids = column::<UInt32Array>(&path, &batch, GRID_ID)?;
+            let inside = column::<BooleanArray>(&path, &batch, IN_UNION)?;
             for (id, inside) in ids.values().iter().zip(inside.iter()) {
                 let id = *id as usize;
                 if position.len() <= id {
@@ -133,11 +133,11 @@ impl LabelBook {
             truth: Vec::new(),
             index: HashMap::new(),
         };
-        for batch in batches(&path, &[USER_ID, "grid_id", "label"])? {
+        for batch in batches(&path, &[USER_ID, GRID_ID, LABEL])? {
             let batch = batch?;
             let users = column::<StringArray>(&path, &batch, USER_ID)?;
-            let ids = column::<UInt32Array>(&path, &batch, "grid_id")?;
-            let labels = column::<BooleanArray>(&path, &batch, "label")?;
+            let ids = column::<UInt32Array>(&path, &batch, GRID_ID)?;
+            let labels = column::<BooleanArray>(&path, &batch, LABEL)?;
             let mut current: Option<(&str, usize)> = None;
             for row in 0..batch.num_rows() {
                 let user = users.value(row);

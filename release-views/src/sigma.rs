@@ -7,7 +7,7 @@ use parquet_out::field;
 use release_reader::read::Release;
 use release_reader::scan::{column, WholeTable};
 use schema::error::Location;
-use schema::tables::USER_ID;
+use schema::tables::{ITEM_ID, POSITION, SIGMA, USER_ID};
 use schema::Table;
 use std::collections::{BTreeMap, HashMap};
 
@@ -21,19 +21,19 @@ impl Sigma {
     pub fn read(release: &Release) -> Result<Sigma, ResearchError> {
         let source = release.checked_path(Table::ScoreVectors)?;
         let table = WholeTable::read(&source)?;
-        let (ids, items) = (table.strings(USER_ID)?, table.strings("item_id")?);
-        let positions = table.u32s("position")?;
+        let (ids, items) = (table.strings(USER_ID)?, table.strings(ITEM_ID)?);
+        let positions = table.u32s(POSITION)?;
         let sigma: Vec<f64> = table
             .batches
             .iter()
-            .map(|b| column::<Float64Array>(&source, b, "sigma").map(|c| c.values().to_vec()))
+            .map(|b| column::<Float64Array>(&source, b, SIGMA).map(|c| c.values().to_vec()))
             .collect::<Result<Vec<_>, _>>()?
             .concat();
         let mut order: BTreeMap<u32, String> = BTreeMap::new();
         let mut values: HashMap<&str, BTreeMap<u32, f64>> = HashMap::new();
         for k in 0..ids.len() {
             let p = positions[k].ok_or_else(|| {
-                let cell = Location::cell(k as u64 + 1, "position");
+                let cell = Location::cell(k as u64 + 1, POSITION);
                 ResearchError::invalid(&source, cell, "null: every σ entry has its position")
             })?;
             order.insert(p, items[k].clone());

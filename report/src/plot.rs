@@ -14,7 +14,7 @@ use release_views::takes::{read_takes, UserTake};
 use release_views::ResearchError;
 use schema::agreement::{Scope, Severity};
 use schema::output::StagedFile;
-use schema::tables::USER_ID;
+use schema::tables::{CHECK, SCOPE, SCOPE_ID, SEVERITY, USER_ID};
 use schema::Table;
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -352,17 +352,17 @@ fn bar_chart(chart: &Bars) -> Figure {
 /// The user's QC findings per (check, severity), sorted.
 fn qc_counts(release: &Release, user: &str) -> Result<Vec<Bar>, ResearchError> {
     let mut counts: BTreeMap<(String, Severity), u64> = BTreeMap::new();
-    let columns = [USER_ID, "check", "severity"];
+    let columns = [USER_ID, CHECK, SEVERITY];
     let (path, batches) = release.checked_batches(Table::MarkerQc, &columns)?;
     for batch in numbered(batches) {
         let (first_row, batch) = batch?;
         let users = column::<StringArray>(&path, &batch, USER_ID)?;
-        let check = column::<StringArray>(&path, &batch, "check")?;
-        let severity = column::<StringArray>(&path, &batch, "severity")?;
+        let check = column::<StringArray>(&path, &batch, CHECK)?;
+        let severity = column::<StringArray>(&path, &batch, SEVERITY)?;
         for k in (0..batch.num_rows()).filter(|k| users.value(*k) == user) {
             let severity = Severity::parse(severity.value(k)).ok_or_else(|| {
                 let rule = format!("severity `{}` is not a QC severity", severity.value(k));
-                ResearchError::invalid(&path, cell_at(first_row, k, "severity"), rule)
+                ResearchError::invalid(&path, cell_at(first_row, k, SEVERITY), rule)
             })?;
             *counts
                 .entry((check.value(k).to_string(), severity))
@@ -385,14 +385,14 @@ fn qc_counts(release: &Release, user: &str) -> Result<Vec<Bar>, ResearchError> {
 /// Every defined kappa over all items and per instrument, each scope's weightings
 /// together.
 fn kappa_rows(release: &Release) -> Result<Vec<Bar>, ResearchError> {
-    let mut columns = vec!["scope", "id"];
+    let mut columns = vec![SCOPE, SCOPE_ID];
     columns.extend(WEIGHTINGS.iter().map(|(c, _, _)| *c));
     let mut rows = Vec::new();
     let (path, batches) = release.checked_batches(Table::Agreement, &columns)?;
     for batch in batches {
         let batch = batch?;
-        let scope = column::<StringArray>(&path, &batch, "scope")?;
-        let id = column::<StringArray>(&path, &batch, "id")?;
+        let scope = column::<StringArray>(&path, &batch, SCOPE)?;
+        let id = column::<StringArray>(&path, &batch, SCOPE_ID)?;
         let values = WEIGHTINGS
             .iter()
             .map(|(name, _, _)| nullable_column::<Float64Array>(&path, &batch, name))

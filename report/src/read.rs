@@ -17,7 +17,11 @@ use release_views::folds::{scheme_folds, Fold};
 use release_views::takes::{read_takes, UserTake};
 use release_views::ResearchError;
 use schema::agreement::{Scope, Severity};
-use schema::tables::USER_ID;
+use schema::tables::{
+    BAND, CHECK, CONDITION_ID, FRAMES, GRID_ID, INSTRUMENT, IN_UNION, ITEM_ID, KAPPA, KAPPA_LINEAR,
+    KAPPA_QUADRATIC, LABEL, PAIRED_RATINGS, POSITION, RATER, RATE_HZ, SCOPE, SCOPE_ID, SCORE,
+    SEVERITY, SIGMA, USER_ID,
+};
 use schema::{Rater, Table};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -191,7 +195,7 @@ impl Card {
 fn read_mesh(release: &Release, mesh_points: u64) -> Result<MeshView, ResearchError> {
     let dofs = release_views::release_schema::ReleaseSchema::read(release)?.dofs;
     let steps = (mesh_points as f64).powf(0.25).round() as usize;
-    let (path, batches) = release.checked_batches(Table::Grid, &["grid_id", "in_union"])?;
+    let (path, batches) = release.checked_batches(Table::Grid, &[GRID_ID, IN_UNION])?;
     if dofs.len() != 4 || (steps as u64).pow(4) != mesh_points {
         return Err(ResearchError::refused(
             &path,
@@ -210,8 +214,8 @@ fn read_mesh(release: &Release, mesh_points: u64) -> Result<MeshView, ResearchEr
     };
     for batch in batches {
         let batch = batch?;
-        let ids = column::<UInt32Array>(&path, &batch, "grid_id")?;
-        let inside = column::<BooleanArray>(&path, &batch, "in_union")?;
+        let ids = column::<UInt32Array>(&path, &batch, GRID_ID)?;
+        let inside = column::<BooleanArray>(&path, &batch, IN_UNION)?;
         for (id, inside) in ids.values().iter().zip(inside.iter()) {
             if inside == Some(true) {
                 let index = checked_index(&mesh, *id, &path)?;
@@ -241,12 +245,12 @@ fn read_froms(
 ) -> Result<Vec<Projections>, ResearchError> {
     let at: BTreeMap<&str, usize> = users.iter().enumerate().map(|(k, u)| (*u, k)).collect();
     let mut froms = vec![Projections::new(mesh.steps); users.len()];
-    let (path, batches) = release.checked_batches(Table::Labels, &[USER_ID, "grid_id", "label"])?;
+    let (path, batches) = release.checked_batches(Table::Labels, &[USER_ID, GRID_ID, LABEL])?;
     for batch in numbered(batches) {
         let (first_row, batch) = batch?;
         let names = column::<StringArray>(&path, &batch, USER_ID)?;
-        let ids = column::<UInt32Array>(&path, &batch, "grid_id")?;
-        let labels = column::<BooleanArray>(&path, &batch, "label")?;
+        let ids = column::<UInt32Array>(&path, &batch, GRID_ID)?;
+        let labels = column::<BooleanArray>(&path, &batch, LABEL)?;
         let mut current: Option<(&str, usize)> = None;
         for row in 0..batch.num_rows() {
             if !labels.value(row) {
@@ -276,15 +280,15 @@ struct TakeRow {
 }
 
 fn read_take_rows(release: &Release) -> Result<Vec<TakeRow>, ResearchError> {
-    let columns = [USER_ID, "condition_id", "frames", "rate_hz"];
+    let columns = [USER_ID, CONDITION_ID, FRAMES, RATE_HZ];
     let (path, batches) = release.checked_batches(Table::Takes, &columns)?;
     let mut rows = Vec::new();
     for batch in batches {
         let batch = batch?;
         let users = column::<StringArray>(&path, &batch, USER_ID)?;
-        let conditions = column::<StringArray>(&path, &batch, "condition_id")?;
-        let frames = column::<UInt64Array>(&path, &batch, "frames")?;
-        let rates = column::<Float64Array>(&path, &batch, "rate_hz")?;
+        let conditions = column::<StringArray>(&path, &batch, CONDITION_ID)?;
+        let frames = column::<UInt64Array>(&path, &batch, FRAMES)?;
+        let rates = column::<Float64Array>(&path, &batch, RATE_HZ)?;
         rows.extend((0..batch.num_rows()).map(|k| TakeRow {
             user: users.value(k).to_string(),
             condition: conditions.value(k).to_string(),
@@ -313,8 +317,8 @@ fn read_qc(release: &Release, takes: &[TakeRow]) -> Result<Vec<QcTake>, Research
         .collect();
     let columns = [
         USER_ID,
-        "severity",
-        "check",
+        SEVERITY,
+        CHECK,
         "marker",
         "first_frame",
         "last_frame",
@@ -324,14 +328,14 @@ fn read_qc(release: &Release, takes: &[TakeRow]) -> Result<Vec<QcTake>, Research
     for batch in numbered(batches) {
         let (first_row, batch) = batch?;
         let text = |name| nullable_column::<StringArray>(&path, &batch, name);
-        let (users, severities, checks) = (text(USER_ID)?, text("severity")?, text("check")?);
+        let (users, severities, checks) = (text(USER_ID)?, text(SEVERITY)?, text(CHECK)?);
         let (markers, messages) = (text("marker")?, text("message")?);
         let first = nullable_column::<Int64Array>(&path, &batch, "first_frame")?;
         let last = nullable_column::<Int64Array>(&path, &batch, "last_frame")?;
         for k in 0..batch.num_rows() {
             let severity = Severity::parse(severities.value(k)).ok_or_else(|| {
                 let rule = format!("severity `{}` is not error or warning", severities.value(k));
-                ResearchError::invalid(&path, cell_at(first_row, k, "severity"), rule)
+                ResearchError::invalid(&path, cell_at(first_row, k, SEVERITY), rule)
             })?;
             let Some(take) = at.get(users.value(k)).map(|&t| &mut out[t]) else {
                 let rule = format!("user `{}` has no take", users.value(k));
@@ -361,13 +365,13 @@ fn read_qc(release: &Release, takes: &[TakeRow]) -> Result<Vec<QcTake>, Research
 
 fn read_kappas(release: &Release) -> Result<Vec<KappaRow>, ResearchError> {
     let columns = [
-        "scope",
-        "id",
-        "n",
-        "kappa",
-        "kappa_linear",
-        "kappa_quadratic",
-        "band",
+        SCOPE,
+        SCOPE_ID,
+        PAIRED_RATINGS,
+        KAPPA,
+        KAPPA_LINEAR,
+        KAPPA_QUADRATIC,
+        BAND,
     ];
     let (path, batches) = release.checked_batches(Table::Agreement, &columns)?;
     let mut rows = Vec::new();
@@ -375,18 +379,14 @@ fn read_kappas(release: &Release) -> Result<Vec<KappaRow>, ResearchError> {
         let (first_row, batch) = batch?;
         let text = |name| nullable_column::<StringArray>(&path, &batch, name);
         let float = |name| nullable_column::<Float64Array>(&path, &batch, name);
-        let (scopes, ids, bands) = (text("scope")?, text("id")?, text("band")?);
-        let n = column::<UInt64Array>(&path, &batch, "n")?;
-        let (k0, k1, k2) = (
-            float("kappa")?,
-            float("kappa_linear")?,
-            float("kappa_quadratic")?,
-        );
+        let (scopes, ids, bands) = (text(SCOPE)?, text(SCOPE_ID)?, text(BAND)?);
+        let n = column::<UInt64Array>(&path, &batch, PAIRED_RATINGS)?;
+        let (k0, k1, k2) = (float(KAPPA)?, float(KAPPA_LINEAR)?, float(KAPPA_QUADRATIC)?);
         let value = |a: &Float64Array, k: usize| a.is_valid(k).then(|| a.value(k));
         for k in 0..batch.num_rows() {
             let scope = Scope::parse(scopes.value(k), ids.value(k)).ok_or_else(|| {
                 let rule = format!("unknown scope `{}`", scopes.value(k));
-                ResearchError::invalid(&path, cell_at(first_row, k, "scope"), rule)
+                ResearchError::invalid(&path, cell_at(first_row, k, SCOPE), rule)
             })?;
             rows.push(KappaRow {
                 scope,
@@ -403,7 +403,7 @@ fn read_kappas(release: &Release) -> Result<Vec<KappaRow>, ResearchError> {
 
 /// Live and video scores of the same user and item, paired, per instrument.
 fn read_confusion(release: &Release) -> Result<Vec<Confusion>, ResearchError> {
-    let columns = [USER_ID, "rater", "instrument", "item_id", "score"];
+    let columns = [USER_ID, RATER, INSTRUMENT, ITEM_ID, SCORE];
     let (path, batches) = release.checked_batches(Table::Scores, &columns)?;
     type Pair = (String, Option<u8>, Option<u8>);
     let mut pairs: BTreeMap<(String, String), Pair> = BTreeMap::new();
@@ -412,11 +412,11 @@ fn read_confusion(release: &Release) -> Result<Vec<Confusion>, ResearchError> {
         let text = |name| column::<StringArray>(&path, &batch, name);
         let (users, raters, instruments, items) = (
             text(USER_ID)?,
-            text("rater")?,
-            text("instrument")?,
-            text("item_id")?,
+            text(RATER)?,
+            text(INSTRUMENT)?,
+            text(ITEM_ID)?,
         );
-        let scores = column::<UInt8Array>(&path, &batch, "score")?;
+        let scores = column::<UInt8Array>(&path, &batch, SCORE)?;
         for k in 0..batch.num_rows() {
             let key = (users.value(k).to_string(), items.value(k).to_string());
             let entry = pairs
@@ -429,7 +429,7 @@ fn read_confusion(release: &Release) -> Result<Vec<Confusion>, ResearchError> {
                     let rule = format!("rater `{}` is not live or video", raters.value(k));
                     return Err(ResearchError::invalid(
                         &path,
-                        cell_at(first_row, k, "rater"),
+                        cell_at(first_row, k, RATER),
                         rule,
                     ));
                 }
@@ -442,7 +442,7 @@ fn read_confusion(release: &Release) -> Result<Vec<Confusion>, ResearchError> {
 }
 
 fn read_scores(release: &Release, users: &[String]) -> Result<ScoreMatrix, ResearchError> {
-    let columns = [USER_ID, "item_id", "position", "sigma"];
+    let columns = [USER_ID, ITEM_ID, POSITION, SIGMA];
     let (path, batches) = release.checked_batches(Table::ScoreVectors, &columns)?;
     let row_of: BTreeMap<&str, usize> = users
         .iter()
@@ -454,9 +454,9 @@ fn read_scores(release: &Release, users: &[String]) -> Result<ScoreMatrix, Resea
     for batch in numbered(batches) {
         let (first_row, batch) = batch?;
         let names = column::<StringArray>(&path, &batch, USER_ID)?;
-        let item_ids = column::<StringArray>(&path, &batch, "item_id")?;
-        let positions = column::<UInt32Array>(&path, &batch, "position")?;
-        let sigma = nullable_column::<Float64Array>(&path, &batch, "sigma")?;
+        let item_ids = column::<StringArray>(&path, &batch, ITEM_ID)?;
+        let positions = column::<UInt32Array>(&path, &batch, POSITION)?;
+        let sigma = nullable_column::<Float64Array>(&path, &batch, SIGMA)?;
         for k in 0..batch.num_rows() {
             let Some(&row) = row_of.get(names.value(k)) else {
                 let rule = format!("user `{}` has no take", names.value(k));

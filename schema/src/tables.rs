@@ -22,12 +22,66 @@ fn text(name: &str, description: &str) -> Field {
 
 /// The column every per-user table keys its rows by: participant and condition, `P01-C2`.
 pub const USER_ID: &str = "user_id";
+/// The participant of a row (participants, sessions and every per-user table).
+pub const PARTICIPANT_ID: &str = "participant_id";
+/// The condition of a row (conditions, sessions and every per-user table).
+pub const CONDITION_ID: &str = "condition_id";
+/// A point of the Θ_bound mesh (grid.parquet, labels.parquet, predictions).
+pub const GRID_ID: &str = "grid_id";
+/// Whether a mesh point lies in Θ_union (grid.parquet).
+pub const IN_UNION: &str = "in_union";
+/// Whether a mesh point lies in the user's fROM (labels.parquet, predictions).
+pub const LABEL: &str = "label";
+/// A take's file format and version (takes).
+pub const FORMAT: &str = "format";
+/// A take's declared frame rate (takes).
+pub const RATE_HZ: &str = "rate_hz";
+/// Rows in a take (takes).
+pub const FRAMES: &str = "frames";
+/// Frames of a take with usable angles (takes).
+pub const USABLE_FRAMES: &str = "usable_frames";
+/// A QC finding's severity (marker_qc).
+pub const SEVERITY: &str = "severity";
+/// A QC finding's check (marker_qc).
+pub const CHECK: &str = "check";
+/// Who scored (scores).
+pub const RATER: &str = "rater";
+/// An item's instrument (scores).
+pub const INSTRUMENT: &str = "instrument";
+/// An item of study.toml (scores, score_vectors).
+pub const ITEM_ID: &str = "item_id";
+/// An item score (scores, score_vectors).
+pub const SCORE: &str = "score";
+/// An item's place in σ (score_vectors).
+pub const POSITION: &str = "position";
+/// A score scaled into σ (score_vectors).
+pub const SIGMA: &str = "sigma";
+/// What an agreement row covers (agreement).
+pub const SCOPE: &str = "scope";
+/// The instrument, participant or item of an agreement row's scope (agreement).
+pub const SCOPE_ID: &str = "id";
+/// The paired ratings of an agreement row (agreement).
+pub const PAIRED_RATINGS: &str = "n";
+/// Unweighted Cohen's kappa (agreement).
+pub const KAPPA: &str = "kappa";
+/// Linearly weighted kappa (agreement).
+pub const KAPPA_LINEAR: &str = "kappa_linear";
+/// Quadratically weighted kappa (agreement).
+pub const KAPPA_QUADRATIC: &str = "kappa_quadratic";
+/// The Landis & Koch band of the unweighted kappa (agreement).
+pub const BAND: &str = "band";
+/// A split scheme (splits).
+pub const SCHEME: &str = "scheme";
+/// A seeded scheme's seed (splits).
+pub const SEED: &str = "seed";
+/// A fold of a scheme (splits).
+pub const FOLD: &str = "fold";
 
 fn user_columns() -> Vec<Field> {
     vec![
         text(USER_ID, "participant and condition, `P01-C2`"),
-        text("participant_id", "pseudonymous participant id"),
-        text("condition_id", "mobility condition of study.toml"),
+        text(PARTICIPANT_ID, "pseudonymous participant id"),
+        text(CONDITION_ID, "mobility condition of study.toml"),
     ]
 }
 
@@ -108,18 +162,18 @@ impl Table {
     /// The columns that identify a row: what `diff` matches rows on.
     pub fn key(self) -> &'static [&'static str] {
         match self {
-            Table::Participants => &["participant_id"],
-            Table::Conditions => &["condition_id"],
+            Table::Participants => &[PARTICIPANT_ID],
+            Table::Conditions => &[CONDITION_ID],
             Table::Sessions | Table::Takes => &[USER_ID],
-            Table::MarkerQc => &[USER_ID, "check", "marker", "first_frame"],
+            Table::MarkerQc => &[USER_ID, CHECK, "marker", "first_frame"],
             Table::Frames => &[USER_ID, "frame"],
-            Table::Scores => &[USER_ID, "rater", "item_id"],
-            Table::ScoreVectors => &[USER_ID, "item_id"],
-            Table::Agreement => &["scope", "id"],
+            Table::Scores => &[USER_ID, RATER, ITEM_ID],
+            Table::ScoreVectors => &[USER_ID, ITEM_ID],
+            Table::Agreement => &[SCOPE, SCOPE_ID],
             Table::FromModels => &[USER_ID, "support_index"],
-            Table::Grid => &["grid_id"],
-            Table::Labels => &[USER_ID, "grid_id"],
-            Table::Splits => &["scheme", "seed", "fold", USER_ID],
+            Table::Grid => &[GRID_ID],
+            Table::Labels => &[USER_ID, GRID_ID],
+            Table::Splits => &[SCHEME, SEED, FOLD, USER_ID],
         }
     }
 
@@ -127,7 +181,7 @@ impl Table {
     pub fn unique_columns(self) -> &'static [&'static str] {
         match self {
             Table::Frames => &["frame", "time_s"],
-            Table::Grid | Table::Labels => &["grid_id"],
+            Table::Grid | Table::Labels => &[GRID_ID],
             _ => &[],
         }
     }
@@ -215,14 +269,14 @@ pub fn frame_columns(dofs: &[&str; 4]) -> Vec<Field> {
 fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
     match table {
         Table::Participants => vec![
-            text("participant_id", "pseudonymous participant id"),
+            text(PARTICIPANT_ID, "pseudonymous participant id"),
             text("sex", "female, male or other"),
             text("age_band", "five-year age band"),
             col("height_cm", DataType::Float64, "cm", "standing height"),
             text("handedness", "right, left or ambidextrous"),
         ],
         Table::Conditions => vec![
-            text("condition_id", "condition id"),
+            text(CONDITION_ID, "condition id"),
             text("label", "short description"),
             text(
                 "bands",
@@ -265,11 +319,11 @@ fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
             f.extend([
                 text("take_file", "take path in the raw study"),
                 text("sha256", "SHA-256 of the take file"),
-                text("format", "file format and version"),
-                col("rate_hz", DataType::Float64, "Hz", "declared frame rate"),
-                col("frames", DataType::UInt64, "", "rows in the take"),
+                text(FORMAT, "file format and version"),
+                col(RATE_HZ, DataType::Float64, "Hz", "declared frame rate"),
+                col(FRAMES, DataType::UInt64, "", "rows in the take"),
                 col(
-                    "usable_frames",
+                    USABLE_FRAMES,
                     DataType::UInt64,
                     "",
                     "frames used for fROM fitting",
@@ -280,8 +334,8 @@ fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
         Table::MarkerQc => {
             let mut f = user_columns();
             f.extend([
-                text("severity", "error or warning"),
-                text("check", "QC check (docs/qc.md)"),
+                text(SEVERITY, "error or warning"),
+                text(CHECK, "QC check (docs/qc.md)"),
                 nullable(text("marker", "marker label, pair `A|B`, or `asset:bone`")),
                 nullable(col(
                     "first_frame",
@@ -321,12 +375,12 @@ fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
             let mut f = user_columns();
             f.extend([
                 text(
-                    "rater",
+                    RATER,
                     "live (the OT who ran the session) or video (a second, blind OT)",
                 ),
-                text("instrument", "instrument id"),
-                text("item_id", "item id of study.toml"),
-                col("score", DataType::UInt8, "points", "item score"),
+                text(INSTRUMENT, "instrument id"),
+                text(ITEM_ID, "item id of study.toml"),
+                col(SCORE, DataType::UInt8, "points", "item score"),
                 col(
                     "from_shortcut",
                     DataType::Boolean,
@@ -339,21 +393,11 @@ fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
         Table::ScoreVectors => {
             let mut f = user_columns();
             f.extend([
-                text("item_id", "item id, in study order"),
+                text(ITEM_ID, "item id, in study order"),
+                col(POSITION, DataType::UInt32, "", "position of the item in σ"),
+                col(SCORE, DataType::UInt8, "points", "the policy rater's score"),
                 col(
-                    "position",
-                    DataType::UInt32,
-                    "",
-                    "position of the item in σ",
-                ),
-                col(
-                    "score",
-                    DataType::UInt8,
-                    "points",
-                    "the policy rater's score",
-                ),
-                col(
-                    "sigma",
+                    SIGMA,
                     DataType::Float64,
                     "",
                     "score divided by the item's maximum, in [0, 1]",
@@ -362,33 +406,33 @@ fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
             f
         }
         Table::Agreement => vec![
-            text("scope", "overall, instrument, participant or item"),
+            text(SCOPE, "overall, instrument, participant or item"),
             text(
-                "id",
+                SCOPE_ID,
                 "instrument, participant or item id; empty for overall",
             ),
-            col("n", DataType::UInt64, "", "paired ratings"),
+            col(PAIRED_RATINGS, DataType::UInt64, "", "paired ratings"),
             col("observed", DataType::Float64, "", "observed agreement p_o"),
             col("expected", DataType::Float64, "", "chance agreement p_e"),
             nullable(col(
-                "kappa",
+                KAPPA,
                 DataType::Float64,
                 "",
                 "Cohen's kappa; null when undefined",
             )),
             nullable(col(
-                "kappa_linear",
+                KAPPA_LINEAR,
                 DataType::Float64,
                 "",
                 "linearly weighted kappa",
             )),
             nullable(col(
-                "kappa_quadratic",
+                KAPPA_QUADRATIC,
                 DataType::Float64,
                 "",
                 "quadratically weighted kappa",
             )),
-            nullable(text("band", "Landis & Koch band of the unweighted kappa")),
+            nullable(text(BAND, "Landis & Koch band of the unweighted kappa")),
         ],
         Table::FromModels => {
             let mut f = user_columns();
@@ -409,14 +453,14 @@ fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
         }
         Table::Grid => {
             let mut f = vec![col(
-                "grid_id",
+                GRID_ID,
                 DataType::UInt32,
                 "",
                 "Θ_bound mesh point id; the last DOF varies fastest",
             )];
             f.extend(dofs.iter().map(|d| deg(d, "joint angle at the mesh point")));
             f.push(col(
-                "in_union",
+                IN_UNION,
                 DataType::Boolean,
                 "",
                 "inside at least one user's fROM (Θ_union)",
@@ -425,9 +469,9 @@ fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
         }
         Table::Labels => vec![
             text(USER_ID, "participant and condition"),
-            col("grid_id", DataType::UInt32, "", "Θ_union mesh point id"),
+            col(GRID_ID, DataType::UInt32, "", "Θ_union mesh point id"),
             col(
-                "label",
+                LABEL,
                 DataType::Boolean,
                 "",
                 "the point lies in the user's fROM",
@@ -436,18 +480,18 @@ fn fields(table: Table, dofs: &[&str; 4]) -> Vec<Field> {
         Table::Splits => {
             let mut f = vec![
                 text(
-                    "scheme",
+                    SCHEME,
                     "leave-one-user-out, held-out-participant, held-out-condition, \
                      within-condition or benchmark (docs/splits.md)",
                 ),
                 nullable(col(
-                    "seed",
+                    SEED,
                     DataType::UInt32,
                     "",
                     "seed of the random draw; null for schemes without one",
                 )),
                 col(
-                    "fold",
+                    FOLD,
                     DataType::UInt32,
                     "",
                     "fold number within the scheme and seed",

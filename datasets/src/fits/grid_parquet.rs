@@ -5,12 +5,13 @@ use arrow_array::{ArrayRef, BooleanArray, Float64Array, RecordBatch, UInt32Array
 use arrow_schema::{DataType, Schema};
 use from::grid::Mesh;
 use parquet_out::{field, write_parquet, ROWS_PER_GROUP};
+use schema::tables::GRID_ID;
 use std::path::Path;
 use std::sync::Arc;
 
 pub fn grid_schema(dofs: &[String]) -> Schema {
     let mut fields = vec![field(
-        "grid_id",
+        GRID_ID,
         DataType::UInt32,
         false,
         "",
@@ -53,7 +54,7 @@ pub fn write_grid(
     let axes: Vec<Vec<f64>> = (0..4).map(|d| mesh.axis(d)).collect();
     let strides = [s * s * s, s * s, s, 1];
     let mut starts = (0..mesh.len()).step_by(ROWS_PER_GROUP);
-    write_parquet(path, schema.clone(), &["grid_id", "decision"], || {
+    write_parquet(path, schema.clone(), &[GRID_ID, "decision"], || {
         let start = starts.next()?;
         let ids = start..(start + ROWS_PER_GROUP).min(mesh.len());
         let mut columns: Vec<ArrayRef> = vec![Arc::new(UInt32Array::from_iter_values(

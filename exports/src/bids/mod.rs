@@ -11,7 +11,7 @@ use release_reader::read::Release;
 use release_reader::scan::column;
 use release_views::ResearchError;
 use schema::output::StagedDir;
-use schema::tables::USER_ID;
+use schema::tables::{CONDITION_ID, FORMAT, FRAMES, PARTICIPANT_ID, RATE_HZ, USER_ID};
 use schema::Table;
 use serde_json::{json, Value};
 use std::collections::{BTreeMap, BTreeSet};
@@ -110,10 +110,10 @@ fn read_takes(release: &Release) -> Result<BTreeMap<String, Take>, ResearchError
     let mut takes = BTreeMap::new();
     for b in &table.batches {
         let text = |name| column::<StringArray>(&table.path, b, name);
-        let (users, participants) = (text(USER_ID)?, text("participant_id")?);
-        let (conditions, formats) = (text("condition_id")?, text("format")?);
-        let rates = column::<arrow_array::Float64Array>(&table.path, b, "rate_hz")?;
-        let frames = column::<arrow_array::UInt64Array>(&table.path, b, "frames")?;
+        let (users, participants) = (text(USER_ID)?, text(PARTICIPANT_ID)?);
+        let (conditions, formats) = (text(CONDITION_ID)?, text(FORMAT)?);
+        let rates = column::<arrow_array::Float64Array>(&table.path, b, RATE_HZ)?;
+        let frames = column::<arrow_array::UInt64Array>(&table.path, b, FRAMES)?;
         for i in 0..b.num_rows() {
             takes.insert(
                 users.value(i).to_string(),

@@ -18,6 +18,7 @@ use release_reader::scan::column;
 use release_views::ResearchError;
 use release_views::{release_schema::ReleaseSchema, sigma::Sigma};
 use schema::rng::Rng;
+use schema::tables::IN_UNION;
 use schema::Table;
 
 /// Hidden width of every layer, latent size k, and the contrastive margin m.
@@ -58,11 +59,11 @@ impl Inputs {
         let dofs = ReleaseSchema::read(release)?.dofs;
         let path = release.checked_path(Table::Grid)?;
         let mut columns: Vec<&str> = dofs.iter().map(String::as_str).collect();
-        columns.push("in_union");
+        columns.push(IN_UNION);
         let mut theta = Vec::with_capacity(scoring.union.len());
         for batch in release_reader::scan::batches(&path, &columns)? {
             let batch = batch?;
-            let inside = column::<arrow_array::BooleanArray>(&path, &batch, "in_union")?;
+            let inside = column::<arrow_array::BooleanArray>(&path, &batch, IN_UNION)?;
             let angles = dofs
                 .iter()
                 .map(|d| column::<arrow_array::Float64Array>(&path, &batch, d))

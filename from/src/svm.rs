@@ -5,7 +5,7 @@
 //!
 //! Problem: min ½ αᵀQα subject to 0 ≤ αᵢ ≤ 1, Σαᵢ = νn, with Qᵢⱼ = exp(−γ‖xᵢ−xⱼ‖²).
 //! Decision: f(x) = Σ αᵢ k(xᵢ, x) − ρ. As in libsvm: the first ⌊νn⌋ alphas start at 1 and
-//! the next at the remainder; kernel values are cached as f32; shrinking reorders the
+//! the next at the remainder (νn summed as scikit-learn sums it); kernel values are cached as f32; shrinking reorders the
 //! variables as libsvm's swaps do; the loop stops when the maximal violating pair's gap is
 //! below `tol`; ρ is the mean gradient over free alphas.
 
@@ -212,13 +212,7 @@ pub fn fit(x: &[Point], p: &SvmParams) -> Result<OneClassSvm, SvmError> {
     if let Some(i) = x.iter().position(|v| v.iter().any(|c| !c.is_finite())) {
         return Err(SvmError::NotFinite(i));
     }
-    let total = p.nu * l as f64;
-    let n = total as usize;
-    let mut alpha = vec![0.0; l];
-    alpha[..n.min(l)].iter_mut().for_each(|a| *a = 1.0);
-    if n < l {
-        alpha[n] = total - n as f64;
-    }
+    let alpha = starting_alphas(l, p.nu);
     let mut s = Solver {
         bound: alpha.iter().map(|&a| bound_of(a)).collect(),
         alpha,
@@ -246,6 +240,23 @@ pub fn fit(x: &[Point], p: &SvmParams) -> Result<OneClassSvm, SvmError> {
         iterations,
         cache_peak_bytes: s.cache.peak_bytes,
     })
+}
+
+/// libsvm's feasible start, as scikit-learn's `solve_one_class` builds it: νl summed one
+/// weight at a time (not the product ν·l, which differs in the last bits: 0.01 summed 15,437
+/// times is 154.37000000000458), then alphas of 1 taken from it in order while any is left.
+/// The start decides the path SMO takes, so this is what makes the same support vectors.
+fn starting_alphas(l: usize, nu: f64) -> Vec<f64> {
+    let mut left = (0..l).fold(0.0, |sum, _| sum + nu);
+    let mut alpha = vec![0.0; l];
+    for a in &mut alpha {
+        if left <= 0.0 {
+            break;
+        }
+        *a = left.min(1.0);
+        left -= *a;
+    }
+    alpha
 }
 
 fn bound_of(a: f64) -> Bound {

@@ -11,7 +11,7 @@ steps^4 grid over the file's bounding box (points with |f| < 1e-3 excluded); wit
 time and peak memory of each, and their ratios. Fit times are the best of --fit-runs
 (default 3) on both sides: this machine's speed drifts from one second to the next.
 
-Targets (docs/from.md): the same SV count, rho within 1e-6 relative, sign agreement
+Targets (docs/from.md): the same SV count, rho within 1e-12 relative, sign agreement
 >= 99.99%, at tol 1e-7 decision values within 1e-6. Exits 1 if a target is missed.
 
 usage: svm_vs_sklearn.py DATAGRACE_BIN FILE.csv [...] [--steps 20] [--tight] [--json FILE]
@@ -164,7 +164,7 @@ def main():
         files = list(args.files) + ([synth_angles(args.binary, tmp)] if args.synth else [])
         for path in files:
             r = compare(args.binary, path, args.steps, 1e-3, tmp, args.grid_eval, args.fit_runs)
-            good = r["sv"][0] == r["sv"][1] and r["rho_rel"] < 1e-6 and r["agree"] >= 0.9999
+            good = r["sv"][0] == r["sv"][1] and r["rho_rel"] <= 1e-12 and r["agree"] >= 0.9999
             ok &= good
             bench_rows += timing_rows(r, args.steps)
             print(f"{r['file']:<36} {r['frames']:>6} {r['sv'][0]:>5}/{r['sv'][1]:<5} {r['rho_rel']:8.1e} "

@@ -44,7 +44,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-const CACHE_FORMAT: &str = "datagrace-cache-4";
+const CACHE_FORMAT: &str = "datagrace-cache-5";
 const ENTRY: &str = "entry.json";
 const SUBDIRS: [&str; 5] = ["parts", "mesh", "labels", "grid", "takes"];
 /// How long a take must have been left alone before its digest is kept by its identity.

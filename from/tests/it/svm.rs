@@ -129,30 +129,22 @@ fn params(tol: f64) -> SvmParams {
 }
 
 #[test]
-fn support_vectors_coefficients_and_rho_match_scikit_learn() {
+fn support_vectors_coefficients_and_rho_are_scikit_learns_to_the_bit() {
     let m = fit(&X, &params(1e-3)).unwrap();
     assert_eq!(m.support_index, SUPPORT);
-    for (got, want) in m.coef.iter().zip(COEF_TOL_1E3) {
-        assert!((got - want).abs() < 2e-3, "{got} vs {want}");
-    }
-    assert!(
-        (m.rho - RHO_TOL_1E3).abs() / RHO_TOL_1E3 < 1e-3,
-        "{}",
-        m.rho
-    );
+    assert_eq!(m.coef, COEF_TOL_1E3);
+    assert_eq!(m.rho, RHO_TOL_1E3);
     for (x, want) in X.iter().zip(DECISION) {
-        assert!((m.decision(x) - want).abs() < 2e-3);
+        assert!((m.decision(x) - want).abs() < 1e-12);
     }
 }
 
 #[test]
-fn at_a_tight_tolerance_the_solution_agrees_closely() {
+fn at_a_tight_tolerance_too_the_solution_is_scikit_learns_to_the_bit() {
     let m = fit(&X, &params(1e-7)).unwrap();
     assert_eq!(m.support_index, SUPPORT);
-    for (got, want) in m.coef.iter().zip(COEF_TOL_1E7) {
-        assert!((got - want).abs() < 1e-6, "{got} vs {want}");
-    }
-    assert!((m.rho - RHO_TOL_1E7).abs() < 1e-6, "{}", m.rho);
+    assert_eq!(m.coef, COEF_TOL_1E7);
+    assert_eq!(m.rho, RHO_TOL_1E7);
 }
 
 #[test]

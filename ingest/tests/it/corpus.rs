@@ -50,7 +50,7 @@ fn every_corpus_file_inspects() {
         .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("csv" | "trc")))
         .collect();
     files.sort();
-    assert_eq!(files.len(), 8, "{files:?}");
+    assert_eq!(files.len(), 10, "{files:?}");
     for path in files {
         let rec = read_recording(&path).unwrap_or_else(|e| panic!("{e}"));
         let summary = summarize(&rec);

@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// What shard.json's `format` says.
-pub const SHARD_FORMAT: &str = "datagrace-shard-5";
+pub const SHARD_FORMAT: &str = "datagrace-shard-6";
 pub const SHARD_MANIFEST: &str = "shard.json";
 const PARTS_DIR: &str = "parts";
 

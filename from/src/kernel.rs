@@ -5,7 +5,7 @@
 //! multiply and integer bit operations: the same bits on every x86-64 and ARM machine,
 //! where libm's `exp` may differ in the last bit between its FMA and plain variants.
 
-use rayon::prelude::*;
+use std::mem::MaybeUninit;
 
 /// Four joint angles, degrees.
 pub type Point = [f64; 4];
@@ -18,6 +18,8 @@ pub fn rbf(gamma: f64, a: &Point, b: &Point) -> f64 {
 
 /// Elements filled per call, so the coordinate slices stay in cache.
 const CHUNK: usize = 8192;
+/// Kernel values computed side by side: two AVX2 vectors of f64.
+const LANES: usize = 8;
 
 /// The training points by coordinate.
 pub struct KernelColumns {
@@ -33,32 +35,21 @@ impl KernelColumns {
         }
     }
 
-    pub fn len(&self) -> usize {
-        self.coords[0].len()
-    }
-
-    /// Column `i`: k(xᵢ, xⱼ) for every j. One thread: a column of 30 k points takes
-    /// tens of microseconds, less than waking a second thread costs; the fit runs columns
-    /// on several threads where it needs many at once.
+    /// Column `i`: k(xᵢ, xⱼ) for every j.
+    #[cfg(test)]
     pub fn column(&self, i: usize) -> Vec<f32> {
-        let mut out = vec![0f32; self.len()];
-        self.fill_column(i, &mut out);
+        let len = self.coords[0].len();
+        let mut out = Vec::with_capacity(len);
+        self.fill_column(i, &mut out.spare_capacity_mut()[..len]);
+        // SAFETY: fill_column wrote every one of the first len values.
+        unsafe { out.set_len(len) };
         out
     }
 
-    /// The columns of `indices`, computed on all threads, in `indices` order. Their memory
-    /// is allocated here, on the calling thread: columns allocated on rayon's workers land
-    /// in the workers' malloc arenas, which the calling thread's later columns cannot
-    /// reuse once the cache evicts them (a 88 k-frame fit's peak RSS doubled that way).
-    pub fn columns(&self, indices: &[usize]) -> Vec<Vec<f32>> {
-        let mut out: Vec<Vec<f32>> = indices.iter().map(|_| vec![0f32; self.len()]).collect();
-        out.par_iter_mut()
-            .zip(indices)
-            .for_each(|(column, &i)| self.fill_column(i, column));
-        out
-    }
-
-    fn fill_column(&self, i: usize, out: &mut [f32]) {
+    /// Column `i` into `out` (one value per training point), on the calling thread: a column of 30 k
+    /// points takes tens of microseconds, less than waking a second thread costs; the fit
+    /// computes columns on several threads where it needs many at once.
+    pub fn fill_column(&self, i: usize, out: &mut [MaybeUninit<f32>]) {
         let xi = self.coords.each_ref().map(|c| c[i]);
         for (c, chunk) in out.chunks_mut(CHUNK).enumerate() {
             self.fill(c * CHUNK, &xi, chunk);
@@ -66,7 +57,7 @@ impl KernelColumns {
     }
 
     /// k(xᵢ, xⱼ) for j from `start` on, into `out`.
-    fn fill(&self, start: usize, xi: &[f64; 4], out: &mut [f32]) {
+    fn fill(&self, start: usize, xi: &[f64; 4], out: &mut [MaybeUninit<f32>]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2, checked just above. Without FMA the wider
@@ -78,21 +69,34 @@ impl KernelColumns {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn fill_avx2(&self, start: usize, xi: &[f64; 4], out: &mut [f32]) {
+    unsafe fn fill_avx2(&self, start: usize, xi: &[f64; 4], out: &mut [MaybeUninit<f32>]) {
         self.fill_baseline(start, xi, out)
     }
 
     /// An indexed loop, inlined into each caller, so it is compiled (and vectorised)
     /// with the caller's target features; an iterator chain would call out of them.
     #[inline(always)]
-    fn fill_baseline(&self, start: usize, xi: &[f64; 4], out: &mut [f32]) {
+    fn fill_baseline(&self, start: usize, xi: &[f64; 4], out: &mut [MaybeUninit<f32>]) {
         let end = start + out.len();
         let [a, b, c, d] = self.coords.each_ref().map(|v| &v[start..end]);
         let g = -self.gamma;
-        for (k, o) in out.iter_mut().enumerate() {
+        let exponent = |k: usize| {
             let (d0, d1, d2, d3) = (a[k] - xi[0], b[k] - xi[1], c[k] - xi[2], d[k] - xi[3]);
-            let distance = d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3;
-            *o = exp_nonpositive(g * distance) as f32;
+            g * (d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3)
+        };
+        let done = out.len() / LANES * LANES;
+        let mut blocks = out.chunks_exact_mut(LANES);
+        for (n, block) in blocks.by_ref().enumerate() {
+            let mut x = [0.0; LANES];
+            for (l, x) in x.iter_mut().enumerate() {
+                *x = exponent(n * LANES + l);
+            }
+            for (o, v) in block.iter_mut().zip(exp_nonpositive_lanes(x)) {
+                o.write(v as f32);
+            }
+        }
+        for (k, o) in blocks.into_remainder().iter_mut().enumerate() {
+            o.write(exp_nonpositive(exponent(done + k)) as f32);
         }
     }
 }
@@ -102,17 +106,28 @@ impl KernelColumns {
 /// eʳ by its Taylor polynomial of degree 13, 2ᵏ put into the exponent bits.
 #[inline(always)]
 pub fn exp_nonpositive(x: f64) -> f64 {
+    exp_nonpositive_lanes([x])[0]
+}
+
+/// `exp_nonpositive` of each of N values, each computed by the same operations in the same
+/// order (so to the same bits) — but step by step across the N, so that N/4 independent
+/// Horner chains fill the vector units where one chain would wait on each step's latency.
+#[inline(always)]
+fn exp_nonpositive_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
     const LOG2_E: f64 = std::f64::consts::LOG2_E;
     // ln 2 split as fdlibm does, so that k·LN2_HI is exact for |k| < 2¹¹.
     const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
     const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
     // Adding 1.5·2⁵² rounds to an integer, held in the low mantissa bits.
     const ROUND: f64 = 6_755_399_441_055_744.0;
-    let x = x.max(-708.0);
-    let shifted = x * LOG2_E + ROUND;
-    let k = shifted - ROUND;
-    let r = (x - k * LN2_HI) - k * LN2_LO;
-    let mut p = 1.0 / 6_227_020_800.0;
+    let (mut shifted, mut r) = ([0.0; N], [0.0; N]);
+    for i in 0..N {
+        let x = x[i].max(-708.0);
+        shifted[i] = x * LOG2_E + ROUND;
+        let k = shifted[i] - ROUND;
+        r[i] = (x - k * LN2_HI) - k * LN2_LO;
+    }
+    let mut p = [1.0 / 6_227_020_800.0; N];
     for f in [
         479_001_600.0,
         39_916_800.0,
@@ -128,11 +143,15 @@ pub fn exp_nonpositive(x: f64) -> f64 {
         1.0,
         1.0,
     ] {
-        p = p * r + 1.0 / f;
+        for (p, r) in p.iter_mut().zip(r) {
+            *p = *p * r + 1.0 / f;
+        }
     }
-    let k_bits = shifted.to_bits().wrapping_sub(ROUND.to_bits());
-    let scale = f64::from_bits(k_bits.wrapping_add(1023).wrapping_shl(52));
-    p * scale
+    for (p, shifted) in p.iter_mut().zip(shifted) {
+        let k_bits = shifted.to_bits().wrapping_sub(ROUND.to_bits());
+        *p *= f64::from_bits(k_bits.wrapping_add(1023).wrapping_shl(52));
+    }
+    p
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 //! mesh over Θ_bound, and every user's labels over Θ_union. Numbers in, numbers out: no
 //! files, so each piece is tested against scikit-learn on its own.
 
+mod cache;
 pub mod grid;
 mod kernel;
 pub mod labels;

@@ -9,10 +9,8 @@
 //! variables as libsvm's swaps do; the loop stops when the maximal violating pair's gap is
 //! below `tol`; ρ is the mean gradient over free alphas.
 
-use crate::kernel::KernelColumns;
+use crate::cache::ColumnCache;
 pub use crate::kernel::{rbf, Point};
-use std::collections::BTreeMap;
-use std::sync::Arc;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SvmParams {
@@ -78,60 +76,6 @@ enum Bound {
     Free,
 }
 
-/// LRU cache of full kernel columns.
-struct ColumnCache {
-    kernel: KernelColumns,
-    /// Each held column with when it was last used.
-    columns: Vec<Option<(Arc<Vec<f32>>, u64)>>,
-    /// Held columns by last use, oldest first: eviction without a scan.
-    recency: BTreeMap<u64, usize>,
-    capacity: usize,
-    clock: u64,
-    peak_bytes: usize,
-}
-
-impl ColumnCache {
-    fn new(x: &[Point], gamma: f64, cache_mb: f64) -> Self {
-        let column_bytes = 4 * x.len();
-        // At least two columns: each SMO step needs the pair.
-        let capacity = ((cache_mb * 1048576.0) as usize / column_bytes.max(1)).max(2);
-        ColumnCache {
-            kernel: KernelColumns::new(x, gamma),
-            columns: vec![None; x.len()],
-            recency: BTreeMap::new(),
-            capacity,
-            clock: 0,
-            peak_bytes: 0,
-        }
-    }
-
-    fn get(&mut self, i: usize) -> Arc<Vec<f32>> {
-        self.clock += 1;
-        if let Some((col, used)) = &mut self.columns[i] {
-            self.recency.remove(used);
-            *used = self.clock;
-            self.recency.insert(self.clock, i);
-            return col.clone();
-        }
-        self.insert(i, Arc::new(self.kernel.column(i)))
-    }
-
-    /// Holds column `i` (not held yet), evicting the least recently used one when full.
-    fn insert(&mut self, i: usize, col: Arc<Vec<f32>>) -> Arc<Vec<f32>> {
-        if self.recency.len() >= self.capacity {
-            if let Some((_, victim)) = self.recency.pop_first() {
-                self.columns[victim] = None;
-            }
-        }
-        self.clock += 1;
-        self.columns[i] = Some((col.clone(), self.clock));
-        self.recency.insert(self.clock, i);
-        let held = self.recency.len() * 4 * self.kernel.len();
-        self.peak_bytes = self.peak_bytes.max(held);
-        col
-    }
-}
-
 /// libsvm's second-order working-set selection (WSS 3) over `candidates`, in their order:
 /// ties go to the last, as in libsvm, so the same pair is chosen.
 fn select_pair(
@@ -153,6 +97,7 @@ fn select_pair(
         return None;
     }
     let qi = cache.get(i);
+    let qi = cache.column(qi);
     let mut gmax2 = f64::NEG_INFINITY;
     let mut j = usize::MAX;
     let mut best = f64::INFINITY;
@@ -276,19 +221,20 @@ impl Solver {
         let nonzero: Vec<usize> = (0..self.alpha.len())
             .filter(|&i| self.bound[i] != Bound::Lower)
             .collect();
-        for batch in nonzero.chunks(64) {
-            let columns = self.cache.kernel.columns(batch);
-            for (&i, q) in batch.iter().zip(columns) {
+        for batch in nonzero.chunks(64.min(self.cache.slots())) {
+            self.cache.prefetch(batch);
+            for &i in batch {
+                let q = self.cache.get(i);
+                let q = self.cache.column(q);
                 let a = self.alpha[i];
-                for (g, &qj) in self.grad.iter_mut().zip(&q) {
+                for (g, &qj) in self.grad.iter_mut().zip(q) {
                     *g += a * f64::from(qj);
                 }
                 if self.bound[i] == Bound::Upper {
-                    for (g, &qj) in self.grad_bar.iter_mut().zip(&q) {
+                    for (g, &qj) in self.grad_bar.iter_mut().zip(q) {
                         *g += f64::from(qj);
                     }
                 }
-                self.cache.insert(i, Arc::new(q));
             }
         }
     }
@@ -352,8 +298,8 @@ impl Solver {
     }
 
     fn step(&mut self, (i, j): (usize, usize)) {
-        let qi = self.cache.get(i);
-        let qj = self.cache.get(j);
+        let (si, sj) = (self.cache.get(i), self.cache.get(j));
+        let (qi, qj) = (self.cache.column(si), self.cache.column(sj));
         let (old_i, old_j) = (self.alpha[i], self.alpha[j]);
         let mut quad = 2.0 - 2.0 * f64::from(qi[j]);
         if quad <= 0.0 {
@@ -394,7 +340,7 @@ impl Solver {
                 update(&mut self.grad[k], qi[k], qj[k]);
             }
         }
-        for (t, q) in [(i, &qi), (j, &qj)] {
+        for (t, q) in [(i, qi), (j, qj)] {
             let was_upper = self.bound[t] == Bound::Upper;
             self.bound[t] = bound_of(self.alpha[t]);
             let is_upper = self.bound[t] == Bound::Upper;
@@ -463,6 +409,7 @@ impl Solver {
         for &i in active {
             if self.bound[i] == Bound::Free {
                 let q = self.cache.get(i);
+                let q = self.cache.column(q);
                 let a = self.alpha[i];
                 for &t in inactive {
                     self.grad[t] += a * f64::from(q[t]);

@@ -7,7 +7,6 @@
 //! ([`crate::chunks`]). The release and the merge of a sharded release splice the same
 //! pages, and neither decodes or re-encodes a frame.
 
-use crate::chunks::{concatenate, dictionary_chunk, EncodedChunk};
 use crate::DatasetsError;
 use arrow_array::RecordBatch;
 use arrow_schema::Schema;
@@ -21,6 +20,7 @@ use parquet::file::properties::{EnabledStatistics, WriterProperties};
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::{ColumnDescPtr, ColumnPath};
 use parquet_out::angles::{angles_schema, frame_arrays};
+use parquet_out::chunks::{concatenate, dictionary_chunk, EncodedChunk};
 use parquet_out::{properties, ROWS_PER_GROUP};
 use schema::UserId;
 use std::io::Write;

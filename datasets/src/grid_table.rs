@@ -6,7 +6,6 @@
 //! ([`encode_grid_row_groups`]); the merge splices them ([`read_grid_row_groups`]) and
 //! encodes nothing. Either way the table's bytes are those of one `ArrowWriter` run.
 
-use crate::chunks::EncodedChunk;
 use crate::release::tables;
 use crate::DatasetsError;
 use arrow_schema::Schema;
@@ -16,6 +15,7 @@ use from::labels::Labelling;
 use parquet::arrow::ArrowWriter;
 use parquet::errors::{ParquetError, Result};
 use parquet::file::metadata::{PageIndexPolicy, ParquetMetaDataOptions, ParquetMetaDataReader};
+use parquet_out::chunks::EncodedChunk;
 use parquet_out::{properties, ROWS_PER_GROUP};
 use rayon::prelude::*;
 use schema::Table;

@@ -11,7 +11,6 @@
 //!
 //! Any Parquet reader reads the result as the three typed columns of `Table::Labels`.
 
-use crate::chunks::{data_page, dictionary_chunk, ChunkBuilder, EncodedChunk};
 use crate::DatasetsError;
 use arrow_schema::Schema;
 use bytes::Bytes;
@@ -25,6 +24,7 @@ use parquet::file::properties::WriterProperties;
 use parquet::file::statistics::Statistics;
 use parquet::file::writer::{SerializedFileWriter, SerializedPageWriter, TrackedWrite};
 use parquet::schema::types::ColumnDescPtr;
+use parquet_out::chunks::{data_page, dictionary_chunk, ChunkBuilder, EncodedChunk};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::Path;
@@ -237,10 +237,7 @@ fn grid_id_chunk(descr: &ColumnDescPtr, union: &[u32]) -> Result<EncodedChunk> {
         writer.write_batch(&ids, None, None)?;
         writer.close()?
     };
-    Ok(EncodedChunk {
-        bytes: Bytes::from(sink.into_inner()?),
-        close,
-    })
+    Ok(EncodedChunk::new(Bytes::from(sink.into_inner()?), close))
 }
 
 /// The user's bits as PLAIN boolean pages, zstd-compressed.

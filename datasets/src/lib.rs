@@ -2,7 +2,6 @@
 //! maths are the `from` crate), train/test splits, and releases written — on one machine
 //! or as shards merged into the same bytes.
 
-mod chunks;
 mod error;
 pub mod fits;
 pub mod frames_table;

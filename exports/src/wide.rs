@@ -11,7 +11,8 @@ use arrow_array::{
     Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array,
 };
 use arrow_schema::{DataType, Schema};
-use parquet_out::{field, write_parquet};
+use parquet_out::grouped::{write_row_groups, GroupColumn, RowGroup};
+use parquet_out::{field, write_parquet, ROWS_PER_GROUP};
 use release_reader::read::Release;
 use release_reader::scan::{batches, column, BatchStream};
 use release_reader::splits::Role;
@@ -36,7 +37,27 @@ pub fn write_wide(
     out: &Path,
 ) -> Result<u64, ResearchError> {
     let mut rows = WideRows::new(release, users, provenance)?;
-    write_batches(&mut rows, &[GRID_ID], format, out)
+    match format {
+        Format::Parquet => into_row_groups(&mut rows, out),
+        _ => write_batches(&mut rows, &[GRID_ID], format, out),
+    }
+}
+
+/// The wide table as Parquet, a row group per run of one user's rows
+/// (`parquet_out::grouped`): its σ, user and role columns built whole.
+fn into_row_groups(rows: &mut WideRows, out: &Path) -> Result<u64, ResearchError> {
+    let (schema, mut written, mut failure) = (rows.schema.clone(), 0u64, None);
+    write_row_groups(out, schema, &[GRID_ID], || match rows.next_group()? {
+        Ok(group) => {
+            written += group.rows as u64;
+            Some(Ok(group))
+        }
+        Err(e) => {
+            failure = Some(e);
+            None
+        }
+    })?;
+    failure.map_or(Ok(written), Err)
 }
 
 /// Writes the frames or scores of `users` (with their role) to `out`; returns its rows.
@@ -163,6 +184,9 @@ struct WideRows {
     theta: [Vec<f64>; 4],
     roles: HashMap<String, Role>,
     input: BatchStream,
+    /// A batch of the fold's labels rows only partly put in a row group, and its first row
+    /// not yet put.
+    pending: Option<(RecordBatch, usize)>,
 }
 
 impl WideRows {
@@ -202,7 +226,98 @@ impl WideRows {
             theta,
             roles: users.iter().map(|u| (u.user_id.clone(), u.role)).collect(),
             input,
+            pending: None,
         })
+    }
+
+    /// The next row group of the wide table: up to [`ROWS_PER_GROUP`] consecutive rows of
+    /// one user. `None` at the end.
+    fn next_group(&mut self) -> Option<Result<RowGroup, ResearchError>> {
+        let (mut user, mut slices, mut rows) = (None::<String>, Vec::new(), 0usize);
+        while rows < ROWS_PER_GROUP {
+            let (batch, start) = match self.pending.take() {
+                Some(pending) => pending,
+                None => match next_of_users(self.input.as_mut(), &self.source, &self.roles) {
+                    None => break,
+                    Some(Err(e)) => return Some(Err(e)),
+                    Some(Ok(batch)) => (batch, 0),
+                },
+            };
+            let users = match column::<StringArray>(&self.source, &batch, USER_ID) {
+                Ok(users) => users,
+                Err(e) => return Some(Err(e.into())),
+            };
+            let this = users.value(start);
+            if user.as_deref().is_some_and(|u| u != this) {
+                self.pending = Some((batch, start));
+                break;
+            }
+            let room = ROWS_PER_GROUP - rows;
+            let run = (start..batch.num_rows())
+                .take(room)
+                .take_while(|&r| users.value(r) == this)
+                .count();
+            user.get_or_insert_with(|| this.to_string());
+            slices.push(batch.slice(start, run));
+            rows += run;
+            if start + run < batch.num_rows() {
+                self.pending = Some((batch, start + run));
+                if rows < ROWS_PER_GROUP {
+                    break;
+                }
+            }
+        }
+        let user = user?;
+        Some(self.row_group(&user, rows, &slices))
+    }
+
+    /// The row group of `rows` rows of `user`, its labels in `slices`.
+    fn row_group(
+        &self,
+        user: &str,
+        rows: usize,
+        slices: &[RecordBatch],
+    ) -> Result<RowGroup, ResearchError> {
+        let path = &self.source;
+        let role = self.roles.get(user).map_or("", |r| r.name());
+        let mut ids = Vec::with_capacity(slices.len());
+        let mut labels = Vec::with_capacity(slices.len());
+        let mut positions = Vec::with_capacity(slices.len());
+        for slice in slices {
+            let id = column::<UInt32Array>(path, slice, GRID_ID)?;
+            positions.push(self.union_positions(id)?);
+            ids.push(Arc::new(id.clone()) as ArrayRef);
+            labels.push(Arc::new(column::<BooleanArray>(path, slice, LABEL)?.clone()) as ArrayRef);
+        }
+        let mut columns = vec![
+            GroupColumn::Text(user.to_string()),
+            GroupColumn::Text(role.to_string()),
+            GroupColumn::Values(ids),
+        ];
+        let sigma = self.sigma.by_user.get(user);
+        for k in 0..self.sigma.items.len() {
+            columns.push(GroupColumn::Number(sigma.and_then(|v| v[k])));
+        }
+        for theta in &self.theta {
+            let values = positions.iter().map(|p| {
+                Arc::new(Float64Array::from_iter_values(p.iter().map(|&p| theta[p]))) as ArrayRef
+            });
+            columns.push(GroupColumn::Values(values.collect()));
+        }
+        columns.push(GroupColumn::Values(labels));
+        Ok(RowGroup { rows, columns })
+    }
+
+    /// Each grid id's position in Θ_union, or a refusal naming the first that is not in it.
+    fn union_positions(&self, ids: &UInt32Array) -> Result<Vec<usize>, ResearchError> {
+        ids.values()
+            .iter()
+            .map(|&g| {
+                self.union.position(u64::from(g)).ok_or_else(|| {
+                    ResearchError::refused(&self.source, format!("grid_id {g} is not in Θ_union"))
+                })
+            })
+            .collect()
     }
 
     /// σ and the role are the same on every row of a run of one user's rows (labels are
@@ -246,15 +361,7 @@ impl WideRows {
             }
             columns.push(Arc::new(sigma.finish()));
         }
-        let positions: Vec<usize> = ids
-            .values()
-            .iter()
-            .map(|&g| {
-                self.union.position(u64::from(g)).ok_or_else(|| {
-                    ResearchError::refused(path, format!("grid_id {g} is not in Θ_union"))
-                })
-            })
-            .collect::<Result<_, _>>()?;
+        let positions = self.union_positions(ids)?;
         for theta in &self.theta {
             let values = positions.iter().map(|&p| theta[p]);
             columns.push(Arc::new(Float64Array::from_iter_values(values)));

@@ -5,6 +5,8 @@
 //! [`take`]) and an angle series (`angles`, and the release's frame columns, [`angles`]).
 
 pub mod angles;
+pub mod chunks;
+pub mod grouped;
 mod row_groups;
 pub mod take;
 pub mod writer;

@@ -7,7 +7,6 @@ use super::cache::Cache;
 use super::progress::Progress;
 use super::refuse;
 use super::shard::Bounds;
-use crate::chunks::EncodedChunk;
 use crate::frames_table::UserFrames;
 use crate::grid_table::{
     encode_grid_row_groups, grid_row_group_count, read_grid_row_groups, GridRowGroup,
@@ -27,6 +26,7 @@ use ingest::coordinates::coordinate_angles;
 use ingest::duplicates::TakePrint;
 use ingest::qc::{check_take, Finding};
 use ingest::RawStudy;
+use parquet_out::chunks::EncodedChunk;
 use rayon::prelude::*;
 use schema::agreement::Scope;
 use schema::digest::{file_sha256, text_sha256};

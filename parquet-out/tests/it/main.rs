@@ -1,3 +1,4 @@
 //! parquet-out's integration tests: one binary.
 
 mod angles;
+mod grouped;

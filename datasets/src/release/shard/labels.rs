@@ -13,7 +13,6 @@ use super::listed::ListedFile;
 use super::merge::{start_later_phase, Shard};
 use super::mesh::{open_mesh_shards, union_of};
 use super::{open_phase, PhaseIdentity, ShardSpec, ShardSummary};
-use crate::chunks::EncodedChunk;
 use crate::grid_table::{
     encode_grid_row_groups, grid_row_group_count, read_grid_row_groups, GridRowGroup,
 };
@@ -28,6 +27,7 @@ use from::labels::Labelling;
 use ingest::angle_series::dof_columns;
 use ingest::RawStudy;
 use parquet::file::statistics::Statistics;
+use parquet_out::chunks::EncodedChunk;
 use parquet_out::ROWS_PER_GROUP;
 use rayon::prelude::*;
 use schema::output::StagedDir;

@@ -7,7 +7,6 @@ use super::listed::ListedFile;
 use super::mesh::{open_mesh_shards, union_of};
 use super::part::{listed_part, read_part};
 use super::{ShardManifest, ShardSpec, PARTS_DIR, SHARD_FORMAT, SHARD_MANIFEST};
-use crate::chunks::EncodedChunk;
 use crate::release::content::{
     assemble, check_study, refuse_shared_takes, release_mesh, study_digest,
 };
@@ -17,6 +16,7 @@ use crate::release::{
 };
 use crate::DatasetsError;
 use ingest::RawStudy;
+use parquet_out::chunks::EncodedChunk;
 use rayon::prelude::*;
 use schema::manifest::FORMAT_VERSION;
 use std::collections::BTreeMap;

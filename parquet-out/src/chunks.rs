@@ -3,6 +3,9 @@
 //! - a text column whose value is constant over each user's rows is a dictionary page of
 //!   the distinct values and one data page of RLE runs, one run per user
 //!   ([`dictionary_chunk`]);
+//! - a number column whose value is constant over a row group (a user's σ in the wide
+//!   export) is a one-entry dictionary and one RLE run, or one run of nulls
+//!   ([`constant_f64_chunk`]);
 //! - a column encoded without a dictionary is a run of self-contained data pages, so the
 //!   chunks of several users' rows concatenate into one chunk ([`concatenate`]).
 
@@ -29,6 +32,11 @@ pub struct EncodedChunk {
 }
 
 impl EncodedChunk {
+    /// The chunk a column writer wrote into `bytes`, and what it said when closed.
+    pub fn new(bytes: Bytes, close: ColumnCloseResult) -> EncodedChunk {
+        EncodedChunk { bytes, close }
+    }
+
     /// A chunk of another Parquet file, `file` its whole bytes and `metadata` its footer's
     /// entry: the same pages, to splice elsewhere. Its page index is left behind.
     pub fn of_file(file: &Bytes, metadata: &ColumnChunkMetaData) -> Result<EncodedChunk> {
@@ -145,6 +153,56 @@ pub fn dictionary_chunk(descr: &ColumnDescPtr, runs: &[(&str, usize)]) -> Result
         )
 }
 
+/// A nullable DOUBLE column holding `value` on each of its `rows` (a null on each if
+/// `None`): definition levels as one RLE run, and for a value a one-entry dictionary and
+/// one run of index 0 (bit width 0), so no value is hashed or repeated.
+pub fn constant_f64_chunk(
+    descr: &ColumnDescPtr,
+    value: Option<f64>,
+    rows: usize,
+) -> Result<EncodedChunk> {
+    let double = descr.physical_type() == parquet::basic::Type::DOUBLE;
+    if !double || descr.max_def_level() != 1 || descr.max_rep_level() != 0 {
+        return Err(ParquetError::General(format!(
+            "column {} is not a nullable top-level DOUBLE column",
+            descr.path()
+        )));
+    }
+    // Definition levels (bit width 1): their byte length, then one run of 1s or 0s.
+    let mut levels = Vec::new();
+    uleb128(&mut levels, (rows as u64) << 1);
+    levels.push(u8::from(value.is_some()));
+    let mut data = (levels.len() as u32).to_le_bytes().to_vec();
+    data.extend_from_slice(&levels);
+    let chunk = ChunkBuilder::new(descr, Compression::UNCOMPRESSED);
+    let Some(v) = value else {
+        let statistics = Statistics::double(None, None, None, Some(rows as u64), false);
+        return chunk
+            .page(data_page(data, rows, Encoding::PLAIN), None)?
+            .finish(rows, &[Encoding::PLAIN, Encoding::RLE], statistics, None);
+    };
+    let dictionary = Page::DictionaryPage {
+        buf: Bytes::from(v.to_le_bytes().to_vec()),
+        num_values: 1,
+        encoding: Encoding::PLAIN,
+        is_sorted: false,
+    };
+    data.push(0);
+    uleb128(&mut data, (rows as u64) << 1);
+    // A zero's statistics span both signs, as parquet's own writer keeps them.
+    let (min, max) = if v == 0.0 { (-0.0, 0.0) } else { (v, v) };
+    let statistics = Statistics::double(Some(min), Some(max), None, Some(0), false);
+    chunk
+        .page(dictionary, None)?
+        .page(data_page(data, rows, Encoding::RLE_DICTIONARY), None)?
+        .finish(
+            rows,
+            &[Encoding::PLAIN, Encoding::RLE, Encoding::RLE_DICTIONARY],
+            statistics,
+            None,
+        )
+}
+
 fn uleb128(out: &mut Vec<u8>, mut value: u64) {
     while value >= 0x80 {
         out.push((value as u8) | 0x80);
@@ -255,7 +313,7 @@ fn combined<'a>(stats: impl Iterator<Item = Option<&'a Statistics>>) -> Result<O
     }))
 }
 
-pub(crate) fn data_page(buf: Vec<u8>, rows: usize, encoding: Encoding) -> Page {
+pub fn data_page(buf: Vec<u8>, rows: usize, encoding: Encoding) -> Page {
     Page::DataPage {
         buf: Bytes::from(buf),
         num_values: rows as u32,
@@ -268,7 +326,7 @@ pub(crate) fn data_page(buf: Vec<u8>, rows: usize, encoding: Encoding) -> Page {
 
 /// A column chunk written page by page through parquet's page writer (which serialises
 /// the page headers), its metadata summed from the pages.
-pub(crate) struct ChunkBuilder<'d> {
+pub struct ChunkBuilder<'d> {
     descr: &'d ColumnDescPtr,
     codec: Compression,
     sink: TrackedWrite<Vec<u8>>,
@@ -276,7 +334,7 @@ pub(crate) struct ChunkBuilder<'d> {
 }
 
 impl<'d> ChunkBuilder<'d> {
-    pub(crate) fn new(descr: &'d ColumnDescPtr, codec: Compression) -> Self {
+    pub fn new(descr: &'d ColumnDescPtr, codec: Compression) -> Self {
         ChunkBuilder {
             descr,
             codec,
@@ -287,7 +345,7 @@ impl<'d> ChunkBuilder<'d> {
 
     /// Appends `page`, whose buffer is `uncompressed` bytes before compression (`None`:
     /// stored as it is).
-    pub(crate) fn page(mut self, page: Page, uncompressed: Option<usize>) -> Result<Self> {
+    pub fn page(mut self, page: Page, uncompressed: Option<usize>) -> Result<Self> {
         let size = uncompressed.unwrap_or(page.buffer().len());
         let spec = SerializedPageWriter::new(&mut self.sink)
             .write_page(CompressedPage::new(page, size))?;
@@ -295,7 +353,7 @@ impl<'d> ChunkBuilder<'d> {
         Ok(self)
     }
 
-    pub(crate) fn finish(
+    pub fn finish(
         self,
         rows: usize,
         encodings: &[Encoding],

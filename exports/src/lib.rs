@@ -9,6 +9,7 @@ pub mod bids;
 mod format;
 pub(crate) mod mcap;
 pub mod normalized;
+mod tally;
 mod wide;
 
 use arrow_array::StringArray;

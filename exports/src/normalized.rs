@@ -4,6 +4,7 @@
 //! they join on `user_id` and `grid_id` (README.md in the directory says how). Tables are
 //! streamed batch by batch from the release, so memory does not grow with the fold.
 
+use crate::tally::Tally;
 use arrow_array::{Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray};
 use arrow_schema::{DataType, Schema};
 use parquet_out::{field, write_parquet};
@@ -112,19 +113,11 @@ fn write_points(
     path: &Path,
 ) -> Result<u64, ResearchError> {
     let (schema, mut input) = points_batches(release, schema, provenance)?;
-    let mut rows = 0u64;
-    let mut failure = None;
-    write_parquet(path, schema, &[GRID_ID], || match input.next()? {
-        Ok(batch) => {
-            rows += batch.num_rows() as u64;
-            Some(Ok(batch))
-        }
-        Err(e) => {
-            failure = Some(e);
-            None
-        }
+    let mut tally = Tally::default();
+    write_parquet(path, schema, &[GRID_ID], || {
+        tally.pass(input.next(), RecordBatch::num_rows)
     })?;
-    failure.map_or(Ok(rows), Err)
+    tally.finish()
 }
 
 pub(crate) type Batches = Box<dyn Iterator<Item = Result<RecordBatch, ResearchError>> + Send>;

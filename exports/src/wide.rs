@@ -6,6 +6,7 @@
 
 use super::format::Format;
 use super::normalized::{of_users, ExportedUser};
+use super::tally::Tally;
 use arrow_array::builder::{Float64Builder, StringBuilder};
 use arrow_array::{
     Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array,
@@ -46,18 +47,11 @@ pub fn write_wide(
 /// The wide table as Parquet, a row group per run of one user's rows
 /// (`parquet_out::grouped`): its σ, user and role columns built whole.
 fn into_row_groups(rows: &mut WideRows, out: &Path) -> Result<u64, ResearchError> {
-    let (schema, mut written, mut failure) = (rows.schema.clone(), 0u64, None);
-    write_row_groups(out, schema, &[GRID_ID], || match rows.next_group()? {
-        Ok(group) => {
-            written += group.rows as u64;
-            Some(Ok(group))
-        }
-        Err(e) => {
-            failure = Some(e);
-            None
-        }
+    let mut tally = Tally::default();
+    write_row_groups(out, rows.schema.clone(), &[GRID_ID], || {
+        tally.pass(rows.next_group(), |g| g.rows)
     })?;
-    failure.map_or(Ok(written), Err)
+    tally.finish()
 }
 
 /// Writes the frames or scores of `users` (with their role) to `out`; returns its rows.
@@ -428,20 +422,11 @@ fn into_parquet(
     unique_columns: &[&str],
     out: &Path,
 ) -> Result<u64, ResearchError> {
-    let (schema, mut rows, mut failure) = (input.schema(), 0u64, None);
-    write_parquet(out, schema, unique_columns, || {
-        match input.next_batch()? {
-            Ok(b) => {
-                rows += b.num_rows() as u64;
-                Some(Ok(b))
-            }
-            Err(e) => {
-                failure = Some(e);
-                None
-            }
-        }
+    let mut tally = Tally::default();
+    write_parquet(out, input.schema(), unique_columns, || {
+        tally.pass(input.next_batch(), RecordBatch::num_rows)
     })?;
-    failure.map_or(Ok(rows), Err)
+    tally.finish()
 }
 
 fn into_ipc(input: &mut dyn Batches, out: &Path) -> Result<u64, ResearchError> {

@@ -142,14 +142,34 @@ pub fn dictionary_chunk(descr: &ColumnDescPtr, runs: &[(&str, usize)]) -> Result
     let value = |v: Option<&&str>| v.map(|v| ByteArray::from(v.as_bytes().to_vec()));
     let statistics = Statistics::byte_array(value(min), value(max), None, Some(0), false);
     let unencoded: usize = runs.iter().map(|(v, n)| v.len() * n).sum();
-    ChunkBuilder::new(descr, Compression::UNCOMPRESSED)
+    let chunk = ChunkBuilder::new(descr, Compression::UNCOMPRESSED);
+    dictionary_encoded(
+        chunk,
+        dictionary,
+        data,
+        rows,
+        statistics,
+        Some(unencoded as i64),
+    )
+}
+
+/// A chunk of its dictionary page and one data page of dictionary indices, uncompressed.
+fn dictionary_encoded(
+    chunk: ChunkBuilder,
+    dictionary: Page,
+    data: Vec<u8>,
+    rows: usize,
+    statistics: Statistics,
+    unencoded_bytes: Option<i64>,
+) -> Result<EncodedChunk> {
+    chunk
         .page(dictionary, None)?
         .page(data_page(data, rows, Encoding::RLE_DICTIONARY), None)?
         .finish(
             rows,
             &[Encoding::PLAIN, Encoding::RLE, Encoding::RLE_DICTIONARY],
             statistics,
-            Some(unencoded as i64),
+            unencoded_bytes,
         )
 }
 
@@ -192,15 +212,7 @@ pub fn constant_f64_chunk(
     // A zero's statistics span both signs, as parquet's own writer keeps them.
     let (min, max) = if v == 0.0 { (-0.0, 0.0) } else { (v, v) };
     let statistics = Statistics::double(Some(min), Some(max), None, Some(0), false);
-    chunk
-        .page(dictionary, None)?
-        .page(data_page(data, rows, Encoding::RLE_DICTIONARY), None)?
-        .finish(
-            rows,
-            &[Encoding::PLAIN, Encoding::RLE, Encoding::RLE_DICTIONARY],
-            statistics,
-            None,
-        )
+    dictionary_encoded(chunk, dictionary, data, rows, statistics, None)
 }
 
 fn uleb128(out: &mut Vec<u8>, mut value: u64) {

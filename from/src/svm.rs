@@ -77,9 +77,11 @@ enum Bound {
 }
 
 /// libsvm's second-order working-set selection (WSS 3) over `candidates`, in their order:
-/// ties go to the last, as in libsvm, so the same pair is chosen.
+/// ties go to the last, as in libsvm, so the same pair is chosen. `not_lower` are the
+/// candidates not at their lower bound, in the same order: the only ones j can be.
 fn select_pair(
-    candidates: impl Iterator<Item = usize> + Clone,
+    candidates: impl Iterator<Item = usize>,
+    not_lower: impl Iterator<Item = usize>,
     grad: &[f64],
     bound: &[Bound],
     cache: &mut ColumnCache,
@@ -87,7 +89,7 @@ fn select_pair(
 ) -> Option<(usize, usize)> {
     let mut gmax = f64::NEG_INFINITY;
     let mut i = usize::MAX;
-    for t in candidates.clone() {
+    for t in candidates {
         if bound[t] != Bound::Upper && -grad[t] >= gmax {
             gmax = -grad[t];
             i = t;
@@ -101,10 +103,7 @@ fn select_pair(
     let mut gmax2 = f64::NEG_INFINITY;
     let mut j = usize::MAX;
     let mut best = f64::INFINITY;
-    for t in candidates {
-        if bound[t] == Bound::Lower {
-            continue;
-        }
+    for t in not_lower {
         let grad_diff = gmax + grad[t];
         if grad[t] >= gmax2 {
             gmax2 = grad[t];
@@ -127,6 +126,8 @@ struct Solver {
     /// Gradient contribution of the alphas at their upper bound (for unshrinking).
     grad_bar: Vec<f64>,
     bound: Vec<Bound>,
+    /// The variables not at their lower bound, in index order.
+    not_lower: Vec<usize>,
     /// The variables by position, libsvm's `active_set`: the first `active_size` are the
     /// active ones. Shrinking swaps a shrunk variable behind them and unshrinking keeps
     /// the order, which then decides ties in the working-set selection and the order of
@@ -158,8 +159,10 @@ pub fn fit(x: &[Point], p: &SvmParams) -> Result<OneClassSvm, SvmError> {
         return Err(SvmError::NotFinite(i));
     }
     let alpha = starting_alphas(l, p.nu);
+    let bound: Vec<Bound> = alpha.iter().map(|&a| bound_of(a)).collect();
     let mut s = Solver {
-        bound: alpha.iter().map(|&a| bound_of(a)).collect(),
+        not_lower: (0..l).filter(|&t| bound[t] != Bound::Lower).collect(),
+        bound,
         alpha,
         grad: vec![0.0; l],
         grad_bar: vec![0.0; l],
@@ -285,15 +288,20 @@ impl Solver {
             permuted,
             grad,
             bound,
+            not_lower,
             cache,
             tol,
             ..
         } = self;
         if *permuted {
             let active = order[..*active_size].iter().copied();
-            select_pair(active, grad, bound, cache, *tol)
+            let not_lower = active.clone().filter(|&t| bound[t] != Bound::Lower);
+            select_pair(active, not_lower, grad, bound, cache, *tol)
         } else {
-            select_pair(0..*active_size, grad, bound, cache, *tol)
+            // Positions are indices: the ones not at 0 are listed, ~νn of n.
+            let active = *active_size;
+            let not_lower = not_lower.iter().copied().take_while(|&t| t < active);
+            select_pair(0..active, not_lower, grad, bound, cache, *tol)
         }
     }
 
@@ -342,7 +350,15 @@ impl Solver {
         }
         for (t, q) in [(i, qi), (j, qj)] {
             let was_upper = self.bound[t] == Bound::Upper;
+            let was_lower = self.bound[t] == Bound::Lower;
             self.bound[t] = bound_of(self.alpha[t]);
+            let is_lower = self.bound[t] == Bound::Lower;
+            if was_lower != is_lower {
+                match self.not_lower.binary_search(&t) {
+                    Ok(k) => drop(self.not_lower.remove(k)),
+                    Err(k) => self.not_lower.insert(k, t),
+                }
+            }
             let is_upper = self.bound[t] == Bound::Upper;
             if was_upper != is_upper {
                 let sign = if is_upper { 1.0 } else { -1.0 };

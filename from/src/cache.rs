@@ -40,7 +40,7 @@ impl ColumnCache {
             .max(2)
             .min(len.max(2));
         let slab = Box::new_uninit_slice(slots * len);
-        advise_huge_pages(&slab);
+        schema::memory::advise_huge_pages(&slab);
         ColumnCache {
             kernel: KernelColumns::new(x, gamma),
             slab,
@@ -134,28 +134,5 @@ impl ColumnCache {
         self.recency.insert(self.clock, s);
         self.peak_bytes = self.peak_bytes.max(self.recency.len() * 4 * self.len());
         s
-    }
-}
-
-/// Asks Linux to back the slab's whole 2 MiB pages by huge pages (a hint; if it is
-/// refused, the pages are ordinary ones).
-fn advise_huge_pages(slab: &[MaybeUninit<f32>]) {
-    #[cfg(target_os = "linux")]
-    {
-        const HUGE: usize = 2 << 20;
-        let start = slab.as_ptr() as usize;
-        let end = start + std::mem::size_of_val(slab);
-        let (first, last) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
-        if last > first {
-            // SAFETY: the range lies inside the slab's allocation, which this process owns;
-            // MADV_HUGEPAGE changes how its pages are backed, never their contents.
-            unsafe {
-                libc::madvise(
-                    first as *mut libc::c_void,
-                    last - first,
-                    libc::MADV_HUGEPAGE,
-                );
-            }
-        }
     }
 }

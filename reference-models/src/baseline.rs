@@ -110,11 +110,6 @@ pub fn baseline(req: &BaselineRequest) -> Result<BaselineSummary, ResearchError>
                 "--epochs 0: grace trains for at least one epoch".into(),
             ));
         }
-        if req.grace.points_per_user == 0 {
-            return Err(ResearchError::Usage(
-                "--points-per-user 0: grace needs at least one point per user and epoch".into(),
-            ));
-        }
         let inputs = Inputs::read(&release, &scoring)?;
         Some(grace::predict(&scoring, &inputs, req.grace))
     } else {
@@ -291,7 +286,7 @@ fn provenance(req: &BaselineRequest, id: &ReleaseIdentity) -> Vec<(String, Strin
         m.push(("datagrace.baseline.seed".into(), req.grace.seed.to_string()));
         m.push((
             "datagrace.baseline.points_per_user".into(),
-            req.grace.points_per_user.to_string(),
+            req.grace.points.to_string(),
         ));
     }
     m.push(("datagrace.scheme".into(), req.scheme.name().into()));

@@ -37,6 +37,11 @@ impl Bits {
         self.words[i / 64] |= 1 << (i % 64);
     }
 
+    /// The bits, 64 to a word, bit i in word i / 64 at position i % 64.
+    pub fn words(&self) -> &[u64] {
+        &self.words
+    }
+
     pub fn get(&self, i: usize) -> bool {
         self.words[i / 64] >> (i % 64) & 1 == 1
     }

@@ -11,6 +11,7 @@ pub mod error;
 mod ids;
 pub mod manifest;
 pub mod mcap;
+pub mod memory;
 pub mod output;
 pub mod raw;
 pub mod rng;

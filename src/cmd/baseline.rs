@@ -3,7 +3,7 @@
 use super::args::SchemeArgs;
 use super::{by_name, print_report, Outcome};
 use reference_models::baseline::{baseline, BaselineRequest, Method};
-use reference_models::grace::GraceOptions;
+use reference_models::grace::{GraceOptions, Points};
 use std::path::PathBuf;
 
 /// The paper's non-personalised baselines, and a k-nearest-neighbours vote in σ, as
@@ -28,9 +28,11 @@ pub struct Args {
     /// Seed of grace's initialisation and sampling (--seed is the scheme's).
     #[arg(long, default_value_t = 0)]
     model_seed: u64,
-    /// Θ_union points grace draws per training user and epoch (with replacement).
-    #[arg(long, default_value_t = reference_models::grace::POINTS_PER_USER)]
-    points_per_user: usize,
+    /// What an epoch of grace passes over: `all` (every Θ_union point of every training
+    /// user, shuffled: the paper's schedule) or N points per training user, drawn with
+    /// replacement.
+    #[arg(long = "points-per-user", default_value = "all")]
+    points: Points,
     /// The predictions file to write, .parquet or .csv.
     #[arg(long)]
     out: PathBuf,
@@ -52,7 +54,7 @@ pub fn run(a: Args) -> Outcome {
         grace: GraceOptions {
             epochs: a.epochs,
             seed: a.model_seed,
-            points_per_user: a.points_per_user,
+            points: a.points,
         },
         out: &a.out,
         force: a.force,

@@ -4,14 +4,19 @@
 //! fold's training users only. docs/researchers.md ("The GRACE model") gives every choice
 //! the paper leaves open; the constants below are those choices.
 //!
-//! Deterministic: each fold's training is one thread with a fixed order of every sum,
-//! seeded from the model seed and the fold; folds run side by side, each writing only its
-//! own predictions, so the bytes do not depend on the thread count.
+//! Deterministic: every sum in a fixed order (the classifier's batches in fixed-size
+//! shares, [`classifier`]), seeded from the model seed and the fold; folds run side by
+//! side, each writing only its own predictions, so the bytes do not depend on the thread
+//! count.
 
+mod classifier;
+mod lanes;
 mod net;
+mod order;
 
+use classifier::{Examples, Labels};
 use evaluator::score::Scoring;
-use net::{Adam, Mlp, Scratch, Trace};
+use net::{Adam, Mlp};
 use rayon::prelude::*;
 use release_reader::read::Release;
 use release_reader::scan::column;
@@ -33,8 +38,6 @@ pub const AUTOENCODER_RATE: f32 = 1e-3;
 /// The classifier: the paper's Adam rate and batch.
 pub const RATE: f32 = 5e-4;
 pub const BATCH: usize = 4096;
-/// Θ_union points drawn (with replacement) per training user and epoch, by default.
-pub const POINTS_PER_USER: usize = 98_304;
 /// Angles enter the classifier in units of 180°.
 const DEGREES: f32 = 180.0;
 
@@ -42,8 +45,40 @@ const DEGREES: f32 = 180.0;
 pub struct GraceOptions {
     pub epochs: usize,
     pub seed: u64,
-    /// Θ_union points drawn per training user and epoch ([`POINTS_PER_USER`] by default).
-    pub points_per_user: usize,
+    pub points: Points,
+}
+
+/// What one epoch of the classifier passes over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Points {
+    /// The paper's schedule: every Θ_union point of every training user once, shuffled.
+    All,
+    /// This many Θ_union points per training user, drawn uniformly with replacement.
+    PerUser(usize),
+}
+
+impl std::str::FromStr for Points {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Points, String> {
+        match s {
+            "all" => Ok(Points::All),
+            _ => match s.parse::<usize>() {
+                Ok(0) => Err("grace needs at least one point per user and epoch".into()),
+                Ok(n) => Ok(Points::PerUser(n)),
+                Err(_) => Err(format!("{s:?} is neither `all` nor a count of points")),
+            },
+        }
+    }
+}
+
+impl std::fmt::Display for Points {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Points::All => f.write_str("all"),
+            Points::PerUser(n) => write!(f, "{n}"),
+        }
+    }
 }
 
 /// What every fold's model is trained from: each user's σ and each Θ_union point's θ.
@@ -60,7 +95,8 @@ impl Inputs {
         let path = release.checked_path(Table::Grid)?;
         let mut columns: Vec<&str> = dofs.iter().map(String::as_str).collect();
         columns.push(IN_UNION);
-        let mut theta = Vec::with_capacity(scoring.union.len());
+        // Read at random by every training step.
+        let mut theta = schema::memory::huge_page_vec(scoring.union.len());
         for batch in release_reader::scan::batches(&path, &columns)? {
             let batch = batch?;
             let inside = column::<arrow_array::BooleanArray>(&path, &batch, IN_UNION)?;
@@ -134,26 +170,27 @@ fn predict_fold(
     let sigma: Vec<Vec<f32>> = rows.iter().map(|r| complete(r)).collect();
     let conditions: Vec<&str> = fold.train.iter().map(|u| u.condition.0.as_str()).collect();
     let encoder = train_autoencoder(&sigma, &conditions, &mut rng);
-    let z_train: Vec<Vec<f32>> = sigma.iter().map(|s| encoder.output(s)).collect();
+    let latent = |s: &[f32]| -> [f32; LATENT] {
+        let z = encoder.output(s);
+        std::array::from_fn(|d| z[d])
+    };
+    let z_train: Vec<[f32; LATENT]> = sigma.iter().map(|s| latent(s)).collect();
     let labels: Vec<&release_views::labels::Bits> = scoring.train[k]
         .iter()
         .map(|&b| &scoring.book.truth[b])
         .collect();
-    let schedule = (options.epochs, options.points_per_user);
-    let classifier = train_classifier(&z_train, &labels, &inputs.theta, schedule, &mut rng);
+    let labels = Labels::of(&labels);
+    let examples = Examples {
+        z: &z_train,
+        labels: &labels,
+        theta: &inputs.theta,
+    };
+    let net = train_classifier(&examples, options, &mut rng);
     fold.test
         .iter()
         .map(|u| {
-            let z = encoder.output(&complete(&train_sigma(&u.to_string())));
-            let mut trace = Trace::default();
-            inputs
-                .theta
-                .iter()
-                .map(|theta| {
-                    classifier.forward_into(&features(&z, theta), &mut trace);
-                    sigmoid(trace.values.last().expect("an output")[0])
-                })
-                .collect()
+            let z = latent(&complete(&train_sigma(&u.to_string())));
+            classifier::probabilities(&net, &z, &inputs.theta)
         })
         .collect()
 }
@@ -217,48 +254,32 @@ fn train_autoencoder(sigma: &[Vec<f32>], conditions: &[&str], rng: &mut Rng) -> 
     encoder
 }
 
-fn features(z: &[f32], theta: &[f32; 4]) -> Vec<f32> {
-    let mut x = z.to_vec();
-    x.extend_from_slice(theta);
-    x
-}
-
 /// F([z; θ]): three fully connected layers (16, 16, 1) on binary cross-entropy, Adam at
-/// the paper's rate and batch; each epoch draws `points` Θ_union points per user.
-fn train_classifier(
-    z: &[Vec<f32>],
-    labels: &[&release_views::labels::Bits],
-    theta: &[[f32; 4]],
-    (epochs, points): (usize, usize),
-    rng: &mut Rng,
-) -> Mlp {
-    let mut net = Mlp::new(&[LATENT + 4, HIDDEN, HIDDEN, 1], rng);
+/// the paper's rate and batch, for `options.epochs` passes over `options.points`.
+fn train_classifier(examples: &Examples, options: GraceOptions, rng: &mut Rng) -> Mlp {
+    let mut net = Mlp::new(&[classifier::INPUTS, HIDDEN, HIDDEN, 1], rng);
     let mut adam = Adam::new(&net, RATE);
-    for _ in 0..epochs {
-        let mut draws: Vec<(u32, u32)> = (0..z.len())
-            .flat_map(|u| (0..points).map(move |_| u as u32))
-            .map(|u| (u, rng.below(theta.len()) as u32))
-            .collect();
-        rng.shuffle(&mut draws);
-        let (mut trace, mut scratch, mut x) = (Trace::default(), Scratch::default(), Vec::new());
-        for batch in draws.chunks(BATCH) {
-            let mut grads = net.zeroed();
-            for &(u, p) in batch {
-                let (u, p) = (u as usize, p as usize);
-                x.clear();
-                x.extend_from_slice(&z[u]);
-                x.extend_from_slice(&theta[p]);
-                net.forward_into(&x, &mut trace);
-                let out = sigmoid(trace.values.last().expect("an output")[0]);
-                let y = if labels[u].get(p) { 1.0 } else { 0.0 };
-                net.backward_into(&trace, &[out - y], &mut grads, &mut scratch);
-            }
+    let (users, points) = (examples.z.len(), examples.theta.len());
+    let every_point = || (0..users as u32).flat_map(|u| (0..points as u32).map(move |p| (u, p)));
+    let mut draws: Vec<(u32, u32)> = match options.points {
+        Points::All => every_point().collect(),
+        Points::PerUser(_) => Vec::new(),
+    };
+    let mut order = Vec::new();
+    for _ in 0..options.epochs {
+        if let Points::PerUser(n) = options.points {
+            draws.clear();
+            draws.extend(
+                (0..users as u32)
+                    .flat_map(|u| std::iter::repeat_n(u, n))
+                    .map(|u| (u, rng.below(points) as u32)),
+            );
+        }
+        order::shuffle_into(&draws, rng, &mut order);
+        for batch in order.chunks(BATCH) {
+            let grads = classifier::batch_gradient(&net, examples, batch);
             adam.step(&mut net, &grads, batch.len());
         }
     }
     net
-}
-
-fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
 }

@@ -1,5 +1,6 @@
 //! The small dense networks of the GRACE model, by hand: fully connected layers on f32,
-//! ReLU between them, and Adam. One thread and a fixed order of every sum, so the same
+//! ReLU between them, and Adam, one example at a time (the autoencoder; the classifier's
+//! batches go through [`super::classifier`]). A fixed order of every sum, so the same
 //! seed gives the same weights on any machine and thread count.
 
 use schema::rng::Rng;
@@ -65,13 +66,6 @@ pub struct Mlp {
     pub layers: Vec<Dense>,
 }
 
-/// The gradients passed back through the layers, reused from example to example.
-#[derive(Default)]
-pub struct Scratch {
-    pub dy: Vec<f32>,
-    dx: Vec<f32>,
-}
-
 /// The activations of one forward pass, kept for the backward pass.
 #[derive(Default)]
 pub struct Trace {
@@ -90,25 +84,16 @@ impl Mlp {
     }
 
     pub fn forward(&self, x: &[f32]) -> Trace {
-        let mut trace = Trace { values: Vec::new() };
-        self.forward_into(x, &mut trace);
-        trace
-    }
-
-    /// As [`Mlp::forward`], into `trace`'s buffers (no allocation once they have grown).
-    pub fn forward_into(&self, x: &[f32], trace: &mut Trace) {
-        trace.values.resize(self.layers.len() + 1, Vec::new());
-        trace.values[0].clear();
-        trace.values[0].extend_from_slice(x);
+        let mut values = vec![x.to_vec()];
         for (k, layer) in self.layers.iter().enumerate() {
-            let (done, rest) = trace.values.split_at_mut(k + 1);
-            let y = &mut rest[0];
-            y.resize(layer.outputs, 0.0);
-            layer.forward(&done[k], y);
+            let mut y = vec![0.0; layer.outputs];
+            layer.forward(&values[k], &mut y);
             if k + 1 < self.layers.len() {
                 y.iter_mut().for_each(|v| *v = v.max(0.0));
             }
+            values.push(y);
         }
+        Trace { values }
     }
 
     pub fn output(&self, x: &[f32]) -> Vec<f32> {
@@ -117,39 +102,21 @@ impl Mlp {
 
     /// Adds the example's gradients to `grads`, given dL/d(output); returns dL/d(input).
     pub fn backward(&self, trace: &Trace, d_output: &[f32], grads: &mut [Dense]) -> Vec<f32> {
-        let mut scratch = Scratch::default();
-        self.backward_into(trace, d_output, grads, &mut scratch);
-        scratch.dy
-    }
-
-    /// As [`Mlp::backward`], leaving dL/d(input) in `scratch.dy`.
-    pub fn backward_into(
-        &self,
-        trace: &Trace,
-        d_output: &[f32],
-        grads: &mut [Dense],
-        scratch: &mut Scratch,
-    ) {
-        scratch.dy.clear();
-        scratch.dy.extend_from_slice(d_output);
+        let mut dy = d_output.to_vec();
         for k in (0..self.layers.len()).rev() {
             if k + 1 < self.layers.len() {
                 // Through the ReLU that followed layer k.
-                for (g, y) in scratch.dy.iter_mut().zip(&trace.values[k + 1]) {
+                for (g, y) in dy.iter_mut().zip(&trace.values[k + 1]) {
                     if *y <= 0.0 {
                         *g = 0.0;
                     }
                 }
             }
-            scratch.dx.resize(self.layers[k].inputs, 0.0);
-            self.layers[k].backward(
-                &trace.values[k],
-                &scratch.dy,
-                &mut grads[k],
-                &mut scratch.dx,
-            );
-            std::mem::swap(&mut scratch.dy, &mut scratch.dx);
+            let mut dx = vec![0.0; self.layers[k].inputs];
+            self.layers[k].backward(&trace.values[k], &dy, &mut grads[k], &mut dx);
+            dy = dx;
         }
+        dy
     }
 
     pub fn zeroed(&self) -> Vec<Dense> {

@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 const GRACE: GraceOptions = GraceOptions {
     epochs: 1,
     seed: 0,
-    points_per_user: reference_models::grace::POINTS_PER_USER,
+    points: reference_models::grace::Points::PerUser(98_304),
 };
 
 fn request<'a>(release: &'a Path, predictions: &'a Path) -> EvalRequest<'a> {

@@ -2,10 +2,9 @@
 //! layers, a sigmoid and binary cross-entropy on the output.
 //!
 //! Examples go through in blocks of [`LANES`], one example per lane, every value of a
-//! layer a row of lanes: each lane does the arithmetic of one example, operation by
-//! operation, in a fixed order, so the vector width the compiler picks (SSE2 here, AVX
-//! there) never changes a bit, and no fused multiply-add is ever formed (Rust does not
-//! contract). A batch is cut into shares of [`SHARE`] examples, a fixed size: each share
+//! layer one vector of lanes ([`super::lanes`]): each lane does the arithmetic of one
+//! example, operation by operation, in a fixed order, so which vector the CPU has never
+//! changes a bit. A batch is cut into shares of [`SHARE`] examples, a fixed size: each share
 //! sums its examples' gradients per lane, its lanes are added in a fixed tree, and the
 //! shares in order — so the same bytes come out on one thread or many.
 

@@ -21,9 +21,10 @@ pub const SHARE: usize = 512;
 /// The classifier's input: the user's latent z, then θ.
 pub const INPUTS: usize = LATENT + 4;
 
-/// The classifier's weights, each one already in every lane (`w[o][i]`: output o, input
-/// i), so that the kernels only load them.
-struct Weights<L> {
+/// One vector of lanes per parameter of the classifier (`w[o][i]`: output o, input i): as
+/// its weights, each weight in every lane, so that the kernels only load them; as a
+/// share's gradient, each lane a partial sum.
+struct Parameters<L> {
     w1: [[L; INPUTS]; HIDDEN],
     b1: [L; HIDDEN],
     w2: [[L; HIDDEN]; HIDDEN],
@@ -32,14 +33,14 @@ struct Weights<L> {
     b3: L,
 }
 
-impl<L: Lanes> Weights<L> {
+impl<L: Lanes> Parameters<L> {
     #[inline(always)]
-    fn of(net: &Mlp) -> Box<Weights<L>> {
+    fn weights(net: &Mlp) -> Box<Parameters<L>> {
         let [l1, l2, l3] = &net.layers[..] else {
             unreachable!("the classifier has three layers")
         };
         let splat = |w: &[f32], o: usize| L::splat(w[o]);
-        Box::new(Weights {
+        Box::new(Parameters {
             w1: std::array::from_fn(|o| std::array::from_fn(|i| splat(&l1.w, o * INPUTS + i))),
             b1: std::array::from_fn(|o| splat(&l1.b, o)),
             w2: std::array::from_fn(|o| std::array::from_fn(|i| splat(&l2.w, o * HIDDEN + i))),
@@ -48,23 +49,11 @@ impl<L: Lanes> Weights<L> {
             b3: splat(&l3.b, 0),
         })
     }
-}
 
-/// A share's gradient, every parameter as one partial sum per lane.
-struct LaneGradient<L> {
-    w1: [[L; INPUTS]; HIDDEN],
-    b1: [L; HIDDEN],
-    w2: [[L; HIDDEN]; HIDDEN],
-    b2: [L; HIDDEN],
-    w3: [L; HIDDEN],
-    b3: L,
-}
-
-impl<L: Lanes> LaneGradient<L> {
     #[inline(always)]
-    fn zero() -> Box<LaneGradient<L>> {
+    fn zero() -> Box<Parameters<L>> {
         let z = L::zero();
-        Box::new(LaneGradient {
+        Box::new(Parameters {
             w1: [[z; INPUTS]; HIDDEN],
             b1: [z; HIDDEN],
             w2: [[z; HIDDEN]; HIDDEN],
@@ -74,7 +63,7 @@ impl<L: Lanes> LaneGradient<L> {
         })
     }
 
-    /// Its parameters in layer order (w1, b1, w2, b2, w3, b3), lanes summed.
+    /// The parameters in layer order (w1, b1, w2, b2, w3, b3), each one's lanes summed.
     #[inline(always)]
     fn sums(&self) -> Vec<f32> {
         let flat = self
@@ -163,7 +152,7 @@ fn relu<L: Lanes, const O: usize>(y: &mut [L; O]) {
 }
 
 #[inline(always)]
-fn forward<L: Lanes>(p: &Weights<L>, x: &[L; INPUTS]) -> Activations<L> {
+fn forward<L: Lanes>(p: &Parameters<L>, x: &[L; INPUTS]) -> Activations<L> {
     let mut h1 = dense(&p.w1, &p.b1, x);
     relu(&mut h1);
     let mut h2 = dense(&p.w2, &p.b2, &h1);
@@ -195,11 +184,11 @@ fn outer<L: Lanes, const I: usize, const O: usize>(
 /// dL/dlogit is `sigmoid(logit) − y`; adds the block's gradients to `g`.
 #[inline(always)]
 fn backward<L: Lanes>(
-    p: &Weights<L>,
+    p: &Parameters<L>,
     block: &Block,
     x: &[L; INPUTS],
     a: &Activations<L>,
-    g: &mut LaneGradient<L>,
+    g: &mut Parameters<L>,
 ) {
     let out = L::of(&a.logit.to_array().map(sigmoid));
     let d3 = out.sub(L::of(&block.y)).where_positive(L::of(&block.live));
@@ -283,8 +272,8 @@ unsafe fn gradient_avx(net: &Mlp, blocks: &[Block]) -> Vec<f32> {
 
 #[inline(always)]
 fn gradient<L: Lanes>(net: &Mlp, blocks: &[Block]) -> Vec<f32> {
-    let p = Weights::<L>::of(net);
-    let mut g = LaneGradient::<L>::zero();
+    let p = Parameters::<L>::weights(net);
+    let mut g = Parameters::<L>::zero();
     for block in blocks {
         let x = block.x.each_ref().map(L::of);
         let a = forward(&p, &x);
@@ -338,7 +327,7 @@ unsafe fn probabilities_avx(net: &Mlp, z: &[f32; LATENT], theta: &[[f32; 4]], ou
 
 #[inline(always)]
 fn probabilities_into<L: Lanes>(net: &Mlp, z: &[f32; LATENT], theta: &[[f32; 4]], out: &mut [f32]) {
-    let p = Weights::<L>::of(net);
+    let p = Parameters::<L>::weights(net);
     for (out, theta) in out.chunks_mut(LANES).zip(theta.chunks(LANES)) {
         let mut angles = [[0.0; LANES]; 4];
         for (l, t) in theta.iter().enumerate() {

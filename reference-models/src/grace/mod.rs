@@ -260,26 +260,40 @@ fn train_classifier(examples: &Examples, options: GraceOptions, rng: &mut Rng) -
     let mut net = Mlp::new(&[classifier::INPUTS, HIDDEN, HIDDEN, 1], rng);
     let mut adam = Adam::new(&net, RATE);
     let (users, points) = (examples.z.len(), examples.theta.len());
-    let every_point = || (0..users as u32).flat_map(|u| (0..points as u32).map(move |p| (u, p)));
-    let mut draws: Vec<(u32, u32)> = match options.points {
-        Points::All => every_point().collect(),
-        Points::PerUser(_) => Vec::new(),
-    };
-    let mut order = Vec::new();
+    let (mut draws, mut order) = (Vec::new(), Vec::new());
     for _ in 0..options.epochs {
-        if let Points::PerUser(n) = options.points {
-            draws.clear();
-            draws.extend(
-                (0..users as u32)
-                    .flat_map(|u| std::iter::repeat_n(u, n))
-                    .map(|u| (u, rng.below(points) as u32)),
-            );
+        match options.points {
+            Points::All => {
+                order::shuffle_into(users * points, |r| every_point(r, points), rng, &mut order)
+            }
+            Points::PerUser(n) => {
+                draws.clear();
+                draws.extend(
+                    (0..users as u32)
+                        .flat_map(|u| std::iter::repeat_n(u, n))
+                        .map(|u| (u, rng.below(points) as u32)),
+                );
+                let drawn = |r: std::ops::Range<usize>| draws[r].iter().copied();
+                order::shuffle_into(draws.len(), drawn, rng, &mut order);
+            }
         }
-        order::shuffle_into(&draws, rng, &mut order);
         for batch in order.chunks(BATCH) {
             let grads = classifier::batch_gradient(&net, examples, batch);
             adam.step(&mut net, &grads, batch.len());
         }
     }
     net
+}
+
+/// The (user, point) pairs at `range` of the order user by user, point by point.
+fn every_point(range: std::ops::Range<usize>, points: usize) -> impl Iterator<Item = (u32, u32)> {
+    let (mut user, mut point) = (range.start / points, range.start % points);
+    range.map(move |_| {
+        let pair = (user as u32, point as u32);
+        point += 1;
+        if point == points {
+            (user, point) = (user + 1, 0);
+        }
+        pair
+    })
 }

@@ -6,28 +6,41 @@
 
 use rayon::prelude::*;
 use schema::rng::Rng;
+use std::ops::Range;
 
 /// Buckets of the permutation; at 42 M draws each is 5 MB, shuffled in the cache.
 const BUCKETS: usize = 64;
 /// Draws one task sends to buckets.
 const PIECE: usize = 1 << 20;
 
-/// `items` in a uniformly random order, written into `out` (whose allocation an epoch
-/// reuses from the last).
-pub fn shuffle_into<T: Copy + Send + Sync>(items: &[T], rng: &mut Rng, out: &mut Vec<T>) {
+/// The `n` items in a uniformly random order, written into `out` (whose allocation an
+/// epoch reuses from the last). `items(range)` gives the items at those positions of
+/// their first order, which is never held whole: each is made where it lands.
+pub fn shuffle_into<T, I>(
+    n: usize,
+    items: impl Fn(Range<usize>) -> I + Sync,
+    rng: &mut Rng,
+    out: &mut Vec<T>,
+) where
+    T: Copy + Send + Sync,
+    I: Iterator<Item = T>,
+{
     let seed = Rng::new(rng.next_u64());
+    let pieces = || {
+        (0..n.div_ceil(PIECE))
+            .into_par_iter()
+            .map(|p| (p, p * PIECE..n.min((p + 1) * PIECE)))
+    };
     let bucket_of = |p: usize| {
         let mut rng = seed.fork(p as u64);
         move || rng.below(BUCKETS)
     };
     // Each piece's count per bucket, then where each piece's part of each bucket starts.
-    let counts: Vec<[usize; BUCKETS]> = items
-        .par_chunks(PIECE)
-        .enumerate()
+    let counts: Vec<[usize; BUCKETS]> = pieces()
         .map(|(p, piece)| {
             let mut next = bucket_of(p);
             let mut counts = [0; BUCKETS];
-            piece.iter().for_each(|_| counts[next()] += 1);
+            piece.for_each(|_| counts[next()] += 1);
             counts
         })
         .collect();
@@ -42,15 +55,16 @@ pub fn shuffle_into<T: Copy + Send + Sync>(items: &[T], rng: &mut Rng, out: &mut
         bounds[b + 1] = at;
     }
     out.clear();
-    out.extend_from_slice(items);
+    let Some(first) = items(0..n.min(1)).next() else {
+        return;
+    };
+    out.resize(n, first);
     let target = Target(out.as_mut_ptr());
-    items
-        .par_chunks(PIECE)
+    pieces()
         .zip(starts.par_iter_mut())
-        .enumerate()
-        .for_each(|(p, (piece, next_at))| {
+        .for_each(|((p, piece), next_at)| {
             let mut next = bucket_of(p);
-            for &item in piece {
+            for item in items(piece) {
                 let b = next();
                 // SAFETY: the ranges `starts[p][b] .. + counts[p][b]` of all pieces and
                 // buckets tile `out` without overlap, and piece p writes only its own.
@@ -96,7 +110,7 @@ mod tests {
         let items: Vec<u32> = (0..3 * PIECE as u32 + 17).collect();
         let shuffled = |rng: &mut Rng| {
             let mut out = Vec::new();
-            shuffle_into(&items, rng, &mut out);
+            shuffle_into(items.len(), |r| items[r].iter().copied(), rng, &mut out);
             out
         };
         let order = shuffled(&mut Rng::new(5));

@@ -297,3 +297,30 @@ fn every_point(range: std::ops::Range<usize>, points: usize) -> impl Iterator<It
         pair
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn points_are_all_or_a_positive_count_and_print_as_given() {
+        assert_eq!("all".parse::<Points>(), Ok(Points::All));
+        assert_eq!("98304".parse::<Points>(), Ok(Points::PerUser(98_304)));
+        assert!("0"
+            .parse::<Points>()
+            .unwrap_err()
+            .contains("at least one point"));
+        assert!("ten"
+            .parse::<Points>()
+            .unwrap_err()
+            .contains("neither `all`"));
+        assert_eq!(Points::All.to_string(), "all");
+        assert_eq!(Points::PerUser(5).to_string(), "5");
+    }
+
+    #[test]
+    fn every_point_counts_user_by_user_from_any_start() {
+        let pairs: Vec<(u32, u32)> = every_point(4..9, 3).collect();
+        assert_eq!(pairs, [(1, 1), (1, 2), (2, 0), (2, 1), (2, 2)]);
+    }
+}

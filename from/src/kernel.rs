@@ -46,9 +46,8 @@ impl KernelColumns {
         out
     }
 
-    /// Column `i` into `out` (one value per training point), on the calling thread: a column of 30 k
-    /// points takes tens of microseconds, less than waking a second thread costs; the fit
-    /// computes columns on several threads where it needs many at once.
+    /// Column `i` into `out` (one value per training point), on the calling thread: a
+    /// second thread for one column (50 µs at 16 k points) gained nothing measurable.
     pub fn fill_column(&self, i: usize, out: &mut [MaybeUninit<f32>]) {
         let xi = self.coords.each_ref().map(|c| c[i]);
         for (c, chunk) in out.chunks_mut(CHUNK).enumerate() {
@@ -70,7 +69,9 @@ impl KernelColumns {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn fill_avx2(&self, start: usize, xi: &[f64; 4], out: &mut [MaybeUninit<f32>]) {
-        self.fill_baseline(start, xi, out)
+        let coords = self.coords.each_ref().map(|v| &v[start..start + out.len()]);
+        let done = avx2::fill(coords, xi, -self.gamma, out);
+        self.fill_baseline(start + done, xi, &mut out[done..]);
     }
 
     /// An indexed loop, inlined into each caller, so it is compiled (and vectorised)
@@ -114,35 +115,15 @@ pub fn exp_nonpositive(x: f64) -> f64 {
 /// Horner chains fill the vector units where one chain would wait on each step's latency.
 #[inline(always)]
 fn exp_nonpositive_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
-    const LOG2_E: f64 = std::f64::consts::LOG2_E;
-    // ln 2 split as fdlibm does, so that k·LN2_HI is exact for |k| < 2¹¹.
-    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
-    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
-    // Adding 1.5·2⁵² rounds to an integer, held in the low mantissa bits.
-    const ROUND: f64 = 6_755_399_441_055_744.0;
     let (mut shifted, mut r) = ([0.0; N], [0.0; N]);
     for i in 0..N {
-        let x = x[i].max(-708.0);
+        let x = x[i].max(EXP_FLOOR);
         shifted[i] = x * LOG2_E + ROUND;
         let k = shifted[i] - ROUND;
         r[i] = (x - k * LN2_HI) - k * LN2_LO;
     }
     let mut p = [1.0 / 6_227_020_800.0; N];
-    for f in [
-        479_001_600.0,
-        39_916_800.0,
-        3_628_800.0,
-        362_880.0,
-        40_320.0,
-        5_040.0,
-        720.0,
-        120.0,
-        24.0,
-        6.0,
-        2.0,
-        1.0,
-        1.0,
-    ] {
+    for f in TAYLOR_DIVISORS {
         for (p, r) in p.iter_mut().zip(r) {
             *p = *p * r + 1.0 / f;
         }
@@ -152,6 +133,110 @@ fn exp_nonpositive_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
         *p *= f64::from_bits(k_bits.wrapping_add(1023).wrapping_shl(52));
     }
     p
+}
+
+const EXP_FLOOR: f64 = -708.0;
+const LOG2_E: f64 = std::f64::consts::LOG2_E;
+// ln 2 split as fdlibm does, so that k·LN2_HI is exact for |k| < 2¹¹.
+const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+// Adding 1.5·2⁵² rounds to an integer, held in the low mantissa bits.
+const ROUND: f64 = 6_755_399_441_055_744.0;
+/// The Horner steps after the leading 1/13!: p ← p·r + 1/f.
+const TAYLOR_DIVISORS: [f64; 13] = [
+    479_001_600.0,
+    39_916_800.0,
+    3_628_800.0,
+    362_880.0,
+    40_320.0,
+    5_040.0,
+    720.0,
+    120.0,
+    24.0,
+    6.0,
+    2.0,
+    1.0,
+    1.0,
+];
+
+/// The column loop written in AVX2 registers. LLVM's vectorisation of the array-lane loop
+/// above spilled every Horner step to the stack and built each vector from scalar loads
+/// (4.5 ns a kernel value on a 16 k-point fit); this does the baseline's operations, in its
+/// order and without fused multiply-adds, on four values a register, two registers at a
+/// time — the same bits.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::*;
+    use std::arch::x86_64::*;
+
+    /// Registers of four values each computed side by side: independent Horner chains
+    /// enough to hide each step's latency.
+    const REGISTERS: usize = 4;
+    const BLOCK: usize = 4 * REGISTERS;
+
+    /// k(xᵢ, xⱼ) for the j of `coords` in whole blocks; returns how many it filled.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn fill(
+        coords: [&[f64]; 4],
+        xi: &[f64; 4],
+        minus_gamma: f64,
+        out: &mut [MaybeUninit<f32>],
+    ) -> usize {
+        let blocks = out.len() / BLOCK;
+        let xi = xi.map(|v| _mm256_set1_pd(v));
+        let g = _mm256_set1_pd(minus_gamma);
+        let exponent = |at: usize| {
+            let d = |k: usize| {
+                // SAFETY: at + 4 ≤ BLOCK·blocks ≤ out.len(), every coordinate slice's length.
+                let v = unsafe { _mm256_loadu_pd(coords[k].as_ptr().add(at)) };
+                let d = _mm256_sub_pd(v, xi[k]);
+                _mm256_mul_pd(d, d)
+            };
+            let sum = _mm256_add_pd(_mm256_add_pd(_mm256_add_pd(d(0), d(1)), d(2)), d(3));
+            _mm256_mul_pd(g, sum)
+        };
+        let out_ptr = out.as_mut_ptr() as *mut f32;
+        for b in 0..blocks {
+            let x: [__m256d; REGISTERS] = std::array::from_fn(|r| exponent(BLOCK * b + 4 * r));
+            for (r, v) in exp_nonpositive_registers(x).into_iter().enumerate() {
+                // SAFETY: BLOCK·b + 4·r + 4 ≤ out.len(); `as f32` and cvtpd2ps both round
+                // to nearest.
+                unsafe { _mm_storeu_ps(out_ptr.add(BLOCK * b + 4 * r), _mm256_cvtpd_ps(v)) };
+            }
+        }
+        BLOCK * blocks
+    }
+
+    /// `exp_nonpositive_lanes` of each register, step by step across them.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn exp_nonpositive_registers(x: [__m256d; REGISTERS]) -> [__m256d; REGISTERS] {
+        let [floor, log2_e, round, ln2_hi, ln2_lo] =
+            [EXP_FLOOR, LOG2_E, ROUND, LN2_HI, LN2_LO].map(|v| _mm256_set1_pd(v));
+        let x = x.map(|x| _mm256_max_pd(x, floor));
+        let shifted = x.map(|x| _mm256_add_pd(_mm256_mul_pd(x, log2_e), round));
+        let r: [__m256d; REGISTERS] = std::array::from_fn(|i| {
+            let k = _mm256_sub_pd(shifted[i], round);
+            _mm256_sub_pd(
+                _mm256_sub_pd(x[i], _mm256_mul_pd(k, ln2_hi)),
+                _mm256_mul_pd(k, ln2_lo),
+            )
+        });
+        let mut p = [_mm256_set1_pd(1.0 / 6_227_020_800.0); REGISTERS];
+        for f in TAYLOR_DIVISORS {
+            let c = _mm256_set1_pd(1.0 / f);
+            for (p, r) in p.iter_mut().zip(r) {
+                *p = _mm256_add_pd(_mm256_mul_pd(*p, r), c);
+            }
+        }
+        let bias = _mm256_set1_epi64x(ROUND.to_bits() as i64);
+        let one = _mm256_set1_epi64x(1023);
+        std::array::from_fn(|i| {
+            let k = _mm256_sub_epi64(_mm256_castpd_si256(shifted[i]), bias);
+            let scale = _mm256_slli_epi64::<52>(_mm256_add_epi64(k, one));
+            _mm256_mul_pd(p[i], _mm256_castsi256_pd(scale))
+        })
+    }
 }
 
 #[cfg(test)]
@@ -176,8 +261,26 @@ mod tests {
     }
 
     #[test]
-    fn a_column_is_the_rbf_kernel_of_each_point() {
-        let x: Vec<Point> = (0..20_000)
+    fn every_path_computes_the_same_bits() {
+        // 20,003 points: whole AVX2 blocks, then a remainder for the baseline loop.
+        let x = points(20_003);
+        let columns = KernelColumns::new(&x, 0.0003);
+        for i in [0, 5, 20_002] {
+            let xi = columns.coords.each_ref().map(|c| c[i]);
+            let mut baseline = vec![MaybeUninit::uninit(); x.len()];
+            columns.fill_baseline(0, &xi, &mut baseline);
+            // SAFETY: fill_baseline wrote every value.
+            let baseline: Vec<u32> = baseline
+                .iter()
+                .map(|v| unsafe { v.assume_init() }.to_bits())
+                .collect();
+            let dispatched: Vec<u32> = columns.column(i).iter().map(|v| v.to_bits()).collect();
+            assert!(baseline == dispatched, "column {i}");
+        }
+    }
+
+    fn points(n: usize) -> Vec<Point> {
+        (0..n)
             .map(|i| {
                 let t = i as f64;
                 [
@@ -187,7 +290,12 @@ mod tests {
                     t % 140.0,
                 ]
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn a_column_is_the_rbf_kernel_of_each_point() {
+        let x = points(20_000);
         let columns = KernelColumns::new(&x, 0.0003);
         for i in [0, 7, 19_999] {
             let column = columns.column(i);

@@ -8,3 +8,4 @@ pub mod grid;
 mod kernel;
 pub mod labels;
 pub mod svm;
+mod violation;

@@ -11,6 +11,7 @@
 
 use crate::cache::ColumnCache;
 pub use crate::kernel::{rbf, Point};
+use crate::violation::{last_largest, AT_UPPER, OPEN};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SvmParams {
@@ -76,28 +77,19 @@ enum Bound {
     Free,
 }
 
-/// libsvm's second-order working-set selection (WSS 3) over `candidates`, in their order:
-/// ties go to the last, as in libsvm, so the same pair is chosen. `not_lower` are the
-/// candidates not at their lower bound, in the same order: the only ones j can be.
+/// libsvm's second-order working-set selection (WSS 3), given its first variable `i`
+/// (the last of the largest −∇f below the upper bound, `None` if every one is at it).
+/// `not_lower` are the candidates not at their lower bound, in their order: the only ones
+/// j can be; ties go to the last, as in libsvm, so the same pair is chosen.
 fn select_pair(
-    candidates: impl Iterator<Item = usize>,
+    i: Option<usize>,
     not_lower: impl Iterator<Item = usize>,
     grad: &[f64],
-    bound: &[Bound],
     cache: &mut ColumnCache,
     tol: f64,
 ) -> Option<(usize, usize)> {
-    let mut gmax = f64::NEG_INFINITY;
-    let mut i = usize::MAX;
-    for t in candidates {
-        if bound[t] != Bound::Upper && -grad[t] >= gmax {
-            gmax = -grad[t];
-            i = t;
-        }
-    }
-    if i == usize::MAX {
-        return None;
-    }
+    let i = i?;
+    let gmax = -grad[i];
     let qi = cache.get(i);
     let qi = cache.column(qi);
     let mut gmax2 = f64::NEG_INFINITY;
@@ -126,6 +118,8 @@ struct Solver {
     /// Gradient contribution of the alphas at their upper bound (for unshrinking).
     grad_bar: Vec<f64>,
     bound: Vec<Bound>,
+    /// `violation::OPEN` for a variable below its upper bound, `AT_UPPER` at it.
+    open: Vec<f64>,
     /// The variables not at their lower bound, in index order.
     not_lower: Vec<usize>,
     /// The variables by position, libsvm's `active_set`: the first `active_size` are the
@@ -162,6 +156,7 @@ pub fn fit(x: &[Point], p: &SvmParams) -> Result<OneClassSvm, SvmError> {
     let bound: Vec<Bound> = alpha.iter().map(|&a| bound_of(a)).collect();
     let mut s = Solver {
         not_lower: (0..l).filter(|&t| bound[t] != Bound::Lower).collect(),
+        open: bound.iter().map(|&b| open_of(b)).collect(),
         bound,
         alpha,
         grad: vec![0.0; l],
@@ -205,6 +200,14 @@ fn starting_alphas(l: usize, nu: f64) -> Vec<f64> {
         left -= *a;
     }
     alpha
+}
+
+fn open_of(bound: Bound) -> f64 {
+    if bound == Bound::Upper {
+        AT_UPPER
+    } else {
+        OPEN
+    }
 }
 
 fn bound_of(a: f64) -> Bound {
@@ -288,20 +291,30 @@ impl Solver {
             permuted,
             grad,
             bound,
+            open,
             not_lower,
             cache,
             tol,
             ..
         } = self;
         if *permuted {
-            let active = order[..*active_size].iter().copied();
-            let not_lower = active.clone().filter(|&t| bound[t] != Bound::Lower);
-            select_pair(active, not_lower, grad, bound, cache, *tol)
+            let active = &order[..*active_size];
+            let i = active
+                .iter()
+                .copied()
+                .filter(|&t| bound[t] != Bound::Upper)
+                .fold(None, |i: Option<usize>, t| match i {
+                    Some(i) if -grad[t] < -grad[i] => Some(i),
+                    _ => Some(t),
+                });
+            let not_lower = active.iter().copied().filter(|&t| bound[t] != Bound::Lower);
+            select_pair(i, not_lower, grad, cache, *tol)
         } else {
             // Positions are indices: the ones not at 0 are listed, ~νn of n.
             let active = *active_size;
+            let i = last_largest(&grad[..active], &open[..active]);
             let not_lower = not_lower.iter().copied().take_while(|&t| t < active);
-            select_pair(0..active, not_lower, grad, bound, cache, *tol)
+            select_pair(i, not_lower, grad, cache, *tol)
         }
     }
 
@@ -352,6 +365,7 @@ impl Solver {
             let was_upper = self.bound[t] == Bound::Upper;
             let was_lower = self.bound[t] == Bound::Lower;
             self.bound[t] = bound_of(self.alpha[t]);
+            self.open[t] = open_of(self.bound[t]);
             let is_lower = self.bound[t] == Bound::Lower;
             if was_lower != is_lower {
                 match self.not_lower.binary_search(&t) {

@@ -130,8 +130,8 @@ def synth_angles(binary, tmp):
 def timing_rows(r, steps):
     """Fit and grid times of one file as rows of scripts/bench's table."""
     what = f"{r['file']} ({r['frames']} frames)"
-    return [{"benchmark": f"fROM fit, {what}", "measure": "s", "ours": f"{r['fit'][0]:.2f} s",
-             "peer": f"{r['fit'][1]:.2f} s", "peer_name": "scikit-learn OneClassSVM.fit",
+    return [{"benchmark": f"fROM fit, {what}", "measure": "s", "ours": f"{r['fit'][0]:.3f} s",
+             "peer": f"{r['fit'][1]:.3f} s", "peer_name": "scikit-learn OneClassSVM.fit",
              "ratio": r["fit"][1] / r["fit"][0]},
             {"benchmark": f"fROM grid {steps}^4 (`from grid`, with its Parquet write), {what}",
              "measure": "s", "ours": f"{r['grid'][0]:.2f} s",

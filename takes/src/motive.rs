@@ -10,7 +10,7 @@
 //! number where one is expected.
 
 use super::lines::DelimitedLines;
-use super::number::parse_cell_bytes;
+use super::number::{parse_cell_bytes, Decimal};
 use super::{LengthUnit, MarkerKind, MarkerTrack, RigidTrack, Take, TakeFormat};
 use crate::{FileError, Location};
 use rayon::prelude::*;
@@ -468,19 +468,51 @@ fn parse_rows(
 }
 
 /// The positions of the commas in `line`, into `cuts`, and whether the line holds a quote
-/// (then the commas do not all separate cells). Eight bytes are compared at a time into
-/// masks whose set bits are then read off: much cheaper than a search per comma when
-/// cells are a few bytes long.
+/// (then the commas do not all separate cells). Bytes are compared 32 at a time (AVX2) or
+/// eight at a time (SWAR) into masks whose set bits are then read off: much cheaper than
+/// a search per comma when cells are a few bytes long.
 fn find_commas(line: &[u8], cuts: &mut Vec<usize>) -> bool {
     cuts.clear();
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { find_commas_avx2(line, cuts) };
+    }
+    find_commas_from(line, 0, cuts, false)
+}
+
+/// `find_commas` over whole 32-byte blocks, then `find_commas_from` over the rest.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn find_commas_avx2(line: &[u8], cuts: &mut Vec<usize>) -> bool {
+    use std::arch::x86_64::*;
+    let (comma, quote) = (_mm256_set1_epi8(b',' as i8), _mm256_set1_epi8(b'"' as i8));
     let mut quotes = 0;
-    let mut words = line.chunks_exact(8);
+    let blocks = line.len() / 32;
+    for b in 0..blocks {
+        // SAFETY: 32·b + 32 ≤ line.len().
+        let v = unsafe { _mm256_loadu_si256(line.as_ptr().add(32 * b) as *const __m256i) };
+        let mut commas = _mm256_movemask_epi8(_mm256_cmpeq_epi8(v, comma)) as u32;
+        quotes |= _mm256_movemask_epi8(_mm256_cmpeq_epi8(v, quote));
+        while commas != 0 {
+            cuts.push(32 * b + commas.trailing_zeros() as usize);
+            commas &= commas - 1;
+        }
+    }
+    find_commas_from(line, 32 * blocks, cuts, quotes != 0)
+}
+
+/// `find_commas` from byte `start` on, eight bytes at a time; `quoted` if a quote was seen
+/// before it.
+fn find_commas_from(line: &[u8], start: usize, cuts: &mut Vec<usize>, quoted: bool) -> bool {
+    let mut quotes = u64::from(quoted);
+    let mut words = line[start..].chunks_exact(8);
     for (k, word) in (&mut words).enumerate() {
         let word = u64::from_le_bytes(word.try_into().expect("8 bytes"));
         let mut commas = byte_mask(word, b',');
         quotes |= byte_mask(word, b'"');
         while commas != 0 {
-            cuts.push(8 * k + commas.trailing_zeros() as usize / 8);
+            cuts.push(start + 8 * k + commas.trailing_zeros() as usize / 8);
             commas &= commas - 1;
         }
     }
@@ -525,6 +557,7 @@ fn fast_row(line: &[u8], cuts: &[usize], layout: &RowLayout, rows: &mut Rows) ->
     let (Some(frame), Some(Some(time))) = (frame_number(cell(0)), fast_number(cell(1))) else {
         return false;
     };
+    let time = time.value();
     let done = rows.frames.len();
     let stored = layout
         .spans
@@ -558,15 +591,16 @@ fn fast_values<'a, const N: usize>(
     cell: &impl Fn(usize) -> (&'a [u8], usize),
     first: usize,
 ) -> Option<[f64; N]> {
-    let mut values = [f64::NAN; N];
+    let mut digits = [Decimal::exact(f64::NAN); N];
     let mut present = 0;
-    for (k, slot) in values.iter_mut().enumerate() {
-        if let Some(v) = fast_number(cell(first + k))? {
-            *slot = v;
+    for (k, slot) in digits.iter_mut().enumerate() {
+        if let Some(d) = fast_number(cell(first + k))? {
+            *slot = d;
             present += 1;
         }
     }
-    (present == 0 || present == N).then_some(values)
+    let (mantissas, scales) = (digits.map(|d| d.mantissa), digits.map(|d| d.scale));
+    (present == 0 || present == N).then(|| std::array::from_fn(|k| mantissas[k] / scales[k]))
 }
 
 /// A frame number as Motive writes it: digits, optionally after a minus.
@@ -588,12 +622,12 @@ fn frame_number((from, len): (&[u8], usize)) -> Option<i64> {
 
 /// A cell that `number::parse_plain_decimal` reads (`Some(None)` if empty).
 #[inline(always)]
-fn fast_number((from, len): (&[u8], usize)) -> Option<Option<f64>> {
+fn fast_number((from, len): (&[u8], usize)) -> Option<Option<Decimal>> {
     if len == 0 {
         return Some(None);
     }
     super::number::motive_cell(from, len)
-        .or_else(|| super::number::parse_plain_decimal(&from[..len]))
+        .or_else(|| super::number::parse_plain_decimal(&from[..len]).map(Decimal::exact))
         .map(Some)
 }
 
@@ -1040,21 +1074,26 @@ mod tests {
         }
     }
 
-    /// Every byte value at every position of a word and of the remainder, between two
-    /// commas: only `,` is a cut and only `"` a quote (`\xac` shares the comma's low bits,
-    /// `+` and `-` are its neighbours, whose difference would borrow across bytes).
+    /// Every byte value at every position of a 32-byte block, of a word and of the
+    /// remainder, between two commas: only `,` is a cut and only `"` a quote (`\xac` shares
+    /// the comma's low bits, `+` and `-` are its neighbours, whose difference would borrow
+    /// across bytes).
     #[test]
-    fn commas_are_found_eight_bytes_at_a_time_exactly() {
+    fn commas_are_found_many_bytes_at_a_time_exactly() {
         let mut cuts = Vec::new();
-        for len in [1, 7, 8, 9, 16, 23] {
+        for len in [1, 7, 8, 9, 16, 23, 32, 33, 41, 64, 75] {
             for at in 0..len {
                 for byte in 0..=255u8 {
                     let mut line = vec![b'5'; len];
                     line[at.saturating_sub(1)] = b',';
                     line[(at + 1).min(len - 1)] = b',';
                     line[at] = byte;
-                    let quoted = find_commas(&line, &mut cuts);
                     let commas: Vec<usize> = (0..len).filter(|&i| line[i] == b',').collect();
+                    let quoted = find_commas(&line, &mut cuts);
+                    assert_eq!(cuts, commas, "{line:?}");
+                    assert_eq!(quoted, line.contains(&b'"'), "{line:?}");
+                    cuts.clear();
+                    let quoted = find_commas_from(&line, 0, &mut cuts, false);
                     assert_eq!(cuts, commas, "{line:?}");
                     assert_eq!(quoted, line.contains(&b'"'), "{line:?}");
                 }

@@ -137,12 +137,12 @@ pub(crate) fn parse_plain_decimal(b: &[u8]) -> Option<f64> {
     Some(if negative { -v } else { v })
 }
 
-/// The value of a cell as Motive writes it, `[-+]?d{1,7}(.d{1,7})?`: the `len` bytes that
-/// open `from`. Eight bytes are classified and converted at a time (SWAR). `None` for any
-/// other cell, which `parse_plain_decimal` then reads. The mantissa and the division are
-/// `parse_plain_decimal`'s, so the value is the same to the bit.
+/// A cell as Motive writes it, `[-+]?d{1,7}(.d{1,7})?`: the `len` bytes that open `from`.
+/// Eight bytes are classified and converted at a time (SWAR). `None` for any other cell,
+/// which `parse_plain_decimal` then reads. The mantissa and the division
+/// ([`Decimal::value`]) are `parse_plain_decimal`'s, so the value is the same to the bit.
 #[inline]
-pub(crate) fn motive_cell(from: &[u8], len: usize) -> Option<f64> {
+pub(crate) fn motive_cell(from: &[u8], len: usize) -> Option<Decimal> {
     match from.get(..17) {
         Some(from) => motive_cell_in(from.try_into().expect("17 bytes"), len),
         None => motive_cell_padded(from, len),
@@ -151,14 +151,14 @@ pub(crate) fn motive_cell(from: &[u8], len: usize) -> Option<f64> {
 
 /// The last cells of a row: read from a copy padded with non-digits.
 #[cold]
-fn motive_cell_padded(from: &[u8], len: usize) -> Option<f64> {
+fn motive_cell_padded(from: &[u8], len: usize) -> Option<Decimal> {
     let mut padded = [0u8; 17];
     padded[..len.min(17)].copy_from_slice(&from[..len.min(17)]);
     motive_cell_in(&padded, len)
 }
 
 #[inline(always)]
-fn motive_cell_in(from: &[u8; 17], len: usize) -> Option<f64> {
+fn motive_cell_in(from: &[u8; 17], len: usize) -> Option<Decimal> {
     let negative = from[0] == b'-';
     let sign = usize::from(negative || from[0] == b'+');
     if len > sign + 15 {
@@ -179,8 +179,38 @@ fn motive_cell_in(from: &[u8; 17], len: usize) -> Option<f64> {
         return None;
     };
     // Below 10^14, so the signed conversion (one instruction) is exact.
-    let v = mantissa as i64 as f64 / POWERS_OF_TEN[decimals];
-    Some(if negative { -v } else { v })
+    let m = mantissa as i64 as f64;
+    Some(Decimal {
+        mantissa: if negative { -m } else { m },
+        scale: POWERS_OF_TEN[decimals],
+    })
+}
+
+/// A number as its digits give it, before the one division that makes its value, so that
+/// the divisions of a value's cells are done together, two or four to a vector
+/// instruction: one at a time, waiting on the division was a sixth of a take's parse.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Decimal {
+    /// The digits as an integer, with the sign: exact below 2⁵³.
+    pub mantissa: f64,
+    /// 10 to the number of decimals.
+    pub scale: f64,
+}
+
+impl Decimal {
+    /// A value already made, or NaN for a missing one: divided by 1, it stays itself.
+    pub fn exact(value: f64) -> Decimal {
+        Decimal {
+            mantissa: value,
+            scale: 1.0,
+        }
+    }
+
+    /// `mantissa / scale`, correctly rounded: `parse_plain_decimal`'s value, since
+    /// −(m / s) = (−m) / s exactly.
+    pub fn value(self) -> f64 {
+        self.mantissa / self.scale
+    }
 }
 
 const POWER_OF_TEN_U64: [u64; 8] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000];
@@ -320,7 +350,7 @@ mod tests {
             let plain = parse_plain_decimal(cell.as_bytes()).unwrap();
             for from in [text.as_bytes(), cell.as_bytes()] {
                 if let Some(v) = motive_cell(from, cell.len()) {
-                    assert_eq!(v.to_bits(), plain.to_bits(), "{cell}");
+                    assert_eq!(v.value().to_bits(), plain.to_bits(), "{cell}");
                     read += 1;
                 }
             }
@@ -343,8 +373,14 @@ mod tests {
             "--1.5",
         ] {
             let text = format!("{other},0.000000,0.000000,0.000000");
-            assert_eq!(motive_cell(text.as_bytes(), other.len()), None, "{other}");
-            assert_eq!(motive_cell(other.as_bytes(), other.len()), None, "{other}");
+            assert!(
+                motive_cell(text.as_bytes(), other.len()).is_none(),
+                "{other}"
+            );
+            assert!(
+                motive_cell(other.as_bytes(), other.len()).is_none(),
+                "{other}"
+            );
         }
     }
 }

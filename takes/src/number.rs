@@ -164,6 +164,14 @@ fn motive_cell_in(from: &[u8; 17], len: usize) -> Option<Decimal> {
     if len > sign + 15 {
         return None;
     }
+    let six = (sign + 8..=sign + 14).contains(&len) && from[len - 7] == b'.';
+    if let Some(mantissa) = six.then(|| six_decimals(from, sign, len)).flatten() {
+        let m = mantissa as i64 as f64;
+        return Some(Decimal {
+            mantissa: if negative { -m } else { m },
+            scale: 1e6,
+        });
+    }
     let body = &from[sign..sign + 16];
     let whole = leading_digits(word(&body[..8]))?;
     let (mantissa, decimals) = if sign + whole.count == len {
@@ -213,6 +221,41 @@ impl Decimal {
     }
 }
 
+/// The digits of `d{1,7}.dddddd` (Motive's `%.6f`, the dot already found at `len − 7`) as
+/// an integer. Both parts' lengths follow from the dot, so both are converted at once,
+/// neither waiting on the other's digit count.
+#[inline(always)]
+fn six_decimals(from: &[u8; 17], sign: usize, len: usize) -> Option<u64> {
+    let whole = digits(word(&from[sign..sign + 8]), len - 7 - sign)?;
+    let fraction = digits(word(&from[len - 6..len + 2]), 6)?;
+    Some(whole * 1_000_000 + fraction)
+}
+
+/// The value of the first `count` (1 to 8) bytes of `w` (first byte lowest), if they are
+/// all ASCII digits.
+#[inline(always)]
+fn digits(w: u64, count: usize) -> Option<u64> {
+    const ZEROS: u64 = 0x3030_3030_3030_3030;
+    // As in `leading_digits`: the lowest flag is exact, so none among the first `count`
+    // bytes is flagged exactly when they are all digits.
+    let non_digit =
+        (w.wrapping_add(0x4646_4646_4646_4646) | w.wrapping_sub(ZEROS)) & 0x8080_8080_8080_8080;
+    if non_digit & (u64::MAX >> (8 * (8 - count))) != 0 {
+        return None;
+    }
+    Some(eight_digits(w.wrapping_sub(ZEROS) << (8 * (8 - count))))
+}
+
+/// Eight digit values (first byte lowest, most significant first) as one integer.
+#[inline(always)]
+fn eight_digits(v: u64) -> u64 {
+    let v = v.wrapping_mul(10).wrapping_add(v >> 8);
+    (((v & 0x0000_00FF_0000_00FF).wrapping_mul(100 + (1_000_000 << 32)))
+        .wrapping_add(((v >> 16) & 0x0000_00FF_0000_00FF).wrapping_mul(1 + (10_000 << 32)))
+        >> 32)
+        & 0xFFFF_FFFF
+}
+
 const POWER_OF_TEN_U64: [u64; 8] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000];
 
 #[inline(always)]
@@ -240,14 +283,8 @@ fn leading_digits(w: u64) -> Option<Digits> {
         return None;
     }
     // Digits to values, then shifted up so the 8 - count missing leading digits are zeros.
-    let v = w.wrapping_sub(ZEROS) << (8 * (8 - count));
-    let v = v.wrapping_mul(10).wrapping_add(v >> 8);
-    let v = ((v & 0x0000_00FF_0000_00FF)
-        .wrapping_mul(100 + (1_000_000 << 32))
-        .wrapping_add(((v >> 16) & 0x0000_00FF_0000_00FF).wrapping_mul(1 + (10_000 << 32))))
-        >> 32;
     Some(Digits {
-        value: v & 0xFFFF_FFFF,
+        value: eight_digits(w.wrapping_sub(ZEROS) << (8 * (8 - count))),
         count,
     })
 }
@@ -371,6 +408,12 @@ mod tests {
             "1.2.3",
             "\u{e9}1.5",
             "--1.5",
+            "1e.000000",
+            "-.000000",
+            "12345678.000000",
+            "1.00000x",
+            "+-1.000000",
+            "1 .000000",
         ] {
             let text = format!("{other},0.000000,0.000000,0.000000");
             assert!(

@@ -141,7 +141,10 @@ pub(crate) fn parse_plain_decimal(b: &[u8]) -> Option<f64> {
 /// Eight bytes are classified and converted at a time (SWAR). `None` for any other cell,
 /// which `parse_plain_decimal` then reads. The mantissa and the division
 /// ([`Decimal::value`]) are `parse_plain_decimal`'s, so the value is the same to the bit.
-#[inline]
+/// Inlined into the row loop: called, it returned the number through the stack, and the
+/// caller's 16-byte load of the two 8-byte stores waited on a failed store forwarding —
+/// two fifths of the row loop's time.
+#[inline(always)]
 pub(crate) fn motive_cell(from: &[u8], len: usize) -> Option<Decimal> {
     match from.get(..17) {
         Some(from) => motive_cell_in(from.try_into().expect("17 bytes"), len),

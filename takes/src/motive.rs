@@ -457,7 +457,7 @@ fn parse_rows(
             quoted = super::lines::split_quoted(&String::from_utf8_lossy(line), b',');
             Cells::Quoted(&quoted)
         } else {
-            if layout.fast_rows && fast_row(line, &cuts, layout, &mut rows) {
+            if layout.fast_rows && fast_row(line, &mut cuts, layout, &mut rows) {
                 continue;
             }
             Cells::Plain { line, cuts: &cuts }
@@ -541,23 +541,30 @@ fn byte_mask(word: u64, byte: u8) -> u64 {
 /// more cells than the header's and no fewer — appended to `rows`. Anything else returns
 /// false having stored nothing, and the row goes to `parse_row`, which checks every rule
 /// and names the one broken; on a row both accept they store the same values. The cells
-/// are found first (`cuts`, the commas) so that each is read independently of the others.
-fn fast_row(line: &[u8], cuts: &[usize], layout: &RowLayout, rows: &mut Rows) -> bool {
+/// are found first (`cuts`, the commas) so that each is read independently of the others;
+/// the line's end is put after the commas while the row is read, so that cell j lies
+/// between edges j − 1 and j.
+fn fast_row(line: &[u8], cuts: &mut Vec<usize>, layout: &RowLayout, rows: &mut Rows) -> bool {
     let width = layout.width;
     if cuts.len() + 1 < width
         || cuts.len() >= width && line[cuts[width - 1]..].iter().any(|&c| c != b',')
     {
         return false;
     }
-    // Cell j, as the rest of the line from its start, and its length.
-    let cell = |j: usize| {
-        let (start, end) = cell_bounds(line, cuts, j);
-        (&line[start..], end - start)
-    };
-    let (Some(frame), Some(Some(time))) = (frame_number(cell(0)), fast_number(cell(1))) else {
+    cuts.push(line.len());
+    let stored = fast_cells(line, cuts, layout, rows);
+    cuts.pop();
+    stored
+}
+
+/// `fast_row` on the cells between `edges` (the commas, then the line's end).
+fn fast_cells(line: &[u8], edges: &[usize], layout: &RowLayout, rows: &mut Rows) -> bool {
+    let Some(frame) = frame_number(&line[..edges[0]]) else {
         return false;
     };
-    let time = time.value();
+    let Some([time]) = fast_values::<1>(line, edges, 1).filter(|[t]| !t.is_nan()) else {
+        return false;
+    };
     let done = rows.frames.len();
     let stored = layout
         .spans
@@ -565,13 +572,14 @@ fn fast_row(line: &[u8], cuts: &[usize], layout: &RowLayout, rows: &mut Rows) ->
         .zip(rows.channels.iter_mut())
         .try_for_each(|(&(first, n), values)| {
             match values {
-                Values::Quaternions(q) => q.push(fast_values::<4>(&cell, first)?),
+                Values::Quaternions(q) => q.push(fast_values::<4>(line, edges, first)?),
                 Values::Points(p) => {
-                    let [x, y, z] = fast_values::<3>(&cell, first)?;
+                    let [x, y, z] = fast_values::<3>(line, edges, first)?;
                     p.push([x * layout.scale, y * layout.scale, z * layout.scale]);
                 }
                 Values::Unused => {
-                    (first..first + n).try_for_each(|j| fast_number(cell(j)).map(drop))?;
+                    (first..first + n)
+                        .try_for_each(|j| fast_values::<1>(line, edges, j).map(drop))?;
                 }
             }
             Some(())
@@ -585,16 +593,17 @@ fn fast_row(line: &[u8], cuts: &[usize], layout: &RowLayout, rows: &mut Rows) ->
     true
 }
 
-/// The `N` values from cell `first` on, all present or all missing (NaN); `None` when
-/// only `parse_row` can judge them.
-fn fast_values<'a, const N: usize>(
-    cell: &impl Fn(usize) -> (&'a [u8], usize),
-    first: usize,
-) -> Option<[f64; N]> {
+/// The `N` values of the cells from `first` on (between `edges[first − 1]` and
+/// `edges[first + N − 1]`), all present or all missing (NaN); `None` when only
+/// `parse_row` can judge them.
+#[inline(always)]
+fn fast_values<const N: usize>(line: &[u8], edges: &[usize], first: usize) -> Option<[f64; N]> {
+    let edges = &edges[first - 1..first + N];
     let mut digits = [Decimal::exact(f64::NAN); N];
     let mut present = 0;
     for (k, slot) in digits.iter_mut().enumerate() {
-        if let Some(d) = fast_number(cell(first + k))? {
+        let start = edges[k] + 1;
+        if let Some(d) = fast_number((&line[start..], edges[k + 1] - start))? {
             *slot = d;
             present += 1;
         }
@@ -604,8 +613,7 @@ fn fast_values<'a, const N: usize>(
 }
 
 /// A frame number as Motive writes it: digits, optionally after a minus.
-fn frame_number((from, len): (&[u8], usize)) -> Option<i64> {
-    let cell = &from[..len];
+fn frame_number(cell: &[u8]) -> Option<i64> {
     let digits = cell.strip_prefix(b"-").unwrap_or(cell);
     if digits.is_empty() || digits.len() > 18 || !digits.iter().all(u8::is_ascii_digit) {
         return None;

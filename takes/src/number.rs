@@ -140,7 +140,7 @@ pub(crate) fn parse_plain_decimal(b: &[u8]) -> Option<f64> {
 /// A cell as Motive writes it, `[-+]?d{1,7}(.d{1,7})?`: the `len` bytes that open `from`.
 /// Eight bytes are classified and converted at a time (SWAR). `None` for any other cell,
 /// which `parse_plain_decimal` then reads. The mantissa and the division
-/// ([`Decimal::value`]) are `parse_plain_decimal`'s, so the value is the same to the bit.
+/// (`mantissa / scale`) are `parse_plain_decimal`'s, so the value is the same to the bit.
 /// Inlined into the row loop: called, it returned the number through the stack, and the
 /// caller's 16-byte load of the two 8-byte stores waited on a failed store forwarding —
 /// two fifths of the row loop's time.
@@ -199,7 +199,9 @@ fn motive_cell_in(from: &[u8; 17], len: usize) -> Option<Decimal> {
 
 /// A number as its digits give it, before the one division that makes its value, so that
 /// the divisions of a value's cells are done together, two or four to a vector
-/// instruction: one at a time, waiting on the division was a sixth of a take's parse.
+/// instruction: one at a time, waiting on the division was a sixth of a take's parse. The
+/// value is `mantissa / scale`, correctly rounded: `parse_plain_decimal`'s, since
+/// −(m / s) = (−m) / s exactly.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Decimal {
     /// The digits as an integer, with the sign: exact below 2⁵³.
@@ -215,12 +217,6 @@ impl Decimal {
             mantissa: value,
             scale: 1.0,
         }
-    }
-
-    /// `mantissa / scale`, correctly rounded: `parse_plain_decimal`'s value, since
-    /// −(m / s) = (−m) / s exactly.
-    pub fn value(self) -> f64 {
-        self.mantissa / self.scale
     }
 }
 
@@ -390,7 +386,8 @@ mod tests {
             let plain = parse_plain_decimal(cell.as_bytes()).unwrap();
             for from in [text.as_bytes(), cell.as_bytes()] {
                 if let Some(v) = motive_cell(from, cell.len()) {
-                    assert_eq!(v.value().to_bits(), plain.to_bits(), "{cell}");
+                    let value = v.mantissa / v.scale;
+                    assert_eq!(value.to_bits(), plain.to_bits(), "{cell}");
                     read += 1;
                 }
             }

@@ -9,6 +9,8 @@
 //! space, unknown length units, a malformed header, and any cell that is not a finite
 //! number where one is expected.
 
+mod tracks;
+
 use super::lines::DelimitedLines;
 use super::number::{parse_cell_bytes, Decimal};
 use super::{LengthUnit, MarkerKind, MarkerTrack, RigidTrack, Take, TakeFormat};
@@ -16,6 +18,7 @@ use crate::{FileError, Location};
 use rayon::prelude::*;
 use std::io::Read;
 use std::path::Path;
+use tracks::{BlockRows, Tracks};
 
 const SUPPORTED: [&str; 5] = ["1.21", "1.22", "1.23", "1.24", "1.25"];
 const QUALITY_COMPONENTS: [&str; 3] = ["Mean Marker Error", "Error Per Marker", "Marker Quality"];
@@ -148,9 +151,8 @@ fn read_motive(path: &Path, fast_rows: bool) -> Result<Take, FileError> {
         path,
         (carry, buffered.into_inner()),
         first_line,
-        &layout,
-        &header,
-        |rows| layout.append(rows, &channels, &mut take),
+        (&layout, &header),
+        &mut Tracks::of(path, &header, &mut take, &channels)?,
     )?;
     if take.frames.is_empty() {
         return Err(FileError::invalid(
@@ -163,7 +165,7 @@ fn read_motive(path: &Path, fast_rows: bool) -> Result<Take, FileError> {
     Ok(take)
 }
 
-/// Room for the frames the header declares, so that appending blocks never moves a track.
+/// Room for the frames the header declares, so that reading blocks never moves a track.
 fn reserve_frames(take: &mut Take, frames: usize) {
     take.frames.reserve_exact(frames);
     take.times.reserve_exact(frames);
@@ -187,40 +189,42 @@ fn fill_missing_channels(take: &mut Take) {
 }
 
 /// Frame rows are read in blocks of whole lines. Each batch of blocks is parsed in
-/// parallel while the next batch is read and the previous one appended; blocks are
-/// appended in file order, so the take is the same whatever the thread count, and the
-/// first error in the file is the one reported.
+/// parallel, straight into the tracks, while the next batch is read; blocks are committed
+/// in file order, so the take is the same whatever the thread count, and the first error
+/// in the file is the one reported.
 fn read_rows<R: Read + Send>(
     path: &Path,
     (carry, reader): (Vec<u8>, R),
     first_line: u64,
-    layout: &RowLayout,
-    header: &Header,
-    mut append: impl FnMut(Rows) + Send,
+    (layout, header): (&RowLayout, &Header),
+    tracks: &mut Tracks,
 ) -> Result<(), FileError> {
     let mut blocks = Blocks::new(path, carry, reader);
     let mut batch = blocks.next_batch()?;
-    let mut parsed: Vec<Rows> = Vec::new();
     let mut next_line = first_line;
     while !batch.is_empty() {
+        let lines: Vec<usize> = batch.iter().map(|b| b.lines).collect();
+        let mut shares = tracks.shares(&lines);
         let (results, next) = rayon::join(
             || {
-                let parse = |block: &Vec<u8>| parse_rows(path, block, layout, header);
-                batch.par_iter().map(parse).collect::<Vec<_>>()
+                let parse =
+                    |(block, out): (&Block, _)| parse_rows(path, &block.bytes, layout, header, out);
+                batch
+                    .par_iter()
+                    .zip(shares.par_iter_mut())
+                    .map(parse)
+                    .collect::<Vec<_>>()
             },
-            || {
-                parsed.drain(..).for_each(&mut append);
-                blocks.next_batch()
-            },
+            || blocks.next_batch(),
         );
-        for result in results {
-            let rows = result.map_err(|e| shift_rows(e, next_line - 1))?;
-            next_line += rows.lines;
-            parsed.push(rows);
+        for (result, &n) in results.into_iter().zip(&lines) {
+            result.map_err(|e| shift_rows(e, next_line - 1))?;
+            next_line += n as u64;
         }
+        let rows: Vec<usize> = shares.iter().map(BlockRows::rows).collect();
+        tracks.commit(&lines, &rows);
         batch = next?;
     }
-    parsed.into_iter().for_each(append);
     Ok(())
 }
 
@@ -236,6 +240,12 @@ fn shift_rows(mut e: FileError, lines_before: u64) -> FileError {
         other => other,
     };
     e
+}
+
+/// Frame rows' bytes that end at a line end, and how many lines they hold.
+struct Block {
+    bytes: Vec<u8>,
+    lines: usize,
 }
 
 /// The frame rows' bytes in blocks that end at a line end.
@@ -264,7 +274,7 @@ impl<'p, R: Read> Blocks<'p, R> {
     }
 
     /// Two blocks per thread, or fewer at the end of the file (none after it).
-    fn next_batch(&mut self) -> Result<Vec<Vec<u8>>, FileError> {
+    fn next_batch(&mut self) -> Result<Vec<Block>, FileError> {
         let batch = 2 * rayon::current_num_threads().max(1);
         let mut blocks = Vec::with_capacity(batch);
         while blocks.len() < batch && !self.eof {
@@ -286,7 +296,12 @@ impl<'p, R: Read> Blocks<'p, R> {
                 }
             }
             if !block.is_empty() {
-                blocks.push(block);
+                let ends = memchr::memchr_iter(b'\n', &block).count();
+                let lines = ends + usize::from(!block.ends_with(b"\n"));
+                blocks.push(Block {
+                    bytes: block,
+                    lines,
+                });
             }
         }
         Ok(blocks)
@@ -303,37 +318,6 @@ struct RowLayout {
     fast_rows: bool,
 }
 
-/// Parsed frame rows of one block: frame numbers, times, and each channel's values
-/// (NaN where missing; positions already in mm).
-struct Rows {
-    /// The block's lines, blank ones included.
-    lines: u64,
-    frames: Vec<i64>,
-    times: Vec<f64>,
-    channels: Vec<Values>,
-}
-
-enum Values {
-    Quaternions(Vec<[f64; 4]>),
-    Points(Vec<[f64; 3]>),
-    Unused,
-}
-
-impl Rows {
-    /// Forgets every row after the first `n`, and the values of a row stored in part.
-    fn truncate(&mut self, n: usize) {
-        self.frames.truncate(n);
-        self.times.truncate(n);
-        for values in &mut self.channels {
-            match values {
-                Values::Quaternions(q) => q.truncate(n),
-                Values::Points(p) => p.truncate(n),
-                Values::Unused => {}
-            }
-        }
-    }
-}
-
 impl RowLayout {
     fn new(channels: &[Channel], width: usize, scale: f64, fast_rows: bool) -> RowLayout {
         let spans: Vec<(usize, usize)> =
@@ -346,25 +330,6 @@ impl RowLayout {
             spans,
             scale,
             fast_rows: fast_rows && within,
-        }
-    }
-
-    fn append(&self, rows: Rows, channels: &[Channel], take: &mut Take) {
-        take.frames.extend_from_slice(&rows.frames);
-        take.times.extend_from_slice(&rows.times);
-        for (ch, values) in channels.iter().zip(rows.channels) {
-            match (values, &ch.target) {
-                (Values::Quaternions(q), Target::Bone(i)) => take.bones[*i].rotation.extend(q),
-                (Values::Quaternions(q), Target::RigidBody(i)) => {
-                    take.rigid_bodies[*i].rotation.extend(q)
-                }
-                (Values::Points(p), Target::Bone(i)) => take.bones[*i].position.extend(p),
-                (Values::Points(p), Target::RigidBody(i)) => {
-                    take.rigid_bodies[*i].position.extend(p)
-                }
-                (Values::Points(p), Target::Marker(i)) => take.markers[*i].position.extend(p),
-                _ => {}
-            }
         }
     }
 }
@@ -415,37 +380,20 @@ impl Cells<'_> {
     }
 }
 
-/// The frame rows of `block`, its lines numbered from 1.
+/// The frame rows of `block`, its lines numbered from 1, into `rows`.
 fn parse_rows(
     path: &Path,
     block: &[u8],
     layout: &RowLayout,
     header: &Header,
-) -> Result<Rows, FileError> {
-    let first_line_len = memchr::memchr(b'\n', block).unwrap_or(block.len()) + 1;
-    let estimate = block.len() / first_line_len + 1;
-    let mut rows = Rows {
-        lines: 0,
-        frames: Vec::with_capacity(estimate),
-        times: Vec::with_capacity(estimate),
-        channels: layout
-            .spans
-            .iter()
-            .map(|&(_, n)| match n {
-                4 => Values::Quaternions(Vec::with_capacity(estimate)),
-                3 => Values::Points(Vec::with_capacity(estimate)),
-                _ => Values::Unused,
-            })
-            .collect(),
-    };
+    rows: &mut BlockRows,
+) -> Result<(), FileError> {
     let mut cuts: Vec<usize> = Vec::with_capacity(layout.width + 1);
     let mut quoted: Vec<String>;
     let mut start = 0;
     let ends =
         memchr::memchr_iter(b'\n', block).chain((!block.ends_with(b"\n")).then_some(block.len()));
-    for end in ends {
-        rows.lines += 1;
-        let line_no = rows.lines;
+    for (end, line_no) in ends.zip(1..) {
         let raw_line = &block[start..end];
         start = end + 1;
         let line = raw_line.strip_suffix(b"\r").unwrap_or(raw_line);
@@ -457,14 +405,14 @@ fn parse_rows(
             quoted = super::lines::split_quoted(&String::from_utf8_lossy(line), b',');
             Cells::Quoted(&quoted)
         } else {
-            if layout.fast_rows && fast_row(line, &mut cuts, layout, &mut rows) {
+            if layout.fast_rows && fast_row(line, &mut cuts, layout, rows) {
                 continue;
             }
             Cells::Plain { line, cuts: &cuts }
         };
-        parse_row(path, &cells, line_no, layout, header, &mut rows)?;
+        parse_row(path, &cells, line_no, layout, header, rows)?;
     }
-    Ok(rows)
+    Ok(())
 }
 
 /// The positions of the commas in `line`, into `cuts`, and whether the line holds a quote
@@ -538,13 +486,13 @@ fn byte_mask(word: u64, byte: u8) -> u64 {
 }
 
 /// An unquoted frame row as Motive writes it — every cell a plain decimal or empty, no
-/// more cells than the header's and no fewer — appended to `rows`. Anything else returns
+/// more cells than the header's and no fewer — written to `rows`. Anything else returns
 /// false having stored nothing, and the row goes to `parse_row`, which checks every rule
 /// and names the one broken; on a row both accept they store the same values. The cells
 /// are found first (`cuts`, the commas) so that each is read independently of the others;
 /// the line's end is put after the commas while the row is read, so that cell j lies
 /// between edges j − 1 and j.
-fn fast_row(line: &[u8], cuts: &mut Vec<usize>, layout: &RowLayout, rows: &mut Rows) -> bool {
+fn fast_row(line: &[u8], cuts: &mut Vec<usize>, layout: &RowLayout, rows: &mut BlockRows) -> bool {
     let width = layout.width;
     if cuts.len() + 1 < width
         || cuts.len() >= width && line[cuts[width - 1]..].iter().any(|&c| c != b',')
@@ -558,39 +506,26 @@ fn fast_row(line: &[u8], cuts: &mut Vec<usize>, layout: &RowLayout, rows: &mut R
 }
 
 /// `fast_row` on the cells between `edges` (the commas, then the line's end).
-fn fast_cells(line: &[u8], edges: &[usize], layout: &RowLayout, rows: &mut Rows) -> bool {
+fn fast_cells(line: &[u8], edges: &[usize], layout: &RowLayout, rows: &mut BlockRows) -> bool {
     let Some(frame) = frame_number(&line[..edges[0]]) else {
         return false;
     };
     let Some([time]) = fast_values::<1>(line, edges, 1).filter(|[t]| !t.is_nan()) else {
         return false;
     };
-    let done = rows.frames.len();
-    let stored = layout
-        .spans
-        .iter()
-        .zip(rows.channels.iter_mut())
-        .try_for_each(|(&(first, n), values)| {
-            match values {
-                Values::Quaternions(q) => q.push(fast_values::<4>(line, edges, first)?),
-                Values::Points(p) => {
-                    let [x, y, z] = fast_values::<3>(line, edges, first)?;
-                    p.push([x * layout.scale, y * layout.scale, z * layout.scale]);
-                }
-                Values::Unused => {
-                    (first..first + n)
-                        .try_for_each(|j| fast_values::<1>(line, edges, j).map(drop))?;
-                }
-            }
-            Some(())
-        });
-    if stored.is_none() {
-        rows.truncate(done);
-        return false;
-    }
-    rows.frames.push(frame);
-    rows.times.push(time);
-    true
+    rows.push_row(frame, time, |c| {
+        let (first, n) = layout.spans[c];
+        match n {
+            4 => fast_values::<4>(line, edges, first),
+            3 => fast_values::<3>(line, edges, first).map(|[x, y, z]| {
+                let s = layout.scale;
+                [x * s, y * s, z * s, f64::NAN]
+            }),
+            _ => (first..first + n)
+                .try_for_each(|j| fast_values::<1>(line, edges, j).map(drop))
+                .map(|()| [f64::NAN; 4]),
+        }
+    })
 }
 
 /// The `N` values of the cells from `first` on (between `edges[first − 1]` and
@@ -639,29 +574,13 @@ fn fast_number((from, len): (&[u8], usize)) -> Option<Option<Decimal>> {
         .map(Some)
 }
 
-fn store_row(rows: &mut Rows, layout: &RowLayout, frame: i64, time: f64, row: &[[f64; 4]]) {
-    for (values, v) in rows.channels.iter_mut().zip(row) {
-        match values {
-            Values::Quaternions(q) => q.push(*v),
-            Values::Points(p) => p.push([
-                v[0] * layout.scale,
-                v[1] * layout.scale,
-                v[2] * layout.scale,
-            ]),
-            Values::Unused => {}
-        }
-    }
-    rows.frames.push(frame);
-    rows.times.push(time);
-}
-
 fn parse_row(
     path: &Path,
     cells: &Cells,
     line_no: u64,
     layout: &RowLayout,
     header: &Header,
-    rows: &mut Rows,
+    rows: &mut BlockRows,
 ) -> Result<(), FileError> {
     let row_error = |rule: String| FileError::invalid(path, Location::Row(line_no), rule);
     let cell_error = |j: usize, rule: String| {
@@ -712,7 +631,11 @@ fn parse_row(
         }
         row.push(if present == 0 { [f64::NAN; 4] } else { parsed });
     }
-    store_row(rows, layout, frame, time, &row);
+    let scale = |[x, y, z, w]: [f64; 4], n| match n {
+        3 => [x * layout.scale, y * layout.scale, z * layout.scale, w],
+        _ => [x, y, z, w],
+    };
+    rows.push_row(frame, time, |c| Some(scale(row[c], layout.spans[c].1)));
     Ok(())
 }
 
@@ -1131,6 +1054,83 @@ mod tests {
             );
             assert!(error.contains("`x0."), "{error}");
         }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Blank lines between frame rows (a hand-edited take) leave gaps in their blocks'
+    /// shares of the tracks, in many blocks of a take; closed up, the take is the one
+    /// read from the same rows without them, and a later error still names its row.
+    #[test]
+    fn blank_lines_between_rows_leave_no_gap_in_the_tracks() {
+        let source = corpus().join("motive124_skeleton_full.csv");
+        let text = std::fs::read_to_string(&source).expect("the corpus (DATAGRACE_CORPUS)");
+        let lines: Vec<&str> = text.lines().collect();
+        let first_row = lines.iter().position(|l| l.starts_with("Frame,")).unwrap() + 1;
+        let mut edited: Vec<String> = Vec::new();
+        for (k, line) in lines.iter().enumerate() {
+            edited.push(line.to_string());
+            if k >= first_row && k % 7 == 0 {
+                edited.extend(["".to_string(), ",,, ,".to_string()]);
+            }
+        }
+        let blanks = edited.len() - lines.len();
+        assert!(
+            blanks > 2 * (text.len() / BLOCK_BYTES),
+            "{blanks} blank lines"
+        );
+        let dir = std::env::temp_dir().join(format!("datagrace-blank-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("blank.csv");
+        std::fs::write(&path, edited.join("\n")).unwrap();
+        let mut with_blanks = read_motive_csv(&path).unwrap();
+        with_blanks.path = source.clone();
+        let without = read_motive_csv(&source).unwrap();
+        assert_eq!(with_blanks.frames.len(), lines.len() - first_row);
+        assert_eq!(format!("{with_blanks:?}"), format!("{without:?}"));
+
+        let last = edited.len() - 1;
+        edited[last] = edited[last].replacen(",0.", ",x0.", 1);
+        std::fs::write(&path, edited.join("\n")).unwrap();
+        let error = read_motive_csv(&path).unwrap_err().to_string();
+        assert!(
+            error.contains(&format!(": row {}, column", last + 1)),
+            "{error}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// `Bone` `A` and `Bone` `A:A` are one bone (asset `A`, bone `A`): its rotation
+    /// from two runs of columns cannot both be kept, so the second is refused where it
+    /// starts.
+    #[test]
+    fn two_columns_for_one_track_are_refused() {
+        let source = corpus().join("motive124_skeleton_full.csv");
+        let text = std::fs::read_to_string(&source).expect("the corpus (DATAGRACE_CORPUS)");
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        let names = lines.iter().position(|l| l.starts_with(",Name,")).unwrap();
+        let mut cells: Vec<String> = lines[names].split(',').map(str::to_string).collect();
+        assert_eq!(cells[2], "Skeleton 001:Skeleton 001");
+        assert_eq!(
+            (cells[8].as_str(), cells[9].as_str()),
+            (cells[2].as_str(), "Skeleton 001:Ab")
+        );
+        for cell in &mut cells[9..16] {
+            *cell = "Skeleton 001".to_string();
+        }
+        lines[names] = cells.join(",");
+        let dir = std::env::temp_dir().join(format!("datagrace-twice-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("twice.csv");
+        std::fs::write(&path, lines.join("\n")).unwrap();
+        let error = read_motive_csv(&path).unwrap_err().to_string();
+        assert!(
+            error.contains("names the same track as an earlier one"),
+            "{error}"
+        );
+        assert!(
+            error.contains("row 3, column `#10 Bone Skeleton 001 Rotation X`"),
+            "{error}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

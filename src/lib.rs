@@ -45,19 +45,3 @@ pub fn restore_sigpipe() {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
-
-/// glibc serves an allocation over its mmap threshold (128 KiB, raised as such blocks are
-/// freed, to 32 MiB at most) with a fresh map and unmaps it on free, so every take's
-/// buffers are faulted in page by page again: 345 k minor faults and 1.0 s of system time
-/// in a 10× release of 4.6 CPU-s. Blocks under 64 MiB come from the heap instead, and a
-/// free top of the heap is handed back once over 256 MiB: 30 k faults, 0.23 s (peak
-/// resident 140 → 148 MB; docs/performance.md).
-pub fn tune_allocator() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: called first in main, before any allocation of size or any other thread;
-    // both are documented mallopt parameters.
-    unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 64 << 20);
-        libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
-    }
-}

@@ -986,6 +986,20 @@ mod tests {
         )
     }
 
+    /// A corpus export's lines, to edit, and its size in bytes.
+    fn corpus_lines(name: &str) -> (Vec<String>, usize) {
+        let text =
+            std::fs::read_to_string(corpus().join(name)).expect("the corpus (DATAGRACE_CORPUS)");
+        (text.lines().map(str::to_string).collect(), text.len())
+    }
+
+    /// `lines` written to `name` in `dir`.
+    fn write_lines(dir: &tempfile::TempDir, name: &str, lines: &[String]) -> PathBuf {
+        let path = dir.path().join(name);
+        std::fs::write(&path, lines.join("\n")).unwrap();
+        path
+    }
+
     #[test]
     fn the_fast_row_reader_reads_what_the_checked_one_reads() {
         let mut exports: Vec<PathBuf> = std::fs::read_dir(corpus())
@@ -1036,17 +1050,13 @@ mod tests {
     /// an error deep in a take still names its row of the file.
     #[test]
     fn an_error_in_a_later_block_names_its_row_in_the_file() {
-        let source = corpus().join("motive124_skeleton_full.csv");
-        let text = std::fs::read_to_string(&source).expect("the corpus (DATAGRACE_CORPUS)");
-        let lines: Vec<&str> = text.lines().collect();
-        assert!(text.len() > 8 * BLOCK_BYTES, "{} bytes", text.len());
-        let dir = std::env::temp_dir().join(format!("datagrace-late-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let (lines, bytes) = corpus_lines("motive124_skeleton_full.csv");
+        assert!(bytes > 8 * BLOCK_BYTES, "{bytes} bytes");
+        let dir = tempfile::tempdir().unwrap();
         for k in [lines.len() / 2, lines.len() - 1] {
-            let mut edited: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+            let mut edited = lines.clone();
             edited[k] = edited[k].replacen(",0.", ",x0.", 1);
-            let path = dir.join(format!("row{k}.csv"));
-            std::fs::write(&path, edited.join("\n")).unwrap();
+            let path = write_lines(&dir, &format!("row{k}.csv"), &edited);
             let error = read_motive_csv(&path).unwrap_err().to_string();
             assert!(
                 error.contains(&format!(": row {}, column", k + 1)),
@@ -1054,7 +1064,6 @@ mod tests {
             );
             assert!(error.contains("`x0."), "{error}");
         }
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     /// Blank lines between frame rows (a hand-edited take) leave gaps in their blocks'
@@ -1063,25 +1072,19 @@ mod tests {
     #[test]
     fn blank_lines_between_rows_leave_no_gap_in_the_tracks() {
         let source = corpus().join("motive124_skeleton_full.csv");
-        let text = std::fs::read_to_string(&source).expect("the corpus (DATAGRACE_CORPUS)");
-        let lines: Vec<&str> = text.lines().collect();
+        let (lines, bytes) = corpus_lines("motive124_skeleton_full.csv");
         let first_row = lines.iter().position(|l| l.starts_with("Frame,")).unwrap() + 1;
         let mut edited: Vec<String> = Vec::new();
         for (k, line) in lines.iter().enumerate() {
-            edited.push(line.to_string());
+            edited.push(line.clone());
             if k >= first_row && k % 7 == 0 {
                 edited.extend(["".to_string(), ",,, ,".to_string()]);
             }
         }
         let blanks = edited.len() - lines.len();
-        assert!(
-            blanks > 2 * (text.len() / BLOCK_BYTES),
-            "{blanks} blank lines"
-        );
-        let dir = std::env::temp_dir().join(format!("datagrace-blank-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("blank.csv");
-        std::fs::write(&path, edited.join("\n")).unwrap();
+        assert!(blanks > 2 * (bytes / BLOCK_BYTES), "{blanks} blank lines");
+        let dir = tempfile::tempdir().unwrap();
+        let path = write_lines(&dir, "blank.csv", &edited);
         let mut with_blanks = read_motive_csv(&path).unwrap();
         with_blanks.path = source.clone();
         let without = read_motive_csv(&source).unwrap();
@@ -1090,13 +1093,12 @@ mod tests {
 
         let last = edited.len() - 1;
         edited[last] = edited[last].replacen(",0.", ",x0.", 1);
-        std::fs::write(&path, edited.join("\n")).unwrap();
+        let path = write_lines(&dir, "blank.csv", &edited);
         let error = read_motive_csv(&path).unwrap_err().to_string();
         assert!(
             error.contains(&format!(": row {}, column", last + 1)),
             "{error}"
         );
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     /// `Bone` `A` and `Bone` `A:A` are one bone (asset `A`, bone `A`): its rotation
@@ -1104,9 +1106,7 @@ mod tests {
     /// starts.
     #[test]
     fn two_columns_for_one_track_are_refused() {
-        let source = corpus().join("motive124_skeleton_full.csv");
-        let text = std::fs::read_to_string(&source).expect("the corpus (DATAGRACE_CORPUS)");
-        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        let (mut lines, _) = corpus_lines("motive124_skeleton_full.csv");
         let names = lines.iter().position(|l| l.starts_with(",Name,")).unwrap();
         let mut cells: Vec<String> = lines[names].split(',').map(str::to_string).collect();
         assert_eq!(cells[2], "Skeleton 001:Skeleton 001");
@@ -1118,10 +1118,8 @@ mod tests {
             *cell = "Skeleton 001".to_string();
         }
         lines[names] = cells.join(",");
-        let dir = std::env::temp_dir().join(format!("datagrace-twice-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("twice.csv");
-        std::fs::write(&path, lines.join("\n")).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = write_lines(&dir, "twice.csv", &lines);
         let error = read_motive_csv(&path).unwrap_err().to_string();
         assert!(
             error.contains("names the same track as an earlier one"),
@@ -1131,16 +1129,13 @@ mod tests {
             error.contains("row 3, column `#10 Bone Skeleton 001 Rotation X`"),
             "{error}"
         );
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     /// Rows Motive does not write, each in a copy of a real export: the fast row reader
     /// hands them to the checked one, so values and errors are the same.
     #[test]
     fn unusual_rows_read_and_fail_as_the_checked_reader_says() {
-        let source = corpus().join("motive121_rigidbody.csv");
-        let text = std::fs::read_to_string(&source).expect("the corpus (DATAGRACE_CORPUS)");
-        let lines: Vec<&str> = text.lines().collect();
+        let (lines, _) = corpus_lines("motive121_rigidbody.csv");
         let first_row = lines.iter().position(|l| l.starts_with("Frame,")).unwrap() + 1;
         type RowEdit = fn(&str) -> String;
         let edits: [(&str, RowEdit); 10] = [
@@ -1164,21 +1159,18 @@ mod tests {
             }),
             ("frame with a sign", |l| format!("+{l}")),
         ];
-        let dir = std::env::temp_dir().join(format!("datagrace-rows-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = tempfile::tempdir().unwrap();
         for (name, edit) in edits {
-            let mut edited: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
-            edited[first_row + 5] = edit(lines[first_row + 5]);
+            let mut edited = lines.clone();
+            edited[first_row + 5] = edit(&lines[first_row + 5]);
             assert_ne!(
                 edited[first_row + 5],
                 lines[first_row + 5],
                 "{name} edits the row"
             );
-            let path = dir.join(format!("{}.csv", name.replace(' ', "_")));
-            std::fs::write(&path, edited.join("\n")).unwrap();
+            let path = write_lines(&dir, &format!("{}.csv", name.replace(' ', "_")), &edited);
             let (fast, checked) = both(&path);
             assert_eq!(fast, checked, "{name}");
         }
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

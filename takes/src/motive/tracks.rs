@@ -59,12 +59,12 @@ impl<'t> Tracks<'t> {
             .map(|m| Some(&mut m.position))
             .collect();
         let tracks = channels.iter().map(|c| {
-            let rigid = |target: &Target| match *target {
+            let rigid = match c.target {
                 Target::Bone(i) => Some(i),
                 Target::RigidBody(i) => Some(bones + i),
                 _ => None,
             };
-            let track = match (&c.kind, rigid(&c.target), &c.target) {
+            let track = match (&c.kind, rigid, &c.target) {
                 (ChannelKind::Rotation, Some(i), _) => rotations[i].take().map(Track::Quaternions),
                 (ChannelKind::Position, Some(i), _) => rigid_positions[i].take().map(Track::Points),
                 (ChannelKind::Position, None, Target::Marker(i)) => {
